@@ -1,0 +1,36 @@
+"""frfid — identify structural connection stiffness and damping from FRFs.
+
+The package imports nothing heavy at start-up; the public API is loaded on first use::
+
+    import frfid
+    conn = frfid.read("conn.uff")
+    free = frfid.read("free.uff")
+    result = frfid.identify(conn, [free])
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+__version__ = "0.1.0"
+
+_LAZY = {
+    "read": ("frfid.io", "read"),
+    "write": ("frfid.io", "write"),
+    "FRFData": ("frfid.frf", "FRFData"),
+    "DOF": ("frfid.dof", "DOF"),
+    "InputError": ("frfid.errors", "InputError"),
+    "identify": ("frfid.engine", "identify"),
+    "Connection": ("frfid.engine", "Connection"),
+}
+
+__all__ = ["__version__", *_LAZY]
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        import importlib
+
+        module, attr = _LAZY[name]
+        return getattr(importlib.import_module(module), attr)
+    raise AttributeError(f"module 'frfid' has no attribute {name!r}")

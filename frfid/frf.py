@@ -1,0 +1,274 @@
+"""The FRF data model: a frequency axis in Hz, DOFs, and stacked complex FRFs ``[n_lines, n_resp, n_ref]``.
+
+Every reader returns an :class:`FRFData` in SI units; everything downstream works on it. Unmeasured
+response/reference pairs are NaN.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field, replace
+from typing import Literal
+
+import numpy as np
+
+from frfid.dof import DOF, parse_dof
+from frfid.errors import InputError
+from frfid.units import SI_RECEPTANCE, Units
+
+Quantity = Literal["receptance", "mobility", "accelerance"]
+QUANTITIES: tuple[str, ...] = ("receptance", "mobility", "accelerance")
+
+GRID_RTOL = 2e-5
+"""Relative tolerance for frequency grids: UFF stores abscissa start and step with 6 significant digits."""
+
+
+@dataclass
+class FRFData:
+    """Measured FRFs of one structure state.
+
+    Attributes
+    ----------
+    frequency
+        Frequency lines, Hz, float64, strictly increasing, shape ``(n_lines,)``.
+    values
+        Complex FRFs in SI units, shape ``(n_lines, n_resp, n_ref)``; NaN where a pair was not measured.
+    responses, references
+        Response and reference DOFs (positive directions), one per row / column of ``values``.
+    quantity
+        ``"receptance"`` (m/N), ``"mobility"`` (m/s/N) or ``"accelerance"`` (m/s^2/N).
+    units
+        The file's units (``values`` are already converted to SI).
+    coherence
+        Optional ordinary coherence, real in [0, 1], same shape as ``values``; NaN where absent.
+    source
+        File the data came from (for messages).
+    format
+        Format name (``"uff58"``, ``"uff58b"``, ``"frfid-hdf5"``, ``"matlab-v7.3"``, ``"hdf5"``, ``"memory"``).
+    notices
+        Things the reader or a conversion did that a user should know.
+    averages
+        Number of averages behind the FRF estimate, when the file says.
+    """
+
+    frequency: np.ndarray
+    values: np.ndarray
+    responses: tuple[DOF, ...]
+    references: tuple[DOF, ...]
+    quantity: str = "receptance"
+    units: Units = SI_RECEPTANCE
+    coherence: np.ndarray | None = None
+    source: str = "<memory>"
+    format: str = "memory"
+    notices: list[str] = field(default_factory=list)
+    averages: int | None = None
+    function_types: dict[str, int] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        self.frequency = np.asarray(self.frequency, dtype=np.float64)
+        self.values = np.asarray(self.values, dtype=np.complex128)
+        self.responses = tuple(parse_dof(d) for d in self.responses)
+        self.references = tuple(parse_dof(d) for d in self.references)
+        f, v = self.frequency, self.values
+        if f.ndim != 1 or f.size == 0:
+            raise InputError("frequency axis must be a non-empty 1-D array", self.source)
+        if not np.all(np.isfinite(f)):
+            raise InputError("frequency axis has non-finite values", self.source)
+        if f.size > 1 and not np.all(np.diff(f) > 0):
+            raise InputError("frequency axis is not strictly increasing", self.source)
+        if f[0] < 0:
+            raise InputError(f"frequency axis starts below 0 Hz ({f[0]:g} Hz)", self.source)
+        if v.ndim != 3 or v.shape != (f.size, len(self.responses), len(self.references)):
+            raise InputError(
+                f"FRF array has shape {v.shape}, expected ({f.size}, {len(self.responses)}, "
+                f"{len(self.references)}) for the frequency lines, responses and references", self.source)
+        if self.quantity not in QUANTITIES:
+            raise InputError(f"unknown quantity {self.quantity!r} (expected one of {', '.join(QUANTITIES)})",
+                             self.source)
+        if len(set(self.responses)) != len(self.responses) or len(set(self.references)) != len(self.references):
+            raise InputError("a response or reference DOF appears twice", self.source)
+        bad = ~np.isfinite(v) & ~np.isnan(v)
+        if bad.any():
+            raise InputError("FRF values contain infinities", self.source)
+        if self.coherence is not None:
+            self.coherence = np.asarray(self.coherence, dtype=np.float64)
+            if self.coherence.shape != v.shape:
+                raise InputError(f"coherence has shape {self.coherence.shape}, FRFs {v.shape}", self.source)
+
+    # ------------------------------------------------------------------ description
+    @property
+    def n_lines(self) -> int:
+        return int(self.frequency.size)
+
+    @property
+    def dofs(self) -> tuple[DOF, ...]:
+        """All DOFs that appear as response or reference, in order of first appearance."""
+        seen: dict[DOF, None] = {}
+        for d in (*self.responses, *self.references):
+            seen.setdefault(d, None)
+        return tuple(seen)
+
+    @property
+    def measured(self) -> np.ndarray:
+        """Boolean ``(n_resp, n_ref)``: which pairs were measured (not NaN on any line)."""
+        return ~np.isnan(self.values).any(axis=0)
+
+    @property
+    def omega(self) -> np.ndarray:
+        """Angular frequency, rad/s."""
+        return 2.0 * np.pi * self.frequency
+
+    def describe_grid(self) -> str:
+        f = self.frequency
+        if f.size > 1:
+            return f"{f[0]:.6g}–{f[-1]:.6g} Hz, {f.size} lines, step {np.median(np.diff(f)):.6g} Hz"
+        return f"{f[0]:.6g} Hz, 1 line"
+
+    # ------------------------------------------------------------------ conversions
+    def to_receptance(self) -> FRFData:
+        """Receptance (m/N) from accelerance (÷ −ω²) or mobility (÷ jω); 0 Hz lines are dropped with a notice."""
+        if self.quantity == "receptance":
+            return self
+        data = self
+        notices = list(self.notices)
+        if self.frequency[0] <= 0.0:
+            keep = self.frequency > 0.0
+            notices.append(f"dropped {int((~keep).sum())} line(s) at 0 Hz: {self.quantity} cannot be converted "
+                           "to receptance there")
+            data = self.select_lines(keep)
+            if data.n_lines == 0:
+                raise InputError("no line left after dropping 0 Hz", self.source)
+        w = data.omega[:, None, None]
+        factor = -1.0 / w**2 if self.quantity == "accelerance" else 1.0 / (1j * w)
+        return replace(data, values=data.values * factor, quantity="receptance", notices=notices)
+
+    def select_lines(self, mask_or_index: np.ndarray) -> FRFData:
+        """A copy restricted to some frequency lines (boolean mask or index array)."""
+        idx = np.asarray(mask_or_index)
+        coh = None if self.coherence is None else self.coherence[idx]
+        return replace(self, frequency=self.frequency[idx], values=self.values[idx], coherence=coh,
+                       notices=list(self.notices))
+
+    def select_band(self, fmin: float, fmax: float) -> FRFData:
+        """A copy with the lines in ``[fmin, fmax]`` Hz."""
+        return self.select_lines((self.frequency >= fmin) & (self.frequency <= fmax))
+
+    # ------------------------------------------------------------------ matrices
+    def matrix(self, dofs: Sequence[DOF | str], *, coherence: bool = False) -> tuple[np.ndarray, list[str]]:
+        """Square FRF matrix over ``dofs``, shape ``(n_lines, m, m)``.
+
+        Where only one of H_ij and H_ji was measured, the other is filled by reciprocity and a notice is
+        returned.
+
+        Parameters
+        ----------
+        dofs
+            The DOF set (rows and columns, in order).
+        coherence
+            Return the coherence matrix instead of the FRFs (NaN where the file has none).
+
+        Returns
+        -------
+        matrix, notices
+
+        Raises
+        ------
+        InputError
+            Naming the response/reference pairs that were measured neither way.
+        """
+        dofs = [parse_dof(d) for d in dofs]
+        src = self.values if not coherence else self.coherence
+        if src is None:
+            src = np.full(self.values.shape, np.nan)
+        rows = {d: i for i, d in enumerate(self.responses)}
+        cols = {d: j for j, d in enumerate(self.references)}
+        measured = self.measured
+        m = len(dofs)
+        out = np.empty((self.n_lines, m, m), dtype=src.dtype)
+        missing: list[str] = []
+        filled: list[str] = []
+        for a, da in enumerate(dofs):
+            for b, db in enumerate(dofs):
+                i, j = rows.get(da), cols.get(db)
+                if i is not None and j is not None and measured[i, j]:
+                    out[:, a, b] = src[:, i, j]
+                    continue
+                i, j = rows.get(db), cols.get(da)
+                if i is not None and j is not None and measured[i, j]:
+                    out[:, a, b] = src[:, i, j]
+                    filled.append(f"{da.name}/{db.name}")
+                    continue
+                missing.append(f"{da.name}/{db.name}")
+        if missing:
+            raise InputError(
+                f"cannot complete the FRF matrix over {', '.join(d.name for d in dofs)}: response/reference "
+                f"pair(s) {', '.join(missing)} measured neither way", self.source)
+        notices = []
+        if filled and not coherence:
+            notices.append(f"{self.source}: filled {', '.join(filled)} by reciprocity (H_ij = H_ji)")
+        return out, notices
+
+
+# ---------------------------------------------------------------------- grids and assembly
+def same_grid(a: FRFData, b: FRFData) -> bool:
+    """True when two datasets share a frequency grid within UFF's abscissa precision."""
+    if a.n_lines != b.n_lines:
+        return False
+    fa, fb = a.frequency, b.frequency
+    step = float(np.median(np.diff(fa))) if fa.size > 1 else max(abs(fa[0]), 1.0)
+    return bool(np.allclose(fa, fb, rtol=GRID_RTOL, atol=GRID_RTOL * step))
+
+
+def check_same_grid(a: FRFData, b: FRFData) -> None:
+    """Raise :class:`InputError` naming both grids if they differ."""
+    if not same_grid(a, b):
+        raise InputError(f"frequency grid differs from {b.source}: {a.describe_grid()} here, "
+                         f"{b.describe_grid()} there (use --common-lines to keep only shared lines)", a.source)
+
+
+def common_lines(a: FRFData, b: FRFData) -> tuple[np.ndarray, np.ndarray]:
+    """Indices of the lines two datasets share (within grid tolerance), as ``(index_a, index_b)``."""
+    fa, fb = a.frequency, b.frequency
+    step = min(np.median(np.diff(fa)) if fa.size > 1 else 1.0, np.median(np.diff(fb)) if fb.size > 1 else 1.0)
+    j = np.clip(np.searchsorted(fb, fa), 0, fb.size - 1)
+    jm = np.clip(j - 1, 0, fb.size - 1)
+    pick = np.where(np.abs(fb[jm] - fa) < np.abs(fb[j] - fa), jm, j)
+    ok = np.abs(fb[pick] - fa) <= GRID_RTOL * np.maximum(np.abs(fa), step)
+    return np.nonzero(ok)[0], pick[ok]
+
+
+def block_diagonal(datasets: Sequence[FRFData]) -> FRFData:
+    """Join separately measured substructures into one dataset; cross terms between them are exactly 0.
+
+    All datasets must share a frequency grid and quantity and have disjoint DOFs.
+    """
+    if len(datasets) == 1:
+        return datasets[0]
+    first = datasets[0]
+    seen: dict[DOF, str] = {}
+    for ds in datasets:
+        if ds.quantity != first.quantity:
+            raise InputError(f"quantity is {ds.quantity}, but {first.source} holds {first.quantity}", ds.source)
+        check_same_grid(ds, first)
+        for d in ds.dofs:
+            if d in seen:
+                raise InputError(f"DOF {d.name} is also in {seen[d]}: substructures measured separately must "
+                                 "have distinct DOFs", ds.source)
+            seen[d] = ds.source
+    responses = tuple(d for ds in datasets for d in ds.responses)
+    references = tuple(d for ds in datasets for d in ds.references)
+    n = first.n_lines
+    values = np.zeros((n, len(responses), len(references)), dtype=np.complex128)
+    any_coh = any(ds.coherence is not None for ds in datasets)
+    coh = np.full(values.shape, np.nan) if any_coh else None
+    r0 = c0 = 0
+    for ds in datasets:
+        nr, nc = len(ds.responses), len(ds.references)
+        values[:, r0:r0 + nr, c0:c0 + nc] = ds.values
+        if coh is not None and ds.coherence is not None:
+            coh[:, r0:r0 + nr, c0:c0 + nc] = ds.coherence
+        r0, c0 = r0 + nr, c0 + nc
+    notices = [n_ for ds in datasets for n_ in ds.notices]
+    return FRFData(first.frequency, values, responses, references, first.quantity, first.units, coh,
+                   " + ".join(ds.source for ds in datasets), first.format, notices,
+                   min((ds.averages for ds in datasets if ds.averages), default=None))

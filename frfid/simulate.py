@@ -1,0 +1,251 @@
+"""Simulated test data with a known truth: FE beams on springs and dampers, and the source paper's modal series.
+
+Used by the tests, the validation runs and ``make sample-data``. Any consistent unit system works (SI, or
+inch–lbf–s for the paper's example); :func:`to_frfdata` converts to frfid's SI data model.
+
+Example
+-------
+>>> beam = Beam.tube(length=75.0, od=2.0, id=1.75, E=30e6, rho=5.2827e-4, n_elements=20)  # in, lbf, s
+>>> s = Structure([beam])
+>>> s.ground("1Z+", k=1000.0)
+>>> H = s.receptance(np.linspace(1, 600, 500), ["1Z+", "11Z+"])   # in/lbf, shape (500, 2, 2)
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from frfid.dof import DOF, parse_dof
+from frfid.frf import FRFData
+from frfid.units import Units, make_units
+
+
+@dataclass
+class Beam:
+    """Euler–Bernoulli beam in one plane: transverse displacement ``Z`` and rotation ``RY`` at each node.
+
+    Parameters
+    ----------
+    length
+        Beam length.
+    EI
+        Bending stiffness (Young's modulus times second moment of area).
+    rho_a
+        Mass per unit length.
+    n_elements
+        Number of equal elements; nodes are numbered ``first_node`` … ``first_node + n_elements``.
+    first_node
+        Number of the node at the beam's start.
+    rayleigh
+        ``(alpha, beta)``: damping matrix ``alpha M + beta K`` of the bare beam.
+    """
+
+    length: float
+    EI: float
+    rho_a: float
+    n_elements: int = 20
+    first_node: int = 1
+    rayleigh: tuple[float, float] = (0.0, 0.0)
+
+    @classmethod
+    def tube(cls, length: float, od: float, id: float, E: float, rho: float, **kw: object) -> Beam:
+        """A circular tube of outer / inner diameters ``od`` / ``id``, modulus ``E`` and density ``rho``."""
+        area = np.pi / 4 * (od**2 - id**2)
+        inertia = np.pi / 64 * (od**4 - id**4)
+        return cls(length, E * inertia, rho * area, **kw)  # type: ignore[arg-type]
+
+    @property
+    def nodes(self) -> list[int]:
+        return list(range(self.first_node, self.first_node + self.n_elements + 1))
+
+    @property
+    def dofs(self) -> list[DOF]:
+        return [DOF(n, d) for n in self.nodes for d in ("Z", "RY")]
+
+    def matrices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Stiffness, mass and damping matrices ``(K, M, D)`` over :attr:`dofs`."""
+        le = self.length / self.n_elements
+        k = self.EI / le**3 * np.array([[12, 6 * le, -12, 6 * le], [6 * le, 4 * le**2, -6 * le, 2 * le**2],
+                                        [-12, -6 * le, 12, -6 * le], [6 * le, 2 * le**2, -6 * le, 4 * le**2]])
+        m = self.rho_a * le / 420 * np.array([[156, 22 * le, 54, -13 * le],
+                                              [22 * le, 4 * le**2, 13 * le, -3 * le**2],
+                                              [54, 13 * le, 156, -22 * le],
+                                              [-13 * le, -3 * le**2, -22 * le, 4 * le**2]])
+        n = 2 * (self.n_elements + 1)
+        K = np.zeros((n, n))
+        M = np.zeros((n, n))
+        for e in range(self.n_elements):
+            s = slice(2 * e, 2 * e + 4)
+            K[s, s] += k
+            M[s, s] += m
+        a, b = self.rayleigh
+        return K, M, a * M + b * K
+
+
+@dataclass
+class Structure:
+    """One or more beams (substructures) with grounded and pair connections of known stiffness and damping."""
+
+    beams: Sequence[Beam]
+    grounded: list[tuple[DOF, float, float, float]] = field(default_factory=list)
+    pairs: list[tuple[DOF, DOF, float, float, float]] = field(default_factory=list)
+
+    @property
+    def dofs(self) -> list[DOF]:
+        out = [d for b in self.beams for d in b.dofs]
+        if len(set(out)) != len(out):
+            raise ValueError("beams share node numbers; give each a distinct first_node")
+        return out
+
+    def ground(self, dof: str | DOF, k: float, d: float = 0.0, m: float = 0.0) -> Structure:
+        """Add a spring ``k``, damper ``d`` (and mass ``m``) from ``dof`` to ground."""
+        self.grounded.append((parse_dof(dof), k, d, m))
+        return self
+
+    def pair(self, a: str | DOF, b: str | DOF, k: float, d: float = 0.0, m: float = 0.0) -> Structure:
+        """Add a spring–damper between two DOFs (``m`` adds k − ω²m dynamic stiffness between them)."""
+        self.pairs.append((parse_dof(a), parse_dof(b), k, d, m))
+        return self
+
+    def without_connections(self) -> Structure:
+        """The same beams with no connections (the 'free' state)."""
+        return Structure(self.beams)
+
+    def matrices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Assembled ``(K, M, D)`` over :attr:`dofs`, connections included."""
+        blocks = [b.matrices() for b in self.beams]
+        n = sum(blk[0].shape[0] for blk in blocks)
+        K, M, D = (np.zeros((n, n)) for _ in range(3))
+        o = 0
+        for k, m, d in blocks:
+            s = slice(o, o + k.shape[0])
+            K[s, s], M[s, s], D[s, s] = k, m, d
+            o += k.shape[0]
+        index = {d: i for i, d in enumerate(self.dofs)}
+        for dof, k, d, m in self.grounded:
+            i = index[dof]
+            K[i, i] += k
+            D[i, i] += d
+            M[i, i] += m
+        for a, b, k, d, m in self.pairs:
+            i, j = index[a], index[b]
+            for mat, val in ((K, k), (D, d), (M, m)):
+                mat[i, i] += val
+                mat[j, j] += val
+                mat[i, j] -= val
+                mat[j, i] -= val
+        return K, M, D
+
+    def receptance(self, frequency_hz: np.ndarray, dofs: Sequence[str | DOF], chunk: int = 2048) -> np.ndarray:
+        """Receptance matrix over ``dofs`` at each frequency (Hz), shape ``(n_lines, m, m)``."""
+        K, M, D = self.matrices()
+        index = {d: i for i, d in enumerate(self.dofs)}
+        sel = [index[parse_dof(d)] for d in dofs]
+        w = 2 * np.pi * np.asarray(frequency_hz, dtype=float)
+        rhs = np.zeros((K.shape[0], len(sel)))
+        rhs[sel, np.arange(len(sel))] = 1.0
+        out = np.empty((w.size, len(sel), len(sel)), dtype=complex)
+        for start in range(0, w.size, chunk):
+            ww = w[start:start + chunk, None, None]
+            Z = K[None] + 1j * ww * D[None] - ww**2 * M[None]
+            X = np.linalg.solve(Z, np.broadcast_to(rhs, (ww.shape[0], *rhs.shape)))
+            out[start:start + chunk] = X[:, sel, :]
+        return out
+
+
+# ---------------------------------------------------------------------- the source paper's example
+PAPER_K = 1000.0
+"""The paper's connection stiffness, lbf/in."""
+
+_PAPER_CONN = [(0.0, 1e-5), (6.342734, 257.7124), (11.51112, 638.2883), (10.57203, 1505.402), (9.988351, 2884.47),
+               (9.628159, 4725.742), (9.292601, 7015.026), (8.921628, 9743.036), (8.492523, 12901.36),
+               (7.99677, 16480.76), (7.434394, 20469.23)]
+_PAPER_FREE = [(3.980242, 1e-5), (9.20543, 1e-5), (9.964013, 536.2135), (9.851579, 1470.308), (9.694061, 2867.631),
+               (9.482751, 4716.072), (9.210876, 7008.923), (8.871694, 9738.974), (8.460328, 12898.58),
+               (7.975309, 16478.82), (7.419817, 20467.88)]
+
+
+def paper_modal_series(omega: np.ndarray, state: str, resonance_error: tuple[int, float] | None = None) -> np.ndarray:
+    """The paper's eq. (15) point receptance, in/lbf, at angular frequencies ``omega`` (rad/s).
+
+    Parameters
+    ----------
+    omega
+        Angular frequencies, rad/s.
+    state
+        ``"connected"`` (k = 1000 lbf/in) or ``"free"``.
+    resonance_error
+        ``(mode, fraction)``: shift the natural frequency of the ``mode``-th non-rigid mode (1-based) by a
+        fraction, as in the paper's Fig. 5 (e.g. ``(1, 0.01)``).
+    """
+    terms = _PAPER_CONN if state == "connected" else _PAPER_FREE
+    rigid = 1 if state == "connected" else 2
+    w = np.asarray(omega, dtype=float)
+    h = np.zeros(w.shape)
+    for i, (phi, wn) in enumerate(terms):
+        if resonance_error is not None and i - rigid + 1 == resonance_error[0]:
+            wn = wn * (1.0 + resonance_error[1])
+        h += phi**2 / (wn**2 - w**2)
+    return h
+
+
+def paper_beam(k: float = PAPER_K, n_elements: int = 24) -> Structure:
+    """The paper's steel tube (OD 2.00 in, ID 1.75 in, 75 in, E = 30e6 psi) on a grounded spring at node 1.
+
+    Units inch, lbf, s. A light Rayleigh damping keeps resonances finite.
+    """
+    beam = Beam.tube(75.0, 2.0, 1.75, 30e6, 5.2827e-4, n_elements=n_elements, rayleigh=(0.0, 2e-6))
+    return Structure([beam]).ground("1Z+", k)
+
+
+# ---------------------------------------------------------------------- noise and data model
+def add_noise(H: np.ndarray, level: float, rng: np.random.Generator, kind: str = "complex") -> np.ndarray:
+    """Contaminate FRFs with relative noise.
+
+    Parameters
+    ----------
+    H
+        FRFs (any shape).
+    level
+        ``"complex"``: std of ``|δH| / |H|`` (circular complex Gaussian);
+        ``"magnitude"``: the paper's uniform magnitude error, ``H (1 + α)``, ``|α| ≤ level``.
+    """
+    if kind == "magnitude":
+        return H * (1.0 + rng.uniform(-level, level, H.shape))
+    if kind == "complex":
+        n = (rng.standard_normal(H.shape) + 1j * rng.standard_normal(H.shape)) / np.sqrt(2.0)
+        return H * (1.0 + level * n)
+    raise ValueError(f"unknown noise kind {kind!r}")
+
+
+def noise_with_coherence(H: np.ndarray, level: float, floor: float, averages: int,
+                         rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """Measurement-like noise and the coherence that goes with it.
+
+    The noise std is ``sqrt(level² |H|² + floor²)`` (relative part plus a noise floor that dominates near
+    antiresonances); the coherence is ``γ² = 1 / (1 + n_avg σ² / |H|²)`` (Bendat & Piersol inverted).
+    """
+    var = level**2 * np.abs(H) ** 2 + floor**2
+    n = (rng.standard_normal(H.shape) + 1j * rng.standard_normal(H.shape)) * np.sqrt(var / 2.0)
+    coh = 1.0 / (1.0 + averages * var / np.maximum(np.abs(H) ** 2, 1e-300))
+    return H + n, coh
+
+
+def to_frfdata(frequency_hz: np.ndarray, H: np.ndarray, dofs: Sequence[str | DOF], *, quantity: str = "receptance",
+               units: Units | None = None, coherence: np.ndarray | None = None, source: str = "<simulated>",
+               averages: int | None = None) -> FRFData:
+    """Wrap a simulated receptance matrix (in ``units``, default SI) as :class:`FRFData` of a quantity.
+
+    ``H`` is receptance in file units; it is converted to SI and to ``quantity`` (mobility jωH, accelerance
+    −ω²H); ``units`` names the file units for that quantity (e.g. ``make_units("in", "lbf", "receptance")``).
+    """
+    units = units or make_units({"receptance": "m", "mobility": "m/s", "accelerance": "m/s^2"}[quantity], "N",
+                                quantity)
+    w = 2 * np.pi * np.asarray(frequency_hz, dtype=float)[:, None, None]
+    factor = {"receptance": 1.0, "mobility": 1j * w, "accelerance": -(w**2)}[quantity]
+    dofs = tuple(parse_dof(d) for d in dofs)
+    return FRFData(np.asarray(frequency_hz, float), H * factor * units.to_si, dofs, dofs, quantity, units,
+                   coherence, source, "memory", [], averages)
