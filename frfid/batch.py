@@ -1,0 +1,125 @@
+"""Batch runs for shell pipelines: a manifest of datasets in, one JSON report per line out, in manifest order."""
+
+from __future__ import annotations
+
+import json
+import shlex
+import sys
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from frfid.errors import InputError
+
+EXIT_OK, EXIT_CHECKS, EXIT_INPUT = 0, 1, 2
+
+
+@dataclass(frozen=True)
+class Entry:
+    """One manifest line: the connected file and the free file(s), or what was wrong with the line."""
+
+    line: int
+    connected: str
+    free: tuple[str, ...]
+    problem: str | None = None
+
+
+def parse_manifest(text: str) -> list[Entry]:
+    """Parse manifest text: ``CONN FREE [FREE ...]`` per line, ``#`` comments and blank lines skipped.
+
+    Fields are split like a shell would (quotes allowed for paths with spaces). A line with fewer than two
+    fields is kept as an entry with a ``problem`` so that it yields an error line in order.
+    """
+    entries = []
+    for no, raw in enumerate(text.splitlines(), start=1):
+        try:
+            fields = shlex.split(raw, comments=True)
+        except ValueError as exc:
+            entries.append(Entry(no, raw.strip(), (), f"manifest line {no}: {exc}"))
+            continue
+        if not fields:
+            continue
+        if len(fields) < 2:
+            entries.append(Entry(no, fields[0], (), f"manifest line {no}: expected CONN FREE [FREE ...], "
+                                                    f"got one field"))
+            continue
+        entries.append(Entry(no, fields[0], tuple(fields[1:])))
+    return entries
+
+
+def parse_shard(text: str) -> tuple[int, int]:
+    """Parse ``I/N`` (1 <= I <= N)."""
+    try:
+        i_text, n_text = text.split("/")
+        i, n = int(i_text), int(n_text)
+    except ValueError:
+        raise ValueError(f"{text!r} is not I/N (e.g. 1/4)") from None
+    if not 1 <= i <= n:
+        raise ValueError(f"{text!r}: I must be between 1 and N")
+    return i, n
+
+
+def _one(args: tuple[Entry, Any]) -> tuple[str, int]:
+    """Identify one entry; returns the JSON line and its exit status. Never raises for bad input."""
+    from frfid.pipeline import identify_files
+
+    entry, options = args
+    inputs = {"connected": entry.connected, "free": list(entry.free), "line": entry.line}
+    if entry.problem:
+        return json.dumps({"inputs": inputs, "error": entry.problem}, ensure_ascii=False), EXIT_INPUT
+    try:
+        run = identify_files(entry.connected, list(entry.free), options)
+    except InputError as exc:
+        return json.dumps({"inputs": inputs, "error": str(exc)}, ensure_ascii=False), EXIT_INPUT
+    return (json.dumps(run.report, ensure_ascii=False, separators=(",", ":"), allow_nan=False),
+            EXIT_OK if run.passed else EXIT_CHECKS)
+
+
+def iter_batch(entries: Sequence[Entry], options: Any, jobs: int = 1) -> Iterator[tuple[str, int]]:
+    """Yield ``(json_line, status)`` per entry, in order; ``jobs > 1`` runs entries in worker processes."""
+    work = [(e, options) for e in entries]
+    if jobs <= 1 or len(work) <= 1:
+        yield from map(_one, work)
+        return
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    ctx = multiprocessing.get_context("fork") if sys.platform.startswith("linux") else None
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
+        yield from pool.map(_one, work, chunksize=max(1, len(work) // (jobs * 8)))
+
+
+def run_batch(entries: Sequence[Entry], options: Any, jobs: int = 1,
+              emit: Callable[[str], None] = print) -> int:
+    """Run a batch, emitting one JSON line per entry; returns the exit status (2 bad input, 1 checks, 0 ok)."""
+    worst_input = worst_check = False
+    progress = _progress(len(entries))
+    try:
+        for n, (line, status) in enumerate(iter_batch(entries, options, jobs), start=1):
+            emit(line)
+            worst_input |= status == EXIT_INPUT
+            worst_check |= status == EXIT_CHECKS
+            progress(n)
+    finally:
+        progress(-1)
+    return EXIT_INPUT if worst_input else EXIT_CHECKS if worst_check else EXIT_OK
+
+
+def _progress(total: int) -> Callable[[int], None]:
+    """A progress bar on stderr when it is a terminal; a no-op otherwise. Call with -1 to close."""
+    if not sys.stderr.isatty() or total < 2:
+        return lambda n: None
+    from rich.console import Console
+    from rich.progress import Progress
+
+    bar = Progress(console=Console(stderr=True), transient=True)
+    task = bar.add_task("datasets", total=total)
+    bar.start()
+
+    def update(n: int) -> None:
+        if n < 0:
+            bar.stop()
+        else:
+            bar.update(task, completed=n)
+
+    return update

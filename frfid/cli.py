@@ -1,0 +1,321 @@
+"""The ``frfid`` command line: a thin layer over :mod:`frfid.pipeline` and the readers.
+
+Start-up is light: this module imports only click; numpy, h5py, pyuff, rich and matplotlib are imported inside
+the commands that need them.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from collections.abc import Callable
+from typing import Any
+
+import click
+
+from frfid import __version__
+from frfid.errors import InputError
+
+EXIT_OK, EXIT_CHECKS, EXIT_INPUT = 0, 1, 2
+
+
+class FrfidGroup(click.Group):
+    """Turns :class:`InputError` into ``error: FILE: message`` on stderr and exit code 2 (no traceback)."""
+
+    def invoke(self, ctx: click.Context) -> Any:
+        try:
+            return super().invoke(ctx)
+        except InputError as exc:
+            if ctx.obj and ctx.obj.get("debug"):
+                raise
+            click.echo(f"error: {exc}", err=True)
+            ctx.exit(EXIT_INPUT)
+
+
+def _band(text: str, what: str) -> tuple[float, float]:
+    from frfid.checks import parse_range
+
+    try:
+        lo, hi = parse_range(text)
+    except ValueError as exc:
+        raise click.BadParameter(str(exc), param_hint=what) from None
+    if not (lo >= 0 and hi < float("inf")):
+        raise click.BadParameter(f"{text!r}: give both FMIN and FMAX in Hz, FMIN >= 0", param_hint=what)
+    return lo, hi
+
+
+def identify_options(fn: Callable[..., Any]) -> Callable[..., Any]:
+    """The identify options, shared by ``identify`` and ``batch``."""
+    opts = [
+        click.option("--ground", "ground", multiple=True, metavar="DOF",
+                     help="Grounded connection at DOF (e.g. 11Z+); repeatable. Default: one at every DOF common "
+                          "to both states."),
+        click.option("--pair", "pair", multiple=True, metavar="DOF:DOF",
+                     help="Connection between two DOFs (e.g. 21Z+:101Z+); repeatable."),
+        click.option("--band", metavar="FMIN:FMAX", help="Use only lines in this band (Hz)."),
+        click.option("--exclude", multiple=True, metavar="FMIN:FMAX", help="Leave out this band (Hz); repeatable."),
+        click.option("--model", type=click.Choice(["kd", "kdm", "hysteretic"]), default="kd", show_default=True,
+                     help="kd: k + jωd; kdm: k − ω²m + jωd; hysteretic: k(1 + jη)."),
+        click.option("--confidence", type=click.FloatRange(0.5, 0.9999), default=0.95, show_default=True,
+                     help="Confidence level of the intervals."),
+        click.option("--averages", type=click.IntRange(1), help="Number of averages behind the FRFs (for the "
+                                                                "coherence noise model)."),
+        click.option("--noise", type=click.Choice(["auto", "coherence", "relative"]), default="auto",
+                     show_default=True, help="Noise model: from coherence when both files carry it, or relative."),
+        click.option("--quantity", type=click.Choice(["receptance", "mobility", "accelerance"]),
+                     help="Quantity of the inputs when a file does not say (overrides the file)."),
+        click.option("--units", type=click.Choice(["si", "file"]), default="si", show_default=True,
+                     help="Report in SI (N/m, N s/m) or in the connected file's units (e.g. lbf/in)."),
+        click.option("--common-lines", is_flag=True, help="Use only the lines both states share when their "
+                                                          "frequency grids differ."),
+        click.option("--no-robust", is_flag=True, help="Skip the robust (Huber) step against outlier lines."),
+        click.option("--bootstrap", type=click.IntRange(0), default=0, metavar="N",
+                     help="Also run a block bootstrap with N replicates as a check on the intervals."),
+        click.option("--h5-frf", metavar="NAME", help="FRF dataset in HDF5/MATLAB files."),
+        click.option("--h5-freq", metavar="NAME", help="Frequency dataset in HDF5/MATLAB files."),
+        click.option("--h5-dofs", metavar="NAME", help="DOF-name dataset in HDF5/MATLAB files."),
+        click.option("--expect", multiple=True, metavar="[CONN.]PARAM=LO:HI",
+                     help="CI gate: PARAM (k, d, m, eta) of CONN (default every connection) must lie in "
+                          "[LO, HI], report units; repeatable. Unmet: exit 1."),
+        click.option("--max-rel-ci", multiple=True, metavar="[[CONN.]PARAM=]FRAC",
+                     help="CI gate: interval half-width / |value| at most FRAC (every parameter, or the one "
+                          "named); repeatable. Unmet: exit 1."),
+    ]
+    for opt in reversed(opts):
+        fn = opt(fn)
+    return fn
+
+
+def options_from(kw: dict[str, Any]) -> Any:
+    """Build :class:`frfid.pipeline.IdentifyOptions` from the click keyword arguments."""
+    from frfid.checks import parse_expectation, parse_max_rel_ci
+    from frfid.pipeline import IdentifyOptions
+
+    try:
+        expect = tuple(parse_expectation(t) for t in kw["expect"])
+        max_rel = tuple(parse_max_rel_ci(t) for t in kw["max_rel_ci"])
+    except ValueError as exc:
+        raise click.BadParameter(str(exc)) from None
+    return IdentifyOptions(
+        ground=tuple(kw["ground"]), pair=tuple(kw["pair"]),
+        band=_band(kw["band"], "--band") if kw["band"] else None,
+        exclude=tuple(_band(t, "--exclude") for t in kw["exclude"]),
+        model=kw["model"], confidence=kw["confidence"], averages=kw["averages"], quantity=kw["quantity"],
+        units=kw["units"], h5_frf=kw["h5_frf"], h5_freq=kw["h5_freq"], h5_dofs=kw["h5_dofs"],
+        common_lines=kw["common_lines"], robust=not kw["no_robust"], bootstrap=kw["bootstrap"],
+        noise=kw["noise"], expect=expect, max_rel_ci=max_rel)
+
+
+IDENTIFY_KEYS = ("ground", "pair", "band", "exclude", "model", "confidence", "averages", "noise", "quantity",
+                 "units", "common_lines", "no_robust", "bootstrap", "h5_frf", "h5_freq", "h5_dofs", "expect",
+                 "max_rel_ci")
+
+
+@click.group(cls=FrfidGroup, context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100})
+@click.version_option(__version__, "-V", "--version", prog_name="frfid")
+@click.option("--debug", is_flag=True, help="Show a traceback on errors.")
+@click.pass_context
+def main(ctx: click.Context, debug: bool) -> None:
+    """Identify stiffness and damping of structural connections from FRFs measured with and without them.
+
+    \b
+    Example:
+      frfid identify conn.uff free.uff --units file
+      frfid info conn.uff
+
+    Exit codes: 0 done (and every expectation met), 1 an expectation not met, 2 bad invocation or bad input.
+    """
+    ctx.ensure_object(dict)
+    ctx.obj["debug"] = debug
+
+
+# ---------------------------------------------------------------------------------------------------- info
+@main.command()
+@click.argument("file", type=click.Path(dir_okay=False))
+@click.option("--json", "as_json", is_flag=True, help="Print a JSON description instead of a table.")
+@click.option("--quantity", type=click.Choice(["receptance", "mobility", "accelerance"]),
+              help="Quantity when the file does not say.")
+@click.option("--h5-frf", metavar="NAME", help="FRF dataset in HDF5/MATLAB files.")
+@click.option("--h5-freq", metavar="NAME", help="Frequency dataset in HDF5/MATLAB files.")
+@click.option("--h5-dofs", metavar="NAME", help="DOF-name dataset in HDF5/MATLAB files.")
+def info(file: str, as_json: bool, quantity: str | None, h5_frf: str | None, h5_freq: str | None,
+         h5_dofs: str | None) -> None:
+    """Describe an FRF file: format, DOFs, quantity, units, lines, frequency range, coherence.
+
+    \b
+    Example:
+      frfid info sample_data/paper_conn.uff
+      frfid info --json measurement.h5 | jq .dofs
+    """
+    from frfid.describe import describe
+    from frfid.io import read
+
+    data = read(file, quantity=quantity, h5_frf=h5_frf, h5_freq=h5_freq, h5_dofs=h5_dofs)
+    desc = describe(data)
+    if as_json:
+        import json
+
+        click.echo(json.dumps(desc, indent=2, ensure_ascii=False))
+        return
+    from frfid.terminal import print_info
+
+    print_info(desc)
+
+
+# ---------------------------------------------------------------------------------------------------- convert
+@main.command()
+@click.argument("source", type=click.Path(dir_okay=False))
+@click.argument("target", type=click.Path(dir_okay=False))
+@click.option("--to", "fmt", type=click.Choice(["uff58", "uff58b", "hdf5"]),
+              help="Output format (default from TARGET's extension: .uff/.unv UFF58, .h5/.hdf5 HDF5).")
+@click.option("--quantity", type=click.Choice(["receptance", "mobility", "accelerance"]),
+              help="Quantity when SOURCE does not say.")
+@click.option("--h5-frf", metavar="NAME", help="FRF dataset in HDF5/MATLAB files.")
+@click.option("--h5-freq", metavar="NAME", help="Frequency dataset in HDF5/MATLAB files.")
+@click.option("--h5-dofs", metavar="NAME", help="DOF-name dataset in HDF5/MATLAB files.")
+def convert(source: str, target: str, fmt: str | None, quantity: str | None, h5_frf: str | None,
+            h5_freq: str | None, h5_dofs: str | None) -> None:
+    """Convert FRFs between UFF58 (ASCII or binary 58b) and frfid HDF5, in the file's own units.
+
+    \b
+    Example:
+      frfid convert conn.uff conn.h5
+      frfid convert conn.h5 conn.uff --to uff58b
+    """
+    from frfid.io import read, write
+
+    _check_output_dir(target)
+    data = read(source, quantity=quantity, h5_frf=h5_frf, h5_freq=h5_freq, h5_dofs=h5_dofs)
+    write(data, target, format=fmt)
+
+
+def _check_output_dir(path: str) -> None:
+    parent = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(parent):
+        raise InputError("output folder does not exist", path)
+
+
+# ---------------------------------------------------------------------------------------------------- identify
+@main.command()
+@click.argument("connected", type=click.Path(dir_okay=False))
+@click.argument("free", nargs=-1, required=True, type=click.Path(dir_okay=False))
+@identify_options
+@click.option("-o", "--output", metavar="PATH", help="Write the JSON report here ('-' for stdout).")
+@click.option("--csv", "csv_path", metavar="PATH", help="Write the per-frequency table (CSV) here.")
+@click.option("--summary-csv", metavar="PATH", help="Write one row per connection and parameter (CSV) here.")
+@click.option("--plot", "plot_path", metavar="PATH", help="Plot k(ω), d(ω), weights and estimates (PNG or SVG; "
+                                                          "needs the 'plot' extra: matplotlib).")
+@click.option("--format", "out_format", type=click.Choice(["auto", "table", "plain", "json"]), default="auto",
+              show_default=True, help="What to print on stdout: auto = a table on a terminal, plain lines "
+                                      "otherwise; json = the report.")
+@click.option("-q", "--quiet", is_flag=True, help="Print nothing on stdout (files and exit code only).")
+def identify(connected: str, free: tuple[str, ...], output: str | None, csv_path: str | None,
+             summary_csv: str | None, plot_path: str | None, out_format: str, quiet: bool, **kw: Any) -> None:
+    """Identify connection stiffness and damping from a CONNECTED and one or more FREE state files.
+
+    Several FREE files are substructures measured separately (joined by --pair connections).
+
+    \b
+    Examples:
+      frfid identify conn.uff free.uff
+      frfid identify conn.uff free.uff --units file --band 5:1500 -o report.json --csv lines.csv
+      frfid identify joined.uff beamA.uff beamB.uff --pair 21Z+:101Z+
+      frfid identify conn.h5 free.h5 --expect k=9.5e5:1.05e6 --max-rel-ci k=0.05 -q
+    """
+    from frfid.pipeline import identify_files
+
+    options = options_from(kw)
+    outputs = [p for p in (output, csv_path, summary_csv, plot_path) if p and p != "-"]
+    for p in outputs:
+        _check_output_dir(p)
+    if plot_path:
+        from frfid.plot import require_matplotlib
+
+        require_matplotlib()
+    from frfid.terminal import engine_progress
+
+    with engine_progress() as progress:
+        run = identify_files(connected, list(free), options, progress=progress)
+    _write_outputs(run, output, csv_path, summary_csv, plot_path)
+    if not quiet and output != "-":
+        from frfid.terminal import print_report
+
+        print_report(run.report, out_format)
+    sys.exit(EXIT_OK if run.passed else EXIT_CHECKS)
+
+
+def _write_outputs(run: Any, output: str | None, csv_path: str | None, summary_csv: str | None,
+                   plot_path: str | None) -> None:
+    """Render every requested output first, then move each into place atomically."""
+    from frfid import atomic
+    from frfid.report import dumps, per_line_csv
+    from frfid.report import summary_csv as summary_text
+
+    texts: list[tuple[str, str]] = []
+    if output and output != "-":
+        texts.append((output, dumps(run.report)))
+    if csv_path:
+        texts.append((csv_path, per_line_csv(run.result, run.units)))
+    if summary_csv:
+        texts.append((summary_csv, summary_text(run.report)))
+    if plot_path:
+        from frfid.plot import plot_run
+
+        atomic.write_with(plot_path, lambda tmp: plot_run(run, tmp, fmt=_plot_format(plot_path)))
+    for path, text in texts:
+        atomic.write_text(path, text)
+    if output == "-":
+        click.echo(dumps(run.report), nl=False)
+
+
+def _plot_format(path: str) -> str:
+    ext = os.path.splitext(path)[1].lower().lstrip(".")
+    if ext not in ("png", "svg", "pdf"):
+        raise InputError("plot format must be .png, .svg or .pdf", path)
+    return ext
+
+
+# ---------------------------------------------------------------------------------------------------- batch
+@main.command()
+@click.argument("manifest", type=click.Path(allow_dash=True, dir_okay=False))
+@identify_options
+@click.option("-j", "--jobs", type=click.IntRange(1), default=1, show_default=True,
+              help="Datasets identified in parallel processes.")
+@click.option("--shard", metavar="I/N", help="Process only datasets I, I+N, I+2N, … (I from 1 to N), to split a "
+                                            "manifest across machines.")
+def batch(manifest: str, jobs: int, shard: str | None, **kw: Any) -> None:
+    """Identify many datasets; one JSON report per dataset on stdout (JSON Lines), in manifest order.
+
+    Each MANIFEST line is `CONN FREE [FREE ...]` (whitespace separated; '#' starts a comment; blank lines are
+    skipped; relative paths are relative to the current directory). '-' reads the manifest from stdin. A dataset
+    that fails gives {"inputs": ..., "error": "..."} and the others go on.
+
+    Exit code: 2 if any dataset had bad input, else 1 if any expectation failed, else 0.
+
+    \b
+    Examples:
+      frfid batch manifest.txt --units file > reports.jsonl
+      find lab/ -name conn.uff | awk '{d=$0; sub(/conn.uff$/, "", d); print $0, d "free.uff"}' | frfid batch -
+      frfid batch manifest.txt --shard $SLURM_ARRAY_TASK_ID/8 --jobs 2
+    """
+    from frfid.batch import parse_manifest, parse_shard, run_batch
+
+    options = options_from(kw)
+    try:
+        index, count = parse_shard(shard) if shard else (1, 1)
+    except ValueError as exc:
+        raise click.BadParameter(str(exc), param_hint="--shard") from None
+    text = sys.stdin.read() if manifest == "-" else _read_text(manifest)
+    entries = parse_manifest(text)[index - 1::count]
+    status = run_batch(entries, options, jobs=jobs, emit=lambda line: click.echo(line))
+    sys.exit(status)
+
+
+def _read_text(path: str) -> str:
+    try:
+        with open(path, encoding="utf-8") as fh:
+            return fh.read()
+    except FileNotFoundError:
+        raise InputError("file not found", path) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"cannot read: {exc}", path) from None
