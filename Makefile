@@ -21,10 +21,16 @@ test: install
 	$(BIN)/python -m pytest -q -n 2
 
 lint: install
-	$(BIN)/ruff check frfid tests scripts
+	$(BIN)/ruff check frfid tests scripts bench
 
 sample-data: install
 	$(BIN)/python scripts/make_sample_data.py sample_data
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache .hypothesis
+
+bench: install
+	$(BIN)/python bench/run.py
+
+validate: install
+	$(BIN)/python -m pytest -q -n 2 -m slow

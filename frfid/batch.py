@@ -59,44 +59,45 @@ def parse_shard(text: str) -> tuple[int, int]:
     return i, n
 
 
-def _one(args: tuple[Entry, Any]) -> tuple[str, int]:
-    """Identify one entry; returns the JSON line and its exit status. Never raises for bad input."""
+def identify_entry(work: tuple[Entry, Any]) -> tuple[dict[str, Any], int]:
+    """Identify one entry with its options; returns the report (or an error record) and its exit status.
+
+    Never raises for bad input: an :class:`InputError` becomes ``{"inputs": ..., "error": "..."}``.
+    """
     from frfid.pipeline import identify_files
 
-    entry, options = args
+    entry, options = work
     inputs = {"connected": entry.connected, "free": list(entry.free), "line": entry.line}
     if entry.problem:
-        return json.dumps({"inputs": inputs, "error": entry.problem}, ensure_ascii=False), EXIT_INPUT
+        return {"inputs": inputs, "error": entry.problem}, EXIT_INPUT
     try:
         run = identify_files(entry.connected, list(entry.free), options)
     except InputError as exc:
-        return json.dumps({"inputs": inputs, "error": str(exc)}, ensure_ascii=False), EXIT_INPUT
-    return (json.dumps(run.report, ensure_ascii=False, separators=(",", ":"), allow_nan=False),
-            EXIT_OK if run.passed else EXIT_CHECKS)
+        return {"inputs": inputs, "error": str(exc)}, EXIT_INPUT
+    return run.report, EXIT_OK if run.passed else EXIT_CHECKS
 
 
-def iter_batch(entries: Sequence[Entry], options: Any, jobs: int = 1) -> Iterator[tuple[str, int]]:
-    """Yield ``(json_line, status)`` per entry, in order; ``jobs > 1`` runs entries in worker processes."""
-    work = [(e, options) for e in entries]
+def run_entries(work: Sequence[tuple[Entry, Any]], jobs: int = 1) -> Iterator[tuple[dict[str, Any], int]]:
+    """Yield ``(report, status)`` per ``(entry, options)``, in order; ``jobs > 1`` uses worker processes."""
     if jobs <= 1 or len(work) <= 1:
-        yield from map(_one, work)
+        yield from map(identify_entry, work)
         return
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
 
     ctx = multiprocessing.get_context("fork") if sys.platform.startswith("linux") else None
     with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
-        yield from pool.map(_one, work, chunksize=max(1, len(work) // (jobs * 8)))
+        yield from pool.map(identify_entry, work, chunksize=max(1, len(work) // (jobs * 8)))
 
 
 def run_batch(entries: Sequence[Entry], options: Any, jobs: int = 1,
               emit: Callable[[str], None] = print) -> int:
     """Run a batch, emitting one JSON line per entry; returns the exit status (2 bad input, 1 checks, 0 ok)."""
     worst_input = worst_check = False
-    progress = _progress(len(entries))
+    progress = progress_bar(len(entries), "datasets")
     try:
-        for n, (line, status) in enumerate(iter_batch(entries, options, jobs), start=1):
-            emit(line)
+        for n, (report, status) in enumerate(run_entries([(e, options) for e in entries], jobs), start=1):
+            emit(json.dumps(report, ensure_ascii=False, separators=(",", ":"), allow_nan=False))
             worst_input |= status == EXIT_INPUT
             worst_check |= status == EXIT_CHECKS
             progress(n)
@@ -105,7 +106,7 @@ def run_batch(entries: Sequence[Entry], options: Any, jobs: int = 1,
     return EXIT_INPUT if worst_input else EXIT_CHECKS if worst_check else EXIT_OK
 
 
-def _progress(total: int) -> Callable[[int], None]:
+def progress_bar(total: int, what: str) -> Callable[[int], None]:
     """A progress bar on stderr when it is a terminal; a no-op otherwise. Call with -1 to close."""
     if not sys.stderr.isatty() or total < 2:
         return lambda n: None
@@ -113,7 +114,7 @@ def _progress(total: int) -> Callable[[int], None]:
     from rich.progress import Progress
 
     bar = Progress(console=Console(stderr=True), transient=True)
-    task = bar.add_task("datasets", total=total)
+    task = bar.add_task(what, total=total)
     bar.start()
 
     def update(n: int) -> None:

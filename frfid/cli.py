@@ -319,3 +319,29 @@ def _read_text(path: str) -> str:
         raise InputError("file not found", path) from None
     except (OSError, UnicodeDecodeError) as exc:
         raise InputError(f"cannot read: {exc}", path) from None
+
+
+# ---------------------------------------------------------------------------------------------------- check
+@main.command()
+@click.argument("checkfile", type=click.Path(dir_okay=False))
+@click.option("--junit", "junit_path", metavar="PATH", help="Write JUnit XML (one test case per expectation).")
+@click.option("--json", "json_path", metavar="PATH", help="Write the full reports plus verdicts as JSON.")
+@click.option("-j", "--jobs", type=click.IntRange(1), default=1, show_default=True,
+              help="Datasets identified in parallel processes.")
+def check(checkfile: str, junit_path: str | None, json_path: str | None, jobs: int) -> None:
+    """Re-identify every dataset of a TOML CHECKFILE and check each expectation (lab CI).
+
+    Paths in CHECKFILE are relative to it. Exit 0 when every expectation holds, 1 when any fails, 2 when the
+    check file or any dataset is invalid (the other datasets still run and are reported).
+
+    \b
+    Example:
+      frfid check lab-checks.toml --junit frfid-junit.xml --jobs 2
+    """
+    from frfid.checkrun import run_checks
+
+    for p in (junit_path, json_path):
+        if p:
+            _check_output_dir(p)
+    status = run_checks(checkfile, jobs=jobs, junit_path=junit_path, json_path=json_path)
+    sys.exit(status)

@@ -1,0 +1,176 @@
+"""frfid benchmarks (``make bench``): ratios measured side by side in one run on this machine.
+
+Every comparison times both sides here and now, so the ratios hold on any machine; absolute times are printed
+for reference only. Nothing here is asserted: benchmarks inform, tests assert.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+PY = sys.executable
+FRFID = [PY, "-m", "frfid"]
+
+
+def wall(cmd: list[str], repeat: int = 3, **kw: object) -> float:
+    """Best wall time of ``repeat`` runs of a command, seconds."""
+    best = float("inf")
+    for _ in range(repeat):
+        t = time.perf_counter()
+        subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, **kw)  # type: ignore[call-overload]
+        best = min(best, time.perf_counter() - t)
+    return best
+
+
+def beam_pair(n_dofs: int, n_lines: int, noise: float = 0.01, seed: int = 1):
+    """Connected/free FRFData of a free-free steel bar on grounded springs, measured at ``n_dofs`` Z DOFs."""
+    from frfid.simulate import Beam, Structure, add_noise, to_frfdata
+
+    n_el = max(2 * n_dofs, 12)
+    beam = Beam(1.0, 210e9 * 0.04 * 0.01**3 / 12, 7850 * 0.04 * 0.01, n_elements=n_el, rayleigh=(0.5, 2e-6))
+    nodes = np.linspace(1, n_el + 1, n_dofs).round().astype(int)
+    dofs = [f"{n}Z+" for n in nodes]
+    s = Structure([beam])
+    for i, d in enumerate(dofs):
+        s.ground(d, 2e5 * (1 + i % 3), 40.0)
+    f = np.linspace(5.0, 1000.0, n_lines)
+    rng = np.random.default_rng(seed)
+    out = []
+    for state, st in (("conn", s), ("free", s.without_connections())):
+        H = add_noise(st.receptance(f, dofs), noise, rng)
+        out.append(to_frfdata(f, H, dofs, source=state))
+    return out
+
+
+def bench_end_to_end(tmp: Path, rows: list) -> None:
+    from frfid.io import write
+
+    conn, free = beam_pair(6, 6400)
+    pc, pf = tmp / "conn.uff", tmp / "free.uff"
+    write(conn, pc)
+    write(free, pf)
+    t_frfid = wall([*FRFID, "identify", str(pc), str(pf), "-q"])
+    t_base = wall([PY, str(ROOT / "bench" / "baseline_script.py"), str(pc), str(pf)])
+    rows.append(("end to end, 6 DOF x 6400 lines ASCII UFF58: frfid identify / pyuff+numpy script",
+                 t_frfid, t_base, "<= 1.2"))
+
+
+def bench_engine(rows: list) -> None:
+    from frfid.engine import identify
+
+    conn, free = beam_pair(6, 6400)
+    identify(conn, [free])
+    t0 = time.perf_counter()
+    for _ in range(3):
+        identify(conn, [free])
+    t_engine = (time.perf_counter() - t0) / 3
+    Hc, _ = conn.matrix(conn.dofs)
+    Hf, _ = free.matrix(free.dofs)
+    t0 = time.perf_counter()
+    ks = []
+    for i in range(Hc.shape[0]):  # how notebook examples do it: a loop over lines with pinv
+        z = np.linalg.pinv(Hc[i]) - np.linalg.pinv(Hf[i])
+        ks.append(np.real(np.diag(z)))
+    np.mean(ks, axis=0)
+    t_loop = time.perf_counter() - t0
+    rows.append(("engine alone, 6 DOF x 6400 lines: frfid.identify / per-line pinv loop", t_engine, t_loop, "< 1"))
+
+
+def bench_startup(rows: list) -> None:
+    t_np = wall([PY, "-c", "import numpy"], repeat=5)
+    for args in (["--version"], ["--help"]):
+        t = wall([*FRFID, *args], repeat=5)
+        rows.append((f"start-up: frfid {args[0]} / python -c 'import numpy'", t, t_np, "< 1"))
+
+
+def bench_batch(tmp: Path, rows: list, n: int = 200) -> None:
+    from frfid.io import write
+
+    conn, free = beam_pair(2, 800)
+    pc, pf = tmp / "small_conn.h5", tmp / "small_free.h5"
+    write(conn, pc)
+    write(free, pf)
+    manifest = tmp / "manifest.txt"
+    manifest.write_text("".join(f"{pc} {pf}\n" for _ in range(n)))
+    t1 = wall([*FRFID, "batch", str(manifest), "--jobs", "1"], repeat=1)
+    t2 = wall([*FRFID, "batch", str(manifest), "--jobs", "2"], repeat=1)
+    rows.append((f"batch of {n} small datasets: --jobs 1 / --jobs 2 (speed-up)", t1, t2, ">= 1.7"))
+
+
+SCALING_CHILD = r"""
+import json, resource, sys, time
+import numpy as np
+from frfid.frf import FRFData
+from frfid.engine import identify
+n_lines, m = int(sys.argv[1]), int(sys.argv[2])
+rng = np.random.default_rng(0)
+f = np.linspace(1.0, 1000.0, n_lines)
+w = 2 * np.pi * f
+A = rng.standard_normal((m, m)); K = A @ A.T + m * np.eye(m); M = np.eye(m) * 1e-6
+Zf = K[None] * 1e4 - (w**2)[:, None, None] * M[None] + 1j * w[:, None, None] * 1e-3 * K[None]
+kc = 1e4 * (1 + np.arange(m))
+Zc = Zf + np.diag(kc)[None]
+dofs = [f"{i + 1}Z+" for i in range(m)]
+Hf = np.linalg.inv(Zf); Hc = np.linalg.inv(Zc); del Zf, Zc
+conn = FRFData(f, Hc, dofs, dofs); free = FRFData(f, Hf, dofs, dofs); del Hc, Hf
+base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+inputs = conn.values.nbytes + free.values.nbytes
+t = time.perf_counter(); identify(conn, [free], robust=True); t = time.perf_counter() - t
+peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+print(json.dumps({"time": t, "inputs": inputs, "extra": max(peak - base, 0)}))
+"""
+
+
+def bench_scaling(lines: list[int], dofs: list[int]) -> list[tuple]:
+    out = []
+    for m in dofs:
+        for n in lines:
+            res = subprocess.run([PY, "-c", SCALING_CHILD, str(n), str(m)], check=True, capture_output=True,
+                                 text=True)
+            r = json.loads(res.stdout.strip().splitlines()[-1])
+            out.append((m, n, r["time"], r["inputs"], r["extra"]))
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--quick", action="store_true", help="smaller scaling grid")
+    args = ap.parse_args()
+    rows: list[tuple] = []
+    with tempfile.TemporaryDirectory() as d:
+        tmp = Path(d)
+        bench_end_to_end(tmp, rows)
+        bench_engine(rows)
+        bench_startup(rows)
+        bench_batch(tmp, rows)
+    print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
+          f"numpy {np.__version__}")
+    print()
+    print("| comparison | A (s) | B (s) | A/B | target |")
+    print("|---|---:|---:|---:|---|")
+    for name, a, b, target in rows:
+        ratio = a / b
+        print(f"| {name} | {a:.3f} | {b:.3f} | {ratio:.2f} | {target} |")
+    lines = [1000, 10000] if args.quick else [1000, 10000, 100000]
+    dofs = [2, 6] if args.quick else [2, 6, 24]
+    print()
+    print("| DOFs | lines | engine time (s) | time per 1k lines (ms) | input arrays (MB) | extra peak memory / "
+          "inputs |")
+    print("|---:|---:|---:|---:|---:|---:|")
+    for m, n, t, inputs, extra in bench_scaling(lines, dofs):
+        print(f"| {m} | {n} | {t:.3f} | {1e3 * t / (n / 1000):.2f} | {inputs / 1e6:.1f} | {extra / inputs:.2f} |")
+
+
+if __name__ == "__main__":
+    main()

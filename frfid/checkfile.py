@@ -1,0 +1,244 @@
+"""Declarative lab checks (``frfid check``): a TOML file of datasets, identify options and expectations.
+
+Example::
+
+    [defaults]            # any identify option
+    band = [5.0, 1500.0]
+
+    [[dataset]]
+    name = "bolt-A"
+    connected = "a/conn.uff"
+    free = ["a/free.uff"]          # a string or a list
+    pair = ["21Z+:101Z+"]
+    max_rel_ci = 0.05
+    [dataset.expect]
+    "11Z+.k" = [9.5e5, 1.05e6]     # [CONN.]PARAM = [lo, hi], report units
+    "d" = [0.0, 100.0]
+
+Paths are relative to the check file. Unknown keys, missing files and malformed ranges are errors naming the key
+and its line.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import tomllib
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+from frfid.checks import Expectation, make_expectation
+from frfid.errors import InputError
+from frfid.pipeline import MODELS, IdentifyOptions
+
+OPTION_KEYS = {"ground", "pair", "band", "exclude", "model", "confidence", "averages", "quantity", "units",
+               "h5_frf", "h5_freq", "h5_dofs", "common_lines", "robust", "bootstrap", "noise", "max_rel_ci"}
+DATASET_KEYS = OPTION_KEYS | {"name", "connected", "free", "expect"}
+
+
+@dataclass(frozen=True)
+class CheckDataset:
+    """One dataset of a check file, with its resolved paths and options."""
+
+    name: str
+    connected: str
+    free: tuple[str, ...]
+    options: IdentifyOptions
+    line: int
+    problem: str | None = None
+    """Why the dataset cannot run (a missing file), reported as that dataset's error; the others still run."""
+
+
+def _line_of(text: str, key: str, after: int = 0) -> int:
+    """1-based line of ``key = ...`` at or after line ``after`` (best effort; ``after`` if not found)."""
+    pat = re.compile(rf'^\s*(?:"{re.escape(key)}"|{re.escape(key)})\s*=')
+    lines = text.splitlines()
+    for i in range(max(after - 1, 0), len(lines)):
+        if pat.match(lines[i]):
+            return i + 1
+    return after
+
+
+def _dataset_lines(text: str) -> list[int]:
+    return [i + 1 for i, ln in enumerate(text.splitlines()) if re.match(r"^\s*\[\[\s*dataset\s*\]\]", ln)]
+
+
+def load(path: str | Path) -> list[CheckDataset]:
+    """Parse and validate a check file.
+
+    Raises
+    ------
+    InputError
+        Naming the file, the key and its line for anything malformed.
+    """
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError("check file not found", p) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"cannot read check file: {exc}", p) from None
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"not valid TOML: {exc}", p) from None
+    unknown = set(doc) - {"defaults", "dataset"}
+    if unknown:
+        key = sorted(unknown)[0]
+        raise InputError(f"line {_line_of(text, key) or '?'}: unknown key {key!r} (expected [defaults] and "
+                         "[[dataset]] tables)", p)
+    defaults = doc.get("defaults", {})
+    if not isinstance(defaults, dict):
+        raise InputError("'defaults' must be a table", p)
+    dline = next((i + 1 for i, ln in enumerate(text.splitlines()) if re.match(r"^\s*\[\s*defaults\s*\]", ln)), 1)
+    for key in defaults:
+        if key not in OPTION_KEYS:
+            raise InputError(f"line {_line_of(text, key, dline)}: unknown key {key!r} in [defaults] "
+                             f"(known: {', '.join(sorted(OPTION_KEYS))})", p)
+    datasets = doc.get("dataset", [])
+    if not isinstance(datasets, list) or not datasets:
+        raise InputError("no [[dataset]] entries", p)
+    starts = _dataset_lines(text)
+    base = _options(defaults, IdentifyOptions(), text, dline, p, "[defaults]")
+    out = []
+    names: set[str] = set()
+    for i, ds in enumerate(datasets):
+        line = starts[i] if i < len(starts) else 0
+        for key in ds:
+            if key not in DATASET_KEYS:
+                raise InputError(f"line {_line_of(text, key, line)}: unknown key {key!r} in dataset {i + 1} "
+                                 f"(known: {', '.join(sorted(DATASET_KEYS))})", p)
+        where = f"dataset {i + 1}"
+        name = ds.get("name", f"dataset-{i + 1}")
+        if not isinstance(name, str) or not name:
+            raise InputError(f"line {_line_of(text, 'name', line)}: 'name' must be a non-empty string", p)
+        if name in names:
+            raise InputError(f"line {_line_of(text, 'name', line)}: dataset name {name!r} is used twice", p)
+        names.add(name)
+        where = f"dataset {name!r}"
+        if "connected" not in ds or "free" not in ds:
+            missing = "connected" if "connected" not in ds else "free"
+            raise InputError(f"line {line}: {where} has no {missing!r} key", p)
+        problems: list[str] = []
+        connected = _path(ds["connected"], p, text, "connected", line, where, problems)
+        free_raw = ds["free"] if isinstance(ds["free"], list) else [ds["free"]]
+        if not free_raw:
+            raise InputError(f"line {_line_of(text, 'free', line)}: {where}: 'free' is empty", p)
+        free = tuple(_path(f, p, text, "free", line, where, problems) for f in free_raw)
+        opts = _options({k: v for k, v in ds.items() if k in OPTION_KEYS}, base, text, line, p, where)
+        expect = ds.get("expect", {})
+        if not isinstance(expect, dict):
+            raise InputError(f"line {_line_of(text, 'expect', line)}: {where}: 'expect' must be a table", p)
+        exps = []
+        lines = text.splitlines()
+        stop = starts[i + 1] - 1 if i + 1 < len(starts) else len(lines)
+        eline = next((j + 1 for j in range(line - 1, stop) if re.match(r"^\s*\[\s*dataset\.expect\s*\]", lines[j])),
+                     line)
+        for key, rng in expect.items():
+            kline = _line_of(text, key, eline)
+            exps.append(_expectation(key, rng, p, kline, where))
+        opts = replace(opts, expect=tuple(exps))
+        out.append(CheckDataset(name, connected, free, opts, line, problems[0] if problems else None))
+    return out
+
+
+def _path(value: Any, check_file: Path, text: str, key: str, line: int, where: str, problems: list[str]) -> str:
+    """Resolve a data path against the check file's folder; a missing file is recorded in ``problems``."""
+    kline = _line_of(text, key, line)
+    if not isinstance(value, str) or not value:
+        raise InputError(f"line {kline}: {where}: {key!r} must be a path string", check_file)
+    full = check_file.parent / value
+    if not full.is_file():
+        problems.append(f"{check_file}: line {kline}: {where}: {key} file {value!r} not found (paths are relative "
+                        "to the check file)")
+    return str(full)
+
+
+def _expectation(key: str, rng: Any, p: Path, line: int, where: str) -> Expectation:
+    if (not isinstance(rng, list) or len(rng) != 2
+            or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in rng)):
+        raise InputError(f"line {line}: {where}: expectation {key!r} must be [lo, hi] numbers, got {rng!r}", p)
+    try:
+        return make_expectation(key, float(rng[0]), float(rng[1]))
+    except ValueError as exc:
+        raise InputError(f"line {line}: {where}: {exc}", p) from None
+
+
+def _band(value: Any, key: str, p: Path, line: int, where: str) -> tuple[float, float]:
+    if (not isinstance(value, list) or len(value) != 2
+            or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in value)
+            or not 0 <= value[0] < value[1] < math.inf):
+        raise InputError(f"line {line}: {where}: {key!r} must be [fmin, fmax] in Hz with 0 <= fmin < fmax, "
+                         f"got {value!r}", p)
+    return float(value[0]), float(value[1])
+
+
+def _options(table: dict[str, Any], base: IdentifyOptions, text: str, line: int, p: Path,
+             where: str) -> IdentifyOptions:
+    """Apply a TOML table of identify options on top of ``base``, validating each value."""
+    from frfid.checks import parse_max_rel_ci
+
+    changes: dict[str, Any] = {}
+    for key, value in table.items():
+        kline = _line_of(text, key, line)
+
+        def bad(expected: str, key: str = key, value: Any = value, kline: int = kline) -> InputError:
+            return InputError(f"line {kline}: {where}: {key!r} must be {expected}, got {value!r}", p)
+
+        if key == "band":
+            changes["band"] = _band(value, key, p, kline, where)
+        elif key == "exclude":
+            if not isinstance(value, list):
+                raise bad("a list of [fmin, fmax] bands")
+            bands = value if value and isinstance(value[0], list) else [value]
+            changes["exclude"] = tuple(_band(b, key, p, kline, where) for b in bands)
+        elif key in ("ground", "pair"):
+            vals = [value] if isinstance(value, str) else value
+            if not isinstance(vals, list) or not all(isinstance(v, str) for v in vals):
+                raise bad("a DOF string or a list of them")
+            changes[key] = tuple(vals)
+        elif key == "model":
+            if value not in MODELS:
+                raise bad(" or ".join(MODELS))
+            changes[key] = value
+        elif key == "confidence":
+            if not isinstance(value, float) or not 0.5 <= value < 1:
+                raise bad("a number between 0.5 and 1")
+            changes[key] = value
+        elif key in ("averages", "bootstrap"):
+            if not isinstance(value, int) or isinstance(value, bool) or value < (1 if key == "averages" else 0):
+                raise bad("a whole number" + (" >= 1" if key == "averages" else " >= 0"))
+            changes[key] = value
+        elif key in ("common_lines", "robust"):
+            if not isinstance(value, bool):
+                raise bad("true or false")
+            changes[key] = value
+        elif key == "units":
+            if value not in ("si", "file"):
+                raise bad('"si" or "file"')
+            changes[key] = value
+        elif key == "noise":
+            if value not in ("auto", "coherence", "relative"):
+                raise bad('"auto", "coherence" or "relative"')
+            changes[key] = value
+        elif key == "quantity":
+            if value not in ("receptance", "mobility", "accelerance"):
+                raise bad('"receptance", "mobility" or "accelerance"')
+            changes[key] = value
+        elif key in ("h5_frf", "h5_freq", "h5_dofs"):
+            if not isinstance(value, str):
+                raise bad("a dataset name")
+            changes[key] = value
+        elif key == "max_rel_ci":
+            items = {"": value} if not isinstance(value, dict) else value
+            lims = []
+            for k, v in items.items():
+                if not isinstance(v, int | float) or isinstance(v, bool) or not v > 0:
+                    raise bad("a number > 0, or a table of [CONN.]PARAM = number")
+                try:
+                    lims.append(parse_max_rel_ci(f"{k}={v}" if k else str(v)))
+                except ValueError as exc:
+                    raise InputError(f"line {kline}: {where}: {exc}", p) from None
+            changes[key] = tuple(lims)
+    return replace(base, **changes)

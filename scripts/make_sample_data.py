@@ -1,0 +1,96 @@
+"""Regenerate sample_data/ with frfid's simulator (``make sample-data``). Deterministic (seeded).
+
+Datasets (true values in sample_data/README.md):
+
+- ``paper_*``: the source paper's steel tube on one grounded spring of 1000 lbf/in at an end, receptance in/lbf,
+  noise-free, as UFF58 and frfid HDF5;
+- ``mounts_*``: a steel bar on two grounded spring–dampers, accelerance in g/N with coherence and noise (20
+  averages), measured at four DOFs;
+- ``joined_*``: two bars joined by one spring–damper, mobility in (m/s)/N with 1% noise; the free state of each
+  bar in its own file.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from frfid.io import write
+from frfid.simulate import Beam, Structure, add_noise, noise_with_coherence, paper_beam, to_frfdata
+from frfid.units import make_units
+
+# true values, also in sample_data/README.md
+PAPER_K = 1000.0  # lbf/in
+MOUNTS = {"3Z+": (2.0e5, 40.0), "19Z+": (5.0e5, 80.0)}  # N/m, N s/m
+JOINT = ("11Z+", "101Z+", 3.0e5, 60.0)  # N/m, N s/m
+
+
+def steel_bar(first_node: int = 1, length: float = 1.0, n_elements: int = 20) -> Beam:
+    """A 40 x 10 mm steel bar (E = 210 GPa, 7850 kg/m^3) with light Rayleigh damping, SI units."""
+    b, h = 0.04, 0.01
+    return Beam(length, 210e9 * b * h**3 / 12, 7850 * b * h, n_elements=n_elements, first_node=first_node,
+                rayleigh=(0.5, 2e-6))
+
+
+def paper(out: Path) -> None:
+    s = paper_beam()
+    f = np.arange(1, 1281) * 0.5  # 0.5 … 640 Hz (≈ 0–4000 rad/s, as in the paper)
+    units = make_units("in", "lbf", "receptance")
+    for state, struct in (("conn", s), ("free", s.without_connections())):
+        H = struct.receptance(f, ["1Z+"])
+        data = to_frfdata(f, H, ["1Z+"], units=units, source=f"paper_{state}")
+        write(data, out / f"paper_{state}.uff")
+        write(data, out / f"paper_{state}.h5")
+
+
+def mounts(out: Path, rng: np.random.Generator) -> None:
+    s = Structure([steel_bar()])
+    for dof, (k, d) in MOUNTS.items():
+        s.ground(dof, k, d)
+    f = np.arange(5, 805) * 1.0  # 5 … 804 Hz
+    dofs = ["3Z+", "9Z+", "15Z+", "19Z+"]
+    units = make_units("g", "N", "accelerance")
+    for state, struct in (("conn", s), ("free", s.without_connections())):
+        H = struct.receptance(f, dofs)
+        floor = 0.002 * float(np.median(np.abs(H)))
+        Hn, coh = noise_with_coherence(H, 0.01, floor, 20, rng)
+        w2 = (2 * np.pi * f)[:, None, None] ** 2
+        # the simulator's receptance in m/N -> accelerance in g/N for the file
+        data = to_frfdata(f, Hn / 9.80665, dofs, quantity="accelerance", units=units, coherence=coh,
+                          source=f"mounts_{state}", averages=20)
+        assert np.allclose(data.values, -w2 * Hn)
+        write(data, out / f"mounts_{state}.uff")
+
+
+def joined(out: Path, rng: np.random.Generator) -> None:
+    a, b = steel_bar(1, 0.6, 10), steel_bar(101, 0.8, 10)
+    a_dofs, b_dofs = ["6Z+", "11Z+"], ["101Z+", "106Z+"]
+    s = Structure([a, b]).pair(JOINT[0], JOINT[1], JOINT[2], JOINT[3])
+    f = np.arange(4, 1001) * 1.0
+    units = make_units("m/s", "N", "mobility")
+    parts = (("conn", s, a_dofs + b_dofs), ("free_a", Structure([a]), a_dofs), ("free_b", Structure([b]), b_dofs))
+    for name, struct, dofs in parts:
+        H = add_noise(struct.receptance(f, dofs), 0.01, rng)
+        write(to_frfdata(f, H, dofs, quantity="mobility", units=units, source=f"joined_{name}"),
+              out / f"joined_{name}.uff")
+
+
+def main(out_dir: str) -> None:
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    rng = np.random.default_rng(20261212)
+    paper(out)
+    mounts(out, rng)
+    joined(out, rng)
+    (out / "manifest.txt").write_text(
+        "# frfid batch manifest: CONN FREE [FREE ...]\n"
+        "sample_data/paper_conn.uff sample_data/paper_free.uff\n"
+        "sample_data/mounts_conn.uff sample_data/mounts_free.uff\n"
+        "sample_data/joined_conn.uff sample_data/joined_free_a.uff sample_data/joined_free_b.uff\n",
+        encoding="utf-8")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1] if len(sys.argv) > 1 else "sample_data")

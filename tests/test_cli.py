@@ -1,0 +1,212 @@
+"""The command line end to end: exit codes, report and CSV contracts, gates, outputs, batch, check."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import subprocess
+import sys
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+
+from frfid.cli import main
+from tests.conftest import TRUTH
+
+
+def run(*args: object) -> tuple[int, str, str]:
+    r = CliRunner().invoke(main, [str(a) for a in args], catch_exceptions=False)
+    return r.exit_code, r.stdout, r.stderr
+
+
+def test_identify_report_contract(mounts_files: dict[str, Path], tmp_path: Path) -> None:
+    out = tmp_path / "r.json"
+    code, stdout, _ = run("identify", mounts_files["conn_h5"], mounts_files["free_h5"], "-o", out)
+    assert code == 0
+    rep = json.loads(out.read_text())
+    assert rep["schema"] == "frfid.report/1"
+    assert rep["units"]["stiffness"] == "N/m" and rep["units"]["damping"] == "N s/m"
+    assert set(rep["inputs"]) == {"connected", "free"} and len(rep["inputs"]["free"][0]["sha256"]) == 64
+    assert rep["lines"]["total"] == 400 and 0 < rep["lines"]["used"] <= 400
+    names = [c["name"] for c in rep["connections"]]
+    assert names == ["3Z+", "9Z+"]
+    for c in rep["connections"]:
+        k, d = TRUTH[c["name"]]
+        assert c["type"] == "ground" and c["dofs"] == [c["name"]]
+        assert c["stiffness"]["value"] == pytest.approx(k, rel=0.02)
+        assert c["damping"]["value"] == pytest.approx(d, rel=0.15)
+        lo, hi = c["stiffness"]["ci"]
+        assert lo < c["stiffness"]["value"] < hi and c["stiffness"]["std_error"] > 0
+    assert rep["checks"] == {"passed": True, "items": []}
+    # stdout is not a terminal here: plain tab-separated lines
+    rows = [ln.split("\t") for ln in stdout.strip().splitlines()]
+    assert rows[0][:5] == ["connection", "type", "dofs", "parameter", "value"]
+    assert {(r[0], r[3]) for r in rows[1:]} == {(n, p) for n in names for p in ("stiffness", "damping")}
+
+
+def test_identify_json_stdout_and_determinism(mounts_files: dict[str, Path], tmp_path: Path) -> None:
+    args = ["identify", mounts_files["conn_uff"], mounts_files["free_uff"]]
+    code1, out1, _ = run(*args, "--format", "json")
+    code2, out2, _ = run(*args, "-o", "-")
+    assert code1 == code2 == 0
+    assert out1 == out2 and json.loads(out1)["schema"] == "frfid.report/1"
+    run(*args, "--csv", tmp_path / "a.csv", "-q")
+    run(*args, "--csv", tmp_path / "b.csv", "-q")
+    assert (tmp_path / "a.csv").read_bytes() == (tmp_path / "b.csv").read_bytes()
+
+
+def test_per_line_and_summary_csv(mounts_files: dict[str, Path], tmp_path: Path) -> None:
+    code, stdout, _ = run("identify", mounts_files["conn_h5"], mounts_files["free_h5"], "--csv", tmp_path / "l.csv",
+                          "--summary-csv", tmp_path / "s.csv", "-q")
+    assert code == 0 and stdout == ""
+    rows = list(csv.DictReader(io.StringIO((tmp_path / "l.csv").read_text())))
+    assert list(rows[0]) == ["frequency_hz", "connection", "stiffness", "damping", "stiffness_std", "damping_std",
+                             "weight", "used"]
+    assert len(rows) == 400 * 2
+    import numpy as np
+
+    for name, (k, _) in TRUTH.items():
+        ks = [float(r["stiffness"]) for r in rows if r["connection"] == name and r["used"] == "1"]
+        assert np.median(ks) == pytest.approx(k, rel=0.03)
+    summary = list(csv.DictReader(io.StringIO((tmp_path / "s.csv").read_text())))
+    assert [(r["connection"], r["parameter"]) for r in summary] == [
+        ("3Z+", "stiffness"), ("3Z+", "damping"), ("9Z+", "stiffness"), ("9Z+", "damping")]
+    assert float(summary[0]["value"]) == pytest.approx(2e5, rel=0.02) and summary[0]["unit"] == "N/m"
+
+
+def test_file_units(inch_files: dict[str, Path]) -> None:
+    code, out, _ = run("identify", inch_files["conn"], inch_files["free"], "--units", "file", "--format", "json")
+    assert code == 0
+    rep = json.loads(out)
+    assert rep["units"]["stiffness"] == "lbf/in"
+    assert rep["connections"][0]["stiffness"]["value"] == pytest.approx(1000.0, rel=1e-3)
+    code, out, _ = run("identify", inch_files["conn"], inch_files["free"], "--format", "json")
+    assert json.loads(out)["connections"][0]["stiffness"]["value"] == pytest.approx(175126.8, rel=1e-3)
+
+
+def test_gates_and_exit_codes(mounts_files: dict[str, Path], tmp_path: Path) -> None:
+    base = ["identify", mounts_files["conn_h5"], mounts_files["free_h5"], "-q"]
+    assert run(*base, "--expect", "3Z+.k=1.9e5:2.1e5", "--expect", "d=0:200")[0] == 0
+    out = tmp_path / "fail.json"
+    code, _, _ = run(*base, "--expect", "k=1.9e5:2.1e5", "-o", out)
+    assert code == 1  # 9Z+ is 5e5
+    rep = json.loads(out.read_text())
+    assert rep["checks"]["passed"] is False
+    failed = [i for i in rep["checks"]["items"] if not i["passed"]]
+    assert [(i["connection"], i["parameter"]) for i in failed] == [("9Z+", "stiffness")]
+    assert "outside" in failed[0]["message"]
+    assert run(*base, "--max-rel-ci", "k=1e-6")[0] == 1
+    assert run(*base, "--max-rel-ci", "k=0.5")[0] == 0
+    code, _, err = run(*base, "--expect", "q=1:2")
+    assert code == 2 and "unknown parameter" in err
+
+
+def test_bad_input_exit_2_nothing_written(mounts_files: dict[str, Path], tmp_path: Path) -> None:
+    existing = tmp_path / "r.json"
+    existing.write_text("keep me")
+    missing = tmp_path / "nope.uff"
+    code, stdout, err = run("identify", missing, mounts_files["free_h5"], "-o", existing, "--csv",
+                            tmp_path / "x.csv")
+    assert code == 2 and stdout == ""
+    assert err.strip() == f"error: {missing}: file not found"
+    assert existing.read_text() == "keep me" and not (tmp_path / "x.csv").exists()
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporary files left
+    code, _, err = run("identify", mounts_files["conn_h5"], mounts_files["free_h5"], "--ground", "77Z+")
+    assert code == 2 and "77Z+" in err and err.startswith("error: ")
+    code, _, err = run("identify", mounts_files["conn_h5"], mounts_files["free_h5"], "--band", "2000:3000")
+    assert code == 2 and err.startswith("error: ")
+
+
+def test_no_traceback_in_subprocess(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.uff"
+    bad.write_text("this is not a UFF file\n")
+    r = subprocess.run([sys.executable, "-m", "frfid", "info", str(bad)], capture_output=True, text=True)
+    assert r.returncode == 2 and r.stdout == ""
+    assert r.stderr.startswith(f"error: {bad}: ") and "Traceback" not in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
+
+
+def test_startup_does_not_import_numpy() -> None:
+    code = ("import sys; from frfid.cli import main; heavy = [m for m in ('numpy', 'scipy', 'h5py', 'pyuff', "
+            "'rich', 'matplotlib') if m in sys.modules]; print(heavy)")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert r.stdout.strip() == "[]"
+
+
+def test_plot(mounts_files: dict[str, Path], tmp_path: Path) -> None:
+    pytest.importorskip("matplotlib")
+    png = tmp_path / "p.png"
+    code, _, _ = run("identify", mounts_files["conn_h5"], mounts_files["free_h5"], "--plot", png, "-q")
+    assert code == 0
+    data = png.read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 20_000
+    code, _, err = run("identify", mounts_files["conn_h5"], mounts_files["free_h5"], "--plot", tmp_path / "p.gif")
+    assert code == 2 and "png" in err
+
+
+def test_info_json(mounts_files: dict[str, Path]) -> None:
+    code, out, _ = run("info", mounts_files["conn_uff"], "--json")
+    assert code == 0
+    d = json.loads(out)
+    assert d["format"] == "uff58" and d["dofs"] == ["3Z+", "9Z+"] and d["lines"] == 400
+    assert d["quantity"] == "receptance" and d["frequency_hz"] == pytest.approx([5.0, 800.0])
+
+
+def test_batch_order_isolation_and_jobs(mounts_files: dict[str, Path], tmp_path: Path) -> None:
+    c, f = mounts_files["conn_h5"], mounts_files["free_h5"]
+    manifest = tmp_path / "m.txt"
+    manifest.write_text(f"# three datasets\n{c} {f}\n{tmp_path / 'missing.uff'} {f}\n\n{c} {f}\n")
+    code1, out1, _ = run("batch", manifest)
+    code2, out2, _ = run("batch", manifest, "--jobs", "2")
+    assert code1 == code2 == 2
+    assert out1 == out2
+    lines = [json.loads(ln) for ln in out1.strip().splitlines()]
+    assert len(lines) == 3
+    assert lines[0]["schema"] == "frfid.report/1" and lines[2]["schema"] == "frfid.report/1"
+    assert "not found" in lines[1]["error"] and lines[1]["inputs"]["line"] == 3
+    code, out, _ = run("batch", manifest, "--shard", "2/2")
+    assert code == 2 and len(out.strip().splitlines()) == 1 and "error" in json.loads(out)
+    good = tmp_path / "good.txt"
+    good.write_text(f"{c} {f}\n{c} {f}\n")
+    assert run("batch", good)[0] == 0
+    assert run("batch", good, "--expect", "k=0:1")[0] == 1
+    r = CliRunner().invoke(main, ["batch", "-"], input=f"{c} {f}\n")
+    assert r.exit_code == 0 and json.loads(r.stdout)["connections"][0]["name"] == "3Z+"
+
+
+def test_check_command(mounts_files: dict[str, Path], tmp_path: Path) -> None:
+    import shutil
+
+    for key in ("conn_h5", "free_h5"):
+        shutil.copy(mounts_files[key], tmp_path / mounts_files[key].name)
+    toml = tmp_path / "checks.toml"
+    toml.write_text(
+        '[defaults]\nband = [5.0, 800.0]\n\n'
+        '[[dataset]]\nname = "good"\nconnected = "conn.h5"\nfree = "free.h5"\n'
+        '[dataset.expect]\n"3Z+.k" = [1.9e5, 2.1e5]\n"9Z+.k" = [4.8e5, 5.2e5]\n\n'
+        '[[dataset]]\nname = "drifted"\nconnected = "conn.h5"\nfree = ["free.h5"]\nmax_rel_ci = {k = 0.5}\n'
+        '[dataset.expect]\n"3Z+.k" = [3e5, 4e5]\n\n'
+        '[[dataset]]\nname = "broken"\nconnected = "gone.h5"\nfree = "free.h5"\n')
+    junit = tmp_path / "junit.xml"
+    code, out, _ = run("check", toml, "--junit", junit, "--json", tmp_path / "c.json")
+    assert code == 2  # one dataset invalid; the others still ran
+    root = ET.parse(junit).getroot()
+    suite = root.find("testsuite")
+    cases = suite.findall("testcase")
+    assert int(suite.get("tests")) == len(cases) == 2 + 3 + 1
+    assert int(suite.get("failures")) == len([c for c in cases if c.find("failure") is not None]) == 1
+    assert int(suite.get("errors")) == len([c for c in cases if c.find("error") is not None]) == 1
+    assert "gone.h5" in cases[-1].find("error").get("message")
+    assert "FAIL" in out and "ERROR" in out
+    full = json.loads((tmp_path / "c.json").read_text())
+    assert [d["name"] for d in full["datasets"]] == ["good", "drifted", "broken"]
+    bad = tmp_path / "bad.toml"
+    bad.write_text('[[dataset]]\nname = "x"\nconnected = "conn.h5"\nfree = "free.h5"\nbandd = [1, 2]\n')
+    code, _, err = run("check", bad)
+    assert code == 2 and "line 5" in err and "bandd" in err
+    bad.write_text('[[dataset]]\nconnected = "conn.h5"\nfree = "free.h5"\n[dataset.expect]\nk = [2, 1]\n')
+    code, _, err = run("check", bad)
+    assert code == 2 and "line 5" in err
