@@ -16,6 +16,15 @@ install: $(STAMP)
 
 demo: install
 	$(BIN)/frfid info sample_data/paper_conn.uff
+	@echo
+	@echo "# The paper's example: a steel tube on a grounded spring of 1000 lbf/in (exact FRFs)"
+	$(BIN)/frfid identify sample_data/paper_conn.uff sample_data/paper_free.uff --units file --format table
+	@echo
+	@echo "# The same with the paper's +-10% uniform magnitude noise on both states (its Fig. 6)"
+	$(BIN)/frfid identify sample_data/paper_noisy_conn.uff sample_data/paper_noisy_free.uff --units file --format table
+	@echo
+	@echo "# Two bars joined by one spring-damper (k = 3e5 N/m, d = 60 N s/m), free states in two files"
+	$(BIN)/frfid identify sample_data/joined_conn.uff sample_data/joined_free_a.uff sample_data/joined_free_b.uff --pair 11Z+:101Z+ --format table
 
 test: install
 	$(BIN)/python -m pytest -q -n 2

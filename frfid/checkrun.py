@@ -88,6 +88,7 @@ def print_verdicts(outcomes: list[dict[str, Any]]) -> None:
             print("\t".join(r))
         return
     from rich.console import Console
+    from rich.markup import escape
     from rich.table import Table
 
     table = Table(title="frfid check")
@@ -95,5 +96,5 @@ def print_verdicts(outcomes: list[dict[str, Any]]) -> None:
         table.add_column(h)
     for r in rows:
         style = "green" if r[-1] == "PASS" else "bold red" if r[-1].startswith(("FAIL", "ERROR")) else None
-        table.add_row(*r, style=style)
+        table.add_row(*(escape(x) for x in r), style=style)
     Console().print(table)

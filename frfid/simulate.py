@@ -226,12 +226,18 @@ def noise_with_coherence(H: np.ndarray, level: float, floor: float, averages: in
     """Measurement-like noise and the coherence that goes with it.
 
     The noise std is ``sqrt(level² |H|² + floor²)`` (relative part plus a noise floor that dominates near
-    antiresonances); the coherence is ``γ² = 1 / (1 + n_avg σ² / |H|²)`` (Bendat & Piersol inverted).
+    antiresonances). The coherence is the one an H1 estimate from ``averages`` averages reports alongside the
+    *noisy* FRF ``Ĥ``: ``γ² = |Ĥ|² / (|Ĥ|² + n_avg σ²)``, so that Bendat & Piersol's
+    ``(1 − γ²) / (γ² n_avg) |Ĥ|²`` gives back ``σ²`` (from measured data, ``(1 − γ̂²)/γ̂² |Ĥ|²`` estimates the
+    noise-to-input spectral ratio whatever ``|H|``; computing ``γ²`` from the exact ``H`` instead would make
+    floor-dominated lines look far noisier than they are).
     """
     var = level**2 * np.abs(H) ** 2 + floor**2
     n = (rng.standard_normal(H.shape) + 1j * rng.standard_normal(H.shape)) * np.sqrt(var / 2.0)
-    coh = 1.0 / (1.0 + averages * var / np.maximum(np.abs(H) ** 2, 1e-300))
-    return H + n, coh
+    Hn = H + n
+    p = np.abs(Hn) ** 2
+    coh = p / np.maximum(p + averages * var, 1e-300)
+    return Hn, coh
 
 
 def to_frfdata(frequency_hz: np.ndarray, H: np.ndarray, dofs: Sequence[str | DOF], *, quantity: str = "receptance",

@@ -37,13 +37,14 @@ def print_info(desc: dict[str, Any]) -> None:
             print(f"{k}: {v}")
         return
     from rich.console import Console
+    from rich.markup import escape
     from rich.table import Table
 
     table = Table(show_header=False, box=None, pad_edge=False)
     table.add_column(style="bold")
     table.add_column()
     for k, v in rows:
-        table.add_row(k, v)
+        table.add_row(k, escape(v))
     Console().print(table)
 
 
@@ -73,23 +74,23 @@ def _print_plain(report: dict[str, Any]) -> None:
 
 def _print_table(report: dict[str, Any]) -> None:
     from rich.console import Console
+    from rich.markup import escape
     from rich.table import Table
 
     console = Console()
     units = report["units"]
     level = f"{report['settings']['confidence'] * 100:g}"
-    table = Table(title=f"frfid · {report['inputs']['connected']['path']} · model {report['settings']['model']} "
-                        f"· {level}% intervals")
+    table = Table(title=escape(f"frfid · {report['inputs']['connected']['path']} · model {report['settings']['model']} "
+                        f"· {level}% intervals"))
     table.add_column("connection", style="bold")
     params = [p for p in ("stiffness", "damping", "mass", "loss_factor")
               if any(p in c for c in report["connections"])]
     for p in params:
-        table.add_column(f"{p.replace('_', ' ')} [{units[p]}]", justify="right")
+        table.add_column(escape(f"{p.replace('_', ' ')} [{units[p]}]"), justify="right")
     table.add_column("lines used", justify="right")
-    table.add_column("warnings")
     lines = report["lines"]
     for c in report["connections"]:
-        cells = [c["name"]]
+        cells = [escape(c["name"])]
         for p in params:
             est = c.get(p)
             if est is None:
@@ -98,14 +99,18 @@ def _print_table(report: dict[str, Any]) -> None:
             half = (est["ci"][1] - est["ci"][0]) / 2 if None not in est["ci"] else None
             cells.append(f"{_fmt(est['value'])} ± {_fmt(half)}")
         cells.append(f"{lines['used']}/{lines['total']}")
-        cells.append("; ".join(c["warnings"]) or "")
+        if c["warnings"]:
+            cells[0] += " [yellow]⚠[/]"
         table.add_row(*cells)
     console.print(table)
     excluded = ", ".join(f"{v} {k}" for k, v in lines.get("excluded", {}).items() if v)
     if excluded:
         console.print(f"excluded lines: {excluded}", style="dim")
+    for c in report["connections"]:
+        for w in c["warnings"]:
+            console.print(f"⚠ {c['name']}: {w}", style="yellow", highlight=False)
     for w in report["warnings"]:
-        console.print(f"warning: {w}", style="yellow")
+        console.print(f"⚠ {w}", style="yellow", highlight=False)
     for item in report["checks"]["items"]:
         style = "green" if item["passed"] else "bold red"
         console.print(f"{'PASS' if item['passed'] else 'FAIL'} {item['connection']}.{item['parameter']}: "

@@ -3,7 +3,8 @@
 Datasets (true values in sample_data/README.md):
 
 - ``paper_*``: the source paper's steel tube on one grounded spring of 1000 lbf/in at an end, receptance in/lbf,
-  noise-free, as UFF58 and frfid HDF5;
+  noise-free, as UFF58 and frfid HDF5; ``paper_noisy_*`` the same with the paper's ±10 % uniform magnitude
+  noise (its Fig. 6);
 - ``mounts_*``: a steel bar on two grounded spring–dampers, accelerance in g/N with coherence and noise (20
   averages), measured at four DOFs;
 - ``joined_*``: two bars joined by one spring–damper, mobility in (m/s)/N with 1% noise; the free state of each
@@ -34,7 +35,7 @@ def steel_bar(first_node: int = 1, length: float = 1.0, n_elements: int = 20) ->
                 rayleigh=(0.5, 2e-6))
 
 
-def paper(out: Path) -> None:
+def paper(out: Path, rng: np.random.Generator) -> None:
     s = paper_beam()
     f = np.arange(1, 1281) * 0.5  # 0.5 … 640 Hz (≈ 0–4000 rad/s, as in the paper)
     units = make_units("in", "lbf", "receptance")
@@ -43,6 +44,10 @@ def paper(out: Path) -> None:
         data = to_frfdata(f, H, ["1Z+"], units=units, source=f"paper_{state}")
         write(data, out / f"paper_{state}.uff")
         write(data, out / f"paper_{state}.h5")
+        # the paper's Fig. 6: ±10 % uniformly distributed error in the FRF magnitudes
+        noisy = to_frfdata(f, add_noise(H, 0.10, rng, kind="magnitude"), ["1Z+"], units=units,
+                           source=f"paper_noisy_{state}")
+        write(noisy, out / f"paper_noisy_{state}.uff")
 
 
 def mounts(out: Path, rng: np.random.Generator) -> None:
@@ -81,12 +86,13 @@ def main(out_dir: str) -> None:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(20261212)
-    paper(out)
+    paper(out, rng)
     mounts(out, rng)
     joined(out, rng)
     (out / "manifest.txt").write_text(
         "# frfid batch manifest: CONN FREE [FREE ...]\n"
         "sample_data/paper_conn.uff sample_data/paper_free.uff\n"
+        "sample_data/paper_noisy_conn.uff sample_data/paper_noisy_free.uff\n"
         "sample_data/mounts_conn.uff sample_data/mounts_free.uff\n"
         "sample_data/joined_conn.uff sample_data/joined_free_a.uff sample_data/joined_free_b.uff\n",
         encoding="utf-8")

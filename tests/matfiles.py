@@ -64,7 +64,7 @@ class Empty:
 
 
 def write_mat73(path: str | os.PathLike[str], variables: Mapping[str, Any], *, oned_as: str = "row",
-                compress: bool = False) -> None:
+                compress: bool = False, header: bool = True) -> None:
     """Write ``variables`` as a MATLAB v7.3 .mat file.
 
     Parameters
@@ -78,14 +78,16 @@ def write_mat73(path: str | os.PathLike[str], variables: Mapping[str, Any], *, o
         ``"row"`` or ``"column"``: what a 1-D numpy array becomes.
     compress
         Store numeric arrays chunked and deflated, as MATLAB does for larger variables.
+    header
+        False: leave out the 512-byte header (a plain HDF5 file with MATLAB's variables inside).
     """
-    with h5py.File(path, "w", userblock_size=512, libver="earliest") as f:
+    with h5py.File(path, "w", userblock_size=512 if header else 0, libver="earliest") as f:
         writer = _Writer(f, oned_as, compress)
         for name, value in variables.items():
             writer.put(f, name, value)
-    header = HEADER.encode("ascii").ljust(116, b" ") + b"\x00" * 8 + b"\x00\x02" + b"IM"
-    with open(path, "r+b") as fh:
-        fh.write(header)
+    if header:
+        with open(path, "r+b") as fh:
+            fh.write(HEADER.encode("ascii").ljust(116, b" ") + b"\x00" * 8 + b"\x00\x02" + b"IM")
 
 
 class _Writer:

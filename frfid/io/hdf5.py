@@ -64,9 +64,9 @@ def write_hdf5(data: FRFData, path: str | os.PathLike[str]) -> None:
 
     The FRFs are stored in the file units of ``data.units`` (``response_unit`` / ``force_unit`` attributes)
     so the numbers in the file are the ones the engineer knows; :func:`read_hdf5` converts them back to SI.
-    Each stored value is chosen so that ``stored * to_si`` reproduces the SI value bit for bit, which makes
-    ``write_hdf5`` → ``read_hdf5`` exact for any data whose SI values came from file-unit values (every reader
-    and :func:`frfid.simulate.to_frfdata`). Datasets carry no time stamps, so the same data gives the same bytes.
+    ``write_hdf5`` → ``read_hdf5`` is bit-exact for data whose SI values came from file-unit values (every
+    reader, :func:`frfid.simulate.to_frfdata`); other SI values declared in non-SI units come back within one
+    ulp. Datasets carry no time stamps, so the same data gives the same bytes.
 
     Parameters
     ----------
@@ -89,32 +89,18 @@ def _units_for_file(data: FRFData) -> Units:
 
 
 def _to_file_units(values: np.ndarray, to_si: float) -> np.ndarray:
-    """File-unit values ``y`` with ``y * to_si == values`` exactly wherever such a float exists."""
+    """File-unit values ``y = x / to_si``, real and imaginary parts separately (as the reader multiplies).
+
+    For ``x = fl(v * to_si)`` (SI values that came from file units) ``fl(y * to_si) == x`` held for every one
+    of 1.6 million values tried over eight unit pairs; ``x * (1 / to_si)`` fails for up to a quarter of them.
+    """
     values = np.asarray(values, dtype=np.complex128)
     if to_si == 1.0:
         return values.copy()
     out = np.empty_like(values)
-    out.real = _preimage(values.real, to_si)
-    out.imag = _preimage(values.imag, to_si)
+    out.real = values.real / to_si
+    out.imag = values.imag / to_si
     return out
-
-
-def _preimage(x: np.ndarray, t: float) -> np.ndarray:
-    """``x / t``, nudged by up to two ulps where that makes ``y * t == x`` hold exactly."""
-    y0 = x / t
-    y = y0.copy()
-    bad = np.isfinite(x) & (y * t != x)
-    for k in (1, -1, 2, -2):
-        if not bad.any():
-            break
-        cand = y0[bad]
-        for _ in range(abs(k)):
-            cand = np.nextafter(cand, np.inf if k > 0 else -np.inf)
-        ok = cand * t == x[bad]
-        idx = np.flatnonzero(bad)[ok]
-        y[idx] = cand[ok]
-        bad[idx] = False
-    return y
 
 
 def _write_layout(tmp: Path, data: FRFData, units: Units, frf: np.ndarray) -> None:
@@ -296,6 +282,7 @@ class NamedDatasetReader:
         self.f = f
         self.path = os.fspath(path)
         self.notices: list[str] = []
+        self.freq_label = ""
 
     # ------------------------------------------------------------------ conventions (overridden for MATLAB)
     def h5path(self, name: str) -> str:
@@ -304,12 +291,18 @@ class NamedDatasetReader:
 
     def label(self, obj_or_path: h5py.HLObject | str) -> str:
         """How an object is named in messages, e.g. ``dataset '/frf'``."""
-        name = obj_or_path if isinstance(obj_or_path, str) else obj_or_path.name
+        name = obj_or_path if isinstance(obj_or_path, str) else (obj_or_path.name or "<unnamed>")
         return f"{self.item} '{name}'"
 
     def describe(self, name: str, ds: h5py.Dataset) -> str:
         """One entry of the file listing shown when a dataset is missing."""
-        return f"{name} {_shape_text(ds.shape)} {ds.dtype}"
+        if h5py.check_string_dtype(ds.dtype) is not None:
+            kind = "string"
+        elif h5py.check_ref_dtype(ds.dtype) is not None:
+            kind = "reference"
+        else:
+            kind = str(ds.dtype)
+        return f"{name} {_shape_text(ds.shape)} {kind}"
 
     def numbers(self, ds: h5py.Dataset) -> np.ndarray:
         """A dataset's numbers as float64 or complex128 in the file's natural axis order."""
@@ -553,7 +546,7 @@ class NamedDatasetReader:
             self.notices.append(f"{self.path}: {where} {_shape_text(shape)}: took the last axis as frequency "
                                 "([responses, references, lines])" + self.axis_hint())
             return lambda a: np.moveaxis(a, 2, 0)
-        raise InputError(f"{where} has shape {_shape_text(shape)}; with {n} frequency lines expected "
+        raise InputError(f"{where} has shape {_shape_text(shape)}; with {n} frequency lines{self.freq_label} expected "
                          f"[{n}, n_resp, n_ref], [n_resp, n_ref, {n}] or [{n}] for a single FRF", self.path)
 
     def axis_hint(self) -> str:
@@ -587,7 +580,7 @@ class NamedDatasetReader:
             return a, list(a)
         if nr == nc == 1 and len(a) == 2:
             return [a[0]], [a[1]]
-        extra = "" if nr == nc else " (give separate responses and references datasets)"
+        extra = "" if nr == nc else f" (give separate responses and references {self.item}s)"
         raise InputError(f"DOF count mismatch: {self.label(first)} has {len(a)} names, but {shape}{extra}",
                          self.path)
 
@@ -606,7 +599,7 @@ class NamedDatasetReader:
 
     # ------------------------------------------------------------------ metadata
     def meta(self, name: str, frf_ds: h5py.Dataset) -> Any:
-        """Metadata ``name``: an attribute of the FRF dataset, its group or the root, else a scalar dataset."""
+        """Metadata ``name``: an attribute of the FRF dataset, its group or the root, else a one-value dataset."""
         for obj in (frf_ds, *self.near(frf_ds)):
             value = self.attr(obj, name)
             if value is not None:
@@ -614,12 +607,16 @@ class NamedDatasetReader:
         ds = self.lookup((name,), self.near(frf_ds))
         if ds is None:
             return None
-        try:
-            texts = self.strings(ds)
-        except InputError:
-            value = self.numbers(ds)
-            return value.reshape(-1)[0] if value.size == 1 else None
-        return texts[0] if len(texts) == 1 else None
+        values = self.meta_values(ds)
+        if len(values) != 1:
+            raise InputError(f"{self.label(ds)} should hold one value, it holds {len(values)}", self.path)
+        return values[0]
+
+    def meta_values(self, ds: h5py.Dataset) -> list[Any]:
+        """The values of a metadata dataset: its strings, or its numbers."""
+        if h5py.check_string_dtype(ds.dtype) is not None or ds.dtype.kind == "S":
+            return list(self.strings(ds))
+        return list(self.numbers(ds).reshape(-1))
 
     def meta_text(self, name: str, frf_ds: h5py.Dataset) -> str | None:
         value = self.meta(name, frf_ds)
@@ -686,9 +683,10 @@ class NamedDatasetReader:
         freq_ds = self.find_freq(freq, frf_ds)
         dof_ds = self.find_dofs(dofs, frf_ds)
         f = self.frequency(freq_ds)
+        self.freq_label = f" (in {self.label(freq_ds)})"
         raw = self.numbers(frf_ds)
         to_lines = self.frf_axes(raw.shape, f.size, frf_ds)
-        values = to_lines(raw.astype(np.complex128))
+        values = to_lines(self.finite_or_nan(raw, frf_ds).astype(np.complex128))
         if not np.iscomplexobj(raw):
             self.notices.append(f"{self.path}: {self.label(frf_ds)} is real-valued: imaginary parts taken as 0")
         responses, references = self.match_dofs(dof_ds, values.shape[1], values.shape[2], frf_ds)
@@ -697,6 +695,15 @@ class NamedDatasetReader:
         coherence = self.coherence(frf_ds, raw.shape, to_lines)
         values, responses, references = self.fold_signs(values, responses, references)
         return self.build(f, values, units, responses, references, q, coherence, self.averages(frf_ds))
+
+    def finite_or_nan(self, values: np.ndarray, ds: h5py.Dataset) -> np.ndarray:
+        """``values``, unless some are infinite (NaN marks an unmeasured pair and is fine)."""
+        inf = np.isinf(values)
+        if inf.any():
+            where = tuple(int(i) for i in np.argwhere(inf)[0])
+            raise InputError(f"{self.label(ds)} has {int(inf.sum())} infinite value(s) (first at index "
+                             f"{list(where)}); mark unmeasured pairs with NaN", self.path)
+        return values
 
     def coherence(self, frf_ds: h5py.Dataset, shape: tuple[int, ...],
                   to_lines: Callable[[np.ndarray], np.ndarray]) -> np.ndarray | None:
@@ -742,7 +749,7 @@ class NamedDatasetReader:
 
         freq_ds, frf_ds = required("frequency"), required("frf")
         f = self.frequency(freq_ds)
-        values = self.numbers(frf_ds).astype(np.complex128)
+        values = self.finite_or_nan(self.numbers(frf_ds), frf_ds).astype(np.complex128)
         responses, references = self.dof_list(required("responses")), self.dof_list(required("references"))
         expected = (f.size, len(responses), len(references))
         if values.shape != expected:

@@ -96,7 +96,7 @@ class MatlabReader(NamedDatasetReader):
         return "/" + name.strip().strip("/").replace(".", "/")
 
     def label(self, obj_or_path: h5py.HLObject | str) -> str:
-        name = obj_or_path if isinstance(obj_or_path, str) else obj_or_path.name
+        name = obj_or_path if isinstance(obj_or_path, str) else (obj_or_path.name or "<unnamed>")
         return f"variable '{name.strip('/').replace('/', '.')}'"
 
     def describe(self, name: str, ds: h5py.Dataset) -> str:
@@ -185,13 +185,8 @@ class MatlabReader(NamedDatasetReader):
             raise InputError(f"{where} is a char matrix of {len(rows)} rows, expected one name", self.path)
         return rows[0]
 
-    def meta(self, name: str, frf_ds: h5py.Dataset) -> Any:
-        """A char or numeric variable ``name`` next to the FRFs (or in the root)."""
-        ds = self.lookup((name,), self.near(frf_ds))
-        if ds is None:
-            return super().meta(name, frf_ds)  # attributes, for files written by other HDF5 tools
+    def meta_values(self, ds: h5py.Dataset) -> list[Any]:
+        """A numeric variable's numbers, or the strings of a char / cell variable."""
         if matlab_class(ds) in NUMERIC_CLASSES:
-            value = self.numbers(ds)
-            return value.reshape(-1)[0] if value.size == 1 else value
-        texts = self.strings(ds)
-        return texts[0] if len(texts) == 1 else None
+            return list(self.numbers(ds).reshape(-1))
+        return list(self.strings(ds))

@@ -1,0 +1,365 @@
+"""Joint weighted least squares over lines and touched entries, the robust step, intervals and the bootstrap.
+
+Per line ``n`` the touched entries obey ``z_n = B c_n + δz_n`` with ``c_n`` the connections' dynamic stiffnesses.
+The parameter models are linear in real parameters and split into a real part (stiffness, mass) and an
+imaginary part (damping, or ``h = kη``): ``Re c_e = Σ_a φ_a(ω) θ_re[a, e]``, ``Im c_e = Σ_b ψ_b(ω) θ_im[b, e]``.
+``B`` and the weights are real, so the two parts are separate least-squares problems, each with its own noise
+scale (the real and imaginary residuals need not be equally noisy, e.g. magnitude-only noise).
+
+The estimator uses diagonal weights ``w_t = 1 / ṽ_t`` with ``ṽ`` the *smoothed* variances; its covariance is the
+sandwich ``N⁻¹ M N⁻¹`` with ``M`` built from each line's own full propagated covariance — exact under the
+first-order noise model whatever the weights, so lines whose smoothed weight misjudges them are charged honestly.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import stats
+
+HUBER_QUANTILE = 0.99
+"""Lines whose normalised residual power exceeds this χ² quantile are down-weighted (Huber)."""
+OUTLIER_PVALUE = 1e-6
+SCALE_FLOOR = 1e-9
+"""Smallest noise scale (relative to the unit-scale model) the robust step assumes: below is round-off."""
+"""Lines whose normalised residual power has a χ² tail probability below this are rejected as outliers."""
+
+
+@dataclass(frozen=True)
+class Model:
+    """A connection parameter model: names and basis functions of the real and imaginary parts."""
+
+    name: str
+    re_names: tuple[str, ...]
+    im_names: tuple[str, ...]
+    re_basis: Callable[[np.ndarray], np.ndarray]
+    im_basis: Callable[[np.ndarray], np.ndarray]
+
+
+MODELS: dict[str, Model] = {
+    "kd": Model("kd", ("stiffness",), ("damping",),
+                lambda w: np.ones((w.size, 1)), lambda w: w[:, None]),
+    "kdm": Model("kdm", ("stiffness", "mass"), ("damping",),
+                 lambda w: np.column_stack([np.ones(w.size), -(w**2)]), lambda w: w[:, None]),
+    "hysteretic": Model("hysteretic", ("stiffness",), ("h",),
+                        lambda w: np.ones((w.size, 1)), lambda w: np.ones((w.size, 1))),
+}
+"""``kd``: k + jωd; ``kdm``: k − ω²m + jωd; ``hysteretic``: k + jh with h = kη."""
+
+
+@dataclass
+class LineStats:
+    """Per-line reduced quantities of the fit (``n`` lines, ``T`` touched entries, ``E`` connections).
+
+    Attributes
+    ----------
+    omega
+        rad/s, ``(n,)``.
+    z
+        Touched entries of ``Zc``, complex ``(n, T)``.
+    w
+        Weights ``1 / ṽ``, ``(n, T)``.
+    var
+        Each line's own unit-scale variances, ``(n, T)``.
+    F
+        ``Bᵀ W B``, ``(n, E, E)``.
+    y
+        ``Bᵀ W z``, complex ``(n, E)``.
+    Q
+        ``Bᵀ W C W B`` with ``C`` the line's own propagated covariance (unit scale), complex ``(n, E, E)``.
+    """
+
+    omega: np.ndarray
+    z: np.ndarray
+    w: np.ndarray
+    var: np.ndarray
+    F: np.ndarray
+    y: np.ndarray
+    Q: np.ndarray
+
+    @classmethod
+    def build(cls, omega: np.ndarray, z: np.ndarray, w: np.ndarray, var: np.ndarray, cov: np.ndarray,
+              B: np.ndarray, cov_pairs: np.ndarray) -> LineStats:
+        F = np.einsum("te,nt,tf->nef", B, w, B)
+        y = np.einsum("te,nt->ne", B, w * z)
+        Q = np.einsum("te,nt,tf->nef", B, w * w * var, B).astype(np.complex128)
+        if len(cov_pairs):
+            t, u = cov_pairs[:, 0], cov_pairs[:, 1]
+            X = np.einsum("qe,nq,qf->nef", B[t], w[:, t] * w[:, u] * cov, B[u])
+            Q += X + np.conj(np.swapaxes(X, 1, 2))
+        return cls(omega, z, w, var, F, y, Q)
+
+    def subset(self, idx: np.ndarray) -> LineStats:
+        return LineStats(self.omega[idx], self.z[idx], self.w[idx], self.var[idx], self.F[idx], self.y[idx],
+                         self.Q[idx])
+
+    @property
+    def n_conn(self) -> int:
+        return self.F.shape[1]
+
+
+def _kron_sum(h: np.ndarray, phi: np.ndarray, psi: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """``Σ_n h_n (φ_nᵀ ψ_n) ⊗ F_n`` as a ``(na·E, nb·E)`` matrix (parameter index ``a·E + e``)."""
+    out = np.einsum("n,na,nb,nef->aebf", h, phi, psi, F)
+    na, e, nb, f = out.shape
+    return out.reshape(na * e, nb * f)
+
+
+def _solve_spd(N: np.ndarray) -> tuple[np.ndarray, bool]:
+    """Inverse of a normal matrix; pseudo-inverse (flagged) when it is singular or badly conditioned."""
+    try:
+        cond = np.linalg.cond(N)
+        if np.isfinite(cond) and cond < 1e14:
+            return np.linalg.inv(N), True
+    except np.linalg.LinAlgError:
+        pass
+    return np.linalg.pinv(N, rcond=1e-14), False
+
+
+@dataclass
+class PartFit:
+    """One part (real or imaginary) of the fit."""
+
+    theta: np.ndarray  # (nb, E)
+    Ninv: np.ndarray
+    M: np.ndarray
+    chi2: np.ndarray  # per line, unit scale
+    well_posed: bool
+
+
+def fit_part(ls: LineStats, h: np.ndarray, basis: np.ndarray, part: str) -> PartFit:
+    """Weighted least squares of one part with line factors ``h`` (0 drops a line)."""
+    E = ls.n_conn
+    N = _kron_sum(h, basis, basis, ls.F)
+    yp = ls.y.real if part == "re" else ls.y.imag
+    rhs = np.einsum("n,na,ne->ae", h, basis, yp).reshape(-1)
+    Ninv, ok = _solve_spd(N)
+    theta = (Ninv @ rhs).reshape(basis.shape[1], E)
+    M = _kron_sum(h * h, basis, basis, ls.Q.real / 2.0)
+    return PartFit(theta, Ninv, M, np.zeros(0), ok)
+
+
+def model_c(basis_re: np.ndarray, basis_im: np.ndarray, theta_re: np.ndarray, theta_im: np.ndarray) -> np.ndarray:
+    """Per-line connection dynamic stiffness of the model, complex ``(n, E)``."""
+    return basis_re @ theta_re + 1j * (basis_im @ theta_im)
+
+
+def residual_chi2(ls: LineStats, B: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per-line weighted residual powers of the real and imaginary parts, and their unit-scale expectations.
+
+    Returns
+    -------
+    chi2_re, chi2_im, expected
+        ``Σ_t w_t (Re r_t)²``, ``Σ_t w_t (Im r_t)²`` and ``Σ_t w_t v_t / 2``, each ``(n,)``.
+    """
+    r = ls.z - c @ B.T
+    return (np.sum(ls.w * r.real**2, axis=1), np.sum(ls.w * r.imag**2, axis=1),
+            np.sum(ls.w * ls.var, axis=1) / 2.0)
+
+
+@dataclass
+class FitResult:
+    """Outcome of :func:`robust_fit` on the lines given."""
+
+    theta_re: np.ndarray
+    theta_im: np.ndarray
+    cov_re: np.ndarray
+    cov_im: np.ndarray
+    cov_x: np.ndarray
+    s_re: float
+    s_im: float
+    h: np.ndarray
+    outlier: np.ndarray
+    rho: float
+    n_eff: float
+    iterations: int
+    well_posed: bool
+    inflation: float
+    robust_s2: float
+    """Median-based noise scale² (mean of the two parts): what the fit's lines typically show."""
+
+
+def _scale(chi2: np.ndarray, expected: np.ndarray, h: np.ndarray, part: PartFit) -> float:
+    """Noise scale² of one part: weighted residual power over its expectation (fitted parameters removed)."""
+    denom = float(np.sum(h * expected) - np.trace(part.Ninv @ part.M))
+    num = float(np.sum(h * chi2))
+    if denom <= 0.0:
+        denom = float(np.sum(h * expected))
+    return num / denom if denom > 0 else 0.0
+
+
+def _line_q(chi_re: np.ndarray, chi_im: np.ndarray, expected: np.ndarray, s2re: float,
+            s2im: float) -> tuple[np.ndarray, int]:
+    """Normalised residual power per line (≈ 1 on average) and the number of parts that carry noise."""
+    top = max(s2re, s2im)
+    q = np.zeros_like(chi_re)
+    parts = 0
+    for chi, s2 in ((chi_re, s2re), (chi_im, s2im)):
+        if top > 0 and s2 > 1e-20 * top:
+            q += chi / s2
+            parts += 1
+    ex = np.where(expected > 0, expected, np.inf)
+    return q / (max(parts, 1) * ex), parts
+
+
+def _robust_scales(chi_re: np.ndarray, chi_im: np.ndarray, expected: np.ndarray, active: np.ndarray,
+                   nu: int) -> tuple[float, float]:
+    """Median-based noise scales² (insensitive to outlier lines)."""
+    ref = stats.chi2.median(nu) / nu
+    ex = np.where(expected > 0, expected, np.inf)
+    a = active & (expected > 0)
+    if not a.any():
+        return 0.0, 0.0
+    s2re, s2im = float(np.median(chi_re[a] / ex[a]) / ref), float(np.median(chi_im[a] / ex[a]) / ref)
+    floor = SCALE_FLOOR**2 * max(1.0, s2re, s2im)  # round-off, not noise: never call exact lines outliers
+    return max(s2re, floor), max(s2im, floor) if s2im > 0 else 0.0
+
+
+def lag1(u: np.ndarray, line_index: np.ndarray) -> float:
+    """Lag-1 autocorrelation of normalised residuals ``u`` (lines × components) over adjacent used lines."""
+    if u.shape[0] < 3:
+        return 0.0
+    adjacent = np.diff(line_index) == 1
+    a, b = u[:-1][adjacent], u[1:][adjacent]
+    num = float(np.sum(a * b))
+    den = 0.5 * float(np.sum(a**2) + np.sum(b**2))
+    return num / den if den > 0 else 0.0
+
+
+def robust_fit(ls: LineStats, B: np.ndarray, model: Model, active: np.ndarray, line_index: np.ndarray, *,
+               robust: bool = True, max_iter: int = 50) -> FitResult:
+    """Weighted least squares with an optional Huber IRLS step and outlier rejection, and its covariance.
+
+    Parameters
+    ----------
+    ls
+        Per-line statistics.
+    B
+        Pattern matrix ``(T, E)``.
+    model
+        Parameter model.
+    active
+        ``(n,)`` lines that take part.
+    line_index
+        Position of each line in the full grid (for the lag-1 autocorrelation over adjacent lines).
+    robust
+        Down-weight lines with large normalised residuals (Huber) and reject gross outliers.
+    """
+    phi, psi = model.re_basis(ls.omega), model.im_basis(ls.omega)
+    T = B.shape[0]
+    h = active.astype(float)
+    outlier = np.zeros(active.shape, dtype=bool)
+    it = 0
+    for it in range(1, max_iter + 1):  # noqa: B007 - `it` is reported
+        fr, fi = fit_part(ls, h, phi, "re"), fit_part(ls, h, psi, "im")
+        c = model_c(phi, psi, fr.theta, fi.theta)
+        chi_re, chi_im, expected = residual_chi2(ls, B, c)
+        if not robust:
+            break
+        live = h > 0
+        s2re, s2im = _robust_scales(chi_re, chi_im, expected, live, T)
+        q, parts = _line_q(chi_re, chi_im, expected, s2re, s2im)
+        nu = T * max(parts, 1)
+        cut = stats.chi2.isf(OUTLIER_PVALUE, nu) / nu
+        new_out = live & (q > cut)
+        outlier |= new_out
+        c2 = stats.chi2.ppf(HUBER_QUANTILE, nu) / nu
+        with np.errstate(divide="ignore", invalid="ignore"):
+            hub = np.where(q > c2, np.sqrt(c2 / q), 1.0)
+        h_new = np.where(active & ~outlier, hub, 0.0)
+        if np.max(np.abs(h_new - h)) < 1e-6:
+            h = h_new
+            break
+        h = h_new
+    fr, fi = fit_part(ls, h, phi, "re"), fit_part(ls, h, psi, "im")
+    c = model_c(phi, psi, fr.theta, fi.theta)
+    chi_re, chi_im, expected = residual_chi2(ls, B, c)
+    rs_re, rs_im = _robust_scales(chi_re, chi_im, expected, h > 0, T)
+    s2re = _scale(chi_re, expected, h, fr)
+    s2im = _scale(chi_im, expected, h, fi)
+    used = h > 0
+    # lag-1 autocorrelation of normalised residuals over adjacent used lines
+    r = (ls.z - c @ B.T)[used]
+    sw = np.sqrt(ls.w[used] * h[used, None])
+    parts = []
+    if s2re > 0:
+        parts.append(r.real * sw / np.sqrt(s2re))
+    if s2im > 0:
+        parts.append(r.imag * sw / np.sqrt(s2im))
+    rho = lag1(np.concatenate(parts, axis=1), line_index[used]) if parts else 0.0
+    rho_c = float(np.clip(rho, 0.0, 0.98))
+    inflation = (1.0 + rho_c) / (1.0 - rho_c)
+    n_used = int(used.sum())
+    n_eff = n_used / inflation
+    Mx = _kron_sum(h * h, phi, psi, -ls.Q.imag / 2.0)
+    cov_re = s2re * inflation * (fr.Ninv @ fr.M @ fr.Ninv)
+    cov_im = s2im * inflation * (fi.Ninv @ fi.M @ fi.Ninv)
+    cov_x = np.sqrt(s2re * s2im) * inflation * (fr.Ninv @ Mx @ fi.Ninv)
+    return FitResult(fr.theta, fi.theta, cov_re, cov_im, cov_x, float(np.sqrt(max(s2re, 0.0))),
+                     float(np.sqrt(max(s2im, 0.0))), h, outlier, rho, n_eff, it, fr.well_posed and fi.well_posed,
+                     inflation, 0.5 * (rs_re + rs_im))
+
+
+def per_line_estimates(ls: LineStats, s_re: float, s_im: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per-line connection dynamic stiffness and the standard errors of its real and imaginary parts.
+
+    Returns
+    -------
+    c, std_re, std_im
+        Complex ``(n, E)`` N/m; ``(n, E)`` N/m each.
+    """
+    empty = np.diagonal(ls.F, axis1=1, axis2=2) <= 0  # a connection with no entry left on a line: 0 there
+    Finv = np.linalg.inv(ls.F + empty[:, :, None] * np.eye(ls.n_conn))
+    c = np.einsum("nef,nf->ne", Finv, ls.y)
+    V = np.einsum("nef,nfg,ngh->neh", Finv, ls.Q.real / 2.0, Finv)
+    d = np.sqrt(np.clip(np.diagonal(V, axis1=1, axis2=2), 0.0, None))
+    return c, s_re * d, s_im * d
+
+
+def bootstrap(ls: LineStats, h: np.ndarray, model: Model, line_index: np.ndarray, replicates: int, seed: int,
+              rho: float) -> tuple[np.ndarray, np.ndarray, int]:
+    """Non-overlapping block bootstrap over the used lines, with the fit's weights held fixed.
+
+    Returns
+    -------
+    theta_re, theta_im, block_length
+        Replicates ``(B, nb_re, E)`` and ``(B, nb_im, E)``; the block length in lines.
+    """
+    used = np.nonzero(h > 0)[0]
+    n = used.size
+    phi, psi = model.re_basis(ls.omega[used]), model.im_basis(ls.omega[used])
+    hu = h[used]
+    F = ls.F[used]
+    rc = max(0.0, min(rho, 0.95))
+    L = int(max(np.ceil(n ** (1.0 / 3.0)), np.ceil(2.0 * (1.0 + rc) / (1.0 - rc)), 1))
+    L = min(L, max(n // 4, 1))
+    nblocks = n // L
+    block = np.minimum(np.arange(n) // L, nblocks - 1)  # the remainder joins the last block
+    E = F.shape[1]
+
+    def sums(basis: np.ndarray, yp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        G = np.einsum("n,na,nb,nef->naebf", hu, basis, basis, F).reshape(n, -1)
+        g = np.einsum("n,na,ne->nae", hu, basis, yp).reshape(n, -1)
+        SG = np.zeros((nblocks, G.shape[1]))
+        Sg = np.zeros((nblocks, g.shape[1]))
+        np.add.at(SG, block, G)
+        np.add.at(Sg, block, g)
+        return SG, Sg
+
+    rng = np.random.default_rng(seed)
+    counts = np.stack([np.bincount(rng.integers(0, nblocks, nblocks), minlength=nblocks)
+                       for _ in range(replicates)]).astype(float)
+    out = []
+    for basis, yp in ((phi, ls.y.real[used]), (psi, ls.y.imag[used])):
+        SG, Sg = sums(basis, yp)
+        p = basis.shape[1] * E
+        Nb = (counts @ SG).reshape(replicates, p, p)
+        bb = counts @ Sg
+        try:
+            sol = np.linalg.solve(Nb, bb[..., None])[..., 0]
+        except np.linalg.LinAlgError:
+            sol = np.stack([np.linalg.lstsq(Nb[i], bb[i], rcond=1e-14)[0] for i in range(replicates)])
+        out.append(sol.reshape(replicates, basis.shape[1], E))
+    return out[0], out[1], L

@@ -1,0 +1,219 @@
+"""Result dataclasses of an identification, all in SI units, with a deterministic JSON-ready ``to_dict()``."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from frfid.dof import DOF
+from frfid.engine.connections import Connection
+
+PARAMETER_UNITS: dict[str, str] = {"stiffness": "N/m", "damping": "N s/m", "mass": "kg", "loss_factor": "1"}
+"""SI unit of each parameter name."""
+
+REASONS: tuple[str, ...] = ("band", "exclude", "singular", "sensitive", "outlier")
+"""Codes for lines left out of the fit (``""`` means used)."""
+
+
+def _num(x: Any) -> Any:
+    """A plain JSON value: Python float/int/bool/str, nested lists and dicts; non-finite floats become None."""
+    if isinstance(x, dict):
+        return {str(k): _num(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_num(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _num(x.tolist())
+    if isinstance(x, (bool, np.bool_)):
+        return bool(x)
+    if isinstance(x, (int, np.integer)):
+        return int(x)
+    if isinstance(x, (float, np.floating)):
+        v = float(x)
+        return v if math.isfinite(v) else None
+    if isinstance(x, DOF):
+        return x.name
+    return x
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """One identified parameter.
+
+    Attributes
+    ----------
+    value
+        Estimate, SI (N/m, N s/m, kg, or dimensionless loss factor).
+    std_error
+        Standard error, same unit.
+    ci
+        Confidence interval ``(lo, hi)`` at the result's confidence level.
+    """
+
+    value: float
+    std_error: float
+    ci: tuple[float, float]
+
+    def contains(self, x: float) -> bool:
+        """True when ``x`` lies in the confidence interval."""
+        return self.ci[0] <= x <= self.ci[1]
+
+    def to_dict(self) -> dict[str, Any]:
+        return _num({"value": self.value, "std_error": self.std_error, "ci": list(self.ci)})
+
+
+@dataclass
+class ConnectionResult:
+    """Identified parameters of one connection.
+
+    Attributes
+    ----------
+    connection
+        The connection.
+    parameters
+        ``"stiffness"`` (N/m) and ``"damping"`` (N s/m) for model ``kd``; plus ``"mass"`` (kg) for ``kdm``;
+        ``"stiffness"`` and ``"loss_factor"`` for ``hysteretic``.
+    warnings
+        Things about this connection's estimate a user should know.
+    """
+
+    connection: Connection
+    parameters: dict[str, Estimate]
+    warnings: list[str] = field(default_factory=list)
+
+    @property
+    def name(self) -> str:
+        return self.connection.name
+
+    def __getitem__(self, key: str) -> Estimate:
+        return self.parameters[key]
+
+    def to_dict(self) -> dict[str, Any]:
+        return _num({"name": self.connection.name, "kind": self.connection.kind,
+                     "dofs": [d.name for d in self.connection.dofs],
+                     "parameters": {k: {**v.to_dict(), "unit": PARAMETER_UNITS[k]}
+                                    for k, v in self.parameters.items()},
+                     "warnings": list(self.warnings)})
+
+
+@dataclass
+class PerLine:
+    """Per-line estimates (``n`` lines of the common grid, ``E`` connections), SI.
+
+    Attributes
+    ----------
+    frequency
+        Hz, ``(n,)``.
+    stiffness, damping
+        Per-line ``k(ω) = Re c(ω)`` (N/m) and equivalent viscous ``d(ω) = Im c(ω) / ω`` (N s/m), ``(n, E)``,
+        with ``c`` the per-line least-squares connection dynamic stiffness; 0 on singular lines.
+    stiffness_std, damping_std
+        Their predicted (first-order) standard errors, ``(n, E)``; 0 on singular lines.
+    weight
+        Each line's share of the fit's information on each connection's stiffness, ``(n, E)``; sums to 1 over
+        the lines, 0 for unused lines.
+    used
+        ``(n,)`` bool.
+    reason
+        ``(n,)`` str: ``""`` used, else one of ``"band"``, ``"exclude"``, ``"singular"``, ``"sensitive"``,
+        ``"outlier"``.
+    """
+
+    frequency: np.ndarray
+    stiffness: np.ndarray
+    damping: np.ndarray
+    stiffness_std: np.ndarray
+    damping_std: np.ndarray
+    weight: np.ndarray
+    used: np.ndarray
+    reason: np.ndarray
+
+    def to_dict(self) -> dict[str, Any]:
+        return _num({"frequency": self.frequency, "stiffness": self.stiffness, "damping": self.damping,
+                     "stiffness_std": self.stiffness_std, "damping_std": self.damping_std, "weight": self.weight,
+                     "used": self.used, "reason": [str(r) for r in self.reason]})
+
+
+@dataclass
+class Result:
+    """The outcome of :func:`frfid.engine.identify`; every value in SI units.
+
+    Attributes
+    ----------
+    connections
+        One :class:`ConnectionResult` per connection, in the order given.
+    per_line
+        Per-line estimates and which lines were used.
+    lines
+        ``{"total": int, "used": int, "excluded": {reason: count}}``.
+    model
+        ``"kd"``, ``"kdm"`` or ``"hysteretic"``.
+    confidence
+        Confidence level of the intervals.
+    noise_model
+        ``"coherence"`` or ``"relative"``.
+    noise_scale
+        Relative model: the estimated relative FRF noise ε (std of ``|δH|/|H|``). Coherence model: the square
+        root of the reduced χ² (1 when the coherence-predicted noise is right).
+    n_eff
+        Effective number of independent lines behind the intervals.
+    dofs
+        The DOF set the FRF matrices were formed over.
+    diagnostics
+        Consistency of untouched entries, condition numbers, residual autocorrelation, reduced χ², the
+        interval's degrees of freedom, bootstrap results (if run), ….
+    warnings, notices
+        Warnings about the result; notices from the readers and the engine.
+    """
+
+    connections: list[ConnectionResult]
+    per_line: PerLine
+    lines: dict[str, Any]
+    model: str
+    confidence: float
+    noise_model: str
+    noise_scale: float
+    n_eff: float
+    dofs: tuple[DOF, ...]
+    diagnostics: dict[str, Any]
+    warnings: list[str] = field(default_factory=list)
+    notices: list[str] = field(default_factory=list)
+
+    def __getitem__(self, name: str) -> ConnectionResult:
+        """The result of the connection named ``name`` (e.g. ``"11Z+"`` or ``"21Z+:101Z+"``)."""
+        for c in self.connections:
+            if c.connection.name == name:
+                return c
+        wanted = Connection.parse(name).name
+        for c in self.connections:
+            if c.connection.name == wanted:
+                return c
+        raise KeyError(name)
+
+    def to_dict(self, per_line: bool = True) -> dict[str, Any]:
+        """JSON-ready nested dict (floats, ints, strings, lists; non-finite values as None), deterministic.
+
+        Parameters
+        ----------
+        per_line
+            Include the per-line arrays (large for long spectra).
+        """
+        out: dict[str, Any] = {
+            "model": self.model,
+            "confidence": self.confidence,
+            "noise_model": self.noise_model,
+            "noise_scale": self.noise_scale,
+            "n_eff": self.n_eff,
+            "dofs": [d.name for d in self.dofs],
+            "units": dict(PARAMETER_UNITS),
+            "connections": [c.to_dict() for c in self.connections],
+            "lines": self.lines,
+            "diagnostics": self.diagnostics,
+            "warnings": list(self.warnings),
+            "notices": list(self.notices),
+        }
+        if per_line:
+            out["per_line"] = self.per_line.to_dict()
+        return _num(out)

@@ -1,0 +1,203 @@
+"""Batched connection dynamic stiffness ``Zc = inv(H_conn) − inv(H_free)`` and its propagated noise, per chunk.
+
+Everything here works on stacks of lines, shape ``(n, m, m)``, with no Python loop over lines. Only what the fit
+needs is returned: the pattern-touched entries of ``Zc``, their unit-scale noise (co)variances, and a few
+per-line summaries.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from frfid.engine.connections import Patterns
+
+SINGULAR_COND = 1e12
+"""Lines whose FRF matrix has a (Frobenius) condition number above this are treated as singular."""
+
+
+@dataclass
+class LineQuantities:
+    """Per-line results of one chunk (``n`` lines, ``T`` touched entries, ``P`` covariance pairs).
+
+    Attributes
+    ----------
+    z
+        Touched entries of ``Zc``, N/m, complex ``(n, T)``.
+    var
+        Their unit-scale noise variances ``E|δz_t|²`` (both states), (N/m)², ``(n, T)``.
+    cov
+        Unit-scale covariances ``E[δz_t conj(δz_t')]`` for the pattern's covariance pairs, complex ``(n, P)``.
+    singular
+        ``(n,)`` bool: a state's FRF matrix is singular, ill-conditioned or not finite on this line.
+    cond
+        Larger of the two states' condition numbers ``‖H‖_F ‖H⁻¹‖_F``, ``(n,)``.
+    nonlinearity
+        Larger of the two states' unit-scale ``E‖H⁻¹ δH‖_F²``, ``(n,)``: the relative size of the
+        perturbation that first-order propagation neglects, squared.
+    entry_nonlinearity
+        Per touched entry ``(k, l)``, the larger of the two states' unit-scale first-order variance of
+        ``(H⁻¹)_kl`` over ``|(H⁻¹)_kk (H⁻¹)_ll|``, ``(n, T)``: the squared relative error of the inverse itself.
+        Where it is not small the inverse is biased (attenuated) and the propagation fails.
+    touched_power, untouched_power, untouched_var
+        ``Σ_t |z_t|²``; ``Σ |Zc_kl|²`` over entries no pattern reaches and their unit-scale predicted noise
+        variance (approximate), ``(n,)`` each.
+    """
+
+    z: np.ndarray
+    var: np.ndarray
+    cov: np.ndarray
+    singular: np.ndarray
+    cond: np.ndarray
+    nonlinearity: np.ndarray
+    entry_nonlinearity: np.ndarray
+    touched_power: np.ndarray
+    untouched_power: np.ndarray
+    untouched_var: np.ndarray
+
+
+def invert(H: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Batched inverse of a stack of square matrices, with singular lines detected instead of raised.
+
+    Returns
+    -------
+    Z, bad, cond
+        Inverses (0 on bad lines), bad-line mask, Frobenius condition numbers (inf on bad lines).
+    """
+    n, m, _ = H.shape
+    bad = ~np.isfinite(H).all(axis=(1, 2))
+    work = H.copy() if bad.any() else H
+    eye = np.eye(m, dtype=H.dtype)
+    work[bad] = eye
+    try:
+        Z = np.linalg.inv(work)
+    except np.linalg.LinAlgError:
+        sv = np.linalg.svd(work, compute_uv=False)
+        sing = sv[:, -1] <= sv[:, 0] * 1e-15
+        if work is H:
+            work = H.copy()
+        work[sing] = eye
+        bad |= sing
+        Z = np.linalg.inv(work)
+    with np.errstate(over="ignore", invalid="ignore"):
+        cond = np.linalg.norm(H.reshape(n, -1), axis=1) * np.linalg.norm(Z.reshape(n, -1), axis=1)
+    bad |= ~np.isfinite(cond) | (cond > SINGULAR_COND) | ~np.isfinite(Z).all(axis=(1, 2))
+    Z[bad] = 0.0
+    cond[bad] = np.inf
+    return Z, bad, cond
+
+
+def _matmul_real(X: np.ndarray, U: np.ndarray) -> np.ndarray:
+    """``X @ U`` for complex ``X`` and real ``U`` without promoting ``U`` to complex."""
+    if np.iscomplexobj(X):
+        return np.matmul(X.real, U) + 1j * np.matmul(X.imag, U)
+    return np.matmul(X, U)
+
+
+def propagate(Z: np.ndarray, U: np.ndarray, quads: np.ndarray) -> np.ndarray:
+    """First-order noise covariances of entries of ``Z = H⁻¹`` for symmetric ``H`` with independent entries.
+
+    With ``δZ = −Z δH Z`` and independent upper-triangle entries of the symmetric ``δH`` of variances ``U``,
+    ``E[δZ_kl conj(δZ_k'l')] = (a∘ā')ᵀU₀(b∘b̄') + (a∘b̄')ᵀU₀(b∘ā') + Σ_i U_ii a_i b_i ā'_i b̄'_i`` with
+    ``a, b, a', b'`` rows ``k, l, k', l'`` of ``Z`` and ``U₀`` = ``U`` without its diagonal.
+
+    Parameters
+    ----------
+    Z
+        Symmetric inverses, shape ``(n, m, m)``.
+    U
+        Entry variances, shape ``(n, m, m)``, symmetric.
+    quads
+        ``(Q, 4)`` integer rows ``(k, l, k', l')``.
+
+    Returns
+    -------
+    Covariances, complex ``(n, Q)`` (real and ≥ 0 where ``(k, l) = (k', l')``).
+    """
+    n = Z.shape[0]
+    out = np.zeros((n, len(quads)), dtype=np.complex128)
+    if len(quads) == 0:
+        return out
+    Ud = np.diagonal(U, axis1=1, axis2=2)
+    U0 = U.copy()
+    U0[:, np.arange(U.shape[1]), np.arange(U.shape[1])] = 0.0
+    r1, c1, r2, c2 = quads.T
+    diag_self = (r1 == c1) & (r2 == r1) & (c2 == c1)
+    if diag_self.any():  # grounded entries: everything is real, one matmul
+        p = np.abs(Z[:, r1[diag_self], :]) ** 2
+        out[:, diag_self] = 2.0 * np.sum(p * np.matmul(p, U0), axis=-1) + np.sum(Ud[:, None, :] * p * p, axis=-1)
+    rest = ~diag_self
+    if rest.any():
+        a, b = Z[:, r1[rest], :], Z[:, c1[rest], :]
+        a2, b2 = Z[:, r2[rest], :], Z[:, c2[rest], :]
+        t1 = np.sum(a * a2.conj() * _matmul_real(b * b2.conj(), U0), axis=-1)
+        t2 = np.sum(a * b2.conj() * _matmul_real(b * a2.conj(), U0), axis=-1)
+        t3 = np.sum(Ud[:, None, :] * a * b * (a2 * b2).conj(), axis=-1)
+        out[:, rest] = t1 + t2 + t3
+    return out
+
+
+def _untouched_var(Z: np.ndarray, U: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """Approximate unit-scale noise variance summed over the entries in ``mask`` (cross terms dropped)."""
+    P = np.abs(Z) ** 2
+    Ud = np.diagonal(U, axis1=1, axis2=2)
+    U0 = U - Ud[:, :, None] * np.eye(U.shape[1])
+    A = np.matmul(np.matmul(P, U0), P)
+    D = np.matmul(P * Ud[:, None, :], P)
+    V = A + D
+    idx = np.arange(U.shape[1])
+    V[:, idx, idx] += A[:, idx, idx]
+    return V[:, mask].sum(axis=1)
+
+
+def line_quantities(Hc: np.ndarray, Hf: np.ndarray, Uc: np.ndarray, Uf: np.ndarray,
+                    patterns: Patterns) -> LineQuantities:
+    """Touched entries of ``Zc`` and their propagated noise for one chunk of lines.
+
+    Parameters
+    ----------
+    Hc, Hf
+        Symmetrised receptance matrices of the connected and free states, m/N, ``(n, m, m)``.
+    Uc, Uf
+        Their unit-scale entry variances, (m/N)², ``(n, m, m)`` (:func:`frfid.engine.noise.entry_variances`).
+    patterns
+        The connections' patterns over the DOF set.
+    """
+    Zc, bad_c, cond_c = invert(Hc)
+    Zf, bad_f, cond_f = invert(Hf)
+    singular = bad_c | bad_f
+    tk, tl = patterns.touched[:, 0], patterns.touched[:, 1]
+    dZ = Zc - Zf
+    z = dZ[:, tk, tl]
+    self_quads = np.column_stack([tk, tl, tk, tl])
+    pq = patterns.cov_pairs
+    pair_quads = np.column_stack([tk[pq[:, 0]], tl[pq[:, 0]], tk[pq[:, 1]], tl[pq[:, 1]]]) if len(pq) else \
+        np.zeros((0, 4), dtype=np.intp)
+    quads = np.concatenate([self_quads, pair_quads])
+    Cc, Cf = propagate(Zc, Uc, quads), propagate(Zf, Uf, quads)
+    C = Cc + Cf
+    T = len(tk)
+    var = C[:, :T].real
+    cov = C[:, T:]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        entry_nl = np.maximum(Cc[:, :T].real / _diag_scale(Zc, tk, tl), Cf[:, :T].real / _diag_scale(Zf, tk, tl))
+    entry_nl[~np.isfinite(entry_nl)] = np.inf
+    nonlin = np.maximum(np.einsum("nj,nji->n", (np.abs(Zc) ** 2).sum(axis=1), Uc),
+                        np.einsum("nj,nji->n", (np.abs(Zf) ** 2).sum(axis=1), Uf))
+    touched_power = np.sum(np.abs(z) ** 2, axis=1)
+    if patterns.untouched.any():
+        untouched_power = np.sum(np.abs(dZ[:, patterns.untouched]) ** 2, axis=1)
+        untouched_var = _untouched_var(Zc, Uc, patterns.untouched) + _untouched_var(Zf, Uf, patterns.untouched)
+    else:
+        untouched_power = untouched_var = np.zeros(len(z))
+    for arr in (z, var, cov, nonlin, entry_nl, touched_power, untouched_power, untouched_var):
+        arr[singular] = 0.0
+    return LineQuantities(z, var, cov, singular, np.maximum(cond_c, cond_f), nonlin, entry_nl, touched_power,
+                          untouched_power, untouched_var)
+
+
+def _diag_scale(Z: np.ndarray, k: np.ndarray, l: np.ndarray) -> np.ndarray:  # noqa: E741
+    """``|Z_kk| |Z_ll|``: the scale against which a perturbation of entry ``(k, l)`` of ``Z`` is judged."""
+    d = np.abs(np.diagonal(Z, axis1=1, axis2=2))
+    return d[:, k] * d[:, l]
