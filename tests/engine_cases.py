@@ -192,14 +192,15 @@ def _table(runs: int) -> None:  # pragma: no cover - the validation table of the
         ("one spring, 2% complex", one_spring(), 0.02, "complex", None),
         ("three springs, 5% complex", three_springs(), 0.05, "complex", None),
         ("three springs, 2% complex", three_springs(), 0.02, "complex", None),
-        ("three springs + 2 DOFs, 5%", three_springs(extra=True), 0.05, "complex", None),
+        ("three springs, 2 more DOFs measured, 5%", three_springs(extra=True), 0.05, "complex", None),
+        ("... same, extra_dofs=True (over-determined)", three_springs(extra=True), 0.05, "complex", None, True),
         ("joined, 2% complex", joined(), 0.02, "complex", None),
         ("paper series, ±10% magnitude", paper(), 0.10, "magnitude", None),
         ("three springs, coherence (1% + floor)", three_springs(), 0.01, "complex", (0.01, 20)),
     ]
-    for name, case, level, kind, coh in cases:
+    for name, case, level, kind, coh, *extra in cases:
         t0 = time.perf_counter()
-        res = monte_carlo(case, level, runs, kind=kind, coherence=coh)
+        res = monte_carlo(case, level, runs, kind=kind, coherence=coh, extra_dofs=bool(extra))
         dt = time.perf_counter() - t0
         print(f"{name}  ({runs} runs, {dt:.1f} s)")
         for c, params in res.items():

@@ -43,9 +43,13 @@ class _State:
     index: list[np.ndarray]  # line indices into each dataset, aligned
     source: str
 
+    def __post_init__(self) -> None:
+        self._measured = [ds.measured for ds in self.datasets]  # one scan of each dataset
+        self._home = {d: k for k, ds in enumerate(self.datasets) for d in ds.dofs}
+
     @property
     def dofs(self) -> list[DOF]:
-        return [d for ds in self.datasets for d in ds.dofs]
+        return list(self._home)
 
     def load(self, sel: slice | np.ndarray, dofs: Sequence[DOF],
              coherence: bool) -> tuple[np.ndarray, np.ndarray | None, list[str]]:
@@ -56,30 +60,32 @@ class _State:
         coh = data.matrix(dofs, coherence=True)[0] if coherence else None
         return H, coh, notices
 
+    def direct(self, a: DOF, b: DOF) -> bool:
+        """Response ``a`` / reference ``b`` was measured (within one dataset)."""
+        k = self._home.get(a)
+        if k is None or self._home.get(b) != k:
+            return False
+        ds = self.datasets[k]
+        try:
+            i, j = ds.responses.index(a), ds.references.index(b)
+        except ValueError:
+            return False
+        return bool(self._measured[k][i, j])
+
     def either(self, a: DOF, b: DOF) -> bool:
         """Entry ``(a, b)`` is known: measured either way, or 0 between separately measured substructures."""
-        ha = [i for i, ds in enumerate(self.datasets) if a in ds.dofs]
-        hb = [i for i, ds in enumerate(self.datasets) if b in ds.dofs]
-        if not ha or not hb:
+        ka, kb = self._home.get(a), self._home.get(b)
+        if ka is None or kb is None:
             return False
-        if ha[0] != hb[0]:
-            return True
-        return _direct(self.datasets[ha[0]], a, b) or _direct(self.datasets[ha[0]], b, a)
+        return ka != kb or self.direct(a, b) or self.direct(b, a)
 
     def direct_mask(self, dofs: Sequence[DOF]) -> np.ndarray:
-        m = len(dofs)
-        out = np.ones((m, m), dtype=bool)
-        for i, a in enumerate(dofs):
-            for j, b in enumerate(dofs):
-                ha = [k for k, ds in enumerate(self.datasets) if a in ds.dofs]
-                hb = [k for k, ds in enumerate(self.datasets) if b in ds.dofs]
-                if ha and hb and ha[0] == hb[0]:
-                    out[i, j] = _direct(self.datasets[ha[0]], a, b)
-        return out
+        """``(m, m)``: measured directly, or 0 between substructures (True), or filled by reciprocity (False)."""
+        return np.array([[self._home[a] != self._home[b] or self.direct(a, b) for b in dofs] for a in dofs])
 
     def has_coherence(self, dofs: Sequence[DOF]) -> bool:
         """Every dataset carries coherence for every directly measured pair over ``dofs``."""
-        for ds in self.datasets:
+        for k, ds in enumerate(self.datasets):
             if ds.coherence is None:
                 return False
             rows = {d: i for i, d in enumerate(ds.responses)}
@@ -87,21 +93,14 @@ class _State:
             for a in dofs:
                 for b in dofs:
                     i, j = rows.get(a), cols.get(b)
-                    if i is not None and j is not None and ds.measured[i, j] and np.isnan(ds.coherence[:, i, j]).all():
+                    if i is not None and j is not None and self._measured[k][i, j] and \
+                            np.isnan(ds.coherence[:, i, j]).all():
                         return False
         return True
 
     def averages(self) -> int | None:
         vals = [ds.averages for ds in self.datasets if ds.averages]
         return min(vals) if vals else None
-
-
-def _direct(ds: FRFData, a: DOF, b: DOF) -> bool:
-    try:
-        i, j = ds.responses.index(a), ds.references.index(b)
-    except ValueError:
-        return False
-    return bool(ds.measured[i, j])
 
 
 def _align(connected: FRFData, frees: list[FRFData], use_common: bool) -> tuple[_State, _State, list[str]]:
@@ -145,8 +144,8 @@ def _align(connected: FRFData, frees: list[FRFData], use_common: bool) -> tuple[
     return conn, free, notices
 
 
-def _dof_set(conn: _State, free: _State, connections: list[Connection]) -> list[DOF]:
-    """Connection DOFs, then every other DOF whose matrix is complete in both states."""
+def _dof_sets(conn: _State, free: _State, connections: list[Connection]) -> tuple[list[DOF], list[DOF]]:
+    """The connection DOFs, and those followed by every other DOF whose matrix is complete in both states."""
     dofs: list[DOF] = []
     for c in connections:
         for d in c.dofs:
@@ -160,13 +159,13 @@ def _dof_set(conn: _State, free: _State, connections: list[Connection]) -> list[
     for state in (conn, free):  # complete over the connection DOFs? (the reader's message names the pairs)
         state.load(np.arange(1), dofs, coherence=False)
     free_set = set(free.dofs)
+    full = list(dofs)
     for d in conn.dofs:
-        if d in dofs or d not in free_set:
+        if d in full or d not in free_set:
             continue
-        trial = [*dofs, d]
-        if all(s.either(d, x) for s in (conn, free) for x in trial):
-            dofs.append(d)
-    return dofs
+        if all(s.either(d, x) for s in (conn, free) for x in [*full, d]):
+            full.append(d)
+    return dofs, full
 
 
 def _check_options(model: str, noise: str, confidence: float, bootstrap_n: int,
@@ -189,7 +188,8 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
              *, model: str = "kd", band: tuple[float, float] | None = None,
              exclude: Sequence[tuple[float, float]] = (), confidence: float = 0.95, averages: int | None = None,
              noise: str = "auto", robust: bool = True, bootstrap: int = 0, seed: int = 0,
-             common_lines: bool = False, progress: Callable[[int, int], None] | None = None) -> Result:
+             common_lines: bool = False, progress: Callable[[int, int], None] | None = None,
+             extra_dofs: bool = False) -> Result:
     """Identify connection stiffness and damping from FRFs measured with and without the connections.
 
     Uses ``Zc(ω) = H_conn⁻¹ − H_free⁻¹ = Σ_e c_e(ω) B_e`` (METHOD.md), fitted jointly over lines and entries by
@@ -226,6 +226,10 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
         Use only the lines both states share; otherwise their grids must match.
     progress
         Called as ``progress(lines_done, lines_total)`` during the pass over the data.
+    extra_dofs
+        Also form the matrices for the estimate over every other DOF complete in both states (Ren & Beards'
+        over-determination). Off by default: with this estimator the extra DOFs raised the scatter 1.5–3×
+        in Monte Carlo (tests/engine_cases.py). The topology check of untouched entries uses them either way.
 
     Returns
     -------
@@ -256,13 +260,16 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
         raise InputError("no connection to identify")
     if len({c.name for c in conns}) != len(conns):
         raise InputError("a connection is listed twice")
-    dofs = _dof_set(conn, fr, conns)
+    conn_dofs, check_dofs = _dof_sets(conn, fr, conns)
+    dofs = check_dofs if extra_dofs else conn_dofs
+    est = np.arange(len(dofs))
     patterns = build_patterns(conns, dofs)
+    check = build_patterns(conns, check_dofs)
 
     # noise model
-    coh_ok = conn.has_coherence(dofs) and fr.has_coherence(dofs)
+    coh_ok = conn.has_coherence(check_dofs) and fr.has_coherence(check_dofs)
     if noise == "coherence" and not coh_ok:
-        which = [s.source for s in (conn, fr) if not s.has_coherence(dofs)]
+        which = [s.source for s in (conn, fr) if not s.has_coherence(check_dofs)]
         raise InputError(f"noise model 'coherence' needs coherence for every FRF used; {', '.join(which)} "
                          "has none for some of them")
     noise_model = "coherence" if (noise == "coherence" or (noise == "auto" and coh_ok)) else "relative"
@@ -280,9 +287,10 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
     freq = connected.frequency[conn.index[0]]
     n = freq.size
     m = len(dofs)
-    alpha_c = symmetrisation_factor(conn.direct_mask(dofs))
-    alpha_f = symmetrisation_factor(fr.direct_mask(dofs))
-    chunk = int(max(64, min(CHUNK_LINES, CHUNK_BYTES // (16 * m * m))))
+    mc = len(check_dofs)
+    alpha_c = symmetrisation_factor(conn.direct_mask(check_dofs))
+    alpha_f = symmetrisation_factor(fr.direct_mask(check_dofs))
+    chunk = int(max(64, min(CHUNK_LINES, CHUNK_BYTES // (16 * mc * mc))))
     T, P = patterns.B.shape[0], len(patterns.cov_pairs)
     z = np.zeros((n, T), complex)
     var = np.zeros((n, T))
@@ -291,19 +299,22 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
     cond = np.zeros(n)
     nonlin = np.zeros(n)
     entry_nl = np.zeros((n, T))
+    curv = np.full(n, np.nan)
+    curv_k = 0
     tpow, upow, uvar = np.zeros(n), np.zeros(n), np.zeros(n)
     use_coh = noise_model == "coherence"
     for start in range(0, n, chunk):
         sl = slice(start, min(n, start + chunk))
-        Hc, cc, nc = conn.load(sl, dofs, use_coh)
-        Hf, cf, nf = fr.load(sl, dofs, use_coh)
+        Hc, cc, nc = conn.load(sl, check_dofs, use_coh)
+        Hf, cf, nf = fr.load(sl, check_dofs, use_coh)
         if start == 0:
             notices += nc + nf
         Uc = entry_variances(Hc, alpha_c, cc, navg["connected"])
         Uf = entry_variances(Hf, alpha_f, cf, navg["free"])
-        q = line_quantities(_sym(Hc), _sym(Hf), Uc, Uf, patterns)
+        q = line_quantities(_sym(Hc), _sym(Hf), Uc, Uf, patterns, check, est)
         z[sl], var[sl], cov[sl], singular[sl], cond[sl] = q.z, q.var, q.cov, q.singular, q.cond
-        nonlin[sl], entry_nl[sl] = q.nonlinearity, q.entry_nonlinearity
+        nonlin[sl], entry_nl[sl], curv[sl], curv_k = q.nonlinearity, q.entry_nonlinearity, q.curvature, \
+            q.curvature_entries
         tpow[sl], upow[sl], uvar[sl] = q.touched_power, q.untouched_power, q.untouched_var
         if progress is not None:
             progress(sl.stop, n)
@@ -334,15 +345,21 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
     w = np.zeros_like(var)
     w[ok] = 1.0 / np.maximum(vs[ok], floor)
     omega = 2.0 * np.pi * freq
-    stats_all = LineStats.build(omega[ok], z[ok], w[ok], var[ok], cov[ok], patterns.B, patterns.cov_pairs)
+    stats_all = LineStats.build(omega[ok], z[ok], w[ok], var[ok], cov[ok], patterns.B, patterns.cov_pairs,
+                                patterns.groups)
     mdl = MODELS[model]
     cand = reason[ok] == ""
 
     # first robust fit; then entries and lines where linearisation fails; then the final robust fit
     fit0 = robust_fit(stats_all, patterns.B, mdl, cand, ok, robust=robust)
-    s2 = fit0.robust_s2  # median-based: lines the first-order model misjudges must not set the yardstick
+    # the noise yardstick for linearity: median-based, and never below what the FRFs themselves show (where
+    # propagation fails wholesale, the residuals understate the noise)
+    s2_fit = fit0.robust_s2
+    s2_frf = _frf_noise_scale2(curv[ok][cand], curv_k)
+    s2 = max(s2_fit, s2_frf)
     w_ok, undetermined = _drop_nonlinear_entries(w[ok], entry_nl[ok], s2, cand, patterns.B)
-    stats_all = LineStats.build(omega[ok], z[ok], w_ok, var[ok], cov[ok], patterns.B, patterns.cov_pairs)
+    stats_all = LineStats.build(omega[ok], z[ok], w_ok, var[ok], cov[ok], patterns.B, patterns.cov_pairs,
+                                patterns.groups)
     sens = cand & _sensitive(stats_all, mdl, fit0, s2, var[ok], vs[ok], cand, warnings)
     active = cand & ~sens
     if active.sum() < MIN_LINES:
@@ -368,9 +385,9 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
     for e in np.nonzero(undetermined)[0]:
         cr = results[e]
         cr.parameters = {k: Estimate(v.value, np.inf, (-np.inf, np.inf)) for k, v in cr.parameters.items()}
-        cr.warnings.insert(0, f"not determined: on every line the FRFs at {_names(cr.connection.dofs)} are too "
-                              "noisy for their inverse (relative error of the inverse > "
-                              f"{ENTRY_NONLINEARITY_MAX:g}); the value shown is biased and has no interval")
+        cr.warnings = [f"not determined: on every line the FRFs at {_names(cr.connection.dofs)} are too noisy for "
+                       f"their inverse (relative error of the inverse > {ENTRY_NONLINEARITY_MAX:g}); the value "
+                       "shown is biased and has no interval"]
     if not fit.well_posed:
         warnings.append(f"the {model} model's parameters are not all determined by these lines (normal matrix "
                         "singular): widen the band or use a simpler model")
@@ -381,7 +398,8 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
 
     # diagnostics
     s_bar = float(np.sqrt(0.5 * (fit.s_re**2 + fit.s_im**2)))
-    diag = _diagnostics(patterns, used, cond, nonlin, tpow, upow, uvar, s_bar, fit, dof_t, tq, m)
+    diag = _diagnostics(check, used, cond, nonlin, tpow, upow, uvar, s_bar, fit, dof_t, tq, m)
+    diag["check_dofs"] = [d.name for d in check_dofs]
     if diag["untouched"] and diag["untouched"]["chi2"] > 4.0:
         warnings.append(f"entries no connection acts on are larger than the noise explains (χ² = "
                         f"{diag['untouched']['chi2']:.3g}): a connection may be missing or misplaced")
@@ -406,6 +424,14 @@ def _names(dofs: Sequence[DOF]) -> str:
 
 def _sym(H: np.ndarray) -> np.ndarray:
     return 0.5 * (H + np.swapaxes(H, 1, 2))
+
+
+def _frf_noise_scale2(curv: np.ndarray, k: int) -> float:
+    """Noise scale² from the FRFs' second differences (median over lines; 0 when unavailable)."""
+    c = curv[np.isfinite(curv)]
+    if c.size < MIN_LINES or k == 0:
+        return 0.0
+    return float(np.median(c) / (stats.gamma.median(k) / k))
 
 
 def _drop_nonlinear_entries(w: np.ndarray, entry_nl: np.ndarray, s2: float, cand: np.ndarray,
@@ -442,7 +468,7 @@ def _sensitive(ls: LineStats, mdl: Model, fit0: FitResult, s2: float, var: np.nd
     phi, psi = mdl.re_basis(ls.omega), mdl.im_basis(ls.omega)
     c = phi @ fit0.theta_re + 1j * (psi @ fit0.theta_im)
     with np.errstate(divide="ignore", invalid="ignore"):
-        se = np.sqrt(s2 / np.diagonal(ls.F, axis1=1, axis2=2))  # a lower bound when connections share entries
+        se = np.sqrt(s2 / ls.diag_F)  # a lower bound when connections share entries
         uninformative = np.all(~(se <= REL_ERROR_MAX * np.abs(c)), axis=1)
     if (cand & ~out & ~uninformative).sum() >= max(MIN_LINES, 0.1 * cand.sum()):
         out |= uninformative
@@ -496,7 +522,7 @@ def _per_line(freq: np.ndarray, ok: np.ndarray, c: np.ndarray, sd_re: np.ndarray
     w = 2.0 * np.pi * freq[ok][:, None]
     k, d, ks, ds, wt = (np.zeros((n, E)) for _ in range(5))
     k[ok], d[ok], ks[ok], ds[ok] = c.real, c.imag / w, sd_re, sd_im / w
-    info = h[:, None] * np.diagonal(ls.F, axis1=1, axis2=2)
+    info = h[:, None] * ls.diag_F
     tot = info.sum(axis=0)
     wt[ok] = info / np.where(tot > 0, tot, 1.0)
     return PerLine(freq.copy(), k, d, ks, ds, wt, used, np.array([str(r) for r in reason]))

@@ -53,6 +53,9 @@ MODELS: dict[str, Model] = {
 class LineStats:
     """Per-line reduced quantities of the fit (``n`` lines, ``T`` touched entries, ``E`` connections).
 
+    Matrices over connections are kept only where they can be non-zero: for the ``G`` ordered pairs
+    ``(e, f)`` of connections in the same group (connections that share entries), ``pairs``.
+
     Attributes
     ----------
     omega
@@ -60,15 +63,20 @@ class LineStats:
     z
         Touched entries of ``Zc``, complex ``(n, T)``.
     w
-        Weights ``1 / ṽ``, ``(n, T)``.
+        Weights ``1 / ṽ`` (0: entry not used on that line), ``(n, T)``.
     var
         Each line's own unit-scale variances, ``(n, T)``.
     F
-        ``Bᵀ W B``, ``(n, E, E)``.
+        ``Bᵀ W B`` at ``pairs``, ``(n, G)``.
     y
         ``Bᵀ W z``, complex ``(n, E)``.
     Q
-        ``Bᵀ W C W B`` with ``C`` the line's own propagated covariance (unit scale), complex ``(n, E, E)``.
+        ``Bᵀ W C W B`` at ``pairs``, with ``C`` the line's own propagated covariance (unit scale),
+        complex ``(n, G)``.
+    pairs
+        ``(G, 2)`` connection index pairs.
+    groups
+        The groups of connections.
     """
 
     omega: np.ndarray
@@ -78,33 +86,61 @@ class LineStats:
     F: np.ndarray
     y: np.ndarray
     Q: np.ndarray
+    pairs: np.ndarray
+    groups: tuple[tuple[int, ...], ...]
 
     @classmethod
     def build(cls, omega: np.ndarray, z: np.ndarray, w: np.ndarray, var: np.ndarray, cov: np.ndarray,
-              B: np.ndarray, cov_pairs: np.ndarray) -> LineStats:
-        F = np.einsum("te,nt,tf->nef", B, w, B)
-        y = np.einsum("te,nt->ne", B, w * z)
-        Q = np.einsum("te,nt,tf->nef", B, w * w * var, B).astype(np.complex128)
+              B: np.ndarray, cov_pairs: np.ndarray, groups: tuple[tuple[int, ...], ...]) -> LineStats:
+        pairs = np.array([(e, f) for g in groups for e in g for f in g], dtype=np.intp)
+        Be, Bf = B[:, pairs[:, 0]], B[:, pairs[:, 1]]
+        F = w @ (Be * Bf)
+        wz = w * z
+        y = wz.real @ B + 1j * (wz.imag @ B)
+        Q = ((w * w * var) @ (Be * Bf)).astype(np.complex128)
         if len(cov_pairs):
             t, u = cov_pairs[:, 0], cov_pairs[:, 1]
-            X = np.einsum("qe,nq,qf->nef", B[t], w[:, t] * w[:, u] * cov, B[u])
-            Q += X + np.conj(np.swapaxes(X, 1, 2))
-        return cls(omega, z, w, var, F, y, Q)
-
-    def subset(self, idx: np.ndarray) -> LineStats:
-        return LineStats(self.omega[idx], self.z[idx], self.w[idx], self.var[idx], self.F[idx], self.y[idx],
-                         self.Q[idx])
+            X = w[:, t] * w[:, u] * cov
+            K1, K2 = Be[t] * Bf[u], Be[u] * Bf[t]
+            Q += _cmatmul(X, K1) + _cmatmul(X.conj(), K2)
+        return cls(omega, z, w, var, F, y, Q, pairs, groups)
 
     @property
     def n_conn(self) -> int:
-        return self.F.shape[1]
+        return self.y.shape[1]
+
+    @property
+    def diag_F(self) -> np.ndarray:
+        """``(n, E)``: the diagonal of ``Bᵀ W B``."""
+        return self.F[:, self._diag_index()]
+
+    def _diag_index(self) -> np.ndarray:
+        idx = np.zeros(self.n_conn, dtype=np.intp)
+        same = self.pairs[:, 0] == self.pairs[:, 1]
+        idx[self.pairs[same, 0]] = np.nonzero(same)[0]
+        return idx
+
+    def group_block(self, X: np.ndarray, g: tuple[int, ...]) -> np.ndarray:
+        """Dense ``(n, k, k)`` block of a pair-indexed array ``X`` for group ``g``."""
+        pos = {(int(e), int(f)): i for i, (e, f) in enumerate(self.pairs)}
+        ix = np.array([[pos[(e, f)] for f in g] for e in g], dtype=np.intp)
+        return X[:, ix]
 
 
-def _kron_sum(h: np.ndarray, phi: np.ndarray, psi: np.ndarray, F: np.ndarray) -> np.ndarray:
-    """``Σ_n h_n (φ_nᵀ ψ_n) ⊗ F_n`` as a ``(na·E, nb·E)`` matrix (parameter index ``a·E + e``)."""
-    out = np.einsum("n,na,nb,nef->aebf", h, phi, psi, F)
-    na, e, nb, f = out.shape
-    return out.reshape(na * e, nb * f)
+def _cmatmul(X: np.ndarray, K: np.ndarray) -> np.ndarray:
+    """``X @ K`` for complex ``X`` and real ``K``."""
+    return X.real @ K + 1j * (X.imag @ K)
+
+
+def _kron_sum(h: np.ndarray, phi: np.ndarray, psi: np.ndarray, X: np.ndarray, pairs: np.ndarray,
+              E: int) -> np.ndarray:
+    """``Σ_n h_n (φ_nᵀ ψ_n) ⊗ X_n`` as a dense ``(na·E, nb·E)`` matrix (parameter index ``a·E + e``)."""
+    n, na, nb = phi.shape[0], phi.shape[1], psi.shape[1]
+    coef = (h[:, None, None] * phi[:, :, None] * psi[:, None, :]).reshape(n, na * nb)
+    S = coef.T @ X.real if not np.iscomplexobj(X) else coef.T @ X
+    out = np.zeros((na, nb, E, E), dtype=S.dtype)
+    out[:, :, pairs[:, 0], pairs[:, 1]] = S.reshape(na, nb, -1)
+    return out.transpose(0, 2, 1, 3).reshape(na * E, nb * E)
 
 
 def _solve_spd(N: np.ndarray) -> tuple[np.ndarray, bool]:
@@ -125,20 +161,19 @@ class PartFit:
     theta: np.ndarray  # (nb, E)
     Ninv: np.ndarray
     M: np.ndarray
-    chi2: np.ndarray  # per line, unit scale
     well_posed: bool
 
 
 def fit_part(ls: LineStats, h: np.ndarray, basis: np.ndarray, part: str) -> PartFit:
     """Weighted least squares of one part with line factors ``h`` (0 drops a line)."""
     E = ls.n_conn
-    N = _kron_sum(h, basis, basis, ls.F)
+    N = _kron_sum(h, basis, basis, ls.F, ls.pairs, E)
     yp = ls.y.real if part == "re" else ls.y.imag
-    rhs = np.einsum("n,na,ne->ae", h, basis, yp).reshape(-1)
+    rhs = ((h[:, None] * basis).T @ yp).reshape(-1)
     Ninv, ok = _solve_spd(N)
     theta = (Ninv @ rhs).reshape(basis.shape[1], E)
-    M = _kron_sum(h * h, basis, basis, ls.Q.real / 2.0)
-    return PartFit(theta, Ninv, M, np.zeros(0), ok)
+    M = _kron_sum(h * h, basis, basis, ls.Q.real / 2.0, ls.pairs, E)
+    return PartFit(theta, Ninv, M, ok)
 
 
 def model_c(basis_re: np.ndarray, basis_im: np.ndarray, theta_re: np.ndarray, theta_im: np.ndarray) -> np.ndarray:
@@ -154,7 +189,7 @@ def residual_chi2(ls: LineStats, B: np.ndarray, c: np.ndarray) -> tuple[np.ndarr
     chi2_re, chi2_im, expected
         ``Σ_t w_t (Re r_t)²``, ``Σ_t w_t (Im r_t)²`` and ``Σ_t w_t v_t / 2``, each ``(n,)``.
     """
-    r = ls.z - c @ B.T
+    r = ls.z - (c.real @ B.T + 1j * (c.imag @ B.T))
     return (np.sum(ls.w * r.real**2, axis=1), np.sum(ls.w * r.imag**2, axis=1),
             np.sum(ls.w * ls.var, axis=1) / 2.0)
 
@@ -281,7 +316,7 @@ def robust_fit(ls: LineStats, B: np.ndarray, model: Model, active: np.ndarray, l
     s2im = _scale(chi_im, expected, h, fi)
     used = h > 0
     # lag-1 autocorrelation of normalised residuals over adjacent used lines
-    r = (ls.z - c @ B.T)[used]
+    r = (ls.z - (c.real @ B.T + 1j * (c.imag @ B.T)))[used]
     sw = np.sqrt(ls.w[used] * h[used, None])
     parts = []
     if s2re > 0:
@@ -293,7 +328,7 @@ def robust_fit(ls: LineStats, B: np.ndarray, model: Model, active: np.ndarray, l
     inflation = (1.0 + rho_c) / (1.0 - rho_c)
     n_used = int(used.sum())
     n_eff = n_used / inflation
-    Mx = _kron_sum(h * h, phi, psi, -ls.Q.imag / 2.0)
+    Mx = _kron_sum(h * h, phi, psi, -ls.Q.imag / 2.0, ls.pairs, ls.n_conn)
     cov_re = s2re * inflation * (fr.Ninv @ fr.M @ fr.Ninv)
     cov_im = s2im * inflation * (fi.Ninv @ fi.M @ fi.Ninv)
     cov_x = np.sqrt(s2re * s2im) * inflation * (fr.Ninv @ Mx @ fi.Ninv)
@@ -305,16 +340,25 @@ def robust_fit(ls: LineStats, B: np.ndarray, model: Model, active: np.ndarray, l
 def per_line_estimates(ls: LineStats, s_re: float, s_im: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per-line connection dynamic stiffness and the standard errors of its real and imaginary parts.
 
+    A connection with no entry left on a line gets 0 there.
+
     Returns
     -------
     c, std_re, std_im
         Complex ``(n, E)`` N/m; ``(n, E)`` N/m each.
     """
-    empty = np.diagonal(ls.F, axis1=1, axis2=2) <= 0  # a connection with no entry left on a line: 0 there
-    Finv = np.linalg.inv(ls.F + empty[:, :, None] * np.eye(ls.n_conn))
-    c = np.einsum("nef,nf->ne", Finv, ls.y)
-    V = np.einsum("nef,nfg,ngh->neh", Finv, ls.Q.real / 2.0, Finv)
-    d = np.sqrt(np.clip(np.diagonal(V, axis1=1, axis2=2), 0.0, None))
+    n, E = ls.y.shape
+    c = np.zeros((n, E), dtype=np.complex128)
+    d = np.zeros((n, E))
+    for g in ls.groups:
+        gi = list(g)
+        Fg = ls.group_block(ls.F, g)
+        Qg = ls.group_block(ls.Q.real, g) / 2.0
+        empty = np.diagonal(Fg, axis1=1, axis2=2) <= 0
+        Finv = np.linalg.inv(Fg + empty[:, :, None] * np.eye(len(g)))
+        c[:, gi] = np.einsum("nef,nf->ne", Finv, ls.y[:, gi])
+        V = np.einsum("nef,nfg,ngh->neh", Finv, Qg, Finv)
+        d[:, gi] = np.sqrt(np.clip(np.diagonal(V, axis1=1, axis2=2), 0.0, None))
     return c, s_re * d, s_im * d
 
 
@@ -337,11 +381,12 @@ def bootstrap(ls: LineStats, h: np.ndarray, model: Model, line_index: np.ndarray
     L = min(L, max(n // 4, 1))
     nblocks = n // L
     block = np.minimum(np.arange(n) // L, nblocks - 1)  # the remainder joins the last block
-    E = F.shape[1]
+    E = ls.n_conn
 
     def sums(basis: np.ndarray, yp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        G = np.einsum("n,na,nb,nef->naebf", hu, basis, basis, F).reshape(n, -1)
-        g = np.einsum("n,na,ne->nae", hu, basis, yp).reshape(n, -1)
+        coef = hu[:, None, None] * basis[:, :, None] * basis[:, None, :]
+        G = (coef.reshape(n, -1, 1) * F[:, None, :]).reshape(n, -1)
+        g = ((hu[:, None] * basis)[:, :, None] * yp[:, None, :]).reshape(n, -1)
         SG = np.zeros((nblocks, G.shape[1]))
         Sg = np.zeros((nblocks, g.shape[1]))
         np.add.at(SG, block, G)
@@ -354,8 +399,10 @@ def bootstrap(ls: LineStats, h: np.ndarray, model: Model, line_index: np.ndarray
     out = []
     for basis, yp in ((phi, ls.y.real[used]), (psi, ls.y.imag[used])):
         SG, Sg = sums(basis, yp)
-        p = basis.shape[1] * E
-        Nb = (counts @ SG).reshape(replicates, p, p)
+        nb = basis.shape[1]
+        dense = np.zeros((replicates, nb, nb, E, E))
+        dense[:, :, :, ls.pairs[:, 0], ls.pairs[:, 1]] = (counts @ SG).reshape(replicates, nb, nb, -1)
+        Nb = dense.transpose(0, 1, 3, 2, 4).reshape(replicates, nb * E, nb * E)
         bb = counts @ Sg
         try:
             sol = np.linalg.solve(Nb, bb[..., None])[..., 0]

@@ -88,3 +88,39 @@ def loo_smooth(v: np.ndarray, half_width: int = 2) -> np.ndarray:
         count[shift:] += 1
         count[:-shift] += 1
     return total / count.reshape((n,) + (1,) * (v.ndim - 1))
+
+
+def second_difference_ratio(H: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, int]:
+    """Noise seen in the FRFs themselves: ``|Δ²H|²`` over its unit-scale expectation, per line.
+
+    ``Δ²H_n = H_{n+1} − 2 H_n + H_{n−1}`` is nearly all noise where the FRF is smooth over three lines, with
+    ``E|Δ²δH_n|² = U_{n−1} + 4 U_n + U_{n+1}``. The median over lines of the returned ratio estimates the noise
+    scale² without any model of the connections (it errs high where the FRF curves sharply).
+
+    Parameters
+    ----------
+    H
+        Symmetrised FRFs ``(n, m, m)`` of consecutive lines.
+    U
+        Their unit-scale entry variances ``(n, m, m)``.
+
+    Returns
+    -------
+    ratio, k
+        ``(n,)`` mean over the ``k`` upper-triangle entries with noise of ``|Δ²H|² / E|Δ²H|²`` (NaN on the first
+        and last line); ``k``.
+    """
+    n, m, _ = H.shape
+    iu = np.triu_indices(m)
+    out = np.full(n, np.nan)
+    if n < 3:
+        return out, 0
+    h, u = H[:, iu[0], iu[1]], U[:, iu[0], iu[1]]
+    noisy = (u > 0).all(axis=0)
+    if not noisy.any():
+        return out, 0
+    h, u = h[:, noisy], u[:, noisy]
+    d2 = np.abs(h[2:] - 2.0 * h[1:-1] + h[:-2]) ** 2
+    ex = u[2:] + 4.0 * u[1:-1] + u[:-2]
+    out[1:-1] = np.mean(d2 / ex, axis=1)
+    return out, int(noisy.sum())

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from frfid.engine.connections import Patterns
+from frfid.engine.noise import second_difference_ratio
 
 SINGULAR_COND = 1e12
 """Lines whose FRF matrix has a (Frobenius) condition number above this are treated as singular."""
@@ -40,9 +41,13 @@ class LineQuantities:
         Per touched entry ``(k, l)``, the larger of the two states' unit-scale first-order variance of
         ``(H⁻¹)_kl`` over ``|(H⁻¹)_kk (H⁻¹)_ll|``, ``(n, T)``: the squared relative error of the inverse itself.
         Where it is not small the inverse is biased (attenuated) and the propagation fails.
+    curvature
+        Per line, the two states' :func:`frfid.engine.noise.second_difference_ratio` summed, ``(n,)``, and the
+        number of entries behind it (``curvature_entries``).
     touched_power, untouched_power, untouched_var
-        ``Σ_t |z_t|²``; ``Σ |Zc_kl|²`` over entries no pattern reaches and their unit-scale predicted noise
-        variance (approximate), ``(n,)`` each.
+        Over the check DOF set: ``Σ |Zc_kl|²`` over the entries patterns reach, over those no pattern reaches,
+        and the latter's unit-scale predicted noise variance (approximate), ``(n,)`` each; 0 where the check
+        set's matrices are singular.
     """
 
     z: np.ndarray
@@ -52,6 +57,8 @@ class LineQuantities:
     cond: np.ndarray
     nonlinearity: np.ndarray
     entry_nonlinearity: np.ndarray
+    curvature: np.ndarray
+    curvature_entries: int
     touched_power: np.ndarray
     untouched_power: np.ndarray
     untouched_var: np.ndarray
@@ -151,31 +158,44 @@ def _untouched_var(Z: np.ndarray, U: np.ndarray, mask: np.ndarray) -> np.ndarray
     return V[:, mask].sum(axis=1)
 
 
-def line_quantities(Hc: np.ndarray, Hf: np.ndarray, Uc: np.ndarray, Uf: np.ndarray,
-                    patterns: Patterns) -> LineQuantities:
+def line_quantities(Hc: np.ndarray, Hf: np.ndarray, Uc: np.ndarray, Uf: np.ndarray, patterns: Patterns,
+                    check: Patterns, est: np.ndarray) -> LineQuantities:
     """Touched entries of ``Zc`` and their propagated noise for one chunk of lines.
 
     Parameters
     ----------
     Hc, Hf
-        Symmetrised receptance matrices of the connected and free states, m/N, ``(n, m, m)``.
+        Symmetrised receptance matrices of the connected and free states over the check DOF set, m/N,
+        ``(n, M, M)``.
     Uc, Uf
-        Their unit-scale entry variances, (m/N)², ``(n, m, m)`` (:func:`frfid.engine.noise.entry_variances`).
+        Their unit-scale entry variances, (m/N)², ``(n, M, M)`` (:func:`frfid.engine.noise.entry_variances`).
     patterns
-        The connections' patterns over the DOF set.
+        The connections' patterns over the estimation DOF set.
+    check
+        The connections' patterns over the check DOF set (untouched entries there test the topology).
+    est
+        Indices of the estimation DOFs within the check set.
     """
-    Zc, bad_c, cond_c = invert(Hc)
-    Zf, bad_f, cond_f = invert(Hf)
-    singular = bad_c | bad_f
+    whole = len(est) == Hc.shape[1]
+    Zc_all, bad_c_all, cond_c = invert(Hc)
+    Zf_all, bad_f_all, cond_f = invert(Hf)
+    if whole:
+        Zc, Zf, Uc_e, Uf_e, Hc_e, Hf_e = Zc_all, Zf_all, Uc, Uf, Hc, Hf
+        singular = bad_c_all | bad_f_all
+    else:
+        ix = np.ix_(est, est)
+        Hc_e, Hf_e, Uc_e, Uf_e = Hc[:, ix[0], ix[1]], Hf[:, ix[0], ix[1]], Uc[:, ix[0], ix[1]], Uf[:, ix[0], ix[1]]
+        Zc, bad_c, cond_c = invert(Hc_e)
+        Zf, bad_f, cond_f = invert(Hf_e)
+        singular = bad_c | bad_f
     tk, tl = patterns.touched[:, 0], patterns.touched[:, 1]
-    dZ = Zc - Zf
-    z = dZ[:, tk, tl]
+    z = Zc[:, tk, tl] - Zf[:, tk, tl]
     self_quads = np.column_stack([tk, tl, tk, tl])
     pq = patterns.cov_pairs
     pair_quads = np.column_stack([tk[pq[:, 0]], tl[pq[:, 0]], tk[pq[:, 1]], tl[pq[:, 1]]]) if len(pq) else \
         np.zeros((0, 4), dtype=np.intp)
     quads = np.concatenate([self_quads, pair_quads])
-    Cc, Cf = propagate(Zc, Uc, quads), propagate(Zf, Uf, quads)
+    Cc, Cf = propagate(Zc, Uc_e, quads), propagate(Zf, Uf_e, quads)
     C = Cc + Cf
     T = len(tk)
     var = C[:, :T].real
@@ -183,18 +203,31 @@ def line_quantities(Hc: np.ndarray, Hf: np.ndarray, Uc: np.ndarray, Uf: np.ndarr
     with np.errstate(divide="ignore", invalid="ignore"):
         entry_nl = np.maximum(Cc[:, :T].real / _diag_scale(Zc, tk, tl), Cf[:, :T].real / _diag_scale(Zf, tk, tl))
     entry_nl[~np.isfinite(entry_nl)] = np.inf
-    nonlin = np.maximum(np.einsum("nj,nji->n", (np.abs(Zc) ** 2).sum(axis=1), Uc),
-                        np.einsum("nj,nji->n", (np.abs(Zf) ** 2).sum(axis=1), Uf))
-    touched_power = np.sum(np.abs(z) ** 2, axis=1)
-    if patterns.untouched.any():
-        untouched_power = np.sum(np.abs(dZ[:, patterns.untouched]) ** 2, axis=1)
-        untouched_var = _untouched_var(Zc, Uc, patterns.untouched) + _untouched_var(Zf, Uf, patterns.untouched)
+    nonlin = np.maximum(np.einsum("nj,nji->n", (np.abs(Zc) ** 2).sum(axis=1), Uc_e),
+                        np.einsum("nj,nji->n", (np.abs(Zf) ** 2).sum(axis=1), Uf_e))
+    # consistency of the topology over the check set: entries no connection acts on should be noise
+    ck, cl = check.touched[:, 0], check.touched[:, 1]
+    dZ = Zc_all - Zf_all
+    touched_power = np.sum(np.abs(dZ[:, ck, cl]) ** 2, axis=1)
+    if check.untouched.any():
+        untouched_power = np.sum(np.abs(dZ[:, check.untouched]) ** 2, axis=1)
+        untouched_var = _untouched_var(Zc_all, Uc, check.untouched) + _untouched_var(Zf_all, Uf, check.untouched)
     else:
         untouched_power = untouched_var = np.zeros(len(z))
-    for arr in (z, var, cov, nonlin, entry_nl, touched_power, untouched_power, untouched_var):
+    bad_check = bad_c_all | bad_f_all | singular
+    for arr in (touched_power, untouched_power, untouched_var):
+        arr[bad_check] = 0.0
+    for arr in (z, var, cov, nonlin, entry_nl):
         arr[singular] = 0.0
-    return LineQuantities(z, var, cov, singular, np.maximum(cond_c, cond_f), nonlin, entry_nl, touched_power,
-                          untouched_power, untouched_var)
+    rc, kc = second_difference_ratio(Hc_e, Uc_e)
+    rf, kf = second_difference_ratio(Hf_e, Uf_e)
+    if kc + kf:
+        curv = (np.nan_to_num(rc) * kc + np.nan_to_num(rf) * kf) / (kc + kf)
+        curv[np.isnan(rc) | np.isnan(rf) | singular] = np.nan
+    else:
+        curv = np.full(len(z), np.nan)
+    return LineQuantities(z, var, cov, singular, np.maximum(cond_c, cond_f), nonlin, entry_nl, curv, kc + kf,
+                          touched_power, untouched_power, untouched_var)
 
 
 def _diag_scale(Z: np.ndarray, k: np.ndarray, l: np.ndarray) -> np.ndarray:  # noqa: E741
