@@ -77,6 +77,14 @@ def identify_entry(work: tuple[Entry, Any]) -> tuple[dict[str, Any], int]:
     return run.report, EXIT_OK if run.passed else EXIT_CHECKS
 
 
+def _one_thread_per_worker() -> None:
+    """Worker processes share the cores: keep BLAS to one thread each (read when numpy loads in the worker)."""
+    import os
+
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ[var] = "1"
+
+
 def run_entries(work: Sequence[tuple[Entry, Any]], jobs: int = 1) -> Iterator[tuple[dict[str, Any], int]]:
     """Yield ``(report, status)`` per ``(entry, options)``, in order; ``jobs > 1`` uses worker processes."""
     if jobs <= 1 or len(work) <= 1:
@@ -86,7 +94,7 @@ def run_entries(work: Sequence[tuple[Entry, Any]], jobs: int = 1) -> Iterator[tu
     from concurrent.futures import ProcessPoolExecutor
 
     ctx = multiprocessing.get_context("fork") if sys.platform.startswith("linux") else None
-    with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_one_thread_per_worker) as pool:
         yield from pool.map(identify_entry, work, chunksize=max(1, len(work) // (jobs * 8)))
 
 

@@ -73,7 +73,7 @@ def identify_options(fn: Callable[..., Any]) -> Callable[..., Any]:
                      help="Also run a block bootstrap with N replicates as a check on the intervals."),
         click.option("--h5-frf", metavar="NAME", help="FRF dataset in HDF5/MATLAB files."),
         click.option("--h5-freq", metavar="NAME", help="Frequency dataset in HDF5/MATLAB files."),
-        click.option("--h5-dofs", metavar="NAME", help="DOF-name dataset in HDF5/MATLAB files."),
+        click.option("--h5-dofs", metavar="NAME", help="DOF-name dataset(s) in HDF5/MATLAB files: one list, or RESP,REF."),
         click.option("--expect", multiple=True, metavar="[CONN.]PARAM=LO:HI",
                      help="CI gate: PARAM (k, d, m, eta) of CONN (default every connection) must lie in "
                           "[LO, HI], report units; repeatable. Unmet: exit 1."),
@@ -137,7 +137,7 @@ def main(ctx: click.Context, debug: bool) -> None:
               help="Quantity when the file does not say.")
 @click.option("--h5-frf", metavar="NAME", help="FRF dataset in HDF5/MATLAB files.")
 @click.option("--h5-freq", metavar="NAME", help="Frequency dataset in HDF5/MATLAB files.")
-@click.option("--h5-dofs", metavar="NAME", help="DOF-name dataset in HDF5/MATLAB files.")
+@click.option("--h5-dofs", metavar="NAME", help="DOF-name dataset(s) in HDF5/MATLAB files: one list, or RESP,REF.")
 def info(file: str, as_json: bool, quantity: str | None, h5_frf: str | None, h5_freq: str | None,
          h5_dofs: str | None) -> None:
     """Describe an FRF file: format, DOFs, quantity, units, lines, frequency range, coherence.
@@ -172,7 +172,7 @@ def info(file: str, as_json: bool, quantity: str | None, h5_frf: str | None, h5_
               help="Quantity when SOURCE does not say.")
 @click.option("--h5-frf", metavar="NAME", help="FRF dataset in HDF5/MATLAB files.")
 @click.option("--h5-freq", metavar="NAME", help="Frequency dataset in HDF5/MATLAB files.")
-@click.option("--h5-dofs", metavar="NAME", help="DOF-name dataset in HDF5/MATLAB files.")
+@click.option("--h5-dofs", metavar="NAME", help="DOF-name dataset(s) in HDF5/MATLAB files: one list, or RESP,REF.")
 def convert(source: str, target: str, fmt: str | None, quantity: str | None, h5_frf: str | None,
             h5_freq: str | None, h5_dofs: str | None) -> None:
     """Convert FRFs between UFF58 (ASCII or binary 58b) and frfid HDF5, in the file's own units.

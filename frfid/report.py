@@ -100,7 +100,7 @@ def build_report(result: Result, inputs: dict[str, Any], settings: dict[str, Any
     notices
         Extra notices (readers, unit choice).
     """
-    full = result.to_dict()
+    full = result.to_dict(per_line=False)
     conns = []
     for cr in result.connections:
         c: dict[str, Any] = {"name": cr.connection.name, "type": cr.connection.kind,

@@ -25,6 +25,9 @@ DEFAULT_AVERAGES = 10
 """Number of averages assumed for the coherence noise model when neither the files nor the caller say."""
 SMOOTH_HALF_WIDTH = 2
 """Neighbours on each side whose propagated variances set a line's weight (the line itself left out)."""
+WEIGHTING = "smoothed"
+"""``"smoothed"``: weights from the neighbours' propagated variances (METHOD.md §4; the default, chosen by Monte
+Carlo). ``"naive"``: from the line's own noisy data — biased and over-confident, kept for the test that shows it."""
 ENTRY_NONLINEARITY_MAX = 0.3
 """Entries whose state inverse has a larger first-order relative error are dropped (the inverse of a noisy FRF is
 biased towards 0 where its noise is not small: by ``exp(−1/x²)`` for a scalar with relative error ``x``)."""
@@ -339,7 +342,7 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
     # weights from neighbouring lines' propagated variances, the line itself left out
     ok = np.nonzero(~singular)[0]
     vs = np.zeros_like(var)
-    vs[ok] = loo_smooth(var[ok], SMOOTH_HALF_WIDTH)
+    vs[ok] = loo_smooth(var[ok], SMOOTH_HALF_WIDTH) if WEIGHTING == "smoothed" else var[ok]
     pos = vs[ok][vs[ok] > 0]
     floor = (pos.min() if pos.size else 1.0) * 1e-6
     w = np.zeros_like(var)
