@@ -30,16 +30,24 @@ test: install
 	$(BIN)/python -m pytest -q -n 2
 
 lint: install
-	$(BIN)/ruff check frfid tests scripts bench
+	$(BIN)/ruff check frfid tests scripts bench fuzz
 
 sample-data: install
 	$(BIN)/python scripts/make_sample_data.py sample_data
 
 clean:
-	rm -rf $(VENV) .pytest_cache .ruff_cache .hypothesis
+	rm -rf $(VENV) .pytest_cache .ruff_cache .hypothesis fuzz/findings
 
 bench: install
 	$(BIN)/python bench/run.py
+
+FUZZ_SECONDS ?= 60
+# Fuzz the readers for FUZZ_SECONDS (half UFF in process, half HDF5/MATLAB byte flips in subprocesses);
+# atheris is installed into .venv on demand; without it the UFF half is a plain random-mutation loop.
+fuzz: install
+	$(BIN)/python -c "import atheris" 2>/dev/null || $(BIN)/python -m pip install -q atheris \
+		|| echo "atheris could not be installed: using the random-mutation loop"
+	$(BIN)/python fuzz/fuzz_readers.py --seconds $(FUZZ_SECONDS)
 
 validate: install
 	$(BIN)/python -m pytest -q -n 2 -m slow

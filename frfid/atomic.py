@@ -8,7 +8,7 @@ from __future__ import annotations
 import contextlib
 import os
 import tempfile
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 
 
@@ -45,3 +45,36 @@ def write_with(path: str | os.PathLike[str], writer: Callable[[Path], None]) -> 
     """Call ``writer(tmp_path)`` and move the result to ``path`` atomically."""
     with atomic_path(path) as tmp:
         writer(tmp)
+
+
+def write_all(writers: Sequence[tuple[str | os.PathLike[str], Callable[[Path], None]]]) -> None:
+    """Write several files as one step: every ``writer(tmp_path)`` runs first, then all are moved into place.
+
+    If any writer fails, every temporary file is removed and no target is touched; an :class:`OSError` (disk
+    full, permission) becomes an :class:`~frfid.errors.InputError` naming the target.
+    """
+    from frfid.errors import InputError
+
+    staged: list[tuple[Path, Path]] = []
+    try:
+        for path, writer in writers:
+            target = Path(path)
+            try:
+                fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent or ".")
+            except OSError as exc:
+                raise InputError(f"cannot write: {exc.strerror or exc}", path) from None
+            os.close(fd)
+            tmp_path = Path(tmp)
+            staged.append((tmp_path, target))
+            os.chmod(tmp_path, 0o666 & ~_umask())
+            try:
+                writer(tmp_path)
+            except OSError as exc:
+                raise InputError(f"cannot write: {exc.strerror or exc}", path) from None
+        for tmp_path, target in staged:
+            os.replace(tmp_path, target)
+    except BaseException:
+        for tmp_path, _ in staged:
+            with contextlib.suppress(FileNotFoundError):
+                tmp_path.unlink()
+        raise

@@ -17,6 +17,7 @@ from frfid import __version__
 from frfid.errors import InputError
 
 EXIT_OK, EXIT_CHECKS, EXIT_INPUT = 0, 1, 2
+H5_DOFS_HELP = "DOF-name dataset(s) in HDF5/MATLAB files: one list, or RESP,REF."
 
 
 class FrfidGroup(click.Group):
@@ -73,7 +74,7 @@ def identify_options(fn: Callable[..., Any]) -> Callable[..., Any]:
                      help="Also run a block bootstrap with N replicates as a check on the intervals."),
         click.option("--h5-frf", metavar="NAME", help="FRF dataset in HDF5/MATLAB files."),
         click.option("--h5-freq", metavar="NAME", help="Frequency dataset in HDF5/MATLAB files."),
-        click.option("--h5-dofs", metavar="NAME", help="DOF-name dataset(s) in HDF5/MATLAB files: one list, or RESP,REF."),
+        click.option("--h5-dofs", metavar="NAME", help=H5_DOFS_HELP),
         click.option("--expect", multiple=True, metavar="[CONN.]PARAM=LO:HI",
                      help="CI gate: PARAM (k, d, m, eta) of CONN (default every connection) must lie in "
                           "[LO, HI], report units; repeatable. Unmet: exit 1."),
@@ -137,7 +138,7 @@ def main(ctx: click.Context, debug: bool) -> None:
               help="Quantity when the file does not say.")
 @click.option("--h5-frf", metavar="NAME", help="FRF dataset in HDF5/MATLAB files.")
 @click.option("--h5-freq", metavar="NAME", help="Frequency dataset in HDF5/MATLAB files.")
-@click.option("--h5-dofs", metavar="NAME", help="DOF-name dataset(s) in HDF5/MATLAB files: one list, or RESP,REF.")
+@click.option("--h5-dofs", metavar="NAME", help=H5_DOFS_HELP)
 def info(file: str, as_json: bool, quantity: str | None, h5_frf: str | None, h5_freq: str | None,
          h5_dofs: str | None) -> None:
     """Describe an FRF file: format, DOFs, quantity, units, lines, frequency range, coherence.
@@ -172,7 +173,7 @@ def info(file: str, as_json: bool, quantity: str | None, h5_frf: str | None, h5_
               help="Quantity when SOURCE does not say.")
 @click.option("--h5-frf", metavar="NAME", help="FRF dataset in HDF5/MATLAB files.")
 @click.option("--h5-freq", metavar="NAME", help="Frequency dataset in HDF5/MATLAB files.")
-@click.option("--h5-dofs", metavar="NAME", help="DOF-name dataset(s) in HDF5/MATLAB files: one list, or RESP,REF.")
+@click.option("--h5-dofs", metavar="NAME", help=H5_DOFS_HELP)
 def convert(source: str, target: str, fmt: str | None, quantity: str | None, h5_frf: str | None,
             h5_freq: str | None, h5_dofs: str | None) -> None:
     """Convert FRFs between UFF58 (ASCII or binary 58b) and frfid HDF5, in the file's own units.
@@ -184,15 +185,40 @@ def convert(source: str, target: str, fmt: str | None, quantity: str | None, h5_
     """
     from frfid.io import read, write
 
-    _check_output_dir(target)
+    _check_outputs([target])
     data = read(source, quantity=quantity, h5_frf=h5_frf, h5_freq=h5_freq, h5_dofs=h5_dofs)
     write(data, target, format=fmt)
 
 
-def _check_output_dir(path: str) -> None:
-    parent = os.path.dirname(os.path.abspath(path))
-    if not os.path.isdir(parent):
-        raise InputError("output folder does not exist", path)
+def _check_outputs(paths: list[str], inputs: tuple[str, ...] = ()) -> None:
+    """Refuse output targets that could not be written, before any work is done (exit 2, nothing written).
+
+    Each target's folder must exist and take a new file (tried: a temporary file is created and removed, so a
+    read-only file system or missing permission shows here, not after the identification); a target must not
+    be a folder, an input file, or named twice.
+    """
+    import tempfile
+
+    seen: dict[str, str] = {}
+    for path in paths:
+        real = os.path.realpath(path)
+        if real in seen:
+            raise InputError(f"given as two outputs (also as {seen[real]})", path)
+        seen[real] = path
+        if os.path.isdir(path):
+            raise InputError("is a folder: give a file name for the output", path)
+        for inp in inputs:
+            if os.path.exists(inp) and os.path.exists(path) and os.path.samefile(inp, path):
+                raise InputError(f"is an input file ({inp}): refusing to overwrite it with output", path)
+        parent = os.path.dirname(os.path.abspath(path))
+        if not os.path.isdir(parent):
+            raise InputError("output folder does not exist", path)
+        try:
+            fd, probe = tempfile.mkstemp(prefix=".frfid-probe.", dir=parent)
+        except OSError as exc:
+            raise InputError(f"cannot write to the output folder: {exc.strerror}", path) from None
+        os.close(fd)
+        os.unlink(probe)
 
 
 # ---------------------------------------------------------------------------------------------------- identify
@@ -226,11 +252,11 @@ def identify(connected: str, free: tuple[str, ...], output: str | None, csv_path
 
     options = options_from(kw)
     outputs = [p for p in (output, csv_path, summary_csv, plot_path) if p and p != "-"]
-    for p in outputs:
-        _check_output_dir(p)
+    _check_outputs(outputs, (connected, *free))
     if plot_path:
         from frfid.plot import require_matplotlib
 
+        _plot_format(plot_path)
         require_matplotlib()
     from frfid.terminal import engine_progress
 
@@ -246,24 +272,30 @@ def identify(connected: str, free: tuple[str, ...], output: str | None, csv_path
 
 def _write_outputs(run: Any, output: str | None, csv_path: str | None, summary_csv: str | None,
                    plot_path: str | None) -> None:
-    """Render every requested output first, then move each into place atomically."""
+    """Render every requested output into temporary files first, then move them all into place.
+
+    A failure while rendering or writing (disk full, a plot error) leaves every target as it was.
+    """
     from frfid import atomic
     from frfid.report import dumps, per_line_csv
     from frfid.report import summary_csv as summary_text
 
-    texts: list[tuple[str, str]] = []
+    writers: list[tuple[str, Callable[[Any], None]]] = []
+
+    def text_writer(text: str) -> Callable[[Any], None]:
+        return lambda tmp: tmp.write_text(text, encoding="utf-8", newline="\n")
+
     if output and output != "-":
-        texts.append((output, dumps(run.report)))
+        writers.append((output, text_writer(dumps(run.report))))
     if csv_path:
-        texts.append((csv_path, per_line_csv(run.result, run.units)))
+        writers.append((csv_path, text_writer(per_line_csv(run.result, run.units))))
     if summary_csv:
-        texts.append((summary_csv, summary_text(run.report)))
+        writers.append((summary_csv, text_writer(summary_text(run.report))))
     if plot_path:
         from frfid.plot import plot_run
 
-        atomic.write_with(plot_path, lambda tmp: plot_run(run, tmp, fmt=_plot_format(plot_path)))
-    for path, text in texts:
-        atomic.write_text(path, text)
+        writers.append((plot_path, lambda tmp: plot_run(run, tmp, fmt=_plot_format(plot_path))))
+    atomic.write_all(writers)
     if output == "-":
         click.echo(dumps(run.report), nl=False)
 
@@ -340,8 +372,6 @@ def check(checkfile: str, junit_path: str | None, json_path: str | None, jobs: i
     """
     from frfid.checkrun import run_checks
 
-    for p in (junit_path, json_path):
-        if p:
-            _check_output_dir(p)
+    _check_outputs([p for p in (junit_path, json_path) if p], (checkfile,))
     status = run_checks(checkfile, jobs=jobs, junit_path=junit_path, json_path=json_path)
     sys.exit(status)

@@ -21,6 +21,14 @@ QUANTITIES: tuple[str, ...] = ("receptance", "mobility", "accelerance")
 
 GRID_RTOL = 2e-5
 """Relative tolerance for frequency grids: UFF stores abscissa start and step with 6 significant digits."""
+MAX_FREQUENCY_HZ = 1e9
+"""Highest frequency line accepted: structural FRFs end far below; beyond it a file is corrupt (or not in Hz)."""
+FRF_MAGNITUDE_RANGE = (1e-30, 1e20)
+"""Accepted non-zero |FRF| in SI units: some 15 orders of magnitude beyond any measured receptance, mobility or
+accelerance on each side, and narrow enough that inverting and squaring FRFs (the engine does both) cannot
+overflow."""
+COHERENCE_TOL = 1e-6
+"""Coherence may exceed [0, 1] by this much (round-off in the file); it is then clipped."""
 
 
 @dataclass
@@ -87,13 +95,47 @@ class FRFData:
                              self.source)
         if len(set(self.responses)) != len(self.responses) or len(set(self.references)) != len(self.references):
             raise InputError("a response or reference DOF appears twice", self.source)
+        if f[-1] > MAX_FREQUENCY_HZ:
+            raise InputError(f"frequency axis reaches {f[-1]:.6g} Hz, above {MAX_FREQUENCY_HZ:g} Hz: not the "
+                             "frequency axis of a structural FRF (corrupt data or wrong units)", self.source)
         bad = ~np.isfinite(v) & ~np.isnan(v)
         if bad.any():
             raise InputError("FRF values contain infinities", self.source)
+        nan = np.isnan(v)
+        if nan.all():
+            raise InputError("every FRF value is NaN: no response/reference pair was measured", self.source)
+        partial = nan.any(axis=0) & ~nan.all(axis=0)
+        if partial.any():
+            i, j = (int(k) for k in np.argwhere(partial)[0])
+            raise InputError(f"response/reference pair {self.responses[i].name}/{self.references[j].name} is NaN on "
+                             f"{int(nan[:, i, j].sum())} of {f.size} lines only: NaN marks a pair that was not "
+                             "measured at all", self.source)
+        self._check_magnitudes(v[~nan])
         if self.coherence is not None:
             self.coherence = np.asarray(self.coherence, dtype=np.float64)
             if self.coherence.shape != v.shape:
                 raise InputError(f"coherence has shape {self.coherence.shape}, FRFs {v.shape}", self.source)
+            c = self.coherence
+            if np.isinf(c).any():
+                raise InputError("coherence values contain infinities", self.source)
+            fin = c[~np.isnan(c)]
+            if fin.size and (fin.min() < -COHERENCE_TOL or fin.max() > 1.0 + COHERENCE_TOL):
+                raise InputError(f"coherence outside [0, 1] ({fin.min():g} … {fin.max():g})", self.source)
+            if fin.size and (fin.min() < 0.0 or fin.max() > 1.0):
+                self.coherence = np.where(np.isnan(c), c, np.clip(c, 0.0, 1.0))
+
+    def _check_magnitudes(self, measured: np.ndarray) -> None:
+        """Refuse FRF magnitudes no structure has: they come from corrupt data (e.g. byte-swapped doubles)."""
+        mag = np.abs(measured)
+        mag = mag[mag > 0]  # exact zeros are legitimate (cross terms between separate substructures)
+        if not mag.size:
+            return
+        lo, hi = FRF_MAGNITUDE_RANGE
+        small, large = float(mag.min()), float(mag.max())
+        if small < lo or large > hi:
+            worst = large if large > hi else small
+            raise InputError(f"FRF magnitude {worst:.3g} is outside {lo:g} … {hi:g} (SI): not a physical FRF "
+                             "(corrupt data or wrong units)", self.source)
 
     # ------------------------------------------------------------------ description
     @property

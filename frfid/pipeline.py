@@ -15,15 +15,21 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
+
 from frfid.checks import Expectation, evaluate
 from frfid.errors import InputError
+from frfid.report import ReportUnits
 
 if TYPE_CHECKING:
     from frfid.engine import Result
     from frfid.frf import FRFData
-    from frfid.report import ReportUnits
 
 MODELS = ("kd", "kdm", "hysteretic")
+SAME_STATE_RTOL = 1e-9
+"""Connected and free FRFs equal to this relative tolerance are taken to be the same measurement."""
+MIN_SHARED_LINES = 3
+"""Fewest frequency lines the states must share (with ``common_lines``) for an estimate."""
 
 
 @dataclass(frozen=True)
@@ -94,6 +100,11 @@ class IdentifyOptions:
         }
 
 
+UNRECOGNISED_UNITS = ReportUnits("unrecognised file force/length", "unrecognised file force s/length",
+                                 "unrecognised file force s^2/length", 1.0)
+"""Report units when the input files' units are not recognised (results are in the files' own units)."""
+
+
 @dataclass
 class Run:
     """The outcome of :func:`identify_files`: the report dictionary plus what CSV and plot writers need."""
@@ -113,6 +124,67 @@ def read_state(path: str | os.PathLike[str], options: IdentifyOptions) -> FRFDat
 
     return read(path, quantity=options.quantity, h5_frf=options.h5_frf, h5_freq=options.h5_freq,
                 h5_dofs=options.h5_dofs)
+
+
+def _unit_text(data: FRFData) -> str:
+    return f"{data.units.response} over {data.units.force}"
+
+
+def _unit_system(data: FRFData) -> tuple[str, str]:
+    """What a file's numbers are scaled in: its length (or response) unit and force unit, case-folded."""
+    u = data.units
+    return ((u.length or u.response).strip().lower(), u.force.strip().lower())
+
+
+def check_inputs(connected: FRFData, free: Sequence[FRFData], options: IdentifyOptions) -> list[str]:
+    """Check that the states can be combined; returns notices for the report.
+
+    Rules (each violation is an :class:`InputError` naming the offending file):
+
+    - units: files in recognised units are all in SI already and combine freely (a notice says when they
+      differ); a file whose units are not recognised holds numbers of unknown scale, so it combines only with
+      files carrying the very same unrecognised units (results are then in those units, labelled so), never
+      with a file in recognised units;
+    - the connected and free states are not the same measurement (same FRFs on the same grid: there would be
+      nothing to identify);
+    - with ``common_lines``, the grids share enough lines for an estimate.
+    """
+    from frfid.frf import common_lines, same_grid
+
+    notices: list[str] = []
+    states = [connected, *free]
+    known = [d for d in states if d.units.known]
+    unknown = [d for d in states if not d.units.known]
+    if unknown and known:
+        bad, good = unknown[0], known[0]
+        raise InputError(f"units {_unit_text(bad)} are not recognised, so the scale of its FRFs is unknown and "
+                         f"they cannot be combined with {good.source} (in {_unit_text(good)}); label the file's "
+                         "units (e.g. m/N, in/lbf, m/s^2/N) or convert it", bad.source)
+    if unknown:
+        first = unknown[0]
+        for d in unknown[1:]:
+            if (d.units.response, d.units.force) != (first.units.response, first.units.force):
+                raise InputError(f"units {_unit_text(d)} are not recognised and differ from those of "
+                                 f"{first.source} ({_unit_text(first)}, also not recognised): their scales "
+                                 "cannot be related", d.source)
+        notices.append(f"units not recognised ({_unit_text(first)}) in every file: FRFs used as in the files, "
+                       "so stiffness, damping and mass are in the files' own force and length units, not SI")
+    elif len({_unit_system(d) for d in states}) > 1:
+        described = "; ".join(f"{d.source}: {_unit_text(d)}" for d in states)
+        notices.append(f"the files use different units ({described}): each was converted to SI on reading")
+    if len(free) == 1 and same_grid(connected, free[0]) and connected.responses == free[0].responses \
+            and connected.references == free[0].references \
+            and np.allclose(connected.values, free[0].values, rtol=SAME_STATE_RTOL, atol=0.0, equal_nan=True):
+        raise InputError(f"holds the same FRFs as the connected file {connected.source} (to {SAME_STATE_RTOL:g}): "
+                         "the free state must be measured without the connections", free[0].source)
+    if options.common_lines:
+        for d in free:
+            shared = common_lines(connected, d)[0].size
+            if shared < MIN_SHARED_LINES:
+                raise InputError(f"--common-lines: only {shared} frequency line(s) are shared with {d.source} "
+                                 f"({connected.describe_grid()} here, {d.describe_grid()} there): too few for an "
+                                 "estimate", connected.source)
+    return notices
 
 
 def connections_from(options: IdentifyOptions) -> list[Any] | None:
@@ -168,7 +240,7 @@ def identify_files(connected: str | os.PathLike[str], free: Sequence[str | os.Pa
         Bad files, options or data.
     """
     from frfid.engine import identify
-    from frfid.report import ReportUnits, build_report
+    from frfid.report import build_report
 
     options = options or IdentifyOptions()
     if not free:
@@ -177,14 +249,18 @@ def identify_files(connected: str | os.PathLike[str], free: Sequence[str | os.Pa
         raise InputError(f"unknown model {options.model!r} (use {', '.join(MODELS)})")
     conn_data = read_state(connected, options)
     free_data = [read_state(p, options) for p in free]
+    input_notices = check_inputs(conn_data, free_data, options)
     conns = connections_from(options)
     result = identify(conn_data, free_data, conns, model=options.model, band=options.band,
                       exclude=list(options.exclude), confidence=options.confidence, averages=options.averages,
                       noise=options.noise, robust=options.robust, bootstrap=options.bootstrap,
                       common_lines=options.common_lines, progress=progress)
     units, unit_notice = ReportUnits.choose(options.units, conn_data.units)
+    if not conn_data.units.known:  # check_inputs made sure every file has the same unrecognised units
+        units, unit_notice = UNRECOGNISED_UNITS, None
     inputs = {"connected": _describe_input(connected, conn_data),
               "free": [_describe_input(p, d) for p, d in zip(free, free_data, strict=True)]}
-    report = build_report(result, inputs, options.settings(), units, [unit_notice] if unit_notice else [])
+    notices = [*input_notices, *([unit_notice] if unit_notice else [])]
+    report = build_report(result, inputs, options.settings(), units, notices)
     report["checks"] = evaluate(report, list(options.expect), list(options.max_rel_ci))
     return Run(report, result, units)

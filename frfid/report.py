@@ -154,12 +154,14 @@ def per_line_csv(result: Result, units: ReportUnits) -> str:
     names = [cr.connection.name for cr in result.connections]
     freq = pl.frequency.tolist()
     used = pl.used.tolist()
+    singular = [str(r) == "singular" for r in pl.reason]  # the engine stores 0 there: no value exists
     cols = [(pl.stiffness / f).tolist(), (pl.damping / f).tolist(), (pl.stiffness_std / f).tolist(),
             (pl.damping_std / f).tolist(), pl.weight.tolist()]
     for i, fr in enumerate(freq):
         for j, name in enumerate(names):
-            out.write(f"{fr:.10g},{_csv_name(name)},{_g(cols[0][i][j])},{_g(cols[1][i][j])},{_g(cols[2][i][j])},"
-                      f"{_g(cols[3][i][j])},{_g(cols[4][i][j])},{int(bool(used[i]))}\n")
+            k, d, ks, ds = ("", "", "", "") if singular[i] else (_g(cols[0][i][j]), _g(cols[1][i][j]),
+                                                                 _g(cols[2][i][j]), _g(cols[3][i][j]))
+            out.write(f"{fr:.10g},{_csv_name(name)},{k},{d},{ks},{ds},{_g(cols[4][i][j])},{int(bool(used[i]))}\n")
     return out.getvalue()
 
 

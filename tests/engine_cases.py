@@ -56,13 +56,14 @@ class Case:
     def draw(self, level: float, rng: np.random.Generator | None, kind: str = "complex",
              coherence: tuple[float, int] | None = None) -> tuple[FRFData, list[FRFData]]:
         """Noisy data: ``level`` relative noise of ``kind``, or with ``coherence=(floor_fraction, averages)``
-        measurement-like noise (relative ``level`` plus a floor of ``floor_fraction`` × median |H|)."""
+        measurement-like noise: relative ``level`` plus an absolute floor (the same instrument in both states)
+        of ``floor_fraction`` × the median |H| of the free state."""
+        floor = coherence[0] * float(np.median(np.abs(self.free_parts[0][1]))) if coherence else 0.0
 
         def noisy(H: np.ndarray, dofs: list[str], src: str) -> FRFData:
             if rng is None or (level == 0 and coherence is None):
                 return to_frfdata(self.frequency, H, dofs, units=self.units, source=src)
             if coherence is not None:
-                floor = coherence[0] * float(np.median(np.abs(H)))
                 Hn, coh = noise_with_coherence(H, level, floor, coherence[1], rng)
                 return to_frfdata(self.frequency, Hn, dofs, units=self.units, coherence=coh, source=src,
                                   averages=coherence[1])
@@ -151,17 +152,20 @@ def paper_fe(k: float = PAPER_K, n_lines: int = 1280) -> Case:
 
 @dataclass
 class MCStats:
-    """Monte Carlo summary of one parameter."""
+    """Monte Carlo summary of one parameter (relative to the truth; ``undetermined`` runs have no interval and
+    are left out of the other numbers)."""
 
     bias: float
     sd: float
     mean_se: float
     coverage: float
     max_abs: float
+    undetermined: float = 0.0
 
     def __str__(self) -> str:
+        und = f" undetermined {self.undetermined:.3f}" if self.undetermined else ""
         return (f"bias {self.bias:+.4f} sd {self.sd:.4f} se {self.mean_se:.4f} cover {self.coverage:.3f} "
-                f"max|err| {self.max_abs:.4f}")
+                f"max|err| {self.max_abs:.4f}{und}")
 
 
 def monte_carlo(case: Case, level: float, runs: int, seed: int = 1, kind: str = "complex",
@@ -179,10 +183,12 @@ def monte_carlo(case: Case, level: float, runs: int, seed: int = 1, kind: str = 
                 rows.setdefault((c, p), []).append(v)
     out: dict[str, dict[str, MCStats]] = {}
     for (c, p), v in rows.items():
-        a = np.array([(e, s) for e, s, _ in v])
-        cov = np.mean([x[2] for x in v])
-        out.setdefault(c, {})[p] = MCStats(float(a[:, 0].mean()), float(a[:, 0].std()), float(a[:, 1].mean()),
-                                           float(cov), float(np.abs(a[:, 0]).max()))
+        a = np.array([(e, s, k) for e, s, k in v], dtype=float)
+        det = np.isfinite(a[:, 1])
+        d = a[det] if det.any() else np.full((1, 3), np.nan)
+        out.setdefault(c, {})[p] = MCStats(float(d[:, 0].mean()), float(d[:, 0].std()), float(d[:, 1].mean()),
+                                           float(d[:, 2].mean()), float(np.abs(d[:, 0]).max()),
+                                           float(1.0 - det.mean()))
     return out
 
 

@@ -17,7 +17,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import stats
+
+from frfid.engine.quantiles import chi2_isf, chi2_ppf
 
 HUBER_QUANTILE = 0.99
 """Lines whose normalised residual power exceeds this χ² quantile are down-weighted (Huber)."""
@@ -144,14 +145,25 @@ def _kron_sum(h: np.ndarray, phi: np.ndarray, psi: np.ndarray, X: np.ndarray, pa
 
 
 def _solve_spd(N: np.ndarray) -> tuple[np.ndarray, bool]:
-    """Inverse of a normal matrix; pseudo-inverse (flagged) when it is singular or badly conditioned."""
+    """Inverse of a normal matrix; pseudo-inverse (flagged) when it is singular or badly conditioned.
+
+    Parameters without any information (a zero row: a connection left out of the fit) get zero rows and columns
+    and do not count as ill-posed.
+    """
+    live = np.diagonal(N) > 0
+    out = np.zeros_like(N)
+    sub = N[np.ix_(live, live)]
+    if sub.size == 0:
+        return out, True
     try:
-        cond = np.linalg.cond(N)
+        cond = np.linalg.cond(sub)
         if np.isfinite(cond) and cond < 1e14:
-            return np.linalg.inv(N), True
+            out[np.ix_(live, live)] = np.linalg.inv(sub)
+            return out, True
     except np.linalg.LinAlgError:
         pass
-    return np.linalg.pinv(N, rcond=1e-14), False
+    out[np.ix_(live, live)] = np.linalg.pinv(sub, rcond=1e-14)
+    return out, False
 
 
 @dataclass
@@ -242,7 +254,7 @@ def _line_q(chi_re: np.ndarray, chi_im: np.ndarray, expected: np.ndarray, s2re: 
 def _robust_scales(chi_re: np.ndarray, chi_im: np.ndarray, expected: np.ndarray, active: np.ndarray,
                    nu: int) -> tuple[float, float]:
     """Median-based noise scales² (insensitive to outlier lines)."""
-    ref = stats.chi2.median(nu) / nu
+    ref = chi2_ppf(0.5, nu) / nu
     ex = np.where(expected > 0, expected, np.inf)
     a = active & (expected > 0)
     if not a.any():
@@ -297,10 +309,10 @@ def robust_fit(ls: LineStats, B: np.ndarray, model: Model, active: np.ndarray, l
         s2re, s2im = _robust_scales(chi_re, chi_im, expected, live, T)
         q, parts = _line_q(chi_re, chi_im, expected, s2re, s2im)
         nu = T * max(parts, 1)
-        cut = stats.chi2.isf(OUTLIER_PVALUE, nu) / nu
+        cut = chi2_isf(OUTLIER_PVALUE, nu) / nu
         new_out = live & (q > cut)
         outlier |= new_out
-        c2 = stats.chi2.ppf(HUBER_QUANTILE, nu) / nu
+        c2 = chi2_ppf(HUBER_QUANTILE, nu) / nu
         with np.errstate(divide="ignore", invalid="ignore"):
             hub = np.where(q > c2, np.sqrt(c2 / q), 1.0)
         h_new = np.where(active & ~outlier, hub, 0.0)

@@ -38,9 +38,9 @@ class LineQuantities:
         Larger of the two states' unit-scale ``E‖H⁻¹ δH‖_F²``, ``(n,)``: the relative size of the
         perturbation that first-order propagation neglects, squared.
     entry_nonlinearity
-        Per touched entry ``(k, l)``, the larger of the two states' unit-scale first-order variance of
-        ``(H⁻¹)_kl`` over ``|(H⁻¹)_kk (H⁻¹)_ll|``, ``(n, T)``: the squared relative error of the inverse itself.
-        Where it is not small the inverse is biased (attenuated) and the propagation fails.
+        Per touched entry, the larger of the two states' :func:`second_order_ratio`, ``(n, T)``. Where its
+        square root (times the noise scale) is not small, the inverse is biased (attenuated towards 0) and
+        first-order propagation fails.
     curvature
         Per line, the two states' :func:`frfid.engine.noise.second_difference_ratio` summed, ``(n,)``, and the
         number of entries behind it (``curvature_entries``).
@@ -200,9 +200,7 @@ def line_quantities(Hc: np.ndarray, Hf: np.ndarray, Uc: np.ndarray, Uf: np.ndarr
     T = len(tk)
     var = C[:, :T].real
     cov = C[:, T:]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        entry_nl = np.maximum(Cc[:, :T].real / _diag_scale(Zc, tk, tl), Cf[:, :T].real / _diag_scale(Zf, tk, tl))
-    entry_nl[~np.isfinite(entry_nl)] = np.inf
+    entry_nl = np.maximum(second_order_ratio(Zc, Uc_e, tk, tl), second_order_ratio(Zf, Uf_e, tk, tl))
     nonlin = np.maximum(np.einsum("nj,nji->n", (np.abs(Zc) ** 2).sum(axis=1), Uc_e),
                         np.einsum("nj,nji->n", (np.abs(Zf) ** 2).sum(axis=1), Uf_e))
     # consistency of the topology over the check set: entries no connection acts on should be noise
@@ -230,7 +228,26 @@ def line_quantities(Hc: np.ndarray, Hf: np.ndarray, Uc: np.ndarray, Uf: np.ndarr
                           touched_power, untouched_power, untouched_var)
 
 
-def _diag_scale(Z: np.ndarray, k: np.ndarray, l: np.ndarray) -> np.ndarray:  # noqa: E741
-    """``|Z_kk| |Z_ll|``: the scale against which a perturbation of entry ``(k, l)`` of ``Z`` is judged."""
-    d = np.abs(np.diagonal(Z, axis1=1, axis2=2))
-    return d[:, k] * d[:, l]
+def second_order_ratio(Z: np.ndarray, U: np.ndarray, k: np.ndarray, l: np.ndarray) -> np.ndarray:  # noqa: E741
+    """Unit-scale power of the second-order term of ``δ(H⁻¹)_kl`` over that of the first-order term.
+
+    With ``P = |Z|²`` (element-wise) and ``U`` the entry variances, the leading Wick pairing gives
+    ``E|(Z δH Z)_kl|² ≈ (P U P)_kl`` and ``E|(Z δH Z δH Z)_kl|² ≈ (P U P U P)_kl``; their ratio is the squared
+    relative size of the term first-order propagation neglects, scale-free. It is ``1`` for a scalar (times
+    ``ε²``), large at a DOF pinned by a stiff connection whose FRFs sit near the noise floor and everywhere when
+    ``H`` is nearly singular, and not fooled by an entry passing through zero.
+
+    Returns
+    -------
+    ``(n, T)``; ``inf`` where the first-order power is 0.
+    """
+    P = np.abs(Z) ** 2
+    rows = P[:, k, :]  # (n, T, m): row k of P for each entry
+    cols = P[:, l, :]  # P is symmetric: column l is row l
+    a = np.matmul(rows, U)  # p_k U
+    first = np.sum(a * cols, axis=-1)
+    second = np.sum(np.matmul(np.matmul(a, P), U) * cols, axis=-1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        out = second / first
+    out[~np.isfinite(out)] = np.inf
+    return out

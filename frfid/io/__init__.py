@@ -35,6 +35,8 @@ def sniff(path: str | os.PathLike[str]) -> str:
         raise InputError(f"cannot read: {exc.strerror}", path) from None
     if not head:
         raise InputError("file is empty", path)
+    if not head.strip() and not p.read_bytes().strip():
+        raise InputError("file is empty (blank space only)", path)
     if head.startswith(HDF5_SIGNATURE):
         return "hdf5"
     if head.startswith(b"MATLAB 7.3 MAT-file") or head[512:520] == HDF5_SIGNATURE:

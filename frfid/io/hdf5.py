@@ -29,6 +29,7 @@ from frfid.atomic import write_with
 from frfid.dof import DOF, parse_dof
 from frfid.errors import InputError
 from frfid.frf import QUANTITIES, FRFData
+from frfid.io.h5guard import attribute, check_dataset, check_file, object_name
 from frfid.units import Units, make_units
 
 FORMAT = "frfid-frf"
@@ -185,6 +186,7 @@ def open_hdf5(path: str | os.PathLike[str]) -> h5py.File:
         raise InputError("file not found", path)
     if p.is_dir():
         raise InputError("is a directory, not a file", path)
+    check_file(p)  # damage the HDF5 library would hang or crash on
     try:
         return h5py.File(p, "r", locking=False)
     except OSError as exc:
@@ -236,11 +238,11 @@ def _reason(exc: BaseException) -> str:
 def _attr_text(obj: h5py.HLObject, name: str, path: str | os.PathLike[str]) -> str | None:
     """A text attribute as ``str`` (None when absent or not text)."""
     try:
-        if name not in obj.attrs:
+        value = attribute(obj, name, f"'{object_name(obj)}'", path)
+        if value is None:
             return None
-        value = obj.attrs[name]
     except H5_ERRORS as exc:
-        raise InputError(f"damaged HDF5 attributes on '{obj.name}': {_reason(exc)}", path) from None
+        raise InputError(f"damaged HDF5 attributes on '{object_name(obj)}': {_reason(exc)}", path) from None
     return _as_text(value)
 
 
@@ -291,7 +293,7 @@ class NamedDatasetReader:
 
     def label(self, obj_or_path: h5py.HLObject | str) -> str:
         """How an object is named in messages, e.g. ``dataset '/frf'``."""
-        name = obj_or_path if isinstance(obj_or_path, str) else (obj_or_path.name or "<unnamed>")
+        name = obj_or_path if isinstance(obj_or_path, str) else object_name(obj_or_path)
         return f"{self.item} '{name}'"
 
     def describe(self, name: str, ds: h5py.Dataset) -> str:
@@ -326,6 +328,7 @@ class NamedDatasetReader:
     def raw(self, ds: h5py.Dataset) -> Any:
         """``ds[()]`` with h5py failures turned into InputError."""
         try:
+            check_dataset(ds, self.label(ds), self.path)
             value = ds[()]
         except H5_ERRORS as exc:
             raise InputError(f"cannot read {self.label(ds)}: {_reason(exc)}", self.path) from None
@@ -343,7 +346,7 @@ class NamedDatasetReader:
     def attr(self, obj: h5py.HLObject, name: str) -> Any:
         """An attribute value, or None."""
         try:
-            return obj.attrs[name] if name in obj.attrs else None
+            return attribute(obj, name, self.label(obj), self.path)
         except H5_ERRORS as exc:
             raise InputError(f"damaged attributes on {self.label(obj)}: {_reason(exc)}", self.path) from None
 
@@ -392,7 +395,7 @@ class NamedDatasetReader:
         """The first dataset called one of ``names`` in the first group that has one."""
         for g in groups:
             for n in names:
-                obj = self.get(g.name.rstrip("/") + "/" + n)
+                obj = self.get(object_name(g).rstrip("/") + "/" + n)
                 if isinstance(obj, h5py.Dataset):
                     return obj
         return None
@@ -417,7 +420,7 @@ class NamedDatasetReader:
     def near(self, ds: h5py.Dataset) -> list[h5py.Group]:
         """Where to look for companions of ``ds``: its own group, then the root."""
         parent = ds.parent
-        return [parent] if parent.name == "/" else [parent, self.f]
+        return [parent] if object_name(parent) == "/" else [parent, self.f]
 
     def find_freq(self, freq: str | None, frf_ds: h5py.Dataset) -> h5py.Dataset:
         if freq:

@@ -27,6 +27,7 @@ import numpy as np
 
 from frfid.errors import InputError
 from frfid.frf import FRFData
+from frfid.io.h5guard import attribute, object_name
 from frfid.io.hdf5 import H5_ERRORS, NamedDatasetReader, _reason, open_hdf5
 
 NUMERIC_CLASSES = frozenset({"double", "single", "int8", "uint8", "int16", "uint16", "int32", "uint32", "int64",
@@ -77,8 +78,8 @@ def read_matlab(
 def matlab_class(obj: h5py.HLObject) -> str | None:
     """The ``MATLAB_class`` attribute as text (None when absent or unreadable)."""
     try:
-        value = obj.attrs.get("MATLAB_class")
-    except H5_ERRORS:
+        value = attribute(obj, "MATLAB_class", "", obj.file.filename)
+    except (InputError, *H5_ERRORS):
         return None
     if isinstance(value, bytes | np.bytes_):
         return bytes(value).decode("ascii", errors="replace")
@@ -96,7 +97,7 @@ class MatlabReader(NamedDatasetReader):
         return "/" + name.strip().strip("/").replace(".", "/")
 
     def label(self, obj_or_path: h5py.HLObject | str) -> str:
-        name = obj_or_path if isinstance(obj_or_path, str) else (obj_or_path.name or "<unnamed>")
+        name = obj_or_path if isinstance(obj_or_path, str) else object_name(obj_or_path)
         return f"variable '{name.strip('/').replace('/', '.')}'"
 
     def describe(self, name: str, ds: h5py.Dataset) -> str:
@@ -113,7 +114,7 @@ class MatlabReader(NamedDatasetReader):
     def check_class(self, ds: h5py.Dataset, wanted: str) -> str:
         """The variable's class; InputError for empty arrays and classes that cannot hold ``wanted``."""
         cls = matlab_class(ds)
-        if self.attr(ds, "MATLAB_empty"):
+        if self.empty_flag(ds):
             raise InputError(f"{self.label(ds)} is empty ([])", self.path)
         if cls == "string":
             raise InputError(f"{self.label(ds)} is a MATLAB string array, which v7.3 stores as an opaque object: "
@@ -124,6 +125,17 @@ class MatlabReader(NamedDatasetReader):
             raise InputError(f"{self.label(ds)} is of class {cls}, expected a cell array of char or a char matrix",
                              self.path)
         return cls or ""
+
+    def empty_flag(self, ds: h5py.Dataset) -> bool:
+        """The ``MATLAB_empty`` attribute: absent or 0 means a normal array, 1 an empty one."""
+        value = self.attr(ds, "MATLAB_empty")
+        if value is None:
+            return False
+        flag = np.asarray(value).reshape(-1)
+        if flag.size != 1 or flag.dtype.kind not in "biuf":
+            raise InputError(f"{self.label(ds)} has a MATLAB_empty attribute that is not 0 or 1 ({value!r})",
+                             self.path)
+        return bool(flag[0])
 
     def numbers(self, ds: h5py.Dataset) -> np.ndarray:
         """Numbers in MATLAB's axis order (HDF5's reversed)."""
@@ -175,7 +187,7 @@ class MatlabReader(NamedDatasetReader):
             raise InputError(f"{where}: broken reference ({_reason(exc)})", self.path) from None
         if not isinstance(target, h5py.Dataset):
             raise InputError(f"{where}: broken reference", self.path)
-        if self.attr(target, "MATLAB_empty"):
+        if self.empty_flag(target):
             return ""
         cls = matlab_class(target)
         if cls != "char":
@@ -187,6 +199,7 @@ class MatlabReader(NamedDatasetReader):
 
     def meta_values(self, ds: h5py.Dataset) -> list[Any]:
         """A numeric variable's numbers, or the strings of a char / cell variable."""
-        if matlab_class(ds) in NUMERIC_CLASSES:
+        cls = matlab_class(ds)
+        if cls in NUMERIC_CLASSES or (cls is None and (ds.dtype.kind in "fiuc" or ds.dtype.names)):
             return list(self.numbers(ds).reshape(-1))
         return list(self.strings(ds))

@@ -248,6 +248,23 @@ def _int_field(block: _Block, path: str, what: str, a: int, b: int) -> int:
                          path) from None
 
 
+def _check_binary_header(block: _Block, path: str) -> None:
+    """The 58b fields of the type line that pyuff acts on without checking (Format I6,1A1,I6,I6,I12,I12,...).
+
+    pyuff reads a blank or garbled byte-ordering field as 0 and then decodes the payload big-endian, and decodes
+    every floating-point format as IEEE 754: both would give wrong numbers, not an error.
+    """
+    line = block.header[1].ljust(43)
+    fields = {"byte ordering": line[7:13].strip(), "floating-point format": line[13:19].strip()}
+    allowed = {"byte ordering": ("1", "2"), "floating-point format": ("2",)}
+    meaning = {"byte ordering": "1 little-endian or 2 big-endian", "floating-point format": "2 (IEEE 754)"}
+    for what, text in fields.items():
+        if text not in allowed[what]:
+            shown = repr(text) if text else "blank"
+            raise InputError(f"dataset {block.number} (58b), type line: {what} is {shown}, expected "
+                             f"{meaning[what]}", path)
+
+
 def _label(text: str) -> str | None:
     text = text.strip()
     return None if text.lower() in _NONE_LABELS else text
@@ -330,11 +347,32 @@ def _normalised_ascii_block(raw: bytes, block: _Block) -> bytes | None:
     return b"\n".join(lines) if changed else None
 
 
+def _bad_number(raw: bytes, block: _Block) -> str | None:
+    """``line N: 'x' is not a number`` for the first data field of an ASCII dataset 58 that does not parse."""
+    pos = block.start
+    for _ in range(13):
+        pos = _next_line(raw, pos)[1]
+    closing = raw.rfind(b"\n", 0, block.end) + 1
+    while pos < closing:
+        line, after = _next_line(raw, pos)
+        for token in line.split():
+            try:
+                float(_D_EXPONENT.sub(b"E", token))
+            except ValueError:
+                shown = token[:20].decode("latin-1")
+                return f"line {_line_number(raw, pos)}: data field {shown!r} is not a number"
+        pos = after
+    return None
+
+
 def _read_58(uff: pyuff.UFF, raw: bytes, block: _Block, path: str, notices: list[str]) -> dict[str, Any]:
     """pyuff's dict of one dataset 58; retried on a normalised copy for Fortran D exponents / padded lines."""
     try:
         return _read_one(uff, block, path)
     except _PyuffFailure as failure:
+        bad = None if block.binary else _bad_number(raw, block)
+        if bad:
+            raise InputError(f"dataset {block.number} (58): pyuff cannot read it: {bad}", path) from None
         fixed = None if block.binary else _normalised_ascii_block(raw, block)
         if fixed is None:
             raise InputError(f"dataset {block.number} (58): pyuff cannot read it: {failure}", path) from None
@@ -497,8 +535,30 @@ def _check_abscissa(dset: dict[str, Any], number: int, path: str, hdr: _Header58
     return x
 
 
+_ORD_DATA_TYPES = {2: "real single", 4: "real double", 5: "complex single", 6: "complex double"}
+"""Record 7, field 1: the ordinate data types pyuff (and the standard) know."""
+
+
+def _check_record7(dset: dict[str, Any], number: int, path: str) -> None:
+    """Record 7 fields pyuff acts on without checking (it then returns a dataset without data)."""
+    ord_type = dset.get("ord_data_type")
+    if ord_type not in _ORD_DATA_TYPES:
+        raise InputError(f"dataset {number}: record 7 (line 9): ordinate data type {ord_type!r} is not one of "
+                         f"2, 4, 5, 6 ({', '.join(_ORD_DATA_TYPES.values())})", path)
+    spacing = dset.get("abscissa_spacing")
+    if spacing not in (0, 1):
+        raise InputError(f"dataset {number}: record 7 (line 9): abscissa spacing {spacing!r} is not 0 (uneven) or "
+                         "1 (even)", path)
+    if not isinstance(dset.get("num_pts"), int) or dset["num_pts"] < 1:
+        raise InputError(f"dataset {number}: record 7 (line 9): number of points {dset.get('num_pts')!r} is not a "
+                         "positive integer", path)
+    if "data" not in dset or "x" not in dset or dset["data"] is None or dset["x"] is None:
+        raise InputError(f"dataset {number}: pyuff found no data values", path)
+
+
 def _check_values(dset: dict[str, Any], number: int, path: str) -> np.ndarray:
     """pyuff's data array, checked against the header's point count and for finite values."""
+    _check_record7(dset, number, path)
     data = np.asarray(dset["data"])
     num_pts = int(dset.get("num_pts", -1))
     if data.ndim != 1 or data.size != num_pts:
@@ -510,7 +570,9 @@ def _check_values(dset: dict[str, Any], number: int, path: str) -> np.ndarray:
     bad = ~np.isfinite(data)
     if bad.any():
         i = int(np.argmax(bad))
-        raise InputError(f"dataset {number}: non-finite value ({data[i]}) at point {i + 1} of {data.size}", path)
+        kind = "NaN" if np.isnan(data[i]) else "infinite"
+        raise InputError(f"dataset {number}: non-finite value ({kind}) at point {i + 1} of {data.size}; UFF58 "
+                         "cannot mark a missing value", path)
     return data
 
 
@@ -791,6 +853,8 @@ def read_uff(path: str | os.PathLike[str], *, quantity: str | None = None) -> FR
         if b.func_type not in (FRF_TYPE, COHERENCE_TYPE):
             continue
         hdr = _header58(b, source)
+        if b.binary:
+            _check_binary_header(b, source)
         dset = _read_58(uff, raw, b, source, notices)
         rec = _record(dset, b, hdr, source, _system_for(b, systems), notices)
         (frfs if b.func_type == FRF_TYPE else cohs).append(rec)

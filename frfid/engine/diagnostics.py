@@ -1,0 +1,101 @@
+"""Diagnostics of a fit: topology consistency, conditioning, residual correlation, the bootstrap check."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from frfid.engine.connections import Connection, Patterns
+from frfid.engine.fit import FitResult, LineStats, Model, bootstrap
+from frfid.engine.result import ConnectionResult
+
+
+def summarize(patterns: Patterns, used: np.ndarray, cond: np.ndarray, nonlin: np.ndarray, tpow: np.ndarray,
+              upow: np.ndarray, uvar: np.ndarray, s_bar: float, fit: FitResult, dof_t: float, tq: float,
+              m: int, weighting: str) -> dict:
+    """The ``diagnostics`` dict of a result (JSON-ready values).
+
+    Parameters
+    ----------
+    patterns
+        Patterns over the check DOF set (its untouched entries test the assumed topology).
+    used
+        Lines used in the fit.
+    cond, nonlin, tpow, upow, uvar
+        Per-line condition number, unit-scale ``E‖H⁻¹δH‖²``, and the touched power, untouched power and
+        untouched unit-scale noise variance over the check set.
+    s_bar
+        Noise scale of the fit.
+    fit
+        The final fit.
+    dof_t, tq
+        Degrees of freedom and quantile of the Student-t intervals.
+    m
+        Size of the estimation DOF set.
+    weighting
+        How the weights were formed.
+
+    Returns
+    -------
+    dict
+        ``untouched`` (``rms_ratio``: median over lines of RMS |Zc| on untouched over touched entries;
+        ``chi2``: their power over the noise predicted for them, ≈ 1 when the topology is right), condition
+        numbers, ``residual_autocorrelation`` (lag 1), ``variance_inflation`` ((1+ρ)/(1−ρ)), ``reduced_chi2``,
+        the real/imaginary noise scales, ``t_dof``, ``t_quantile``, robust-step counts, ``weighting`` and
+        ``bootstrap`` (None unless run).
+    """
+    f = fit
+    n_unt = int(patterns.untouched.sum())
+    T = patterns.B.shape[0]
+    untouched = None
+    if n_unt:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = np.sqrt((upow[used] / n_unt) / (tpow[used] / T))
+        ratio = ratio[np.isfinite(ratio)]
+        denom = s_bar**2 * uvar[used].sum()
+        untouched = {"entries": n_unt, "rms_ratio": float(np.median(ratio)) if ratio.size else None,
+                     "chi2": float(upow[used].sum() / denom) if denom > 0 else None}
+    return {
+        "dof_count": m,
+        "touched_entries": T,
+        "untouched": untouched,
+        "condition_max": float(cond[used].max()),
+        "condition_median": float(np.median(cond[used])),
+        "nonlinearity_max": float(np.sqrt(s_bar**2 * nonlin[used].max())),
+        "residual_autocorrelation": float(f.rho),
+        "variance_inflation": float(f.inflation),
+        "reduced_chi2": float(s_bar**2),
+        "noise_scale_real": float(f.s_re),
+        "noise_scale_imag": float(f.s_im),
+        "t_dof": float(dof_t),
+        "t_quantile": tq,
+        "robust_iterations": int(f.iterations),
+        "downweighted_lines": int(((f.h > 0) & (f.h < 1)).sum()),
+        "weighting": weighting,
+        "bootstrap": None,
+    }
+
+
+def bootstrap_summary(ls: LineStats, fit: FitResult, mdl: Model, ok: np.ndarray, replicates: int, seed: int,
+                      confidence: float, conns: list[Connection], results: list[ConnectionResult]) -> dict:
+    """Block bootstrap over the used lines: per connection and parameter its std, percentile interval and the
+    ratio of its std to the analytic standard error (≈ 1 when the interval is right)."""
+    f = fit
+    th_re, th_im, L = bootstrap(ls, f.h, mdl, ok, replicates, seed, f.rho)
+    lo_q, hi_q = 0.5 - confidence / 2.0, 0.5 + confidence / 2.0
+    out: dict = {"replicates": replicates, "block_length": L, "seed": seed, "connections": {}}
+    for e, c in enumerate(conns):
+        draws: dict[str, np.ndarray] = {}
+        for a, name in enumerate(mdl.re_names):
+            draws[name] = th_re[:, a, e]
+        if mdl.name == "hysteretic":
+            draws["loss_factor"] = th_im[:, 0, e] / th_re[:, 0, e]
+        else:
+            draws["damping"] = th_im[:, 0, e]
+        entry = {}
+        for name, x in draws.items():
+            se = float(np.std(x, ddof=1)) if x.size > 1 else 0.0
+            ana = results[e].parameters[name].std_error
+            entry[name] = {"std": se, "ci": [float(np.quantile(x, lo_q)), float(np.quantile(x, hi_q))],
+                           "std_ratio": se / ana if ana > 0 else None}
+        out["connections"][c.name] = entry
+    return out

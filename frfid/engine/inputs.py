@@ -1,0 +1,168 @@
+"""Inputs of an identification: options checked, states aligned on common lines, the DOF sets chosen."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from frfid.dof import DOF
+from frfid.engine.connections import Connection
+from frfid.engine.fit import MODELS
+from frfid.errors import InputError
+from frfid.frf import FRFData, block_diagonal, check_same_grid, common_lines
+
+
+@dataclass
+class State:
+    """One measured state, aligned to the common lines."""
+
+    datasets: list[FRFData]
+    index: list[np.ndarray]  # line indices into each dataset, aligned
+    source: str
+
+    def __post_init__(self) -> None:
+        self._measured = [ds.measured for ds in self.datasets]  # one scan of each dataset
+        self._home = {d: k for k, ds in enumerate(self.datasets) for d in ds.dofs}
+
+    @property
+    def dofs(self) -> list[DOF]:
+        return list(self._home)
+
+    def load(self, sel: slice | np.ndarray, dofs: Sequence[DOF],
+             coherence: bool) -> tuple[np.ndarray, np.ndarray | None, list[str]]:
+        """Receptance (and coherence) matrices over ``dofs`` for some of the aligned lines."""
+        parts = [ds.select_lines(ix[sel]).to_receptance() for ds, ix in zip(self.datasets, self.index, strict=True)]
+        data = block_diagonal(parts) if len(parts) > 1 else parts[0]
+        H, notices = data.matrix(dofs)
+        coh = data.matrix(dofs, coherence=True)[0] if coherence else None
+        return H, coh, notices
+
+    def direct(self, a: DOF, b: DOF) -> bool:
+        """Response ``a`` / reference ``b`` was measured (within one dataset)."""
+        k = self._home.get(a)
+        if k is None or self._home.get(b) != k:
+            return False
+        ds = self.datasets[k]
+        try:
+            i, j = ds.responses.index(a), ds.references.index(b)
+        except ValueError:
+            return False
+        return bool(self._measured[k][i, j])
+
+    def either(self, a: DOF, b: DOF) -> bool:
+        """Entry ``(a, b)`` is known: measured either way, or 0 between separately measured substructures."""
+        ka, kb = self._home.get(a), self._home.get(b)
+        if ka is None or kb is None:
+            return False
+        return ka != kb or self.direct(a, b) or self.direct(b, a)
+
+    def direct_mask(self, dofs: Sequence[DOF]) -> np.ndarray:
+        """``(m, m)``: measured directly, or 0 between substructures (True), or filled by reciprocity (False)."""
+        return np.array([[self._home[a] != self._home[b] or self.direct(a, b) for b in dofs] for a in dofs])
+
+    def has_coherence(self, dofs: Sequence[DOF]) -> bool:
+        """Every dataset carries coherence for every directly measured pair over ``dofs``."""
+        for k, ds in enumerate(self.datasets):
+            if ds.coherence is None:
+                return False
+            rows = {d: i for i, d in enumerate(ds.responses)}
+            cols = {d: j for j, d in enumerate(ds.references)}
+            for a in dofs:
+                for b in dofs:
+                    i, j = rows.get(a), cols.get(b)
+                    if i is not None and j is not None and self._measured[k][i, j] and \
+                            np.isnan(ds.coherence[:, i, j]).all():
+                        return False
+        return True
+
+    def averages(self) -> int | None:
+        vals = [ds.averages for ds in self.datasets if ds.averages]
+        return min(vals) if vals else None
+
+
+def align(connected: FRFData, frees: list[FRFData], use_common: bool) -> tuple[State, State, list[str]]:
+    """Line indices of the lines the states share (all lines when the grids match)."""
+    notices: list[str] = []
+    idx_c = np.arange(connected.n_lines)
+    idx_f = [np.arange(f.n_lines) for f in frees]
+    if not use_common:
+        for f in frees:
+            check_same_grid(connected, f)
+        for f in frees[1:]:
+            check_same_grid(f, frees[0])
+    else:
+        keep = np.ones(connected.n_lines, dtype=bool)
+        maps = []
+        for f in frees:
+            ia, ib = common_lines(connected, f)
+            m = np.full(connected.n_lines, -1)
+            m[ia] = ib
+            keep &= m >= 0
+            maps.append(m)
+        idx_c = np.nonzero(keep)[0]
+        idx_f = [m[idx_c] for m in maps]
+        if idx_c.size == 0:
+            raise InputError("no frequency line is shared with " + ", ".join(f.source for f in frees) +
+                             f" ({connected.describe_grid()} here)", connected.source)
+        if idx_c.size < connected.n_lines or any(f.n_lines != idx_c.size for f in frees):
+            notices.append(f"using the {idx_c.size} frequency lines common to both states (connected has "
+                           f"{connected.n_lines}, free {', '.join(str(f.n_lines) for f in frees)})")
+    f0 = connected.frequency[idx_c]
+    pos = f0 > 0.0
+    if not pos.all():
+        notices.append(f"dropped {int((~pos).sum())} line(s) at 0 Hz: never used (a free structure's receptance is "
+                       "unbounded there)")
+        idx_c = idx_c[pos]
+        idx_f = [ix[pos] for ix in idx_f]
+        if idx_c.size == 0:
+            raise InputError("no line left after dropping 0 Hz", connected.source)
+    conn = State([connected], [idx_c], connected.source)
+    free = State(frees, idx_f, " + ".join(f.source for f in frees))
+    return conn, free, notices
+
+
+def dof_sets(conn: State, free: State, connections: list[Connection]) -> tuple[list[DOF], list[DOF]]:
+    """The connection DOFs, and those followed by every other DOF whose matrix is complete in both states."""
+    dofs: list[DOF] = []
+    for c in connections:
+        for d in c.dofs:
+            if d not in conn.dofs:
+                raise InputError(f"connection {c.name}: DOF {d.name} is not measured in the connected state",
+                                 conn.source)
+            if d not in free.dofs:
+                raise InputError(f"connection {c.name}: DOF {d.name} is not measured in the free state", free.source)
+            if d not in dofs:
+                dofs.append(d)
+    for state in (conn, free):  # complete over the connection DOFs? (the reader's message names the pairs)
+        state.load(np.arange(1), dofs, coherence=False)
+    free_set = set(free.dofs)
+    full = list(dofs)
+    for d in conn.dofs:
+        if d in full or d not in free_set:
+            continue
+        if all(s.either(d, x) for s in (conn, free) for x in [*full, d]):
+            full.append(d)
+    return dofs, full
+
+
+def check_options(model: str, noise: str, confidence: float, bootstrap_n: int,
+                   band: tuple[float, float] | None, exclude: Sequence[tuple[float, float]]) -> None:
+    if model not in MODELS:
+        raise InputError(f"unknown model {model!r} (expected one of {', '.join(MODELS)})")
+    if noise not in ("auto", "coherence", "relative"):
+        raise InputError(f"unknown noise model {noise!r} (expected auto, coherence or relative)")
+    if not 0.0 < confidence < 1.0:
+        raise InputError(f"confidence must lie between 0 and 1, got {confidence:g}")
+    if bootstrap_n < 0:
+        raise InputError(f"bootstrap must be 0 (off) or a number of replicates, got {bootstrap_n}")
+    for name, b in [("band", band)] * (band is not None) + [("exclude band", e) for e in exclude]:
+        lo, hi = (float(v) for v in b)  # type: ignore[union-attr]
+        if not (np.isfinite(lo) and np.isfinite(hi)) or lo >= hi:
+            raise InputError(f"{name} {lo:g}–{hi:g} Hz is empty: give a lower and a higher frequency")
+
+
+def names(dofs: Sequence[DOF]) -> str:
+    """Comma-separated DOF names (``"none"`` when empty)."""
+    return ", ".join(d.name for d in dofs) if dofs else "none"

@@ -1,0 +1,211 @@
+"""Checks that keep a damaged HDF5 file from hanging or crashing the HDF5 C library (and so frfid).
+
+The HDF5 library trusts most of what it reads. Byte-flip fuzzing of frfid's own files (``fuzz/``, ``make fuzz``)
+showed two hazards, each behind roughly one damaged file in a thousand:
+
+- **hangs** — a global heap collection (``GCOL``, where variable-length strings live) whose object sizes no
+  longer add up: the library's parser loops for ever on a free-space object of size 0;
+- **crashes** (heap corruption, abort) — a datatype message describing a floating-point format that is not
+  IEEE 754 (a flipped exponent size or bias) or a variable-length string turned into a variable-length
+  sequence: converting such data to native doubles or strings overruns buffers.
+
+Both are cheap to check before the library acts on them: :func:`check_file` walks every global heap collection
+(one scan of the file for the ``GCOL`` signature, memory-mapped), and :func:`check_type` validates a dataset's or
+attribute's datatype before its values are read. Everything the checks refuse is a
+:class:`~frfid.errors.InputError`; they do not accept anything the library would refuse.
+"""
+
+from __future__ import annotations
+
+import mmap
+import os
+import struct
+
+import h5py
+
+from frfid.errors import InputError
+
+SIGNATURE = b"\x89HDF\r\n\x1a\n"
+GCOL = b"GCOL"
+GCOL_MIN_SIZE = 4096
+"""The library never writes a global heap collection smaller than this (``H5HG_MINSIZE``)."""
+
+IEEE_FLOATS: dict[int, tuple[tuple[int, int, int, int, int], int]] = {
+    2: ((15, 10, 5, 0, 10), 15),
+    4: ((31, 23, 8, 0, 23), 127),
+    8: ((63, 52, 11, 0, 52), 1023),
+}
+"""Size → ((sign pos, exponent pos, exponent size, mantissa pos, mantissa size), exponent bias) of IEEE 754."""
+
+MAX_INFLATION = 64
+"""A dataset may declare at most this many times the file's size in bytes (plus 1 MiB): compression of FRF data
+gains far less, so a larger claim is a damaged dataspace, and reading it could exhaust memory."""
+
+
+def _superblock(mm: mmap.mmap | bytes, size: int) -> tuple[int, int, int]:
+    """Offset of the signature, size of offsets and size of lengths (the library looks at 0, 512, 1024, …)."""
+    pos = 0
+    while pos + 8 <= size:
+        if mm[pos:pos + 8] == SIGNATURE:
+            break
+        pos = 512 if pos == 0 else pos * 2
+    else:
+        raise InputError("no HDF5 superblock signature found", None)
+    version = mm[pos + 8] if pos + 8 < size else -1
+    if version in (0, 1):
+        at = pos + 13
+    elif version in (2, 3):
+        at = pos + 9
+    else:
+        raise InputError(f"HDF5 superblock version {version} is unknown: damaged", None)
+    if at + 2 > size:
+        raise InputError("the file ends inside the HDF5 superblock (truncated)", None)
+    offsets, lengths = mm[at], mm[at + 1]
+    if offsets not in (2, 4, 8, 16, 32) or lengths not in (2, 4, 8, 16, 32):
+        raise InputError(f"HDF5 superblock gives {offsets}-byte addresses and {lengths}-byte lengths: damaged",
+                         None)
+    # base address, then (v0/1) free-space address or (v2/3) superblock-extension address, then end of file
+    base_at = pos + {0: 24, 1: 28}.get(version, 12)
+    eof_at = base_at + 2 * offsets
+    if eof_at + offsets > size:
+        raise InputError("the file ends inside the HDF5 superblock (truncated)", None)
+    eof = _uint(mm, eof_at, offsets)  # the library compares it with the file size, user block included
+    if eof > size:
+        raise InputError(f"truncated: the file has {size} bytes, its HDF5 superblock says {eof}", None)
+    return pos, offsets, lengths
+
+
+def _uint(buf: mmap.mmap | bytes, at: int, n: int) -> int:
+    return int.from_bytes(buf[at:at + n], "little")
+
+
+def check_file(path: str | os.PathLike[str]) -> None:
+    """Refuse an HDF5 file whose global heap collections would make the library loop or read out of bounds.
+
+    Raises
+    ------
+    InputError
+        Naming the file and the damaged collection.
+    """
+    size = os.path.getsize(path)
+    if size == 0:
+        raise InputError("file is empty", path)
+    with open(path, "rb") as fh, mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ) as mm:
+        try:
+            _, _, lengths = _superblock(mm, size)
+        except InputError as exc:
+            raise InputError(f"not a readable HDF5 file ({exc.message})", path) from None
+        pos = mm.find(GCOL)
+        while pos >= 0:
+            end = _check_collection(mm, size, pos, lengths, path)
+            pos = mm.find(GCOL, end if end > pos else pos + 1)
+
+
+def _check_collection(mm: mmap.mmap, size: int, pos: int, lengths: int, path: str | os.PathLike[str]) -> int:
+    """Walk one collection as the library does (``H5HG__cache_heap_deserialize``); returns its end.
+
+    A ``GCOL`` that is not followed by version 1 and three zero bytes is not a collection (e.g. the letters in
+    some data) and is skipped.
+    """
+    head = pos + 8 + lengths
+    if head > size or mm[pos + 4] != 1 or mm[pos + 5:pos + 8] != b"\0\0\0":
+        return pos + 1
+    total = _uint(mm, pos + 8, lengths)
+    where = f"damaged HDF5 file: global heap collection at byte {pos}"
+    if total < GCOL_MIN_SIZE or pos + total > size:
+        raise InputError(f"{where} claims {total} bytes ({size - pos} left in the file)", path)
+    end = pos + total
+    obj_header = 8 + lengths
+    p = head
+    while p < end:
+        if p + obj_header > end:  # a tail too short for an object header is free space
+            break
+        index = struct.unpack_from("<H", mm, p)[0]
+        obj_size = _uint(mm, p + 8, lengths)
+        need = obj_size if index == 0 else obj_header + (obj_size + 7) // 8 * 8
+        if need <= 0 or p + need > end:
+            what = "free space" if index == 0 else f"object {index}"
+            raise InputError(f"{where}: {what} at byte {p} has size {obj_size}, which does not fit the "
+                             "collection", path)
+        p += need
+    return end
+
+
+def check_type(tid: h5py.h5t.TypeID, what: str, path: str | os.PathLike[str]) -> None:
+    """Refuse a datatype frfid does not read, or one whose conversion would make the library misbehave.
+
+    Accepted: integers, IEEE 754 floats, fixed- and variable-length strings, compounds of these (complex
+    numbers), object references and enums (booleans).
+    """
+    problem = _type_problem(tid)
+    if problem:
+        raise InputError(f"{what} has a datatype frfid cannot read safely ({problem}): damaged or unsupported",
+                         path)
+
+
+def _type_problem(tid: h5py.h5t.TypeID) -> str | None:
+    size = tid.get_size()
+    if isinstance(tid, h5py.h5t.TypeFloatID):
+        expected = IEEE_FLOATS.get(size)
+        fields, bias = tid.get_fields(), tid.get_ebias()
+        if expected is None or (fields, bias) != expected or tid.get_precision() != 8 * size \
+                or tid.get_offset() != 0 or tid.get_norm() != h5py.h5t.NORM_IMPLIED:
+            return f"{size}-byte float with fields {fields} and exponent bias {bias}, not IEEE 754"
+        return None
+    if isinstance(tid, h5py.h5t.TypeEnumID):
+        return _type_problem(tid.get_super())
+    if isinstance(tid, h5py.h5t.TypeIntegerID):
+        if size not in (1, 2, 4, 8) or tid.get_precision() != 8 * size or tid.get_offset() != 0:
+            return f"{size}-byte integer of precision {tid.get_precision()} at bit offset {tid.get_offset()}"
+        return None
+    if isinstance(tid, h5py.h5t.TypeStringID):
+        if tid.get_cset() not in (h5py.h5t.CSET_ASCII, h5py.h5t.CSET_UTF8):
+            return f"string of character set {tid.get_cset()}"
+        return None
+    if isinstance(tid, h5py.h5t.TypeCompoundID):
+        n = tid.get_nmembers()
+        if n == 0:
+            return "compound without members"
+        for i in range(n):
+            member = tid.get_member_type(i)
+            if tid.get_member_offset(i) + member.get_size() > size:
+                return f"compound member {i} beyond the compound's {size} bytes"
+            problem = _type_problem(member)
+            if problem:
+                return f"compound member {i}: {problem}"
+        return None
+    if isinstance(tid, h5py.h5t.TypeReferenceID):
+        return None
+    names = {h5py.h5t.VLEN: "variable-length sequence", h5py.h5t.ARRAY: "array", h5py.h5t.OPAQUE: "opaque",
+             h5py.h5t.BITFIELD: "bitfield", h5py.h5t.TIME: "time"}
+    return f"type class {names.get(tid.get_class(), tid.get_class())}"
+
+
+def check_dataset(ds: h5py.Dataset, what: str, path: str | os.PathLike[str]) -> None:
+    """:func:`check_type` for a dataset, and a bound on the bytes its dataspace claims."""
+    check_type(ds.id.get_type(), what, path)
+    limit = MAX_INFLATION * os.path.getsize(path) + (1 << 20)
+    nbytes = ds.size * ds.id.get_type().get_size() if ds.size is not None else 0
+    if nbytes > limit:
+        raise InputError(f"{what} claims {ds.shape} elements ({nbytes} bytes), far more than the file could hold: "
+                         "damaged", path)
+
+
+def object_name(obj: h5py.HLObject) -> str:
+    """An object's HDF5 path as text (h5py gives bytes when a damaged name is not UTF-8)."""
+    try:
+        name = obj.name
+    except (KeyError, OSError, RuntimeError, ValueError):
+        return "<unnamed>"
+    if isinstance(name, bytes):
+        return name.decode("utf-8", errors="replace")
+    return name or "<unnamed>"
+
+
+def attribute(obj: h5py.HLObject, name: str, what: str, path: str | os.PathLike[str]) -> object | None:
+    """An attribute's value after :func:`check_type` (None when absent)."""
+    if name not in obj.attrs:
+        return None
+    aid = h5py.h5a.open(obj.id, name.encode("utf-8"))
+    check_type(aid.get_type(), f"attribute '{name}' of {what}", path)
+    return obj.attrs[name]

@@ -1,0 +1,75 @@
+"""Speed and memory of the engine: batched over lines, processed in chunks."""
+
+from __future__ import annotations
+
+import time
+import tracemalloc
+
+import numpy as np
+import pytest
+
+from frfid.engine import identify
+from frfid.frf import FRFData
+from frfid.simulate import Structure, add_noise, to_frfdata
+from tests.engine_cases import steel_bar
+
+
+def grounded_bar(n_lines: int, m: int, noise: float = 0.005, seed: int = 0) -> tuple[FRFData, FRFData, np.ndarray]:
+    """A bar on ``m`` grounded spring–dampers (2e5 … 5e7 N/m) at every other node, measured there."""
+    s = Structure([steel_bar(n_elements=2 * m)])
+    dofs = [f"{k}Z+" for k in range(1, 2 * m, 2)]
+    ks = np.geomspace(2e5, 5e7, m)
+    for d, k in zip(dofs, ks, strict=True):
+        s.ground(d, k, 2e-4 * k)
+    f = np.linspace(5, 805, n_lines)
+    rng = np.random.default_rng(seed)
+    return (to_frfdata(f, add_noise(s.receptance(f, dofs), noise, rng), dofs, source="conn"),
+            to_frfdata(f, add_noise(s.without_connections().receptance(f, dofs), noise, rng), dofs, source="free"),
+            ks)
+
+
+def test_six_dofs_6400_lines_well_under_a_second() -> None:
+    conn, free, ks = grounded_bar(6400, 6)
+    identify(conn, free)
+    best = min(_timed(lambda: identify(conn, free)) for _ in range(3))
+    assert best < 0.5  # measured: 0.08–0.10 s
+    res = identify(conn, free)
+    for cr, k in zip(res.connections, ks, strict=True):
+        assert abs(cr["stiffness"].value - k) < 4 * cr["stiffness"].std_error
+
+
+def test_peak_memory_stays_near_the_input() -> None:
+    """Chunked pass: what identify allocates on top of its inputs stays well below the inputs' size."""
+    conn, free, _ = grounded_bar(4096, 16)
+    size = conn.values.nbytes + free.values.nbytes  # 34 MB, processed in chunks of ~1000 lines
+    tracemalloc.start()
+    try:
+        identify(conn, free)
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert peak < 1.0 * size  # measured: ~0.6 x (per-line results plus one chunk's temporaries)
+
+
+@pytest.mark.slow
+def test_65536_lines_24_dofs_two_states() -> None:
+    conn, free, ks = grounded_bar(65536, 24, noise=0.002)
+    size = conn.values.nbytes + free.values.nbytes  # 1.2 GB
+    out = {}
+    tracemalloc.start()
+    try:
+        t = _timed(lambda: out.setdefault("r", identify(conn, free)))
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert peak < 0.6 * size  # measured: 0.3 x, i.e. peak ≈ 1.3 x the input arrays
+    assert t < 120.0  # measured: ~15–25 s on 2 cores
+    z = [(cr["stiffness"].value - k) / cr["stiffness"].std_error for cr, k in zip(out["r"].connections, ks,
+                                                                                    strict=True)]
+    assert np.mean(np.abs(z) < 3) > 0.8
+
+
+def _timed(fn) -> float:
+    t0 = time.perf_counter()
+    fn()
+    return time.perf_counter() - t0

@@ -1,0 +1,62 @@
+"""Are the 95 % intervals calibrated? Monte Carlo over many noisy datasets of known truth.
+
+Fast (``make test``): 200 datasets of smaller versions of the grounded and lap-joint cases at 2 % noise, accepted
+when the coverage lies in the binomial range a true 95 % coverage leaves with probability 0.2 % at most
+(0.895–0.99 for 200 datasets); the same machinery must reject intervals 40 % too narrow. Slow (``make
+validate``): the full cases, 400 datasets, at 2 % (92–98 %) and 5 % (≥ 90 %) complex noise and with a coherence
+noise model (1 % relative plus a noise floor).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tests.validation import montecarlo as mc
+
+
+def _check(run: mc.MCRun, lo: float, hi: float = 1.0) -> None:
+    for pr in run:
+        tag = f"{run.scenario.name} {run.noise.label} {pr.connection} {pr.parameter}"
+        assert pr.undetermined == 0, f"{tag}: undetermined in {pr.undetermined} runs"
+        assert lo <= pr.coverage() <= hi, f"{tag}: coverage {pr.coverage():.3f} outside [{lo:.3f}, {hi:.3f}]"
+        # the width is right, not just the hit rate: predicted std error against the observed scatter
+        assert 0.8 < pr.mean_se / pr.sd < 1.25, f"{tag}: predicted se {pr.mean_se:.2e} vs sd {pr.sd:.2e}"
+        assert abs(pr.bias) < 0.3 * pr.sd, f"{tag}: bias {pr.bias:+.2e} vs sd {pr.sd:.2e}"
+
+
+def test_binomial_bounds() -> None:
+    assert mc.coverage_bounds(200) == (0.895, 0.99)
+    assert mc.coverage_bounds(400, alpha=0.01) == (0.92, 0.975)
+
+
+@pytest.mark.parametrize("scenario,n_lines", [(mc.grounded, 300), (mc.lap_joint, 400)],
+                         ids=["grounded", "lap_joint"])
+def test_coverage_2_percent_200_datasets(scenario, n_lines: int) -> None:
+    # measured: grounded coverage 95.0–98.0 % (k) and 95.0–97.0 % (d) over its 4 connections, predicted se / sd
+    # 1.00–1.10; lap joint 94.0–95.5 %, se / sd 0.95–1.02
+    run = mc.run(scenario(n_lines), mc.Noise("complex", 0.02), 200, seed=1)
+    lo, hi = mc.coverage_bounds(run.n)
+    _check(run, lo, hi)
+    # the test has teeth: intervals 40 % too narrow (true coverage ≈ 75 %) fall below the range
+    for pr in run:
+        assert pr.coverage(0.6) < lo
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scenario", [mc.grounded, mc.lap_joint], ids=["grounded", "lap_joint"])
+@pytest.mark.parametrize("level,lo,hi", [(0.02, 0.92, 0.98), (0.05, 0.90, 1.0)], ids=["2%", "5%"])
+def test_coverage_400_datasets(scenario, level: float, lo: float, hi: float) -> None:
+    run = mc.run(scenario(), mc.Noise("complex", level), 400, seed=int(1000 * level))
+    print("\n" + mc.coverage_table([run]))
+    _check(run, lo, hi)
+
+
+@pytest.mark.slow
+def test_coverage_coherence_noise_model_400_datasets() -> None:
+    """1 % relative noise plus an absolute floor of 0.1 % of the free state's median |H| (20 averages): the
+    coherence noise model. The floor makes the very stiff spring's (1e8 N/m) connected FRFs the noisiest."""
+    run = mc.run(mc.grounded(), mc.COHERENCE, 400, seed=3)
+    print("\n" + mc.coverage_table([run]))
+    assert run.scenario.identify(mc.COHERENCE, np.random.default_rng(0)).noise_model == "coherence"
+    _check(run, 0.92, 0.98)
