@@ -51,3 +51,4 @@ fuzz: install
 
 validate: install
 	$(BIN)/python -m pytest -q -n 2 -m slow
+	$(BIN)/python scripts/validate.py --figures docs/figures

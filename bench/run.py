@@ -109,7 +109,7 @@ def bench_batch(tmp: Path, rows: list, n: int = 200) -> None:
 
 
 SCALING_CHILD = r"""
-import json, resource, sys, time
+import json, sys, time
 import numpy as np
 from frfid.frf import FRFData
 from frfid.engine import identify
@@ -124,11 +124,11 @@ Zc = Zf + np.diag(kc)[None]
 dofs = [f"{i + 1}Z+" for i in range(m)]
 Hf = np.linalg.inv(Zf); Hc = np.linalg.inv(Zc); del Zf, Zc
 conn = FRFData(f, Hc, dofs, dofs); free = FRFData(f, Hf, dofs, dofs); del Hc, Hf
-base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+import tracemalloc
 inputs = conn.values.nbytes + free.values.nbytes
-t = time.perf_counter(); identify(conn, [free], robust=True); t = time.perf_counter() - t
-peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
-print(json.dumps({"time": t, "inputs": inputs, "extra": max(peak - base, 0)}))
+t = time.perf_counter(); identify(conn, [free]); t = time.perf_counter() - t
+tracemalloc.start(); identify(conn, [free]); extra = tracemalloc.get_traced_memory()[1]; tracemalloc.stop()
+print(json.dumps({"time": t, "inputs": inputs, "extra": extra}))
 """
 
 
@@ -165,11 +165,12 @@ def main() -> None:
     lines = [1000, 10000] if args.quick else [1000, 10000, 100000]
     dofs = [2, 6] if args.quick else [2, 6, 24]
     print()
-    print("| DOFs | lines | engine time (s) | time per 1k lines (ms) | input arrays (MB) | extra peak memory / "
-          "inputs |")
+    print("| DOFs | lines | engine time (s) | time per 1k lines (ms) | input arrays (MB) | peak memory / inputs "
+          "(inputs + what identify allocates, tracemalloc) |")
     print("|---:|---:|---:|---:|---:|---:|")
     for m, n, t, inputs, extra in bench_scaling(lines, dofs):
-        print(f"| {m} | {n} | {t:.3f} | {1e3 * t / (n / 1000):.2f} | {inputs / 1e6:.1f} | {extra / inputs:.2f} |")
+        peak = (inputs + extra) / inputs
+        print(f"| {m} | {n} | {t:.3f} | {1e3 * t / (n / 1000):.2f} | {inputs / 1e6:.1f} | {peak:.2f} |")
 
 
 if __name__ == "__main__":

@@ -145,7 +145,7 @@ def evaluate(report: dict[str, Any], expectations: list[Expectation],
                                   "message": f"the {report['settings']['model']} model has no {param}"})
                     continue
                 v, (lo, hi) = est["value"], est["ci"]
-                rel = (hi - lo) / 2 / abs(v) if v else math.inf
+                rel = (hi - lo) / 2 / abs(v) if v and lo is not None and hi is not None else math.inf
                 ok = rel <= lim.high
                 items.append({"check": "max_rel_ci", "connection": c["name"], "parameter": param,
                               "expected": [0.0, lim.high], "value": _num(rel), "passed": ok,

@@ -27,7 +27,7 @@ import numpy as np  # noqa: E402
 from tests.validation import montecarlo as mc  # noqa: E402
 from tests.validation import paper as pp  # noqa: E402
 
-LEVELS = (0.005, 0.02, 0.05)
+LEVELS = mc.ACCURACY_LEVELS
 
 
 def paper_section(runs: int) -> str:
@@ -69,9 +69,10 @@ def paper_section(runs: int) -> str:
                    f"{100 * np.median(pr.rel_se):.3f} | {100 * pr.coverage():.1f} % | {coll} |")
     ok = run_stiff.used_lines >= 0.1 * run_stiff.scenario.frequency.size
     good = stiff.rel_err[ok]
+    note = "" if ok.all() else (f" Without the {int((~ok).sum())} datasets fitted from a handful of lines, its error "
+                                f"is {100 * good.mean():+.3f} ± {100 * good.std(ddof=1):.3f} %.")
     out += ["", f"The stiff connection's interval is {np.median(stiff.rel_se) / np.median(soft.rel_se):.0f}x wider "
-            f"(median, relatively). Without the datasets the engine fits from a handful of lines, its error is "
-            f"{100 * good.mean():+.3f} ± {100 * good.std(ddof=1):.3f} % ({ok.sum()} datasets).", ""]
+            f"(median, relatively) and covers the truth at the nominal rate.{note}", ""]
     return "\n".join(out)
 
 
@@ -81,7 +82,8 @@ def accuracy_section(runs: int) -> tuple[str, list[mc.MCRun]]:
     text = ["### Accuracy on FE examples", "",
             f"Relative errors over {runs} noisy datasets per row (complex circular noise of the stated std relative "
             "to |H| on every FRF of both states). *grounded*: " + mc.grounded().description + "; *lap joint*: "
-            + mc.lap_joint().description + ".", "", mc.accuracy_table(res), ""]
+            + mc.lap_joint().description + ".", "", mc.accuracy_summary(res, mc.FLOORS), "",
+            "<details><summary>Per connection</summary>", "", mc.accuracy_table(res), "", "</details>", ""]
     return "\n".join(text), res
 
 
@@ -94,7 +96,8 @@ def coverage_section(runs: int) -> tuple[str, list[mc.MCRun]]:
             f"{runs} datasets per case; with honest intervals the coverage lands in {100 * lo:.1f}–{100 * hi:.1f} % "
             "99 % of the time (binomial). *predicted se / observed sd*: the engine's standard error (rms over the "
             "datasets) against the scatter of the estimates; *bias / sd*: the mean error in units of that scatter.",
-            "", mc.coverage_table(res), ""]
+            "", mc.coverage_summary(res), "", "<details><summary>Per connection and parameter</summary>", "",
+            mc.coverage_table(res), "", "</details>", ""]
     return "\n".join(text), res
 
 

@@ -152,6 +152,12 @@ def files(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     h5("frf_partly_nan.h5", set_frf(lambda a: a.__setitem__((7, 0, 1), np.nan)))
     h5("coherence_above_1.h5", lambda f: f.create_dataset("coherence", data=np.full((60, 2, 2), 1.5)))
     h5("dof_names_bad.h5", replace("responses", np.array(["3Z+", "up"], dtype=object), dtype=h5py.string_dtype()))
+    raw = p["conn.h5"].read_bytes()
+    p["truncated.h5"] = d / "truncated.h5"
+    p["truncated.h5"].write_bytes(raw[:len(raw) // 2])
+    good = (BAD / "good.uff").read_text()
+    p["abscissa_inf.uff"] = d / "abscissa_inf.uff"  # pyuff computes nan/inf from it and numpy warns on stderr
+    p["abscissa_inf.uff"].write_text(good.replace("  5.00000e+00  1.59000e+02", "  5.00000e+00          inf", 1))
     # binary 58b with a garbled byte-ordering field: pyuff would decode the payload big-endian, silently
     raw = p["conn_b.uff"].read_bytes()
     p["byte_order_garbled.uff"] = d / "byte_order_garbled.uff"
@@ -196,8 +202,11 @@ CASES: list[tuple[str, Args, tuple[str, ...]]] = [
     ("nan", reading("nan.uff"), ("dataset 2", "non-finite value (NaN) at point 1 of 6")),
     ("inf", reading("inf.uff"), ("dataset 2", "non-finite value (infinite) at point 1 of 6")),
     ("absurd-magnitude", reading("absurd_magnitude.uff"), ("FRF magnitude 5.04e+96", "not a physical FRF")),
+    ("abscissa-step-inf", reading("abscissa_inf.uff"), ("dataset 2: abscissa (frequency) values are not all finite",)),
     ("58b-byte-order", reading("byte_order_garbled.uff"), ("(58b), type line: byte ordering is 'x'",)),
     # HDF5 damage (structural)
+    ("h5-truncated", reading("truncated.h5", "free.h5"), ("not a readable HDF5 file (truncated: the file has",
+                                                         "its HDF5 superblock says")),
     ("h5-missing-dataset", reading("no_frf.h5", "free.h5"), ("without the 'frf' dataset", "the file has: frequency")),
     ("h5-missing-attribute", reading("no_quantity.h5", "free.h5"), ("without the root attribute 'quantity'",)),
     ("h5-wrong-shape", reading("frf_wrong_shape.h5", "free.h5"), ("has shape [60, 3, 2]", "call for [60, 2, 2]")),
@@ -230,7 +239,7 @@ CASES: list[tuple[str, Args, tuple[str, ...]]] = [
 ]
 
 SUBPROCESS = {"empty", "truncated-inside-dataset", "non-numeric", "nan", "h5-wrong-shape", "grids-differ",
-              "unrecognised-with-known-units", "58b-byte-order"}
+              "unrecognised-with-known-units", "58b-byte-order", "abscissa-step-inf"}
 
 
 @pytest.mark.parametrize(("build", "expected"), [pytest.param(b, e, id=i) for i, b, e in CASES])

@@ -393,7 +393,8 @@ def test_zero_hz_line_is_dropped_with_a_notice() -> None:
     d = ["1Z+"]
     acc = make_units("m/s^2", "N", "accelerance")
     H = [st.receptance(np.where(f == 0, 1.0, f), d) for st in (s, s.without_connections())]
-    conn, free = (to_frfdata(f, h, d, quantity="accelerance", units=acc, source=n) for h, n in zip(H, "cf"))
+    conn, free = (to_frfdata(f, h, d, quantity="accelerance", units=acc, source=n)
+                  for h, n in zip(H, "cf", strict=True))
     res = identify(conn, free)
     assert res.per_line.frequency[0] == pytest.approx(2.0)
     assert res.lines["total"] == 400

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import frfid.engine.core as core
-from tests.engine_cases import LBF_PER_IN, joined, monte_carlo, one_spring, paper, three_springs
+from tests.engine_cases import joined, monte_carlo, one_spring, paper, three_springs
 
 
 def _check(stats: dict, lo: float, hi: float = 1.0) -> None:
@@ -22,12 +22,12 @@ def _check(stats: dict, lo: float, hi: float = 1.0) -> None:
 
 
 def test_coverage_2_percent_noise_200_datasets() -> None:
-    # measured: k 0.940, d 0.950 (bias < 0.03 sd, predicted se / sd 1.0–1.1)
+    # measured: k 0.945, d 0.950 (bias < 0.1 sd, predicted se / sd 1.0–1.1)
     _check(monte_carlo(one_spring(400), 0.02, 200, seed=1), 0.92, 0.98)
 
 
 def test_coverage_5_percent_noise_200_datasets() -> None:
-    # measured: k 0.965, d 0.955
+    # measured: k 0.965, d 0.960
     _check(monte_carlo(one_spring(400), 0.05, 200, seed=2), 0.90)
 
 
@@ -68,11 +68,10 @@ def test_coverage_coherence_with_noise_floor() -> None:
 @pytest.mark.slow
 def test_paper_table_200_repetitions() -> None:
     """METHOD.md §3's table (±10 % magnitude noise, 200 repetitions): plain mean 1106 ± 485, median 999.0 ± 5.9,
-    weighted 997.6 ± 2.1 lbf/in. Measured here: 1003.7 ± 1.9 lbf/in (the +0.37 % is the second-order bias of
-    real, i.e. non-circular, noise: E[1/(1+α)] = 1 + var α; circular noise has none)."""
+    weighted 997.6 ± 2.1 lbf/in. Measured here: 1003.3 ± 2.1 lbf/in (the +0.33 % is the second-order bias of
+    real, i.e. non-circular, noise: E[1/(1+α)] = 1 + var α; circular noise has none; the engine warns)."""
     st = monte_carlo(paper(), 0.10, 200, seed=13, kind="magnitude")["1Z+"]["stiffness"]
     assert abs(st.bias) < 0.006 and st.sd < 0.004 and st.max_abs < 0.015
-    assert LBF_PER_IN > 0
 
 
 @pytest.mark.slow
@@ -88,7 +87,7 @@ def test_weighting_candidates_monte_carlo() -> None:
     case = one_spring(800)
     w = 2 * np.pi * case.frequency
     hc0, hf0 = case.H_conn[:, 0, 0], case.free_parts[0][1][:, 0, 0]
-    k0, d0 = 5e5, 100.0
+    k0 = 5e5
     rng = np.random.default_rng(1)
 
     def loo(v: np.ndarray) -> np.ndarray:
@@ -121,4 +120,3 @@ def test_weighting_candidates_monte_carlo() -> None:
         cover[m] = np.mean(np.abs(a[:, 0] - k0) < 1.96 * np.sqrt(a[:, 1]))
     assert cover["naive"] < 0.85 < cover["predicted"] < cover["smoothed"]
     assert cover["smoothed"] >= 0.93 and cover["both"] >= 0.93
-    assert d0 > 0

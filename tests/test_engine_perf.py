@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import time
 import tracemalloc
 
 import numpy as np
@@ -28,11 +27,9 @@ def grounded_bar(n_lines: int, m: int, noise: float = 0.005, seed: int = 0) -> t
             ks)
 
 
-def test_six_dofs_6400_lines_well_under_a_second() -> None:
+def test_six_dofs_6400_lines_accurate() -> None:
+    """The benchmark's size (its speed is measured by ``make bench``, never asserted here)."""
     conn, free, ks = grounded_bar(6400, 6)
-    identify(conn, free)
-    best = min(_timed(lambda: identify(conn, free)) for _ in range(3))
-    assert best < 0.5  # measured: 0.08–0.10 s
     res = identify(conn, free)
     for cr, k in zip(res.connections, ks, strict=True):
         assert abs(cr["stiffness"].value - k) < 4 * cr["stiffness"].std_error
@@ -55,21 +52,14 @@ def test_peak_memory_stays_near_the_input() -> None:
 def test_65536_lines_24_dofs_two_states() -> None:
     conn, free, ks = grounded_bar(65536, 24, noise=0.002)
     size = conn.values.nbytes + free.values.nbytes  # 1.2 GB
-    out = {}
     tracemalloc.start()
     try:
-        t = _timed(lambda: out.setdefault("r", identify(conn, free)))
+        res = identify(conn, free)
         _, peak = tracemalloc.get_traced_memory()
     finally:
         tracemalloc.stop()
     assert peak < 0.6 * size  # measured: 0.3 x, i.e. peak ≈ 1.3 x the input arrays
-    assert t < 120.0  # measured: ~15–25 s on 2 cores
-    z = [(cr["stiffness"].value - k) / cr["stiffness"].std_error for cr, k in zip(out["r"].connections, ks,
+    z = [(cr["stiffness"].value - k) / cr["stiffness"].std_error for cr, k in zip(res.connections, ks,
                                                                                     strict=True)]
     assert np.mean(np.abs(z) < 3) > 0.8
 
-
-def _timed(fn) -> float:
-    t0 = time.perf_counter()
-    fn()
-    return time.perf_counter() - t0

@@ -6,7 +6,7 @@ flips, deleted or repeated lines, numbers swapped for text, header fields change
 structural, made with h5py (missing datasets, wrong shapes and dtypes, bad attributes, truncation at block
 boundaries, flips in the signature region): random byte flips can hang or crash the HDF5 C library, so they
 run in subprocesses with a timeout in the fuzz harness (``fuzz/fuzz_readers.py``, ``make fuzz``) — and the
-three kinds of damage that harness found to hang or crash it are checked here, in a subprocess too.
+kinds of damage that harness found to hang, crash or exhaust it are checked here, in a subprocess too.
 """
 
 from __future__ import annotations
@@ -16,6 +16,7 @@ import struct
 import subprocess
 import sys
 import tempfile
+import warnings
 from collections.abc import Callable
 from pathlib import Path
 
@@ -31,6 +32,7 @@ from frfid.io import read, write
 from frfid.units import make_units
 from tests.conftest import two_mounts
 from tests.matfiles import write_mat73
+
 
 def _load_every_frfid_module() -> None:
     """Hypothesis mixes the literal constants of the local modules loaded so far into its examples, so the
@@ -72,8 +74,11 @@ def assert_valid(data: FRFData) -> None:
 
 
 def read_or_refuse(path: Path) -> None:
+    """``read`` gives valid data or an InputError, and prints nothing (a warning fails the test)."""
     try:
-        data = read(path)
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            data = read(path)
     except InputError as exc:
         assert str(exc).startswith(f"{path}: ") and "\n" not in str(exc)
         return
@@ -215,7 +220,8 @@ def _array(rng: np.random.Generator, shape: tuple[int, ...], dtype: str, scale: 
         comp[names[0]] = base
         return comp, None
     if dtype[0] == "c":
-        return (base + 1j * base[::-1]).astype(dtype), None
+        with np.errstate(invalid="ignore"):
+            return (base + 1j * np.flip(base)).astype(dtype), None
     with np.errstate(invalid="ignore", over="ignore"):
         return base.astype(dtype), None
 
@@ -311,8 +317,8 @@ def test_hdf5_and_mat_structural_mutations_read_or_refuse(seeds: dict[str, bytes
 
 
 # ---------------------------------------------------------------------- what made the HDF5 library hang or crash
-def _damaged(raw: bytes, kind: str) -> bytes:
-    """The three kinds of damage byte-flip fuzzing found to hang or crash the HDF5 library, made on purpose."""
+def _damaged(raw: bytes, kind: str, vlen_at: int) -> bytes:
+    """The kinds of damage byte-flip fuzzing found to hang, crash or exhaust the HDF5 library, made on purpose."""
     b = bytearray(raw)
     if kind == "global-heap-free-space-0":  # the library's heap parser loops for ever
         p = b.find(b"GCOL") + 16
@@ -325,6 +331,8 @@ def _damaged(raw: bytes, kind: str) -> bytes:
         assert len(hits) >= 2, "IEEE double datatype message not found: the HDF5 file layout changed"
         k = hits[1]  # the first is /frequency, then the real part of /frf
         b[k + 16:k + 18] = (3071).to_bytes(2, "little")
+    elif kind == "vlen-length-huge":  # the library allocates and touches 3.7 GB before it fails
+        b[vlen_at:vlen_at + 4] = (0xDCEE32B8).to_bytes(4, "little")
     else:  # "vlen-string-as-sequence": reading the attribute segfaults
         vlen = bytes.fromhex("1901010010000000")
         k = b.find(vlen)
@@ -337,15 +345,28 @@ def _damaged(raw: bytes, kind: str) -> bytes:
     ("global-heap-free-space-0", "global heap collection at byte"),
     ("float-not-ieee", "exponent bias 3071, not IEEE 754"),
     ("vlen-string-as-sequence", "variable-length sequence"),
+    ("vlen-length-huge", "dataset '/responses': string 1 claims 3706598072 bytes"),
 ])
 def test_damage_that_hangs_or_crashes_the_hdf5_library_is_refused(tmp_path: Path, kind: str, message: str) -> None:
     conn, _ = two_mounts(n_lines=60)
     good = tmp_path / "good.h5"
     write(conn, good)
     bad = tmp_path / f"{kind}.h5"
-    bad.write_bytes(_damaged(good.read_bytes(), kind))
+    with h5py.File(good, "r") as f:
+        vlen_at = f["responses"].id.get_offset()  # the first (length, heap ID) of the DOF names
+    bad.write_bytes(_damaged(good.read_bytes(), kind, vlen_at))
     # in a real process: if the guard regressed, this would hang or crash, not pass
     r = subprocess.run([sys.executable, "-m", "frfid", "info", str(bad)], capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and r.stdout == "", (r.returncode, r.stderr[-500:])
     lines = r.stderr.splitlines()
     assert len(lines) == 1 and lines[0].startswith(f"error: {bad}: ") and message in lines[0], r.stderr
+
+
+def test_gcol_letters_in_data_are_not_taken_for_a_heap(tmp_path: Path) -> None:
+    """The heap check looks for the 'GCOL' signature: the same letters inside data must not trip it."""
+    conn, _ = two_mounts(n_lines=60)
+    path = tmp_path / "with-letters.h5"
+    write(conn, path)
+    with h5py.File(path, "r+") as f:
+        f.create_dataset("notes", data=np.frombuffer(b"GCOL\x02 not a heap GCOL" + bytes(64), dtype=np.uint8))
+    assert_valid(read(path))

@@ -95,6 +95,22 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
     InputError
         Unusable inputs: a connection DOF not measured, no common DOF, grids that differ, a band without lines,
         every line singular, bad options.
+
+    Notes
+    -----
+    - Both states are symmetrised (reciprocity) and inverted in batches; only the pattern-touched entries of
+      ``Zc``, their first-order noise (co)variances (through both inverses) and a few per-line summaries are kept.
+    - A line's weight comes from the propagated variances of its neighbouring lines, never its own: weights from
+      the noisy line itself correlate with its noise (biased, over-confident: 61 % coverage for 95 % in
+      tests/test_engine_coverage.py). The covariance is the sandwich ``s² N⁻¹ M N⁻¹`` with ``M`` from each
+      line's own propagated covariance, so misjudged weights cost efficiency, not honesty; ``s²`` is estimated
+      separately for the real and imaginary parts; adjacent-line correlation widens it by ``(1+ρ)/(1−ρ)``.
+    - Entries where first-order propagation fails (a state's inverse too noisy: stiff connections near the
+      noise floor, nearly singular matrices) are dropped, with a threshold that tightens while it moves the
+      estimate. A connection left without usable lines is reported as not determined (infinite standard error,
+      no interval) rather than with a confident wrong number.
+    - Lines: user band and exclusions, singular matrices, sensitive lines (near FRF zeros or uninformative),
+      and outliers from a Huber-reweighted fit are left out and counted.
     """
     check_options(model, noise, confidence, bootstrap, band, exclude)
     frees = [free] if isinstance(free, FRFData) else list(free)
@@ -238,15 +254,21 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
     s_bar = float(np.sqrt(0.5 * (fit.s_re**2 + fit.s_im**2)))
     weighting = (f"propagated variances of the {2 * SMOOTH_HALF_WIDTH} neighbouring lines (the line itself left out)"
                  if WEIGHTING == "smoothed" else "the line's own propagated variances")
-    diag = summarize(check, used, sc.cond, sc.nonlin, sc.tpow, sc.upow, sc.uvar, s_bar, fit, dof_t, tq, m, weighting)
+    s_frf = float(np.sqrt(s2_frf))
+    diag = summarize(check, used, sc.cond, sc.nonlin, sc.tpow, sc.upow, sc.uvar, s_bar, s_frf, fit, dof_t, tq, m,
+                     weighting)
     diag["check_dofs"] = [d.name for d in check_dofs]
     diag["screening_noise_scale"] = screen_scale
     diag["linearity_threshold"] = {c.name: float(t) for c, t in zip(conns, thresholds, strict=True)}
     if diag["untouched"] and (diag["untouched"]["chi2"] or 0.0) > 4.0:
         warnings.append(f"entries no connection acts on are larger than the noise explains (χ² = "
                         f"{diag['untouched']['chi2']:.3g}): a connection may be missing or misplaced")
+    if s_frf > 0 and s_bar > 3.0 * s_frf:
+        warnings.append(f"the fit's residuals are {s_bar / s_frf:.3g}× the noise seen in the FRFs themselves: the "
+                        "model does not describe the data (a connection missing or misplaced, or another model "
+                        "needed); the intervals are widened by it but may not be honest")
     lo_s, hi_s = sorted((fit.s_re, fit.s_im))
-    if noise_model == "relative" and hi_s > 0 and lo_s < 0.3 * hi_s:
+    if noise_model == "relative" and s_bar**2 > 1e-4 and lo_s < 0.3 * hi_s:  # bias ≥ 0.01 %
         warnings.append(f"the FRF noise is far from circular (one of the real and imaginary residual scales is "
                         f"{100 * lo_s / hi_s:.0f} % of the other; magnitude-only errors?): its second-order bias, "
                         f"of relative order ε² ≈ {s_bar**2:.2g}, is not in the intervals")

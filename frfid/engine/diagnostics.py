@@ -10,8 +10,8 @@ from frfid.engine.result import ConnectionResult
 
 
 def summarize(patterns: Patterns, used: np.ndarray, cond: np.ndarray, nonlin: np.ndarray, tpow: np.ndarray,
-              upow: np.ndarray, uvar: np.ndarray, s_bar: float, fit: FitResult, dof_t: float, tq: float,
-              m: int, weighting: str) -> dict:
+              upow: np.ndarray, uvar: np.ndarray, s_bar: float, s_frf: float, fit: FitResult, dof_t: float,
+              tq: float, m: int, weighting: str) -> dict:
     """The ``diagnostics`` dict of a result (JSON-ready values).
 
     Parameters
@@ -25,6 +25,9 @@ def summarize(patterns: Patterns, used: np.ndarray, cond: np.ndarray, nonlin: np
         untouched unit-scale noise variance over the check set.
     s_bar
         Noise scale of the fit.
+    s_frf
+        Noise scale seen in the FRFs themselves (second differences; 0 when unavailable). The untouched entries
+        are judged against it, not against the fit's scale, which a wrong topology inflates.
     fit
         The final fit.
     dof_t, tq
@@ -38,7 +41,8 @@ def summarize(patterns: Patterns, used: np.ndarray, cond: np.ndarray, nonlin: np
     -------
     dict
         ``untouched`` (``rms_ratio``: median over lines of RMS |Zc| on untouched over touched entries;
-        ``chi2``: their power over the noise predicted for them, ≈ 1 when the topology is right), condition
+        ``chi2``: their power over the noise predicted for them, ≈ 1 when the topology is right; it errs low
+        where the FRFs curve sharply between lines), condition
         numbers, ``residual_autocorrelation`` (lag 1), ``variance_inflation`` ((1+ρ)/(1−ρ)), ``reduced_chi2``,
         the real/imaginary noise scales, ``t_dof``, ``t_quantile``, robust-step counts, ``weighting`` and
         ``bootstrap`` (None unless run).
@@ -51,7 +55,7 @@ def summarize(patterns: Patterns, used: np.ndarray, cond: np.ndarray, nonlin: np
         with np.errstate(divide="ignore", invalid="ignore"):
             ratio = np.sqrt((upow[used] / n_unt) / (tpow[used] / T))
         ratio = ratio[np.isfinite(ratio)]
-        denom = s_bar**2 * uvar[used].sum()
+        denom = (s_frf if s_frf > 0 else s_bar) ** 2 * uvar[used].sum()
         untouched = {"entries": n_unt, "rms_ratio": float(np.median(ratio)) if ratio.size else None,
                      "chi2": float(upow[used].sum() / denom) if denom > 0 else None}
     return {

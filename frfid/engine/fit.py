@@ -264,6 +264,34 @@ def _robust_scales(chi_re: np.ndarray, chi_im: np.ndarray, expected: np.ndarray,
     return max(s2re, floor), max(s2im, floor) if s2im > 0 else 0.0
 
 
+def _calibrate(q: np.ndarray, live: np.ndarray, nu_max: int) -> tuple[np.ndarray, float]:
+    """Rescale the per-line statistic to ``χ²_ν/ν`` with ``ν`` matched to its spread (median and 90 % point).
+
+    A line's entries are correlated and unequally noisy, so its normalised residual power spreads more than
+    ``χ²`` with one degree of freedom per equation would; taking the spread from the data keeps the robust step
+    from calling ordinary lines outliers (and, with skewed errors, from biasing the estimate by trimming them).
+    """
+    x = q[live]
+    if x.size < 10:
+        return q, float(nu_max)
+    med = float(np.median(x))
+    if med <= 0:
+        return q, float(nu_max)
+    ratio = float(np.quantile(x, 0.9)) / med
+    lo, hi = 0.5, float(nu_max)
+    if chi2_ppf(0.9, hi) / chi2_ppf(0.5, hi) >= ratio:
+        nu = hi
+    else:
+        for _ in range(40):  # the ratio falls as ν grows
+            mid = np.sqrt(lo * hi)
+            if chi2_ppf(0.9, mid) / chi2_ppf(0.5, mid) > ratio:
+                lo = mid
+            else:
+                hi = mid
+        nu = np.sqrt(lo * hi)
+    return q * (chi2_ppf(0.5, nu) / nu) / med, float(nu)
+
+
 def lag1(u: np.ndarray, line_index: np.ndarray) -> float:
     """Lag-1 autocorrelation of normalised residuals ``u`` (lines × components) over adjacent used lines."""
     if u.shape[0] < 3:
@@ -308,7 +336,7 @@ def robust_fit(ls: LineStats, B: np.ndarray, model: Model, active: np.ndarray, l
         live = h > 0
         s2re, s2im = _robust_scales(chi_re, chi_im, expected, live, T)
         q, parts = _line_q(chi_re, chi_im, expected, s2re, s2im)
-        nu = T * max(parts, 1)
+        q, nu = _calibrate(q, live & (expected > 0), T * max(parts, 1))
         cut = chi2_isf(OUTLIER_PVALUE, nu) / nu
         new_out = live & (q > cut)
         outlier |= new_out

@@ -19,6 +19,8 @@ above are dropped. The inverse of a noisy FRF is biased towards 0 where its nois
 ``exp(−1/x²)`` for a scalar with relative error ``x``); below 0.3 Monte Carlo finds the first-order variance
 within ~10 % and no bias above 0.01 of a line's noise."""
 ENTRY_NONLINEARITY_MAX = THRESHOLD_LADDER[0]
+LADDER_MIN_LINES = 20
+"""A stricter threshold is only tried while every connection concerned keeps this many lines."""
 HAUSMAN_Z = 2.5
 """A stricter threshold is taken when the estimates differ by more than this many standard deviations."""
 PEAK_RATIO = 25.0
@@ -93,20 +95,27 @@ def drop_nonlinear_entries(w: np.ndarray, entry_nl: np.ndarray, s2: float, cand:
     undetermined = lines_per_conn(w_cur) < MIN_LINES
     dead = (member[:, undetermined]).any(axis=1)
     final = np.array([bool(undetermined[list(c)].any()) for c in patterns.groups])
-    fit_cur = fit_with(np.where(dead, 0.0, w_cur)) if not final.all() else None
-    while fit_cur is not None and not final.all():
+    fit_cur: FitResult | None = None
+    while not final.all():
         trial = np.where(final, level, np.minimum(level + 1, len(ladder) - 1))
         final |= trial == level  # at the bottom of the ladder
         w_try = np.where(dead, 0.0, weights(trial))
-        enough = lines_per_conn(w_try) >= MIN_LINES
+        enough = lines_per_conn(w_try) >= LADDER_MIN_LINES  # else the test has no power: stay
         for g, conns in enumerate(patterns.groups):
             if not final[g] and not enough[list(conns)].all():
                 final[g] = True  # too few lines further down: stay
                 trial[g] = level[g]
+        w_try = np.where(dead, 0.0, weights(trial))
+        w_now = np.where(dead, 0.0, weights(level))
+        changed = (w_try != w_now).any(axis=0)  # (T,): entries the stricter threshold removes somewhere
+        for g in range(n_groups):
+            if not final[g] and not changed[group_of_entry == g].any():
+                final[g] = True  # nothing to drop further down: the estimate cannot move
         if final.all():
             break
-        w_try = np.where(dead, 0.0, weights(trial))
-        fit_try = fit_with(w_try)
+        if fit_cur is None:
+            fit_cur = fit_with(w_now)
+        fit_try = fit_with(np.where(dead, 0.0, weights(np.where(final, level, trial))))
         zmax = _hausman(fit_cur, fit_try, E)
         for g, conns in enumerate(patterns.groups):
             if final[g]:
@@ -115,23 +124,33 @@ def drop_nonlinear_entries(w: np.ndarray, entry_nl: np.ndarray, s2: float, cand:
                 level[g] = trial[g]
             else:
                 final[g] = True
-        fit_cur = fit_with(np.where(dead, 0.0, weights(level))) if not final.all() else None
+        fit_cur = fit_try  # the groups still moving are independent of those that stopped
     w_new = np.where(dead, 0.0, weights(level))
     return w_new, undetermined, ladder[level[group_of_conn]]
 
 
 def _hausman(loose: FitResult, strict: FitResult, E: int) -> np.ndarray:
-    """Per connection, the largest ``|θ_loose − θ_strict| / sqrt(se_strict² − se_loose²)`` over its parameters."""
+    """Per connection, the largest ``|θ_loose − θ_strict| / sqrt(se_strict² − se_loose²)`` over its parameters.
+
+    Both standard errors on the loose fit's noise scale (the same data; the strict fit's own scale rests on fewer
+    lines).
+    """
     out = np.zeros(E)
-    for th_l, th_s, c_l, c_s in ((loose.theta_re, strict.theta_re, loose.cov_re, strict.cov_re),
-                                 (loose.theta_im, strict.theta_im, loose.cov_im, strict.cov_im)):
+    for th_l, th_s, c_l, c_s, r in ((loose.theta_re, strict.theta_re, loose.cov_re, strict.cov_re,
+                                     _ratio(loose.s_re, strict.s_re)),
+                                    (loose.theta_im, strict.theta_im, loose.cov_im, strict.cov_im,
+                                     _ratio(loose.s_im, strict.s_im))):
         d = (th_l - th_s).reshape(-1)
-        vl, vs = np.diagonal(c_l), np.diagonal(c_s)
+        vl, vs = np.diagonal(c_l), np.diagonal(c_s) * r
         with np.errstate(divide="ignore", invalid="ignore"):
             z = np.abs(d) / np.sqrt(np.maximum(vs - vl, 0.1 * vs))
         z = np.nan_to_num(z, nan=0.0, posinf=0.0).reshape(th_l.shape)
         out = np.maximum(out, z.max(axis=0))
     return out
+
+
+def _ratio(a: float, b: float) -> float:
+    return (a / b) ** 2 if b > 0 else 1.0
 
 
 def sensitive_lines(ls: LineStats, mdl: Model, fit0: FitResult, s2: float, var: np.ndarray, vs: np.ndarray,

@@ -1,25 +1,33 @@
 """Checks that keep a damaged HDF5 file from hanging or crashing the HDF5 C library (and so frfid).
 
-The HDF5 library trusts most of what it reads. Byte-flip fuzzing of frfid's own files (``fuzz/``, ``make fuzz``)
-showed two hazards, each behind roughly one damaged file in a thousand:
+The HDF5 library trusts most of what it reads. Byte-flip fuzzing of frfid's own, generic HDF5 and MATLAB files
+(``fuzz/``, ``make fuzz``) found three hazards, together behind about one damaged file in six hundred (38 hangs
+and crashes in 24,000 cases before these checks, none in 24,000 after them):
 
 - **hangs** — a global heap collection (``GCOL``, where variable-length strings live) whose object sizes no
   longer add up: the library's parser loops for ever on a free-space object of size 0;
-- **crashes** (heap corruption, abort) — a datatype message describing a floating-point format that is not
-  IEEE 754 (a flipped exponent size or bias) or a variable-length string turned into a variable-length
-  sequence: converting such data to native doubles or strings overruns buffers.
+- **crashes** (heap corruption, abort, segfault) — a datatype message describing a floating-point format that
+  is not IEEE 754 (a flipped exponent size or bias), or a variable-length string turned into a variable-length
+  sequence: converting such data overruns buffers;
+- **memory exhaustion** — a variable-length string whose stored length was flipped: the library allocates and
+  touches that many bytes (gigabytes) before it notices the heap object is smaller.
 
-Both are cheap to check before the library acts on them: :func:`check_file` walks every global heap collection
-(one scan of the file for the ``GCOL`` signature, memory-mapped), and :func:`check_type` validates a dataset's or
-attribute's datatype before its values are read. Everything the checks refuse is a
-:class:`~frfid.errors.InputError`; they do not accept anything the library would refuse.
+All are cheap to check before the library acts on them: :func:`check_file` walks every global heap collection
+(one memory-mapped scan for the ``GCOL`` signature, cached per file), :func:`check_type` validates a dataset's
+or attribute's datatype before its values are read, and :func:`check_dataset` also bounds the bytes a
+dataspace claims and checks each contiguously stored variable-length string against its heap object. What the
+checks refuse is an :class:`~frfid.errors.InputError`; valid files pass them unchanged (every reader test and
+the fuzz seeds run through them). Not covered: the lengths of variable-length string *attributes* (h5py gives
+no access to their stored form) and chunked or compact string datasets.
 """
 
 from __future__ import annotations
 
+import functools
 import mmap
 import os
 import struct
+from dataclasses import dataclass
 
 import h5py
 
@@ -43,7 +51,7 @@ gains far less, so a larger claim is a damaged dataspace, and reading it could e
 
 
 def _superblock(mm: mmap.mmap | bytes, size: int) -> tuple[int, int, int]:
-    """Offset of the signature, size of offsets and size of lengths (the library looks at 0, 512, 1024, …)."""
+    """Base address, size of offsets and size of lengths (the signature is looked for at 0, 512, 1024, …)."""
     pos = 0
     while pos + 8 <= size:
         if mm[pos:pos + 8] == SIGNATURE:
@@ -69,14 +77,26 @@ def _superblock(mm: mmap.mmap | bytes, size: int) -> tuple[int, int, int]:
     eof_at = base_at + 2 * offsets
     if eof_at + offsets > size:
         raise InputError("the file ends inside the HDF5 superblock (truncated)", None)
-    eof = _uint(mm, eof_at, offsets)  # the library compares it with the file size, user block included
-    if eof > size:
+    base, eof = _uint(mm, base_at, offsets), _uint(mm, eof_at, offsets)
+    if eof > size:  # the library compares it with the file size, user block included
         raise InputError(f"truncated: the file has {size} bytes, its HDF5 superblock says {eof}", None)
-    return pos, offsets, lengths
+    if base > size:
+        raise InputError(f"HDF5 base address {base} lies beyond the file's {size} bytes: damaged", None)
+    return base, offsets, lengths
 
 
 def _uint(buf: mmap.mmap | bytes, at: int, n: int) -> int:
     return int.from_bytes(buf[at:at + n], "little")
+
+
+@dataclass(frozen=True)
+class _FileMap:
+    """What :func:`check_file` learnt about a file: address sizes and its global heap objects."""
+
+    base: int
+    offsets: int
+    heaps: dict[int, dict[int, int]]
+    """Collection address (relative to the base address, as heap IDs give it) → {object index: size}."""
 
 
 def check_file(path: str | os.PathLike[str]) -> None:
@@ -87,35 +107,51 @@ def check_file(path: str | os.PathLike[str]) -> None:
     InputError
         Naming the file and the damaged collection.
     """
-    size = os.path.getsize(path)
-    if size == 0:
+    _file_map(path)
+
+
+def _file_map(path: str | os.PathLike[str]) -> _FileMap:
+    st = os.stat(path)
+    if st.st_size == 0:
         raise InputError("file is empty", path)
-    with open(path, "rb") as fh, mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ) as mm:
+    return _scan(os.path.realpath(path), st.st_size, st.st_mtime_ns, os.fspath(path))
+
+
+@functools.lru_cache(maxsize=8)
+def _scan(real: str, size: int, mtime_ns: int, path: str) -> _FileMap:
+    """One pass over the file (memory-mapped); cached per file version (a read opens several datasets)."""
+    with open(real, "rb") as fh, mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ) as mm:
         try:
-            _, _, lengths = _superblock(mm, size)
+            base, offsets, lengths = _superblock(mm, size)
         except InputError as exc:
             raise InputError(f"not a readable HDF5 file ({exc.message})", path) from None
+        heaps: dict[int, dict[int, int]] = {}
         pos = mm.find(GCOL)
         while pos >= 0:
-            end = _check_collection(mm, size, pos, lengths, path)
+            end, objects = _check_collection(mm, size, pos, lengths, path)
+            if objects is not None:
+                heaps[pos - base] = objects
             pos = mm.find(GCOL, end if end > pos else pos + 1)
+    return _FileMap(base, offsets, heaps)
 
 
-def _check_collection(mm: mmap.mmap, size: int, pos: int, lengths: int, path: str | os.PathLike[str]) -> int:
-    """Walk one collection as the library does (``H5HG__cache_heap_deserialize``); returns its end.
+def _check_collection(mm: mmap.mmap, size: int, pos: int, lengths: int, path: str | os.PathLike[str]
+                      ) -> tuple[int, dict[int, int] | None]:
+    """Walk one collection as the library does (``H5HG__cache_heap_deserialize``); returns its end and objects.
 
     A ``GCOL`` that is not followed by version 1 and three zero bytes is not a collection (e.g. the letters in
     some data) and is skipped.
     """
     head = pos + 8 + lengths
     if head > size or mm[pos + 4] != 1 or mm[pos + 5:pos + 8] != b"\0\0\0":
-        return pos + 1
+        return pos + 1, None
     total = _uint(mm, pos + 8, lengths)
     where = f"damaged HDF5 file: global heap collection at byte {pos}"
     if total < GCOL_MIN_SIZE or pos + total > size:
         raise InputError(f"{where} claims {total} bytes ({size - pos} left in the file)", path)
     end = pos + total
     obj_header = 8 + lengths
+    objects: dict[int, int] = {}
     p = head
     while p < end:
         if p + obj_header > end:  # a tail too short for an object header is free space
@@ -127,8 +163,10 @@ def _check_collection(mm: mmap.mmap, size: int, pos: int, lengths: int, path: st
             what = "free space" if index == 0 else f"object {index}"
             raise InputError(f"{where}: {what} at byte {p} has size {obj_size}, which does not fit the "
                              "collection", path)
+        if index:
+            objects[index] = obj_size
         p += need
-    return end
+    return end, objects
 
 
 def check_type(tid: h5py.h5t.TypeID, what: str, path: str | os.PathLike[str]) -> None:
@@ -182,13 +220,46 @@ def _type_problem(tid: h5py.h5t.TypeID) -> str | None:
 
 
 def check_dataset(ds: h5py.Dataset, what: str, path: str | os.PathLike[str]) -> None:
-    """:func:`check_type` for a dataset, and a bound on the bytes its dataspace claims."""
-    check_type(ds.id.get_type(), what, path)
+    """:func:`check_type` for a dataset, a bound on the bytes its dataspace claims, and (for variable-length
+    strings stored contiguously) each string's heap reference and length."""
+    tid = ds.id.get_type()
+    check_type(tid, what, path)
     limit = MAX_INFLATION * os.path.getsize(path) + (1 << 20)
-    nbytes = ds.size * ds.id.get_type().get_size() if ds.size is not None else 0
+    nbytes = ds.size * tid.get_size() if ds.size is not None else 0
     if nbytes > limit:
         raise InputError(f"{what} claims {ds.shape} elements ({nbytes} bytes), far more than the file could hold: "
                          "damaged", path)
+    if isinstance(tid, h5py.h5t.TypeStringID) and tid.is_variable_str():
+        _check_vlen_strings(ds, what, path)
+
+
+def _check_vlen_strings(ds: h5py.Dataset, what: str, path: str | os.PathLike[str]) -> None:
+    """Each string's stored length must match its global heap object: the library allocates (and touches) as
+    many bytes as the length claims before it looks at the heap, so one flipped bit means gigabytes."""
+    if ds.id.get_create_plist().get_layout() != h5py.h5d.CONTIGUOUS or not ds.size:
+        return  # compact or chunked storage: not parsed here
+    offset, stored = ds.id.get_offset(), ds.id.get_storage_size()
+    if offset is None or stored == 0:
+        return
+    fmap = _file_map(path)
+    element = 4 + fmap.offsets + 4  # length, collection address, object index
+    if stored < ds.size * element:
+        raise InputError(f"{what}: {stored} bytes stored for {ds.size} variable-length strings: damaged", path)
+    with open(path, "rb") as fh:
+        fh.seek(offset)
+        raw = fh.read(ds.size * element)
+    for k in range(ds.size):
+        at = k * element
+        length = _uint(raw, at, 4)
+        address = _uint(raw, at + 4, fmap.offsets)
+        index = _uint(raw, at + 4 + fmap.offsets, 4)
+        if length == 0:
+            continue
+        size = fmap.heaps.get(address, {}).get(index)
+        if size is None or length > size:
+            target = "no heap object" if size is None else f"a heap object of {size} bytes"
+            raise InputError(f"{what}: string {k + 1} claims {length} bytes in {target} (collection {address}, "
+                             f"object {index}): damaged", path)
 
 
 def object_name(obj: h5py.HLObject) -> str:

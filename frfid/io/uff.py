@@ -29,8 +29,9 @@ import datetime as _dt
 import os
 import re
 import tempfile
+import warnings
 from collections import Counter
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -302,6 +303,15 @@ def _pyuff_message(exc: BaseException, binary: bool) -> str:
     return message
 
 
+@contextlib.contextmanager
+def _quiet() -> Iterator[None]:
+    """pyuff computes with whatever a damaged header holds (``nan + arange(n) * inf``) and numpy warns on
+    stderr; the results are checked right after, so the warnings would only add lines to frfid's message."""
+    with np.errstate(all="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        yield
+
+
 class _PyuffFailure(Exception):
     """pyuff could not parse a dataset (internal; turned into InputError with the dataset named)."""
 
@@ -309,7 +319,8 @@ class _PyuffFailure(Exception):
 def _open_uff(filename: str, path: str) -> pyuff.UFF:
     """pyuff's view of a file (it reads the whole file and splits it at the delimiters)."""
     try:
-        return pyuff.UFF(filename)
+        with _quiet():
+            return pyuff.UFF(filename)
     except Exception as exc:  # pyuff raises bare Exception for every problem
         raise InputError(f"pyuff cannot open the file: {_pyuff_message(exc, True)}", path) from exc
 
@@ -317,7 +328,8 @@ def _open_uff(filename: str, path: str) -> pyuff.UFF:
 def _read_one(uff: pyuff.UFF, block: _Block, path: str) -> dict[str, Any]:
     """Have pyuff parse one dataset (0-based index ``block.number - 1``)."""
     try:
-        result = uff.read_sets(block.number - 1)
+        with _quiet():
+            result = uff.read_sets(block.number - 1)
     except Exception as exc:  # pyuff raises bare Exception for every problem
         raise _PyuffFailure(_pyuff_message(exc, block.binary)) from exc
     dset = result[0] if isinstance(result, list) else result  # pyuff returns a dict for one dataset

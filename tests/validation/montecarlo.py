@@ -237,6 +237,15 @@ def paper_fe(k: float = PAPER_K, n_lines: int = 1280) -> Scenario:
                     {"1Z+": {"stiffness": k}}, IN_LBF)
 
 
+ACCURACY_LEVELS = (0.005, 0.02, 0.05)
+"""Noise levels of the accuracy table."""
+FLOORS: dict[tuple[str, float], tuple[float, float]] = {
+    **{("grounded", lv): (0.02, 0.15) for lv in ACCURACY_LEVELS},
+    ("lap joint", 0.005): (0.01, 0.05), ("lap joint", 0.02): (0.01, 0.05), ("lap joint", 0.05): (0.02, 0.15),
+}
+"""(scenario name, noise level) -> floors on every dataset's |relative error| of (k, d)."""
+
+
 # ---------------------------------------------------------------------- Monte Carlo
 @dataclass
 class ParamRuns:
@@ -404,4 +413,35 @@ def coverage_table(runs: Sequence[MCRun]) -> str:
             und = f" ({pr.undetermined} undetermined)" if pr.undetermined else ""
             lines.append(f"| {r.scenario.name} | {r.noise.label} | {r.n}{und} | `{pr.connection}` | {pr.parameter} | "
                          f"{100 * pr.coverage():.1f} | {ratio:.2f} | {pr.bias / pr.sd:+.2f} |")
+    return "\n".join(lines)
+
+
+def accuracy_summary(runs: Sequence[MCRun], floors: dict[tuple[str, float], tuple[float, float]] | None = None) -> str:
+    """Markdown, one row per scenario and noise level: the worst connection's sd and max |error| of k and d."""
+    lines = ["| case | noise | datasets | k: worst sd / max \\|err\\| [%] | d: worst sd / max \\|err\\| [%] | "
+             "floor k / d [%] |", "|---|---|---|---|---|---|"]
+    for r in runs:
+        cells = []
+        for p in ("stiffness", "damping"):
+            prs = [pr for pr in r if pr.parameter == p]
+            cells.append(f"{_pct(max(pr.sd for pr in prs))} / {_pct(max(pr.max_abs for pr in prs))}")
+        fl = (floors or {}).get((r.scenario.name, r.noise.level))
+        fcell = f"{100 * fl[0]:g} / {100 * fl[1]:g}" if fl else "—"
+        lines.append(f"| {r.scenario.name} | {r.noise.label} | {r.n} | {cells[0]} | {cells[1]} | {fcell} |")
+    return "\n".join(lines)
+
+
+def coverage_summary(runs: Sequence[MCRun]) -> str:
+    """Markdown, one row per case: the range of coverage and of predicted se / observed sd over its parameters."""
+    lines = ["| case | noise | datasets | coverage of k [%] | coverage of d [%] | predicted se / observed sd | "
+             "max \\|bias\\| / sd |", "|---|---|---|---|---|---|---|"]
+    def span(r: MCRun, p: str) -> str:
+        c = [100 * pr.coverage() for pr in r if pr.parameter == p]
+        return f"{min(c):.1f}–{max(c):.1f}"
+
+    for r in runs:
+        ratio = [pr.mean_se / pr.sd for pr in r]
+        bias = max(abs(pr.bias) / pr.sd for pr in r)
+        lines.append(f"| {r.scenario.name} | {r.noise.label} | {r.n} | {span(r, 'stiffness')} | {span(r, 'damping')} | "
+                     f"{min(ratio):.2f}–{max(ratio):.2f} | {bias:.2f} |")
     return "\n".join(lines)

@@ -168,7 +168,8 @@ def fig6_table(a: np.ndarray) -> str:
              "max \\|error\\| [%] | METHOD.md §3 |", "|---|---|---|---|"]
     for j, name in enumerate(FIG6_COLUMNS):
         col = a[:, j]
-        lines.append(f"| {name} | {col.mean():.1f} ± {col.std(ddof=1):.1f} | {100 * np.abs(col / K - 1).max():.2f} | "
+        cell = name.replace("|", "\\|")
+        lines.append(f"| {cell} | {col.mean():.1f} ± {col.std(ddof=1):.1f} | {100 * np.abs(col / K - 1).max():.2f} | "
                      f"{method[name]} |")
     return "\n".join(lines)
 

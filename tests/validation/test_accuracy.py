@@ -13,11 +13,8 @@ import pytest
 
 from tests.validation import montecarlo as mc
 
-LEVELS = (0.005, 0.02, 0.05)
-FLOORS = {  # (scenario, level) -> (k, d) floors on max |relative error|
-    **{("grounded", lv): (0.02, 0.15) for lv in LEVELS},
-    ("lap joint", 0.005): (0.01, 0.05), ("lap joint", 0.02): (0.01, 0.05), ("lap joint", 0.05): (0.02, 0.15),
-}
+LEVELS = mc.ACCURACY_LEVELS
+FLOORS = mc.FLOORS
 
 
 def _check_floors(runs: list[mc.MCRun]) -> None:

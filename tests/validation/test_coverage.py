@@ -2,9 +2,9 @@
 
 Fast (``make test``): 200 datasets of smaller versions of the grounded and lap-joint cases at 2 % noise, accepted
 when the coverage lies in the binomial range a true 95 % coverage leaves with probability 0.2 % at most
-(0.895–0.99 for 200 datasets); the same machinery must reject intervals 40 % too narrow. Slow (``make
-validate``): the full cases, 400 datasets, at 2 % (92–98 %) and 5 % (≥ 90 %) complex noise and with a coherence
-noise model (1 % relative plus a noise floor).
+(0.895–0.99 for 200 datasets); the same machinery must reject intervals 40 % too narrow; and 100 datasets with
+the coherence noise model. Slow (``make validate``): the full cases, 400 datasets, at 2 % (92–98 %) and 5 %
+(≥ 90 %) complex noise and with the coherence noise model (1 % relative plus a noise floor).
 """
 
 from __future__ import annotations
@@ -41,6 +41,14 @@ def test_coverage_2_percent_200_datasets(scenario, n_lines: int) -> None:
     # the test has teeth: intervals 40 % too narrow (true coverage ≈ 75 %) fall below the range
     for pr in run:
         assert pr.coverage(0.6) < lo
+
+
+def test_coverage_coherence_noise_model_100_datasets() -> None:
+    # measured: coverage 92–95 %, predicted se / sd 0.87–1.03 over the 8 parameters
+    run = mc.run(mc.grounded(), mc.COHERENCE, 100, seed=5)
+    assert run.scenario.identify(mc.COHERENCE, np.random.default_rng(0)).noise_model == "coherence"
+    lo, hi = mc.coverage_bounds(run.n)
+    _check(run, lo, hi)
 
 
 @pytest.mark.slow
