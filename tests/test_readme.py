@@ -35,7 +35,7 @@ def test_library_example_runs(monkeypatch: pytest.MonkeyPatch, capsys: pytest.Ca
     code = re.search(r"```python\n(.*?)```", _section("Library use"), re.S).group(1)
     monkeypatch.chdir(ROOT)
     ns: dict = {}
-    exec(compile(code, "README.md", "exec"), ns)  # noqa: S102 - the README's own example
+    exec(compile(code, "README.md", "exec"), ns)  # the README's own example
     k = ns["k"]
     assert k.value == pytest.approx(3.0e5, rel=0.01)  # sample_data/README.md: k = 3e5 N/m
     assert k.ci[0] < 3.0e5 < k.ci[1] or abs(k.value - 3.0e5) < 3 * k.std_error
