@@ -29,7 +29,7 @@ from frfid.atomic import write_with
 from frfid.dof import DOF, parse_dof
 from frfid.errors import InputError
 from frfid.frf import QUANTITIES, FRFData
-from frfid.io.h5guard import attribute, check_dataset, check_file, object_name
+from frfid.io.h5guard import attribute, check_dataset, check_file, check_type, object_name
 from frfid.units import Units, make_units
 
 FORMAT = "frfid-frf"
@@ -298,13 +298,25 @@ class NamedDatasetReader:
 
     def describe(self, name: str, ds: h5py.Dataset) -> str:
         """One entry of the file listing shown when a dataset is missing."""
-        if h5py.check_string_dtype(ds.dtype) is not None:
+        try:
+            dt = self.dtype(ds)
+        except InputError:
+            return f"{name} {_shape_text(ds.shape)} (unreadable type)"
+        if h5py.check_string_dtype(dt) is not None:
             kind = "string"
-        elif h5py.check_ref_dtype(ds.dtype) is not None:
+        elif h5py.check_ref_dtype(dt) is not None:
             kind = "reference"
         else:
-            kind = str(ds.dtype)
+            kind = str(dt)
         return f"{name} {_shape_text(ds.shape)} {kind}"
+
+    def dtype(self, ds: h5py.Dataset) -> np.dtype:
+        """A dataset's numpy dtype, for a datatype frfid can read (h5py raises TypeError for some others)."""
+        try:
+            check_type(ds.id.get_type(), self.label(ds), self.path)
+            return ds.dtype
+        except H5_ERRORS as exc:
+            raise InputError(f"cannot read the datatype of {self.label(ds)}: {_reason(exc)}", self.path) from None
 
     def numbers(self, ds: h5py.Dataset) -> np.ndarray:
         """A dataset's numbers as float64 or complex128 in the file's natural axis order."""
@@ -617,7 +629,8 @@ class NamedDatasetReader:
 
     def meta_values(self, ds: h5py.Dataset) -> list[Any]:
         """The values of a metadata dataset: its strings, or its numbers."""
-        if h5py.check_string_dtype(ds.dtype) is not None or ds.dtype.kind == "S":
+        dt = self.dtype(ds)
+        if h5py.check_string_dtype(dt) is not None or dt.kind == "S":
             return list(self.strings(ds))
         return list(self.numbers(ds).reshape(-1))
 

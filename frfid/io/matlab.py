@@ -103,7 +103,11 @@ class MatlabReader(NamedDatasetReader):
     def describe(self, name: str, ds: h5py.Dataset) -> str:
         cls = matlab_class(ds) or "?"
         size = "×".join(str(s) for s in reversed(ds.shape)) or "1×1"
-        if ds.dtype.names and cls in NUMERIC_CLASSES:
+        try:
+            compound = bool(self.dtype(ds).names)
+        except InputError:
+            return f"{name.replace('/', '.')} [{size} {cls}, unreadable type]"
+        if compound and cls in NUMERIC_CLASSES:
             cls = f"complex {cls}"
         return f"{name.replace('/', '.')} [{size} {cls}]"
 
@@ -200,6 +204,7 @@ class MatlabReader(NamedDatasetReader):
     def meta_values(self, ds: h5py.Dataset) -> list[Any]:
         """A numeric variable's numbers, or the strings of a char / cell variable."""
         cls = matlab_class(ds)
-        if cls in NUMERIC_CLASSES or (cls is None and (ds.dtype.kind in "fiuc" or ds.dtype.names)):
+        dt = self.dtype(ds)
+        if cls in NUMERIC_CLASSES or (cls is None and (dt.kind in "fiuc" or dt.names)):
             return list(self.numbers(ds).reshape(-1))
         return list(self.strings(ds))
