@@ -205,6 +205,8 @@ CASES: list[tuple[str, Args, tuple[str, ...]]] = [
     ("abscissa-step-inf", reading("abscissa_inf.uff"), ("dataset 2: abscissa (frequency) values are not all finite",)),
     ("58b-byte-order", reading("byte_order_garbled.uff"), ("(58b), type line: byte ordering is 'x'",)),
     # HDF5 damage (structural)
+    ("mat-time-datatype", reading("time_datatype.mat", "free.h5"),
+     ("variable 'units' has a datatype frfid cannot read safely (type class time)",)),
     ("h5-truncated", reading("truncated.h5", "free.h5"), ("not a readable HDF5 file (truncated: the file has",
                                                          "its HDF5 superblock says")),
     ("h5-missing-dataset", reading("no_frf.h5", "free.h5"), ("without the 'frf' dataset", "the file has: frequency")),

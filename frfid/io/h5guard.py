@@ -2,7 +2,7 @@
 
 The HDF5 library trusts most of what it reads. Byte-flip fuzzing of frfid's own, generic HDF5 and MATLAB files
 (``fuzz/``, ``make fuzz``) found three hazards, together behind about one damaged file in six hundred (38 hangs
-and crashes in 24,000 cases before these checks, none in 24,000 after them):
+and crashes in 24,000 cases before these checks, none in 125,000 after them):
 
 - **hangs** — a global heap collection (``GCOL``, where variable-length strings live) whose object sizes no
   longer add up: the library's parser loops for ever on a free-space object of size 0;
