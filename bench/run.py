@@ -126,7 +126,7 @@ Hf = np.linalg.inv(Zf); Hc = np.linalg.inv(Zc); del Zf, Zc
 conn = FRFData(f, Hc, dofs, dofs); free = FRFData(f, Hf, dofs, dofs); del Hc, Hf
 import tracemalloc
 inputs = conn.values.nbytes + free.values.nbytes
-identify(conn.select_lines(slice(0, 64)), [free.select_lines(slice(0, 64))])  # warm: lazy imports
+identify(conn.select_lines(np.arange(64)), [free.select_lines(np.arange(64))])  # warm: lazy imports
 t = time.perf_counter(); identify(conn, [free]); t = time.perf_counter() - t
 tracemalloc.start(); identify(conn, [free]); extra = tracemalloc.get_traced_memory()[1]; tracemalloc.stop()
 print(json.dumps({"time": t, "inputs": inputs, "extra": extra}))
