@@ -130,15 +130,24 @@ def main(ctx: click.Context, debug: bool) -> None:
     ctx.obj["debug"] = debug
 
 
+def reader_options(fn: Callable[..., Any]) -> Callable[..., Any]:
+    """The reader options of ``info`` and ``convert``: quantity and HDF5/MATLAB dataset names."""
+    for opt in reversed([
+        click.option("--quantity", type=click.Choice(["receptance", "mobility", "accelerance"]),
+                     help="Quantity when the file does not say."),
+        click.option("--h5-frf", metavar="NAME", help="FRF dataset in HDF5/MATLAB files."),
+        click.option("--h5-freq", metavar="NAME", help="Frequency dataset in HDF5/MATLAB files."),
+        click.option("--h5-dofs", metavar="NAME", help=H5_DOFS_HELP),
+    ]):
+        fn = opt(fn)
+    return fn
+
+
 # ---------------------------------------------------------------------------------------------------- info
 @main.command()
 @click.argument("file", type=click.Path(dir_okay=False))
 @click.option("--json", "as_json", is_flag=True, help="Print a JSON description instead of a table.")
-@click.option("--quantity", type=click.Choice(["receptance", "mobility", "accelerance"]),
-              help="Quantity when the file does not say.")
-@click.option("--h5-frf", metavar="NAME", help="FRF dataset in HDF5/MATLAB files.")
-@click.option("--h5-freq", metavar="NAME", help="Frequency dataset in HDF5/MATLAB files.")
-@click.option("--h5-dofs", metavar="NAME", help=H5_DOFS_HELP)
+@reader_options
 def info(file: str, as_json: bool, quantity: str | None, h5_frf: str | None, h5_freq: str | None,
          h5_dofs: str | None) -> None:
     """Describe an FRF file: format, DOFs, quantity, units, lines, frequency range, coherence.
@@ -169,11 +178,7 @@ def info(file: str, as_json: bool, quantity: str | None, h5_frf: str | None, h5_
 @click.argument("target", type=click.Path(dir_okay=False))
 @click.option("--to", "fmt", type=click.Choice(["uff58", "uff58b", "hdf5"]),
               help="Output format (default from TARGET's extension: .uff/.unv UFF58, .h5/.hdf5 HDF5).")
-@click.option("--quantity", type=click.Choice(["receptance", "mobility", "accelerance"]),
-              help="Quantity when SOURCE does not say.")
-@click.option("--h5-frf", metavar="NAME", help="FRF dataset in HDF5/MATLAB files.")
-@click.option("--h5-freq", metavar="NAME", help="Frequency dataset in HDF5/MATLAB files.")
-@click.option("--h5-dofs", metavar="NAME", help=H5_DOFS_HELP)
+@reader_options
 def convert(source: str, target: str, fmt: str | None, quantity: str | None, h5_frf: str | None,
             h5_freq: str | None, h5_dofs: str | None) -> None:
     """Convert FRFs between UFF58 (ASCII or binary 58b) and frfid HDF5, in the file's own units.

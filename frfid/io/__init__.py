@@ -15,6 +15,19 @@ from frfid.frf import FRFData
 HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
 
 
+def read_bytes(path: str | os.PathLike[str], limit: int | None = None) -> bytes:
+    """The file's bytes (at most ``limit``), or :class:`InputError` saying why it cannot be read."""
+    try:
+        with Path(path).open("rb") as fh:
+            return fh.read() if limit is None else fh.read(limit)
+    except FileNotFoundError:
+        raise InputError("file not found", path) from None
+    except IsADirectoryError:
+        raise InputError("is a directory, not a file", path) from None
+    except OSError as exc:
+        raise InputError(f"cannot read: {exc.strerror}", path) from None
+
+
 def sniff(path: str | os.PathLike[str]) -> str:
     """Name the format of a file: ``"hdf5"``, ``"matlab"`` or ``"uff"``.
 
@@ -24,15 +37,7 @@ def sniff(path: str | os.PathLike[str]) -> str:
         If the file is missing, empty, or of no format frfid reads.
     """
     p = Path(path)
-    try:
-        with p.open("rb") as fh:
-            head = fh.read(1024)
-    except FileNotFoundError:
-        raise InputError("file not found", path) from None
-    except IsADirectoryError:
-        raise InputError("is a directory, not a file", path) from None
-    except OSError as exc:
-        raise InputError(f"cannot read: {exc.strerror}", path) from None
+    head = read_bytes(path, 1024)
     if not head:
         raise InputError("file is empty", path)
     if not head.strip() and not p.read_bytes().strip():

@@ -796,14 +796,9 @@ def _averages_of(frfs: list[_Record], notices: list[str]) -> int | None:
 
 # ====================================================================== reader
 def _read_raw(path: str) -> bytes:
-    try:
-        raw = Path(path).read_bytes()
-    except FileNotFoundError:
-        raise InputError("file not found", path) from None
-    except IsADirectoryError:
-        raise InputError("is a directory, not a file", path) from None
-    except OSError as exc:
-        raise InputError(f"cannot read: {exc.strerror}", path) from None
+    from frfid.io import read_bytes
+
+    raw = read_bytes(path)
     if not raw.strip():
         raise InputError("file is empty", path)
     return raw
