@@ -103,8 +103,8 @@ def bench_batch(tmp: Path, rows: list, n: int = 200) -> None:
     write(free, pf)
     manifest = tmp / "manifest.txt"
     manifest.write_text("".join(f"{pc} {pf}\n" for _ in range(n)))
-    t1 = wall([*FRFID, "batch", str(manifest), "--jobs", "1"], repeat=1)
-    t2 = wall([*FRFID, "batch", str(manifest), "--jobs", "2"], repeat=1)
+    t1 = wall([*FRFID, "batch", str(manifest), "--jobs", "1"], repeat=3)
+    t2 = wall([*FRFID, "batch", str(manifest), "--jobs", "2"], repeat=3)
     rows.append((f"batch of {n} small datasets: --jobs 1 / --jobs 2 (speed-up)", t1, t2, ">= 1.7"))
 
 
