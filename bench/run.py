@@ -35,10 +35,10 @@ def wall(cmd: list[str], repeat: int = 3, **kw: object) -> float:
 
 def beam_pair(n_dofs: int, n_lines: int, noise: float = 0.01, seed: int = 1):
     """Connected/free FRFData of a free-free steel bar on grounded springs, measured at ``n_dofs`` Z DOFs."""
-    from frfid.simulate import Beam, Structure, add_noise, to_frfdata
+    from frfid.simulate import Structure, add_noise, steel_bar, to_frfdata
 
     n_el = max(2 * n_dofs, 12)
-    beam = Beam(1.0, 210e9 * 0.04 * 0.01**3 / 12, 7850 * 0.04 * 0.01, n_elements=n_el, rayleigh=(0.5, 2e-6))
+    beam = steel_bar(n_elements=n_el)
     nodes = np.linspace(1, n_el + 1, n_dofs).round().astype(int)
     dofs = [f"{n}Z+" for n in nodes]
     s = Structure([beam])

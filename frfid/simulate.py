@@ -85,6 +85,23 @@ class Beam:
         return K, M, a * M + b * K
 
 
+def steel_bar(first_node: int = 1, length: float = 1.0, n_elements: int = 20, width: float = 0.04,
+              height: float = 0.01) -> Beam:
+    """A rectangular steel bar (E = 210 GPa, 7850 kg/m³), bending about its thin side, light Rayleigh damping.
+
+    Parameters
+    ----------
+    first_node
+        Number of the node at the bar's start.
+    length, width, height
+        Bar length and cross-section, m (default a 1 m, 40 × 10 mm bar).
+    n_elements
+        Number of beam elements.
+    """
+    return Beam(length, 210e9 * width * height**3 / 12, 7850 * width * height, n_elements=n_elements,
+                first_node=first_node, rayleigh=(0.5, 2e-6))
+
+
 @dataclass
 class Structure:
     """One or more beams (substructures) with grounded and pair connections of known stiffness and damping."""

@@ -49,10 +49,10 @@ def make_seeds(folder: Path) -> dict[str, Path]:
 
     from frfid.frf import FRFData
     from frfid.io import write
-    from frfid.simulate import Beam, Structure
+    from frfid.simulate import Structure, steel_bar
     from frfid.units import make_units
 
-    beam = Beam(1.0, 210e9 * 0.04 * 0.01**3 / 12, 7850 * 0.04 * 0.01, n_elements=10, rayleigh=(0.5, 2e-6))
+    beam = steel_bar(n_elements=10)
     s = Structure([beam]).ground("3Z+", 2e5, 40.0).ground("9Z+", 5e5, 80.0)
     f = np.linspace(5.0, 800.0, 12)
     dofs = ["3Z+", "9Z+"]

@@ -19,20 +19,13 @@ from pathlib import Path
 import numpy as np
 
 from frfid.io import write
-from frfid.simulate import Beam, Structure, add_noise, noise_with_coherence, paper_beam, to_frfdata
+from frfid.simulate import Structure, add_noise, noise_with_coherence, paper_beam, steel_bar, to_frfdata
 from frfid.units import make_units
 
 # true values, also in sample_data/README.md
 PAPER_K = 1000.0  # lbf/in
 MOUNTS = {"3Z+": (2.0e5, 40.0), "19Z+": (5.0e5, 80.0)}  # N/m, N s/m
 JOINT = ("11Z+", "101Z+", 3.0e5, 60.0)  # N/m, N s/m
-
-
-def steel_bar(first_node: int = 1, length: float = 1.0, n_elements: int = 20) -> Beam:
-    """A 40 x 10 mm steel bar (E = 210 GPa, 7850 kg/m^3) with light Rayleigh damping, SI units."""
-    b, h = 0.04, 0.01
-    return Beam(length, 210e9 * b * h**3 / 12, 7850 * b * h, n_elements=n_elements, first_node=first_node,
-                rayleigh=(0.5, 2e-6))
 
 
 def paper(out: Path, rng: np.random.Generator) -> None:

@@ -7,22 +7,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from frfid.simulate import Beam, Structure, add_noise, to_frfdata
+from frfid.simulate import Structure, add_noise, steel_bar, to_frfdata
 from frfid.units import make_units
 
 TRUTH = {"3Z+": (2.0e5, 40.0), "9Z+": (5.0e5, 80.0)}
 """Grounded spring–dampers of the ``two_mounts`` fixture: DOF -> (k N/m, d N s/m)."""
 
 
-def steel_bar(first_node: int = 1, length: float = 1.0, n_elements: int = 10) -> Beam:
-    """A 40 x 10 mm steel bar with light Rayleigh damping (SI)."""
-    return Beam(length, 210e9 * 0.04 * 0.01**3 / 12, 7850 * 0.04 * 0.01, n_elements=n_elements,
-                first_node=first_node, rayleigh=(0.5, 2e-6))
-
-
 def two_mounts(noise: float = 0.01, seed: int = 7, n_lines: int = 400):
     """Connected and free :class:`FRFData` of a bar on two grounded spring–dampers (DOFs 3Z+, 9Z+)."""
-    s = Structure([steel_bar()])
+    s = Structure([steel_bar(n_elements=10)])
     for dof, (k, d) in TRUTH.items():
         s.ground(dof, k, d)
     f = np.linspace(5.0, 800.0, n_lines)

@@ -17,12 +17,12 @@ from frfid.engine import Connection, identify
 from frfid.frf import FRFData
 from frfid.simulate import (
     PAPER_K,
-    Beam,
     Structure,
     add_noise,
     noise_with_coherence,
     paper_beam,
     paper_modal_series,
+    steel_bar,
     to_frfdata,
 )
 from frfid.units import make_units
@@ -31,11 +31,6 @@ IN_LBF = make_units("in", "lbf", "receptance")
 LBF_PER_IN = IN_LBF.stiffness_to_si  # N/m per lbf/in
 
 
-def steel_bar(first_node: int = 1, length: float = 1.0, n_elements: int = 20) -> Beam:
-    """40 x 10 mm steel bar with light Rayleigh damping, SI."""
-    b, h = 0.04, 0.01
-    return Beam(length, 210e9 * b * h**3 / 12, 7850 * b * h, n_elements=n_elements, first_node=first_node,
-                rayleigh=(0.5, 2e-6))
 
 
 @dataclass

@@ -31,6 +31,7 @@ from frfid.simulate import (
     noise_with_coherence,
     paper_beam,
     paper_modal_series,
+    steel_bar,
     to_frfdata,
 )
 from frfid.units import Units, make_units
@@ -163,9 +164,7 @@ def aluminium_beam(first_node: int = 1, length: float = 1.2, n_elements: int = 2
 
 def steel_beam(first_node: int = 1, length: float = 0.7, n_elements: int = 14) -> Beam:
     """30 x 12 mm steel bar (E = 210 GPa, 7850 kg/m³), light Rayleigh damping, SI."""
-    b, h = 0.03, 0.012
-    return Beam(length, 210e9 * b * h**3 / 12, 7850 * b * h, n_elements=n_elements, first_node=first_node,
-                rayleigh=(0.5, 2e-6))
+    return steel_bar(first_node, length, n_elements, width=0.03, height=0.012)
 
 
 GROUNDED_TRUTH: dict[str, tuple[float, float]] = {
