@@ -77,6 +77,18 @@ def identify_entry(work: tuple[Entry, Any]) -> tuple[dict[str, Any], int]:
     return run.report, EXIT_OK if run.passed else EXIT_CHECKS
 
 
+def json_line(report: dict[str, Any]) -> str:
+    """One report as one line of JSON (no NaN/Infinity tokens: the report holds null for those)."""
+    return json.dumps(report, ensure_ascii=False, separators=(",", ":"), allow_nan=False)
+
+
+def identify_entry_line(work: tuple[Entry, Any]) -> tuple[str, int]:
+    """:func:`identify_entry` with the report serialised where it was made (a worker sends back one string, not
+    a nested dict to unpickle, so the parent process only writes)."""
+    report, status = identify_entry(work)
+    return json_line(report), status
+
+
 def _one_thread_per_worker() -> None:
     """Worker processes share the cores: keep BLAS to one thread each (read when numpy loads in the worker)."""
     import os
@@ -85,17 +97,19 @@ def _one_thread_per_worker() -> None:
         os.environ[var] = "1"
 
 
-def run_entries(work: Sequence[tuple[Entry, Any]], jobs: int = 1) -> Iterator[tuple[dict[str, Any], int]]:
-    """Yield ``(report, status)`` per ``(entry, options)``, in order; ``jobs > 1`` uses worker processes."""
+def run_entries(work: Sequence[tuple[Entry, Any]], jobs: int = 1,
+                fn: Callable[[tuple[Entry, Any]], Any] = identify_entry) -> Iterator[Any]:
+    """Yield ``fn((entry, options))`` — by default ``(report, status)`` — per item, in order; ``jobs > 1`` uses
+    worker processes."""
     if jobs <= 1 or len(work) <= 1:
-        yield from map(identify_entry, work)
+        yield from map(fn, work)
         return
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
 
     ctx = multiprocessing.get_context("fork") if sys.platform.startswith("linux") else None
     with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_one_thread_per_worker) as pool:
-        yield from pool.map(identify_entry, work, chunksize=max(1, len(work) // (jobs * 8)))
+        yield from pool.map(fn, work, chunksize=max(1, len(work) // (jobs * 8)))
 
 
 def run_batch(entries: Sequence[Entry], options: Any, jobs: int = 1,
@@ -104,8 +118,9 @@ def run_batch(entries: Sequence[Entry], options: Any, jobs: int = 1,
     worst_input = worst_check = False
     progress = progress_bar(len(entries), "datasets")
     try:
-        for n, (report, status) in enumerate(run_entries([(e, options) for e in entries], jobs), start=1):
-            emit(json.dumps(report, ensure_ascii=False, separators=(",", ":"), allow_nan=False))
+        work = [(e, options) for e in entries]
+        for n, (line, status) in enumerate(run_entries(work, jobs, identify_entry_line), start=1):
+            emit(line)
             worst_input |= status == EXIT_INPUT
             worst_check |= status == EXIT_CHECKS
             progress(n)

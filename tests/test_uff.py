@@ -559,3 +559,111 @@ def test_crlf_line_ends(tmp_path):
     back = read_uff(crlf)
     assert rel_err(back.values, data.values) < ASCII_RTOL
     assert back.units.response == "m" and back.quantity == "receptance"
+
+
+# ---------------------------------------------------------------------- vectorised data lines
+def _pyuff_and_fast(path: Path) -> list[tuple[dict | None, dict]]:
+    """(frfid's vectorised parse or None, pyuff's full parse) of every ASCII dataset 58 in ``path``."""
+    from frfid.io import uff as uff_module
+
+    raw = path.read_bytes()
+    reader = pyuff.UFF(str(path))
+    out = []
+    for block in uff_module._scan(raw, str(path)):
+        if block.type == 58 and not block.binary:
+            out.append((uff_module._read_fast(reader, raw, block), reader.read_sets(block.number - 1)))
+    return out
+
+
+def _assert_same_dataset(fast: dict, full: dict) -> None:
+    assert set(fast) == set(full)
+    for key, value in full.items():
+        if isinstance(value, np.ndarray):
+            assert fast[key].dtype == value.dtype, key
+            np.testing.assert_array_equal(fast[key], value, err_msg=key)  # bit for bit, not approximately
+        else:
+            assert fast[key] == value, key
+
+
+def _layout_file(path: Path, ord_type: int, even: bool, x: np.ndarray, h: np.ndarray) -> Path:
+    """A dataset 58 in the standard layout of ``ord_type`` (pyuff's writer always writes double precision:
+    single-precision layouts 6E13.5 are made here from its header)."""
+    d = dset((1, 3), (2, 3), h, x, even=even)
+    text = pyuff_file(path, [d]).read_text().splitlines(True)
+    header, closing = text[:13], text[-1]
+    header[8] = f"{ord_type:10d}" + header[8][10:]
+    if ord_type in (2, 5):
+        seq = h if even and ord_type == 2 else np.column_stack([x, h]).ravel() if ord_type == 2 else (
+            np.column_stack([h.real, h.imag]).ravel() if even else np.column_stack([x, h.real, h.imag]).ravel())
+        rows = [seq[i:i + 6] for i in range(0, len(seq), 6)]
+        body = ["".join(f"{v:13.5e}" for v in row) + "\n" for row in rows]
+    else:
+        body = text[13:-1]
+    path.write_text("".join(header + body + [closing]))
+    return path
+
+
+@pytest.mark.parametrize("n", [2, 3, 5, 6, 7, 12])
+@pytest.mark.parametrize(("ord_type", "even"), [(2, True), (2, False), (4, True), (4, False), (5, True),
+                                                (5, False), (6, True), (6, False)])
+def test_vectorised_data_lines_equal_pyuff(tmp_path, ord_type, even, n):
+    """Every standard layout (single/double, real/complex, even/uneven; full and partial last lines)."""
+    rng = np.random.default_rng(n + 10 * ord_type)
+    x = np.cumsum(rng.uniform(0.5, 2.0, n)) if not even else np.arange(1, n + 1) * 2.5
+    scale = 10.0 ** rng.integers(-14, 6, n)
+    h = rng.standard_normal(n) * scale
+    if ord_type in (5, 6):
+        h = h + 1j * rng.standard_normal(n) * scale
+    path = _layout_file(tmp_path / "layout.uff", ord_type, even, x, h)
+    width = {2: 78, 5: 78, 4: 66 if not even else 80, 6: 53 if not even else 80}[ord_type]
+    data_lines = path.read_text().splitlines()[13:-1]
+    assert {len(line) for line in data_lines[:-1]} <= {width}  # the layout under test
+    for crlf in (False, True):
+        if crlf:
+            path.write_bytes(path.read_bytes().replace(b"\n", b"\r\n"))
+        [(fast, full)] = _pyuff_and_fast(path)
+        assert fast is not None, "the standard layout must take the vectorised path"
+        _assert_same_dataset(fast, full)
+        assert fast["data"].size == n
+
+
+def test_vectorised_data_lines_equal_pyuff_on_every_known_file():
+    root = Path(__file__).resolve().parents[1]
+    files = sorted((root / "sample_data").rglob("*.uff")) + sorted(VENDOR.glob("*.uff"))
+    compared = 0
+    for path in files:
+        try:
+            pairs = _pyuff_and_fast(path)
+        except InputError:  # vendor files frfid refuses before any dataset is parsed
+            continue
+        for fast, full in pairs:
+            if fast is not None:
+                _assert_same_dataset(fast, full)
+                compared += 1
+    assert compared >= 50
+
+
+@pytest.mark.parametrize(("what", "change"), [
+    ("padded line", lambda t: t.replace("\n", "   \n", 1)),
+    ("tab", lambda t: t.replace(" ", "\t", 1)),
+    ("Fortran D", lambda t: t.replace("e", "D", 1)),
+    ("blank field", lambda t: t[:20] + " " * 20 + t[40:]),
+    ("short line", lambda t: t.replace("\n", "", 1)[20:]),
+    ("garbled number", lambda t: "  1.2.3" + t[7:]),
+])
+def test_non_standard_data_lines_go_to_pyuff(tmp_path, what, change):
+    """Outside the exact layout the vectorised parser declines, and reading falls back to pyuff's rules."""
+    from frfid.io.uff_values import fixed_width_values
+
+    text = "".join("".join(f"{v:20.11e}" for v in row) + "\n" for row in np.arange(1.0, 13.0).reshape(3, 4))
+    np.testing.assert_array_equal(fixed_width_values(text.encode(), (20,) * 4), np.arange(1.0, 13.0))
+    assert fixed_width_values(change(text).encode(), (20,) * 4) is None, what
+
+
+def test_fixed_width_fields_may_touch():
+    """Fixed-width fields are cut by column, not by blanks: ``-1.5e-100`` fills its 20 characters' neighbour."""
+    from frfid.io.uff_values import fixed_width_values
+
+    text = b"-1.2345678901234e-05-2.0000000000000e+00\n"
+    np.testing.assert_array_equal(fixed_width_values(text, (20,) * 4, 1), [-1.2345678901234e-05, -2.0])
+    assert fixed_width_values(text, (20,) * 4, 4) is None  # last line must hold whole groups

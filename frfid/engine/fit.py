@@ -13,6 +13,7 @@ first-order noise model whatever the weights, so lines whose smoothed weight mis
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -264,6 +265,35 @@ def _robust_scales(chi_re: np.ndarray, chi_im: np.ndarray, expected: np.ndarray,
     return max(s2re, floor), max(s2im, floor) if s2im > 0 else 0.0
 
 
+def _spread(nu: float) -> float:
+    """χ²_ν's 90 % point over its median (falls from ∞ towards 1 as ν grows)."""
+    return chi2_ppf(0.9, nu) / chi2_ppf(0.5, nu)
+
+
+def _nu_for_spread(ratio: float, lo: float, hi: float) -> float:
+    """The ν in ``[lo, hi]`` whose :func:`_spread` is ``ratio`` (clamped to the ends), to ~1e-12 relative.
+
+    Regula falsi with the Illinois step on log ν: about ten quantile pairs where bisection took forty.
+    """
+    if _spread(hi) >= ratio:
+        return hi
+    a, b = math.log(lo), math.log(hi)
+    fa, fb = _spread(lo) - ratio, _spread(hi) - ratio
+    if fa <= 0:
+        return lo
+    for _ in range(100):
+        c = b - fb * (b - a) / (fb - fa)
+        fc = _spread(math.exp(c)) - ratio
+        if fc == 0 or abs(c - b) <= 1e-13 * max(1.0, abs(c)):
+            return math.exp(c)
+        if (fc > 0) == (fb > 0):
+            fa *= 0.5  # Illinois: keep the stale end from stalling the bracket
+        else:
+            a, fa = b, fb
+        b, fb = c, fc
+    return math.exp(b)
+
+
 def _calibrate(q: np.ndarray, live: np.ndarray, nu_max: int) -> tuple[np.ndarray, float]:
     """Rescale the per-line statistic to ``χ²_ν/ν`` with ``ν`` matched to its spread (median and 90 % point).
 
@@ -278,17 +308,7 @@ def _calibrate(q: np.ndarray, live: np.ndarray, nu_max: int) -> tuple[np.ndarray
     if med <= 0:
         return q, float(nu_max)
     ratio = float(np.quantile(x, 0.9)) / med
-    lo, hi = 0.5, float(nu_max)
-    if chi2_ppf(0.9, hi) / chi2_ppf(0.5, hi) >= ratio:
-        nu = hi
-    else:
-        for _ in range(40):  # the ratio falls as ν grows
-            mid = np.sqrt(lo * hi)
-            if chi2_ppf(0.9, mid) / chi2_ppf(0.5, mid) > ratio:
-                lo = mid
-            else:
-                hi = mid
-        nu = np.sqrt(lo * hi)
+    nu = _nu_for_spread(ratio, 0.5, float(nu_max))
     return q * (chi2_ppf(0.5, nu) / nu) / med, float(nu)
 
 

@@ -12,7 +12,8 @@ dataset 58, so that this module can
 
 Only the function-type 4 (FRF) and 6 (coherence) records and dataset 164 (units) are handed to pyuff, one
 dataset at a time, so that a failure names its dataset and a malformed record of a kind frfid ignores does not
-stop the read. The numeric payload is parsed by pyuff only.
+stop the read. pyuff parses every header; the data lines of ASCII datasets in the standard fixed-width layout
+are parsed vectorised by :mod:`frfid.io.uff_values` (bit-identical to pyuff, ~10× faster), all others by pyuff.
 
 Precision of the files written here (pyuff 2.5.8, measured): ASCII values are written ``%20.11e`` — 12
 significant digits, relative error <= 5e-12 per real/imaginary part; binary 58b stores IEEE doubles, exact in
@@ -44,6 +45,7 @@ from frfid.atomic import write_with
 from frfid.dof import DOF
 from frfid.errors import InputError
 from frfid.frf import GRID_RTOL, QUANTITIES, FRFData
+from frfid.io.uff_values import dataset_values
 from frfid.units import FORCE_TO_N, LENGTH_TO_M, Units, force_factor, make_units, parse_response_unit
 
 __all__ = ["FUNCTION_TYPES", "function_type_name", "read_uff", "split_frf_unit_label", "write_uff"]
@@ -377,8 +379,32 @@ def _bad_number(raw: bytes, block: _Block) -> str | None:
     return None
 
 
+def _read_fast(uff: pyuff.UFF, raw: bytes, block: _Block) -> dict[str, Any] | None:
+    """pyuff's header of an ASCII dataset 58 with the data lines parsed vectorised, or None (then pyuff parses it)."""
+    if block.binary:
+        return None
+    try:
+        with _quiet():
+            result = uff.read_sets(block.number - 1, header_only=True)
+    except Exception:  # pyuff raises bare Exception; the full parse that follows reports it
+        return None
+    header = result[0] if isinstance(result, list) else result
+    if not isinstance(header, dict):
+        return None
+    pos = block.start
+    for _ in range(13):
+        pos = _next_line(raw, pos)[1]
+    with _quiet():  # a damaged header's nan/inf start or step, as in pyuff; checked by the caller
+        return dataset_values(header, raw[pos:raw.rfind(b"\n", 0, block.end) + 1])
+
+
 def _read_58(uff: pyuff.UFF, raw: bytes, block: _Block, path: str, notices: list[str]) -> dict[str, Any]:
-    """pyuff's dict of one dataset 58; retried on a normalised copy for Fortran D exponents / padded lines."""
+    """The dict of one dataset 58 as pyuff gives it: its header from pyuff, standard-layout ASCII data lines
+    parsed vectorised (:mod:`frfid.io.uff_values`), everything else by pyuff, retried on a normalised copy for
+    Fortran D exponents / padded lines."""
+    fast = _read_fast(uff, raw, block)
+    if fast is not None:
+        return fast
     try:
         return _read_one(uff, block, path)
     except _PyuffFailure as failure:
