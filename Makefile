@@ -12,7 +12,10 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install -q -e '.[dev,plot]'
 	touch $(STAMP)
 
+# Byte-compile frfid as pip does for a regular install (an editable install under PYTHONDONTWRITEBYTECODE=1
+# would recompile it at every command); stale .pyc files are ignored by Python, so this is only ever a speed-up.
 install: $(STAMP)
+	@$(BIN)/python -m compileall -q frfid
 
 demo: install
 	$(BIN)/frfid info sample_data/paper_conn.uff

@@ -7,6 +7,7 @@ for reference only. Nothing here is asserted: benchmarks inform, tests assert.
 from __future__ import annotations
 
 import argparse
+import compileall
 import json
 import os
 import platform
@@ -149,6 +150,10 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="smaller scaling grid")
     args = ap.parse_args()
     rows: list[tuple] = []
+    # Measure frfid as installed: pip byte-compiles a package when it installs it, but an editable install under
+    # PYTHONDONTWRITEBYTECODE=1 (set on some machines, this one included) would recompile frfid's source at
+    # every command (~0.1 s), which no user of an installed frfid pays.
+    compileall.compile_dir(str(ROOT / "frfid"), quiet=1)
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
         bench_end_to_end(tmp, rows)

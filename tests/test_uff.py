@@ -571,7 +571,7 @@ def _pyuff_and_fast(path: Path) -> list[tuple[dict | None, dict]]:
     out = []
     for block in uff_module._scan(raw, str(path)):
         if block.type == 58 and not block.binary:
-            out.append((uff_module._read_fast(reader, raw, block), reader.read_sets(block.number - 1)))
+            out.append((uff_module._read_fast(raw, block), reader.read_sets(block.number - 1)))
     return out
 
 
@@ -667,3 +667,56 @@ def test_fixed_width_fields_may_touch():
     text = b"-1.2345678901234e-05-2.0000000000000e+00\n"
     np.testing.assert_array_equal(fixed_width_values(text, (20,) * 4, 1), [-1.2345678901234e-05, -2.0])
     assert fixed_width_values(text, (20,) * 4, 4) is None  # last line must hold whole groups
+
+
+def _known_uff_files() -> list[Path]:
+    root = Path(__file__).resolve().parents[1]
+    return (sorted((root / "sample_data").rglob("*.uff")) + sorted((root / "tests" / "data").rglob("*.uff"))
+            + sorted(VENDOR.glob("*.uff")))
+
+
+def test_pyuff_parsers_on_frfid_blocks_equal_pyuff_file_reads():
+    """frfid delimits the datasets and hands each to pyuff's own parser: the same dicts as ``UFF.read_sets``."""
+    from frfid.io import uff as uff_module
+
+    compared = 0
+    for path in _known_uff_files():
+        raw = path.read_bytes()
+        try:
+            blocks = uff_module._scan(raw, str(path))
+        except InputError:
+            continue
+        reader = pyuff.UFF(str(path))
+        for block in blocks:
+            if block.type not in (58, 164):
+                continue
+            try:
+                full = reader.read_sets(block.number - 1)
+            except Exception:  # pyuff raises bare Exception; then frfid's parse must fail too
+                with pytest.raises(uff_module._PyuffFailure):
+                    uff_module._pyuff_parse(block, uff_module._block_bytes(raw, block))
+                continue
+            _assert_same_dataset(uff_module._pyuff_parse(block, uff_module._block_bytes(raw, block)), full)
+            compared += 1
+    assert compared >= 100
+
+
+def test_without_pyuffs_dataset_parsers_reading_is_unchanged(tmp_path, monkeypatch, beam):
+    """Should a pyuff release move its per-dataset parsers, frfid parses through ``pyuff.UFF`` instead."""
+    from frfid.io import uff as uff_module
+
+    f, H = beam
+    paths = []
+    for binary in (0, 1):
+        data = to_frfdata(f, H, DOFS, quantity="receptance", units=make_units("in", "lbf", "receptance"))
+        paths.append(tmp_path / f"b{binary}.uff")
+        write_uff(data, paths[-1], binary=bool(binary))
+    paths.append(VENDOR / "non_ascii_header.uff") if VENDOR.is_dir() else None
+    expected = [read_uff(p) for p in paths]
+    monkeypatch.setattr(uff_module, "_EXTRACTORS", {58: uff_module._via_pyuff_file,
+                                                   164: lambda t: uff_module._via_pyuff_file(t.encode())})
+    for p, e in zip(paths, expected, strict=True):
+        got = read_uff(p)
+        np.testing.assert_array_equal(got.values, e.values)
+        np.testing.assert_array_equal(got.frequency, e.frequency)
+        assert got.units == e.units and got.notices == e.notices

@@ -1,19 +1,20 @@
 """Universal File Format dataset 58 / 58b (function at nodal DOF): read FRFs into :class:`FRFData`, write them.
 
-Reading goes through pyuff, but pyuff is not trusted on its own (see ``shared/METHOD.md`` §6). Before pyuff
-parses anything, the raw file is scanned for its ``    -1`` delimiter lines and the header lines of every
-dataset 58, so that this module can
+Reading goes through pyuff's dataset parsers, but pyuff is not trusted on its own (see ``shared/METHOD.md`` §6).
+frfid scans the raw file for its ``    -1`` delimiter lines itself (pyuff's rule, plus a check for non-standard
+``-1`` lines pyuff would misread) and the header lines of every dataset 58, so that this module can
 
 * detect a truncated file (an odd number of delimiters, or text after the last one), which pyuff drops silently;
 * tell ASCII 58 from binary 58b itself (pyuff's messages say "58b" for both);
 * check node and direction fields of record 6, which pyuff turns into 0 when they are not numbers;
-* count the datasets and their types and compare them with what pyuff found;
 * decode header text that is not UTF-8 (Latin-1 ``²`` in unit labels) instead of pyuff's replacement characters.
 
-Only the function-type 4 (FRF) and 6 (coherence) records and dataset 164 (units) are handed to pyuff, one
-dataset at a time, so that a failure names its dataset and a malformed record of a kind frfid ignores does not
-stop the read. pyuff parses every header; the data lines of ASCII datasets in the standard fixed-width layout
-are parsed vectorised by :mod:`frfid.io.uff_values` (bit-identical to pyuff, ~10× faster), all others by pyuff.
+Only the function-type 4 (FRF) and 6 (coherence) records and dataset 164 (units) are handed to pyuff — each
+dataset's bytes to the parser ``pyuff.UFF.read_sets`` would call on them, so pyuff does not scan the file a
+second time — one dataset at a time, so that a failure names its dataset and a malformed record of a kind frfid
+ignores does not stop the read. pyuff parses every header; the data lines of ASCII datasets in the standard
+fixed-width layout are parsed vectorised by :mod:`frfid.io.uff_values` (bit-identical to pyuff's values), all
+others by pyuff.
 
 Precision of the files written here (pyuff 2.5.8, measured): ASCII values are written ``%20.11e`` — 12
 significant digits, relative error <= 5e-12 per real/imaginary part; binary 58b stores IEEE doubles, exact in
@@ -32,7 +33,7 @@ import re
 import tempfile
 import warnings
 from collections import Counter
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -318,26 +319,52 @@ class _PyuffFailure(Exception):
     """pyuff could not parse a dataset (internal; turned into InputError with the dataset named)."""
 
 
-def _open_uff(filename: str, path: str) -> pyuff.UFF:
-    """pyuff's view of a file (it reads the whole file and splits it at the delimiters)."""
+def _via_pyuff_file(block_data: bytes, header_only: bool = False) -> dict[str, Any]:
+    """pyuff's parse of one dataset through ``pyuff.UFF`` (a temporary one-dataset file), for a pyuff whose
+    per-dataset parsers are not where :data:`_EXTRACTORS` looks."""
+    fd, tmp = tempfile.mkstemp(suffix=".uff")
     try:
-        with _quiet():
-            return pyuff.UFF(filename)
-    except Exception as exc:  # pyuff raises bare Exception for every problem
-        raise InputError(f"pyuff cannot open the file: {_pyuff_message(exc, True)}", path) from exc
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(block_data + b"    -1\n")
+        result = pyuff.UFF(tmp).read_sets(0, header_only=header_only)
+    finally:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+    return result[0] if isinstance(result, list) else result
 
 
-def _read_one(uff: pyuff.UFF, block: _Block, path: str) -> dict[str, Any]:
-    """Have pyuff parse one dataset (0-based index ``block.number - 1``)."""
+def _pyuff_parsers() -> dict[int, Callable[..., Any]]:
+    try:  # what pyuff.UFF.read_sets calls on each dataset's bytes (pyuff 2.x)
+        from pyuff.datasets.dataset_58 import _extract58
+        from pyuff.datasets.dataset_164 import _extract164
+    except ImportError:
+        return {58: _via_pyuff_file, 164: lambda data: _via_pyuff_file(data.encode("utf-8"))}
+    return {58: _extract58, 164: _extract164}
+
+
+_EXTRACTORS = _pyuff_parsers()
+"""Dataset type → pyuff's parser of one dataset's bytes (58: bytes, 164: text). frfid delimits the datasets
+itself (:func:`_scan`, with pyuff's delimiter rule), so pyuff does not scan the file a second time."""
+
+
+def _block_bytes(raw: bytes, block: _Block) -> bytes:
+    """A dataset as pyuff hands it to its parsers: from the opening ``    -1`` up to the closing one."""
+    return raw[block.start:block.end - 4]
+
+
+def _pyuff_parse(block: _Block, data: bytes, header_only: bool = False) -> dict[str, Any]:
+    """Have pyuff parse one dataset (``data`` as :func:`_block_bytes` gives it)."""
     try:
         with _quiet():
-            result = uff.read_sets(block.number - 1)
+            if block.type == 58:
+                result = _EXTRACTORS[58](data, header_only=header_only)
+            else:
+                result = _EXTRACTORS[block.type](data.decode("utf-8", errors="replace"))
     except Exception as exc:  # pyuff raises bare Exception for every problem
         raise _PyuffFailure(_pyuff_message(exc, block.binary)) from exc
-    dset = result[0] if isinstance(result, list) else result  # pyuff returns a dict for one dataset
-    if not isinstance(dset, dict):
-        raise _PyuffFailure(f"pyuff returned {type(dset).__name__} instead of a dataset")
-    return dset
+    if not isinstance(result, dict):
+        raise _PyuffFailure(f"pyuff returned {type(result).__name__} instead of a dataset")
+    return result
 
 
 def _normalised_ascii_block(raw: bytes, block: _Block) -> bytes | None:
@@ -345,8 +372,7 @@ def _normalised_ascii_block(raw: bytes, block: _Block) -> bytes | None:
 
     Returns None when neither applies (then there is nothing to retry).
     """
-    chunk = raw[block.start:raw.find(b"\n", block.end) + 1 or len(raw)]
-    lines = chunk.split(b"\n")
+    lines = _block_bytes(raw, block).split(b"\n")
     changed = False
     for i in [8, *range(13, len(lines))]:
         if i >= len(lines):
@@ -379,34 +405,30 @@ def _bad_number(raw: bytes, block: _Block) -> str | None:
     return None
 
 
-def _read_fast(uff: pyuff.UFF, raw: bytes, block: _Block) -> dict[str, Any] | None:
+def _read_fast(raw: bytes, block: _Block) -> dict[str, Any] | None:
     """pyuff's header of an ASCII dataset 58 with the data lines parsed vectorised, or None (then pyuff parses it)."""
     if block.binary:
-        return None
-    try:
-        with _quiet():
-            result = uff.read_sets(block.number - 1, header_only=True)
-    except Exception:  # pyuff raises bare Exception; the full parse that follows reports it
-        return None
-    header = result[0] if isinstance(result, list) else result
-    if not isinstance(header, dict):
         return None
     pos = block.start
     for _ in range(13):
         pos = _next_line(raw, pos)[1]
+    try:
+        header = _pyuff_parse(block, raw[block.start:pos], header_only=True)
+    except _PyuffFailure:  # parsed whole by pyuff next, which reports it
+        return None
     with _quiet():  # a damaged header's nan/inf start or step, as in pyuff; checked by the caller
-        return dataset_values(header, raw[pos:raw.rfind(b"\n", 0, block.end) + 1])
+        return dataset_values(header, raw[pos:block.end - 4])
 
 
-def _read_58(uff: pyuff.UFF, raw: bytes, block: _Block, path: str, notices: list[str]) -> dict[str, Any]:
+def _read_58(raw: bytes, block: _Block, path: str, notices: list[str]) -> dict[str, Any]:
     """The dict of one dataset 58 as pyuff gives it: its header from pyuff, standard-layout ASCII data lines
     parsed vectorised (:mod:`frfid.io.uff_values`), everything else by pyuff, retried on a normalised copy for
     Fortran D exponents / padded lines."""
-    fast = _read_fast(uff, raw, block)
+    fast = _read_fast(raw, block)
     if fast is not None:
         return fast
     try:
-        return _read_one(uff, block, path)
+        return _pyuff_parse(block, _block_bytes(raw, block))
     except _PyuffFailure as failure:
         bad = None if block.binary else _bad_number(raw, block)
         if bad:
@@ -414,18 +436,10 @@ def _read_58(uff: pyuff.UFF, raw: bytes, block: _Block, path: str, notices: list
         fixed = None if block.binary else _normalised_ascii_block(raw, block)
         if fixed is None:
             raise InputError(f"dataset {block.number} (58): pyuff cannot read it: {failure}", path) from None
-        first = str(failure)
-    fd, tmp = tempfile.mkstemp(suffix=".uff")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(fixed)
         try:
-            dset = _read_one(_open_uff(tmp, path), _Block(1, 0, 0, 58, False), path)
+            dset = _pyuff_parse(block, fixed)
         except _PyuffFailure:
-            raise InputError(f"dataset {block.number} (58): pyuff cannot read it: {first}", path) from None
-    finally:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
+            raise InputError(f"dataset {block.number} (58): pyuff cannot read it: {failure}", path) from None
     notices.append(f"dataset {block.number}: read after normalising Fortran 'D' exponents / padded data lines "
                    "that pyuff cannot parse")
     return dset
@@ -825,19 +839,9 @@ def _read_raw(path: str) -> bytes:
     from frfid.io import read_bytes
 
     raw = read_bytes(path)
-    if not raw.strip():
+    if not raw or raw.isspace():  # isspace stops at the first other byte; strip() would copy the file
         raise InputError("file is empty", path)
     return raw
-
-
-def _check_pyuff_agrees(uff: pyuff.UFF, blocks: list[_Block], path: str) -> None:
-    n = int(uff.get_n_sets())
-    if n != len(blocks):
-        raise InputError(f"pyuff finds {n} datasets, the delimiter lines say {len(blocks)}", path)
-    types = [int(t) for t in uff.get_set_types()]
-    for b, t in zip(blocks, types, strict=True):
-        if t != b.type:
-            raise InputError(f"dataset {b.number}: pyuff reads type {t}, the type line says {b.type}", path)
 
 
 def read_uff(path: str | os.PathLike[str], *, quantity: str | None = None) -> FRFData:
@@ -870,12 +874,10 @@ def read_uff(path: str | os.PathLike[str], *, quantity: str | None = None) -> FR
         raise InputError(f"unknown quantity {quantity!r} (expected one of {', '.join(QUANTITIES)})", source)
     raw = _read_raw(source)
     blocks = _scan(raw, source)
-    uff = _open_uff(source, source)
-    _check_pyuff_agrees(uff, blocks, source)
     notices: list[str] = []
     if not any(b.type == 58 and b.func_type == FRF_TYPE for b in blocks):
         raise InputError(_describe_contents(blocks), source)
-    systems = _unit_systems(uff, blocks, source, notices)
+    systems = _unit_systems(raw, blocks, notices)
     frfs: list[_Record] = []
     cohs: list[_Record] = []
     function_types: Counter[str] = Counter()
@@ -888,7 +890,7 @@ def read_uff(path: str | os.PathLike[str], *, quantity: str | None = None) -> FR
         hdr = _header58(b, source)
         if b.binary:
             _check_binary_header(b, source)
-        dset = _read_58(uff, raw, b, source, notices)
+        dset = _read_58(raw, b, source, notices)
         rec = _record(dset, b, hdr, source, _system_for(b, systems), notices)
         (frfs if b.func_type == FRF_TYPE else cohs).append(rec)
     for r in sorted(frfs[1:] + cohs, key=lambda r: r.number):
@@ -911,13 +913,13 @@ def read_uff(path: str | os.PathLike[str], *, quantity: str | None = None) -> FR
                    dict(function_types))
 
 
-def _unit_systems(uff: pyuff.UFF, blocks: list[_Block], path: str, notices: list[str]) -> list[_UnitSystem]:
+def _unit_systems(raw: bytes, blocks: list[_Block], notices: list[str]) -> list[_UnitSystem]:
     systems = []
     for b in blocks:
         if b.type != 164:
             continue
         try:
-            dset = _read_one(uff, b, path)
+            dset = _pyuff_parse(b, _block_bytes(raw, b))
         except _PyuffFailure as failure:
             notices.append(f"dataset {b.number} (164, units) could not be read and was ignored: {failure}")
             continue

@@ -84,7 +84,7 @@ def fixed_width_values(data: bytes, widths: tuple[int, ...], group: int = 1) -> 
         if len(block):
             for start, w in zip(ends - widths, widths, strict=True):
                 column = np.ascontiguousarray(block[:, start:start + w]).view(f"S{w}")[:, 0]
-                columns.append(column.astype(np.float64))
+                columns.append(column.astype(np.float64))  # numpy's parser: the same doubles as float()
         head = np.column_stack(columns).ravel() if columns else np.empty(0)
         tail = [float(last[a:a + w]) for a, w in zip(ends[:n_last] - widths[:n_last], widths[:n_last], strict=True)]
     except ValueError:  # a blank or garbled field
