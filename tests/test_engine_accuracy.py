@@ -409,3 +409,23 @@ def test_a_handful_of_lines_is_enough_for_exact_data() -> None:
     res = identify(conn.select_lines(idx), [frees[0].select_lines(idx)], case.connections)
     assert res.lines["total"] == 7
     assert rel(res["11Z+"]["stiffness"].value, 1e6) < 1e-3
+
+
+def test_robust_step_stops_when_the_fit_stands_still_on_exact_data() -> None:
+    """Exact data: Huber weights dither in round-off but move no estimate; the robust step stops instead of
+    running to its iteration cap (it used to take all 50 iterations here)."""
+    m = 6
+    rng = np.random.default_rng(0)
+    f = np.linspace(1.0, 1000.0, 1000)
+    w = 2 * np.pi * f
+    A = rng.standard_normal((m, m))
+    K = A @ A.T + m * np.eye(m)
+    Zf = K[None] * 1e4 - (w**2)[:, None, None] * 1e-6 * np.eye(m)[None] + 1j * w[:, None, None] * 1e-3 * K[None]
+    kc = 1e4 * (1 + np.arange(m))
+    dofs = [f"{i + 1}Z+" for i in range(m)]
+    conn = FRFData(f, np.linalg.inv(Zf + np.diag(kc)[None]), dofs, dofs)
+    free = FRFData(f, np.linalg.inv(Zf), dofs, dofs)
+    res = identify(conn, [free])
+    assert res.diagnostics["robust_iterations"] < 10
+    for cr, k in zip(res.connections, kc, strict=True):
+        assert rel(cr["stiffness"].value, k) < 1e-9

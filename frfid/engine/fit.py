@@ -323,6 +323,13 @@ def lag1(u: np.ndarray, line_index: np.ndarray) -> float:
     return num / den if den > 0 else 0.0
 
 
+def _standing_still(c: np.ndarray, previous: np.ndarray, rtol: float = 1e-12) -> bool:
+    """True when no connection's modelled dynamic stiffness moved by more than ``rtol`` of its own size (each
+    connection on its own scale, so a soft connection next to a stiff one still counts; a damping change counts
+    once it reaches ``rtol`` of the connection's |k + jωd|, far below any statistical error)."""
+    return bool(np.all(np.max(np.abs(c - previous), axis=0) <= rtol * np.max(np.abs(c), axis=0)))
+
+
 def robust_fit(ls: LineStats, B: np.ndarray, model: Model, active: np.ndarray, line_index: np.ndarray, *,
                robust: bool = True, max_iter: int = 50) -> FitResult:
     """Weighted least squares with an optional Huber IRLS step and outlier rejection, and its covariance.
@@ -347,12 +354,16 @@ def robust_fit(ls: LineStats, B: np.ndarray, model: Model, active: np.ndarray, l
     h = active.astype(float)
     outlier = np.zeros(active.shape, dtype=bool)
     it = 0
+    c_previous = None
     for it in range(1, max_iter + 1):  # noqa: B007 - `it` is reported
         fr, fi = fit_part(ls, h, phi, "re"), fit_part(ls, h, psi, "im")
         c = model_c(phi, psi, fr.theta, fi.theta)
-        chi_re, chi_im, expected = residual_chi2(ls, B, c)
         if not robust:
             break
+        if c_previous is not None and _standing_still(c, c_previous):
+            break  # exact data: weights dithering in round-off move nothing
+        c_previous = c
+        chi_re, chi_im, expected = residual_chi2(ls, B, c)
         live = h > 0
         s2re, s2im = _robust_scales(chi_re, chi_im, expected, live, T)
         q, parts = _line_q(chi_re, chi_im, expected, s2re, s2im)
