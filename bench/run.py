@@ -107,6 +107,18 @@ def bench_batch(tmp: Path, rows: list, n: int = 200) -> None:
     t1 = wall([*FRFID, "batch", str(manifest), "--jobs", "1"], repeat=3)
     t2 = wall([*FRFID, "batch", str(manifest), "--jobs", "2"], repeat=3)
     rows.append((f"batch of {n} small datasets: --jobs 1 / --jobs 2 (speed-up)", t1, t2, ">= 1.7"))
+    # The machine's own limit: two independent --jobs 1 runs of half the manifest each, side by side.
+    half = tmp / "half.txt"
+    half.write_text("".join(f"{pc} {pf}\n" for _ in range(n // 2)))
+    best = float("inf")
+    for _ in range(3):
+        t = time.perf_counter()
+        procs = [subprocess.Popen([*FRFID, "batch", str(half)], stdout=subprocess.DEVNULL) for _ in range(2)]
+        if any(p.wait() for p in procs):
+            raise RuntimeError("batch run failed")
+        best = min(best, time.perf_counter() - t)
+    rows.append((f"batch: --jobs 2 / two independent --jobs 1 runs of {n // 2} side by side (parallel limit)",
+                 t2, best, "~1"))
 
 
 SCALING_CHILD = r"""

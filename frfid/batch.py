@@ -109,7 +109,8 @@ def run_entries(work: Sequence[tuple[Entry, Any]], jobs: int = 1,
 
     ctx = multiprocessing.get_context("fork") if sys.platform.startswith("linux") else None
     with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_one_thread_per_worker) as pool:
-        yield from pool.map(fn, work, chunksize=max(1, len(work) // (jobs * 8)))
+        # small chunks: the last ones keep every worker busy to the end (a dataset costs far more than a hand-off)
+        yield from pool.map(fn, work, chunksize=max(1, len(work) // (jobs * 64)))
 
 
 def run_batch(entries: Sequence[Entry], options: Any, jobs: int = 1,
