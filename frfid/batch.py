@@ -62,7 +62,9 @@ def parse_shard(text: str) -> tuple[int, int]:
 def identify_entry(work: tuple[Entry, Any]) -> tuple[dict[str, Any], int]:
     """Identify one entry with its options; returns the report (or an error record) and its exit status.
 
-    Never raises for bad input: an :class:`InputError` becomes ``{"inputs": ..., "error": "..."}``.
+    Never raises: an :class:`InputError` becomes ``{"inputs": ..., "error": "..."}``, and so does an unexpected
+    exception (a fault in frfid, not necessarily in the input), as ``"internal error: ..."``, so that one dataset
+    cannot stop a batch of hundreds.
     """
     from frfid.pipeline import identify_files
 
@@ -74,6 +76,10 @@ def identify_entry(work: tuple[Entry, Any]) -> tuple[dict[str, Any], int]:
         run = identify_files(entry.connected, list(entry.free), options)
     except InputError as exc:
         return {"inputs": inputs, "error": str(exc)}, EXIT_INPUT
+    except Exception as exc:  # any other fault: reported for this dataset, the batch goes on
+        message = f"internal error: {type(exc).__name__}: {exc}".rstrip(": ")
+        return {"inputs": inputs, "error": f"{message} (a fault in frfid; please report it with this dataset)"}, \
+            EXIT_INPUT
     return run.report, EXIT_OK if run.passed else EXIT_CHECKS
 
 

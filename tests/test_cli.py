@@ -177,6 +177,35 @@ def test_batch_order_isolation_and_jobs(mounts_files: dict[str, Path], tmp_path:
     assert r.exit_code == 0 and json.loads(r.stdout)["connections"][0]["name"] == "3Z+"
 
 
+@pytest.mark.parametrize("jobs", ["1", "2"])
+def test_batch_goes_on_after_an_internal_error(mounts_files: dict[str, Path], tmp_path: Path,
+                                               monkeypatch: pytest.MonkeyPatch, jobs: str) -> None:
+    """A fault in frfid on one dataset (not bad input) is that dataset's error line; the others are identified."""
+    import frfid.pipeline
+
+    c, f = mounts_files["conn_h5"], mounts_files["free_h5"]
+    real = frfid.pipeline.identify_files
+
+    def faulty(connected, free, options=None, **kw):
+        if "second" in str(connected):
+            raise ZeroDivisionError("float division by zero")
+        return real(connected, free, options, **kw)
+
+    monkeypatch.setattr(frfid.pipeline, "identify_files", faulty)  # forked workers inherit the patch
+    second = tmp_path / "second.h5"
+    second.write_bytes(c.read_bytes())
+    manifest = tmp_path / "m.txt"
+    manifest.write_text(f"{c} {f}\n{second} {f}\n{c} {f}\n")
+    code, out, _ = run("batch", manifest, "--jobs", jobs)
+    lines = [json.loads(ln) for ln in out.strip().splitlines()]
+    assert code == 2 and len(lines) == 3
+    assert lines[1]["error"].startswith("internal error: ZeroDivisionError: float division by zero")
+    assert lines[1]["inputs"]["line"] == 2
+    for good in (lines[0], lines[2]):
+        assert abs(good["connections"][0]["stiffness"]["value"] / lines[0]["connections"][0]["stiffness"]["value"]
+                   - 1) < 1e-12 and "error" not in good
+
+
 def test_check_command(mounts_files: dict[str, Path], tmp_path: Path) -> None:
     import shutil
 
