@@ -121,6 +121,8 @@ class _Block:
     header: list[str] = field(default_factory=list)
     """For dataset 58: the 13 header lines (delimiter, type line, records 1–11), decoded."""
     func_type: int = -1
+    data_start: int = -1
+    """For dataset 58: byte offset of the line after the 13 header lines (the first data line)."""
 
 
 @dataclass
@@ -237,6 +239,7 @@ def _make_block(raw: bytes, path: str, number: int, start: int, end: int, type_l
                                  "lines before the closing '-1')", path)
             line, pos = _next_line(raw, pos)
             block.header.append(_decode(line))
+        block.data_start = pos
         block.func_type = _int_field(block, path, *_RECORD6[0])
     return block
 
@@ -389,9 +392,7 @@ def _normalised_ascii_block(raw: bytes, block: _Block) -> bytes | None:
 
 def _bad_number(raw: bytes, block: _Block) -> str | None:
     """``line N: 'x' is not a number`` for the first data field of an ASCII dataset 58 that does not parse."""
-    pos = block.start
-    for _ in range(13):
-        pos = _next_line(raw, pos)[1]
+    pos = block.data_start
     closing = raw.rfind(b"\n", 0, block.end) + 1
     while pos < closing:
         line, after = _next_line(raw, pos)
@@ -409,9 +410,7 @@ def _read_fast(raw: bytes, block: _Block) -> dict[str, Any] | None:
     """pyuff's header of an ASCII dataset 58 with the data lines parsed vectorised, or None (then pyuff parses it)."""
     if block.binary:
         return None
-    pos = block.start
-    for _ in range(13):
-        pos = _next_line(raw, pos)[1]
+    pos = block.data_start
     try:
         header = _pyuff_parse(block, raw[block.start:pos], header_only=True)
     except _PyuffFailure:  # parsed whole by pyuff next, which reports it
