@@ -29,7 +29,7 @@ from frfid.units import make_units
 from tests.conftest import TRUTH, two_mounts
 
 BAD = Path(__file__).resolve().parent / "data" / "bad"
-VENDOR = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "vendor-uff"
+VENDOR = Path(__file__).resolve().parent / "data" / "vendor-uff"
 KEEP = "existing report: must survive a failed run\n"
 
 
@@ -291,8 +291,6 @@ VENDOR_NO_FRF = [
 @pytest.mark.parametrize(("name", "what"), VENDOR_NO_FRF)
 def test_vendor_files_without_frf(files: dict[str, Path], targets, name: str, what: str) -> None:
     path = VENDOR / name
-    if not path.exists():
-        pytest.skip(f"vendor file {path} not available")
     new, existing, untouched = targets
     out = run_cli("identify", path, files["free.uff"], "-o", new, "--csv", existing)
     line = assert_one_error_line(out, path, what)
@@ -304,8 +302,6 @@ def test_vendor_files_without_frf(files: dict[str, Path], targets, name: str, wh
 
 def test_vendor_psd_in_a_real_process(files: dict[str, Path], targets) -> None:
     path = VENDOR / "sample_dataset58_psd.uff"
-    if not path.exists():
-        pytest.skip(f"vendor file {path} not available")
     new, existing, untouched = targets
     out = run_cli("identify", path, files["free.uff"], "-o", new, "--csv", existing, real_process=True)
     assert_one_error_line(out, path, "no FRF", "power spectral density")

@@ -18,7 +18,8 @@ from frfid.io.uff import read_uff, split_frf_unit_label, write_uff
 from frfid.simulate import noise_with_coherence, paper_beam, to_frfdata
 from frfid.units import G0, make_units
 
-VENDOR = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "vendor-uff"
+VENDOR = Path(__file__).resolve().parent / "data" / "vendor-uff"
+"""Real UFF files from other tools (pyuff's test data, MIT; see the README there)."""
 IN_LBF = 0.0254 / 4.4482216152605
 """One in/lbf in m/N."""
 ASCII_RTOL = 1e-11
@@ -340,9 +341,9 @@ def test_quantity_required_and_override(tmp_path):
 
 # ---------------------------------------------------------------------- vendor files
 def vendor(name: str) -> Path:
-    if not VENDOR.is_dir():
-        pytest.skip(f"vendor UFF files not found at {VENDOR} (shared/ is expected beside the repository)")
-    return VENDOR / name
+    path = VENDOR / name
+    assert path.is_file(), f"vendor file {path} is part of the repository"
+    return path
 
 
 def test_vendor_non_ascii_header_frf():
@@ -671,8 +672,7 @@ def test_fixed_width_fields_may_touch():
 
 def _known_uff_files() -> list[Path]:
     root = Path(__file__).resolve().parents[1]
-    return (sorted((root / "sample_data").rglob("*.uff")) + sorted((root / "tests" / "data").rglob("*.uff"))
-            + sorted(VENDOR.glob("*.uff")))
+    return sorted((root / "sample_data").rglob("*.uff")) + sorted((root / "tests" / "data").rglob("*.uff"))
 
 
 def test_pyuff_parsers_on_frfid_blocks_equal_pyuff_file_reads():
@@ -711,7 +711,7 @@ def test_without_pyuffs_dataset_parsers_reading_is_unchanged(tmp_path, monkeypat
         data = to_frfdata(f, H, DOFS, quantity="receptance", units=make_units("in", "lbf", "receptance"))
         paths.append(tmp_path / f"b{binary}.uff")
         write_uff(data, paths[-1], binary=bool(binary))
-    paths.append(VENDOR / "non_ascii_header.uff") if VENDOR.is_dir() else None
+    paths.append(vendor("non_ascii_header.uff"))
     expected = [read_uff(p) for p in paths]
     monkeypatch.setattr(uff_module, "_EXTRACTORS", {58: uff_module._via_pyuff_file,
                                                    164: lambda t: uff_module._via_pyuff_file(t.encode())})
