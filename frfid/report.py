@@ -138,30 +138,44 @@ def _g(x: float) -> str:
     return "" if not math.isfinite(x) else f"{x:.10g}"
 
 
-PER_LINE_COLUMNS = ("frequency_hz", "connection", "stiffness", "damping", "stiffness_std", "damping_std",
-                    "weight", "used")
+PER_LINE_COLUMNS = ("frequency [Hz]", "connection", "stiffness [{stiffness}]", "damping [{damping}]",
+                    "stiffness_std [{stiffness}]", "damping_std [{damping}]", "weight [1]", "used", "excluded")
+"""Per-line CSV header; ``{stiffness}`` and ``{damping}`` are the report units (e.g. ``N/m``, ``lbf s/in``)."""
+
+
+def per_line_header(units: ReportUnits) -> list[str]:
+    """The per-line CSV's column names with the units filled in."""
+    return [c.format(stiffness=units.stiffness, damping=units.damping) for c in PER_LINE_COLUMNS]
 
 
 def per_line_csv(result: Result, units: ReportUnits) -> str:
-    """Per-frequency table: one row per line per connection, columns :data:`PER_LINE_COLUMNS`.
+    """Per-frequency table: one row per line per connection, columns :func:`per_line_header`.
 
-    Values in report units; an empty cell where a per-line value is undefined (singular line).
+    Values in report units, named in the header (``stiffness [N/m]``: one header row, so pandas and
+    spreadsheets read the file as it is); an empty cell where a per-line value is undefined (singular line).
+    ``excluded`` says why a line was left out of the fit (``band``, ``exclude``, ``singular``, ``sensitive``,
+    ``outlier``), empty for a used line.
     """
+    import csv
+
     pl = result.per_line
     f = units.factor
     out = io.StringIO()
-    out.write(",".join(PER_LINE_COLUMNS) + "\n")
+    w = csv.writer(out, lineterminator="\n")
+    w.writerow(per_line_header(units))
     names = [cr.connection.name for cr in result.connections]
     freq = pl.frequency.tolist()
     used = pl.used.tolist()
-    singular = [str(r) == "singular" for r in pl.reason]  # the engine stores 0 there: no value exists
+    reasons = [str(r) for r in pl.reason]
+    singular = [r == "singular" for r in reasons]  # the engine stores 0 there: no value exists
     cols = [(pl.stiffness / f).tolist(), (pl.damping / f).tolist(), (pl.stiffness_std / f).tolist(),
             (pl.damping_std / f).tolist(), pl.weight.tolist()]
     for i, fr in enumerate(freq):
         for j, name in enumerate(names):
             k, d, ks, ds = ("", "", "", "") if singular[i] else (_g(cols[0][i][j]), _g(cols[1][i][j]),
                                                                  _g(cols[2][i][j]), _g(cols[3][i][j]))
-            out.write(f"{fr:.10g},{_csv_name(name)},{k},{d},{ks},{ds},{_g(cols[4][i][j])},{int(bool(used[i]))}\n")
+            w.writerow([f"{fr:.10g}", name, k, d, ks, ds, _g(cols[4][i][j]), int(bool(used[i])),
+                        "" if used[i] else reasons[i]])
     return out.getvalue()
 
 
@@ -169,8 +183,29 @@ SUMMARY_COLUMNS = ("dataset", "connection", "type", "dofs", "parameter", "value"
                    "unit", "lines_used", "lines_total", "warnings")
 
 
-def summary_rows(report: dict[str, Any], dataset: str = "") -> list[list[str]]:
-    """Rows of the summary table (one per connection and parameter), as strings."""
+PARAMETER_WORDS = {"stiffness": ("stiffness",), "damping": ("damping",), "mass": ("mass",),
+                   "loss_factor": ("loss_factor", "loss factor")}
+
+
+def warnings_for(connection: dict[str, Any], parameter: str) -> list[str]:
+    """The connection's warnings that concern ``parameter``: those naming it, and those naming no parameter."""
+    out = []
+    for w in connection["warnings"]:
+        named = {p for p, words in PARAMETER_WORDS.items() if any(word in w for word in words)}
+        if not named or parameter in named:
+            out.append(w)
+    return out
+
+
+def summary_rows(report: dict[str, Any], dataset: str | None = None) -> list[list[str]]:
+    """Rows of the summary table (one per connection and parameter), as strings.
+
+    ``dataset`` defaults to the connected file's path. Each row's ``warnings`` are the connection's warnings
+    that concern that parameter (see :func:`warnings_for`) followed by the run's own warnings (which concern
+    every estimate), joined by `` | ``.
+    """
+    if dataset is None:
+        dataset = str(report.get("inputs", {}).get("connected", {}).get("path", ""))
     rows = []
     units = report["units"]
     for c in report["connections"]:
@@ -178,13 +213,14 @@ def summary_rows(report: dict[str, Any], dataset: str = "") -> list[list[str]]:
             if key not in c:
                 continue
             est = c[key]
+            warns = [*warnings_for(c, key), *report.get("warnings", [])]
             rows.append([dataset, c["name"], c["type"], " ".join(c["dofs"]), key, _gj(est["value"]),
                          _gj(est["ci"][0]), _gj(est["ci"][1]), _gj(est["std_error"]), units[key],
-                         str(report["lines"]["used"]), str(report["lines"]["total"]), " | ".join(c["warnings"])])
+                         str(report["lines"]["used"]), str(report["lines"]["total"]), " | ".join(warns)])
     return rows
 
 
-def summary_csv(report: dict[str, Any], dataset: str = "") -> str:
+def summary_csv(report: dict[str, Any], dataset: str | None = None) -> str:
     """Summary table as CSV: one row per connection and parameter, columns :data:`SUMMARY_COLUMNS`."""
     import csv
 
@@ -197,7 +233,3 @@ def summary_csv(report: dict[str, Any], dataset: str = "") -> str:
 
 def _gj(x: float | None) -> str:
     return "" if x is None else f"{x:.10g}"
-
-
-def _csv_name(name: str) -> str:
-    return f'"{name}"' if ("," in name or '"' in name) else name

@@ -72,49 +72,111 @@ def _print_plain(report: dict[str, Any]) -> None:
             print(f"check failed: {item['connection']}.{item['parameter']}: {item['message']}")
 
 
-def _print_table(report: dict[str, Any]) -> None:
-    from rich.console import Console
-    from rich.markup import escape
-    from rich.table import Table
+PARAMETERS = ("stiffness", "damping", "mass", "loss_factor")
 
-    console = Console()
-    units = report["units"]
-    level = f"{report['settings']['confidence'] * 100:g}"
-    table = Table(title=escape(f"frfid · {report['inputs']['connected']['path']} · model {report['settings']['model']} "
-                        f"· {level}% intervals"))
-    table.add_column("connection", style="bold")
-    params = [p for p in ("stiffness", "damping", "mass", "loss_factor")
-              if any(p in c for c in report["connections"])]
-    for p in params:
-        table.add_column(escape(f"{p.replace('_', ' ')} [{units[p]}]"), justify="right")
-    table.add_column("lines used", justify="right")
-    lines = report["lines"]
-    for c in report["connections"]:
-        cells = [escape(c["name"])]
-        for p in params:
+
+def result_columns(report: dict[str, Any]) -> tuple[list[str], list[tuple[str, str, list[str]]]]:
+    """The results table as text: connection labels and, per parameter, (name, display unit, cells).
+
+    Cells follow :mod:`frfid.numfmt` (interval half-width to 2 significant digits, value to the same place, one
+    scale per column). Shared by the terminal table and the HTML report.
+    """
+    from frfid.numfmt import format_column
+
+    conns = report["connections"]
+    names = [c["name"] + (" ⚠" if c["warnings"] else "") for c in conns]
+    columns = []
+    for p in PARAMETERS:
+        if not any(p in c for c in conns):
+            continue
+        cells = []
+        for c in conns:
             est = c.get(p)
             if est is None:
-                cells.append("—")
+                cells.append(None)
                 continue
-            half = (est["ci"][1] - est["ci"][0]) / 2 if None not in est["ci"] else None
-            cells.append(f"{_fmt(est['value'])} ± {_fmt(half)}")
-        cells.append(f"{lines['used']}/{lines['total']}")
-        if c["warnings"]:
-            cells[0] += " [yellow]⚠[/]"
-        table.add_row(*cells)
+            lo, hi = est["ci"]
+            half = (hi - lo) / 2 if lo is not None and hi is not None else None
+            cells.append((est["value"], half) if est["value"] is not None else None)
+        unit, text = format_column(report["units"][p], cells)
+        columns.append((p, unit, text))
+    return names, columns
+
+
+def _width() -> int:
+    """The terminal's width in columns (0 when unknown or nonsense, e.g. COLUMNS=0)."""
+    from rich.console import Console
+
+    try:
+        return max(int(Console().width), 0)
+    except (TypeError, ValueError):
+        return 0
+
+
+def _print_table(report: dict[str, Any]) -> None:
+    from rich import box
+    from rich.console import Console
+    from rich.markup import escape
+    from rich.measure import Measurement
+    from rich.table import Table
+
+    level = f"{report['settings']['confidence'] * 100:g}"
+    title = (f"frfid · {report['inputs']['connected']['path']} · model {report['settings']['model']} "
+             f"· {level}% intervals")
+    names, columns = result_columns(report)
+    lines = report["lines"]
+    used = f"{lines['used']}/{lines['total']}"
+    table = Table(box=box.SIMPLE_HEAD, pad_edge=False)
+    table.add_column("connection", style="bold", no_wrap=True)
+    for p, unit, _ in columns:
+        table.add_column(escape(f"{p.replace('_', ' ')} [{unit}]"), justify="right", no_wrap=True)
+    table.add_column("lines", justify="right", no_wrap=True)
+    for i, name in enumerate(names):
+        table.add_row(escape(name).replace("⚠", "[yellow]⚠[/]"), *(col[2][i] for col in columns), used)
+    console = Console()
+    width = _width()
+    natural = Measurement.get(console, console.options.update_width(10_000), table).maximum  # unconstrained
+    if width <= 0 or natural > width:
+        _print_vertical(report, title, names, columns, used)
+        return
+    console.print(escape(title), style="bold", highlight=False)
     console.print(table)
-    excluded = ", ".join(f"{v} {k}" for k, v in lines.get("excluded", {}).items() if v)
+    excluded = _excluded_text(lines)
     if excluded:
-        console.print(f"excluded lines: {excluded}", style="dim")
-    for c in report["connections"]:
-        for w in c["warnings"]:
-            console.print(f"⚠ {c['name']}: {w}", style="yellow", highlight=False)
-    for w in report["warnings"]:
-        console.print(f"⚠ {w}", style="yellow", highlight=False)
+        console.print(f"excluded lines: {excluded}", style="dim", highlight=False)
+    for text, style in _messages(report):
+        console.print(escape(text), style=style, highlight=False)
+
+
+def _excluded_text(lines: dict[str, Any]) -> str:
+    return ", ".join(f"{v} {k}" for k, v in lines.get("excluded", {}).items() if v)
+
+
+def _messages(report: dict[str, Any]) -> list[tuple[str, str]]:
+    """Warnings and check verdicts as (text, rich style), in the order they are printed."""
+    out = [(f"⚠ {c['name']}: {w}", "yellow") for c in report["connections"] for w in c["warnings"]]
+    out += [(f"⚠ {w}", "yellow") for w in report["warnings"]]
     for item in report["checks"]["items"]:
-        style = "green" if item["passed"] else "bold red"
-        console.print(f"{'PASS' if item['passed'] else 'FAIL'} {item['connection']}.{item['parameter']}: "
-                      f"{item['message']}", style=style)
+        out.append((f"{'PASS' if item['passed'] else 'FAIL'} {item['connection']}.{item['parameter']}: "
+                    f"{item['message']}", "green" if item["passed"] else "bold red"))
+    return out
+
+
+def _print_vertical(report: dict[str, Any], title: str, names: list[str],
+                    columns: list[tuple[str, str, list[str]]], used: str) -> None:
+    """The table one value per line, for terminals too narrow for it: plain print, nothing cut or wrapped."""
+    print(title)
+    label = max([len(p) for p, _, _ in columns] + [len("lines used")])
+    for i, name in enumerate(names):
+        print(name)
+        for p, unit, cells in columns:
+            print(f"  {p.replace('_', ' '):<{label}}  {cells[i].strip()} {unit}".rstrip())
+        print(f"  {'lines used':<{label}}  {used}")
+    excluded = _excluded_text(report["lines"])
+    if excluded:
+        print(f"excluded lines: {excluded}")
+    for text, _ in _messages(report):
+        print(text)
 
 
 @contextlib.contextmanager

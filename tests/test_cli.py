@@ -63,18 +63,25 @@ def test_per_line_and_summary_csv(mounts_files: dict[str, Path], tmp_path: Path)
                           "--summary-csv", tmp_path / "s.csv", "-q")
     assert code == 0 and stdout == ""
     rows = list(csv.DictReader(io.StringIO((tmp_path / "l.csv").read_text())))
-    assert list(rows[0]) == ["frequency_hz", "connection", "stiffness", "damping", "stiffness_std", "damping_std",
-                             "weight", "used"]
+    assert list(rows[0]) == ["frequency [Hz]", "connection", "stiffness [N/m]", "damping [N s/m]",
+                             "stiffness_std [N/m]", "damping_std [N s/m]", "weight [1]", "used", "excluded"]
     assert len(rows) == 400 * 2
     import numpy as np
 
     for name, (k, _) in TRUTH.items():
-        ks = [float(r["stiffness"]) for r in rows if r["connection"] == name and r["used"] == "1"]
+        ks = [float(r["stiffness [N/m]"]) for r in rows if r["connection"] == name and r["used"] == "1"]
         assert np.median(ks) == pytest.approx(k, rel=0.03)
+    # every line left out says why, every used line says nothing; the counts are the report's
+    rep = json.loads(run("identify", mounts_files["conn_h5"], mounts_files["free_h5"], "--format", "json")[1])
+    reasons = [r["excluded"] for r in rows if r["connection"] == "3Z+"]
+    assert all((r == "") == (u["used"] == "1") for r, u in zip(reasons, rows[::2], strict=True))
+    counts = {k: reasons.count(k) for k in set(reasons) - {""}}
+    assert counts == {k: v for k, v in rep["lines"]["excluded"].items() if v} and counts
     summary = list(csv.DictReader(io.StringIO((tmp_path / "s.csv").read_text())))
     assert [(r["connection"], r["parameter"]) for r in summary] == [
         ("3Z+", "stiffness"), ("3Z+", "damping"), ("9Z+", "stiffness"), ("9Z+", "damping")]
     assert float(summary[0]["value"]) == pytest.approx(2e5, rel=0.02) and summary[0]["unit"] == "N/m"
+    assert {r["dataset"] for r in summary} == {str(mounts_files["conn_h5"])}
 
 
 def test_file_units(inch_files: dict[str, Path]) -> None:
