@@ -14,9 +14,12 @@ def describe(data: FRFData) -> dict[str, Any]:
     -------
     dict with ``format``, ``source``, ``dofs`` (names), ``responses``, ``references``, ``quantity``, ``units``
     (the file's, with the SI factor), ``lines``, ``frequency_hz`` ([min, max]), ``frequency_step_hz``,
-    ``measured_pairs``, ``coherence``, ``averages``, ``function_types`` and ``notices``.
+    ``measured_pairs``, ``coherence``, ``averages``, ``function_types``, ``notices`` and ``quality`` (the
+    data-quality summary of :func:`frfid.quality.assess`).
     """
     import numpy as np
+
+    from frfid.quality import assess
 
     f = data.frequency
     step = float(np.median(np.diff(f))) if f.size > 1 else None
@@ -37,6 +40,7 @@ def describe(data: FRFData) -> dict[str, Any]:
         "averages": data.averages,
         "function_types": dict(data.function_types),
         "notices": list(data.notices),
+        "quality": assess(data),
     }
 
 

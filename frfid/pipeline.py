@@ -262,5 +262,8 @@ def identify_files(connected: str | os.PathLike[str], free: Sequence[str | os.Pa
               "free": [_describe_input(p, d) for p, d in zip(free, free_data, strict=True)]}
     notices = [*input_notices, *([unit_notice] if unit_notice else [])]
     report = build_report(result, inputs, options.settings(), units, notices)
+    from frfid.quality import assess
+
+    report["quality"] = {"connected": assess(conn_data), "free": [assess(d) for d in free_data]}
     report["checks"] = evaluate(report, list(options.expect), list(options.max_rel_ci))
     return Run(report, result, units)

@@ -32,6 +32,10 @@ def print_info(desc: dict[str, Any]) -> None:
         rows.append(("function types", ", ".join(f"{k}: {v}" for k, v in desc["function_types"].items())))
     for n in desc["notices"]:
         rows.append(("notice", n))
+    if "quality" in desc:
+        from frfid.quality import summary_lines
+
+        rows.extend(summary_lines(desc["quality"]))
     if not sys.stdout.isatty():
         for k, v in rows:
             print(f"{k}: {v}")

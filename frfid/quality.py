@@ -1,0 +1,261 @@
+"""Data quality at a glance: what decides, before any identification, whether a result can be trusted.
+
+:func:`assess` summarises one :class:`frfid.frf.FRFData`:
+
+- **coherence** per measured FRF: minimum, median and the share of lines below :data:`COHERENCE_LIMIT`;
+- **reciprocity**: ``|H_ij − H_ji| / |H|`` per line where both directions were measured (``|H|`` the mean of the
+  two magnitudes), as median and 95th percentile over the lines — a linear, reciprocal structure measured with
+  consistent sensors gives noise-level values; tens of per cent mean a sensor, sign or calibration problem;
+- **noise floor** per response channel, from line-to-line roughness: the second difference
+  ``r = H[n−1] − 2 H[n] + H[n+1]`` of a smooth FRF is tiny, while independent noise of RMS σ on each line gives
+  ``E|r|² = 6σ²``; with circular noise ``|r|²`` is exponential, so ``σ ≈ median|r| / √(6 ln 2)`` (the median
+  ignores the few lines where a resonance bends the curve). The floor is compared with the channel's median
+  ``|H|``, and the share of lines within :data:`FLOOR_MARGIN` × the floor says how much of the band is buried;
+- **matrix**: whether every pair of the square matrix over the file's DOFs is measured, which pairs would be
+  filled by reciprocity (``H_ij = H_ji``) and which are missing;
+- **resolution** against the narrowest resonance: resonances are peaks of ``Σ|H_ij|²`` that fall to half power
+  (``1/√2`` in magnitude) on both sides before anything rises above them; the half-power bandwidth ``B``
+  (interpolated) against the line spacing ``Δf``. With fewer than :data:`MIN_LINES_PER_BANDWIDTH` lines in
+  ``B`` the peak is under-resolved and windowed FRFs are biased near it (leakage; for a Hann window the peak's
+  bias is about ``(1.5 Δf / B)² / 3``).
+
+Everything is vectorised over frequency lines; loops run over DOF pairs and resonances only.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from frfid.frf import FRFData
+
+COHERENCE_LIMIT = 0.9
+"""Coherence below this is counted as poor."""
+FLOOR_MARGIN = 10.0
+"""Lines with ``|H|`` below this many times the noise floor count as near the floor (SNR under 20 dB)."""
+MIN_LINES_PER_BANDWIDTH = 4.0
+"""Fewer lines than this in the narrowest half-power bandwidth: leakage risk."""
+_ROUGHNESS = math.sqrt(6.0 * math.log(2.0))
+SI_UNITS = {"receptance": "m/N", "mobility": "m/s/N", "accelerance": "m/s^2/N"}
+
+
+def _pair(data: FRFData, i: int, j: int) -> str:
+    return f"{data.responses[i].name}/{data.references[j].name}"
+
+
+def coherence_summary(data: FRFData) -> list[dict[str, Any]] | None:
+    """Per measured FRF with coherence: ``pair``, ``min``, ``median``, ``below_limit`` (share of lines)."""
+    c = data.coherence
+    if c is None or not np.isfinite(c).any():
+        return None
+    has = np.isfinite(c).all(axis=0) & data.measured
+    mins = np.min(c, axis=0)
+    meds = np.median(c, axis=0)
+    below = np.mean(c < COHERENCE_LIMIT, axis=0)
+    return [{"pair": _pair(data, i, j), "min": float(mins[i, j]), "median": float(meds[i, j]),
+             "below_limit": float(below[i, j])} for i, j in zip(*np.nonzero(has), strict=True)]
+
+
+def reciprocity_summary(data: FRFData) -> list[dict[str, Any]]:
+    """Per DOF pair measured both ways: ``pair`` (``a/b``), ``median`` and ``p95`` of the relative difference."""
+    rows = {d: i for i, d in enumerate(data.responses)}
+    cols = {d: j for j, d in enumerate(data.references)}
+    measured = data.measured
+    out = []
+    dofs = data.dofs
+    for a in range(len(dofs)):
+        for b in range(a + 1, len(dofs)):
+            da, db = dofs[a], dofs[b]
+            ij = (rows.get(da), cols.get(db))
+            ji = (rows.get(db), cols.get(da))
+            if None in ij or None in ji or not (measured[ij] and measured[ji]):
+                continue
+            h1, h2 = data.values[:, ij[0], ij[1]], data.values[:, ji[0], ji[1]]
+            scale = 0.5 * (np.abs(h1) + np.abs(h2))
+            ok = scale > 0
+            if not ok.any():
+                continue
+            rel = np.abs(h1 - h2)[ok] / scale[ok]
+            out.append({"pair": f"{da.name}/{db.name}", "median": float(np.median(rel)),
+                        "p95": float(np.percentile(rel, 95))})
+    return out
+
+
+def noise_floor(data: FRFData) -> list[dict[str, Any]]:
+    """Per response channel: ``channel``, ``floor`` (file units), ``floor_si``, ``relative`` (to the median |H|)
+    and ``near_floor`` (share of measured FRF values within :data:`FLOOR_MARGIN` × the floor).
+
+    Needs at least 3 lines; an empty list otherwise.
+    """
+    v = data.values
+    if v.shape[0] < 3:
+        return []
+    to_file = 1.0 / data.units.to_si if data.units.known and data.units.to_si else 1.0
+    r = np.abs(v[:-2] - 2.0 * v[1:-1] + v[2:])  # (n-2, n_resp, n_ref), NaN where not measured
+    measured = data.measured
+    out = []
+    for i, dof in enumerate(data.responses):
+        cols = measured[i]
+        if not cols.any():
+            continue
+        sigma = float(np.median(r[:, i, cols])) / _ROUGHNESS
+        mag = np.abs(v[:, i, cols])
+        med = float(np.median(mag))
+        out.append({"channel": dof.name, "floor": sigma * to_file, "floor_si": sigma,
+                    "relative": sigma / med if med > 0 else None,
+                    "near_floor": float(np.mean(mag < FLOOR_MARGIN * sigma))})
+    return out
+
+
+def matrix_summary(data: FRFData) -> dict[str, Any]:
+    """Completeness of the square matrix over the file's DOFs: ``complete``, ``measured`` (pairs),
+    ``size`` (pairs needed), ``filled_by_reciprocity`` and ``missing`` (``resp/ref`` names)."""
+    rows = {d: i for i, d in enumerate(data.responses)}
+    cols = {d: j for j, d in enumerate(data.references)}
+    measured = data.measured
+    filled, missing = [], []
+    direct = 0
+
+    def has(r: Any, c: Any) -> bool:
+        i, j = rows.get(r), cols.get(c)
+        return i is not None and j is not None and bool(measured[i, j])
+
+    dofs = data.dofs
+    for a in dofs:
+        for b in dofs:
+            if has(a, b):
+                direct += 1
+            elif has(b, a):
+                filled.append(f"{a.name}/{b.name}")
+            else:
+                missing.append(f"{a.name}/{b.name}")
+    return {"complete": not missing, "size": len(dofs) ** 2, "measured": direct,
+            "filled_by_reciprocity": filled, "missing": missing}
+
+
+def resolution_summary(data: FRFData) -> dict[str, Any]:
+    """Line spacing against the narrowest resonance's half-power bandwidth.
+
+    Returns ``step_hz``, ``resonances`` (count found), and for the narrowest: ``frequency_hz``,
+    ``bandwidth_hz``, ``lines_per_bandwidth``, ``peak_bias`` (Hann-window estimate, fraction; None below 2 lines
+    per bandwidth, where the estimate does not hold) and
+    ``leakage_risk`` (bool); the narrowest-resonance keys are None when no resonance is found.
+    """
+    f = data.frequency
+    out: dict[str, Any] = {"step_hz": None, "resonances": 0, "frequency_hz": None, "bandwidth_hz": None,
+                           "lines_per_bandwidth": None, "peak_bias": None, "leakage_risk": False}
+    if f.size < 3:
+        return out
+    step = float(np.median(np.diff(f)))
+    out["step_hz"] = step
+    power = np.nansum(np.abs(data.values) ** 2, axis=(1, 2))
+    mag = np.sqrt(power)
+    peaks = np.nonzero((mag[1:-1] > mag[:-2]) & (mag[1:-1] >= mag[2:]))[0] + 1
+    best: tuple[float, float] | None = None
+    count = 0
+    for p in peaks:
+        half = mag[p] / math.sqrt(2.0)
+        lo = _half_power_crossing(f, mag, p, half, -1)
+        hi = _half_power_crossing(f, mag, p, half, +1)
+        if lo is None or hi is None:
+            continue
+        count += 1
+        bw = hi - lo
+        if best is None or bw < best[1]:
+            best = (float(f[p]), bw)
+    out["resonances"] = count
+    if best is not None:
+        lines = best[1] / step
+        # the bias estimate is a small-ratio expansion: meaningless below 2 lines per bandwidth
+        out.update(frequency_hz=best[0], bandwidth_hz=best[1], lines_per_bandwidth=lines,
+                   peak_bias=(1.5 / lines) ** 2 / 3.0 if lines >= 2 else None,
+                   leakage_risk=bool(lines < MIN_LINES_PER_BANDWIDTH))
+    return out
+
+
+def _half_power_crossing(f: np.ndarray, mag: np.ndarray, p: int, half: float, direction: int) -> float | None:
+    """Frequency where ``mag`` first falls below ``half`` going from peak ``p`` in ``direction`` (interpolated),
+    or None when the curve rises above the peak first or the data end (not a resonance that stands out)."""
+    side = mag[p + direction::direction] if direction > 0 else mag[p - 1::-1]
+    if side.size == 0:
+        return None
+    below = np.nonzero(side < half)[0]
+    above = np.nonzero(side > mag[p])[0]
+    if below.size == 0 or (above.size and above[0] < below[0]):
+        return None
+    k = int(below[0])
+    i_out = p + direction * (k + 1)
+    i_in = i_out - direction
+    m_in, m_out = mag[i_in], mag[i_out]
+    t = (m_in - half) / (m_in - m_out) if m_in != m_out else 0.0
+    return float(f[i_in] + t * (f[i_out] - f[i_in]))
+
+
+def assess(data: FRFData) -> dict[str, Any]:
+    """The data-quality summary of one file (JSON-ready; see the module docstring for each part)."""
+    return {
+        "coherence": coherence_summary(data),
+        "reciprocity": reciprocity_summary(data),
+        "noise_floor": noise_floor(data),
+        "noise_floor_unit": _file_unit(data),
+        "matrix": matrix_summary(data),
+        "resolution": resolution_summary(data),
+    }
+
+
+def _file_unit(data: FRFData) -> str:
+    u = data.units
+    return f"{u.response}/{u.force}" if u.known else "file units (not recognised)"
+
+
+def summary_lines(q: dict[str, Any]) -> list[tuple[str, str]]:
+    """The summary as (label, text) rows for people (``frfid info``, the HTML report)."""
+    rows: list[tuple[str, str]] = []
+    coh = q["coherence"]
+    if coh is None:
+        rows.append(("coherence", "not in the file"))
+    else:
+        for c in coh:
+            rows.append((f"coherence {c['pair']}", f"min {c['min']:.3f}, median {c['median']:.3f}, "
+                                                   f"{c['below_limit'] * 100:.0f}% of lines < {COHERENCE_LIMIT}"))
+    if not q["reciprocity"]:
+        rows.append(("reciprocity", "no pair measured both ways"))
+    for r in q["reciprocity"]:
+        rows.append((f"reciprocity {r['pair']}", f"|Hij − Hji|/|H| median {_pct(r['median'])}, "
+                                                 f"95th percentile {_pct(r['p95'])}"))
+    for n in q["noise_floor"]:
+        rel = "" if n["relative"] is None else f" ({_pct(n['relative'])} of the median |H|)"
+        rows.append((f"noise floor {n['channel']}", f"{n['floor']:.2g} {q['noise_floor_unit']}{rel}, "
+                                                    f"{n['near_floor'] * 100:.0f}% of values within "
+                                                    f"{FLOOR_MARGIN:g}× of it"))
+    m = q["matrix"]
+    if m["complete"] and not m["filled_by_reciprocity"]:
+        text = f"complete: all {m['size']} pair{'s' if m['size'] > 1 else ''} measured"
+    elif m["complete"]:
+        text = (f"complete with reciprocity: {m['measured']} of {m['size']} pairs measured, "
+                f"{', '.join(m['filled_by_reciprocity'])} filled by H_ij = H_ji")
+    else:
+        text = f"incomplete: {m['measured']} of {m['size']} pairs measured, missing {', '.join(m['missing'])}"
+        if m["filled_by_reciprocity"]:
+            text += f"; {', '.join(m['filled_by_reciprocity'])} filled by reciprocity"
+    rows.append(("matrix", text))
+    res = q["resolution"]
+    if res["step_hz"] is None:
+        rows.append(("resolution", "too few lines to judge"))
+    elif res["bandwidth_hz"] is None:
+        rows.append(("resolution", f"step {res['step_hz']:.4g} Hz; no resonance peak found in the band"))
+    else:
+        verdict = "leakage risk: the peak is under-resolved" if res["leakage_risk"] else "resolved"
+        if res["peak_bias"] is not None:
+            verdict += f"; Hann-window peak bias ≈ {_pct(res['peak_bias'])}"
+        rows.append(("resolution", f"step {res['step_hz']:.4g} Hz; narrowest resonance at "
+                                   f"{res['frequency_hz']:.4g} Hz, half-power bandwidth {res['bandwidth_hz']:.3g} Hz "
+                                   f"= {res['lines_per_bandwidth']:.2g} lines ({verdict})"))
+    return rows
+
+
+def _pct(x: float) -> str:
+    p = 100.0 * x
+    return f"{p:.2g} %" if p < 10 else f"{p:.0f} %"
