@@ -9,7 +9,7 @@ from frfid.batch import EXIT_CHECKS, EXIT_INPUT, EXIT_OK, Entry, progress_bar, r
 
 
 def run_checks(checkfile: str, *, jobs: int = 1, junit_path: str | None = None, json_path: str | None = None,
-               emit: Any = None) -> int:
+               emit: Any = None, html_path: str | None = None) -> int:
     """Run a check file; returns the exit status (0 all hold, 1 any fails, 2 invalid check file or dataset).
 
     Raises
@@ -41,6 +41,12 @@ def run_checks(checkfile: str, *, jobs: int = 1, junit_path: str | None = None, 
     if json_path:
         atomic.write_text(json_path, dumps({"schema": "frfid.check/1", "check_file": checkfile,
                                             "passed": status == EXIT_OK, "datasets": outcomes}))
+    if html_path:
+        from frfid import __version__
+        from frfid.htmlreport import render_check
+
+        atomic.write_text(html_path, render_check(checkfile, outcomes, verdict_rows(outcomes), status == EXIT_OK,
+                                                  __version__))
     print_verdicts(outcomes)
     return status
 

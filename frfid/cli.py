@@ -236,12 +236,16 @@ def _check_outputs(paths: list[str], inputs: tuple[str, ...] = ()) -> None:
 @click.option("--summary-csv", metavar="PATH", help="Write one row per connection and parameter (CSV) here.")
 @click.option("--plot", "plot_path", metavar="PATH", help="Plot k(ω), d(ω), weights and estimates (PNG or SVG; "
                                                           "needs the 'plot' extra: matplotlib).")
+@click.option("--html", "html_path", metavar="PATH", help="Write a self-contained HTML test report here (inputs "
+                                                        "with sha256, settings, results, warnings, data quality, "
+                                                        "the plot when matplotlib is installed).")
 @click.option("--format", "out_format", type=click.Choice(["auto", "table", "plain", "json"]), default="auto",
               show_default=True, help="What to print on stdout: auto = a table on a terminal, plain lines "
                                       "otherwise; json = the report.")
 @click.option("-q", "--quiet", is_flag=True, help="Print nothing on stdout (files and exit code only).")
 def identify(connected: str, free: tuple[str, ...], output: str | None, csv_path: str | None,
-             summary_csv: str | None, plot_path: str | None, out_format: str, quiet: bool, **kw: Any) -> None:
+             summary_csv: str | None, plot_path: str | None, html_path: str | None, out_format: str, quiet: bool,
+             **kw: Any) -> None:
     """Identify connection stiffness and damping from a CONNECTED and one or more FREE state files.
 
     Several FREE files are substructures measured separately (joined by --pair connections).
@@ -256,7 +260,7 @@ def identify(connected: str, free: tuple[str, ...], output: str | None, csv_path
     from frfid.pipeline import identify_files
 
     options = options_from(kw)
-    outputs = [p for p in (output, csv_path, summary_csv, plot_path) if p and p != "-"]
+    outputs = [p for p in (output, csv_path, summary_csv, plot_path, html_path) if p and p != "-"]
     _check_outputs(outputs, (connected, *free))
     if plot_path:
         from frfid.plot import require_matplotlib
@@ -267,7 +271,7 @@ def identify(connected: str, free: tuple[str, ...], output: str | None, csv_path
 
     with engine_progress() as progress:
         run = identify_files(connected, list(free), options, progress=progress)
-    _write_outputs(run, output, csv_path, summary_csv, plot_path)
+    _write_outputs(run, output, csv_path, summary_csv, plot_path, html_path)
     if not quiet and output != "-":
         from frfid.terminal import print_report
 
@@ -276,7 +280,7 @@ def identify(connected: str, free: tuple[str, ...], output: str | None, csv_path
 
 
 def _write_outputs(run: Any, output: str | None, csv_path: str | None, summary_csv: str | None,
-                   plot_path: str | None) -> None:
+                   plot_path: str | None, html_path: str | None = None) -> None:
     """Render every requested output into temporary files first, then move them all into place.
 
     A failure while rendering or writing (disk full, a plot error) leaves every target as it was.
@@ -300,9 +304,21 @@ def _write_outputs(run: Any, output: str | None, csv_path: str | None, summary_c
         from frfid.plot import plot_run
 
         writers.append((plot_path, lambda tmp: plot_run(run, tmp, fmt=_plot_format(plot_path))))
+    if html_path:
+        writers.append((html_path, text_writer(_html_text(run))))
     atomic.write_all(writers)
     if output == "-":
         click.echo(dumps(run.report), nl=False)
+
+
+def _html_text(run: Any) -> str:
+    """The HTML test report of a run, with the plot inline when matplotlib is installed."""
+    from frfid.htmlreport import render_report
+    from frfid.plot import INSTALL_HINT, has_matplotlib, svg_text
+
+    if has_matplotlib():
+        return render_report(run.report, svg_text(run))
+    return render_report(run.report, None, f"No plot: matplotlib is not installed ({INSTALL_HINT}).")
 
 
 def _plot_format(path: str) -> str:
@@ -363,9 +379,11 @@ def _read_text(path: str) -> str:
 @click.argument("checkfile", type=click.Path(dir_okay=False))
 @click.option("--junit", "junit_path", metavar="PATH", help="Write JUnit XML (one test case per expectation).")
 @click.option("--json", "json_path", metavar="PATH", help="Write the full reports plus verdicts as JSON.")
+@click.option("--html", "html_path", metavar="PATH", help="Write a self-contained HTML report of every dataset and "
+                                                        "verdict here.")
 @click.option("-j", "--jobs", type=click.IntRange(1), default=1, show_default=True,
               help="Datasets identified in parallel processes.")
-def check(checkfile: str, junit_path: str | None, json_path: str | None, jobs: int) -> None:
+def check(checkfile: str, junit_path: str | None, json_path: str | None, html_path: str | None, jobs: int) -> None:
     """Re-identify every dataset of a TOML CHECKFILE and check each expectation (lab CI).
 
     Paths in CHECKFILE are relative to it. Exit 0 when every expectation holds, 1 when any fails, 2 when the
@@ -377,6 +395,6 @@ def check(checkfile: str, junit_path: str | None, json_path: str | None, jobs: i
     """
     from frfid.checkrun import run_checks
 
-    _check_outputs([p for p in (junit_path, json_path) if p], (checkfile,))
-    status = run_checks(checkfile, jobs=jobs, junit_path=junit_path, json_path=json_path)
+    _check_outputs([p for p in (junit_path, json_path, html_path) if p], (checkfile,))
+    status = run_checks(checkfile, jobs=jobs, junit_path=junit_path, json_path=json_path, html_path=html_path)
     sys.exit(status)

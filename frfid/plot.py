@@ -20,12 +20,26 @@ MIN_HALF_SPAN = 0.05
 REASON_COLOURS = {"band": "0.6", "exclude": "0.45", "singular": "k", "sensitive": "C1", "outlier": "C3"}
 
 
-def require_matplotlib() -> None:
+INSTALL_HINT = ("install frfid with its plot extra (in the frfid folder: pip install '.[plot]'), or add it "
+                "with pip install matplotlib")
+"""How to get matplotlib, for messages (frfid is installed from its source folder, not from an index)."""
+
+
+def has_matplotlib() -> bool:
+    """Whether matplotlib can be imported."""
+    try:
+        import matplotlib  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def require_matplotlib(what: str = "--plot") -> None:
     """Raise :class:`InputError` with install advice when matplotlib is missing."""
     try:
         import matplotlib  # noqa: F401
     except ImportError:
-        raise InputError("--plot needs matplotlib: pip install 'frfid[plot]'") from None
+        raise InputError(f"{what} needs matplotlib: {INSTALL_HINT}") from None
 
 
 def plot_run(run: Any, path: str | os.PathLike[str], fmt: str = "png", *,
@@ -169,3 +183,16 @@ def _runs(mask: Any) -> list[tuple[int, int]]:
     m = np.concatenate([[False], np.asarray(mask, bool), [False]]).astype(int)
     d = np.diff(m)
     return list(zip(np.nonzero(d == 1)[0].tolist(), np.nonzero(d == -1)[0].tolist(), strict=True))
+
+
+def svg_text(run: Any) -> str:
+    """The plot of :func:`plot_run` as SVG text, deterministic (fixed ids, no date) and with text as paths (no
+    fonts needed to show it)."""
+    import io
+
+    import matplotlib
+
+    out = io.BytesIO()
+    with matplotlib.rc_context({"svg.hashsalt": "frfid", "svg.fonttype": "path"}):
+        plot_run(run, out, fmt="svg")
+    return out.getvalue().decode("utf-8")

@@ -201,11 +201,13 @@ def test_singular_lines_are_excluded_counted_and_never_inf_or_nan(singular_files
     rows = list(csv.DictReader(io.StringIO(lines_csv.read_text())))
     bad_freqs = {f"{x:.10g}" for x in two_mounts()[0].frequency[np.r_[100:120, 250:260]]}
     for r in rows:
-        for key in ("stiffness", "damping", "stiffness_std", "damping_std", "weight"):
+        for key in ("stiffness [N/m]", "damping [N s/m]", "stiffness_std [N/m]", "damping_std [N s/m]",
+                    "weight [1]"):
             assert r[key].lower() not in ("nan", "inf", "-inf")
-        if r["frequency_hz"] in bad_freqs:
-            assert r["used"] == "0" and r["stiffness"] == "" and r["damping"] == ""  # no value, not a 0
-    assert sum(r["frequency_hz"] in bad_freqs for r in rows) == n_bad * len(TRUTH)
+        if r["frequency [Hz]"] in bad_freqs:
+            assert r["used"] == "0" and r["stiffness [N/m]"] == "" and r["damping [N s/m]"] == ""  # no value, not 0
+            assert r["excluded"] == "singular"
+    assert sum(r["frequency [Hz]"] in bad_freqs for r in rows) == n_bad * len(TRUTH)
     # the estimates stay right, and close to those from the undamaged data
     code, clean_text, _ = run("identify", singular_files["clean"], singular_files["free"], "--format", "json")
     clean = json.loads(clean_text)

@@ -1,0 +1,316 @@
+"""A self-contained HTML test report a lab can file: one page, readable offline, printable.
+
+Input is the report dictionary (schema ``frfid.report/1``) and, optionally, the plot as SVG text; output is one
+HTML string with everything inline — styles, the plot, no scripts, no fonts, images or links fetched from
+anywhere. Sections: inputs (with sha256), settings, results (rounded as in the terminal, see
+:mod:`frfid.numfmt`, then full precision), checks, warnings and notices, lines used, band tables when the
+report has ``connections[].bands``, the data-quality summary (:mod:`frfid.quality`), the plot.
+
+The page carries no date or time, so the same inputs and options give the same bytes (like every frfid
+output); the inputs' sha256 and the frfid version identify what was run.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Iterable, Sequence
+from html import escape
+from typing import Any
+
+STYLE = """
+:root { color-scheme: light; }
+body { font-family: system-ui, -apple-system, "Segoe UI", Roboto, Helvetica, Arial, sans-serif; color: #111;
+       margin: 2em auto; max-width: 1100px; padding: 0 1em; line-height: 1.4; }
+h1 { font-size: 1.5em; margin-bottom: 0.2em; } h2 { font-size: 1.15em; border-bottom: 1px solid #bbb;
+     margin-top: 1.6em; } h3 { font-size: 1em; }
+.meta { color: #555; margin-top: 0; }
+table { border-collapse: collapse; margin: 0.5em 0 1em; font-size: 0.92em; }
+th, td { border: 1px solid #ccc; padding: 0.25em 0.6em; text-align: left; vertical-align: top; }
+th { background: #f0f0f0; }
+td.num { text-align: right; font-variant-numeric: tabular-nums; white-space: nowrap; }
+td.mono, span.mono { font-family: ui-monospace, SFMono-Regular, Menlo, Consolas, monospace; font-size: 0.9em;
+                     overflow-wrap: anywhere; }
+td:first-child { white-space: nowrap; }
+.warn { color: #8a5a00; } .pass { color: #116611; font-weight: bold; } .fail { color: #b00020; font-weight: bold; }
+ul.warnings li { margin: 0.2em 0; }
+.verdict { font-size: 1.1em; padding: 0.4em 0.8em; border: 2px solid; display: inline-block; }
+figure { margin: 1em 0; } figure svg { max-width: 100%; height: auto; }
+.note { color: #555; font-style: italic; }
+@media print {
+  body { margin: 0; max-width: none; font-size: 10pt; }
+  h2 { break-after: avoid; } table, figure { break-inside: avoid; }
+  th { background: #eee !important; -webkit-print-color-adjust: exact; print-color-adjust: exact; }
+}
+"""
+
+PARAMETERS = ("stiffness", "damping", "mass", "loss_factor")
+_NUMERIC = re.compile(r"^[-<]?[\d.]+(e[-+]?\d+)?( %)?$")
+
+
+def _num(x: Any) -> str:
+    if x is None:
+        return "—"
+    if isinstance(x, bool):
+        return "yes" if x else "no"
+    if isinstance(x, int):
+        return str(x)
+    if isinstance(x, float):
+        return "—" if not math.isfinite(x) else f"{x:.6g}"
+    return str(x)
+
+
+def _cell(x: Any) -> str:
+    """A value of any JSON type as table-cell HTML (numbers right-aligned)."""
+    if (isinstance(x, int | float) and not isinstance(x, bool)) or (isinstance(x, str) and _NUMERIC.match(x)):
+        return f'<td class="num">{escape(_num(x))}</td>'
+    if isinstance(x, list):
+        return f"<td>{escape(', '.join(_num(v) for v in x))}</td>"
+    if isinstance(x, dict):
+        return f"<td>{escape('; '.join(f'{k} = {_num(v)}' for k, v in x.items()))}</td>"
+    return f"<td>{escape(_num(x))}</td>"
+
+
+def table(header: Sequence[str], rows: Iterable[Sequence[Any]], *, raw: bool = False) -> str:
+    """An HTML table; cells are escaped values (or ready HTML ``<td>`` strings with ``raw``)."""
+    head = "".join(f"<th>{escape(h)}</th>" for h in header)
+    body = "".join("<tr>" + "".join(c if raw else _cell(c) for c in r) + "</tr>" for r in rows)
+    return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
+
+
+def dict_table(items: Sequence[dict[str, Any]]) -> str:
+    """Any list of dicts as a table: columns are the keys, in order of first appearance."""
+    keys: dict[str, None] = {}
+    for it in items:
+        for k in it:
+            keys.setdefault(k, None)
+    return table(list(keys), [[it.get(k) for k in keys] for it in items])
+
+
+def _inputs(report: dict[str, Any]) -> str:
+    inp = report["inputs"]
+    rows = []
+    for role, d in [("connected", inp["connected"]), *(("free", f) for f in inp.get("free", []))]:
+        units = d.get("units") or {}
+        rows.append([f"<td>{escape(role)}</td>", f'<td class="mono">{escape(str(d.get("path", "")))}</td>',
+                     f'<td class="mono">{escape(str(d.get("sha256", "")))}</td>', _cell(d.get("format")),
+                     _cell(d.get("quantity")), _cell(f"{units.get('response', '?')}/{units.get('force', '?')}"),
+                     _cell(d.get("lines")), _cell(d.get("dofs"))])
+    return "<h2>Inputs</h2>" + table(["state", "file", "sha256", "format", "quantity", "units", "lines", "DOFs"],
+                                     rows, raw=True)
+
+
+def _settings(report: dict[str, Any]) -> str:
+    rows = [[k, v] for k, v in report.get("settings", {}).items()]
+    noise = report.get("noise") or {}
+    rows += [[f"noise {k}", v] for k, v in noise.items()]
+    return "<h2>Settings</h2>" + table(["setting", "value"], rows)
+
+
+def _results(report: dict[str, Any]) -> str:
+    from frfid.report import summary_rows
+    from frfid.terminal import result_columns
+
+    names, columns = result_columns(report)
+    conns = report["connections"]
+    lines = report["lines"]
+    level = f"{report['settings']['confidence'] * 100:g}"
+    header = ["connection", "type", *(f"{p.replace('_', ' ')} [{u}]" for p, u, _ in columns), "lines used"]
+    rows = []
+    for i, c in enumerate(conns):
+        cls = ' class="warn"' if c["warnings"] else ""
+        rows.append([f"<td{cls}>{escape(names[i])}</td>", _cell(c.get("type")),
+                     *(f'<td class="num">{escape(col[2][i])}</td>' for col in columns),
+                     f'<td class="num">{lines["used"]}/{lines["total"]}</td>'])
+    out = [f"<h2>Results ({escape(level)} % intervals, ± half-width)</h2>", table(header, rows, raw=True)]
+    excluded = ", ".join(f"{v} {k}" for k, v in lines.get("excluded", {}).items() if v) or "none"
+    out.append(f"<p>Lines used: {lines['used']} of {lines['total']}; excluded: {escape(excluded)}.</p>")
+    full = [[r[1], r[4], r[5], r[6], r[7], r[8], r[9], r[12]] for r in summary_rows(report)]
+    out.append("<h3>Full precision</h3>")
+    out.append(table(["connection", "parameter", "value", "interval low", "interval high", "standard error",
+                      "unit", "warnings"], [[a, b, _f(c), _f(d), _f(e), _f(g), h, w] for a, b, c, d, e, g, h, w
+                                            in full]))
+    return "".join(out)
+
+
+def _f(text: str) -> Any:
+    try:
+        return float(text)
+    except ValueError:
+        return text
+
+
+def _checks(report: dict[str, Any]) -> str:
+    items = report.get("checks", {}).get("items", [])
+    if not items:
+        return ""
+    rows = []
+    for it in items:
+        ok = it["passed"]
+        rows.append([_cell(it.get("connection") or "every"), _cell(it.get("parameter")), _cell(it.get("check")),
+                     _cell(it.get("expected")), _cell(it.get("value")),
+                     f'<td class="{"pass" if ok else "fail"}">{"PASS" if ok else "FAIL"}</td>',
+                     _cell(it.get("message"))])
+    passed = report["checks"].get("passed")
+    verdict = (f'<p class="verdict {"pass" if passed else "fail"}">'
+               f'{"every expectation met" if passed else "an expectation is not met"}</p>')
+    return "<h2>Checks</h2>" + verdict + table(["connection", "parameter", "check", "expected", "value",
+                                               "verdict", "message"], rows, raw=True)
+
+
+def _warnings(report: dict[str, Any]) -> str:
+    items = [f"{c['name']}: {w}" for c in report["connections"] for w in c["warnings"]]
+    items += list(report.get("warnings", []))
+    out = ["<h2>Warnings</h2>"]
+    if items:
+        out.append('<ul class="warnings">' + "".join(f'<li class="warn">⚠ {escape(w)}</li>' for w in items)
+                   + "</ul>")
+    else:
+        out.append("<p>None.</p>")
+    notices = report.get("notices", [])
+    if notices:
+        out.append("<h3>Notices</h3><ul>" + "".join(f"<li>{escape(n)}</li>" for n in notices) + "</ul>")
+    return "".join(out)
+
+
+def _bands(report: dict[str, Any]) -> str:
+    out = []
+    for c in report["connections"]:
+        bands = c.get("bands")
+        if isinstance(bands, list) and bands and all(isinstance(b, dict) for b in bands):
+            out.append(f"<h3>{escape(c['name'])}</h3>" + dict_table(bands))
+    return ("<h2>Bands</h2>" + "".join(out)) if out else ""
+
+
+def _pct(x: float | None) -> str:
+    return "—" if x is None else f"{100 * x:.2g} %" if 100 * x < 10 else f"{100 * x:.0f} %"
+
+
+def quality_section(q: dict[str, Any]) -> str:
+    """One file's data-quality summary (:func:`frfid.quality.assess`) as tables."""
+    from frfid.quality import COHERENCE_LIMIT, FLOOR_MARGIN, summary_lines
+
+    out = []
+    if q.get("coherence"):
+        out.append(table(["FRF (response/reference)", "coherence min", "median", f"lines below {COHERENCE_LIMIT}"],
+                         [[c["pair"], f"{c['min']:.3f}", f"{c['median']:.3f}", _pct(c["below_limit"])]
+                          for c in q["coherence"]]))
+    if q.get("reciprocity"):
+        out.append(table(["DOF pair", "|Hij − Hji| / |H| median", "95th percentile"],
+                         [[r["pair"], _pct(r["median"]), _pct(r["p95"])] for r in q["reciprocity"]]))
+    if q.get("noise_floor"):
+        out.append(table(["channel", f"noise floor [{q.get('noise_floor_unit', '')}]", "of the median |H|",
+                          f"values within {FLOOR_MARGIN:g}× the floor"],
+                         [[n["channel"], f"{n['floor']:.2g}", _pct(n["relative"]), _pct(n["near_floor"])]
+                          for n in q["noise_floor"]]))
+    rest = [(k, v) for k, v in summary_lines(q)
+            if not k.startswith(("coherence ", "reciprocity ", "noise floor "))]
+    out.append(table(["item", "summary"], rest))
+    return "".join(out)
+
+
+def _quality(report: dict[str, Any]) -> str:
+    q = report.get("quality")
+    if not q:
+        return ""
+    inp = report["inputs"]
+    states = [("connected", inp["connected"].get("path", ""), q.get("connected"))]
+    states += [("free", f.get("path", ""), fq) for f, fq in zip(inp.get("free", []), q.get("free", []), strict=False)]
+    out = ["<h2>Data quality</h2>"]
+    for role, path, sq in states:
+        if not sq:
+            continue
+        out.append(f'<h3>{escape(role)}: <span class="mono">{escape(str(path))}</span></h3>')
+        out.append(quality_section(sq))
+    return "".join(out)
+
+
+_SVG_STRIP = [re.compile(r"<\?xml[^>]*\?>\s*"), re.compile(r"<!DOCTYPE[^>]*>\s*", re.S),
+              re.compile(r"<metadata>.*?</metadata>\s*", re.S), re.compile(r'\s+xmlns(:\w+)?="[^"]*"')]
+
+
+def inline_svg(svg: str) -> str:
+    """An SVG document made ready to inline in HTML: no XML prolog, DOCTYPE, metadata or namespace URLs."""
+    for rx in _SVG_STRIP:
+        svg = rx.sub("", svg)
+    return svg.strip()
+
+
+def _plot(svg: str | None, plot_note: str | None) -> str:
+    if svg:
+        return ('<h2>Per-line estimates</h2><figure>' + inline_svg(svg) + "<figcaption>k(ω) and d(ω) line by "
+                "line, coloured and sized by weight; excluded lines in grey; the estimate and its interval band."
+                "</figcaption></figure>")
+    if plot_note:
+        return f'<h2>Per-line estimates</h2><p class="note">{escape(plot_note)}</p>'
+    return ""
+
+
+def _page(title: str, subtitle: str, body: str) -> str:
+    return ("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
+            "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">"
+            f"<title>{escape(title)}</title><style>{STYLE}</style></head><body>"
+            f"<h1>{escape(title)}</h1><p class=\"meta\">{escape(subtitle)}</p>{body}</body></html>\n")
+
+
+def report_sections(report: dict[str, Any], svg: str | None = None, plot_note: str | None = None) -> str:
+    """The body sections of one identification (without the page around them)."""
+    return "".join([_results(report), _checks(report), _warnings(report), _bands(report), _inputs(report),
+                    _settings(report), _quality(report), _plot(svg, plot_note)])
+
+
+def render_report(report: dict[str, Any], svg: str | None = None, plot_note: str | None = None) -> str:
+    """The HTML page of one ``frfid identify`` run.
+
+    Parameters
+    ----------
+    report
+        The ``frfid.report/1`` dictionary.
+    svg
+        The plot as SVG text (inlined), or None.
+    plot_note
+        Said in place of the plot when there is none (e.g. matplotlib is not installed).
+    """
+    conn = report["inputs"]["connected"].get("path", "")
+    sub = (f"frfid {report.get('frfid_version', '')} · model {report['settings'].get('model', '')} · "
+           f"report schema {report.get('schema', '')}")
+    return _page(f"frfid test report: {conn}", sub, report_sections(report, svg, plot_note))
+
+
+def render_check(check_file: str, outcomes: Sequence[dict[str, Any]], verdicts: Sequence[Sequence[str]],
+                 passed: bool, version: str) -> str:
+    """The HTML page of a ``frfid check`` run: the verdict table, then one section per dataset.
+
+    Parameters
+    ----------
+    check_file
+        Path of the check file.
+    outcomes
+        ``{"name", "report", "error"}`` per dataset.
+    verdicts
+        Rows ``(dataset, connection, parameter, value [interval], range, verdict)``.
+    passed
+        Whether every expectation held and every dataset ran.
+    version
+        frfid's version.
+    """
+    rows = []
+    for r in verdicts:
+        v = r[-1]
+        cls = "pass" if v == "PASS" else "fail" if v.startswith(("FAIL", "ERROR")) else ""
+        rows.append([*(_cell(x) for x in r[:-1]), f'<td class="{cls}">{escape(v)}</td>'])
+    body = [f'<p class="verdict {"pass" if passed else "fail"}">'
+            f'{"every expectation met" if passed else "not every expectation met"}</p>',
+            "<h2>Verdicts</h2>", table(["dataset", "connection", "parameter", "value [interval]", "range",
+                                         "verdict"], rows, raw=True)]
+    for out in outcomes:
+        body.append(f"<h2>Dataset: {escape(out['name'])}</h2>")
+        if out.get("error"):
+            body.append(f'<p class="fail">error: {escape(out["error"])}</p>')
+            continue
+        sections = report_sections(out["report"], None, None)
+        for a, b in (("h3", "h4"), ("h2", "h3")):  # one level down under the dataset's heading
+            sections = sections.replace(f"<{a}>", f"<{b}>").replace(f"</{a}>", f"</{b}>")
+        body.append(sections)
+    body.append('<p class="note">Per-line plots are in the reports of frfid identify --html.</p>')
+    return _page(f"frfid check: {check_file}", f"frfid {version}", "".join(body))
