@@ -219,7 +219,7 @@ def summary_lines(q: dict[str, Any]) -> list[tuple[str, str]]:
     else:
         for c in coh:
             rows.append((f"coherence {c['pair']}", f"min {c['min']:.3f}, median {c['median']:.3f}, "
-                                                   f"{c['below_limit'] * 100:.0f}% of lines < {COHERENCE_LIMIT}"))
+                                                   f"{_pct(c['below_limit'])} of lines < {COHERENCE_LIMIT}"))
     if not q["reciprocity"]:
         rows.append(("reciprocity", "no pair measured both ways"))
     for r in q["reciprocity"]:
@@ -228,7 +228,7 @@ def summary_lines(q: dict[str, Any]) -> list[tuple[str, str]]:
     for n in q["noise_floor"]:
         rel = "" if n["relative"] is None else f" ({_pct(n['relative'])} of the median |H|)"
         rows.append((f"noise floor {n['channel']}", f"{n['floor']:.2g} {q['noise_floor_unit']}{rel}, "
-                                                    f"{n['near_floor'] * 100:.0f}% of values within "
+                                                    f"{_pct(n['near_floor'])} of values within "
                                                     f"{FLOOR_MARGIN:g}× of it"))
     m = q["matrix"]
     if m["complete"] and not m["filled_by_reciprocity"]:

@@ -40,3 +40,51 @@ def test_library_example_runs(monkeypatch: pytest.MonkeyPatch, capsys: pytest.Ca
     assert k.value == pytest.approx(3.0e5, rel=0.01)  # sample_data/README.md: k = 3e5 N/m
     assert k.ci[0] < 3.0e5 < k.ci[1] or abs(k.value - 3.0e5) < 3 * k.std_error
     assert os.path.isfile(ROOT / "sample_data" / "joined_conn.uff")
+
+
+def _sh_commands() -> list[str]:
+    """Every frfid command line in README's sh blocks that runs on the repository's own files."""
+    out = []
+    for block in re.findall(r"```sh\n(.*?)```", README, re.S):
+        for line in block.splitlines():
+            line = line.split("  #")[0].strip().removeprefix("$ ")
+            if line.startswith("frfid ") and not any(c in line for c in "|$>"):
+                out.append(line)
+    return out
+
+
+def _in_a_clone(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    for name in ("sample_data", "examples"):
+        (tmp_path / name).symlink_to(ROOT / name)
+    monkeypatch.chdir(tmp_path)
+
+
+def test_every_readme_command_runs_as_written(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import shlex
+
+    commands = _sh_commands()
+    assert len(commands) >= 10 and any("--html" in c for c in commands)
+    _in_a_clone(tmp_path, monkeypatch)
+    for cmd in commands:
+        r = CliRunner().invoke(main, shlex.split(cmd)[1:])
+        assert r.exit_code == 0, f"{cmd}\n{r.output}"
+    assert (tmp_path / "report.html").is_file() and (tmp_path / "check.png").is_file()
+
+
+def test_readme_outputs_are_what_the_commands_print(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Each sh block followed by a text block: every line shown (but '…') is in the command's output."""
+    import shlex
+
+    pairs = re.findall(r"```sh\n(frfid [^\n]*)\n```\n\n```text\n(.*?)```", README, re.S)
+    assert len(pairs) >= 3
+    _in_a_clone(tmp_path, monkeypatch)
+    for cmd, shown in pairs:
+        args = shlex.split(cmd)[1:]
+        if args[0] == "identify":
+            args += ["--format", "table"]
+        r = CliRunner().invoke(main, args, env={"COLUMNS": "200"})  # warnings unwrapped, as shown
+        assert r.exit_code == 0, r.output
+        printed = {ln.strip() for ln in r.stdout.splitlines()}
+        for line in shown.splitlines():
+            if line.strip() and line.strip() != "…":
+                assert line.strip() in printed, f"{cmd}: README shows {line!r}, frfid prints:\n{r.stdout}"
