@@ -85,7 +85,8 @@ class Case:
 
 @functools.cache
 def one_spring(n_lines: int = 800) -> Case:
-    """One grounded spring–damper at the end of a steel bar, measured at that DOF only (METHOD.md §4)."""
+    """One grounded spring–damper at the end of a steel bar, measured at that DOF only
+    (docs/method.md, "Weights and noise propagation")."""
     s = Structure([steel_bar()]).ground("1Z+", 5e5, 100.0)
     f = np.linspace(5, 805, n_lines)
     d = ["1Z+"]

@@ -129,7 +129,8 @@ def test_results_in_si_from_inch_pound_files() -> None:
 
 # ---------------------------------------------------------------------- noisy FE cases
 def _diagonal_weighted_mean(conn: FRFData, free: FRFData) -> np.ndarray:
-    """METHOD.md §3's naive estimator: diagonal entries of Zc, weights 1/(|Zc|² + |Zf|²) from the same data."""
+    """The naive estimator of docs/method.md, section 3: diagonal entries of Zc, weights 1/(|Zc|² + |Zf|²)
+    from the same data."""
     sym = [0.5 * (x.values + np.swapaxes(x.values, 1, 2)) for x in (conn, free)]
     Zc, Zf = (np.linalg.inv(h) for h in sym)
     dc, df = np.diagonal(Zc, axis1=1, axis2=2), np.diagonal(Zf, axis1=1, axis2=2)
@@ -150,7 +151,7 @@ def test_three_springs_soft_to_stiff_5_percent_noise(seed: int) -> None:
         assert rel(cr["damping"].value, truth["damping"]) < 0.15
     assert res.noise_model == "relative"
     assert res.noise_scale == pytest.approx(0.05, rel=0.1)
-    # METHOD.md quotes 28 % off on the 1e6 N/m spring for its naive estimator on its own case; on this case the
+    # An earlier study found this naive estimator 28 % off on a 1e6 N/m spring of its own case; on this case the
     # diagonal-only mean with weights from the noisy data is ~1 % low on 2e5 and 1e6 and ~7 % low on 5e7 N/m
     # (20 seeds: -1.2 %, -1.1 %, -6.6 % on average), against |error| < 0.5 % here.
     naive = _diagonal_weighted_mean(conn, frees[0]) / k_true - 1

@@ -32,7 +32,8 @@ def test_coverage_5_percent_noise_200_datasets() -> None:
 
 
 def test_weights_from_the_noisy_line_itself_are_over_confident(monkeypatch: pytest.MonkeyPatch) -> None:
-    """METHOD.md §4: weights computed from the very FRFs being averaged correlate with their noise.
+    """docs/method.md, "Weights and noise propagation": weights computed from the very FRFs being averaged
+    correlate with their noise.
 
     One grounded spring, 5 % complex noise, 1600 lines, 200 datasets (measured): naive weights k bias −0.21 %
     at sd 0.13 %, coverage 0.61; weights from the neighbouring lines (the line itself left out), the default,
@@ -67,7 +68,7 @@ def test_coverage_coherence_with_noise_floor() -> None:
 
 @pytest.mark.slow
 def test_paper_table_200_repetitions() -> None:
-    """METHOD.md §3's table (±10 % magnitude noise, 200 repetitions): plain mean 1106 ± 485, median 999.0 ± 5.9,
+    """An independent reference run (±10 % magnitude noise, 200 repetitions): plain mean 1106 ± 485, median 999.0 ± 5.9,
     weighted 997.6 ± 2.1 lbf/in. Measured here: 1003.3 ± 2.1 lbf/in (the +0.33 % is the second-order bias of
     real, i.e. non-circular, noise: E[1/(1+α)] = 1 + var α; circular noise has none; the engine warns)."""
     st = monte_carlo(paper(), 0.10, 200, seed=13, kind="magnitude")["1Z+"]["stiffness"]
@@ -76,7 +77,8 @@ def test_paper_table_200_repetitions() -> None:
 
 @pytest.mark.slow
 def test_weighting_candidates_monte_carlo() -> None:
-    """The decision of METHOD.md §4 by Monte Carlo, on the estimator stripped to one grounded spring.
+    """The weighting decision of docs/method.md (section 5) by Monte Carlo, on the estimator stripped to one
+    grounded spring.
 
     Weights 1/(|Zc|² + |Zf|²) from: the noisy line itself (naive); the model-predicted connected state
     Zf + k + jωd, iterated (predicted); the neighbouring lines' magnitudes, the line left out (smoothed); both.

@@ -34,8 +34,9 @@ sixteenth of the lines)."""
 DEFAULT_AVERAGES = 10
 """Number of averages assumed for the coherence noise model when neither the files nor the caller say."""
 WEIGHTING = "smoothed"
-"""``"smoothed"``: weights from the neighbours' propagated variances (METHOD.md §4; the default, chosen by Monte
-Carlo). ``"naive"``: from the line's own noisy data — biased and over-confident, kept for the test that shows it."""
+"""``"smoothed"``: weights from the neighbours' propagated variances (docs/method.md, "Weights and noise
+propagation"; the default, chosen by Monte Carlo). ``"naive"``: from the line's own noisy data — biased and
+over-confident, kept for the test that shows it."""
 
 
 def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections: Sequence[Connection] | None = None,
@@ -46,8 +47,8 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
              extra_dofs: bool = False) -> Result:
     """Identify connection stiffness and damping from FRFs measured with and without the connections.
 
-    Uses ``Zc(ω) = H_conn⁻¹ − H_free⁻¹ = Σ_e c_e(ω) B_e`` (METHOD.md), fitted jointly over lines and entries by
-    weighted least squares with first-order propagated noise.
+    Uses ``Zc(ω) = H_conn⁻¹ − H_free⁻¹ = Σ_e c_e(ω) B_e`` (docs/method.md, "The identity"), fitted jointly over
+    lines and entries by weighted least squares with first-order propagated noise.
 
     Parameters
     ----------

@@ -66,7 +66,8 @@ def entry_variances(H: np.ndarray, alpha: np.ndarray, coherence: np.ndarray | No
 def loo_smooth(v: np.ndarray, half_width: int = 2) -> np.ndarray:
     """Mean over the ``half_width`` neighbours on each side, the line itself left out (axis 0).
 
-    The weights of the fit come from this: a line's own noise must not decide its weight (METHOD.md §4).
+    The weights of the fit come from this: a line's own noise must not decide its weight
+    (docs/method.md, "Weights and noise propagation").
 
     Parameters
     ----------

@@ -1,6 +1,7 @@
 """Universal File Format dataset 58 / 58b (function at nodal DOF): read FRFs into :class:`FRFData`, write them.
 
-Reading goes through pyuff's dataset parsers, but pyuff is not trusted on its own (see ``shared/METHOD.md`` §6).
+Reading goes through pyuff's dataset parsers, but pyuff is not trusted on its own: it raises a bare ``Exception``
+for every problem, and hides others, as listed below.
 frfid scans the raw file for its ``    -1`` delimiter lines itself (pyuff's rule, plus a check for non-standard
 ``-1`` lines pyuff would misread) and the header lines of every dataset 58, so that this module can
 
