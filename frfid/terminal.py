@@ -7,6 +7,9 @@ import sys
 from collections.abc import Callable, Iterator
 from typing import Any
 
+INFO_MIN_WIDTH = 60
+"""Narrower terminals (or an unknown width) get ``frfid info`` as plain ``key: value`` lines."""
+
 
 def _fmt(x: float | None) -> str:
     return "—" if x is None else f"{x:.5g}"
@@ -36,7 +39,7 @@ def print_info(desc: dict[str, Any]) -> None:
         from frfid.quality import summary_lines
 
         rows.extend(summary_lines(desc["quality"]))
-    if not sys.stdout.isatty():
+    if not sys.stdout.isatty() or _width() < INFO_MIN_WIDTH:
         for k, v in rows:
             print(f"{k}: {v}")
         return
