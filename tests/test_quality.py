@@ -88,3 +88,22 @@ def test_info_prints_and_returns_the_quality_summary() -> None:
     text = CliRunner().invoke(main, ["info", path]).stdout
     assert "reciprocity 3Z+/9Z+: |Hij − Hji|/|H| median" in text
     assert "matrix: complete: all 16 pairs measured" in text and "noise floor 19Z+:" in text
+
+
+@pytest.mark.parametrize("columns", ["0", "20"])
+def test_info_on_a_terminal_of_any_width_prints_everything(columns: str, monkeypatch: pytest.MonkeyPatch,
+                                                           capsys: pytest.CaptureFixture[str]) -> None:
+    import sys
+    from pathlib import Path
+
+    from frfid.describe import describe
+    from frfid.io import read
+    from frfid.terminal import print_info
+
+    desc = describe(read(Path(__file__).resolve().parents[1] / "sample_data" / "mounts_conn.uff"))
+    monkeypatch.setenv("COLUMNS", columns)
+    monkeypatch.setattr(sys.stdout, "isatty", lambda: True)
+    print_info(desc)
+    out = capsys.readouterr().out
+    assert "matrix: complete: all 16 pairs measured" in out and "…" not in out
+    assert "reciprocity 15Z+/19Z+: |Hij − Hji|/|H| median 1.2 %, 95th percentile 2.7 %" in out
