@@ -20,8 +20,7 @@ MIN_HALF_SPAN = 0.05
 REASON_COLOURS = {"band": "0.6", "exclude": "0.45", "singular": "k", "sensitive": "C1", "outlier": "C3"}
 
 
-INSTALL_HINT = ("install frfid with its plot extra (in the frfid folder: pip install '.[plot]'), or add it "
-                "with pip install matplotlib")
+INSTALL_HINT = "pip install '.[plot]' in the frfid folder, or pip install matplotlib"
 """How to get matplotlib, for messages (frfid is installed from its source folder, not from an index)."""
 
 

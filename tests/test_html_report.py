@@ -186,3 +186,18 @@ def test_a_real_browser_renders_the_page(page: tuple[Path, dict], tmp_path: Path
     width, height = int.from_bytes(png[16:20], "big"), int.from_bytes(png[20:24], "big")
     assert (width, height) == (1200, 2400)
     assert len(png) > 50_000  # a page of tables and text, not a blank screen (blank: a few kB)
+
+
+def test_without_matplotlib_plot_advice_names_an_install_that_works(monkeypatch: pytest.MonkeyPatch) -> None:
+    import sys
+
+    from frfid.errors import InputError
+    from frfid.plot import has_matplotlib, require_matplotlib
+
+    monkeypatch.setitem(sys.modules, "matplotlib", None)  # import matplotlib now raises ImportError
+    assert not has_matplotlib()
+    with pytest.raises(InputError) as exc:
+        require_matplotlib()
+    assert str(exc.value) == "--plot needs matplotlib: pip install '.[plot]' in the frfid folder, or pip install " \
+                             "matplotlib"
+    assert "frfid[plot]" not in str(exc.value)  # no index has a package named frfid
