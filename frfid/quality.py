@@ -210,26 +210,48 @@ def _file_unit(data: FRFData) -> str:
     return f"{u.response}/{u.force}" if u.known else "file units (not recognised)"
 
 
-def summary_lines(q: dict[str, Any]) -> list[tuple[str, str]]:
-    """The summary as (label, text) rows for people (``frfid info``, the HTML report)."""
+def _worst(items: list[dict[str, Any]], key: str, limit: int | None, what: str) -> tuple[list[dict[str, Any]],
+                                                                                        str | None]:
+    """At most ``limit`` items, the worst by ``key`` first when some are left out, and a line saying so."""
+    if limit is None or len(items) <= limit:
+        return items, None
+    worst = sorted(items, key=lambda x: -(x[key] if x[key] is not None else 0.0))[:limit]
+    return worst, f"the {limit} worst of {len(items)} {what} shown; all in frfid info --json"
+
+
+def summary_lines(q: dict[str, Any], limit: int | None = None) -> list[tuple[str, str]]:
+    """The summary as (label, text) rows for people (``frfid info``, the HTML report).
+
+    ``limit``: at most this many coherence, reciprocity and noise-floor rows each (the worst ones, with a row
+    saying how many there are); None shows all.
+    """
     rows: list[tuple[str, str]] = []
     coh = q["coherence"]
     if coh is None:
         rows.append(("coherence", "not in the file"))
     else:
-        for c in coh:
+        shown, note = _worst(coh, "below_limit", limit, "FRFs")
+        for c in shown:
             rows.append((f"coherence {c['pair']}", f"min {c['min']:.3f}, median {c['median']:.3f}, "
                                                    f"{_pct(c['below_limit'])} of lines < {COHERENCE_LIMIT}"))
+        if note:
+            rows.append(("coherence", note))
     if not q["reciprocity"]:
         rows.append(("reciprocity", "no pair measured both ways"))
-    for r in q["reciprocity"]:
+    shown, note = _worst(q["reciprocity"], "median", limit, "pairs")
+    for r in shown:
         rows.append((f"reciprocity {r['pair']}", f"|Hij − Hji|/|H| median {_pct(r['median'])}, "
                                                  f"95th percentile {_pct(r['p95'])}"))
-    for n in q["noise_floor"]:
+    if note:
+        rows.append(("reciprocity", note))
+    shown, note = _worst(q["noise_floor"], "relative", limit, "channels")
+    for n in shown:
         rel = "" if n["relative"] is None else f" ({_pct(n['relative'])} of the median |H|)"
         rows.append((f"noise floor {n['channel']}", f"{n['floor']:.2g} {q['noise_floor_unit']}{rel}, "
                                                     f"{_pct(n['near_floor'])} of values within "
                                                     f"{FLOOR_MARGIN:g}× of it"))
+    if note:
+        rows.append(("noise floor", note))
     m = q["matrix"]
     if m["complete"] and not m["filled_by_reciprocity"]:
         text = f"complete: all {m['size']} pair{'s' if m['size'] > 1 else ''} measured"

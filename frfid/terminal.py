@@ -7,6 +7,8 @@ import sys
 from collections.abc import Callable, Iterator
 from typing import Any
 
+INFO_QUALITY_ROWS = 16
+"""At most this many coherence, reciprocity and noise-floor lines each in ``frfid info`` (the worst ones)."""
 INFO_MIN_WIDTH = 60
 """Narrower terminals (or an unknown width) get ``frfid info`` as plain ``key: value`` lines."""
 
@@ -38,7 +40,7 @@ def print_info(desc: dict[str, Any]) -> None:
     if "quality" in desc:
         from frfid.quality import summary_lines
 
-        rows.extend(summary_lines(desc["quality"]))
+        rows.extend(summary_lines(desc["quality"], limit=INFO_QUALITY_ROWS))
     if not sys.stdout.isatty() or _width() < INFO_MIN_WIDTH:
         for k, v in rows:
             print(f"{k}: {v}")

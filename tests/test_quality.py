@@ -107,3 +107,17 @@ def test_info_on_a_terminal_of_any_width_prints_everything(columns: str, monkeyp
     out = capsys.readouterr().out
     assert "matrix: complete: all 16 pairs measured" in out and "…" not in out
     assert "reciprocity 15Z+/19Z+: |Hij − Hji|/|H| median 1.2 %, 95th percentile 2.7 %" in out
+
+
+def test_many_frfs_show_the_worst_with_a_count() -> None:
+    from frfid.quality import summary_lines
+
+    coh = [{"pair": f"{i}Z+/1Z+", "min": 0.5, "median": 0.99, "below_limit": i / 100} for i in range(1, 31)]
+    q = {"coherence": coh, "reciprocity": [], "noise_floor": [], "noise_floor_unit": "m/N",
+         "matrix": {"complete": True, "size": 900, "measured": 900, "filled_by_reciprocity": [], "missing": []},
+         "resolution": {"step_hz": None}}
+    rows = summary_lines(q, limit=3)
+    assert [r[0] for r in rows[:4]] == ["coherence 30Z+/1Z+", "coherence 29Z+/1Z+", "coherence 28Z+/1Z+",
+                                        "coherence"]
+    assert rows[3][1] == "the 3 worst of 30 FRFs shown; all in frfid info --json"
+    assert len([r for r in summary_lines(q) if r[0].startswith("coherence ")]) == 30
