@@ -65,7 +65,7 @@ def _cell(x: Any) -> str:
     if (isinstance(x, int | float) and not isinstance(x, bool)) or (isinstance(x, str) and _NUMERIC.match(x)):
         return f'<td class="num">{escape(_num(x))}</td>'
     if isinstance(x, list):
-        return f"<td>{escape(', '.join(_num(v) for v in x))}</td>"
+        return f"<td>{escape(', '.join(_num(v) for v in x) or '—')}</td>"
     if isinstance(x, dict):
         return f"<td>{escape('; '.join(f'{k} = {_num(v)}' for k, v in x.items()))}</td>"
     return f"<td>{escape(_num(x))}</td>"
