@@ -103,12 +103,12 @@ def _decimals_for_half(half: float) -> int:
 def value_and_half(value: float, half: float | None) -> tuple[str, str]:
     """``value`` and its interval half-width as two strings, rounded together (same scale, no unit).
 
-    A half-width that is None or not finite gives ``"?"`` and the value to :data:`MAX_DIGITS` - 1 significant
-    digits. Examples: ``(199.8934, 0.37693)`` → ``("199.89", "0.38")``; ``(1000.0, 1.6e-10)`` →
+    A half-width that is None or not finite (no interval: the parameter is not determined, its standard error
+    infinite) gives ``"∞"`` and the value to :data:`MAX_DIGITS` - 1 significant digits. Examples: ``(199.8934, 0.37693)`` → ``("199.89", "0.38")``; ``(1000.0, 1.6e-10)`` →
     ``("1000.00", "<0.01")``; ``(5.84, 687.4)`` → ``("10", "690")``.
     """
     if not math.isfinite(value):
-        return ("—", "?")
+        return ("—", "∞")
     cap = None
     if value != 0:
         cap = MAX_DIGITS - 1 - math.floor(math.log10(abs(value)))
@@ -116,7 +116,7 @@ def value_and_half(value: float, half: float | None) -> tuple[str, str]:
             cap -= 1
     if half is None or not math.isfinite(half):
         d = MAX_DIGITS - 2 - math.floor(math.log10(abs(value))) if value != 0 else 0
-        return (_fixed(value, d), "?")
+        return (_fixed(value, d), "∞")
     half = abs(half)
     d = _decimals_for_half(half) if half > 0 else (cap if cap is not None else 0)
     if cap is not None and d > cap:

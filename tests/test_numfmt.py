@@ -17,7 +17,8 @@ from frfid.numfmt import choose_scale, format_column, format_estimate, value_and
     (999.99999999, 1e-12, ("1000.00", "<0.01")),
     (-0.001, 5.0, ("0.0", "5.0")),               # never "-0.0"
     (-12.3456, 0.52, ("-12.35", "0.52")),
-    (123.4, None, ("123.40", "?")),
+    (123.4, None, ("123.40", "∞")),              # no interval: not determined
+    (123.4, float("inf"), ("123.40", "∞")),
 ])
 def test_value_and_half(value: float, half: float | None, expected: tuple[str, str]) -> None:
     assert value_and_half(value, half) == expected
