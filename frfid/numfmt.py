@@ -104,8 +104,9 @@ def value_and_half(value: float, half: float | None) -> tuple[str, str]:
     """``value`` and its interval half-width as two strings, rounded together (same scale, no unit).
 
     A half-width that is None or not finite (no interval: the parameter is not determined, its standard error
-    infinite) gives ``"∞"`` and the value to :data:`MAX_DIGITS` - 1 significant digits. Examples: ``(199.8934, 0.37693)`` → ``("199.89", "0.38")``; ``(1000.0, 1.6e-10)`` →
-    ``("1000.00", "<0.01")``; ``(5.84, 687.4)`` → ``("10", "690")``.
+    infinite) gives ``"∞"`` and the value to :data:`MAX_DIGITS` - 1 significant digits. Examples:
+    ``(199.8934, 0.37693)`` → ``("199.89", "0.38")``; ``(1000.0, 1.6e-10)`` → ``("1000.00", "<0.01")``;
+    ``(5.84, 687.4)`` → ``("10", "690")``.
     """
     if not math.isfinite(value):
         return ("—", "∞")

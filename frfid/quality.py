@@ -50,12 +50,19 @@ def coherence_summary(data: FRFData) -> list[dict[str, Any]] | None:
     c = data.coherence
     if c is None or not np.isfinite(c).any():
         return None
-    has = np.isfinite(c).all(axis=0) & data.measured
-    mins = np.min(c, axis=0)
-    meds = np.median(c, axis=0)
-    below = np.mean(c < COHERENCE_LIMIT, axis=0)
-    return [{"pair": _pair(data, i, j), "min": float(mins[i, j]), "median": float(meds[i, j]),
-             "below_limit": float(below[i, j])} for i, j in zip(*np.nonzero(has), strict=True)]
+    measured = data.measured
+    out = []
+    for i in range(c.shape[1]):  # one response row at a time: no temporary the size of the whole file
+        row = c[:, i, :]
+        has = np.isfinite(row).all(axis=0) & measured[i]
+        if not has.any():
+            continue
+        sub = row[:, has]
+        mins, meds, below = np.min(sub, axis=0), np.median(sub, axis=0), np.mean(sub < COHERENCE_LIMIT, axis=0)
+        for k, j in enumerate(np.nonzero(has)[0]):
+            out.append({"pair": _pair(data, i, int(j)), "min": float(mins[k]), "median": float(meds[k]),
+                        "below_limit": float(below[k])})
+    return out
 
 
 def reciprocity_summary(data: FRFData) -> list[dict[str, Any]]:
@@ -93,15 +100,15 @@ def noise_floor(data: FRFData) -> list[dict[str, Any]]:
     if v.shape[0] < 3:
         return []
     to_file = 1.0 / data.units.to_si if data.units.known and data.units.to_si else 1.0
-    r = np.abs(v[:-2] - 2.0 * v[1:-1] + v[2:])  # (n-2, n_resp, n_ref), NaN where not measured
     measured = data.measured
     out = []
-    for i, dof in enumerate(data.responses):
+    for i, dof in enumerate(data.responses):  # one channel at a time: temporaries of one row of the matrix
         cols = measured[i]
         if not cols.any():
             continue
-        sigma = float(np.median(r[:, i, cols])) / _ROUGHNESS
-        mag = np.abs(v[:, i, cols])
+        h = v[:, i, cols]
+        sigma = float(np.median(np.abs(h[:-2] - 2.0 * h[1:-1] + h[2:]))) / _ROUGHNESS
+        mag = np.abs(h)
         med = float(np.median(mag))
         out.append({"channel": dof.name, "floor": sigma * to_file, "floor_si": sigma,
                     "relative": sigma / med if med > 0 else None,
@@ -150,7 +157,9 @@ def resolution_summary(data: FRFData) -> dict[str, Any]:
         return out
     step = float(np.median(np.diff(f)))
     out["step_hz"] = step
-    power = np.nansum(np.abs(data.values) ** 2, axis=(1, 2))
+    power = np.zeros(f.size)
+    for i in range(data.values.shape[1]):  # row by row: no temporary the size of the whole file
+        power += np.nansum(np.abs(data.values[:, i, :]) ** 2, axis=1)
     mag = np.sqrt(power)
     peaks = np.nonzero((mag[1:-1] > mag[:-2]) & (mag[1:-1] >= mag[2:]))[0] + 1
     best: tuple[float, float] | None = None
