@@ -169,8 +169,10 @@ def test_a_real_browser_renders_the_page(page: tuple[Path, dict], tmp_path: Path
     path = page[0]
     base = [exe, "--headless", "--no-sandbox", "--disable-gpu", "--hide-scrollbars", "--no-first-run",
             f"--user-data-dir={tmp_path / 'profile'}"]
-    dom = subprocess.run([*base, "--dump-dom", path.as_uri()], capture_output=True, text=True, timeout=180)
+    dom = subprocess.run([*base, "--enable-logging=stderr", "--v=0", "--dump-dom", path.as_uri()],
+                         capture_output=True, text=True, timeout=180)
     assert dom.returncode == 0, dom.stderr[-2000:]
+    assert ":CONSOLE" not in dom.stderr, dom.stderr  # the page logged no error or message while loading
     rows = _parse(dom.stdout).rows
     shown = {r[0]: r for r in rows if r and r[0] in TRUTH and len(r) == 5}
     assert set(shown) == set(TRUTH)  # the browser built the results table
