@@ -53,6 +53,8 @@ def plot_run(run: Any, path: str | os.PathLike[str], fmt: str = "png", *,
     import matplotlib.pyplot as plt
     import numpy as np
 
+    from frfid.numfmt import format_estimate
+
     res, units = run.result, run.units
     pl = res.per_line
     f = pl.frequency
@@ -80,7 +82,8 @@ def plot_run(run: Any, path: str | os.PathLike[str], fmt: str = "png", *,
             title = f"{cr.connection.name}: {label}"
             if est is not None:
                 v, lo, hi = (est.value / units.factor, est.ci[0] / units.factor, est.ci[1] / units.factor)
-                title += f" = {v:.5g} [{lo:.5g}, {hi:.5g}] {unit}"
+                half = (hi - lo) / 2 if np.isfinite(hi - lo) else None
+                title += f" = {format_estimate(v, half, unit)}"  # rounded as in the terminal table
             if ok.any():
                 span = _limits(y[ok], w[ok], v, lo, hi)
             else:  # no used line in view (a zoom on excluded lines): show the bulk of what is there

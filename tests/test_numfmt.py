@@ -93,3 +93,26 @@ def test_narrow_terminal_gets_one_value_per_line() -> None:
     out = _table(MOUNTS, "20")
     assert "  stiffness   199.89 ± 0.38 kN/m" in out.splitlines()
     assert "  damping     39.37 ± 0.61 N s/m" in out.splitlines()
+
+
+def test_plot_titles_round_like_the_table(monkeypatch: pytest.MonkeyPatch) -> None:
+    pytest.importorskip("matplotlib")
+    import io
+
+    import matplotlib.pyplot as plt
+
+    from frfid import plot
+    from frfid.pipeline import IdentifyOptions, identify_files
+
+    run = identify_files(MOUNTS[0], MOUNTS[1:], IdentifyOptions(ground=("3Z+", "19Z+")))
+    titles: list[str] = []
+    save = plt.Figure.savefig
+
+    def grab(fig, *a, **k):
+        titles.extend(ax.get_title() for ax in fig.axes if ax.get_title())
+        return save(fig, *a, **k)
+
+    monkeypatch.setattr(plt.Figure, "savefig", grab)
+    plot.plot_run(run, io.BytesIO(), fmt="png")
+    assert titles == ["3Z+: stiffness = 199.82 ± 0.30 kN/m", "3Z+: damping = 39.31 ± 0.65 N s/m",
+                      "19Z+: stiffness = 499.82 ± 0.56 kN/m", "19Z+: damping = 80.93 ± 0.81 N s/m"]
