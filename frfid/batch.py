@@ -122,12 +122,17 @@ def run_entries(work: Sequence[tuple[Entry, Any]], jobs: int = 1,
 def run_batch(entries: Sequence[Entry], options: Any, jobs: int = 1,
               emit: Callable[[str], None] = print) -> int:
     """Run a batch, emitting one JSON line per entry; returns the exit status (2 bad input, 1 checks, 0 ok)."""
+    from frfid.terminal import MessageSink
+
     worst_input = worst_check = False
     progress = progress_bar(len(entries), "datasets")
+    sink = MessageSink()  # warnings and notices on stderr, each distinct one once for the whole batch
     try:
         work = [(e, options) for e in entries]
         for n, (line, status) in enumerate(run_entries(work, jobs, identify_entry_line), start=1):
             emit(line)
+            if status != EXIT_INPUT:
+                sink.emit(json.loads(line), f"manifest line {entries[n - 1].line}")
             worst_input |= status == EXIT_INPUT
             worst_check |= status == EXIT_CHECKS
             progress(n)

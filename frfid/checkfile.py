@@ -11,6 +11,7 @@ Example::
     free = ["a/free.uff"]          # a string or a list
     pair = ["21Z+:101Z+"]
     max_rel_ci = 0.05
+    calibration = {shared = 0.01, free = 0.002}   # or one number (same sensors in both states)
     [dataset.expect]
     "11Z+.k" = [9.5e5, 1.05e6]     # [CONN.]PARAM = [lo, hi], report units
     "d" = [0.0, 100.0]
@@ -33,7 +34,8 @@ from frfid.errors import InputError
 from frfid.pipeline import MODELS, IdentifyOptions
 
 OPTION_KEYS = {"ground", "pair", "band", "exclude", "model", "confidence", "averages", "quantity", "units",
-               "h5_frf", "h5_freq", "h5_dofs", "common_lines", "robust", "bootstrap", "noise", "max_rel_ci"}
+               "h5_frf", "h5_freq", "h5_dofs", "common_lines", "robust", "bootstrap", "noise", "max_rel_ci",
+               "calibration", "type_b"}
 DATASET_KEYS = OPTION_KEYS | {"name", "connected", "free", "expect"}
 
 
@@ -230,6 +232,20 @@ def _options(table: dict[str, Any], base: IdentifyOptions, text: str, line: int,
             if not isinstance(value, str):
                 raise bad("a dataset name")
             changes[key] = value
+        elif key == "calibration":
+            # a number (same sensors in both states), or per state: {shared = .., connected = .., free = ..}
+            table_ = value if isinstance(value, dict) else {"shared": value}
+            names_ = {"shared": "calibration", "connected": "calibration_connected", "free": "calibration_free"}
+            for k, v in table_.items():
+                if k not in names_:
+                    raise bad("a number, or a table with keys shared, connected, free")
+                if not isinstance(v, int | float) or isinstance(v, bool) or not 0 <= v < 1:
+                    raise bad("a relative standard uncertainty in [0, 1) (e.g. 0.01), or a table of them")
+                changes[names_[k]] = float(v)
+        elif key == "type_b":
+            if not isinstance(value, int | float) or isinstance(value, bool) or not 0 <= value < 1:
+                raise bad("a relative standard uncertainty in [0, 1) (e.g. 0.005)")
+            changes[key] = float(value)
         elif key == "max_rel_ci":
             items = {"": value} if not isinstance(value, dict) else value
             lims = []

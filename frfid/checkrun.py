@@ -74,18 +74,50 @@ def verdict_rows(outcomes: list[dict[str, Any]]) -> list[tuple[str, ...]]:
             else:
                 value, rng = "—", f"[{_fmt(item['expected'][0])}, {_fmt(item['expected'][1])}]"
             rows.append((out["name"], item["connection"] or "", item["parameter"], value, rng,
-                         "PASS" if item["passed"] else f"FAIL {item['message']}"))
+                         "PASS" if item["passed"] else f"{_VERDICT_LABEL.get(item.get('verdict'), 'FAIL')} "
+                                                       f"{item['message']}"))
     return rows
+
+
+_VERDICT_LABEL = {"fail": "FAIL", "not determined": "NOT DETERMINED", "unreliable": "UNRELIABLE"}
+
+
+def summary_line(outcomes: list[dict[str, Any]]) -> str:
+    """``N passed, M failed, K errors`` over the check items (and datasets that could not be identified)."""
+    items = [i for o in outcomes if not o["error"] for i in o["report"]["checks"]["items"]]
+    passed = sum(1 for i in items if i["passed"])
+    failed = len(items) - passed
+    errors = sum(1 for o in outcomes if o["error"])
+    extra = {v: sum(1 for i in items if i.get("verdict") == v) for v in ("not determined", "unreliable")}
+    detail = ", ".join(f"{n} {v}" for v, n in extra.items() if n)
+    return (f"{passed} passed, {failed} failed{f' ({detail})' if detail else ''}, {errors} error"
+            f"{'' if errors == 1 else 's'} ({len(outcomes)} dataset{'' if len(outcomes) == 1 else 's'})")
+
+
+def message_lines(outcomes: list[dict[str, Any]]) -> list[str]:
+    """Each dataset's warnings and notices (each distinct message once per dataset), prefixed by its name."""
+    from frfid.terminal import messages
+
+    out = []
+    for o in outcomes:
+        if o["error"]:
+            continue
+        out += [f"{kind}: {o['name']}: {text}" for kind, text in messages(o["report"])]
+    return out
 
 
 def print_verdicts(outcomes: list[dict[str, Any]]) -> None:
     """A rich table on a terminal, tab-separated lines otherwise."""
     rows = verdict_rows(outcomes)
     header = ("dataset", "connection", "parameter", "value [interval]", "range", "verdict")
+    notes = message_lines(outcomes)
     if not sys.stdout.isatty():
         print("\t".join(header))
         for r in rows:
             print("\t".join(r))
+        for n in notes:
+            print(n)
+        print(summary_line(outcomes))
         return
     from rich.console import Console
     from rich.markup import escape
@@ -95,6 +127,11 @@ def print_verdicts(outcomes: list[dict[str, Any]]) -> None:
     for h in header:
         table.add_column(h)
     for r in rows:
-        style = "green" if r[-1] == "PASS" else "bold red" if r[-1].startswith(("FAIL", "ERROR")) else None
+        style = "green" if r[-1] == "PASS" else "bold red" if r[-1].startswith(
+            ("FAIL", "ERROR", "NOT DETERMINED", "UNRELIABLE")) else None
         table.add_row(*(escape(x) for x in r), style=style)
-    Console().print(table)
+    console = Console()
+    console.print(table)
+    for n in notes:
+        console.print(escape(n), style="yellow" if n.startswith("warning") else "dim", highlight=False)
+    console.print(summary_line(outcomes), style="bold", highlight=False)

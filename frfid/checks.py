@@ -10,6 +10,8 @@ import re
 from dataclasses import dataclass
 from typing import Any
 
+from frfid.errors import InputError
+
 PARAMETERS: dict[str, str] = {
     "k": "stiffness", "stiffness": "stiffness",
     "d": "damping", "damping": "damping", "c": "damping",
@@ -95,6 +97,41 @@ def parse_max_rel_ci(text: str) -> Expectation:
     return make_expectation(key, 0.0, frac)
 
 
+VERDICTS = ("pass", "fail", "not determined", "unreliable")
+"""Verdicts of a check item; every one but ``"pass"`` fails the run (exit 1, a JUnit failure)."""
+
+
+def _same_connection(wanted: str, name: str) -> bool:
+    if wanted == name:
+        return True
+    from frfid.engine.connections import Connection
+
+    try:
+        return Connection.parse(wanted).name == name
+    except ValueError:
+        return False
+
+
+def _targets(report: dict[str, Any], exp: Expectation, option: str) -> list[dict[str, Any]]:
+    """The connections an expectation applies to; a bad invocation (exit 2) when it names none, or a parameter
+    the model does not have."""
+    conns = report["connections"]
+    targets = [c for c in conns if exp.connection is None or _same_connection(exp.connection, c["name"])]
+    if not targets:
+        raise InputError(f"{option} {exp.label}: no connection named {exp.connection!r} in this run (connections: "
+                         f"{', '.join(c['name'] for c in conns)})")
+    if exp.parameter != "*" and not any(exp.parameter in c for c in targets):
+        raise InputError(f"{option} {exp.label}: the {report['settings']['model']} model has no {exp.parameter}")
+    return targets
+
+
+def _unreliable(c: dict[str, Any]) -> str | None:
+    if c.get("interval_reliable", True):
+        return None
+    reasons = c.get("reasons") or ["a check found the interval unreliable"]
+    return "; ".join(reasons)
+
+
 def evaluate(report: dict[str, Any], expectations: list[Expectation],
              max_rel_ci: list[Expectation] = ()) -> dict[str, Any]:  # type: ignore[assignment]
     """Evaluate expectations on a report; returns the report's ``checks`` section.
@@ -102,55 +139,62 @@ def evaluate(report: dict[str, Any], expectations: list[Expectation],
     Returns
     -------
     ``{"passed": bool, "items": [...]}``: one item per (expectation, connection) and per connection for
-    relative-interval limit, each with ``passed`` and a ``message`` saying why. ``max_rel_ci`` limits have
-    ``high`` = the largest allowed interval half-width / |value| and ``parameter`` ``"*"`` for every parameter.
+    relative-interval limit, each with ``passed``, a ``verdict`` (:data:`VERDICTS`) and a ``message`` saying why.
+    A parameter the data do not determine (no interval) gets ``"not determined"``; a connection whose interval a
+    check found unreliable (``interval_reliable`` false: systematic misfit, a missing connection beside it,
+    swapped states) gets ``"unreliable"`` even when its value lies in range; both fail. ``max_rel_ci`` limits
+    have ``high`` = the largest allowed interval half-width / |value| and ``parameter`` ``"*"`` for every
+    parameter; they judge the total interval (statistical and declared type-B terms) when a budget was declared.
+
+    Raises
+    ------
+    InputError
+        An expectation names no connection of the run, or a parameter the model does not have (a bad
+        invocation, not a failed expectation).
     """
     items: list[dict[str, Any]] = []
-    conns = report["connections"]
-    names = [c["name"] for c in conns]
     for exp in expectations:
-        targets = [c for c in conns if exp.connection in (None, c["name"])]
-        if not targets:
-            items.append({"check": "range", "connection": exp.connection, "parameter": exp.parameter,
-                          "expected": [_num(exp.low), _num(exp.high)], "value": None, "passed": False,
-                          "message": f"no connection named {exp.connection!r} (have {', '.join(names)})"})
-            continue
-        for c in targets:
-            est = c.get(exp.parameter)
-            if est is None:
-                items.append({"check": "range", "connection": c["name"], "parameter": exp.parameter,
-                              "expected": [_num(exp.low), _num(exp.high)], "value": None, "passed": False,
-                              "message": f"the {report['settings']['model']} model has no {exp.parameter}"})
-                continue
+        for c in _targets(report, exp, "--expect"):
+            est = c[exp.parameter]
             v = est["value"]
-            ok = v is not None and exp.low <= v <= exp.high
-            items.append({"check": "range", "connection": c["name"], "parameter": exp.parameter,
-                          "expected": [_num(exp.low), _num(exp.high)], "value": v, "passed": ok,
-                          "message": (f"{exp.parameter} = {_fmt(v)} is within [{_fmt(exp.low)}, {_fmt(exp.high)}]"
-                                      if ok else
-                                      f"{exp.parameter} = {_fmt(v)} is outside [{_fmt(exp.low)}, {_fmt(exp.high)}]")})
+            base = {"check": "range", "connection": c["name"], "parameter": exp.parameter,
+                    "expected": [_num(exp.low), _num(exp.high)], "value": v}
+            inside = v is not None and exp.low <= v <= exp.high
+            where = f"[{_fmt(exp.low)}, {_fmt(exp.high)}]"
+            if est.get("std_error") is None:
+                verdict, msg = "not determined", (f"{exp.parameter} is not determined by the data (value "
+                                                  f"{_fmt(v)} has no interval): the range cannot be confirmed")
+            elif not inside:
+                verdict, msg = "fail", f"{exp.parameter} = {_fmt(v)} is outside {where}"
+            elif (why := _unreliable(c)) is not None:
+                verdict, msg = "unreliable", f"{exp.parameter} = {_fmt(v)} is within {where}, but {why}"
+            else:
+                verdict, msg = "pass", f"{exp.parameter} = {_fmt(v)} is within {where}"
+            items.append({**base, "passed": verdict == "pass", "verdict": verdict, "message": msg})
     for lim in max_rel_ci:
-        targets = [c for c in conns if lim.connection in (None, c["name"])]
-        if not targets:
-            items.append({"check": "max_rel_ci", "connection": lim.connection, "parameter": lim.parameter,
-                          "expected": [0.0, lim.high], "value": None, "passed": False,
-                          "message": f"no connection named {lim.connection!r} (have {', '.join(names)})"})
-        for c in targets:
+        for c in _targets(report, lim, "--max-rel-ci"):
             params = [lim.parameter] if lim.parameter != "*" else [p for p in _ESTIMATED if p in c]
             for param in params:
-                est = c.get(param)
-                if est is None:
-                    items.append({"check": "max_rel_ci", "connection": c["name"], "parameter": param,
-                                  "expected": [0.0, lim.high], "value": None, "passed": False,
-                                  "message": f"the {report['settings']['model']} model has no {param}"})
-                    continue
-                v, (lo, hi) = est["value"], est["ci"]
+                est = c[param]
+                total = est.get("total")
+                ci = total["ci"] if total else est["ci"]
+                kind = "total" if total else "statistical"
+                v, (lo, hi) = est["value"], ci
                 rel = (hi - lo) / 2 / abs(v) if v and lo is not None and hi is not None else math.inf
-                ok = rel <= lim.high
-                items.append({"check": "max_rel_ci", "connection": c["name"], "parameter": param,
-                              "expected": [0.0, lim.high], "value": _num(rel), "passed": ok,
-                              "message": f"{param} interval half-width is {rel:.3g} of the value "
-                                         f"({'within' if ok else 'over'} {lim.high:g})"})
+                base = {"check": "max_rel_ci", "connection": c["name"], "parameter": param,
+                        "expected": [0.0, lim.high], "value": _num(rel), "interval": kind}
+                if est.get("std_error") is None:
+                    verdict, msg = "not determined", f"{param} is not determined by the data: it has no interval"
+                elif rel > lim.high:
+                    verdict, msg = "fail", (f"{param} {kind} interval half-width is {rel:.3g} of the value (over "
+                                            f"{lim.high:g})")
+                elif (why := _unreliable(c)) is not None:
+                    verdict, msg = "unreliable", (f"{param} {kind} interval half-width is {rel:.3g} of the value "
+                                                  f"(within {lim.high:g}), but {why}")
+                else:
+                    verdict, msg = "pass", (f"{param} {kind} interval half-width is {rel:.3g} of the value (within "
+                                            f"{lim.high:g})")
+                items.append({**base, "passed": verdict == "pass", "verdict": verdict, "message": msg})
     return {"passed": all(i["passed"] for i in items), "items": items}
 
 

@@ -75,12 +75,23 @@ def identify_options(fn: Callable[..., Any]) -> Callable[..., Any]:
         click.option("--h5-frf", metavar="NAME", help="FRF dataset in HDF5/MATLAB files."),
         click.option("--h5-freq", metavar="NAME", help="Frequency dataset in HDF5/MATLAB files."),
         click.option("--h5-dofs", metavar="NAME", help=H5_DOFS_HELP),
+        click.option("--calibration", type=click.FloatRange(0, 1, max_open=True), default=0.0, metavar="REL",
+                     help="Sensor calibration relative standard uncertainty (e.g. 0.01), same sensors in both "
+                          "states: k, d, m scale by it. Adds a total interval beside the statistical one."),
+        click.option("--calibration-connected", type=click.FloatRange(0, 1, max_open=True), default=0.0,
+                     metavar="REL", help="Further calibration uncertainty of the connected state alone "
+                                         "(independent of the free state's)."),
+        click.option("--calibration-free", type=click.FloatRange(0, 1, max_open=True), default=0.0, metavar="REL",
+                     help="Further calibration uncertainty of the free state alone."),
+        click.option("--type-b", type=click.FloatRange(0, 1, max_open=True), default=0.0, metavar="REL",
+                     help="Other declared relative standard uncertainty (rig, installation), on every parameter."),
         click.option("--expect", multiple=True, metavar="[CONN.]PARAM=LO:HI",
-                     help="CI gate: PARAM (k, d, m, eta) of CONN (default every connection) must lie in "
-                          "[LO, HI], report units; repeatable. Unmet: exit 1."),
+                     help="Check: PARAM (k, d, m, eta) of CONN (default every connection) must lie in "
+                          "[LO, HI], report units; repeatable. Unmet, not determined or an unreliable interval: "
+                          "exit 1; naming no connection of the run: exit 2."),
         click.option("--max-rel-ci", multiple=True, metavar="[[CONN.]PARAM=]FRAC",
-                     help="CI gate: interval half-width / |value| at most FRAC (every parameter, or the one "
-                          "named); repeatable. Unmet: exit 1."),
+                     help="Check: interval half-width / |value| at most FRAC (every parameter, or the one "
+                          "named; the total interval when a budget is declared); repeatable. Unmet: exit 1."),
     ]
     for opt in reversed(opts):
         fn = opt(fn)
@@ -104,12 +115,14 @@ def options_from(kw: dict[str, Any]) -> Any:
         model=kw["model"], confidence=kw["confidence"], averages=kw["averages"], quantity=kw["quantity"],
         units=kw["units"], h5_frf=kw["h5_frf"], h5_freq=kw["h5_freq"], h5_dofs=kw["h5_dofs"],
         common_lines=kw["common_lines"], robust=not kw["no_robust"], bootstrap=kw["bootstrap"],
-        noise=kw["noise"], expect=expect, max_rel_ci=max_rel)
+        noise=kw["noise"], expect=expect, max_rel_ci=max_rel, calibration=kw["calibration"],
+        calibration_connected=kw["calibration_connected"], calibration_free=kw["calibration_free"],
+        type_b=kw["type_b"])
 
 
 IDENTIFY_KEYS = ("ground", "pair", "band", "exclude", "model", "confidence", "averages", "noise", "quantity",
                  "units", "common_lines", "no_robust", "bootstrap", "h5_frf", "h5_freq", "h5_dofs", "expect",
-                 "max_rel_ci")
+                 "max_rel_ci", "calibration", "calibration_connected", "calibration_free", "type_b")
 
 
 @click.group(cls=FrfidGroup, context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100})
@@ -239,7 +252,8 @@ def _check_outputs(paths: list[str], inputs: tuple[str, ...] = ()) -> None:
 @click.option("--format", "out_format", type=click.Choice(["auto", "table", "plain", "json"]), default="auto",
               show_default=True, help="What to print on stdout: auto = a table on a terminal, plain lines "
                                       "otherwise; json = the report.")
-@click.option("-q", "--quiet", is_flag=True, help="Print nothing on stdout (files and exit code only).")
+@click.option("-q", "--quiet", is_flag=True, help="Print nothing on stdout (files and exit code only; warnings and "
+                                                  "notices still go to stderr).")
 def identify(connected: str, free: tuple[str, ...], output: str | None, csv_path: str | None,
              summary_csv: str | None, plot_path: str | None, out_format: str, quiet: bool, **kw: Any) -> None:
     """Identify connection stiffness and damping from a CONNECTED and one or more FREE state files.
@@ -268,10 +282,11 @@ def identify(connected: str, free: tuple[str, ...], output: str | None, csv_path
     with engine_progress() as progress:
         run = identify_files(connected, list(free), options, progress=progress)
     _write_outputs(run, output, csv_path, summary_csv, plot_path)
-    if not quiet and output != "-":
-        from frfid.terminal import print_report
+    from frfid.terminal import print_messages, print_report
 
+    if not quiet and output != "-":
         print_report(run.report, out_format)
+    print_messages(run.report, "json" if output == "-" else out_format, quiet or output == "-")
     sys.exit(EXIT_OK if run.passed else EXIT_CHECKS)
 
 

@@ -7,6 +7,17 @@ import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from typing import Any
 
+from frfid.terminal import messages
+
+FAILURE_TYPES = {"fail": "ExpectationFailed", "not determined": "NotDetermined", "unreliable": "UnreliableInterval"}
+"""JUnit failure ``type`` of each failing verdict (:data:`frfid.checks.VERDICTS`)."""
+
+
+def _system_out(case: ET.Element, text: str) -> None:
+    """The dataset's warnings and notices, where CI systems show a test's output."""
+    if text:
+        ET.SubElement(case, "system-out").text = text
+
 
 def junit_xml(outcomes: Sequence[dict[str, Any]], suite: str = "frfid check") -> str:
     """Build a JUnit XML document.
@@ -35,16 +46,21 @@ def junit_xml(outcomes: Sequence[dict[str, Any]], suite: str = "frfid check") ->
             cases.append(case)
             continue
         items = out["report"]["checks"]["items"]
+        notes = "\n".join(f"{kind}: {text}" for kind, text in messages(out["report"]))
         if not items:
-            cases.append(ET.Element("testcase", classname=f"frfid.{name}", name="identify", time="0"))
+            case = ET.Element("testcase", classname=f"frfid.{name}", name="identify", time="0")
+            _system_out(case, notes)
+            cases.append(case)
             continue
         for item in items:
             case = ET.Element("testcase", classname=f"frfid.{name}",
                               name=f"{item['connection']}.{item['parameter']} {item['check']}", time="0")
             if not item["passed"]:
-                fail = ET.SubElement(case, "failure", message=item["message"], type="ExpectationFailed")
+                kind = FAILURE_TYPES.get(item.get("verdict", "fail"), "ExpectationFailed")
+                fail = ET.SubElement(case, "failure", message=item["message"], type=kind)
                 fail.text = item["message"]
                 failures += 1
+            _system_out(case, notes)
             cases.append(case)
     counts = {"tests": str(len(cases)), "failures": str(failures), "errors": str(errors), "skipped": "0"}
     root = ET.Element("testsuites", name=suite, **counts, time="0")

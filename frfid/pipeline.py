@@ -62,7 +62,16 @@ class IdentifyOptions:
     robust, bootstrap, noise
         Engine options (robust outlier step, bootstrap replicates, noise model).
     expect, max_rel_ci
-        CI gates (see :mod:`frfid.checks`).
+        Checks (see :mod:`frfid.checks`).
+    calibration
+        Relative standard uncertainty of the sensors' calibration (response over force sensitivity), shared by
+        both states (same sensors): every stiffness, damping and mass scales by it — fully correlated.
+    calibration_connected, calibration_free
+        A further, independent calibration uncertainty of one state only (sensors changed between the states).
+    type_b
+        Any other declared relative standard uncertainty (rig, installation), applied to every parameter.
+        The declared terms are combined with the statistical one into a total interval
+        (:mod:`frfid.engine.budget`); 0 leaves a term out.
     """
 
     ground: tuple[str, ...] = ()
@@ -83,6 +92,16 @@ class IdentifyOptions:
     noise: str = "auto"
     expect: tuple[Expectation, ...] = field(default_factory=tuple)
     max_rel_ci: tuple[Expectation, ...] = field(default_factory=tuple)
+    calibration: float = 0.0
+    calibration_connected: float = 0.0
+    calibration_free: float = 0.0
+    type_b: float = 0.0
+
+    def uncertainty(self) -> dict[str, float]:
+        """The declared type-B terms (non-zero ones), as the engine takes them."""
+        terms = {"calibration": self.calibration, "calibration_connected": self.calibration_connected,
+                 "calibration_free": self.calibration_free, "type_b": self.type_b}
+        return {k: v for k, v in terms.items() if v}
 
     def settings(self) -> dict[str, Any]:
         """The settings section of the report (what a re-run needs to give the same numbers)."""
@@ -97,6 +116,7 @@ class IdentifyOptions:
             "robust": self.robust,
             "bootstrap": self.bootstrap,
             "noise_requested": self.noise,
+            "uncertainty_budget": self.uncertainty() or None,
         }
 
 
@@ -254,7 +274,8 @@ def identify_files(connected: str | os.PathLike[str], free: Sequence[str | os.Pa
     result = identify(conn_data, free_data, conns, model=options.model, band=options.band,
                       exclude=list(options.exclude), confidence=options.confidence, averages=options.averages,
                       noise=options.noise, robust=options.robust, bootstrap=options.bootstrap,
-                      common_lines=options.common_lines, progress=progress)
+                      common_lines=options.common_lines, progress=progress,
+                      uncertainty=options.uncertainty() or None)
     units, unit_notice = ReportUnits.choose(options.units, conn_data.units)
     if not conn_data.units.known:  # check_inputs made sure every file has the same unrecognised units
         units, unit_notice = UNRECOGNISED_UNITS, None

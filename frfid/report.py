@@ -108,6 +108,10 @@ def build_report(result: Result, inputs: dict[str, Any], settings: dict[str, Any
         for key, est in cr.parameters.items():
             f = units.scale(key)
             c[key] = {"value": est.value / f, "ci": [est.ci[0] / f, est.ci[1] / f], "std_error": est.std_error / f}
+            if key in cr.budget:
+                c[key]["total"] = _scaled_budget(cr.budget[key], f)
+        c["interval_reliable"] = cr.interval_reliable
+        c["reasons"] = list(cr.reasons)
         c["warnings"] = list(cr.warnings)
         conns.append(c)
     settings = {**settings, "model": result.model, "confidence": result.confidence,
@@ -123,10 +127,16 @@ def build_report(result: Result, inputs: dict[str, Any], settings: dict[str, Any
         "noise": {"model": result.noise_model, "scale": result.noise_scale, "n_eff": result.n_eff},
         "diagnostics": full.get("diagnostics", {}),
         "warnings": list(result.warnings),
-        "notices": [*(notices or []), *result.notices],
+        "notices": list(dict.fromkeys([*(notices or []), *result.notices])),  # each distinct notice once
         "checks": {"passed": True, "items": []},
     }
     return _clean(report)
+
+
+def _scaled_budget(b: dict[str, Any], f: float) -> dict[str, Any]:
+    """A parameter's budget entry in report units (``f``: SI value = report value × f)."""
+    return {**b, "std_uncertainty": b["std_uncertainty"] / f, "ci": [b["ci"][0] / f, b["ci"][1] / f],
+            "components": {k: v / f for k, v in b["components"].items()}}
 
 
 def dumps(report: dict[str, Any]) -> str:
@@ -166,7 +176,11 @@ def per_line_csv(result: Result, units: ReportUnits) -> str:
 
 
 SUMMARY_COLUMNS = ("dataset", "connection", "type", "dofs", "parameter", "value", "ci_low", "ci_high", "std_error",
-                   "unit", "lines_used", "lines_total", "warnings")
+                   "unit", "lines_used", "lines_total", "warnings", "interval_reliable", "reasons", "total_ci_low",
+                   "total_ci_high", "total_std_uncertainty")
+"""``ci_low``/``ci_high``/``std_error``: the statistical (type A) interval; ``total_*``: the interval of the
+uncertainty budget (statistical and declared type-B terms), empty when no budget was declared;
+``interval_reliable``: ``no`` when a check found the interval understates the error (``reasons`` says why)."""
 
 
 def summary_rows(report: dict[str, Any], dataset: str = "") -> list[list[str]]:
@@ -180,7 +194,9 @@ def summary_rows(report: dict[str, Any], dataset: str = "") -> list[list[str]]:
             est = c[key]
             rows.append([dataset, c["name"], c["type"], " ".join(c["dofs"]), key, _gj(est["value"]),
                          _gj(est["ci"][0]), _gj(est["ci"][1]), _gj(est["std_error"]), units[key],
-                         str(report["lines"]["used"]), str(report["lines"]["total"]), " | ".join(c["warnings"])])
+                         str(report["lines"]["used"]), str(report["lines"]["total"]), " | ".join(c["warnings"]),
+                         "yes" if c.get("interval_reliable", True) else "no", " | ".join(c.get("reasons", [])),
+                         *_total_cells(est.get("total"))])
     return rows
 
 
@@ -193,6 +209,12 @@ def summary_csv(report: dict[str, Any], dataset: str = "") -> str:
     w.writerow(SUMMARY_COLUMNS)
     w.writerows(summary_rows(report, dataset))
     return out.getvalue()
+
+
+def _total_cells(total: dict[str, Any] | None) -> list[str]:
+    if not total:
+        return ["", "", ""]
+    return [_gj(total["ci"][0]), _gj(total["ci"][1]), _gj(total["std_uncertainty"])]
 
 
 def _gj(x: float | None) -> str:

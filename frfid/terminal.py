@@ -97,24 +97,99 @@ def _print_table(report: dict[str, Any]) -> None:
                 cells.append("—")
                 continue
             half = (est["ci"][1] - est["ci"][0]) / 2 if None not in est["ci"] else None
-            cells.append(f"{_fmt(est['value'])} ± {_fmt(half)}")
+            cell = f"{_fmt(est['value'])} ± {_fmt(half)}" if half is not None else \
+                f"{_fmt(est['value'])} (not determined)"
+            total = est.get("total")
+            if total and None not in total["ci"]:
+                cell += f"\n(total ± {_fmt((total['ci'][1] - total['ci'][0]) / 2)})"
+            cells.append(cell)
         cells.append(f"{lines['used']}/{lines['total']}")
-        if c["warnings"]:
+        if not c.get("interval_reliable", True):
+            cells[0] += " [bold red]✗ interval unreliable[/]"
+        elif c["warnings"]:
             cells[0] += " [yellow]⚠[/]"
         table.add_row(*cells)
     console.print(table)
     excluded = ", ".join(f"{v} {k}" for k, v in lines.get("excluded", {}).items() if v)
     if excluded:
         console.print(f"excluded lines: {excluded}", style="dim")
-    for c in report["connections"]:
-        for w in c["warnings"]:
-            console.print(f"⚠ {c['name']}: {w}", style="yellow", highlight=False)
-    for w in report["warnings"]:
-        console.print(f"⚠ {w}", style="yellow", highlight=False)
+    for line in bootstrap_lines(report):
+        console.print(escape(line), style="dim", highlight=False)
+    for kind, text in messages(report):
+        if kind == "warning":
+            console.print(f"⚠ {escape(text)}", style="yellow", highlight=False)
+        else:
+            console.print(f"notice: {escape(text)}", style="dim", highlight=False)
     for item in report["checks"]["items"]:
         style = "green" if item["passed"] else "bold red"
         console.print(f"{'PASS' if item['passed'] else 'FAIL'} {item['connection']}.{item['parameter']}: "
                       f"{item['message']}", style=style)
+
+
+def messages(report: dict[str, Any]) -> list[tuple[str, str]]:
+    """The report's warnings and notices as ``(kind, text)``, each distinct message once, most serious first.
+
+    Kinds: ``"warning"`` (report-level and per-connection warnings, and why a connection's interval is
+    unreliable) and ``"notice"`` (readers, unit choices, the engine's remarks).
+    """
+    out: list[tuple[str, str]] = []
+    for c in report.get("connections", []):
+        for r in c.get("reasons", []):
+            out.append(("warning", f"{c['name']}: interval not reliable: {r}"))
+    for w in report.get("warnings", []):
+        out.append(("warning", w))
+    for c in report.get("connections", []):
+        for w in c.get("warnings", []):
+            out.append(("warning", f"{c['name']}: {w}"))
+    for n in report.get("notices", []):
+        out.append(("notice", n))
+    return list(dict.fromkeys(out))
+
+
+class MessageSink:
+    """Prints warnings and notices on stderr, each distinct text once however many datasets repeat it."""
+
+    def __init__(self, stream: Any = None) -> None:
+        self.stream = stream
+        self.seen: set[tuple[str, str]] = set()
+
+    def emit(self, report: dict[str, Any], where: str = "") -> None:
+        """Print the report's messages not printed before (``where`` prefixes them, e.g. a dataset name)."""
+        stream = self.stream or sys.stderr
+        for kind, text in messages(report):
+            if (kind, text) in self.seen:
+                continue
+            self.seen.add((kind, text))
+            stream.write(f"{kind}: {where + ': ' if where else ''}{text}\n")
+        stream.flush()
+
+
+def print_messages(report: dict[str, Any], fmt: str = "auto", quiet: bool = False) -> None:
+    """Warnings and notices of one report on stderr, in every output format.
+
+    Skipped only when the table already showed them on the same terminal (stdout and stderr both a terminal,
+    table format, not quiet): the user would read them twice.
+    """
+    shown_in_table = not quiet and fmt in ("auto", "table") and sys.stdout.isatty() and sys.stderr.isatty()
+    if not shown_in_table:
+        MessageSink().emit(report)
+
+
+def bootstrap_lines(report: dict[str, Any]) -> list[str]:
+    """One line per connection with the bootstrap's standard errors beside the analytic ones (none if not run)."""
+    boot = (report.get("diagnostics") or {}).get("bootstrap")
+    if not boot:
+        return []
+    out = []
+    for name, params in boot["connections"].items():
+        cells = []
+        for p, b in params.items():
+            ratio = b.get("std_ratio")
+            cells.append(f"{p.replace('_', ' ')} std {_fmt(b['std'])}"
+                         + (f" ({ratio:.2f}× the analytic)" if ratio is not None else ""))
+        out.append(f"bootstrap ({boot['replicates']} replicates, blocks of {boot['block_length']} lines) "
+                   f"{name}: " + ", ".join(cells))
+    return out
 
 
 @contextlib.contextmanager

@@ -7,6 +7,7 @@ import math
 import pytest
 
 from frfid.checks import evaluate, parse_expectation, parse_max_rel_ci, parse_range
+from frfid.errors import InputError
 
 
 def test_parse() -> None:
@@ -41,11 +42,37 @@ def test_evaluate() -> None:
     assert not bad["passed"]
     assert [i["passed"] for i in bad["items"]] == [True, False]
     assert "outside" in bad["items"][1]["message"]
-    missing = evaluate(r, [parse_expectation("9Z+.k=0:1")])
-    assert not missing["passed"] and "no connection named" in missing["items"][0]["message"]
+    with pytest.raises(InputError, match="no connection named '9Z"):  # a bad invocation (exit 2), not a failure
+        evaluate(r, [parse_expectation("9Z+.k=0:1")])
+    with pytest.raises(InputError, match="no connection named"):
+        evaluate(r, [], [parse_max_rel_ci("9Z+.k=0.1")])
+    assert evaluate(r, [parse_expectation("1z+.k=990:1010")])["passed"]  # the DOF name as the reader spells it
     rel = evaluate(r, [], [parse_max_rel_ci("k=0.05")])
     assert [i["passed"] for i in rel["items"]] == [True, False]  # 10/1000 ok, 100/500 too wide
     rel_all = evaluate(r, [], [parse_max_rel_ci("0.2")])
     assert len(rel_all["items"]) == 4 and not rel_all["passed"]  # damping of 1Z+: 1/2 = 0.5
-    mass = evaluate(r, [parse_expectation("m=0:1")])
-    assert not mass["passed"] and "no mass" in mass["items"][0]["message"]
+    with pytest.raises(InputError, match="no mass"):
+        evaluate(r, [parse_expectation("m=0:1")])
+
+
+def test_not_determined_and_unreliable_fail() -> None:
+    r = _report()
+    r["connections"][0]["stiffness"] = {"value": 1000.0, "ci": [None, None], "std_error": None}
+    got = evaluate(r, [parse_expectation("1Z+.k=1:1e13")], [parse_max_rel_ci("1Z+.k=10")])
+    assert not got["passed"]
+    assert [i["verdict"] for i in got["items"]] == ["not determined", "not determined"]
+    r = _report()
+    r["connections"][1]["interval_reliable"] = False
+    r["connections"][1]["reasons"] = ["systematic misfit: adjacent lines' residuals are correlated (ρ = 0.98)"]
+    got = evaluate(r, [parse_expectation("2Z+.k=0:1e9")], [parse_max_rel_ci("2Z+.k=10")])
+    assert [i["verdict"] for i in got["items"]] == ["unreliable", "unreliable"] and not got["passed"]
+    assert all("ρ = 0.98" in i["message"] for i in got["items"])
+    got = evaluate(r, [parse_expectation("2Z+.k=0:1")])
+    assert got["items"][0]["verdict"] == "fail"  # outside the range: a plain failure
+    r["connections"][1]["stiffness"]["total"] = {"ci": [0.0, 1000.0]}
+    got = evaluate(_report(), [], [parse_max_rel_ci("2Z+.k=0.5")])
+    assert got["passed"]  # 100/500 statistical
+    r2 = _report()
+    r2["connections"][1]["stiffness"]["total"] = {"ci": [0.0, 1000.0]}
+    got = evaluate(r2, [], [parse_max_rel_ci("2Z+.k=0.5")])
+    assert not got["passed"] and got["items"][0]["interval"] == "total"  # the total interval is judged

@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
+from frfid.engine.budget import check_terms, combine, state_sensitivities
 from frfid.engine.connections import Connection, Patterns, build_patterns
-from frfid.engine.diagnostics import bootstrap_summary, summarize
+from frfid.engine.diagnostics import bootstrap_summary, bootstrap_warnings, summarize
+from frfid.engine.discover import discover
 from frfid.engine.fit import MODELS, FitResult, LineStats, Model, per_line_estimates, robust_fit
 from frfid.engine.inputs import State, align, check_options, dof_sets, names
 from frfid.engine.noise import entry_variances, loo_smooth, symmetrisation_factor
@@ -22,6 +24,7 @@ from frfid.engine.screen import (
     frf_noise_scale2,
     sensitive_lines,
 )
+from frfid.engine.setup_checks import connection_misfit, misfit_reasons, swapped, untouched_entries
 from frfid.engine.stiffness import line_quantities
 from frfid.errors import InputError
 from frfid.frf import FRFData
@@ -33,6 +36,9 @@ CHUNK_BYTES = 4e6
 sixteenth of the lines)."""
 DEFAULT_AVERAGES = 10
 """Number of averages assumed for the coherence noise model when neither the files nor the caller say."""
+EXACT_SCALE = 1e-7
+"""A fit whose noise scale is below this (relative model: 1e-7 of |H|) fits round-off: its residuals carry no
+sign of systematic error."""
 WEIGHTING = "smoothed"
 """``"smoothed"``: weights from the neighbours' propagated variances (METHOD.md §4; the default, chosen by Monte
 Carlo). ``"naive"``: from the line's own noisy data — biased and over-confident, kept for the test that shows it."""
@@ -43,7 +49,7 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
              exclude: Sequence[tuple[float, float]] = (), confidence: float = 0.95, averages: int | None = None,
              noise: str = "auto", robust: bool = True, bootstrap: int = 0, seed: int = 0,
              common_lines: bool = False, progress: Callable[[int, int], None] | None = None,
-             extra_dofs: bool = False) -> Result:
+             extra_dofs: bool = False, uncertainty: Mapping[str, float] | None = None) -> Result:
     """Identify connection stiffness and damping from FRFs measured with and without the connections.
 
     Uses ``Zc(ω) = H_conn⁻¹ − H_free⁻¹ = Σ_e c_e(ω) B_e`` (METHOD.md), fitted jointly over lines and entries by
@@ -57,7 +63,8 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
         FRFs without the connections: one dataset, or one per separately measured substructure (joined
         block-diagonally).
     connections
-        Connections to identify; default one connection to ground at every DOF both states share.
+        Connections to identify; default one connection to ground at every DOF both states share, or, with
+        several free datasets (substructures), the connections the data show (:mod:`frfid.engine.discover`).
     model
         ``"kd"``: k + jωd; ``"kdm"``: k − ω²m + jωd; ``"hysteretic"``: k(1 + jη).
     band
@@ -80,6 +87,10 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
         Use only the lines both states share; otherwise their grids must match.
     progress
         Called as ``progress(lines_done, lines_total)`` during the pass over the data.
+    uncertainty
+        Declared relative standard uncertainties (type B) to combine with the statistical one into a total
+        interval per parameter (:data:`frfid.engine.budget.TERMS`: ``calibration`` shared by both states,
+        ``calibration_connected``, ``calibration_free``, ``type_b``), e.g. ``{"calibration": 0.01}``.
     extra_dofs
         Also form the matrices for the estimate over every other DOF complete in both states (Ren & Beards'
         over-determination). Off by default: with this estimator the extra DOFs raised the scatter 1.5–3×
@@ -116,6 +127,13 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
     frees = [free] if isinstance(free, FRFData) else list(free)
     if not frees:
         raise InputError("no free-state data given")
+    if connections is None and len(frees) > 1:  # substructures: find the connections, never ground them all
+        kw = {"model": model, "band": band, "exclude": exclude, "confidence": confidence, "averages": averages,
+              "noise": noise, "robust": robust, "bootstrap": bootstrap, "seed": seed, "common_lines": common_lines,
+              "progress": progress, "extra_dofs": extra_dofs, "uncertainty": uncertainty}
+        found, msgs = discover(connected, frees, lambda cs: identify(connected, frees, cs, **kw))
+        found.warnings[:0] = msgs
+        return found
     notices = [n for ds in (connected, *frees) for n in ds.notices]
     warnings: list[str] = []
     conn, fr, align_notices = align(connected, frees, common_lines)
@@ -156,7 +174,10 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
     freq = connected.frequency[conn.index[0]]
     n = freq.size
     m = len(dofs)
-    sc = _scan(conn, fr, check_dofs, patterns, check, len(dofs), noise_model == "coherence", navg, progress)
+    terms = check_terms(uncertainty)
+    per_state = bool({"calibration_connected", "calibration_free"} & set(terms))
+    sc = _scan(conn, fr, check_dofs, patterns, check, len(dofs), noise_model == "coherence", navg, progress,
+               keep_conn=per_state)
     notices += sc.notices
     z, var, cov, singular = sc.z, sc.var, sc.cov, sc.singular
 
@@ -260,9 +281,8 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
     diag["check_dofs"] = [d.name for d in check_dofs]
     diag["screening_noise_scale"] = screen_scale
     diag["linearity_threshold"] = {c.name: float(t) for c, t in zip(conns, thresholds, strict=True)}
-    if diag["untouched"] and (diag["untouched"]["chi2"] or 0.0) > 4.0:
-        warnings.append(f"entries no connection acts on are larger than the noise explains (χ² = "
-                        f"{diag['untouched']['chi2']:.3g}): a connection may be missing or misplaced")
+    _setup_checks(results, diag, warnings, stats_all, patterns, check, check_dofs, mdl, fit, ok, used, sc, s_frf,
+                  s_bar)
     if s_frf > 0 and s_bar > 3.0 * s_frf:
         warnings.append(f"the fit's residuals are {s_bar / s_frf:.3g}× the noise seen in the FRFs themselves: the "
                         "model does not describe the data (a connection missing or misplaced, or another model "
@@ -279,12 +299,47 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
         warnings.append(f"only {n_used} of the lines in the band were usable")
     if bootstrap > 0:
         diag["bootstrap"] = bootstrap_summary(stats_all, fit, mdl, ok, bootstrap, seed, confidence, conns, results)
+        warnings += bootstrap_warnings(diag["bootstrap"])
+    if terms:
+        sens = state_sensitivities(stats_all, patterns.B, mdl, fit, sc.zc[ok]) if per_state else None
+        combine(results, terms, dof_t, confidence, sens)
+        diag["uncertainty_budget"] = dict(terms)
     counts = {r: int((reason == r).sum()) for r in REASONS}
     return Result(connections=results, per_line=per,
                   lines={"total": n, "used": n_used, "excluded": counts},
                   model=model, confidence=float(confidence), noise_model=noise_model, noise_scale=s_bar,
                   n_eff=float(fit.n_eff), dofs=tuple(dofs), diagnostics=diag, warnings=warnings,
                   notices=notices)
+
+
+def _setup_checks(results: list[ConnectionResult], diag: dict, warnings: list[str], ls: LineStats,
+                  patterns: Patterns, check: Patterns, check_dofs: list, mdl: Model, fit: FitResult,
+                  ok: np.ndarray, used: np.ndarray, sc: _Scan, s_frf: float, s_bar: float) -> None:
+    """Per-connection reliability (systematic misfit, missing connections beside it, swapped states)."""
+    misfit = connection_misfit(ls, patterns.B, mdl, fit, ok, s_frf)
+    diag["connection_misfit"] = {cr.name: {"residual_autocorrelation": m.rho, "noise_ratio": m.ratio,
+                                           "lines": m.lines} for cr, m in zip(results, misfit, strict=True)}
+    exact = s_bar < EXACT_SCALE  # round-off residuals: nothing systematic to see
+    for cr, m in zip(results, misfit, strict=True):
+        if not exact and all(np.isfinite(v.std_error) for v in cr.parameters.values()):
+            cr.reasons += misfit_reasons(m)
+    per_entry, suspects = untouched_entries(sc.uz, sc.uv, check.untouched, check_dofs, used,
+                                            s_frf if s_frf > 0 else s_bar, fit.inflation)
+    if diag["untouched"] is not None:
+        diag["untouched"]["per_entry"] = per_entry
+        diag["untouched"]["suspects"] = [x.to_dict() for x in suspects]
+    for x in suspects:
+        warnings.append(f"a connection seems missing or misplaced: {x.message}")
+        for cr in results:
+            if set(cr.connection.dofs) & set(x.dofs):
+                cr.reasons.append(f"the model misses a connection beside it: {x.message}")
+    par = [{k: (v.value, v.std_error) for k, v in cr.parameters.items()} for cr in results]
+    if swapped(par):
+        msg = ("every stiffness and damping is negative: connected and free swapped? (the first file must be "
+               "the connected state)")
+        warnings.append(msg)
+        for cr in results:
+            cr.reasons.append(msg)
 
 
 @dataclass
@@ -303,11 +358,14 @@ class _Scan:
     tpow: np.ndarray
     upow: np.ndarray
     uvar: np.ndarray
+    uz: np.ndarray
+    uv: np.ndarray
+    zc: np.ndarray | None
     notices: list[str]
 
 
 def _scan(conn: State, fr: State, check_dofs: list, patterns: Patterns, check: Patterns, m: int, use_coh: bool,
-          navg: dict[str, float], progress: Callable[[int, int], None] | None) -> _Scan:
+          navg: dict[str, float], progress: Callable[[int, int], None] | None, keep_conn: bool = False) -> _Scan:
     """Load, convert, invert and propagate chunk by chunk (no loop over single lines)."""
     n = conn.index[0].size
     mc = len(check_dofs)
@@ -317,9 +375,11 @@ def _scan(conn: State, fr: State, check_dofs: list, patterns: Patterns, check: P
     # a chunk's temporaries (~a dozen complex (lines, m, m) arrays) stay a fraction of the input arrays
     chunk = int(max(64, min(CHUNK_LINES, CHUNK_BYTES // (16 * mc * mc), n // 16)))
     T, P = patterns.B.shape[0], len(patterns.cov_pairs)
+    nu = int(check.untouched.sum())
     out = _Scan(np.zeros((n, T), complex), np.zeros((n, T)), np.zeros((n, P), complex), np.zeros(n, bool),
                 np.zeros(n), np.zeros(n), np.zeros((n, T)), np.full(n, np.nan), 0, np.zeros(n), np.zeros(n),
-                np.zeros(n), [])
+                np.zeros(n), np.zeros((n, nu), np.complex64), np.zeros((n, nu), np.float32),  # a test statistic only
+                np.zeros((n, T), complex) if keep_conn else None, [])
     for start in range(0, n, chunk):
         sl = slice(start, min(n, start + chunk))
         Hc, cc, nc = conn.load(sl, check_dofs, use_coh)
@@ -333,6 +393,9 @@ def _scan(conn: State, fr: State, check_dofs: list, patterns: Patterns, check: P
         out.nonlin[sl], out.entry_nl[sl], out.curv[sl] = q.nonlinearity, q.entry_nonlinearity, q.curvature
         out.curv_k = max(out.curv_k, q.curvature_entries)  # 0 from a chunk too short for second differences
         out.tpow[sl], out.upow[sl], out.uvar[sl] = q.touched_power, q.untouched_power, q.untouched_var
+        out.uz[sl], out.uv[sl] = q.untouched_z, q.untouched_entry_var
+        if out.zc is not None:
+            out.zc[sl] = q.z_conn
         if progress is not None:
             progress(sl.stop, n)
     return out
@@ -349,23 +412,32 @@ def _parameters(conns: list[Connection], mdl: Model, fit: FitResult, tq: float) 
     for e, c in enumerate(conns):
         params: dict[str, Estimate] = {}
         warn: list[str] = []
+        und_re = f.undetermined_re[:, e] if f.undetermined_re is not None else np.zeros(len(mdl.re_names), bool)
+        und_im = bool(f.undetermined_im[0, e]) if f.undetermined_im is not None else False
         for a, name in enumerate(mdl.re_names):
             i = a * E + e
-            params[name] = _est(f.theta_re[a, e], f.cov_re[i, i], tq)
+            params[name] = _est(f.theta_re[a, e], np.inf if und_re[a] else f.cov_re[i, i], tq)
         if mdl.name == "hysteretic":
             k, h = f.theta_re[0, e], f.theta_im[0, e]
             vk, vh, ckh = f.cov_re[e, e], f.cov_im[e, e], f.cov_x[e, e]
             eta = h / k if k != 0 else 0.0
             var_eta = (vh - 2 * eta * ckh + eta**2 * vk) / k**2 if k != 0 else np.inf
-            params["loss_factor"] = _est(eta, var_eta, tq)
+            params["loss_factor"] = _est(eta, np.inf if (und_im or und_re[0]) else var_eta, tq)
         else:
-            params["damping"] = _est(f.theta_im[0, e], f.cov_im[e, e], tq)
+            params["damping"] = _est(f.theta_im[0, e], np.inf if und_im else f.cov_im[e, e], tq)
+        lost = [n for n, v in params.items() if not np.isfinite(v.std_error)]
+        if lost:
+            warn.append(f"{', '.join(lost)} not determined by these lines (the {mdl.name} model's parameters "
+                        "cannot be told apart here): no interval; widen the band or use a simpler model")
         k = params["stiffness"]
         if k.value <= 0:
             warn.append("stiffness estimate is not positive")
         for name, est in params.items():
-            if est.value != 0 and est.std_error * tq > 0.5 * abs(est.value):
-                warn.append(f"{name} is weakly determined: its interval is wider than ±50% of the estimate")
+            if est.value != 0 and np.isfinite(est.std_error) and est.std_error * tq > 0.5 * abs(est.value):
+                if est.ci[0] <= 0.0 <= est.ci[1]:
+                    warn.append(f"{name} is consistent with 0: its interval contains 0 (weakly determined)")
+                else:
+                    warn.append(f"{name} is weakly determined: its interval is wider than ±50% of the estimate")
         out.append(ConnectionResult(c, params, warn))
     return out
 

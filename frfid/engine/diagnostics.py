@@ -103,3 +103,25 @@ def bootstrap_summary(ls: LineStats, fit: FitResult, mdl: Model, ok: np.ndarray,
                            "std_ratio": se / ana if ana > 0 else None}
         out["connections"][c.name] = entry
     return out
+
+
+BOOTSTRAP_RATIO_MAX = 1.5
+"""Bootstrap and analytic standard errors disagree when their ratio leaves [1/1.5, 1.5] (with 200 replicates the
+ratio's own sampling scatter is ~5 %; the block bootstrap over a few hundred lines adds ~10–20 %)."""
+BOOTSTRAP_MIN_REPLICATES = 30
+"""Fewer replicates give too noisy a standard deviation to judge the analytic one."""
+
+
+def bootstrap_warnings(boot: dict | None) -> list[str]:
+    """Warnings where the bootstrap's standard deviation and the analytic standard error disagree."""
+    if not boot or boot["replicates"] < BOOTSTRAP_MIN_REPLICATES:
+        return []
+    out = []
+    for name, params in boot["connections"].items():
+        for p, b in params.items():
+            r = b.get("std_ratio")
+            if r is not None and not (1.0 / BOOTSTRAP_RATIO_MAX <= r <= BOOTSTRAP_RATIO_MAX):
+                out.append(f"{name}: the bootstrap's standard error of {p} is {r:.2g}× the analytic one: the "
+                           "interval may be " + ("too narrow" if r > 1 else "too wide")
+                           + " (see diagnostics.bootstrap)")
+    return out

@@ -145,26 +145,56 @@ def _kron_sum(h: np.ndarray, phi: np.ndarray, psi: np.ndarray, X: np.ndarray, pa
     return out.transpose(0, 2, 1, 3).reshape(na * E, nb * E)
 
 
-def _solve_spd(N: np.ndarray) -> tuple[np.ndarray, bool]:
-    """Inverse of a normal matrix; pseudo-inverse (flagged) when it is singular or badly conditioned.
+SCALED_RCOND = 1e-12
+"""Reciprocal condition number of the column-scaled normal matrix below which its null directions are dropped
+(a parameter with a component along them is not determined by the data)."""
+NULL_SHARE = 1e-3
+"""A parameter whose squared component on the dropped directions exceeds this is reported as not determined."""
+
+
+def _solve_spd(N: np.ndarray) -> tuple[np.ndarray, bool, np.ndarray]:
+    """Inverse of a normal matrix, with its columns scaled first; parameters the data cannot determine flagged.
+
+    The basis functions differ by many orders of magnitude (1 and ω² in the ``kdm`` model: ω⁴ reaches 10¹⁵), so
+    the normal matrix is scaled to unit diagonal, ``S = D⁻¹ N D⁻¹`` with ``D = sqrt(diag N)``, before its
+    conditioning is judged and it is inverted; that makes the test scale-free (it asks whether the *columns* are
+    nearly collinear, not whether their units differ). When ``S`` is nearly singular the pseudo-inverse over its
+    well-determined directions is used, and every parameter with a share of the dropped directions is returned
+    as undetermined (the caller reports it with no interval instead of the minimum-norm value, which is a tight
+    wrong number, e.g. k = 0).
 
     Parameters without any information (a zero row: a connection left out of the fit) get zero rows and columns
     and do not count as ill-posed.
+
+    Returns
+    -------
+    Ninv, well_posed, undetermined
+        ``N⁻¹`` (or the pseudo-inverse), whether every live parameter is determined, and a bool mask of the
+        parameters that are not.
     """
     live = np.diagonal(N) > 0
     out = np.zeros_like(N)
+    undetermined = np.zeros(N.shape[0], dtype=bool)
     sub = N[np.ix_(live, live)]
     if sub.size == 0:
-        return out, True
+        return out, True, undetermined
+    d = np.sqrt(np.diagonal(sub))
+    S = sub / np.outer(d, d)
+    S = 0.5 * (S + S.T)
     try:
-        cond = np.linalg.cond(sub)
-        if np.isfinite(cond) and cond < 1e14:
-            out[np.ix_(live, live)] = np.linalg.inv(sub)
-            return out, True
+        lam, V = np.linalg.eigh(S)
     except np.linalg.LinAlgError:
-        pass
-    out[np.ix_(live, live)] = np.linalg.pinv(sub, rcond=1e-14)
-    return out, False
+        undetermined[live] = True
+        return out, False, undetermined
+    top = float(lam.max()) if lam.size else 0.0
+    keep = lam > SCALED_RCOND * top if top > 0 else np.zeros(lam.shape, dtype=bool)
+    Sinv = (V[:, keep] / lam[keep]) @ V[:, keep].T
+    out[np.ix_(live, live)] = Sinv / np.outer(d, d)
+    if keep.all():
+        return out, True, undetermined
+    share = np.sum(V[:, ~keep] ** 2, axis=1)
+    undetermined[np.nonzero(live)[0][share > NULL_SHARE]] = True
+    return out, False, undetermined
 
 
 @dataclass
@@ -175,6 +205,7 @@ class PartFit:
     Ninv: np.ndarray
     M: np.ndarray
     well_posed: bool
+    undetermined: np.ndarray  # (nb, E) bool: not determined by the lines used
 
 
 def fit_part(ls: LineStats, h: np.ndarray, basis: np.ndarray, part: str) -> PartFit:
@@ -183,10 +214,10 @@ def fit_part(ls: LineStats, h: np.ndarray, basis: np.ndarray, part: str) -> Part
     N = _kron_sum(h, basis, basis, ls.F, ls.pairs, E)
     yp = ls.y.real if part == "re" else ls.y.imag
     rhs = ((h[:, None] * basis).T @ yp).reshape(-1)
-    Ninv, ok = _solve_spd(N)
+    Ninv, ok, und = _solve_spd(N)
     theta = (Ninv @ rhs).reshape(basis.shape[1], E)
     M = _kron_sum(h * h, basis, basis, ls.Q.real / 2.0, ls.pairs, E)
-    return PartFit(theta, Ninv, M, ok)
+    return PartFit(theta, Ninv, M, ok, und.reshape(basis.shape[1], E))
 
 
 def model_c(basis_re: np.ndarray, basis_im: np.ndarray, theta_re: np.ndarray, theta_im: np.ndarray) -> np.ndarray:
@@ -227,6 +258,10 @@ class FitResult:
     inflation: float
     robust_s2: float
     """Median-based noise scale² (mean of the two parts): what the fit's lines typically show."""
+    undetermined_re: np.ndarray | None = None
+    """``(nb_re, E)`` bool: real-part parameters the lines cannot determine (no interval is given for them)."""
+    undetermined_im: np.ndarray | None = None
+    """``(nb_im, E)`` bool: the same for the imaginary part."""
 
 
 def _scale(chi2: np.ndarray, expected: np.ndarray, h: np.ndarray, part: PartFit) -> float:
@@ -405,7 +440,7 @@ def robust_fit(ls: LineStats, B: np.ndarray, model: Model, active: np.ndarray, l
     cov_x = np.sqrt(s2re * s2im) * inflation * (fr.Ninv @ Mx @ fi.Ninv)
     return FitResult(fr.theta, fi.theta, cov_re, cov_im, cov_x, float(np.sqrt(max(s2re, 0.0))),
                      float(np.sqrt(max(s2im, 0.0))), h, outlier, rho, n_eff, it, fr.well_posed and fi.well_posed,
-                     inflation, 0.5 * (rs_re + rs_im))
+                     inflation, 0.5 * (rs_re + rs_im), fr.undetermined, fi.undetermined)
 
 
 def per_line_estimates(ls: LineStats, s_re: float, s_im: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -475,9 +510,13 @@ def bootstrap(ls: LineStats, h: np.ndarray, model: Model, line_index: np.ndarray
         dense[:, :, :, ls.pairs[:, 0], ls.pairs[:, 1]] = (counts @ SG).reshape(replicates, nb, nb, -1)
         Nb = dense.transpose(0, 1, 3, 2, 4).reshape(replicates, nb * E, nb * E)
         bb = counts @ Sg
+        dg = np.sqrt(np.clip(np.diagonal(Nb, axis1=1, axis2=2), 0.0, None))
+        dg = np.where(dg > 0, dg, 1.0)  # columns scaled to unit diagonal, as in _solve_spd
+        Ns = Nb / (dg[:, :, None] * dg[:, None, :])
         try:
-            sol = np.linalg.solve(Nb, bb[..., None])[..., 0]
+            sol = np.linalg.solve(Ns, (bb / dg)[..., None])[..., 0] / dg
         except np.linalg.LinAlgError:
-            sol = np.stack([np.linalg.lstsq(Nb[i], bb[i], rcond=1e-14)[0] for i in range(replicates)])
+            sol = np.stack([np.linalg.lstsq(Ns[i], bb[i] / dg[i], rcond=1e-12)[0] / dg[i]
+                            for i in range(replicates)])
         out.append(sol.reshape(replicates, basis.shape[1], E))
     return out[0], out[1], L

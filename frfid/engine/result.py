@@ -82,10 +82,21 @@ class ConnectionResult:
     connection: Connection
     parameters: dict[str, Estimate]
     warnings: list[str] = field(default_factory=list)
+    reasons: list[str] = field(default_factory=list)
+    """Why this connection's interval cannot be trusted (systematic misfit, a missing connection beside it,
+    states swapped, …); empty when it can. Gates fail on a connection with reasons."""
+    budget: dict[str, dict[str, Any]] = field(default_factory=dict)
+    """Per parameter, the uncertainty budget (statistical and declared type-B terms combined) when terms were
+    declared; see :func:`frfid.engine.budget.combine`."""
 
     @property
     def name(self) -> str:
         return self.connection.name
+
+    @property
+    def interval_reliable(self) -> bool:
+        """False when a check found a reason the interval understates the error (see ``reasons``)."""
+        return not self.reasons
 
     def __getitem__(self, key: str) -> Estimate:
         return self.parameters[key]
@@ -93,8 +104,10 @@ class ConnectionResult:
     def to_dict(self) -> dict[str, Any]:
         return _num({"name": self.connection.name, "kind": self.connection.kind,
                      "dofs": [d.name for d in self.connection.dofs],
-                     "parameters": {k: {**v.to_dict(), "unit": PARAMETER_UNITS[k]}
+                     "parameters": {k: {**v.to_dict(), "unit": PARAMETER_UNITS[k],
+                                        **({"total": self.budget[k]} if k in self.budget else {})}
                                     for k, v in self.parameters.items()},
+                     "interval_reliable": self.interval_reliable, "reasons": list(self.reasons),
                      "warnings": list(self.warnings)})
 
 

@@ -48,6 +48,9 @@ class LineQuantities:
         Over the check DOF set: ``Σ |Zc_kl|²`` over the entries patterns reach, over those no pattern reaches,
         and the latter's unit-scale predicted noise variance (approximate), ``(n,)`` each; 0 where the check
         set's matrices are singular.
+    untouched_z, untouched_entry_var
+        The untouched entries themselves (N/m, complex) and their unit-scale predicted noise variances, ``(n, U)``
+        in the order of ``np.nonzero(check.untouched)``; 0 where the check set's matrices are singular.
     """
 
     z: np.ndarray
@@ -62,6 +65,11 @@ class LineQuantities:
     touched_power: np.ndarray
     untouched_power: np.ndarray
     untouched_var: np.ndarray
+    untouched_z: np.ndarray
+    untouched_entry_var: np.ndarray
+    z_conn: np.ndarray
+    """Touched entries of the connected state's inverse alone, N/m, complex ``(n, T)`` (the calibration
+    sensitivity of the uncertainty budget)."""
 
 
 def invert(H: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -146,7 +154,7 @@ def propagate(Z: np.ndarray, U: np.ndarray, quads: np.ndarray) -> np.ndarray:
 
 
 def _untouched_var(Z: np.ndarray, U: np.ndarray, mask: np.ndarray) -> np.ndarray:
-    """Approximate unit-scale noise variance summed over the entries in ``mask`` (cross terms dropped)."""
+    """Approximate unit-scale noise variances of the entries in ``mask`` (cross terms dropped), ``(n, U)``."""
     P = np.abs(Z) ** 2
     Ud = np.diagonal(U, axis1=1, axis2=2)
     U0 = U - Ud[:, :, None] * np.eye(U.shape[1])
@@ -155,7 +163,7 @@ def _untouched_var(Z: np.ndarray, U: np.ndarray, mask: np.ndarray) -> np.ndarray
     V = A + D
     idx = np.arange(U.shape[1])
     V[:, idx, idx] += A[:, idx, idx]
-    return V[:, mask].sum(axis=1)
+    return V[:, mask]
 
 
 def line_quantities(Hc: np.ndarray, Hf: np.ndarray, Uc: np.ndarray, Uf: np.ndarray, patterns: Patterns,
@@ -189,7 +197,8 @@ def line_quantities(Hc: np.ndarray, Hf: np.ndarray, Uc: np.ndarray, Uf: np.ndarr
         Zf, bad_f, cond_f = invert(Hf_e)
         singular = bad_c | bad_f
     tk, tl = patterns.touched[:, 0], patterns.touched[:, 1]
-    z = Zc[:, tk, tl] - Zf[:, tk, tl]
+    z_conn = Zc[:, tk, tl]
+    z = z_conn - Zf[:, tk, tl]
     self_quads = np.column_stack([tk, tl, tk, tl])
     pq = patterns.cov_pairs
     pair_quads = np.column_stack([tk[pq[:, 0]], tl[pq[:, 0]], tk[pq[:, 1]], tl[pq[:, 1]]]) if len(pq) else \
@@ -208,14 +217,17 @@ def line_quantities(Hc: np.ndarray, Hf: np.ndarray, Uc: np.ndarray, Uf: np.ndarr
     dZ = Zc_all - Zf_all
     touched_power = np.sum(np.abs(dZ[:, ck, cl]) ** 2, axis=1)
     if check.untouched.any():
-        untouched_power = np.sum(np.abs(dZ[:, check.untouched]) ** 2, axis=1)
-        untouched_var = _untouched_var(Zc_all, Uc, check.untouched) + _untouched_var(Zf_all, Uf, check.untouched)
+        uz = dZ[:, check.untouched]
+        uv = _untouched_var(Zc_all, Uc, check.untouched) + _untouched_var(Zf_all, Uf, check.untouched)
     else:
-        untouched_power = untouched_var = np.zeros(len(z))
+        uz, uv = np.zeros((len(z), 0), complex), np.zeros((len(z), 0))
     bad_check = bad_c_all | bad_f_all | singular
-    for arr in (touched_power, untouched_power, untouched_var):
-        arr[bad_check] = 0.0
-    for arr in (z, var, cov, nonlin, entry_nl):
+    uz[bad_check] = 0.0
+    uv[bad_check] = 0.0
+    untouched_power = np.sum(np.abs(uz) ** 2, axis=1)
+    untouched_var = uv.sum(axis=1)
+    touched_power[bad_check] = 0.0
+    for arr in (z, z_conn, var, cov, nonlin, entry_nl):
         arr[singular] = 0.0
     rc, kc = second_difference_ratio(Hc_e, Uc_e)
     rf, kf = second_difference_ratio(Hf_e, Uf_e)
@@ -225,7 +237,7 @@ def line_quantities(Hc: np.ndarray, Hf: np.ndarray, Uc: np.ndarray, Uf: np.ndarr
     else:
         curv = np.full(len(z), np.nan)
     return LineQuantities(z, var, cov, singular, np.maximum(cond_c, cond_f), nonlin, entry_nl, curv, kc + kf,
-                          touched_power, untouched_power, untouched_var)
+                          touched_power, untouched_power, untouched_var, uz, uv, z_conn)
 
 
 def second_order_ratio(Z: np.ndarray, U: np.ndarray, k: np.ndarray, l: np.ndarray) -> np.ndarray:  # noqa: E741
@@ -239,7 +251,8 @@ def second_order_ratio(Z: np.ndarray, U: np.ndarray, k: np.ndarray, l: np.ndarra
 
     Returns
     -------
-    ``(n, T)``; ``inf`` where the first-order power is 0.
+    ``(n, T)``; ``inf`` where the first-order power is 0 but the second-order one is not; 0 where both are (an
+    entry without noise, such as the free state's between two separately measured substructures).
     """
     P = np.abs(Z) ** 2
     rows = P[:, k, :]  # (n, T, m): row k of P for each entry
@@ -250,4 +263,5 @@ def second_order_ratio(Z: np.ndarray, U: np.ndarray, k: np.ndarray, l: np.ndarra
     with np.errstate(divide="ignore", invalid="ignore"):
         out = second / first
     out[~np.isfinite(out)] = np.inf
+    out[(first == 0) & (second == 0)] = 0.0  # a noise-free entry (between separately measured substructures)
     return out

@@ -1,0 +1,213 @@
+"""Checks of the set-up and of the fit that decide whether a connection's interval can be trusted.
+
+Each check looks for one mistake a test engineer makes, or one way the data break the model, and states it per
+connection: a connection with a reason here has ``interval_reliable = False`` and fails every gate
+(:mod:`frfid.checks`). The thresholds are set so that a correct set-up stays quiet (false-alarm rates measured
+over 100+ noisy realisations in ``tests/test_setup_checks.py``), while each mistake is far beyond them.
+
+- **Systematic misfit** (:func:`connection_misfit`): per connection, the lag-1 autocorrelation of its entries'
+  normalised residuals, and their size against the noise the FRFs themselves show. Smooth FRF errors (window
+  leakage, H1 bias, calibration-like distortions, the wrong parameter model, a mislabelled quantity) leave
+  residuals that follow each other from line to line (ρ → 1) or that exceed the noise many times; the interval
+  from the scatter then says nothing about the accuracy.
+- **Untouched entries** (:func:`untouched_entries`): an entry of ``Zc`` no connection acts on should be noise.
+  Tested entry by entry against its own propagated variance, by the median over lines of the normalised power
+  (lines near FRF zeros, where the variance is huge, cannot drown it), and named with the connection it
+  suggests.
+- **States swapped** (:func:`swapped`): every stiffness and damping significantly negative.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from frfid.dof import DOF
+from frfid.engine.fit import FitResult, LineStats, Model, lag1
+
+RHO_SYSTEMATIC = 0.8
+"""Lag-1 residual autocorrelation of a connection's entries above which its interval is unreliable. Noise alone
+gives |ρ| ≲ 0.1 on a few hundred lines; Hann-windowed spectra correlate neighbouring lines' noise by up to 2/3
+(which the interval's effective number of lines accounts for); smooth systematic errors give ρ ≈ 0.9–1."""
+MISFIT_RATIO = 3.0
+"""A connection whose residual scale exceeds the FRFs' own noise scale (second differences) this many times
+is not described by the model."""
+MIN_LINES_FOR_RHO = 20
+"""Fewest adjacent used lines for the autocorrelation test."""
+UNTOUCHED_MEDIAN_MAX = 10.0
+"""An untouched entry whose median normalised power over the used lines exceeds this (≈ 1 when it is noise)
+is a missing or misplaced connection (power ratio: ≈ 3× the noise in amplitude on a typical line)."""
+UNTOUCHED_Z = 5.0
+"""… and whose weighted mean over the lines is this many standard errors from 0."""
+SWAP_Z = 3.0
+"""Every stiffness and damping this many standard errors below 0: the states look swapped."""
+
+
+@dataclass(frozen=True)
+class Misfit:
+    """Per-connection residual statistics: ``rho`` lag-1 autocorrelation, ``ratio`` residual scale over the FRF
+    noise scale (None when unavailable), ``lines`` the used lines behind them."""
+
+    rho: float
+    ratio: float | None
+    lines: int
+
+
+def connection_misfit(ls: LineStats, B: np.ndarray, mdl: Model, fit: FitResult, line_index: np.ndarray,
+                      s_frf: float) -> list[Misfit]:
+    """Residual autocorrelation and size, per connection, over the entries it acts on.
+
+    Parameters
+    ----------
+    ls
+        The final fit's line statistics.
+    B
+        Pattern matrix ``(T, E)``.
+    mdl
+        Parameter model.
+    fit
+        The final fit.
+    line_index
+        Grid position of each line of ``ls``.
+    s_frf
+        Noise scale seen in the FRFs (second differences; 0 when unavailable).
+    """
+    phi, psi = mdl.re_basis(ls.omega), mdl.im_basis(ls.omega)
+    c = phi @ fit.theta_re + 1j * (psi @ fit.theta_im)
+    used = fit.h > 0
+    r = (ls.z - (c.real @ B.T + 1j * (c.imag @ B.T)))[used]
+    w = ls.w[used] * fit.h[used, None]
+    var = ls.var[used]
+    out = []
+    for e in range(B.shape[1]):
+        ent = np.abs(B[:, e]) > 0
+        we = w[:, ent]
+        live = (we > 0).any(axis=1)
+        if live.sum() < 3:
+            out.append(Misfit(0.0, None, int(live.sum())))
+            continue
+        sw = np.sqrt(we[live])
+        parts = []
+        if fit.s_re > 0:
+            parts.append(r[live][:, ent].real * sw / fit.s_re)
+        if fit.s_im > 0:
+            parts.append(r[live][:, ent].imag * sw / fit.s_im)
+        idx = line_index[used][live]
+        rho = lag1(np.concatenate(parts, axis=1), idx) if parts and live.sum() >= MIN_LINES_FOR_RHO else 0.0
+        num = float(np.sum(we[live] * np.abs(r[live][:, ent]) ** 2))
+        den = float(np.sum(we[live] * var[live][:, ent]))
+        ratio = math.sqrt(num / den) / s_frf if den > 0 and s_frf > 0 else None
+        out.append(Misfit(float(rho), ratio, int(live.sum())))
+    return out
+
+
+def misfit_reasons(m: Misfit) -> list[str]:
+    """Reasons (possibly none) why a connection's interval is unreliable, from its :class:`Misfit`."""
+    out = []
+    if m.rho > RHO_SYSTEMATIC:
+        out.append(f"systematic misfit: adjacent lines' residuals are correlated (ρ = {m.rho:.2f}); smooth errors "
+                   "in the FRFs or the model dominate the scatter, so the interval understates the error")
+    if m.ratio is not None and m.ratio > MISFIT_RATIO:
+        out.append(f"the model does not describe the data: residuals are {m.ratio:.3g}× the noise seen in the "
+                   "FRFs (wrong model, quantity or topology?)")
+    return out
+
+
+@dataclass(frozen=True)
+class Suspect:
+    """An untouched entry of ``Zc`` far above its noise."""
+
+    dofs: tuple[DOF, DOF]
+    value: complex
+    """Weighted mean of the entry over the used lines, N/m."""
+    median_ratio: float
+    z: float
+
+    @property
+    def hint(self) -> str:
+        a, b = self.dofs
+        if a == b:
+            return f"a connection from {a.name} to ground? try --ground {a.name}"
+        return f"a connection between {a.name} and {b.name}? try --pair {a.name}:{b.name}"
+
+    @property
+    def message(self) -> str:
+        a, b = self.dofs
+        return (f"Zc({a.name},{b.name}) is {self.value.real:.2g} N/m, far above its noise ({self.median_ratio:.3g}× "
+                f"the predicted noise power on a typical line): {self.hint}")
+
+    def to_dict(self) -> dict:
+        return {"dofs": [d.name for d in self.dofs], "stiffness": float(self.value.real),
+                "damping_term": float(self.value.imag), "median_power_ratio": float(self.median_ratio),
+                "z": float(self.z), "hint": self.hint}
+
+
+def untouched_entries(uz: np.ndarray, uv: np.ndarray, untouched: np.ndarray, dofs: Sequence[DOF],
+                      used: np.ndarray, s: float, inflation: float = 1.0) -> tuple[list[dict], list[Suspect]]:
+    """Entry-by-entry test of the entries no connection acts on.
+
+    Parameters
+    ----------
+    uz, uv
+        Untouched entries (N/m, complex) and their unit-scale predicted variances, ``(n, U)``.
+    untouched
+        ``(m, m)`` upper-triangle mask over ``dofs`` whose ``np.nonzero`` order is the column order of ``uz``.
+    dofs
+        The check DOF set.
+    used
+        ``(n,)`` lines used in the fit.
+    s
+        Noise scale the variances are multiplied by (the FRFs' own, not the fit's: a wrong topology inflates
+        the fit's).
+    inflation
+        Variance inflation for correlated lines (widens the mean's standard error).
+
+    Returns
+    -------
+    per_entry, suspects
+        One JSON-ready row per entry (``dofs``, ``median_power_ratio``, ``z``), and the entries that fail.
+    """
+    rows, cols = np.nonzero(untouched)
+    rows_out: list[dict] = []
+    suspects: list[Suspect] = []
+    if s <= 0:
+        return rows_out, suspects
+    for u, (i, j) in enumerate(zip(rows, cols, strict=True)):
+        v, z = uv[used, u].astype(float), uz[used, u].astype(complex)
+        ok = (v > 0) & np.isfinite(v)
+        if ok.sum() < 3:
+            continue
+        q = np.abs(z[ok]) ** 2 / (s**2 * v[ok])
+        med = float(np.median(q) / math.log(2.0))  # |δz|²/E|δz|² ~ Exp(1) for circular noise: median ln 2
+        iv = 1.0 / v[ok]
+        mean = complex(np.sum(z[ok] * iv) / np.sum(iv))
+        se = s * math.sqrt(inflation / float(np.sum(iv)))
+        zs = abs(mean) / se if se > 0 else math.inf
+        rows_out.append({"dofs": [dofs[i].name, dofs[j].name], "median_power_ratio": med, "z": zs})
+        if med > UNTOUCHED_MEDIAN_MAX and zs > UNTOUCHED_Z:
+            suspects.append(Suspect((dofs[i], dofs[j]), mean, med, zs))
+    suspects.sort(key=lambda x: -x.median_ratio)
+    return rows_out, suspects
+
+
+def swapped(params: Sequence[dict[str, tuple[float, float]]]) -> bool:
+    """True when every connection's stiffness and damping (or loss factor's ``h``) is significantly negative.
+
+    Parameters
+    ----------
+    params
+        Per connection ``{name: (value, std_error)}`` of its stiffness and damping-like parameters.
+    """
+    if not params:
+        return False
+    for p in params:
+        vals = [p[k] for k in ("stiffness", "damping") if k in p]
+        if not vals:
+            return False
+        for v, se in vals:
+            if not (math.isfinite(se) and v < -SWAP_Z * se and v < 0):
+                return False
+    return True
