@@ -125,11 +125,13 @@ def _targets(report: dict[str, Any], exp: Expectation, option: str) -> list[dict
     return targets
 
 
-def _unreliable(c: dict[str, Any]) -> str | None:
-    if c.get("interval_reliable", True):
+def _unreliable(c: dict[str, Any], param: str) -> str | None:
+    """Why the interval of ``param`` of connection ``c`` is unreliable (None when it is not)."""
+    est = c.get(param) or {}
+    if est.get("interval_reliable", c.get("interval_reliable", True)):
         return None
-    reasons = c.get("reasons") or ["a check found the interval unreliable"]
-    return "; ".join(reasons)
+    reasons = [r for r in c.get("reasons", []) if not r.startswith("systematic misfit of ") or f" {param}:" in r]
+    return "; ".join(reasons or c.get("reasons") or ["a check found the interval unreliable"])
 
 
 def evaluate(report: dict[str, Any], expectations: list[Expectation],
@@ -166,7 +168,7 @@ def evaluate(report: dict[str, Any], expectations: list[Expectation],
                                                   f"{_fmt(v)} has no interval): the range cannot be confirmed")
             elif not inside:
                 verdict, msg = "fail", f"{exp.parameter} = {_fmt(v)} is outside {where}"
-            elif (why := _unreliable(c)) is not None:
+            elif (why := _unreliable(c, exp.parameter)) is not None:
                 verdict, msg = "unreliable", f"{exp.parameter} = {_fmt(v)} is within {where}, but {why}"
             else:
                 verdict, msg = "pass", f"{exp.parameter} = {_fmt(v)} is within {where}"
@@ -188,7 +190,7 @@ def evaluate(report: dict[str, Any], expectations: list[Expectation],
                 elif rel > lim.high:
                     verdict, msg = "fail", (f"{param} {kind} interval half-width is {rel:.3g} of the value (over "
                                             f"{lim.high:g})")
-                elif (why := _unreliable(c)) is not None:
+                elif (why := _unreliable(c, param)) is not None:
                     verdict, msg = "unreliable", (f"{param} {kind} interval half-width is {rel:.3g} of the value "
                                                   f"(within {lim.high:g}), but {why}")
                 else:

@@ -108,6 +108,7 @@ def build_report(result: Result, inputs: dict[str, Any], settings: dict[str, Any
         for key, est in cr.parameters.items():
             f = units.scale(key)
             c[key] = {"value": est.value / f, "ci": [est.ci[0] / f, est.ci[1] / f], "std_error": est.std_error / f}
+            c[key]["interval_reliable"] = key not in cr.unreliable
             if key in cr.budget:
                 c[key]["total"] = _scaled_budget(cr.budget[key], f)
         c["interval_reliable"] = cr.interval_reliable
@@ -195,7 +196,7 @@ def summary_rows(report: dict[str, Any], dataset: str = "") -> list[list[str]]:
             rows.append([dataset, c["name"], c["type"], " ".join(c["dofs"]), key, _gj(est["value"]),
                          _gj(est["ci"][0]), _gj(est["ci"][1]), _gj(est["std_error"]), units[key],
                          str(report["lines"]["used"]), str(report["lines"]["total"]), " | ".join(c["warnings"]),
-                         "yes" if c.get("interval_reliable", True) else "no", " | ".join(c.get("reasons", [])),
+                         "yes" if est.get("interval_reliable", True) else "no", " | ".join(c.get("reasons", [])),
                          *_total_cells(est.get("total"))])
     return rows
 

@@ -27,8 +27,10 @@ def test_check_file_in_readme_is_the_example_and_passes(monkeypatch: pytest.Monk
     monkeypatch.chdir(ROOT)
     r = CliRunner().invoke(main, ["check", "examples/lab-checks.toml"])
     assert r.exit_code == 0, r.output
-    verdicts = [ln.split("\t")[-1] for ln in r.stdout.strip().splitlines()[1:]]
+    rows = [ln.split("\t") for ln in r.stdout.strip().splitlines()[1:]]
+    verdicts = [row[-1] for row in rows if len(row) == 6]  # then the datasets' warnings and the summary line
     assert len(verdicts) == 9 and set(verdicts) == {"PASS"}
+    assert r.stdout.strip().splitlines()[-1].startswith("9 passed, 0 failed, 0 errors")
 
 
 def test_library_example_runs(monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:

@@ -24,7 +24,14 @@ from frfid.engine.screen import (
     frf_noise_scale2,
     sensitive_lines,
 )
-from frfid.engine.setup_checks import connection_misfit, misfit_reasons, swapped, untouched_entries
+from frfid.engine.setup_checks import (
+    band_consistency,
+    band_reasons,
+    connection_misfit,
+    misfit_reasons,
+    swapped,
+    untouched_entries,
+)
 from frfid.engine.stiffness import line_quantities
 from frfid.errors import InputError
 from frfid.frf import FRFData
@@ -319,10 +326,17 @@ def _setup_checks(results: list[ConnectionResult], diag: dict, warnings: list[st
     misfit = connection_misfit(ls, patterns.B, mdl, fit, ok, s_frf)
     diag["connection_misfit"] = {cr.name: {"residual_autocorrelation": m.rho, "noise_ratio": m.ratio,
                                            "lines": m.lines} for cr, m in zip(results, misfit, strict=True)}
+    bands = band_consistency(ls, mdl, fit)
+    for cr, b in zip(results, bands, strict=True):
+        diag["connection_misfit"][cr.name]["band_consistency"] = {k: {"chi2": c, "limit": lim}
+                                                                 for k, (c, lim) in b.items()}
     exact = s_bar < EXACT_SCALE  # round-off residuals: nothing systematic to see
-    for cr, m in zip(results, misfit, strict=True):
+    for cr, m, b in zip(results, misfit, bands, strict=True):
         if not exact and all(np.isfinite(v.std_error) for v in cr.parameters.values()):
-            cr.reasons += misfit_reasons(m)
+            for why in misfit_reasons(m):
+                cr.add_reason(why)
+            for why, which in band_reasons(b, mdl.name == "hysteretic"):
+                cr.add_reason(why, which)
     per_entry, suspects = untouched_entries(sc.uz, sc.uv, check.untouched, check_dofs, used,
                                             s_frf if s_frf > 0 else s_bar, fit.inflation)
     if diag["untouched"] is not None:
@@ -332,14 +346,14 @@ def _setup_checks(results: list[ConnectionResult], diag: dict, warnings: list[st
         warnings.append(f"a connection seems missing or misplaced: {x.message}")
         for cr in results:
             if set(cr.connection.dofs) & set(x.dofs):
-                cr.reasons.append(f"the model misses a connection beside it: {x.message}")
+                cr.add_reason(f"the model misses a connection beside it: {x.message}")
     par = [{k: (v.value, v.std_error) for k, v in cr.parameters.items()} for cr in results]
     if swapped(par):
         msg = ("every stiffness and damping is negative: connected and free swapped? (the first file must be "
                "the connected state)")
         warnings.append(msg)
         for cr in results:
-            cr.reasons.append(msg)
+            cr.add_reason(msg)
 
 
 @dataclass

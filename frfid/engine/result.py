@@ -85,6 +85,8 @@ class ConnectionResult:
     reasons: list[str] = field(default_factory=list)
     """Why this connection's interval cannot be trusted (systematic misfit, a missing connection beside it,
     states swapped, …); empty when it can. Gates fail on a connection with reasons."""
+    unreliable: list[str] = field(default_factory=list)
+    """The parameters whose interval the ``reasons`` concern (every parameter for a connection-wide reason)."""
     budget: dict[str, dict[str, Any]] = field(default_factory=dict)
     """Per parameter, the uncertainty budget (statistical and declared type-B terms combined) when terms were
     declared; see :func:`frfid.engine.budget.combine`."""
@@ -98,6 +100,14 @@ class ConnectionResult:
         """False when a check found a reason the interval understates the error (see ``reasons``)."""
         return not self.reasons
 
+    def add_reason(self, reason: str, parameters: list[str] | None = None) -> None:
+        """Mark the intervals of ``parameters`` (default: every parameter) unreliable, saying why."""
+        if reason not in self.reasons:
+            self.reasons.append(reason)
+        for p in parameters if parameters is not None else list(self.parameters):
+            if p not in self.unreliable:
+                self.unreliable.append(p)
+
     def __getitem__(self, key: str) -> Estimate:
         return self.parameters[key]
 
@@ -105,6 +115,7 @@ class ConnectionResult:
         return _num({"name": self.connection.name, "kind": self.connection.kind,
                      "dofs": [d.name for d in self.connection.dofs],
                      "parameters": {k: {**v.to_dict(), "unit": PARAMETER_UNITS[k],
+                                        "interval_reliable": k not in self.unreliable,
                                         **({"total": self.budget[k]} if k in self.budget else {})}
                                     for k, v in self.parameters.items()},
                      "interval_reliable": self.interval_reliable, "reasons": list(self.reasons),

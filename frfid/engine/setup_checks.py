@@ -26,7 +26,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from frfid.dof import DOF
-from frfid.engine.fit import FitResult, LineStats, Model, lag1
+from frfid.engine.fit import FitResult, LineStats, Model, fit_part, lag1
+from frfid.engine.quantiles import chi2_isf
 
 RHO_SYSTEMATIC = 0.8
 """Lag-1 residual autocorrelation of a connection's entries above which its interval is unreliable. Noise alone
@@ -42,6 +43,13 @@ UNTOUCHED_MEDIAN_MAX = 10.0
 is a missing or misplaced connection (power ratio: ≈ 3× the noise in amplitude on a typical line)."""
 UNTOUCHED_Z = 5.0
 """… and whose weighted mean over the lines is this many standard errors from 0."""
+BAND_BLOCKS = 4
+"""The used lines are split into this many contiguous blocks for the band-consistency test."""
+BAND_PVALUE = 1e-3
+"""Estimates from the blocks disagree when their homogeneity χ² has a tail probability below this (per
+parameter; with a handful of parameters the false-alarm rate of a run stays well below 5 %)."""
+BAND_MIN_LINES = 10
+"""Fewest used lines per block for the test."""
 SWAP_Z = 3.0
 """Every stiffness and damping this many standard errors below 0: the states look swapped."""
 
@@ -101,6 +109,73 @@ def connection_misfit(ls: LineStats, B: np.ndarray, mdl: Model, fit: FitResult, 
         den = float(np.sum(we[live] * var[live][:, ent]))
         ratio = math.sqrt(num / den) / s_frf if den > 0 and s_frf > 0 else None
         out.append(Misfit(float(rho), ratio, int(live.sum())))
+    return out
+
+
+def band_consistency(ls: LineStats, mdl: Model, fit: FitResult,
+                     blocks: int = BAND_BLOCKS) -> list[dict[str, tuple[float, float]]]:
+    """Do the parameters estimated from different parts of the band agree within their standard errors?
+
+    The used lines are split into ``blocks`` contiguous blocks of equal count; each block is fitted with the
+    same weights and noise scale, and per parameter the homogeneity statistic
+    ``χ² = Σ_b (θ_b − θ̄)² / v_b`` (``θ̄`` the inverse-variance mean, ``v_b`` the block's sandwich variance,
+    widened for correlated lines like the full fit's) is compared with ``χ²`` on ``blocks − 1`` degrees of
+    freedom. A constant parameter plus noise passes; smooth errors that differ over frequency (leakage near
+    resonances, H1 bias where the force is weak, a distortion of one state, the wrong model or quantity, a
+    frequency-dependent joint) make the blocks disagree although the full fit's residuals look like noise.
+
+    Returns
+    -------
+    Per connection ``{parameter: (chi2, limit)}`` (``limit`` the χ² point of tail probability
+    :data:`BAND_PVALUE`) for the real-part parameters and the imaginary one
+    (``damping``, or ``h`` for the hysteretic model); empty when there are too few lines.
+    """
+    E = ls.n_conn
+    used = np.nonzero(fit.h > 0)[0]
+    out: list[dict[str, tuple[float, float]]] = [{} for _ in range(E)]
+    if used.size < blocks * BAND_MIN_LINES or blocks < 2:
+        return out
+    phi, psi = mdl.re_basis(ls.omega), mdl.im_basis(ls.omega)
+    edges = np.linspace(0, used.size, blocks + 1).astype(int)
+    parts = [(phi, fit.s_re**2, list(mdl.re_names), "re"), (psi, fit.s_im**2, [mdl.im_names[0]], "im")]
+    for basis, s2, names_, part in parts:
+        if s2 <= 0:
+            continue
+        th, var = [], []
+        for b in range(blocks):
+            h = np.zeros_like(fit.h)
+            sel = used[edges[b]:edges[b + 1]]
+            h[sel] = fit.h[sel]
+            pf = fit_part(ls, h, basis, part)
+            cov = s2 * fit.inflation * (pf.Ninv @ pf.M @ pf.Ninv)
+            th.append(pf.theta.reshape(-1))
+            v = np.diagonal(cov).copy()
+            v[pf.undetermined.reshape(-1)] = np.inf
+            var.append(v)
+        T, V = np.array(th), np.array(var)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            iv = np.where(np.isfinite(V) & (V > 0), 1.0 / V, 0.0)
+            live = (iv > 0).sum(axis=0)
+            mean = np.sum(T * iv, axis=0) / np.where(iv.sum(axis=0) > 0, iv.sum(axis=0), 1.0)
+            chi2 = np.sum((T - mean) ** 2 * iv, axis=0)
+        for a, name in enumerate(names_):
+            for e in range(E):
+                i = a * E + e
+                if live[i] >= 2:
+                    dof = int(live[i]) - 1
+                    out[e][name] = (float(chi2[i]), float(chi2_isf(BAND_PVALUE, dof)))
+    return out
+
+
+def band_reasons(stats: dict[str, tuple[float, float]], hysteretic: bool = False) -> list[tuple[str, list[str]]]:
+    """``(reason, parameters)`` for each parameter whose estimates from different parts of the band disagree."""
+    out = []
+    for k, (c, lim) in stats.items():
+        if c > lim:
+            name = "loss_factor" if (hysteretic and k == "h") else k
+            out.append((f"systematic misfit of {name}: its estimates from different parts of the band disagree "
+                        f"beyond their standard errors (χ² = {c:.3g} > {lim:.3g}); its interval understates the "
+                        "error (smooth FRF errors, or it varies with frequency)", [name]))
     return out
 
 

@@ -1,0 +1,191 @@
+"""Set-up mistakes and systematic errors are caught, and a correct set-up stays quiet.
+
+Each mistake gets a test asserting the warning or refusal; the false-alarm tests run 100 noisy realisations of
+correct set-ups (grounded springs with the relative noise model, grounded springs with the coherence model,
+a pair between substructures found from the data) and count runs with any set-up warning or unreliable interval.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from frfid.checks import evaluate, parse_expectation, parse_max_rel_ci
+from frfid.engine import Connection, identify
+from frfid.engine.fit import _solve_spd
+from frfid.engine.setup_checks import untouched_entries
+from tests.conftest import TRUTH, two_mounts
+from tests.engine_cases import joined, three_springs
+
+GROUNDS = [Connection.ground(d) for d in TRUTH]
+PAIR = "11Z+:101Z+"
+SETUP_WORDS = ("missing or misplaced", "swapped", "does not describe", "not determined")
+
+
+def _alarms(res) -> list[str]:
+    """Everything a correct set-up must not say: unreliable intervals, set-up warnings, undetermined values."""
+    out = [f"{c.name}: {r}" for c in res.connections for r in c.reasons]
+    out += [w for w in res.warnings if any(s in w for s in SETUP_WORDS)]
+    out += [f"{c.name}: {k} not determined" for c in res.connections for k, v in c.parameters.items()
+            if not np.isfinite(v.std_error)]
+    return out
+
+
+def _report(res) -> dict:
+    from frfid.pipeline import IdentifyOptions
+    from frfid.report import ReportUnits, build_report
+
+    return build_report(res, {}, IdentifyOptions().settings(), ReportUnits())
+
+
+# ------------------------------------------------------------------------------------------ false alarms
+def test_false_alarms_grounded_relative_noise() -> None:
+    rng = np.random.default_rng(11)
+    hits = []
+    for i in range(100):
+        conn, free = two_mounts(noise=0.01, seed=int(rng.integers(1 << 31)), n_lines=200)
+        res = identify(conn, free, GROUNDS)
+        if _alarms(res):
+            hits.append((i, _alarms(res)))
+    print("false alarms:", len(hits), hits[:3])
+    assert len(hits) <= 5, hits
+
+
+def test_false_alarms_grounded_coherence_noise() -> None:
+    case = three_springs(400)
+    rng = np.random.default_rng(12)
+    hits = []
+    for i in range(100):
+        conn, frees = case.draw(0.01, rng, coherence=(0.01, 20))
+        res = identify(conn, frees, case.connections)
+        if _alarms(res):
+            hits.append((i, _alarms(res)))
+    print("false alarms:", len(hits), hits[:3])
+    assert len(hits) <= 5, hits
+
+
+def test_false_alarms_pair_found_from_the_data() -> None:
+    """Several free files and no connection given: the pair is found (and nothing else) in ≥ 95 % of runs."""
+    case = joined(400)
+    rng = np.random.default_rng(13)
+    hits = []
+    for i in range(100):
+        conn, frees = case.draw(0.02, rng)
+        res = identify(conn, frees)  # no connection given
+        names = [c.name for c in res.connections]
+        bad = _alarms(res) + ([f"found {names}"] if names != [PAIR] else [])
+        if bad:
+            hits.append((i, bad))
+        assert any(w.startswith("no connection was given: found from the data") and f"--pair {PAIR}" in w
+                   for w in res.warnings)
+    print("false alarms:", len(hits), hits[:3])
+    assert len(hits) <= 5, hits
+
+
+# ------------------------------------------------------------------------------------------ forgotten --pair
+def test_forgotten_pair_is_named_with_a_suggestion() -> None:
+    case = joined(400)
+    conn, frees = case.draw(0.01, np.random.default_rng(3))
+    res = identify(conn, frees, [Connection.ground(d) for d in ("6Z+", "11Z+", "101Z+", "106Z+")])
+    msg = [w for w in res.warnings if "missing or misplaced" in w]
+    assert len(msg) == 1 and "Zc(11Z+,101Z+)" in msg[0] and "try --pair 11Z+:101Z+" in msg[0]
+    assert "-3e+05 N/m" in msg[0]  # the missing spring's value, with the sign Zc's off-diagonal entry has
+    assert {c.name for c in res.connections if not c.interval_reliable} == {"11Z+", "101Z+"}
+    rep = _report(res)
+    with_gate = evaluate(rep, [parse_expectation("11Z+.k=1e5:1e6")], [parse_max_rel_ci("11Z+.k=0.5")])
+    assert [i["verdict"] for i in with_gate["items"]] == ["unreliable", "unreliable"]
+    # the suspect is found by an entry-by-entry test (lines near FRF zeros cannot drown it)
+    suspects = res.diagnostics["untouched"]["suspects"]
+    assert [s["dofs"] for s in suspects] == [["11Z+", "101Z+"]]
+    assert suspects[0]["stiffness"] == pytest.approx(-3e5, rel=0.02)
+
+
+def test_untouched_entry_test_is_per_line() -> None:
+    """A few lines of huge variance (near FRF zeros) do not hide an entry that is far above its noise elsewhere."""
+    n = 300
+    rng = np.random.default_rng(0)
+    v = np.ones((n, 1))
+    v[::10] = 1e12  # every tenth line: a near-zero of the FRFs
+    z = (rng.standard_normal((n, 1)) + 1j * rng.standard_normal((n, 1))) * np.sqrt(v / 2) + 20.0
+    from frfid.dof import parse_dof
+
+    dofs = [parse_dof("1Z+"), parse_dof("2Z+")]
+    mask = np.array([[False, True], [False, False]])
+    _, suspects = untouched_entries(z, v, mask, dofs, np.ones(n, bool), 1.0)
+    assert len(suspects) == 1 and "try --pair 1Z+:2Z+" in suspects[0].message
+    pooled = np.sum(np.abs(z) ** 2) / np.sum(v)  # the old pooled χ² sees nothing
+    assert pooled < 2
+    _, quiet = untouched_entries(z - 20.0, v, mask, dofs, np.ones(n, bool), 1.0)
+    assert quiet == []
+
+
+def test_several_free_files_without_connections_are_not_all_grounded() -> None:
+    case = joined(400)
+    conn, frees = case.draw(0.01, np.random.default_rng(4))
+    res = identify(conn, frees)
+    assert [c.name for c in res.connections] == [PAIR]
+    k = res[PAIR]["stiffness"]
+    assert k.contains(3e5) and k.std_error < 0.01 * 3e5
+
+
+# ------------------------------------------------------------------------------------------ models
+def test_kdm_on_a_massless_pair_is_not_a_tight_wrong_number() -> None:
+    case = joined(400)
+    conn, frees = case.draw(0.01, np.random.default_rng(5))
+    res = identify(conn, frees, case.connections, model="kdm")
+    c = res[PAIR]
+    assert c["stiffness"].value == pytest.approx(3e5, rel=0.01) and c["stiffness"].contains(3e5)
+    assert c["mass"].contains(0.0)
+    assert any("mass is consistent with 0" in w for w in c.warnings)
+
+
+def test_normal_matrix_scaling_and_undetermined_parameters() -> None:
+    w = np.linspace(30.0, 6000.0, 500)
+    X = np.column_stack([np.ones_like(w), -(w**2)])  # the kdm basis: columns 1 and ω² (ω⁴ ~ 1e15)
+    inv, ok, und = _solve_spd(X.T @ X)
+    assert ok and not und.any()
+    assert np.allclose(inv @ (X.T @ X), np.eye(2), atol=1e-8)
+    X2 = np.column_stack([np.ones_like(w), 2.0 * np.ones_like(w), w])  # two columns the data cannot tell apart
+    _, ok2, und2 = _solve_spd(X2.T @ X2)
+    assert not ok2 and und2.tolist() == [True, True, False]
+
+
+# ------------------------------------------------------------------------------------------ swapped / quantity
+def test_swapped_files_are_flagged_and_fail_gates() -> None:
+    conn, free = two_mounts(noise=0.01, seed=3, n_lines=200)
+    res = identify(free, conn, GROUNDS)
+    assert any("connected and free swapped?" in w for w in res.warnings)
+    assert all(not c.interval_reliable for c in res.connections)
+    got = evaluate(_report(res), [parse_expectation("k=-1e9:1e9")])
+    assert not got["passed"] and {i["verdict"] for i in got["items"]} == {"unreliable"}
+
+
+def test_mislabelled_quantity_is_flagged_per_connection() -> None:
+    """Mobility labelled as receptance: 'k' is then the damping, with a tight interval — flagged, gates fail."""
+    conn, free = two_mounts(noise=0.01, seed=3, n_lines=200)
+    jw = 2j * np.pi * conn.frequency[:, None, None]
+    res = identify(replace(conn, values=conn.values * jw), replace(free, values=free.values * jw), GROUNDS)
+    for c in res.connections:
+        assert not c.interval_reliable
+        assert any("does not describe the data" in r for r in c.reasons)
+    got = evaluate(_report(res), [], [parse_max_rel_ci("k=0.5")])
+    assert not got["passed"] and all(i["verdict"] == "unreliable" for i in got["items"])
+
+
+# ------------------------------------------------------------------------------------------ systematic errors
+def test_smooth_distortion_marks_the_interval_unreliable() -> None:
+    """A 0.3 % smooth distortion of one state at low noise biases k beyond its interval: the blocks of the band
+    disagree, and the gates fail with that reason."""
+    conn, free = two_mounts(noise=0.0005, seed=1)
+    dist = 1.0 + 0.003 * np.sin(2 * np.pi * conn.frequency / 400.0)[:, None, None]
+    res = identify(replace(conn, values=conn.values * dist), free, GROUNDS)
+    bad = [c for c in res.connections if not c.interval_reliable]
+    assert bad and all(any("systematic misfit" in r for r in c.reasons) for c in bad)
+    assert any(not c["stiffness"].contains(TRUTH[c.name][0]) for c in bad)  # the interval was indeed wrong
+    rep = _report(res)
+    got = evaluate(rep, [], [parse_max_rel_ci("k=0.5")])
+    assert any(i["verdict"] == "unreliable" for i in got["items"])
+    clean = identify(conn, free, GROUNDS)
+    assert all(c.interval_reliable for c in clean.connections)
