@@ -105,7 +105,7 @@ def _print_table(report: dict[str, Any]) -> None:
             cells.append(cell)
         cells.append(f"{lines['used']}/{lines['total']}")
         if not c.get("interval_reliable", True):
-            cells[0] += " [bold red]✗ interval unreliable[/]"
+            cells[0] += " [bold red]✗[/]"  # why: in the lines under the table
         elif c["warnings"]:
             cells[0] += " [yellow]⚠[/]"
         table.add_row(*cells)

@@ -176,16 +176,17 @@ def test_mislabelled_quantity_is_flagged_per_connection() -> None:
 
 # ------------------------------------------------------------------------------------------ systematic errors
 def test_smooth_distortion_marks_the_interval_unreliable() -> None:
-    """A 0.3 % smooth distortion of one state at low noise biases k beyond its interval: the blocks of the band
-    disagree, and the gates fail with that reason."""
+    """A smooth 0.3 % drift of one state's calibration over the band (a sensor's frequency response): the
+    parameters estimated from different parts of the band disagree, and the gates fail with that reason."""
     conn, free = two_mounts(noise=0.0005, seed=1)
-    dist = 1.0 + 0.003 * np.sin(2 * np.pi * conn.frequency / 400.0)[:, None, None]
-    res = identify(replace(conn, values=conn.values * dist), free, GROUNDS)
-    bad = [c for c in res.connections if not c.interval_reliable]
-    assert bad and all(any("systematic misfit" in r for r in c.reasons) for c in bad)
-    assert any(not c["stiffness"].contains(TRUTH[c.name][0]) for c in bad)  # the interval was indeed wrong
-    rep = _report(res)
-    got = evaluate(rep, [], [parse_max_rel_ci("k=0.5")])
-    assert any(i["verdict"] == "unreliable" for i in got["items"])
+    f = conn.frequency
+    drift = 1.0 + 0.003 * ((f - f[0]) / (f[-1] - f[0]))[:, None, None]
+    res = identify(replace(conn, values=conn.values * drift), free, GROUNDS)
+    for c in res.connections:
+        assert not c.interval_reliable and "stiffness" in c.unreliable
+        assert any(r.startswith("systematic misfit of stiffness") for r in c.reasons)
+    got = evaluate(_report(res), [parse_expectation("k=1e5:1e6")], [parse_max_rel_ci("k=0.5")])
+    assert {i["verdict"] for i in got["items"]} == {"unreliable"}
     clean = identify(conn, free, GROUNDS)
     assert all(c.interval_reliable for c in clean.connections)
+    assert evaluate(_report(clean), [parse_expectation("k=1e5:1e6")])["passed"]

@@ -45,7 +45,7 @@ UNTOUCHED_Z = 5.0
 """… and whose weighted mean over the lines is this many standard errors from 0."""
 BAND_BLOCKS = 4
 """The used lines are split into this many contiguous blocks for the band-consistency test."""
-BAND_PVALUE = 1e-3
+BAND_PVALUE = 1e-4
 """Estimates from the blocks disagree when their homogeneity χ² has a tail probability below this (per
 parameter; with a handful of parameters the false-alarm rate of a run stays well below 5 %)."""
 BAND_MIN_LINES = 10

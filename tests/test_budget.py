@@ -1,0 +1,75 @@
+"""Uncertainty budget: declared type-B terms combined with the statistical one, proven by Monte Carlo."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from frfid.engine import Connection, identify
+from frfid.errors import InputError
+from tests.conftest import TRUTH, two_mounts
+
+GROUNDS = [Connection.ground(d) for d in TRUTH]
+
+
+def _coverage(terms: dict[str, float], scale_conn, scale_free, runs: int = 100) -> tuple[float, float]:
+    """Share of runs whose statistical / total stiffness interval covers the truth (both connections)."""
+    rng = np.random.default_rng(21)
+    stat = total = 0
+    for _ in range(runs):
+        conn, free = two_mounts(noise=0.005, seed=int(rng.integers(1 << 31)), n_lines=200)
+        a, b = scale_conn(rng), scale_free(rng)
+        res = identify(replace(conn, values=conn.values * a), replace(free, values=free.values * b), GROUNDS,
+                       uncertainty=terms)
+        for c in res.connections:
+            k, t = c["stiffness"], TRUTH[c.name][0]
+            stat += k.contains(t)
+            lo, hi = c.budget["stiffness"]["ci"]
+            total += lo <= t <= hi
+    n = 2 * runs
+    return stat / n, total / n
+
+
+def test_shared_calibration_scales_k_and_the_total_interval_covers() -> None:
+    """Same sensors in both states, calibration error a ~ N(0, 1 %): k scales by 1/(1+a); only the total
+    interval (statistical ⊕ calibration) covers the truth at its level."""
+    def same(rng):
+        same.a = rng.normal(0.0, 0.01)
+        return 1.0 + same.a
+
+    stat, total = _coverage({"calibration": 0.01}, same, lambda rng: 1.0 + same.a)
+    assert stat < 0.5
+    assert 0.90 <= total <= 0.99
+
+
+def test_per_state_calibration_is_propagated_through_both_inverses() -> None:
+    """A calibration error of the connected state alone does not scale Zc: it is propagated through H_c⁻¹."""
+    stat, total = _coverage({"calibration_connected": 0.005}, lambda rng: 1.0 + rng.normal(0.0, 0.005),
+                            lambda rng: 1.0)
+    assert stat < 0.6
+    assert 0.90 <= total <= 0.995
+
+
+def test_budget_entries_and_gum_combination() -> None:
+    conn, free = two_mounts(noise=0.005, seed=1, n_lines=200)
+    res = identify(conn, free, GROUNDS, uncertainty={"calibration": 0.01, "type_b": 0.002})
+    for c in res.connections:
+        for name, est in c.parameters.items():
+            b = c.budget[name]
+            u = np.sqrt(est.std_error**2 + (0.01 * est.value) ** 2 + (0.002 * est.value) ** 2)
+            assert b["std_uncertainty"] == pytest.approx(u, rel=1e-12)
+            assert b["components"]["statistical"] == est.std_error
+            dof = res.diagnostics["t_dof"] * (u / est.std_error) ** 4  # Welch–Satterthwaite, ν_B = ∞
+            assert b["effective_dof"] == pytest.approx(dof, rel=1e-9)
+            assert b["ci"][1] - b["ci"][0] == pytest.approx(2 * b["coverage_factor"] * u, rel=1e-12)
+            assert b["ci"][1] - b["ci"][0] > est.ci[1] - est.ci[0]
+    hyst = identify(conn, free, GROUNDS, model="hysteretic", uncertainty={"calibration": 0.01})
+    assert hyst.connections[0].budget["loss_factor"]["components"]["calibration"] == 0.0  # a ratio: unaffected
+    plain = identify(conn, free, GROUNDS)
+    assert all(not c.budget for c in plain.connections)
+    with pytest.raises(InputError, match="calibration"):
+        identify(conn, free, GROUNDS, uncertainty={"calibration": -0.1})
+    with pytest.raises(InputError, match="unknown uncertainty term"):
+        identify(conn, free, GROUNDS, uncertainty={"calibraton": 0.1})
