@@ -88,6 +88,9 @@ def _print_table(report: dict[str, Any]) -> None:
     for p in params:
         table.add_column(escape(f"{p.replace('_', ' ')} [{units[p]}]"), justify="right")
     table.add_column("lines used", justify="right")
+    boot = (report.get("diagnostics") or {}).get("bootstrap")
+    if boot:
+        table.add_column("bootstrap std / analytic", justify="right")
     lines = report["lines"]
     for c in report["connections"]:
         cells = [escape(c["name"])]
@@ -104,6 +107,10 @@ def _print_table(report: dict[str, Any]) -> None:
                 cell += f"\n(total ± {_fmt((total['ci'][1] - total['ci'][0]) / 2)})"
             cells.append(cell)
         cells.append(f"{lines['used']}/{lines['total']}")
+        if boot:
+            ratios = boot["connections"].get(c["name"], {})
+            cells.append(" ".join(f"{_SHORT.get(p, p)} ×{b['std_ratio']:.2f}" for p, b in ratios.items()
+                                  if b.get("std_ratio") is not None) or "—")
         if not c.get("interval_reliable", True):
             cells[0] += " [bold red]✗[/]"  # why: in the lines under the table
         elif c["warnings"]:
@@ -124,6 +131,9 @@ def _print_table(report: dict[str, Any]) -> None:
         style = "green" if item["passed"] else "bold red"
         console.print(f"{'PASS' if item['passed'] else 'FAIL'} {item['connection']}.{item['parameter']}: "
                       f"{item['message']}", style=style)
+
+
+_SHORT = {"stiffness": "k", "damping": "d", "mass": "m", "loss_factor": "η"}
 
 
 def messages(report: dict[str, Any]) -> list[tuple[str, str]]:

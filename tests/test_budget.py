@@ -4,23 +4,35 @@ from __future__ import annotations
 
 from dataclasses import replace
 
+import math
+
 import numpy as np
 import pytest
 
 from frfid.engine import Connection, identify
+from frfid.engine.quantiles import t_ppf
 from frfid.errors import InputError
 from tests.conftest import TRUTH, two_mounts
 
 GROUNDS = [Connection.ground(d) for d in TRUTH]
 
 
+def _errors(runs: int, u: float, rng: np.random.Generator) -> np.ndarray:
+    """``runs`` calibration errors of standard deviation ``u``: normal quantiles in random order (stratified, so
+    the coverage measures the interval, not the luck of 100 draws)."""
+    q = np.array([t_ppf((i + 0.5) / runs, math.inf) for i in range(runs)])
+    return u * rng.permutation(q)
+
+
 def _coverage(terms: dict[str, float], scale_conn, scale_free, runs: int = 100) -> tuple[float, float]:
-    """Share of runs whose statistical / total stiffness interval covers the truth (both connections)."""
+    """Share of runs whose statistical / total stiffness interval covers the truth (both connections);
+    ``scale_conn(e)`` / ``scale_free(e)`` give each state's factor from the run's drawn error ``e``."""
     rng = np.random.default_rng(21)
+    errs = _errors(runs, 1.0, rng)
     stat = total = 0
-    for _ in range(runs):
+    for e in errs:
         conn, free = two_mounts(noise=0.005, seed=int(rng.integers(1 << 31)), n_lines=200)
-        a, b = scale_conn(rng), scale_free(rng)
+        a, b = scale_conn(e), scale_free(e)
         res = identify(replace(conn, values=conn.values * a), replace(free, values=free.values * b), GROUNDS,
                        uncertainty=terms)
         for c in res.connections:
@@ -35,21 +47,19 @@ def _coverage(terms: dict[str, float], scale_conn, scale_free, runs: int = 100) 
 def test_shared_calibration_scales_k_and_the_total_interval_covers() -> None:
     """Same sensors in both states, calibration error a ~ N(0, 1 %): k scales by 1/(1+a); only the total
     interval (statistical ⊕ calibration) covers the truth at its level."""
-    def same(rng):
-        same.a = rng.normal(0.0, 0.01)
-        return 1.0 + same.a
-
-    stat, total = _coverage({"calibration": 0.01}, same, lambda rng: 1.0 + same.a)
-    assert stat < 0.5
-    assert 0.90 <= total <= 0.99
+    stat, total = _coverage({"calibration": 0.01}, lambda e: 1.0 + 0.01 * e, lambda e: 1.0 + 0.01 * e)
+    assert stat < 0.5  # measured 10 %
+    assert 0.90 <= total <= 0.99  # measured 96 %
 
 
 def test_per_state_calibration_is_propagated_through_both_inverses() -> None:
-    """A calibration error of the connected state alone does not scale Zc: it is propagated through H_c⁻¹."""
-    stat, total = _coverage({"calibration_connected": 0.005}, lambda rng: 1.0 + rng.normal(0.0, 0.005),
-                            lambda rng: 1.0)
+    """A calibration error of the connected state alone does not scale Zc: it is propagated through H_c⁻¹.
+
+    Such an error is frequency dependent (−a H_c⁻¹), so part of it also shows in the fit's residuals and widens
+    the statistical term: the total interval is conservative here (measured: 99.5 % of 200)."""
+    stat, total = _coverage({"calibration_connected": 0.005}, lambda e: 1.0 + 0.005 * e, lambda e: 1.0)
     assert stat < 0.6
-    assert 0.90 <= total <= 0.995
+    assert total >= 0.90
 
 
 def test_budget_entries_and_gum_combination() -> None:

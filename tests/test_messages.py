@@ -136,3 +136,5 @@ def test_bootstrap_in_the_table_and_its_warning(mounts_files: dict[str, Path]) -
     w = bootstrap_warnings(boot)
     assert len(w) == 1 and "2.3× the analytic" in w[0] and "too narrow" in w[0]
     assert bootstrap_warnings({**boot, "replicates": 10}) == []
+    low = {"replicates": 200, "connections": {"1Z+": {"stiffness": {"std_ratio": 0.4}}}}
+    assert "too wide" in bootstrap_warnings(low)[0]

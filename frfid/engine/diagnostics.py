@@ -106,8 +106,11 @@ def bootstrap_summary(ls: LineStats, fit: FitResult, mdl: Model, ok: np.ndarray,
 
 
 BOOTSTRAP_RATIO_MAX = 1.5
-"""Bootstrap and analytic standard errors disagree when their ratio leaves [1/1.5, 1.5] (with 200 replicates the
-ratio's own sampling scatter is ~5 %; the block bootstrap over a few hundred lines adds ~10–20 %)."""
+"""The bootstrap's standard error above this multiple of the analytic one: the interval may be too narrow (with
+100–200 replicates the ratio's own sampling scatter is ~5–7 %; a block bootstrap over a few hundred lines adds
+~10–20 %)."""
+BOOTSTRAP_RATIO_MIN = 0.5
+"""… below this fraction: the interval may be needlessly wide (conservative, so a wider margin)."""
 BOOTSTRAP_MIN_REPLICATES = 30
 """Fewer replicates give too noisy a standard deviation to judge the analytic one."""
 
@@ -120,7 +123,7 @@ def bootstrap_warnings(boot: dict | None) -> list[str]:
     for name, params in boot["connections"].items():
         for p, b in params.items():
             r = b.get("std_ratio")
-            if r is not None and not (1.0 / BOOTSTRAP_RATIO_MAX <= r <= BOOTSTRAP_RATIO_MAX):
+            if r is not None and not (BOOTSTRAP_RATIO_MIN <= r <= BOOTSTRAP_RATIO_MAX):
                 out.append(f"{name}: the bootstrap's standard error of {p} is {r:.2g}× the analytic one: the "
                            "interval may be " + ("too narrow" if r > 1 else "too wide")
                            + " (see diagnostics.bootstrap)")
