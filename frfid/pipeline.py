@@ -106,7 +106,9 @@ class IdentifyOptions:
     def settings(self) -> dict[str, Any]:
         """The settings section of the report (what a re-run needs to give the same numbers)."""
         return {
-            "connections_requested": [*self.ground, *self.pair] or ("default (grounded at every common DOF; with several free files, the connections found from the data)"),
+            "connections_requested": [*self.ground, *self.pair] or ("default (grounded at every common DOF; with "
+                                                                    "several free files, the connections found "
+                                                                    "from the data)"),
             "band_hz": list(self.band) if self.band else None,
             "exclude_hz": [list(b) for b in self.exclude],
             "averages": self.averages,
