@@ -138,3 +138,13 @@ def test_bootstrap_in_the_table_and_its_warning(mounts_files: dict[str, Path]) -
     assert bootstrap_warnings({**boot, "replicates": 10}) == []
     low = {"replicates": 200, "connections": {"1Z+": {"stiffness": {"std_ratio": 0.4}}}}
     assert "too wide" in bootstrap_warnings(low)[0]
+
+
+def test_batch_prints_each_distinct_warning_once(mounts_files: dict[str, Path], tmp_path: Path) -> None:
+    line = f"{mounts_files['free_h5']} {mounts_files['conn_h5']}\n"  # swapped, twice
+    manifest = tmp_path / "m.txt"
+    manifest.write_text(line * 2)
+    code, out, err = run("batch", manifest)
+    assert code == 0 and len(out.strip().splitlines()) == 2
+    assert err.count("warning: manifest line 1: every stiffness and damping is negative") == 1
+    assert "manifest line 2" not in err  # the same messages again: not repeated

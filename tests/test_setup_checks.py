@@ -190,3 +190,14 @@ def test_smooth_distortion_marks_the_interval_unreliable() -> None:
     clean = identify(conn, free, GROUNDS)
     assert all(c.interval_reliable for c in clean.connections)
     assert evaluate(_report(clean), [parse_expectation("k=1e5:1e6")])["passed"]
+
+
+def test_gates_on_a_connection_frfid_cannot_determine_fail() -> None:
+    """The issue's case: a stiff spring buried in the noise is 'not determined'; a range gate on it no longer
+    passes on the biased value."""
+    case = three_springs()
+    conn, frees = case.draw(0.01, np.random.default_rng(3), coherence=(3.0, 20))
+    res = identify(conn, frees, case.connections)
+    assert not np.isfinite(res["19Z+"]["stiffness"].std_error)
+    got = evaluate(_report(res), [parse_expectation("19Z+.k=1e6:1e13")], [parse_max_rel_ci("19Z+.k=10")])
+    assert [i["verdict"] for i in got["items"]] == ["not determined", "not determined"] and not got["passed"]

@@ -33,9 +33,11 @@ RHO_SYSTEMATIC = 0.8
 """Lag-1 residual autocorrelation of a connection's entries above which its interval is unreliable. Noise alone
 gives |ρ| ≲ 0.1 on a few hundred lines; Hann-windowed spectra correlate neighbouring lines' noise by up to 2/3
 (which the interval's effective number of lines accounts for); smooth systematic errors give ρ ≈ 0.9–1."""
-MISFIT_RATIO = 3.0
+MISFIT_RATIO = 5.0
 """A connection whose residual scale exceeds the FRFs' own noise scale (second differences) this many times
-is not described by the model."""
+is not described by the model. Above the report-level warning's 3×: noise correlated between neighbouring lines
+(H1 from Hann-windowed frames: lag-1 ≈ +0.4) makes second differences understate the noise by ~1.5×, and a
+failed gate must not rest on that; a mislabelled quantity gives 25–30×."""
 MIN_LINES_FOR_RHO = 20
 """Fewest adjacent used lines for the autocorrelation test."""
 UNTOUCHED_MEDIAN_MAX = 10.0
@@ -248,22 +250,29 @@ def untouched_entries(uz: np.ndarray, uv: np.ndarray, untouched: np.ndarray, dof
     rows, cols = np.nonzero(untouched)
     rows_out: list[dict] = []
     suspects: list[Suspect] = []
-    if s <= 0:
+    if s <= 0 or not len(rows):
         return rows_out, suspects
-    for u, (i, j) in enumerate(zip(rows, cols, strict=True)):
-        v, z = uv[used, u].astype(float), uz[used, u].astype(complex)
-        ok = (v > 0) & np.isfinite(v)
-        if ok.sum() < 3:
-            continue
-        q = np.abs(z[ok]) ** 2 / (s**2 * v[ok])
-        med = float(np.median(q) / math.log(2.0))  # |δz|²/E|δz|² ~ Exp(1) for circular noise: median ln 2
-        iv = 1.0 / v[ok]
-        mean = complex(np.sum(z[ok] * iv) / np.sum(iv))
-        se = s * math.sqrt(inflation / float(np.sum(iv)))
-        zs = abs(mean) / se if se > 0 else math.inf
-        rows_out.append({"dofs": [dofs[i].name, dofs[j].name], "median_power_ratio": med, "z": zs})
-        if med > UNTOUCHED_MEDIAN_MAX and zs > UNTOUCHED_Z:
-            suspects.append(Suspect((dofs[i], dofs[j]), mean, med, zs))
+    v, z = uv[used].astype(float), uz[used].astype(complex)  # (n_used, U), all entries at once
+    ok = (v > 0) & np.isfinite(v)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        q = np.where(ok, np.abs(z) ** 2 / (s**2 * np.where(ok, v, 1.0)), np.nan)
+        iv = np.where(ok, 1.0 / np.where(ok, v, 1.0), 0.0)
+    count = ok.sum(axis=0)
+    live = count >= 3
+    med = np.full(len(rows), np.nan)
+    if live.any():
+        med[live] = np.nanmedian(q[:, live], axis=0) / math.log(2.0)  # |δz|²/E|δz|² ~ Exp(1): median ln 2
+    siv = iv.sum(axis=0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        mean = np.sum(np.where(ok, z, 0.0) * iv, axis=0) / np.where(siv > 0, siv, 1.0)
+        se = s * np.sqrt(inflation / np.where(siv > 0, siv, np.inf))
+        zs = np.where(se > 0, np.abs(mean) / se, np.inf)
+    for u in np.nonzero(live)[0]:
+        i, j = rows[u], cols[u]
+        rows_out.append({"dofs": [dofs[i].name, dofs[j].name], "median_power_ratio": float(med[u]),
+                         "z": float(zs[u])})
+        if med[u] > UNTOUCHED_MEDIAN_MAX and zs[u] > UNTOUCHED_Z:
+            suspects.append(Suspect((dofs[i], dofs[j]), complex(mean[u]), float(med[u]), float(zs[u])))
     suspects.sort(key=lambda x: -x.median_ratio)
     return rows_out, suspects
 
