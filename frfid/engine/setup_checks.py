@@ -252,21 +252,28 @@ def untouched_entries(uz: np.ndarray, uv: np.ndarray, untouched: np.ndarray, dof
     suspects: list[Suspect] = []
     if s <= 0 or not len(rows):
         return rows_out, suspects
-    v, z = uv[used].astype(float), uz[used].astype(complex)  # (n_used, U), all entries at once
-    ok = (v > 0) & np.isfinite(v)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        q = np.where(ok, np.abs(z) ** 2 / (s**2 * np.where(ok, v, 1.0)), np.nan)
-        iv = np.where(ok, 1.0 / np.where(ok, v, 1.0), 0.0)
-    count = ok.sum(axis=0)
-    live = count >= 3
-    med = np.full(len(rows), np.nan)
-    if live.any():
-        med[live] = np.nanmedian(q[:, live], axis=0) / math.log(2.0)  # |δz|²/E|δz|² ~ Exp(1): median ln 2
-    siv = iv.sum(axis=0)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        mean = np.sum(np.where(ok, z, 0.0) * iv, axis=0) / np.where(siv > 0, siv, 1.0)
-        se = s * np.sqrt(inflation / np.where(siv > 0, siv, np.inf))
-        zs = np.where(se > 0, np.abs(mean) / se, np.inf)
+    U = len(rows)
+    med, zs, live = np.full(U, np.nan), np.zeros(U), np.zeros(U, dtype=bool)
+    mean = np.zeros(U, dtype=complex)
+    step = 16  # entries at a time: a few (lines, 16) temporaries, never (lines, all entries) in float64
+    for lo in range(0, U, step):
+        sl = slice(lo, min(U, lo + step))
+        v, z = uv[used, sl].astype(float), uz[used, sl].astype(complex)
+        ok = (v > 0) & np.isfinite(v)
+        vv = np.where(ok, v, 1.0)
+        q = np.where(ok, np.abs(z) ** 2 / (s**2 * vv), np.nan)
+        iv = np.where(ok, 1.0 / vv, 0.0)
+        lv = ok.sum(axis=0) >= 3
+        live[sl] = lv
+        m = np.full(lv.size, np.nan)
+        if lv.any():
+            m[lv] = np.nanmedian(q[:, lv], axis=0) / math.log(2.0)  # |δz|²/E|δz|² ~ Exp(1): median ln 2
+        med[sl] = m
+        siv = iv.sum(axis=0)
+        mean[sl] = np.sum(np.where(ok, z, 0.0) * iv, axis=0) / np.where(siv > 0, siv, 1.0)
+        with np.errstate(divide="ignore"):
+            se = s * np.sqrt(inflation / np.where(siv > 0, siv, np.inf))
+            zs[sl] = np.where(se > 0, np.abs(mean[sl]) / np.where(se > 0, se, 1.0), np.inf)
     for u in np.nonzero(live)[0]:
         i, j = rows[u], cols[u]
         rows_out.append({"dofs": [dofs[i].name, dofs[j].name], "median_power_ratio": float(med[u]),
