@@ -69,7 +69,9 @@ def _print_plain(report: dict[str, Any]) -> None:
         print("\t".join(row[1:]))
     for item in report["checks"]["items"]:
         if not item["passed"]:
-            print(f"check failed: {item['connection']}.{item['parameter']}: {item['message']}")
+            verdict = item.get("verdict", "fail")
+            print(f"check failed{'' if verdict == 'fail' else f' ({verdict})'}: {item['connection']}."
+                  f"{item['parameter']}: {item['message']}")
 
 
 def _print_table(report: dict[str, Any]) -> None:
@@ -129,8 +131,9 @@ def _print_table(report: dict[str, Any]) -> None:
             console.print(f"notice: {escape(text)}", style="dim", highlight=False)
     for item in report["checks"]["items"]:
         style = "green" if item["passed"] else "bold red"
-        console.print(f"{'PASS' if item['passed'] else 'FAIL'} {item['connection']}.{item['parameter']}: "
-                      f"{item['message']}", style=style)
+        label = "PASS" if item["passed"] else str(item.get("verdict", "fail")).upper()
+        console.print(f"{label} {item['connection']}.{item['parameter']}: {escape(item['message'])}", style=style,
+                      highlight=False)
 
 
 _SHORT = {"stiffness": "k", "damping": "d", "mass": "m", "loss_factor": "η"}

@@ -35,7 +35,7 @@ def test_warnings_on_stderr_in_every_format_and_quiet(mounts_files: dict[str, Pa
 def test_gates_fail_on_unreliable_and_expect_naming_no_connection_is_exit_2(mounts_files: dict[str, Path]) -> None:
     swapped = [mounts_files["free_h5"], mounts_files["conn_h5"]]
     code, out, err = run("identify", *swapped, "--expect", "k=-1e9:1e9", "--format", "plain")
-    assert (code == 1 and "check unreliable:" in out) or "check failed" in out
+    assert code == 1 and "check failed (unreliable): 3Z+.stiffness" in out and "swapped?" in out
     code, out, err = run("identify", mounts_files["conn_h5"], mounts_files["free_h5"], "--expect", "2Z+.k=1:2")
     assert code == 2 and out == "" and "no connection named '2Z+'" in err and "3Z+, 9Z+" in err
     code, _, err = run("identify", mounts_files["conn_h5"], mounts_files["free_h5"], "--expect", "m=0:1")
