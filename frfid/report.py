@@ -22,6 +22,16 @@ if TYPE_CHECKING:
 
 SCHEMA = "frfid.report/1"
 
+INTERVAL_KINDS = {
+    "ci": "statistical (type A): from the scatter of the fit, at the report's confidence level; std_error is its "
+          "standard error",
+    "total.ci": "present when type-B terms were declared (settings.uncertainty_budget): the statistical and the "
+                "declared terms combined (GUM; Welch-Satterthwaite effective dof, Student-t coverage factor); "
+                "total.components lists each standard uncertainty",
+    "interval_reliable": "false when a check found the interval understates the error (connection reasons)",
+}
+"""What each interval of a parameter in the report is (the report's ``intervals`` section)."""
+
 PARAMETER_UNITS = {"stiffness": "stiffness", "damping": "damping", "mass": "mass", "loss_factor": None}
 
 
@@ -126,6 +136,7 @@ def build_report(result: Result, inputs: dict[str, Any], settings: dict[str, Any
         "connections": conns,
         "lines": result.lines,
         "noise": {"model": result.noise_model, "scale": result.noise_scale, "n_eff": result.n_eff},
+        "intervals": INTERVAL_KINDS,
         "diagnostics": full.get("diagnostics", {}),
         "warnings": list(result.warnings),
         "notices": list(dict.fromkeys([*(notices or []), *result.notices])),  # each distinct notice once

@@ -201,3 +201,18 @@ def test_gates_on_a_connection_frfid_cannot_determine_fail() -> None:
     assert not np.isfinite(res["19Z+"]["stiffness"].std_error)
     got = evaluate(_report(res), [parse_expectation("19Z+.k=1e6:1e13")], [parse_max_rel_ci("19Z+.k=10")])
     assert [i["verdict"] for i in got["items"]] == ["not determined", "not determined"] and not got["passed"]
+
+
+def test_several_free_files_and_nothing_to_find_is_refused() -> None:
+    """No connection given and none in the data: a refusal naming the options, not grounded springs of noise."""
+    from frfid.errors import InputError
+    from frfid.simulate import Structure, add_noise, steel_bar, to_frfdata
+
+    a, b = steel_bar(1, 0.6, 10), steel_bar(101, 0.8, 10)
+    f = np.linspace(4, 1000, 300)
+    da, db = ["6Z+", "11Z+"], ["101Z+", "106Z+"]
+    rng = np.random.default_rng(8)
+    conn = to_frfdata(f, add_noise(Structure([a, b]).receptance(f, da + db), 0.01, rng), da + db)
+    frees = [to_frfdata(f, add_noise(Structure([x]).receptance(f, d), 0.01, rng), d) for x, d in ((a, da), (b, db))]
+    with pytest.raises(InputError, match=r"no connection given.*--pair A:B"):
+        identify(conn, frees)
