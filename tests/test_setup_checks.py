@@ -66,6 +66,37 @@ def test_false_alarms_grounded_coherence_noise() -> None:
     assert len(hits) <= 5, hits
 
 
+def test_false_alarms_with_noise_correlated_between_lines() -> None:
+    """H1 estimates from windowed frames: noise correlated between neighbouring lines (lag 1 ≈ +0.4) and an
+    additive floor beside the relative part. Correlated residuals must not read as systematic misfit."""
+    from frfid.simulate import Structure, steel_bar, to_frfdata
+
+    s = Structure([steel_bar(n_elements=10)])
+    for dof, (k, d) in TRUTH.items():
+        s.ground(dof, k, d)
+    f = np.linspace(5.0, 800.0, 200)
+    dofs = list(TRUTH)
+    Hc, Hf = s.receptance(f, dofs), s.without_connections().receptance(f, dofs)
+    floor = 0.003 * float(np.median(np.abs(Hf)))
+    kern = np.array([0.33, 1.0, 0.33]) / np.sqrt(1.0 + 2 * 0.33**2)
+    rng = np.random.default_rng(14)
+
+    def correlated(shape: tuple) -> np.ndarray:
+        w = (rng.standard_normal((shape[0] + 2, *shape[1:])) + 1j * rng.standard_normal((shape[0] + 2, *shape[1:])))
+        return (kern[0] * w[:-2] + kern[1] * w[1:-1] + kern[2] * w[2:]) / np.sqrt(2.0)
+
+    def noisy(H: np.ndarray) -> np.ndarray:
+        return H + 0.005 * np.abs(H) * correlated(H.shape) + floor * correlated(H.shape)
+
+    hits = []
+    for i in range(100):
+        res = identify(to_frfdata(f, noisy(Hc), dofs), to_frfdata(f, noisy(Hf), dofs), GROUNDS)
+        if _alarms(res):
+            hits.append((i, _alarms(res)))
+    print("false alarms:", len(hits), hits[:3])
+    assert len(hits) <= 5, hits
+
+
 def test_false_alarms_pair_found_from_the_data() -> None:
     """Several free files and no connection given: the pair is found (and nothing else) in ≥ 95 % of runs."""
     case = joined(400)
