@@ -122,7 +122,7 @@ def test_forgotten_pair_is_named_with_a_suggestion() -> None:
     res = identify(conn, frees, [Connection.ground(d) for d in ("6Z+", "11Z+", "101Z+", "106Z+")])
     msg = [w for w in res.warnings if "missing or misplaced" in w]
     assert len(msg) == 1 and "Zc(11Z+,101Z+)" in msg[0] and "try --pair 11Z+:101Z+" in msg[0]
-    assert "-3e+05 N/m" in msg[0]  # the missing spring's value, with the sign Zc's off-diagonal entry has
+    assert "-3.00e+05 N/m" in msg[0]  # the missing spring's value, with the sign Zc's off-diagonal entry has
     assert {c.name for c in res.connections if not c.interval_reliable} == {"11Z+", "101Z+"}
     rep = _report(res)
     with_gate = evaluate(rep, [parse_expectation("11Z+.k=1e5:1e6")], [parse_max_rel_ci("11Z+.k=0.5")])

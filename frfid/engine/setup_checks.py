@@ -213,7 +213,7 @@ class Suspect:
     @property
     def message(self) -> str:
         a, b = self.dofs
-        return (f"Zc({a.name},{b.name}) is {self.value.real:.2g} N/m, far above its noise ({self.median_ratio:.3g}× "
+        return (f"Zc({a.name},{b.name}) is {self.value.real:.2e} N/m, far above its noise ({self.median_ratio:.3g}× "
                 f"the predicted noise power on a typical line): {self.hint}")
 
     def to_dict(self) -> dict:
