@@ -78,7 +78,9 @@ def _print_plain(report: dict[str, Any]) -> None:
         print("\t".join(row[1:]))
     for item in report["checks"]["items"]:
         if not item["passed"]:
-            print(f"check failed: {item['connection']}.{item['parameter']}: {item['message']}")
+            verdict = item.get("verdict", "fail")
+            print(f"check failed{'' if verdict == 'fail' else f' ({verdict})'}: {item['connection']}."
+                  f"{item['parameter']}: {item['message']}")
 
 
 PARAMETERS = ("stiffness", "damping", "mass", "loss_factor")
@@ -93,7 +95,8 @@ def result_columns(report: dict[str, Any]) -> tuple[list[str], list[tuple[str, s
     from frfid.numfmt import format_column
 
     conns = report["connections"]
-    names = [c["name"] + (" ⚠" if c["warnings"] else "") for c in conns]
+    names = [c["name"] + (" ✗" if not c.get("interval_reliable", True) else " ⚠" if c["warnings"] else "")
+             for c in conns]
     columns = []
     for p in PARAMETERS:
         if not any(p in c for c in conns):
@@ -141,7 +144,8 @@ def _print_table(report: dict[str, Any]) -> None:
         table.add_column(escape(f"{p.replace('_', ' ')} [{unit}]"), justify="right", no_wrap=True)
     table.add_column("lines", justify="right", no_wrap=True)
     for i, name in enumerate(names):
-        table.add_row(escape(name).replace("⚠", "[yellow]⚠[/]"), *(col[2][i] for col in columns), used)
+        table.add_row(escape(name).replace("⚠", "[yellow]⚠[/]").replace("✗", "[bold red]✗[/]"),
+                      *(col[2][i] for col in columns), used)
     console = Console()
     width = _width()
     natural = Measurement.get(console, console.options.update_width(10_000), table).maximum  # unconstrained
@@ -162,12 +166,28 @@ def _excluded_text(lines: dict[str, Any]) -> str:
 
 
 def _messages(report: dict[str, Any]) -> list[tuple[str, str]]:
-    """Warnings and check verdicts as (text, rich style), in the order they are printed."""
-    out = [(f"⚠ {c['name']}: {w}", "yellow") for c in report["connections"] for w in c["warnings"]]
-    out += [(f"⚠ {w}", "yellow") for w in report["warnings"]]
+    """Totals, bootstrap lines, warnings, notices and check verdicts as (text, rich style), in printed order."""
+    out = [(t, "dim") for t in total_lines(report)]
+    out += [(t, "dim") for t in bootstrap_lines(report)]
+    for kind, text in messages(report):
+        out.append((f"⚠ {text}", "yellow") if kind == "warning" else (f"notice: {text}", "dim"))
     for item in report["checks"]["items"]:
-        out.append((f"{'PASS' if item['passed'] else 'FAIL'} {item['connection']}.{item['parameter']}: "
-                    f"{item['message']}", "green" if item["passed"] else "bold red"))
+        label = "PASS" if item["passed"] else str(item.get("verdict", "fail")).upper()
+        out.append((f"{label} {item['connection']}.{item['parameter']}: {item['message']}",
+                    "green" if item["passed"] else "bold red"))
+    return out
+
+
+def total_lines(report: dict[str, Any]) -> list[str]:
+    """One line per parameter with a declared uncertainty budget: the total interval beside the statistical one."""
+    out = []
+    for c in report["connections"]:
+        for p in PARAMETERS:
+            total = (c.get(p) or {}).get("total")
+            if total and None not in total["ci"]:
+                half = (total["ci"][1] - total["ci"][0]) / 2
+                out.append(f"{c['name']} {p.replace('_', ' ')}: total interval (statistical and declared terms) "
+                           f"± {_fmt(half)} {report['units'][p]}")
     return out
 
 
@@ -186,6 +206,73 @@ def _print_vertical(report: dict[str, Any], title: str, names: list[str],
         print(f"excluded lines: {excluded}")
     for text, _ in _messages(report):
         print(text)
+
+
+
+def messages(report: dict[str, Any]) -> list[tuple[str, str]]:
+    """The report's warnings and notices as ``(kind, text)``, each distinct message once, most serious first.
+
+    Kinds: ``"warning"`` (report-level and per-connection warnings, and why a connection's interval is
+    unreliable) and ``"notice"`` (readers, unit choices, the engine's remarks).
+    """
+    out: list[tuple[str, str]] = []
+    for c in report.get("connections", []):
+        for r in c.get("reasons", []):
+            out.append(("warning", f"{c['name']}: interval not reliable: {r}"))
+    for w in report.get("warnings", []):
+        out.append(("warning", w))
+    for c in report.get("connections", []):
+        for w in c.get("warnings", []):
+            out.append(("warning", f"{c['name']}: {w}"))
+    for n in report.get("notices", []):
+        out.append(("notice", n))
+    return list(dict.fromkeys(out))
+
+
+class MessageSink:
+    """Prints warnings and notices on stderr, each distinct text once however many datasets repeat it."""
+
+    def __init__(self, stream: Any = None) -> None:
+        self.stream = stream
+        self.seen: set[tuple[str, str]] = set()
+
+    def emit(self, report: dict[str, Any], where: str = "") -> None:
+        """Print the report's messages not printed before (``where`` prefixes them, e.g. a dataset name)."""
+        stream = self.stream or sys.stderr
+        for kind, text in messages(report):
+            if (kind, text) in self.seen:
+                continue
+            self.seen.add((kind, text))
+            stream.write(f"{kind}: {where + ': ' if where else ''}{text}\n")
+        stream.flush()
+
+
+def print_messages(report: dict[str, Any], fmt: str = "auto", quiet: bool = False) -> None:
+    """Warnings and notices of one report on stderr, in every output format.
+
+    Skipped only when the table already showed them on the same terminal (stdout and stderr both a terminal,
+    table format, not quiet): the user would read them twice.
+    """
+    shown_in_table = not quiet and fmt in ("auto", "table") and sys.stdout.isatty() and sys.stderr.isatty()
+    if not shown_in_table:
+        MessageSink().emit(report)
+
+
+def bootstrap_lines(report: dict[str, Any]) -> list[str]:
+    """One line per connection with the bootstrap's standard errors beside the analytic ones (none if not run)."""
+    boot = (report.get("diagnostics") or {}).get("bootstrap")
+    if not boot:
+        return []
+    out = []
+    for name, params in boot["connections"].items():
+        cells = []
+        for p, b in params.items():
+            ratio = b.get("std_ratio")
+            cells.append(f"{p.replace('_', ' ')} std {_fmt(b['std'])}"
+                         + (f" ({ratio:.2f}× the analytic)" if ratio is not None else ""))
+        out.append(f"bootstrap ({boot['replicates']} replicates, blocks of {boot['block_length']} lines) "
+                   f"{name}: " + ", ".join(cells))
+    return out
 
 
 @contextlib.contextmanager

@@ -15,16 +15,16 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_each_row_gets_the_warnings_that_concern_it(tmp_path: Path) -> None:
-    # sample_data/README.md: only 3Z+ and 19Z+ carry springs; 9Z+ and 15Z+ are weakly determined zeros
+    # sample_data/README.md: only 3Z+ and 19Z+ carry springs; 9Z+ and 15Z+ are zeros (consistent with 0)
     out = tmp_path / "s.csv"
     r = CliRunner().invoke(main, ["identify", str(ROOT / "sample_data" / "mounts_conn.uff"),
                                   str(ROOT / "sample_data" / "mounts_free.uff"), "--summary-csv", str(out), "-q"])
     assert r.exit_code == 0, r.output
     rows = {(x["connection"], x["parameter"]): x for x in csv.DictReader(io.StringIO(out.read_text()))}
     assert {x["dataset"] for x in rows.values()} == {str(ROOT / "sample_data" / "mounts_conn.uff")}
-    assert rows[("9Z+", "stiffness")]["warnings"].startswith("stiffness is weakly determined")
+    assert rows[("9Z+", "stiffness")]["warnings"].startswith("stiffness is consistent with 0")
     assert "damping" not in rows[("9Z+", "stiffness")]["warnings"]
-    assert rows[("9Z+", "damping")]["warnings"].startswith("damping is weakly determined")
+    assert rows[("9Z+", "damping")]["warnings"].startswith("damping is consistent with 0")
     assert "stiffness" not in rows[("9Z+", "damping")]["warnings"]
     assert rows[("3Z+", "stiffness")]["warnings"] == "" and rows[("19Z+", "damping")]["warnings"] == ""
 
