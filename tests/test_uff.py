@@ -564,14 +564,14 @@ def test_crlf_line_ends(tmp_path):
 # ---------------------------------------------------------------------- vectorised data lines
 def _pyuff_and_fast(path: Path) -> list[tuple[dict | None, dict]]:
     """(frfid's vectorised parse or None, pyuff's full parse) of every ASCII dataset 58 in ``path``."""
-    from frfid.io import uff as uff_module
+    from frfid.io.uff import bridge, scan
 
     raw = path.read_bytes()
     reader = pyuff.UFF(str(path))
     out = []
-    for block in uff_module._scan(raw, str(path)):
+    for block in scan._scan(raw, str(path)):
         if block.type == 58 and not block.binary:
-            out.append((uff_module._read_fast(raw, block), reader.read_sets(block.number - 1)))
+            out.append((bridge._read_fast(raw, block), reader.read_sets(block.number - 1)))
     return out
 
 
@@ -653,7 +653,7 @@ def test_vectorised_data_lines_equal_pyuff_on_every_known_file():
 ])
 def test_non_standard_data_lines_go_to_pyuff(tmp_path, what, change):
     """Outside the exact layout the vectorised parser declines, and reading falls back to pyuff's rules."""
-    from frfid.io.uff_values import fixed_width_values
+    from frfid.io.uff.values import fixed_width_values
 
     text = "".join("".join(f"{v:20.11e}" for v in row) + "\n" for row in np.arange(1.0, 13.0).reshape(3, 4))
     np.testing.assert_array_equal(fixed_width_values(text.encode(), (20,) * 4), np.arange(1.0, 13.0))
@@ -662,7 +662,7 @@ def test_non_standard_data_lines_go_to_pyuff(tmp_path, what, change):
 
 def test_fixed_width_fields_may_touch():
     """Fixed-width fields are cut by column, not by blanks: ``-1.5e-100`` fills its 20 characters' neighbour."""
-    from frfid.io.uff_values import fixed_width_values
+    from frfid.io.uff.values import fixed_width_values
 
     text = b"-1.2345678901234e-05-2.0000000000000e+00\n"
     np.testing.assert_array_equal(fixed_width_values(text, (20,) * 4, 1), [-1.2345678901234e-05, -2.0])
@@ -677,13 +677,13 @@ def _known_uff_files() -> list[Path]:
 
 def test_pyuff_parsers_on_frfid_blocks_equal_pyuff_file_reads():
     """frfid delimits the datasets and hands each to pyuff's own parser: the same dicts as ``UFF.read_sets``."""
-    from frfid.io import uff as uff_module
+    from frfid.io.uff import bridge, scan
 
     compared = 0
     for path in _known_uff_files():
         raw = path.read_bytes()
         try:
-            blocks = uff_module._scan(raw, str(path))
+            blocks = scan._scan(raw, str(path))
         except InputError:
             continue
         reader = pyuff.UFF(str(path))
@@ -693,17 +693,17 @@ def test_pyuff_parsers_on_frfid_blocks_equal_pyuff_file_reads():
             try:
                 full = reader.read_sets(block.number - 1)
             except Exception:  # pyuff raises bare Exception; then frfid's parse must fail too
-                with pytest.raises(uff_module._PyuffFailure):
-                    uff_module._pyuff_parse(block, uff_module._block_bytes(raw, block))
+                with pytest.raises(bridge._PyuffFailure):
+                    bridge._pyuff_parse(block, bridge._block_bytes(raw, block))
                 continue
-            _assert_same_dataset(uff_module._pyuff_parse(block, uff_module._block_bytes(raw, block)), full)
+            _assert_same_dataset(bridge._pyuff_parse(block, bridge._block_bytes(raw, block)), full)
             compared += 1
     assert compared >= 100
 
 
 def test_without_pyuffs_dataset_parsers_reading_is_unchanged(tmp_path, monkeypatch, beam):
     """Should a pyuff release move its per-dataset parsers, frfid parses through ``pyuff.UFF`` instead."""
-    from frfid.io import uff as uff_module
+    from frfid.io.uff import bridge
 
     f, H = beam
     paths = []
@@ -713,8 +713,8 @@ def test_without_pyuffs_dataset_parsers_reading_is_unchanged(tmp_path, monkeypat
         write_uff(data, paths[-1], binary=bool(binary))
     paths.append(VENDOR / "non_ascii_header.uff") if VENDOR.is_dir() else None
     expected = [read_uff(p) for p in paths]
-    monkeypatch.setattr(uff_module, "_EXTRACTORS", {58: uff_module._via_pyuff_file,
-                                                   164: lambda t: uff_module._via_pyuff_file(t.encode())})
+    monkeypatch.setattr(bridge, "_EXTRACTORS", {58: bridge._via_pyuff_file,
+                                               164: lambda t: bridge._via_pyuff_file(t.encode())})
     for p, e in zip(paths, expected, strict=True):
         got = read_uff(p)
         np.testing.assert_array_equal(got.values, e.values)

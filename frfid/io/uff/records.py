@@ -1,0 +1,287 @@
+"""One dataset 58 checked into a record: abscissa, values, record 7, unit labels and dataset 164 units."""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Iterable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from frfid.dof import DOF
+from frfid.errors import InputError
+from frfid.frf import QUANTITIES
+from frfid.io.uff.codes import (
+    _AVERAGES,
+    _CANONICAL_FORCES,
+    _CANONICAL_LENGTHS,
+    _TIME_SUFFIX,
+    COHERENCE_TYPE,
+    FORCE_SPECS,
+    SPEC_NAMES,
+    SPEC_QUANTITY,
+)
+from frfid.io.uff.scan import _Block, _Header58
+from frfid.units import FORCE_TO_N, LENGTH_TO_M, force_factor, parse_response_unit
+
+
+def _strip_parens(text: str) -> str:
+    while text.startswith("(") and text.endswith(")") and _balanced(text[1:-1]):
+        text = text[1:-1]
+    return text
+
+
+def _balanced(text: str) -> bool:
+    depth = 0
+    for ch in text:
+        depth += (ch == "(") - (ch == ")")
+        if depth < 0:
+            return False
+    return depth == 0
+
+
+def split_frf_unit_label(label: str) -> tuple[str, str] | None:
+    """Split a combined FRF unit label into response and force units.
+
+    ``"(m/s^2)/N"`` → ``("m/s^2", "N")``, ``"in/lbf"`` → ``("in", "lbf")``, ``"g/N"``, ``"mm/s/N"``,
+    ``"(1/N)*(m/s²)"`` → ``("m/s²", "N")``. Returns None when the label has no recognised force denominator.
+    """
+    s = _strip_parens(label.replace(" ", ""))
+    m = re.fullmatch(r"\(?1/([^()*/]+)\)?\*(.+)", s) or re.fullmatch(r"(.+)\*\(?1/([^()*/]+)\)?", s)
+    if m:
+        force, resp = (m.group(1), m.group(2)) if s.startswith(("1/", "(1/")) else (m.group(2), m.group(1))
+        return (_strip_parens(resp), force) if force_factor(force) is not None else None
+    if "/" in s:
+        left, right = s.rsplit("/", 1)
+        right = _strip_parens(right)
+        if left and force_factor(right) is not None:
+            return _strip_parens(left), right
+    return None
+
+
+def _label_units(hdr: _Header58) -> tuple[str | None, str | None]:
+    """Response and force unit names from the ordinate / denominator unit labels (None where absent)."""
+    ordinate, denominator = hdr.ordinate_units, hdr.denominator_units
+    if ordinate:
+        split = split_frf_unit_label(ordinate)
+        if split and (denominator is None or _same_unit(denominator, split[1])):
+            return split
+    return ordinate, denominator
+
+
+def _same_unit(a: str, b: str) -> bool:
+    return a.strip().lower().replace(" ", "") == b.strip().lower().replace(" ", "")
+
+
+@dataclass(frozen=True)
+class _UnitSystem:
+    """A dataset 164: the file's length and force units (canonical names, None if not recognised)."""
+
+    number: int
+    length: str | None
+    force: str | None
+    description: str
+
+
+def _match_unit(metres_or_newtons: float, table: dict[str, float], names: Iterable[str]) -> str | None:
+    for name in names:
+        if np.isclose(table[name.lower()], metres_or_newtons, rtol=1e-6, atol=0.0):
+            return name
+    return None
+
+
+def _unit_system(dset: dict[str, Any], number: int) -> _UnitSystem:
+    """From pyuff's dataset 164: factors convert file units to SI by *division* (1 m = factor file units)."""
+    length = force = None
+    lf, ff = dset.get("length"), dset.get("force")
+    if isinstance(lf, float) and lf > 0:
+        length = _match_unit(1.0 / lf, LENGTH_TO_M, _CANONICAL_LENGTHS)
+    if isinstance(ff, float) and ff > 0:
+        force = _match_unit(1.0 / ff, FORCE_TO_N, _CANONICAL_FORCES)
+    return _UnitSystem(number, length, force, str(dset.get("units_description", "")).strip())
+
+
+def _system_units(dset: dict[str, Any], hdr: _Header58, system: _UnitSystem | None
+                  ) -> tuple[str | None, str | None]:
+    """Response and force units implied by dataset 164 and the specific data types (translational DOFs only)."""
+    if system is None:
+        return None, None
+    resp = force = None
+    spec = int(dset.get("ordinate_spec_data_type", 0))
+    if spec in SPEC_QUANTITY and 1 <= abs(hdr.rsp_dir) <= 3 and system.length:
+        resp = system.length + _TIME_SUFFIX[SPEC_QUANTITY[spec]]
+    if int(dset.get("orddenom_spec_data_type", 0)) in FORCE_SPECS and 1 <= abs(hdr.ref_dir) <= 3:
+        force = system.force
+    return resp, force
+
+
+@dataclass
+class _Record:
+    """One FRF or coherence dataset, checked and in file units."""
+
+    number: int
+    func_type: int
+    response: DOF
+    reference: DOF
+    sign: int
+    x: np.ndarray
+    values: np.ndarray
+    binary: bool
+    spec_quantity: str | None = None
+    label_quantity: str | None = None
+    resp_unit: str | None = None
+    force_unit: str | None = None
+    averages: int | None = None
+    scalar_node0: bool = False
+
+    @property
+    def pair(self) -> str:
+        return f"{self.response.name}/{self.reference.name}"
+
+
+def _check_abscissa(dset: dict[str, Any], number: int, path: str, hdr: _Header58,
+                    notices: list[str]) -> np.ndarray:
+    """The frequency lines of a record in Hz, checked: finite, >= 0, strictly increasing."""
+    spec = int(dset.get("abscissa_spec_data_type", 0))
+    if spec not in (0, 18):
+        raise InputError(f"dataset {number}: abscissa is {SPEC_NAMES.get(spec, 'type ' + str(spec))} "
+                         f"(specific data type {spec}), not frequency", path)
+    x = np.asarray(dset["x"], dtype=np.float64)
+    if int(dset.get("abscissa_spacing", 1)) == 1 and x.size > 1 and not float(dset.get("abscissa_inc", 0.0)) > 0:
+        raise InputError(f"dataset {number}: even abscissa with increment {dset.get('abscissa_inc')} (must be > 0)",
+                         path)
+    if not np.all(np.isfinite(x)):
+        raise InputError(f"dataset {number}: abscissa (frequency) values are not all finite", path)
+    if x.size > 1 and not np.all(np.diff(x) > 0):
+        i = int(np.argmin(np.diff(x) > 0))
+        raise InputError(f"dataset {number}: abscissa values are not strictly increasing ({x[i]:g} then "
+                         f"{x[i + 1]:g} at points {i + 1}, {i + 2})", path)
+    units = (hdr.abscissa_units or "").lower().replace(" ", "")
+    if units in ("rad/s", "rad/sec"):
+        notices.append(f"dataset {number}: abscissa in rad/s converted to Hz")
+        x = x / (2.0 * np.pi)
+    if x.size and x[0] < 0:
+        raise InputError(f"dataset {number}: abscissa starts below 0 ({x[0]:g} Hz)", path)
+    return x
+
+
+_ORD_DATA_TYPES = {2: "real single", 4: "real double", 5: "complex single", 6: "complex double"}
+"""Record 7, field 1: the ordinate data types pyuff (and the standard) know."""
+
+
+def _check_record7(dset: dict[str, Any], number: int, path: str) -> None:
+    """Record 7 fields pyuff acts on without checking (it then returns a dataset without data)."""
+    ord_type = dset.get("ord_data_type")
+    if ord_type not in _ORD_DATA_TYPES:
+        raise InputError(f"dataset {number}: record 7 (line 9): ordinate data type {ord_type!r} is not one of "
+                         f"2, 4, 5, 6 ({', '.join(_ORD_DATA_TYPES.values())})", path)
+    spacing = dset.get("abscissa_spacing")
+    if spacing not in (0, 1):
+        raise InputError(f"dataset {number}: record 7 (line 9): abscissa spacing {spacing!r} is not 0 (uneven) or "
+                         "1 (even)", path)
+    if not isinstance(dset.get("num_pts"), int) or dset["num_pts"] < 1:
+        raise InputError(f"dataset {number}: record 7 (line 9): number of points {dset.get('num_pts')!r} is not a "
+                         "positive integer", path)
+    if "data" not in dset or "x" not in dset or dset["data"] is None or dset["x"] is None:
+        raise InputError(f"dataset {number}: pyuff found no data values", path)
+
+
+def _check_values(dset: dict[str, Any], number: int, path: str) -> np.ndarray:
+    """pyuff's data array, checked against the header's point count and for finite values."""
+    _check_record7(dset, number, path)
+    data = np.asarray(dset["data"])
+    num_pts = int(dset.get("num_pts", -1))
+    if data.ndim != 1 or data.size != num_pts:
+        raise InputError(f"dataset {number}: the header (record 7) says {num_pts} points, the data hold "
+                         f"{data.size} — data lines are missing or extra", path)
+    if np.asarray(dset["x"]).size != data.size:
+        raise InputError(f"dataset {number}: {np.asarray(dset['x']).size} abscissa values for {data.size} points",
+                         path)
+    bad = ~np.isfinite(data)
+    if bad.any():
+        i = int(np.argmax(bad))
+        kind = "NaN" if np.isnan(data[i]) else "infinite"
+        raise InputError(f"dataset {number}: non-finite value ({kind}) at point {i + 1} of {data.size}; UFF58 "
+                         "cannot mark a missing value", path)
+    return data
+
+
+def _averages(id_lines: list[str]) -> int | None:
+    for line in id_lines:
+        for pattern in _AVERAGES:
+            m = pattern.search(line)
+            if m and int(m.group(1)) > 0:
+                return int(m.group(1))
+    return None
+
+
+def _record(dset: dict[str, Any], block: _Block, hdr: _Header58, path: str, system: _UnitSystem | None,
+            notices: list[str]) -> _Record:
+    number = block.number
+    if int(dset.get("type", -1)) != 58 or int(dset.get("func_type", -1)) != block.func_type:
+        raise InputError(f"dataset {number}: pyuff read type {dset.get('type')} / function type "
+                         f"{dset.get('func_type')}, the header says 58 / {block.func_type}", path)
+    values = _check_values(dset, number, path)
+    x = _check_abscissa(dset, number, path, hdr, notices)
+    rsp, ref = DOF.from_uff(hdr.rsp_node, hdr.rsp_dir), DOF.from_uff(hdr.ref_node, hdr.ref_dir)
+    rec = _Record(number, block.func_type, rsp.positive(), ref.positive(), rsp.sign * ref.sign, x, values,
+                  block.binary, averages=_averages(hdr.id_lines),
+                  scalar_node0=(hdr.rsp_node == 0 and hdr.rsp_dir == 0) or (hdr.ref_node == 0 and hdr.ref_dir == 0))
+    if block.func_type == COHERENCE_TYPE:
+        rec.values = _coherence_values(values, number, path)
+        return rec
+    if not np.iscomplexobj(values):
+        notices.append(f"dataset {number} ({rec.pair}): real FRF values (no phase); imaginary parts set to 0")
+    _record_units(rec, dset, hdr, system, notices)
+    return rec
+
+
+def _record_units(rec: _Record, dset: dict[str, Any], hdr: _Header58, system: _UnitSystem | None,
+                  notices: list[str]) -> None:
+    """Set the record's unit names and the quantity its data types / unit labels state.
+
+    Unit labels come first (the spec gives them precedence); dataset 164 fills what they leave out.
+    """
+    rec.resp_unit, rec.force_unit = _label_units(hdr)
+    sys_resp, sys_force = _system_units(dset, hdr, system)
+    if system is not None and rec.resp_unit and sys_resp:
+        label_length = _length_of(rec.resp_unit)
+        if label_length and label_length != system.length:
+            notices.append(f"dataset {rec.number}: unit label {rec.resp_unit!r} differs from the unit system of "
+                           f"dataset {system.number} ({sys_resp}); the label was used")
+    rec.resp_unit = rec.resp_unit or sys_resp
+    rec.force_unit = rec.force_unit or sys_force
+    spec, den = int(dset.get("ordinate_spec_data_type", 0)), int(dset.get("orddenom_spec_data_type", 0))
+    force_known = rec.force_unit is not None and force_factor(rec.force_unit) is not None
+    if spec in SPEC_QUANTITY and (den in FORCE_SPECS or (den == 0 and force_known)):
+        rec.spec_quantity = SPEC_QUANTITY[spec]
+    rec.label_quantity = _label_quantity(rec.resp_unit, rec.force_unit)
+
+
+def _length_of(unit: str) -> str | None:
+    """Canonical length unit inside a response unit (``in`` for ``in/s^2``), None for ``g`` or unknown."""
+    for q in QUANTITIES:
+        parsed = parse_response_unit(unit, q)
+        if parsed and parsed[1]:
+            return _match_unit(LENGTH_TO_M[parsed[1].lower()], LENGTH_TO_M, _CANONICAL_LENGTHS) or parsed[1]
+    return None
+
+
+def _label_quantity(resp: str | None, force: str | None) -> str | None:
+    """The one quantity the unit names fit (e.g. ``g`` over ``N`` → accelerance), or None."""
+    if not resp or not force or force_factor(force) is None:
+        return None
+    fits = [q for q in QUANTITIES if parse_response_unit(resp, q) is not None]
+    return fits[0] if len(fits) == 1 else None
+
+
+def _coherence_values(values: np.ndarray, number: int, path: str) -> np.ndarray:
+    if np.iscomplexobj(values):
+        if np.any(values.imag != 0):
+            raise InputError(f"dataset {number}: coherence with non-zero imaginary parts", path)
+        values = values.real
+    values = np.asarray(values, dtype=np.float64)
+    if values.size and (values.min() < -1e-6 or values.max() > 1.0 + 1e-6):
+        raise InputError(f"dataset {number}: coherence outside [0, 1] ({values.min():g} … {values.max():g})", path)
+    return np.clip(values, 0.0, 1.0)

@@ -1,0 +1,194 @@
+"""Finding the datasets of a universal file in its bytes: delimiters, type lines, dataset 58 headers."""
+
+from __future__ import annotations
+
+import bisect
+from dataclasses import dataclass, field
+
+from frfid.errors import InputError
+from frfid.io.uff.codes import _FIRST_LINE_DELIM, _LINE_DELIM, _NONE_LABELS, _PYUFF_DELIM, _RECORD6
+
+
+@dataclass
+class _Block:
+    """One dataset as found in the raw file."""
+
+    number: int
+    """1-based position in the file."""
+    start: int
+    """Byte offset of the opening delimiter line."""
+    end: int
+    """Byte offset of the closing delimiter's ``-1``."""
+    type: int
+    binary: bool = False
+    header: list[str] = field(default_factory=list)
+    """For dataset 58: the 13 header lines (delimiter, type line, records 1–11), decoded."""
+    func_type: int = -1
+    data_start: int = -1
+    """For dataset 58: byte offset of the line after the 13 header lines (the first data line)."""
+
+
+@dataclass
+class _Header58:
+    """What frfid takes from the raw header of one dataset 58 (record 6 and the axis labels)."""
+
+    rsp_node: int
+    rsp_dir: int
+    ref_node: int
+    ref_dir: int
+    abscissa_units: str | None
+    ordinate_units: str | None
+    denominator_units: str | None
+    id_lines: list[str]
+
+
+def _line_number(raw: bytes, pos: int) -> int:
+    return raw.count(b"\n", 0, pos) + 1
+
+
+def _delimiters(raw: bytes, path: str) -> list[int]:
+    """Byte offsets of the ``-1`` of every delimiter line (pyuff's rule), after checking no other form occurs."""
+    pyuff_rule = [m.start() + 4 for m in _PYUFF_DELIM.finditer(raw)]
+    line_rule = [m.start(1) for m in _LINE_DELIM.finditer(raw)]
+    m0 = _FIRST_LINE_DELIM.match(raw)
+    if m0:
+        line_rule.insert(0, m0.start(1))
+    odd = sorted(set(line_rule) - set(pyuff_rule))
+    odd = [p for p in odd if not _inside_binary_payload(raw, pyuff_rule, p)]
+    if odd:
+        line = _line_number(raw, odd[0])
+        raise InputError(f"line {line}: a '-1' delimiter line not in the standard form (I6: four blanks, then "
+                         "-1, then nothing or 74 blanks); pyuff would misread the file", path)
+    return pyuff_rule
+
+
+def _inside_binary_payload(raw: bytes, delims: list[int], pos: int) -> bool:
+    """True when ``pos`` lies inside a dataset 58b (between pyuff-rule delimiters), where any byte may occur."""
+    k = bisect.bisect_left(delims, pos)
+    if k % 2 == 0:  # not after an opening delimiter
+        return False
+    type_line = _next_line(raw, _next_line(raw, raw.rfind(b"\n", 0, delims[k - 1]) + 1)[1])[0]
+    return type_line[6:7] in (b"b", b"B")
+
+
+def _next_line(raw: bytes, pos: int) -> tuple[bytes, int]:
+    """The line starting at ``pos`` (without its line end) and the offset of the line after it."""
+    nl = raw.find(b"\n", pos)
+    if nl < 0:
+        return raw[pos:].rstrip(b"\r"), len(raw)
+    return raw[pos:nl].rstrip(b"\r"), nl + 1
+
+
+def _decode(line: bytes) -> str:
+    """Header text: UTF-8 when valid, else Latin-1 (vendor files write ``²`` as one byte)."""
+    try:
+        return line.decode("utf-8")
+    except UnicodeDecodeError:
+        return line.decode("latin-1")
+
+
+def _scan(raw: bytes, path: str) -> list[_Block]:
+    """Find the datasets of a universal file and their types; check it is complete.
+
+    Raises
+    ------
+    InputError
+        If there is no delimiter, an odd number of them (truncated), or text outside the datasets.
+    """
+    delims = _delimiters(raw, path)
+    if not delims:
+        raise InputError("not a universal file: no '-1' delimiter line found", path)
+    blocks: list[_Block] = []
+    previous_end = 0
+    for k in range(0, len(delims), 2):
+        start = raw.rfind(b"\n", 0, delims[k]) + 1
+        gap = raw[previous_end:start]
+        if gap.strip():
+            line = _line_number(raw, previous_end + len(gap) - len(gap.lstrip()))
+            where = f"after dataset {len(blocks)}" if blocks else "before the first dataset"
+            raise InputError(f"line {line}: text outside any dataset ({where}); a dataset lacks its opening or "
+                             "closing '-1' line", path)
+        number = len(blocks) + 1
+        type_line, after = _next_line(raw, _next_line(raw, start)[1])
+        if k + 1 >= len(delims):
+            kind = type_line[:7].decode("latin-1").strip() or "?"
+            raise InputError(f"the file ends inside dataset {number} (type {kind}): its closing '-1' line is "
+                             "missing — the file is truncated", path)
+        end = delims[k + 1]
+        blocks.append(_make_block(raw, path, number, start, end, type_line, after))
+        previous_end = raw.find(b"\n", end)
+        previous_end = len(raw) if previous_end < 0 else previous_end + 1
+    if raw[previous_end:].strip():
+        line = _line_number(raw, previous_end)
+        raise InputError(f"line {line}: text after the closing '-1' of the last dataset ({len(blocks)}); the file "
+                         "is truncated inside a dataset or has stray text at the end", path)
+    return blocks
+
+
+def _make_block(raw: bytes, path: str, number: int, start: int, end: int, type_line: bytes, after: int) -> _Block:
+    if after > end:
+        raise InputError(f"dataset {number} is empty (no type line after its '-1')", path)
+    try:
+        dtype = int(type_line[:6])
+    except ValueError:
+        raise InputError(f"dataset {number}: type line {type_line[:20].decode('latin-1')!r} does not start with a "
+                         "dataset number (I6)", path) from None
+    block = _Block(number, start, end, dtype, binary=type_line[6:7] in (b"b", b"B"))
+    if dtype == 58:
+        pos, closing_line = start, raw.rfind(b"\n", 0, end) + 1
+        for _ in range(13):
+            if pos >= closing_line:
+                raise InputError(f"dataset {number} (58): the header is incomplete ({len(block.header)} of 13 "
+                                 "lines before the closing '-1')", path)
+            line, pos = _next_line(raw, pos)
+            block.header.append(_decode(line))
+        block.data_start = pos
+        block.func_type = _int_field(block, path, *_RECORD6[0])
+    return block
+
+
+def _int_field(block: _Block, path: str, what: str, a: int, b: int) -> int:
+    """An integer field of record 6 (header line 8), checked: pyuff turns non-numbers into 0."""
+    text = block.header[7].ljust(80)[a:b].strip()
+    try:
+        return int(text)
+    except ValueError:
+        shown = repr(text) if text else "blank"
+        raise InputError(f"dataset {block.number} (58), record 6 (line 8): {what} is {shown}, not an integer",
+                         path) from None
+
+
+def _check_binary_header(block: _Block, path: str) -> None:
+    """The 58b fields of the type line that pyuff acts on without checking (Format I6,1A1,I6,I6,I12,I12,...).
+
+    pyuff reads a blank or garbled byte-ordering field as 0 and then decodes the payload big-endian, and decodes
+    every floating-point format as IEEE 754: both would give wrong numbers, not an error.
+    """
+    line = block.header[1].ljust(43)
+    fields = {"byte ordering": line[7:13].strip(), "floating-point format": line[13:19].strip()}
+    allowed = {"byte ordering": ("1", "2"), "floating-point format": ("2",)}
+    meaning = {"byte ordering": "1 little-endian or 2 big-endian", "floating-point format": "2 (IEEE 754)"}
+    for what, text in fields.items():
+        if text not in allowed[what]:
+            shown = repr(text) if text else "blank"
+            raise InputError(f"dataset {block.number} (58b), type line: {what} is {shown}, expected "
+                             f"{meaning[what]}", path)
+
+
+def _label(text: str) -> str | None:
+    text = text.strip()
+    return None if text.lower() in _NONE_LABELS else text
+
+
+def _header58(block: _Block, path: str) -> _Header58:
+    """Record 6 node/direction fields and the axis unit labels of a dataset 58, checked."""
+    rsp_node, rsp_dir, ref_node, ref_dir = (_int_field(block, path, *f) for f in _RECORD6[1:])
+    for what, code in (("response", rsp_dir), ("reference", ref_dir)):
+        if not -6 <= code <= 6:
+            raise InputError(f"dataset {block.number} (58), record 6: {what} direction {code} is not in -6..6", path)
+    for what, node in (("response", rsp_node), ("reference", ref_node)):
+        if node < 0:
+            raise InputError(f"dataset {block.number} (58), record 6: {what} node {node} is negative", path)
+    # Records 8-11: Format(I10,3I5,2(1X,20A1)); pyuff splits them [10,5,5,5,21,21].
+    units = [_label(block.header[i].ljust(67)[46:67]) for i in (9, 10, 11)]
+    return _Header58(rsp_node, rsp_dir, ref_node, ref_dir, *units, id_lines=block.header[2:7])
