@@ -87,6 +87,20 @@ def read(
         from frfid.io.matlab import read_matlab
 
         return read_matlab(path, quantity=quantity, frf=h5_frf, freq=h5_freq, dofs=h5_dofs)
+    from frfid.io.h5common import H5_ERRORS, flavour, open_hdf5
+
+    with open_hdf5(path) as f:
+        try:
+            matlab = flavour(f, path) == "matlab"
+        except H5_ERRORS:  # the reader reports the damage
+            matlab = False
+    if matlab:
+        from frfid.io.matlab import read_matlab
+
+        data = read_matlab(path, quantity=quantity, frf=h5_frf, freq=h5_freq, dofs=h5_dofs)
+        data.notices.insert(0, f"{os.fspath(path)}: variables carry MATLAB_class attributes: read as a MATLAB "
+                               "v7.3 file (axes reversed)")
+        return data
     from frfid.io.hdf5 import read_hdf5
 
     return read_hdf5(path, quantity=quantity, frf=h5_frf, freq=h5_freq, dofs=h5_dofs)

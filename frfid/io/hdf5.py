@@ -17,7 +17,6 @@ and the dataset.
 from __future__ import annotations
 
 import os
-import re
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, ClassVar
@@ -29,11 +28,15 @@ from frfid.atomic import write_with
 from frfid.dof import DOF, parse_dof
 from frfid.errors import InputError
 from frfid.frf import QUANTITIES, FRFData
-from frfid.io.h5guard import attribute, check_dataset, check_file, check_type, object_name
+from frfid.io.h5common import FORMAT, H5_ERRORS, flavour, open_hdf5
+from frfid.io.h5common import SKIP_GROUPS as _SKIP_GROUPS
+from frfid.io.h5common import as_text as _as_text
+from frfid.io.h5common import attr_text as _attr_text
+from frfid.io.h5common import reason as _reason
+from frfid.io.h5common import shape_text as _shape_text
+from frfid.io.h5guard import attribute, check_dataset, check_type, object_name
 from frfid.units import Units, make_units
 
-FORMAT = "frfid-frf"
-"""Value of the root attribute ``format`` that marks frfid's layout."""
 FORMAT_VERSION = 1
 """The layout version this module writes and the highest it reads."""
 
@@ -52,10 +55,6 @@ QUANTITY_SYNONYMS: dict[str, str] = {"inertance": "accelerance", "compliance": "
                                      "dynamic compliance": "receptance"}
 """Other names for the quantities that mean exactly the same thing."""
 
-H5_ERRORS: tuple[type[Exception], ...] = (OSError, KeyError, RuntimeError, TypeError, ValueError)
-"""What h5py raises on damaged or unexpected files (caught only around h5py calls)."""
-
-_SKIP_GROUPS = ("#refs#", "#subsystem#")
 _LIST_LIMIT = 20
 
 
@@ -151,8 +150,8 @@ def read_hdf5(
     Returns
     -------
     FRFData
-        Values in SI units; ``format`` is ``"frfid-hdf5"`` or ``"hdf5"`` (``"matlab-v7.3"`` when the file
-        turns out to be a MATLAB file without its header).
+        Values in SI units; ``format`` is ``"frfid-hdf5"`` or ``"hdf5"``. A MATLAB v7.3 file without its
+        header (variables with ``MATLAB_class``) is refused here; :func:`frfid.io.read` reads it as MATLAB.
 
     Raises
     ------
@@ -161,43 +160,19 @@ def read_hdf5(
     """
     with open_hdf5(path) as f:
         try:
-            if _attr_text(f, "format", path) == FORMAT:
+            kind = flavour(f, path)
+            if kind == "frfid":
                 data = NamedDatasetReader(f, path).read_layout()
                 if any(o is not None for o in (frf, freq, dofs)):
                     data.notices.append(f"{path}: frfid HDF5 layout: the dataset name options were not needed "
                                         "and are ignored")
                 return _check_quantity(data, quantity)
-            if _looks_like_matlab(f):
-                from frfid.io.matlab import MatlabReader
-
-                data = MatlabReader(f, path).read(quantity=quantity, frf=frf, freq=freq, dofs=dofs)
-                data.notices.insert(0, f"{path}: variables carry MATLAB_class attributes: read as a MATLAB "
-                                       "v7.3 file (axes reversed)")
-                return data
+            if kind == "matlab":
+                raise InputError("variables carry MATLAB_class attributes: a MATLAB v7.3 file (axes reversed); read "
+                                 "it with frfid.io.read or frfid.io.matlab.read_matlab", path)
             return NamedDatasetReader(f, path).read(quantity=quantity, frf=frf, freq=freq, dofs=dofs)
         except (OSError, RuntimeError) as exc:  # damage found deeper than the guarded calls
             raise InputError(f"damaged HDF5 content: {_reason(exc)}", path) from None
-
-
-def open_hdf5(path: str | os.PathLike[str]) -> h5py.File:
-    """Open an HDF5 (or MATLAB v7.3) file read-only; a missing, unreadable or non-HDF5 file is an InputError."""
-    p = Path(path)
-    if not p.exists():
-        raise InputError("file not found", path)
-    if p.is_dir():
-        raise InputError("is a directory, not a file", path)
-    check_file(p)  # damage the HDF5 library would hang or crash on
-    try:
-        return h5py.File(p, "r", locking=False)
-    except OSError as exc:
-        raise InputError(f"not a readable HDF5 file ({_reason(exc)})", path) from None
-
-
-def _looks_like_matlab(f: h5py.File) -> bool:
-    try:
-        return any("MATLAB_class" in f[name].attrs for name in f if name not in _SKIP_GROUPS)
-    except H5_ERRORS:
-        return False
 
 
 def _check_quantity(data: FRFData, quantity: str | None) -> FRFData:
@@ -226,40 +201,6 @@ def split_units(text: str) -> tuple[str, str]:
     if response.startswith("(") and response.endswith(")"):
         response = response[1:-1].strip()
     return response, force.strip()
-
-
-def _reason(exc: BaseException) -> str:
-    """The useful part of an h5py error message (the innermost parenthesis, when there is one)."""
-    text = str(exc.args[0]) if isinstance(exc, KeyError) and exc.args else str(exc)
-    m = re.search(r"\(([^()]+)\)\s*'?$", text)
-    return m.group(1) if m else text
-
-
-def _attr_text(obj: h5py.HLObject, name: str, path: str | os.PathLike[str]) -> str | None:
-    """A text attribute as ``str`` (None when absent or not text)."""
-    try:
-        value = attribute(obj, name, f"'{object_name(obj)}'", path)
-        if value is None:
-            return None
-    except H5_ERRORS as exc:
-        raise InputError(f"damaged HDF5 attributes on '{object_name(obj)}': {_reason(exc)}", path) from None
-    return _as_text(value)
-
-
-def _as_text(value: Any) -> str | None:
-    if isinstance(value, np.ndarray):
-        if value.size != 1:
-            return None
-        value = value.reshape(-1)[0]
-    if isinstance(value, bytes | np.bytes_):
-        return bytes(value).decode("utf-8", errors="replace").rstrip("\x00")
-    if isinstance(value, str):
-        return value
-    return None
-
-
-def _shape_text(shape: Sequence[int]) -> str:
-    return "[" + ", ".join(str(s) for s in shape) + "]"
 
 
 class NamedDatasetReader:

@@ -27,8 +27,10 @@ import numpy as np
 
 from frfid.errors import InputError
 from frfid.frf import FRFData
+from frfid.io.h5common import H5_ERRORS, open_hdf5
+from frfid.io.h5common import reason as _reason
 from frfid.io.h5guard import attribute, object_name
-from frfid.io.hdf5 import H5_ERRORS, NamedDatasetReader, _reason, open_hdf5
+from frfid.io.hdf5 import NamedDatasetReader
 
 NUMERIC_CLASSES = frozenset({"double", "single", "int8", "uint8", "int16", "uint16", "int32", "uint32", "int64",
                              "uint64"})
