@@ -133,7 +133,7 @@ def _unit_text(data: FRFData) -> str:
 def _unit_system(data: FRFData) -> tuple[str, str]:
     """What a file's numbers are scaled in: its length (or response) unit and force unit, case-folded."""
     u = data.units
-    return ((u.length or u.response).strip().lower(), u.force.strip().lower())
+    return ((u.length or u.response).strip(), u.force.strip())
 
 
 def check_inputs(connected: FRFData, free: Sequence[FRFData], options: IdentifyOptions) -> list[str]:

@@ -35,7 +35,7 @@ from frfid.io.h5common import attr_text as _attr_text
 from frfid.io.h5common import reason as _reason
 from frfid.io.h5common import shape_text as _shape_text
 from frfid.io.h5guard import attribute, check_dataset, check_type, object_name
-from frfid.units import Units, make_units
+from frfid.units import AmbiguousUnitError, Units, frequency_factor, make_units, split_frf_unit
 
 FORMAT_VERSION = 1
 """The layout version this module writes and the highest it reads."""
@@ -192,15 +192,12 @@ def normalize_quantity(text: str, path: str | os.PathLike[str] | None, where: st
 
 
 def split_units(text: str) -> tuple[str, str]:
-    """Split a combined unit such as ``"in/lbf"`` or ``"m/s^2/N"`` into response and force units."""
-    t = str(text).strip()
-    if "/" not in t:
-        raise ValueError(f"unit {text!r} has no '/' between response and force")
-    response, force = t.rsplit("/", 1)
-    response = response.strip()
-    if response.startswith("(") and response.endswith(")"):
-        response = response[1:-1].strip()
-    return response, force.strip()
+    """Split a combined unit such as ``"in/lbf"`` or ``"m/s^2/N"`` into response and force units
+    (:func:`frfid.units.split_frf_unit`; ValueError when it is not a response over a force or moment)."""
+    split = split_frf_unit(str(text))
+    if split is None:
+        raise ValueError(f"unit {text!r} is not a response unit over a force unit")
+    return split
 
 
 class NamedDatasetReader:
@@ -467,15 +464,18 @@ class NamedDatasetReader:
     def frequency_scale(self, ds: h5py.Dataset) -> float:
         """Factor to Hz from a ``units`` attribute on the frequency dataset (Hz when absent)."""
         unit = _as_text(self.attr(ds, "units")) or _as_text(self.attr(ds, "unit"))
-        if unit is None:
+        if unit is None or not unit.strip():
             return 1.0
-        key = unit.strip().lower().replace(" ", "")
-        scales = {"hz": 1.0, "1/s": 1.0, "khz": 1e3, "rad/s": 1.0 / (2.0 * np.pi)}
-        if key not in scales:
-            raise InputError(f"{self.label(ds)} has units {unit!r}; frfid reads Hz, kHz or rad/s", self.path)
-        if key == "rad/s":
-            self.notices.append(f"{self.path}: frequency {self.label(ds)} is in rad/s: converted to Hz")
-        return scales[key]
+        try:
+            factor = frequency_factor(unit)
+        except AmbiguousUnitError as exc:
+            raise InputError(f"{self.label(ds)}: {exc}", self.path) from None
+        if factor is None:
+            raise InputError(f"{self.label(ds)} has units {unit!r}, not a frequency unit frfid knows (Hz, kHz, MHz, "
+                             "1/s, rad/s, RPM, CPM)", self.path)
+        if factor != 1.0:
+            self.notices.append(f"{self.path}: frequency {self.label(ds)} is in {unit.strip()}: converted to Hz")
+        return factor
 
     # ------------------------------------------------------------------ FRF axes
     def frf_axes(self, shape: tuple[int, ...], n: int, ds: h5py.Dataset) -> Callable[[np.ndarray], np.ndarray]:
@@ -613,11 +613,18 @@ class NamedDatasetReader:
         if response is None or force is None:
             self.notices.append(f"{self.path}: only one unit given with {self.label(frf_ds)}: "
                                 f"{'response ' + si if response is None else 'force N'} assumed for the other")
-        units = make_units(response or si, force or "N", quantity)
+        units = self.make_units(response or si, force or "N", quantity, f"units of {self.label(frf_ds)}")
         if not units.known:
             self.notices.append(f"{self.path}: units {response or si} / {force or 'N'} not recognised for "
                                 f"{quantity}: values used as they are, not converted to SI")
         return units
+
+    def make_units(self, response: str, force: str, quantity: str, where: str) -> Units:
+        """:func:`frfid.units.make_units`, an ambiguous label (``mn``: mN or MN) refused naming ``where``."""
+        try:
+            return make_units(response, force, quantity)
+        except AmbiguousUnitError as exc:
+            raise InputError(f"{where}: {exc}", self.path) from None
 
     def averages(self, frf_ds: h5py.Dataset) -> int | None:
         value = self.meta("averages", frf_ds)
@@ -718,7 +725,7 @@ class NamedDatasetReader:
             if attrs[name] is None:
                 raise InputError(f"frfid HDF5 file without the root attribute '{name}'", self.path)
         q = normalize_quantity(attrs["quantity"] or "", self.path, "root attribute 'quantity': ")
-        units = make_units(attrs["response_unit"] or "", attrs["force_unit"] or "", q)
+        units = self.make_units(attrs["response_unit"] or "", attrs["force_unit"] or "", q, "root attribute units")
         if not units.known:
             self.notices.append(f"{self.path}: units {attrs['response_unit']} / {attrs['force_unit']} not "
                                 f"recognised for {q}: values used as they are, not converted to SI")

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import re
 from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any
@@ -23,41 +22,25 @@ from frfid.io.uff.codes import (
     SPEC_QUANTITY,
 )
 from frfid.io.uff.scan import _Block, _Header58
-from frfid.units import FORCE_TO_N, LENGTH_TO_M, force_factor, parse_response_unit
-
-
-def _strip_parens(text: str) -> str:
-    while text.startswith("(") and text.endswith(")") and _balanced(text[1:-1]):
-        text = text[1:-1]
-    return text
-
-
-def _balanced(text: str) -> bool:
-    depth = 0
-    for ch in text:
-        depth += (ch == "(") - (ch == ")")
-        if depth < 0:
-            return False
-    return depth == 0
+from frfid.units import (
+    FORCE_TO_N,
+    LENGTH_TO_M,
+    AmbiguousUnitError,
+    force_factor,
+    frequency_factor,
+    parse_response_unit,
+    parse_unit,
+    split_frf_unit,
+)
 
 
 def split_frf_unit_label(label: str) -> tuple[str, str] | None:
-    """Split a combined FRF unit label into response and force units.
+    """Split a combined FRF unit label into response and excitation units (:func:`frfid.units.split_frf_unit`).
 
     ``"(m/s^2)/N"`` → ``("m/s^2", "N")``, ``"in/lbf"`` → ``("in", "lbf")``, ``"g/N"``, ``"mm/s/N"``,
     ``"(1/N)*(m/s²)"`` → ``("m/s²", "N")``. Returns None when the label has no recognised force denominator.
     """
-    s = _strip_parens(label.replace(" ", ""))
-    m = re.fullmatch(r"\(?1/([^()*/]+)\)?\*(.+)", s) or re.fullmatch(r"(.+)\*\(?1/([^()*/]+)\)?", s)
-    if m:
-        force, resp = (m.group(1), m.group(2)) if s.startswith(("1/", "(1/")) else (m.group(2), m.group(1))
-        return (_strip_parens(resp), force) if force_factor(force) is not None else None
-    if "/" in s:
-        left, right = s.rsplit("/", 1)
-        right = _strip_parens(right)
-        if left and force_factor(right) is not None:
-            return _strip_parens(left), right
-    return None
+    return split_frf_unit(label)
 
 
 def _label_units(hdr: _Header58) -> tuple[str | None, str | None]:
@@ -71,7 +54,11 @@ def _label_units(hdr: _Header58) -> tuple[str | None, str | None]:
 
 
 def _same_unit(a: str, b: str) -> bool:
-    return a.strip().lower().replace(" ", "") == b.strip().lower().replace(" ", "")
+    """The same unit (case-sensitive symbols: ``MN`` is not ``mN``), however it is written."""
+    ma, mb = parse_unit(a), parse_unit(b)
+    if ma is not None and mb is not None:
+        return ma.dims == mb.dims and bool(np.isclose(ma.si, mb.si, rtol=1e-12, atol=0.0))
+    return a.strip().replace(" ", "") == b.strip().replace(" ", "")
 
 
 @dataclass(frozen=True)
@@ -86,7 +73,7 @@ class _UnitSystem:
 
 def _match_unit(metres_or_newtons: float, table: dict[str, float], names: Iterable[str]) -> str | None:
     for name in names:
-        if np.isclose(table[name.lower()], metres_or_newtons, rtol=1e-6, atol=0.0):
+        if np.isclose(table[name], metres_or_newtons, rtol=1e-6, atol=0.0):
             return name
     return None
 
@@ -157,10 +144,18 @@ def _check_abscissa(dset: dict[str, Any], number: int, path: str, hdr: _Header58
         i = int(np.argmin(np.diff(x) > 0))
         raise InputError(f"dataset {number}: abscissa values are not strictly increasing ({x[i]:g} then "
                          f"{x[i + 1]:g} at points {i + 1}, {i + 2})", path)
-    units = (hdr.abscissa_units or "").lower().replace(" ", "")
-    if units in ("rad/s", "rad/sec"):
-        notices.append(f"dataset {number}: abscissa in rad/s converted to Hz")
-        x = x / (2.0 * np.pi)
+    label = hdr.abscissa_units
+    if label:
+        try:
+            factor = frequency_factor(label)
+        except AmbiguousUnitError as exc:
+            raise InputError(f"dataset {number}: abscissa (record 8) {exc}", path) from None
+        if factor is None:
+            raise InputError(f"dataset {number}: abscissa unit {label!r} (record 8) is not a frequency unit frfid "
+                             "knows (Hz, kHz, MHz, 1/s, rad/s, RPM, CPM); it is not read as Hz", path)
+        if factor != 1.0:
+            notices.append(f"dataset {number}: abscissa in {label} converted to Hz (× {factor:.10g})")
+            x = x * factor
     if x.size and x[0] < 0:
         raise InputError(f"dataset {number}: abscissa starts below 0 ({x[0]:g} Hz)", path)
     return x
@@ -233,7 +228,13 @@ def _record(dset: dict[str, Any], block: _Block, hdr: _Header58, path: str, syst
         return rec
     if not np.iscomplexobj(values):
         notices.append(f"dataset {number} ({rec.pair}): real FRF values (no phase); imaginary parts set to 0")
-    _record_units(rec, dset, hdr, system, notices)
+    try:
+        _record_units(rec, dset, hdr, system, notices)
+        for label in (rec.resp_unit, rec.force_unit):
+            if label:
+                parse_unit(label)
+    except AmbiguousUnitError as exc:
+        raise InputError(f"dataset {number} ({rec.pair}), unit labels (records 9, 10): {exc}", path) from None
     return rec
 
 
@@ -264,7 +265,7 @@ def _length_of(unit: str) -> str | None:
     for q in QUANTITIES:
         parsed = parse_response_unit(unit, q)
         if parsed and parsed[1]:
-            return _match_unit(LENGTH_TO_M[parsed[1].lower()], LENGTH_TO_M, _CANONICAL_LENGTHS) or parsed[1]
+            return _match_unit(LENGTH_TO_M[parsed[1]], LENGTH_TO_M, _CANONICAL_LENGTHS) or parsed[1]
     return None
 
 
