@@ -136,6 +136,19 @@ def _unit_system(data: FRFData) -> tuple[str, str]:
     return ((u.length or u.response).strip(), u.force.strip())
 
 
+def _same_measurement(a: FRFData, b: FRFData) -> bool:
+    """True when two files hold the same FRFs on the same grid over the same DOFs, in whatever order the DOFs
+    (and so the datasets) are stored: content is compared, not order."""
+    from frfid.frf import same_grid
+
+    if set(a.responses) != set(b.responses) or set(a.references) != set(b.references) or not same_grid(a, b):
+        return False
+    rows = [b.responses.index(d) for d in a.responses]
+    cols = [b.references.index(d) for d in a.references]
+    reordered = b.values[:, rows][:, :, cols]
+    return bool(np.allclose(a.values, reordered, rtol=SAME_STATE_RTOL, atol=0.0, equal_nan=True))
+
+
 def check_inputs(connected: FRFData, free: Sequence[FRFData], options: IdentifyOptions) -> list[str]:
     """Check that the states can be combined; returns notices for the report.
 
@@ -149,7 +162,7 @@ def check_inputs(connected: FRFData, free: Sequence[FRFData], options: IdentifyO
       nothing to identify);
     - with ``common_lines``, the grids share enough lines for an estimate.
     """
-    from frfid.frf import common_lines, same_grid
+    from frfid.frf import common_lines
 
     notices: list[str] = []
     states = [connected, *free]
@@ -172,9 +185,7 @@ def check_inputs(connected: FRFData, free: Sequence[FRFData], options: IdentifyO
     elif len({_unit_system(d) for d in states}) > 1:
         described = "; ".join(f"{d.source}: {_unit_text(d)}" for d in states)
         notices.append(f"the files use different units ({described}): each was converted to SI on reading")
-    if len(free) == 1 and same_grid(connected, free[0]) and connected.responses == free[0].responses \
-            and connected.references == free[0].references \
-            and np.allclose(connected.values, free[0].values, rtol=SAME_STATE_RTOL, atol=0.0, equal_nan=True):
+    if len(free) == 1 and _same_measurement(connected, free[0]):
         raise InputError(f"holds the same FRFs as the connected file {connected.source} (to {SAME_STATE_RTOL:g}): "
                          "the free state must be measured without the connections", free[0].source)
     if options.common_lines:

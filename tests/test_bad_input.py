@@ -120,6 +120,8 @@ def files(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     put("free_cubit.uff", like(free, units=make_units("cubit", "N", "receptance")))
     shutil.copy(p["conn.uff"], d / "conn_copy.uff")
     p["conn_copy.uff"] = d / "conn_copy.uff"
+    put("conn_reordered.uff", like(conn, values=conn.values[:, ::-1, ::-1], responses=conn.responses[::-1],
+                                   references=conn.references[::-1]))
 
     # HDF5 files with one thing wrong (made with h5py: structural damage only)
     def h5(name: str, edit: Callable[[h5py.File], None]) -> None:
@@ -238,6 +240,8 @@ CASES: list[tuple[str, Args, tuple[str, ...]]] = [
     ("band-leaves-no-line", with_free("free.uff", "--band", "2000:3000", named="conn"),
      ("band 2000–3000 Hz leaves no frequency line", "the data cover 5–800")),
     ("free-same-as-connected", with_free("conn_copy.uff"), ("holds the same FRFs as the connected file",)),
+    ("free-same-as-connected-reordered", with_free("conn_reordered.uff"),
+     ("holds the same FRFs as the connected file",)),
 ]
 
 SUBPROCESS = {"empty", "truncated-inside-dataset", "non-numeric", "nan", "h5-wrong-shape", "grids-differ",

@@ -92,7 +92,7 @@ def _dataset_164(units: Units) -> dict[str, Any] | None:
     """A units dataset matching the file units when they have a length and force (none for ``g``)."""
     if not units.known or not units.length:
         return None
-    lf, ff = LENGTH_TO_M.get(units.length.lower()), force_factor(units.force)
+    lf, ff = LENGTH_TO_M.get(units.length), force_factor(units.force)
     if lf is None or ff is None:
         return None
     length = _match_unit(lf, LENGTH_TO_M, _CANONICAL_LENGTHS) or units.length
