@@ -17,7 +17,7 @@ import h5py
 import numpy as np
 
 from frfid.errors import InputError
-from frfid.io.h5guard import attribute, check_file, object_name
+from frfid.io.h5guard import attribute, check_file, check_reach, object_name
 
 FORMAT = "frfid-frf"
 """Value of the root attribute ``format`` that marks frfid's layout."""
@@ -30,7 +30,8 @@ SKIP_GROUPS = ("#refs#", "#subsystem#")
 
 
 def open_hdf5(path: str | os.PathLike[str]) -> h5py.File:
-    """Open an HDF5 (or MATLAB v7.3) file read-only; a missing, unreadable or non-HDF5 file is an InputError."""
+    """Open an HDF5 (or MATLAB v7.3) file read-only; a missing, unreadable or non-HDF5 file is an InputError,
+    and so is a file that points outside itself (:func:`frfid.io.h5guard.check_reach`)."""
     p = Path(path)
     if not p.exists():
         raise InputError("file not found", path)
@@ -38,9 +39,15 @@ def open_hdf5(path: str | os.PathLike[str]) -> h5py.File:
         raise InputError("is a directory, not a file", path)
     check_file(p)  # damage the HDF5 library would hang or crash on
     try:
-        return h5py.File(p, "r", locking=False)
+        f = h5py.File(p, "r", locking=False)
     except OSError as exc:
         raise InputError(f"not a readable HDF5 file ({reason(exc)})", path) from None
+    try:
+        check_reach(f, path)  # external links, external storage, virtual datasets: never followed
+    except BaseException:
+        f.close()
+        raise
+    return f
 
 
 def reason(exc: BaseException) -> str:

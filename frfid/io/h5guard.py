@@ -19,6 +19,15 @@ dataspace claims and checks each contiguously stored variable-length string agai
 checks refuse is an :class:`~frfid.errors.InputError`; valid files pass them unchanged (every reader test and
 the fuzz seeds run through them). Not covered: the lengths of variable-length string *attributes* (h5py gives
 no access to their stored form) and chunked or compact string datasets.
+
+**Nothing outside the named file** (:func:`check_reach`, run when a file is opened): HDF5 lets a file point
+elsewhere — an *external link* (an object that lives in another HDF5 file), *external raw storage* (a dataset
+whose bytes are any other file: a key file, a FIFO that blocks for ever) and a *virtual dataset* (values mapped
+from datasets of other files, silently the fill value where a source is missing). frfid reads only the file it
+is given: any of the three anywhere in the file is refused, the error naming the object and where it points,
+so the file is never followed, hung on, or read as zeros. A dataset compressed with a filter this HDF5 library
+lacks is refused naming the filter (:func:`check_dataset`); chunked datasets with chunks never written are
+valid (they read as the fill value, e.g. NaN for unmeasured pairs).
 """
 
 from __future__ import annotations
@@ -169,6 +178,121 @@ def _check_collection(mm: mmap.mmap, size: int, pos: int, lengths: int, path: st
     return end, objects
 
 
+MAX_WALK = 200_000
+"""At most this many links are inspected by :func:`check_reach` (a bound on work for a damaged file)."""
+
+FILTER_NAMES: dict[int, str] = {1: "deflate (gzip)", 2: "shuffle", 3: "fletcher32", 4: "szip", 5: "nbit",
+                                6: "scaleoffset", 307: "bzip2", 32000: "lzf", 32001: "blosc", 32004: "lz4",
+                                32008: "bitshuffle", 32013: "zfp", 32015: "zstd", 32017: "SZ", 32026: "blosc2"}
+"""Registered HDF5 filter IDs, for messages."""
+
+
+def check_reach(f: h5py.File, path: str | os.PathLike[str]) -> None:
+    """Refuse a file that points outside itself: external links, external raw storage, virtual datasets.
+
+    Walks every link of every group reachable by hard links (each object once) without following any link out
+    of the file. Objects the walk cannot open are left to the reader, which reports them.
+
+    Raises
+    ------
+    InputError
+        Naming the object and the file (and object) it points to.
+    """
+    seen: set[int] = set()
+    stack: list[tuple[h5py.h5g.GroupID, str]] = [(f.id, "")]
+    walked = 0
+    while stack:
+        gid, prefix = stack.pop()
+        try:
+            names = list(h5py.Group(gid))
+        except (KeyError, OSError, RuntimeError, TypeError, ValueError):
+            continue
+        for name in names:
+            walked += 1
+            if walked > MAX_WALK:
+                return
+            bname = name.encode("utf-8", errors="surrogateescape") if isinstance(name, str) else name
+            where = f"{prefix}/{name if isinstance(name, str) else name.decode('utf-8', 'replace')}"
+            try:
+                ltype = gid.links.get_info(bname).type
+            except (KeyError, OSError, RuntimeError, TypeError, ValueError):
+                continue
+            if ltype == h5py.h5l.TYPE_SOFT:
+                continue  # resolved inside this file (through the objects checked here)
+            if ltype != h5py.h5l.TYPE_HARD:
+                raise InputError(_link_text(gid, bname, where, ltype), path)
+            try:
+                oid = h5py.h5o.open(gid, bname)
+                kind = h5py.h5o.get_info(oid).type
+            except (KeyError, OSError, RuntimeError, TypeError, ValueError):
+                continue
+            key = hash(oid)
+            if key in seen:
+                continue
+            seen.add(key)
+            if kind == h5py.h5o.TYPE_GROUP:
+                stack.append((oid, where))  # type: ignore[arg-type]
+            elif kind == h5py.h5o.TYPE_DATASET:
+                _check_storage(oid, where, path)  # type: ignore[arg-type]
+
+
+def _link_text(gid: h5py.h5g.GroupID, name: bytes, where: str, ltype: int) -> str:
+    if ltype == h5py.h5l.TYPE_EXTERNAL:
+        try:
+            target_file, target = (v.decode("utf-8", "replace") for v in gid.links.get_val(name))
+        except (KeyError, OSError, RuntimeError, TypeError, ValueError, AttributeError):
+            target_file, target = "?", "?"
+        return (f"'{where}' is an external link to '{target}' in the file '{target_file}': frfid reads only the "
+                "file it is given (copy the object into this file, e.g. with h5copy)")
+    return f"'{where}' is a user-defined link (type {ltype}) frfid does not follow"
+
+
+def _check_storage(did: h5py.h5d.DatasetID, where: str, path: str | os.PathLike[str]) -> None:
+    try:
+        dcpl = did.get_create_plist()
+        layout = dcpl.get_layout()
+        externals = dcpl.get_external_count()
+    except (KeyError, OSError, RuntimeError, TypeError, ValueError):
+        return
+    if layout == h5py.h5d.VIRTUAL:
+        try:
+            n = dcpl.get_virtual_count()
+            sources = [f"'{dcpl.get_virtual_dsetname(i)}' in '{dcpl.get_virtual_filename(i)}'"
+                       for i in range(min(n, 3))]
+        except (KeyError, OSError, RuntimeError, TypeError, ValueError):
+            n, sources = 0, []
+        shown = ", ".join(sources) + (f" and {n - 3} more" if n > 3 else "")
+        raise InputError(f"dataset '{where}' is a virtual dataset mapping {shown or 'other datasets'}: frfid reads "
+                         "only data stored in the file it is given (a missing source would read as fill values); "
+                         "store the data itself, e.g. copy it with h5py", path)
+    if externals:
+        try:
+            name, offset, size = dcpl.get_external(0)
+            target = f"'{name.decode('utf-8', 'replace') if isinstance(name, bytes) else name}' (byte {offset}, " \
+                     f"{size} bytes)"
+        except (KeyError, OSError, RuntimeError, TypeError, ValueError):
+            target = "another file"
+        more = f" and {externals - 1} more file(s)" if externals > 1 else ""
+        raise InputError(f"dataset '{where}' stores its values in the external file {target}{more}: frfid reads "
+                         "only the file it is given (store the data in the file itself)", path)
+
+
+def _check_filters(ds: h5py.Dataset, what: str, path: str | os.PathLike[str]) -> None:
+    """Every filter of a chunked dataset's pipeline must be available to this HDF5 library."""
+    try:
+        dcpl = ds.id.get_create_plist()
+        n = dcpl.get_nfilters()
+        filters = [dcpl.get_filter(i) for i in range(n)]
+    except (KeyError, OSError, RuntimeError, TypeError, ValueError):
+        return
+    for code, _flags, _values, name in filters:
+        if not h5py.h5z.filter_avail(code):
+            stored = name.decode("utf-8", "replace") if isinstance(name, bytes) else str(name)
+            label = FILTER_NAMES.get(code, stored or "unregistered")
+            raise InputError(f"{what} is compressed with HDF5 filter {code} ({label}), which this installation "
+                             "of HDF5 does not have (the hdf5plugin package provides the common ones)", path)
+
+
 def check_type(tid: h5py.h5t.TypeID, what: str, path: str | os.PathLike[str]) -> None:
     """Refuse a datatype frfid does not read, or one whose conversion would make the library misbehave.
 
@@ -224,6 +348,7 @@ def check_dataset(ds: h5py.Dataset, what: str, path: str | os.PathLike[str]) -> 
     strings stored contiguously) each string's heap reference and length."""
     tid = ds.id.get_type()
     check_type(tid, what, path)
+    _check_filters(ds, what, path)
     limit = MAX_INFLATION * os.path.getsize(path) + (1 << 20)
     nbytes = ds.size * tid.get_size() if ds.size is not None else 0
     if nbytes > limit:
