@@ -16,6 +16,7 @@ and the dataset.
 
 from __future__ import annotations
 
+import io
 import os
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -77,7 +78,11 @@ def write_hdf5(data: FRFData, path: str | os.PathLike[str]) -> None:
     """
     units = _units_for_file(data)
     frf = _to_file_units(data.values, units.to_si)
-    write_with(path, lambda tmp: _write_layout(tmp, data, units, frf))
+    image = _layout_image(data, units, frf)
+    try:
+        write_with(path, lambda tmp: tmp.write_bytes(image))
+    except OSError as exc:  # disk full, past ulimit -f, permission: the temporary file is already removed
+        raise InputError(f"cannot write: {exc.strerror or exc}", path) from None
 
 
 def _units_for_file(data: FRFData) -> Units:
@@ -103,9 +108,17 @@ def _to_file_units(values: np.ndarray, to_si: float) -> np.ndarray:
     return out
 
 
-def _write_layout(tmp: Path, data: FRFData, units: Units, frf: np.ndarray) -> None:
+def _layout_image(data: FRFData, units: Units, frf: np.ndarray) -> bytes:
+    """The whole HDF5 file, built in memory: the HDF5 library never writes to disk itself, so a full disk or a
+    file-size limit is one Python ``OSError`` on a plain write (the library can crash when its own writes fail)."""
+    buffer = io.BytesIO()
+    _write_layout(buffer, data, units, frf)
+    return buffer.getvalue()
+
+
+def _write_layout(target: Path | io.BytesIO, data: FRFData, units: Units, frf: np.ndarray) -> None:
     text = h5py.string_dtype("utf-8")
-    with h5py.File(tmp, "w") as f:
+    with h5py.File(target, "w") as f:
         f.attrs["format"] = FORMAT
         f.attrs["format_version"] = np.int64(FORMAT_VERSION)
         f.attrs["quantity"] = data.quantity

@@ -207,4 +207,7 @@ def write_uff(data: FRFData, path: str | os.PathLike[str], *, binary: bool = Fal
     """
     target = os.fspath(path)
     datasets = _datasets(data, binary, target)
-    write_with(target, lambda tmp: _write_sets(datasets, tmp, target))
+    try:
+        write_with(target, lambda tmp: _write_sets(datasets, tmp, target))
+    except OSError as exc:  # disk full, past ulimit -f, permission: the temporary files are already removed
+        raise InputError(f"cannot write: {exc.strerror or exc}", target) from None
