@@ -62,8 +62,13 @@ class ReportUnits:
 
 
 def sha256(path: str | os.PathLike[str]) -> str:
-    """SHA-256 hex digest of a file's bytes."""
+    """SHA-256 hex digest of a file's bytes (of the bytes read, for input from a pipe or stdin)."""
+    from frfid.io import is_stream, read_bytes
+
     h = hashlib.sha256()
+    if is_stream(path):
+        h.update(read_bytes(path))
+        return h.hexdigest()
     with open(path, "rb") as fh:
         for block in iter(lambda: fh.read(1 << 20), b""):
             h.update(block)

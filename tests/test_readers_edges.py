@@ -42,3 +42,49 @@ def test_convert_past_the_file_size_limit(tmp_path, suffix):
     r = frfid("convert", PAPER, target, limit_bytes=8192)
     one_error_line(r, target, "cannot write", "File too large")
     assert list(tmp_path.iterdir()) == []
+
+
+# ---------------------------------------------------------------------- pipes, stdin, huge files
+def _json(r: subprocess.CompletedProcess) -> dict:
+    import json
+
+    assert r.returncode == 0, r.stderr.decode()[-2000:]
+    return json.loads(r.stdout)
+
+
+def test_dash_and_dev_stdin_read_standard_input(tmp_path):
+    """``-`` (and /dev/stdin, a pipe) is read once into memory: format detection no longer eats the first bytes."""
+    free = ROOT / "sample_data" / "paper_free.uff"
+    direct = _json(frfid("identify", PAPER, free, "--format", "json"))
+    for name in ("-", "/dev/stdin"):
+        piped = _json(frfid("identify", PAPER, name, "--format", "json", stdin=free.read_bytes()))
+        assert piped["connections"] == direct["connections"]
+        assert piped["inputs"]["free"][0]["sha256"] == direct["inputs"]["free"][0]["sha256"]
+        assert piped["inputs"]["free"][0]["path"] == name
+    info = frfid("info", "-", stdin=PAPER.read_bytes())
+    assert info.returncode == 0 and b"format: uff58" in info.stdout
+
+
+def test_hdf5_from_a_pipe_is_refused_clearly(tmp_path):
+    h5 = tmp_path / "x.h5"
+    assert frfid("convert", PAPER, h5).returncode == 0
+    one_error_line(frfid("info", "-", stdin=h5.read_bytes()), "-", "HDF5 input from a pipe or stdin",
+                   "save it to a file first")
+
+
+def test_a_file_larger_than_memory_allows_is_refused_before_reading(tmp_path, monkeypatch):
+    """A 6 GB sparse file beginning with '    -1' gave a MemoryError traceback: refused from its size."""
+    from click.testing import CliRunner
+
+    import frfid.io
+    from frfid.cli import main
+
+    big = tmp_path / "big.uff"
+    with big.open("wb") as fh:
+        fh.write(b"    -1\n    58\n")
+        fh.truncate(6 * 10**9)
+    monkeypatch.setattr(frfid.io, "available_memory", lambda: 2 * 10**9)
+    res = CliRunner().invoke(main, ["info", str(big)], catch_exceptions=False)
+    assert res.exit_code == 2
+    assert res.stderr.strip() == (f"error: {big}: the file is 6.0 GB: reading it would need more memory than the "
+                                  "2.0 GB available (frfid reads a file whole); split it into smaller files")

@@ -7,7 +7,10 @@ MATLAB v7.3 (HDF5 behind a 512-byte header) and UFF dataset 58 / 58b.
 from __future__ import annotations
 
 import os
+import stat
+import sys
 from pathlib import Path
+from typing import BinaryIO
 
 from frfid.errors import InputError
 from frfid.frf import FRFData
@@ -15,15 +18,97 @@ from frfid.frf import FRFData
 HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
 
 
-def read_bytes(path: str | os.PathLike[str], limit: int | None = None) -> bytes:
-    """The file's bytes (at most ``limit``), or :class:`InputError` saying why it cannot be read."""
+MEMORY_SHARE = 0.5
+"""A file is read into memory only when it needs at most this share of the memory available: parsing takes a
+few times its size again, and a MemoryError half-way (a 6 GB sparse file) helps nobody."""
+
+_STREAMS: dict[str, bytes] = {}
+"""Non-seekable inputs (stdin as ``-``, pipes such as ``<(gunzip -c x.uff.gz)``, FIFOs), read once and kept, so
+that format detection and the reader see the same bytes."""
+
+
+def available_memory() -> int | None:
+    """Bytes of memory available to this process (Linux ``MemAvailable``, else physical pages), or None."""
     try:
+        with open("/proc/meminfo", "rb") as fh:
+            for line in fh:
+                if line.startswith(b"MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return int(os.sysconf("SC_AVPHYS_PAGES")) * int(os.sysconf("SC_PAGE_SIZE"))
+    except (OSError, ValueError, AttributeError):
+        return None
+
+
+def _gb(n: int) -> str:
+    return f"{n / 1e9:.1f} GB" if n >= 1e8 else f"{n / 1e6:.1f} MB"
+
+
+def _memory_limit() -> int | None:
+    avail = available_memory()
+    return None if avail is None else int(avail * MEMORY_SHARE)
+
+
+def _too_big(size: int, what: str, path: str | os.PathLike[str]) -> InputError:
+    avail = available_memory() or 0
+    return InputError(f"{what} {_gb(size)}: reading it would need more memory than the {_gb(avail)} available "
+                      "(frfid reads a file whole); split it into smaller files", path)
+
+
+def is_stream(path: str | os.PathLike[str]) -> bool:
+    """True for an input read from a pipe or stdin (kept in memory; no seeking, no second open)."""
+    return os.fspath(path) in _STREAMS
+
+
+def _read_stream(fh: BinaryIO, path: str | os.PathLike[str]) -> bytes:
+    limit = _memory_limit()
+    chunks, total = [], 0
+    while True:
+        chunk = fh.read(1 << 20)
+        if not chunk:
+            break
+        total += len(chunk)
+        if limit is not None and total > limit:
+            raise _too_big(total, "input from a pipe exceeds", path)
+        chunks.append(chunk)
+    return b"".join(chunks)
+
+
+def read_bytes(path: str | os.PathLike[str], limit: int | None = None) -> bytes:
+    """The file's bytes (at most ``limit``), or :class:`InputError` saying why it cannot be read.
+
+    ``-`` is standard input. Input that is not a regular file (a pipe, FIFO or character device) is read once,
+    whole, and kept for the rest of the run. A regular file is read whole only if it fits in the memory
+    available (:data:`MEMORY_SHARE`).
+    """
+    key = os.fspath(path)
+    if key in _STREAMS:
+        data = _STREAMS[key]
+        return data if limit is None else data[:limit]
+    try:
+        if key == "-":
+            data = _read_stream(sys.stdin.buffer, "-")
+            _STREAMS[key] = data
+            return data if limit is None else data[:limit]
         with Path(path).open("rb") as fh:
+            st = os.fstat(fh.fileno())
+            if not stat.S_ISREG(st.st_mode):
+                data = _read_stream(fh, path)
+                _STREAMS[key] = data
+                return data if limit is None else data[:limit]
+            if limit is None:
+                cap = _memory_limit()
+                if cap is not None and st.st_size > cap:
+                    raise _too_big(st.st_size, "the file is", path)
             return fh.read() if limit is None else fh.read(limit)
     except FileNotFoundError:
         raise InputError("file not found", path) from None
     except IsADirectoryError:
         raise InputError("is a directory, not a file", path) from None
+    except MemoryError:
+        raise InputError("not enough memory to read the file", path) from None
     except OSError as exc:
         raise InputError(f"cannot read: {exc.strerror}", path) from None
 
@@ -36,11 +121,10 @@ def sniff(path: str | os.PathLike[str]) -> str:
     InputError
         If the file is missing, empty, or of no format frfid reads.
     """
-    p = Path(path)
     head = read_bytes(path, 1024)
     if not head:
         raise InputError("file is empty", path)
-    if not head.strip() and not p.read_bytes().strip():
+    if not head.strip() and not read_bytes(path).strip():
         raise InputError("file is empty (blank space only)", path)
     if head.startswith(HDF5_SIGNATURE):
         return "hdf5"
@@ -79,6 +163,9 @@ def read(
     FRFData in SI units.
     """
     kind = sniff(path)
+    if kind != "uff" and is_stream(path):
+        raise InputError(f"{'MATLAB' if kind == 'matlab' else 'HDF5'} input from a pipe or stdin: HDF5 is read by "
+                         "seeking, so frfid needs a regular file; save it to a file first", path)
     if kind == "uff":
         from frfid.io.uff import read_uff
 
