@@ -88,3 +88,28 @@ def test_a_file_larger_than_memory_allows_is_refused_before_reading(tmp_path, mo
     assert res.exit_code == 2
     assert res.stderr.strip() == (f"error: {big}: the file is 6.0 GB: reading it would need more memory than the "
                                   "2.0 GB available (frfid reads a file whole); split it into smaller files")
+
+
+# ---------------------------------------------------------------------- 58b payloads holding a delimiter
+def test_58b_payload_holding_a_delimiter_is_read_by_its_byte_count(tmp_path):
+    """The double 3.2740118512920304 is stored as the bytes '    -1\\n@': pyuff's delimiter rule splits the
+    dataset there; record 1's byte count says where the payload really ends."""
+    import struct
+
+    import numpy as np
+
+    from frfid.io import read, write
+    from frfid.simulate import paper_beam, to_frfdata
+
+    trick = struct.unpack("<d", b"    -1\n@")[0]
+    f = np.linspace(5.0, 400.0, 80)
+    H = paper_beam().receptance(f, ["1Z+", "9Z+"])
+    H[7, 0, 1] = trick + 1j * H[7, 0, 1].imag
+    H[9, 1, 1] = H[9, 1, 1].real + 1j * trick
+    data = to_frfdata(f, H, ["1Z+", "9Z+"], quantity="receptance")
+    path = tmp_path / "trick.uff"
+    write(data, path, format="uff58b")
+    assert path.read_bytes().count(b"    -1\n@") == 2
+    back = read(path)
+    np.testing.assert_array_equal(back.values, data.values)  # 58b stores doubles: exact
+    assert back.format == "uff58b" and not any("normalis" in n for n in back.notices)

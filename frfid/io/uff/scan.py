@@ -47,14 +47,18 @@ def _line_number(raw: bytes, pos: int) -> int:
 
 
 def _delimiters(raw: bytes, path: str) -> list[int]:
-    """Byte offsets of the ``-1`` of every delimiter line (pyuff's rule), after checking no other form occurs."""
-    pyuff_rule = [m.start() + 4 for m in _PYUFF_DELIM.finditer(raw)]
+    """Byte offsets of the ``-1`` of every delimiter line (pyuff's rule), after checking no other form occurs.
+
+    Inside a dataset 58b the payload may hold any bytes, ``    -1\n`` included: its end is taken from record 1's
+    byte count (:func:`_binary_payloads`), and delimiter-like bytes inside it are not delimiters.
+    """
+    pyuff_rule, payloads = _binary_payloads(raw, [m.start() + 4 for m in _PYUFF_DELIM.finditer(raw)])
     line_rule = [m.start(1) for m in _LINE_DELIM.finditer(raw)]
     m0 = _FIRST_LINE_DELIM.match(raw)
     if m0:
         line_rule.insert(0, m0.start(1))
     odd = sorted(set(line_rule) - set(pyuff_rule))
-    odd = [p for p in odd if not _inside_binary_payload(raw, pyuff_rule, p)]
+    odd = [p for p in odd if not _inside(payloads, p)]
     if odd:
         line = _line_number(raw, odd[0])
         raise InputError(f"line {line}: a '-1' delimiter line not in the standard form (I6: four blanks, then "
@@ -62,13 +66,60 @@ def _delimiters(raw: bytes, path: str) -> list[int]:
     return pyuff_rule
 
 
-def _inside_binary_payload(raw: bytes, delims: list[int], pos: int) -> bool:
-    """True when ``pos`` lies inside a dataset 58b (between pyuff-rule delimiters), where any byte may occur."""
-    k = bisect.bisect_left(delims, pos)
-    if k % 2 == 0:  # not after an opening delimiter
-        return False
-    type_line = _next_line(raw, _next_line(raw, raw.rfind(b"\n", 0, delims[k - 1]) + 1)[1])[0]
-    return type_line[6:7] in (b"b", b"B")
+def _inside(payloads: list[tuple[int, int]], pos: int) -> bool:
+    k = bisect.bisect_right(payloads, (pos, float("inf"))) - 1
+    return k >= 0 and payloads[k][0] <= pos < payloads[k][1]
+
+
+def _binary_payloads(raw: bytes, delims: list[int]) -> tuple[list[int], list[tuple[int, int]]]:
+    """The delimiters outside 58b payloads, and the payloads' byte ranges.
+
+    A 58b's payload starts after its 13 header lines (delimiter, type line and 11 ASCII lines, as record 1
+    says) and is as long as record 1's byte count (field 6). Where the count is missing, unreadable or runs
+    past the file, the payload is taken to run to the next delimiter (pyuff's rule), and the dataset's own
+    checks report what is wrong.
+    """
+    kept: list[int] = []
+    payloads: list[tuple[int, int]] = []
+    k = 0
+    while k < len(delims):
+        opening = delims[k]
+        kept.append(opening)
+        k += 1
+        if k >= len(delims):
+            break
+        start = raw.rfind(b"\n", 0, opening) + 1
+        type_line, pos = _next_line(raw, _next_line(raw, start)[1])
+        span = _payload_span(raw, type_line, pos)
+        if span is not None:
+            payloads.append(span)
+            while k < len(delims) and delims[k] < span[1]:
+                k += 1  # delimiter-like bytes inside the payload
+        elif type_line[6:7] in (b"b", b"B"):
+            payloads.append((pos, delims[k]))
+        if k < len(delims):
+            kept.append(delims[k])
+            k += 1
+    return kept, payloads
+
+
+def _payload_span(raw: bytes, type_line: bytes, after_type_line: int) -> tuple[int, int] | None:
+    """(first, end) byte offsets of a 58b payload from record 1 (None when it is not a 58b with a usable count)."""
+    if type_line[:6].strip() != b"58" or type_line[6:7] not in (b"b", b"B"):
+        return None
+    try:
+        n_lines, n_bytes = int(type_line[19:31]), int(type_line[31:43])
+    except ValueError:
+        return None
+    pos = after_type_line
+    for _ in range(n_lines):
+        nl = raw.find(b"\n", pos)
+        if nl < 0:
+            return None
+        pos = nl + 1
+    if n_lines != 11 or n_bytes <= 0 or pos + n_bytes > len(raw):
+        return None
+    return pos, pos + n_bytes
 
 
 def _next_line(raw: bytes, pos: int) -> tuple[bytes, int]:
