@@ -113,3 +113,53 @@ def test_58b_payload_holding_a_delimiter_is_read_by_its_byte_count(tmp_path):
     back = read(path)
     np.testing.assert_array_equal(back.values, data.values)  # 58b stores doubles: exact
     assert back.format == "uff58b" and not any("normalis" in n for n in back.notices)
+
+
+# ---------------------------------------------------------------------- convert: node fields, reproducible
+def _h5_with_nodes(path: Path, nodes: list[int]) -> Path:
+    import numpy as np
+
+    from frfid.io import write
+    from frfid.simulate import paper_beam, to_frfdata
+
+    f = np.linspace(5.0, 400.0, 40)
+    H = paper_beam().receptance(f, ["1Z+", "9Z+"])
+    write(to_frfdata(f, H, [f"{n}Z+" for n in nodes], quantity="receptance"), path)
+    return path
+
+
+def test_convert_refuses_a_node_too_long_for_i10(tmp_path):
+    src = _h5_with_nodes(tmp_path / "x.h5", [1, 12345678901])
+    out = tmp_path / "x.uff"
+    one_error_line(frfid("convert", src, out), out, "node 12345678901 of 12345678901Z+ does not fit",
+                   "at most 9999999999")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["x.h5"]
+
+
+def test_ten_digit_nodes_round_trip(tmp_path):
+    import numpy as np
+
+    from frfid.io import read
+
+    src = _h5_with_nodes(tmp_path / "x.h5", [1, 9999999999])
+    out = tmp_path / "x.uff"
+    assert frfid("convert", src, out).returncode == 0
+    back, orig = read(out), read(src)
+    assert [d.name for d in back.responses] == ["1Z+", "9999999999Z+"]
+    np.testing.assert_allclose(back.values, orig.values, rtol=1e-11)
+
+
+def test_convert_is_reproducible(tmp_path, monkeypatch):
+    from frfid.io import read, write
+
+    data = read(PAPER)
+    monkeypatch.delenv("SOURCE_DATE_EPOCH", raising=False)
+    write(data, tmp_path / "a.uff")
+    lines = (tmp_path / "a.uff").read_text().splitlines()
+    first58 = lines.index("    58" + " " * 74)
+    assert lines[first58 + 3].strip() == "NONE"  # ID line 3 of the first dataset 58: no current time
+    monkeypatch.setenv("SOURCE_DATE_EPOCH", "1700000000")
+    write(data, tmp_path / "b.uff")
+    write(data, tmp_path / "c.uff")
+    assert (tmp_path / "b.uff").read_bytes() == (tmp_path / "c.uff").read_bytes()
+    assert "14-Nov-23 22:13:20" in (tmp_path / "b.uff").read_text()

@@ -70,11 +70,28 @@ def _text_field(text: str, width: int) -> str:
     return _CONTROL.sub(" ", text)[:width]
 
 
+MAX_NODE = 9_999_999_999
+"""Largest node number record 6's I10 fields can hold."""
+_MONTHS = ("Jan", "Feb", "Mar", "Apr", "May", "Jun", "Jul", "Aug", "Sep", "Oct", "Nov", "Dec")
+
+
+def _date_line() -> str:
+    """ID line 3 (by convention the date): ``SOURCE_DATE_EPOCH`` (UTC) when set, else ``NONE`` — never the
+    current time, so converting the same data twice gives the same bytes."""
+    epoch = os.environ.get("SOURCE_DATE_EPOCH", "").strip()
+    try:
+        when = _dt.datetime.fromtimestamp(int(epoch), tz=_dt.UTC) if epoch else None
+    except (ValueError, OverflowError, OSError):
+        when = None
+    if when is None:
+        return "NONE"
+    return f"{when.day:02d}-{_MONTHS[when.month - 1]}-{when.year % 100:02d} {when:%H:%M:%S}"
+
+
 def _id_lines(data: FRFData, what: str, rsp: DOF, ref: DOF) -> dict[str, str]:
-    now = _dt.datetime.now()
     return {"id1": _text_field(f"{what} {rsp.name}/{ref.name}", 80),
             "id2": _text_field(f"frfid {__version__} from {data.source}", 80),
-            "id3": now.strftime("%d-%b-%y %H:%M:%S"),
+            "id3": _date_line(),
             "id4": f"averages: {data.averages}" if data.averages else "NONE",
             "id5": "NONE"}
 
@@ -142,6 +159,11 @@ def _datasets(data: FRFData, binary: bool, path: str) -> list[tuple[str, dict[st
             if nan[:, i, j].all():
                 continue
             pair = f"{rsp.name}/{ref.name}"
+            for dof in (rsp, ref):
+                if not 0 <= dof.node <= MAX_NODE:
+                    raise InputError(f"node {dof.node} of {dof.name} does not fit UFF58's 10-digit node field "
+                                     f"(record 6, I10: at most {MAX_NODE}); renumber the nodes or write HDF5",
+                                     path)
             if nan[:, i, j].any():
                 raise InputError(f"pair {pair} is NaN on some lines only; UFF58 cannot store missing lines", path)
             common = {"binary": int(binary), "x": np.asarray(x, dtype=np.float64), "abscissa_spacing": int(even),
