@@ -229,7 +229,7 @@ def test_cell_with_a_number_and_broken_reference(tmp_path, H):
 def test_old_mat_and_truncated_mat(tmp_path, H):
     old = tmp_path / "old.mat"
     old.write_bytes(b"MATLAB 5.0 MAT-file, Platform: GLNXA64".ljust(128, b" ") + bytes(200))
-    with pytest.raises(InputError, match=r"older than v7.3.*-v7.3"):
+    with pytest.raises(InputError, match=r"old\.mat: not a readable MATLAB v5/v7 file"):
         read(old)
     p = good(tmp_path, H)
     raw = p.read_bytes()
@@ -238,3 +238,56 @@ def test_old_mat_and_truncated_mat(tmp_path, H):
     assert sniff(cut) == "matlab"
     with pytest.raises(InputError, match=r"cut\.mat: "):
         read(cut)
+
+
+# ---------------------------------------------------------------------- other writers: hdf5storage, MATLAB v5
+@pytest.mark.parametrize("oned_as", ["row", "column"])
+def test_hdf5storage_one_column_char_names(tmp_path, H, oned_as):
+    """hdf5storage with oned_as='column' stores each name of a cell as a one-column char array (and the quantity
+    as one column): one string each, as mat73 reads them (was: 'a char matrix of 3 rows, expected one name')."""
+    hdf5storage = pytest.importorskip("hdf5storage")
+    p = tmp_path / "hs.mat"
+    hdf5storage.savemat(str(p), {"H": H, "f": FREQ, "responses": RESP, "references": REF, "quantity": "mobility",
+                                 "units": "in/s/lbf"}, format="7.3", oned_as=oned_as)
+    d = read(p)
+    assert [x.name for x in d.responses] == RESP and [x.name for x in d.references] == REF
+    assert d.quantity == "mobility" and d.units.response == "in/s" and d.units.force == "lbf"
+    assert_allclose(d.values, H * IN_PER_LBF, rtol=1e-15)
+    assert_array_equal(d.frequency, FREQ)
+
+
+def test_matlab_v5_read_through_scipy(tmp_path, H):
+    """MATLAB's default save (v5 / v7, compressed or not): the same variables and checks as v7.3."""
+    from scipy.io import savemat
+
+    for compress in (False, True):
+        p = tmp_path / f"v5_{compress}.mat"
+        savemat(p, {"H": H, "f": FREQ, "responses": np.array(RESP, dtype=object),
+                    "references": np.array(REF, dtype=object), "quantity": "receptance", "units": "in/lbf"},
+                do_compression=compress)
+        assert sniff(p) == "matlab5"
+        d = read(p)
+        assert d.format == "matlab-v5" and d.quantity == "receptance"
+        assert [x.name for x in d.responses] == RESP and [x.name for x in d.references] == REF
+        assert_allclose(d.values, H * IN_PER_LBF, rtol=1e-15)
+        assert_array_equal(d.frequency, FREQ)
+
+
+def test_matlab_v5_struct_fields_and_char_matrix(tmp_path, H):
+    from scipy.io import savemat
+
+    p = tmp_path / "s.mat"
+    savemat(p, {"test": {"frf": H[:, :2, :], "freq": FREQ[:, None], "dofs": np.array(["1Z+", "2Z+"]),
+                         "quantity": "accelerance", "units": "g/N"}})
+    d = read(p, h5_frf="test.frf", h5_freq="test.freq", h5_dofs="test.dofs")
+    assert d.quantity == "accelerance" and [x.name for x in d.responses] == ["1Z+", "2Z+"]
+    assert_allclose(d.values, H[:, :2, :] * 9.80665, rtol=1e-15)
+
+
+def test_matlab_v5_errors_name_the_variable(tmp_path, H):
+    from scipy.io import savemat
+
+    p = tmp_path / "bad.mat"
+    savemat(p, {"H": H, "f": FREQ, "dofs": np.array(["1Z+", "up", "3Z+"], dtype=object)})
+    with pytest.raises(InputError, match=r"bad\.mat: variable 'dofs': entry 2, 'up', is not a DOF name"):
+        read(p, quantity="receptance")

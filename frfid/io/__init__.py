@@ -1,7 +1,7 @@
 """Readers and writers, one module per format, all returning :class:`frfid.frf.FRFData`.
 
 :func:`read` recognises the format from the file's first bytes: HDF5 (frfid's own layout or named datasets),
-MATLAB v7.3 (HDF5 behind a 512-byte header) and UFF dataset 58 / 58b.
+MATLAB v7.3 (HDF5 behind a 512-byte header), MATLAB v5 / v7 (through scipy) and UFF dataset 58 / 58b.
 """
 
 from __future__ import annotations
@@ -114,7 +114,7 @@ def read_bytes(path: str | os.PathLike[str], limit: int | None = None) -> bytes:
 
 
 def sniff(path: str | os.PathLike[str]) -> str:
-    """Name the format of a file: ``"hdf5"``, ``"matlab"`` or ``"uff"``.
+    """Name the format of a file: ``"hdf5"``, ``"matlab"`` (v7.3), ``"matlab5"`` (v5 / v7) or ``"uff"``.
 
     Raises
     ------
@@ -130,8 +130,11 @@ def sniff(path: str | os.PathLike[str]) -> str:
         return "hdf5"
     if head.startswith(b"MATLAB 7.3 MAT-file") or head[512:520] == HDF5_SIGNATURE:
         return "matlab"
+    if head.startswith(b"MATLAB 5.0 MAT-file") or (head.startswith(b"MATLAB") and head[126:128] in (b"IM", b"MI")):
+        return "matlab5"
     if head.startswith(b"MATLAB"):
-        raise InputError("MATLAB .mat file older than v7.3: save it with '-v7.3' (HDF5 based)", path)
+        raise InputError("MATLAB .mat file of a version frfid does not read: save it with '-v7.3' (HDF5 based)",
+                         path)
     first = head.lstrip(b" \t\r\n")
     if first.startswith(b"-1"):
         return "uff"
@@ -164,12 +167,17 @@ def read(
     """
     kind = sniff(path)
     if kind != "uff" and is_stream(path):
-        raise InputError(f"{'MATLAB' if kind == 'matlab' else 'HDF5'} input from a pipe or stdin: HDF5 is read by "
-                         "seeking, so frfid needs a regular file; save it to a file first", path)
+        name = {"hdf5": "HDF5", "matlab": "MATLAB v7.3", "matlab5": "MATLAB v5"}[kind]
+        raise InputError(f"{name} input from a pipe or stdin: frfid reads {name} files only from a regular file "
+                         "(they are read by seeking); save it to a file first", path)
     if kind == "uff":
         from frfid.io.uff import read_uff
 
         return read_uff(path, quantity=quantity)
+    if kind == "matlab5":
+        from frfid.io.matlab5 import read_matlab5
+
+        return read_matlab5(path, quantity=quantity, frf=h5_frf, freq=h5_freq, dofs=h5_dofs)
     if kind == "matlab":
         from frfid.io.matlab import read_matlab
 

@@ -161,13 +161,15 @@ class MatlabReader(NamedDatasetReader):
         return self.numeric_dofs(ds, self.decode_numbers(raw, ds).T)
 
     def char_rows(self, ds: h5py.Dataset, raw: Any) -> list[str]:
-        """The rows of a char array (trailing blanks removed)."""
+        """The rows of a char array (trailing blanks removed); a one-column array is one string."""
         arr = np.asarray(raw)
         if arr.dtype.kind not in "ui":
             raise InputError(f"{self.label(ds)} is char but holds {arr.dtype}", self.path)
         if arr.ndim > 2:
             raise InputError(f"{self.label(ds)} is a char array with {arr.ndim} dimensions", self.path)
         arr = arr.reshape(1, -1) if arr.ndim < 2 else arr.T  # MATLAB order: each row is a string
+        if arr.shape[0] > 1 and arr.shape[1] == 1:  # a one-column char array (hdf5storage, oned_as='column')
+            arr = arr.T  # is one string written downwards, as MATLAB's own readers (mat73) take it
         units = arr.astype("<u2")
         return [row.tobytes().decode("utf-16-le", errors="replace").rstrip(" \x00") for row in units]
 
