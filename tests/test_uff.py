@@ -720,3 +720,45 @@ def test_without_pyuffs_dataset_parsers_reading_is_unchanged(tmp_path, monkeypat
         np.testing.assert_array_equal(got.values, e.values)
         np.testing.assert_array_equal(got.frequency, e.frequency)
         assert got.units == e.units and got.notices == e.notices
+
+
+# ---------------------------------------------------------------------- SDynPy: every line blank-filled to 80
+def _sdynpy_padded(path: Path) -> Path:
+    """The file as SDynPy's writer lays it out: every line (header and data) filled with blanks to 80."""
+    lines = path.read_text().splitlines()
+    padded = path.with_name("padded_" + path.name)
+    padded.write_text("".join(f"{line:<80s}\n" if line.strip() != "-1" else line + "\n" for line in lines))
+    return padded
+
+
+@pytest.mark.parametrize("n", [5, 6, 7])
+@pytest.mark.parametrize(("ord_type", "even"), [(2, True), (2, False), (4, True), (4, False), (5, True),
+                                                (5, False), (6, True), (6, False)])
+def test_sdynpy_padded_lines_on_the_fast_path(tmp_path, ord_type, even, n):
+    """Padded last lines are read vectorised, without a notice, to the same values as the unpadded file (and
+    bit-identical to pyuff wherever pyuff reads the padded file: it fails on padded double-precision lines)."""
+    from frfid.io.uff import bridge, scan
+
+    rng = np.random.default_rng(n + 10 * ord_type)
+    x = np.cumsum(rng.uniform(0.5, 2.0, n)) if not even else np.arange(1, n + 1) * 2.5
+    h = rng.standard_normal(n) * 10.0 ** rng.integers(-14, 6, n)
+    if ord_type in (5, 6):
+        h = h + 1j * rng.standard_normal(n)
+    plain = _layout_file(tmp_path / "layout.uff", ord_type, even, x, h)
+    padded = _sdynpy_padded(plain)
+    assert {len(line) for line in padded.read_text().splitlines() if line.strip() != "-1"} == {80}
+    raw = padded.read_bytes()
+    [block] = [b for b in scan._scan(raw, str(padded)) if b.type == 58]
+    fast = bridge._read_fast(raw, block)
+    assert fast is not None, "padded lines must take the vectorised path"
+    [(reference, _)] = _pyuff_and_fast(plain)
+    np.testing.assert_array_equal(fast["data"], reference["data"])
+    np.testing.assert_array_equal(fast["x"], reference["x"])
+    try:
+        full = pyuff.UFF(str(padded)).read_sets(0)
+    except Exception:  # pyuff cannot read it (float('   ') on the padded last line of double data)
+        assert ord_type in (4, 6)
+    else:
+        _assert_same_dataset(fast, full)
+    d = read_uff(padded, quantity="accelerance")
+    assert not any("normalis" in m for m in d.notices)

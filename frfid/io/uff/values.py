@@ -2,10 +2,12 @@
 
 pyuff parses every field of the data block with its own ``float()`` call — most of the time frfid spends reading
 a large ASCII file. Files in the standard layout (every data line the same fixed-width fields, the last line a
-shorter run of whole fields) are parsed here by slicing the fixed-width columns out of one byte matrix and
-converting each column with numpy. The result is bit-identical to pyuff's (``tests/test_uff.py`` compares them
-on every UFF file the tests know); anything outside that exact layout returns None, and the caller hands the
-dataset to pyuff, so that non-standard files keep pyuff's reading and frfid's error messages about it.
+shorter run of whole fields), and in the same layout with every line blank-filled to 80 characters (SDynPy's
+writer; pyuff cannot read the padded last line of double-precision data), are parsed here by slicing the
+fixed-width columns out of one byte matrix and converting each column with numpy. The result is bit-identical
+to pyuff's (``tests/test_uff.py`` compares them on every UFF file the tests know); anything outside these
+layouts returns None, and the caller hands the dataset to pyuff, so that non-standard files keep pyuff's
+reading and frfid's error messages about it.
 
 The layouts (record 7: ordinate data type, abscissa spacing), as pyuff reads them:
 
@@ -44,6 +46,10 @@ goes to pyuff."""
 def fixed_width_values(data: bytes, widths: tuple[int, ...], group: int = 1) -> np.ndarray | None:
     """The numbers of fixed-width data lines, in reading order, or None when the lines are not in that layout.
 
+    Two layouts are read: the standard one (every line ``sum(widths)`` characters, the last a shorter run of whole
+    fields), and the padded one SDynPy writes (every line, the last included, filled with blanks to one common
+    length, 80 characters, beyond its fields).
+
     Parameters
     ----------
     data
@@ -56,17 +62,28 @@ def fixed_width_values(data: bytes, widths: tuple[int, ...], group: int = 1) -> 
     Returns
     -------
     numpy.ndarray or None
-        float64 values (in the file's units), or None if any line but the last differs from ``sum(widths)``
-        characters, the last line is not a run of whole groups, a byte other than digits, sign, point, ``e``/``E``,
-        blank or line end occurs, or a field does not parse.
+        float64 values (in the file's units), or None if the lines are in neither layout, a byte other than
+        digits, sign, point, ``e``/``E``, blank or line end occurs, or a field does not parse.
     """
     if not data or data.translate(None, _NUMBER_BYTES):
         return None
     ending = b"\r\n" if data.endswith(b"\r\n") else b"\n"
-    width, period = sum(widths), sum(widths) + len(ending)
+    if not data.endswith(ending):
+        return None
     split = data.rfind(b"\n", 0, len(data) - 1) + 1  # start of the last line
+    for cut in (_standard(data, widths, ending, split), _padded(data, widths, ending)):
+        values = None if cut is None else _parse(*cut, widths, group)
+        if values is not None:
+            return values
+    return None
+
+
+def _standard(data: bytes, widths: tuple[int, ...], ending: bytes, split: int
+              ) -> tuple[np.ndarray, bytes] | None:
+    """(full lines as a byte matrix, the last line) in the standard layout, else None."""
+    width, period = sum(widths), sum(widths) + len(ending)
     full, last = data[:split], data[split:]
-    if len(full) % period or not last.endswith(ending):
+    if len(full) % period:
         return None
     rows = np.frombuffer(full, dtype=np.uint8).reshape(len(full) // period, period)
     if not (rows[:, width:] == np.frombuffer(ending, dtype=np.uint8)).all():
@@ -74,7 +91,26 @@ def fixed_width_values(data: bytes, widths: tuple[int, ...], group: int = 1) -> 
     block = rows[:, :width]
     if (block == 10).any() or (block == 13).any():
         return None
-    last = last[:-len(ending)]
+    return block, last[:-len(ending)]
+
+
+def _padded(data: bytes, widths: tuple[int, ...], ending: bytes) -> tuple[np.ndarray, bytes] | None:
+    """(full lines, the last line without its padding) when every line is blank-filled to one length."""
+    width = sum(widths)
+    length = data.find(ending)
+    period = length + len(ending)
+    if length < width or len(data) % period:
+        return None
+    rows = np.frombuffer(data, dtype=np.uint8).reshape(len(data) // period, period)
+    if not (rows[:, length:] == np.frombuffer(ending, dtype=np.uint8)).all():
+        return None
+    body = rows[:, :length]
+    if (body == 10).any() or (body == 13).any() or not (rows[:-1, width:length] == 32).all():
+        return None
+    return rows[:-1, :width], rows[-1, :length].tobytes().rstrip(b" ")
+
+
+def _parse(block: np.ndarray, last: bytes, widths: tuple[int, ...], group: int) -> np.ndarray | None:
     ends = np.cumsum(widths)
     n_last = int(np.searchsorted(ends, len(last), side="left")) + 1 if last else 0
     if n_last == 0 or n_last > len(widths) or ends[n_last - 1] != len(last) or n_last % group or b"\r" in last:
