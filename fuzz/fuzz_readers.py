@@ -9,6 +9,11 @@ Two campaigns, each for half of ``--seconds``:
 2. **HDF5 / MATLAB v7.3, raw byte flips, in subprocesses** — random byte flips can make the HDF5 C library hang
    or crash, so each case is read by a worker process with a timeout; a hang or a crash is recorded, the worker
    restarted and the campaign goes on.
+3. **HDF5 / MATLAB v7.3 reaching outside the file, in subprocesses** (a share of the HDF5 time) — an object of
+   a seed replaced, or a new one added anywhere, by an external link, external raw storage or a virtual dataset
+   pointing at a valid file, a damaged one, a FIFO, a key file or nothing; soft-link cycles beside them. Every
+   such case must be refused (``input-error``): reading one (``ok``, i.e. data from a file nobody named), a hang
+   or a crash is a finding.
 
 Findings (the inputs, and ``summary.json`` with the counts) go to ``--out`` (default ``fuzz/findings``).
 
@@ -286,6 +291,97 @@ def hdf5_flips(seeds: list[Path], seconds: float, out: Path, seed: int) -> dict:
     return {"engine": "byte flips in subprocesses", "cases": n, "outcomes": dict(stats), "failures": findings}
 
 
+# ---------------------------------------------------------------------- campaign 3: HDF5 reaching outside the file
+REACH_KINDS = ("external link", "external storage", "virtual dataset", "external link elsewhere")
+
+
+def reach_targets(folder: Path, seeds: list[Path]) -> dict[str, str]:
+    """Files an outside reference may point at: valid HDF5, damaged HDF5, a FIFO, a key file, nothing."""
+    folder.mkdir(parents=True, exist_ok=True)
+    valid = folder / "valid.h5"
+    shutil.copy(seeds[0], valid)
+    damaged = folder / "damaged.h5"
+    damaged.write_bytes(seeds[0].read_bytes()[:700])
+    key = folder / "secret.key"
+    key.write_bytes(random.Random(1).randbytes(4096))
+    fifo = folder / "fifo"
+    if not fifo.exists() and hasattr(os, "mkfifo"):
+        os.mkfifo(fifo)
+    return {"valid": str(valid), "damaged": str(damaged), "key": str(key), "fifo": str(fifo),
+            "missing": str(folder / "missing.h5")}
+
+
+def mutate_reach(seed: Path, case: Path, rng: random.Random, targets: dict[str, str]) -> str:
+    """Copy ``seed`` to ``case`` and make one object reach outside it; returns what was done."""
+    import h5py
+    import numpy as np
+
+    shutil.copy(seed, case)
+    kind = rng.choice(REACH_KINDS)
+    target_name = rng.choice(sorted(targets))
+    target = targets[target_name]
+    with h5py.File(case, "r+") as f:
+        datasets: list[str] = []
+        groups: list[str] = ["/"]
+        f.visititems(lambda n, o: (datasets if isinstance(o, h5py.Dataset) else groups).append("/" + n))
+        name = rng.choice(datasets)
+        old = f[name]
+        shape, dtype = old.shape, old.dtype
+        fixed = dtype.kind in "fiuc" or (dtype.names is not None and all(dtype[n].kind in "fiu" for n in dtype.names))
+        if kind == "external storage" and fixed and shape:
+            del f[name]
+            nbytes = int(np.prod(shape)) * dtype.itemsize
+            f.create_dataset(name, shape=shape, dtype=dtype, external=[(target, rng.choice([0, 16]), nbytes)])
+        elif kind == "virtual dataset" and fixed and shape:
+            del f[name]
+            layout = h5py.VirtualLayout(shape=shape, dtype=dtype)
+            layout[...] = h5py.VirtualSource(target, rng.choice([name, "/frf", "/nope"]), shape=shape)
+            f.create_virtual_dataset(name, layout)
+        elif kind == "external link elsewhere":
+            group = f[rng.choice(groups)]
+            group[f"link{rng.randrange(100)}"] = h5py.ExternalLink(target, rng.choice(["/", name, "/nope"]))
+            if rng.random() < 0.5:
+                group[f"cycle{rng.randrange(100)}"] = h5py.SoftLink(group.name)
+        else:
+            kind = "external link"
+            del f[name]
+            f[name] = h5py.ExternalLink(target, rng.choice([name, "/frf", "/", "/nope"]))
+    return f"{kind} at {name} to {target_name}"
+
+
+def hdf5_reach(seeds: list[Path], seconds: float, out: Path, seed: int, max_cases: int | None = None) -> dict:
+    """Campaign 3: every case must be refused; ``ok`` (read), a hang or a crash is a finding."""
+    rng = random.Random(seed)
+    targets = reach_targets(out / "reach-targets", seeds)
+    stats: collections.Counter[str] = collections.Counter()
+    findings: list[dict[str, str]] = []
+    worker = Worker()
+    end = time.monotonic() + seconds
+    n = 0
+    try:
+        while time.monotonic() < end and (max_cases is None or n < max_cases):
+            source = seeds[rng.randrange(len(seeds))]
+            case = out / f"current-reach{source.suffix}"
+            what = mutate_reach(source, case, rng, targets)
+            n += 1
+            outcome = worker.ask(n, case, TIMEOUT)
+            key = outcome.split(" ", 1)[0]
+            stats[key] += 1
+            if key != "input-error":
+                name = f"reach-{key}-{n}{source.suffix}"
+                shutil.copy(case, out / name)
+                findings.append({"outcome": outcome, "mutation": what, "input": name})
+                if key in ("hang", "crash"):
+                    worker.close()
+                    worker = Worker()
+    finally:
+        worker.close()
+        for p in out.glob("current-reach.*"):
+            p.unlink()
+    return {"engine": "outside references in subprocesses", "cases": n, "outcomes": dict(stats),
+            "failures": findings}
+
+
 # ---------------------------------------------------------------------- main
 def main() -> int:
     if len(sys.argv) > 1 and sys.argv[1] == "--atheris-child":
@@ -318,10 +414,12 @@ def main() -> int:
         summary["uff"] = uff_atheris(uff_seeds, t, args.out) if engine == "atheris" else \
             uff_random(uff_seeds, t, args.out, args.seed)
     if share < 1:
-        summary["hdf5"] = hdf5_flips(h5_seeds, args.seconds * (1 - share), args.out, args.seed)
+        t = args.seconds * (1 - share)
+        summary["hdf5"] = hdf5_flips(h5_seeds, 0.75 * t, args.out, args.seed)
+        summary["hdf5-reach"] = hdf5_reach(h5_seeds, 0.25 * t, args.out, args.seed)
     (args.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     bad = 0
-    for name in ("uff", "hdf5"):
+    for name in ("uff", "hdf5", "hdf5-reach"):
         part = summary.get(name)
         if isinstance(part, dict):
             failures = part.get("failures") or []

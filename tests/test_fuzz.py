@@ -370,3 +370,19 @@ def test_gcol_letters_in_data_are_not_taken_for_a_heap(tmp_path: Path) -> None:
     with h5py.File(path, "r+") as f:
         f.create_dataset("notes", data=np.frombuffer(b"GCOL\x02 not a heap GCOL" + bytes(64), dtype=np.uint8))
     assert_valid(read(path))
+
+
+def test_fuzz_harness_outside_references_are_all_refused(tmp_path: Path) -> None:
+    """The harness's third campaign (``make fuzz``): external links, external storage and virtual datasets put
+    anywhere in the seeds, pointing at valid, damaged, FIFO, key or missing files — every case refused, none
+    read, hung or crashed (without frfid's guard: data read from unnamed files, and hangs on the FIFO)."""
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "fuzz"))
+    try:
+        import fuzz_readers
+    finally:
+        sys.path.pop(0)
+    seeds = fuzz_readers.make_seeds(tmp_path / "seeds")
+    summary = fuzz_readers.hdf5_reach([seeds["frfid-h5"], seeds["generic-h5"], seeds["mat"]], 120.0, tmp_path,
+                                      seed=3, max_cases=40)
+    assert summary["cases"] == 40
+    assert summary["failures"] == [] and summary["outcomes"] == {"input-error": 40}
