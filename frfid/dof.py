@@ -44,6 +44,15 @@ class DOF(NamedTuple):
         return f"{self.node}{self.direction}{'+' if self.sign > 0 else '-'}"
 
     @property
+    def kind(self) -> str:
+        """``"translation"`` (X, Y, Z), ``"rotation"`` (RX, RY, RZ) or ``"scalar"``: the key into
+        :data:`frfid.units.DOF_RESPONSE_KIND` / :data:`~frfid.units.DOF_EXCITATION_KIND` (length or angle
+        response, force or moment excitation)."""
+        if not self.direction:
+            return "scalar"
+        return "rotation" if self.direction.startswith("R") else "translation"
+
+    @property
     def code(self) -> int:
         """The UFF direction code (signed)."""
         return self.sign * DIRECTIONS.index(self.direction)

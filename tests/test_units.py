@@ -81,6 +81,16 @@ def test_compound_frf_units(label, split, kinds, quantity, to_si):
     assert DOF_RESPONSE_KIND[kinds[0]] == unit.response_kind and DOF_EXCITATION_KIND[kinds[1]] == unit.excitation_kind
 
 
+def test_dof_kinds_key_into_the_table():
+    from frfid.dof import parse_dof
+
+    assert [parse_dof(t).kind for t in ("1Z+", "7RY-", "3S")] == ["translation", "rotation", "scalar"]
+    rotation = parse_frf_unit("rad", "N·m")
+    assert rotation is not None
+    assert rotation.response_kind == DOF_RESPONSE_KIND[parse_dof("7RY+").kind]
+    assert rotation.excitation_kind == DOF_EXCITATION_KIND[parse_dof("7RY+").kind]
+
+
 def test_make_units_is_case_sensitive():
     """k from a file in m/s^2 over MN is 1e9 times k from one in m/s^2 over mN (was read as the same)."""
     assert make_units("m/s^2", "MN", "accelerance").to_si == pytest.approx(1e-6, rel=1e-15)
