@@ -23,6 +23,7 @@ file's scale). Anything not recognised is reported as unknown, never guessed.
 
 from __future__ import annotations
 
+import functools
 import math
 import re
 from collections.abc import Callable
@@ -109,7 +110,7 @@ def _rows() -> list[UnitDef]:
     add("force", 1e-3, "mN")
     for p in micro:
         add("force", 1e-6, p + "N")
-    add("force", LBF, "lbf", "lb")
+    add("force", LBF, "lbf", "lb", "lbs")
     add("force", 1e3 * LBF, "kip", "kipf")
     add("force", LBF / 16.0, "ozf")
     add("force", G0, "kgf")
@@ -119,7 +120,7 @@ def _rows() -> list[UnitDef]:
     add("time", 1e-3, "ms")
     add("time", 60.0, "min")
     # frequency (cycles per time) and angular frequency
-    add("frequency", 1.0, "Hz", "cps")
+    add("frequency", 1.0, "Hz", "cps", "hertz")
     add("frequency", 1e3, "kHz")
     add("frequency", 1e6, "MHz")
     add("frequency", 1e-3, "mHz")
@@ -344,7 +345,8 @@ def _symbol_measure(name: str, label: str) -> Measure:
 
 
 def parse_unit(label: str) -> Measure | None:
-    """A unit expression parsed against :data:`TABLE`, or None when it is not recognised.
+    """A unit expression parsed against :data:`TABLE`, or None when it is not recognised. A label wrapped in
+    brackets (``[Hz]``, ``(m/s^2)``) is read without them.
 
     Raises
     ------
@@ -352,8 +354,17 @@ def parse_unit(label: str) -> Measure | None:
         When a symbol matches several units only case-insensitively (``mn``: mN or MN).
     """
     text = str(label).strip()
+    while len(text) > 1 and text[0] + text[-1] in ("[]", "()") and _balanced(text[1:-1].replace("[", "(")
+                                                                            .replace("]", ")")):
+        text = text[1:-1].strip()
     if not text:
         return None
+    return _parse_cached(text)
+
+
+@functools.lru_cache(maxsize=4096)
+def _parse_cached(text: str) -> Measure | None:
+    """:func:`parse_unit` without the bracket handling; labels repeat in every record of a file."""
     try:
         return _Parser(text).parse()
     except _NoParse:

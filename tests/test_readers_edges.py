@@ -163,3 +163,18 @@ def test_convert_is_reproducible(tmp_path, monkeypatch):
     write(data, tmp_path / "c.uff")
     assert (tmp_path / "b.uff").read_bytes() == (tmp_path / "c.uff").read_bytes()
     assert "14-Nov-23 22:13:20" in (tmp_path / "b.uff").read_text()
+
+
+def test_memory_running_out_while_parsing_is_one_error_line(tmp_path, monkeypatch):
+    """A MemoryError anywhere in a reader (not only in the first read) becomes the file's error, no traceback."""
+    from click.testing import CliRunner
+
+    import frfid.io.uff.assemble as assemble
+    from frfid.cli import main
+
+    def exhausted(*args, **kwargs):
+        raise MemoryError
+
+    monkeypatch.setattr(assemble, "_scan", exhausted)
+    res = CliRunner().invoke(main, ["info", str(PAPER)], catch_exceptions=False)
+    assert res.exit_code == 2 and res.stderr.strip() == f"error: {PAPER}: not enough memory to read the file"

@@ -28,14 +28,31 @@ that format detection and the reader see the same bytes."""
 
 
 def available_memory() -> int | None:
-    """Bytes of memory available to this process (Linux ``MemAvailable``, else physical pages), or None."""
+    """Bytes of memory available to this process: Linux ``MemAvailable``, bounded by the control group's limit
+    (a container's ``memory.max``) when one is set; else free physical pages; None when nothing says."""
+    found: list[int] = []
     try:
         with open("/proc/meminfo", "rb") as fh:
             for line in fh:
                 if line.startswith(b"MemAvailable:"):
-                    return int(line.split()[1]) * 1024
+                    found.append(int(line.split()[1]) * 1024)
+                    break
     except (OSError, ValueError, IndexError):
         pass
+    for limit_file, usage_file in (("/sys/fs/cgroup/memory.max", "/sys/fs/cgroup/memory.current"),
+                                   ("/sys/fs/cgroup/memory/memory.limit_in_bytes",
+                                    "/sys/fs/cgroup/memory/memory.usage_in_bytes")):
+        try:
+            with open(limit_file, "rb") as fh:
+                text = fh.read().strip()
+            if text and text != b"max" and int(text) < 1 << 60:
+                with open(usage_file, "rb") as fh:
+                    found.append(max(0, int(text) - int(fh.read().strip())))
+                break
+        except (OSError, ValueError):
+            continue
+    if found:
+        return min(found)
     try:
         return int(os.sysconf("SC_AVPHYS_PAGES")) * int(os.sysconf("SC_PAGE_SIZE"))
     except (OSError, ValueError, AttributeError):
@@ -165,6 +182,14 @@ def read(
     -------
     FRFData in SI units.
     """
+    try:
+        return _read(path, quantity, h5_frf, h5_freq, h5_dofs)
+    except MemoryError:
+        raise InputError("not enough memory to read the file", path) from None
+
+
+def _read(path: str | os.PathLike[str], quantity: str | None, h5_frf: str | None, h5_freq: str | None,
+          h5_dofs: str | None) -> FRFData:
     kind = sniff(path)
     if kind != "uff" and is_stream(path):
         name = {"hdf5": "HDF5", "matlab": "MATLAB v7.3", "matlab5": "MATLAB v5"}[kind]
