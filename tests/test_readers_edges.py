@@ -178,3 +178,10 @@ def test_memory_running_out_while_parsing_is_one_error_line(tmp_path, monkeypatc
     monkeypatch.setattr(assemble, "_scan", exhausted)
     res = CliRunner().invoke(main, ["info", str(PAPER)], catch_exceptions=False)
     assert res.exit_code == 2 and res.stderr.strip() == f"error: {PAPER}: not enough memory to read the file"
+
+
+@pytest.mark.parametrize("device", ["/dev/zero", "/dev/urandom"])
+def test_endless_devices_are_refused_from_their_first_bytes(device):
+    if not Path(device).exists():
+        pytest.skip(f"no {device}")
+    one_error_line(frfid("info", device), device, "not a UFF58, HDF5 or MATLAB v7.3 file")

@@ -79,17 +79,29 @@ def is_stream(path: str | os.PathLike[str]) -> bool:
     return os.fspath(path) in _STREAMS
 
 
+STREAM_HEAD = 4096
+"""Bytes of a stream looked at before it is read whole: only what starts like a universal file is read on (an
+HDF5 or MATLAB stream is refused from its signature, ``/dev/zero`` from its first bytes)."""
+
+
 def _read_stream(fh: BinaryIO, path: str | os.PathLike[str]) -> bytes:
     limit = _memory_limit()
-    chunks, total = [], 0
+    chunks: list[bytes] = []
+    total, decided = 0, False
     while True:
-        chunk = fh.read(1 << 20)
+        chunk = fh.read(1 << 16 if not decided else 1 << 20)
         if not chunk:
             break
         total += len(chunk)
         if limit is not None and total > limit:
             raise _too_big(total, "input from a pipe exceeds", path)
         chunks.append(chunk)
+        if not decided and total >= STREAM_HEAD:
+            head = b"".join(chunks)
+            if not head.isspace():
+                decided = True
+                if not head.lstrip(b" \t\r\n").startswith(b"-1"):
+                    break  # not UFF: its first bytes are all format detection needs to refuse it
     return b"".join(chunks)
 
 
