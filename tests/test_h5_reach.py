@@ -152,3 +152,24 @@ def test_missing_compression_filter_is_named(tmp):
         pytest.skip("zstd filter installed here")
     with pytest.raises(InputError, match=r"dataset '/frf' is compressed with HDF5 filter 32015 \(zstd\)"):
         read(path)
+
+
+def test_a_matrix_measured_on_its_diagonal_only_is_not_damaged(tmp):
+    """100 DOFs, only the 100 point FRFs written: the dataset claims 100× the bytes the file holds, all in
+    unwritten (NaN fill) chunks — valid, not 'far more than the file could hold: damaged'."""
+    n, m = 200, 100
+    f_axis = np.arange(1, n + 1) * 0.5
+    h = 1 / (1e4 - (2 * np.pi * f_axis) ** 2 * 1e-2 + 1j * 2 * np.pi * f_axis)
+    path = tmp / "diag.h5"
+    with h5py.File(path, "w") as f:
+        f.attrs["quantity"] = "receptance"
+        f["freq"] = f_axis
+        f["dofs"] = np.array([f"{i}Z+".encode() for i in range(1, m + 1)])
+        d = f.create_dataset("frf", shape=(n, m, m), dtype="c16", chunks=(n, 1, 1), fillvalue=np.nan + 0j)
+        for i in range(m):
+            d[:, i, i] = h
+    assert path.stat().st_size * 64 + (1 << 20) < n * m * m * 16
+    got = read(path).values
+    np.testing.assert_array_equal(got[:, np.arange(m), np.arange(m)], np.repeat(h[:, None], m, axis=1))
+    off = ~np.eye(m, dtype=bool)
+    assert np.isnan(got[:, off]).all()

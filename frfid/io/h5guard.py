@@ -351,11 +351,28 @@ def check_dataset(ds: h5py.Dataset, what: str, path: str | os.PathLike[str]) -> 
     _check_filters(ds, what, path)
     limit = MAX_INFLATION * os.path.getsize(path) + (1 << 20)
     nbytes = ds.size * tid.get_size() if ds.size is not None else 0
-    if nbytes > limit:
+    if nbytes > limit and not (_chunked(ds) and nbytes <= _memory_cap()):
         raise InputError(f"{what} claims {ds.shape} elements ({nbytes} bytes), far more than the file could hold: "
                          "damaged", path)
     if isinstance(tid, h5py.h5t.TypeStringID) and tid.is_variable_str():
         _check_vlen_strings(ds, what, path)
+
+
+def _chunked(ds: h5py.Dataset) -> bool:
+    try:
+        return ds.id.get_create_plist().get_layout() == h5py.h5d.CHUNKED
+    except (KeyError, OSError, RuntimeError, TypeError, ValueError):
+        return False
+
+
+def _memory_cap() -> int:
+    """What a chunked dataset may claim beyond :data:`MAX_INFLATION`: chunks never written hold the fill value
+    and take no room in the file (a matrix measured on its diagonal only), so it is bounded by the memory frfid
+    may use for one read instead (4 GiB when the available memory is unknown)."""
+    from frfid.io import MEMORY_SHARE, available_memory
+
+    avail = available_memory()
+    return int(avail * MEMORY_SHARE) if avail is not None else 1 << 32
 
 
 def _check_vlen_strings(ds: h5py.Dataset, what: str, path: str | os.PathLike[str]) -> None:
