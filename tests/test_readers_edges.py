@@ -105,11 +105,12 @@ def test_58b_payload_holding_a_delimiter_is_read_by_its_byte_count(tmp_path):
     f = np.linspace(5.0, 400.0, 80)
     H = paper_beam().receptance(f, ["1Z+", "9Z+"])
     H[7, 0, 1] = trick + 1j * H[7, 0, 1].imag
-    H[9, 1, 1] = H[9, 1, 1].real + 1j * trick
+    H[70, 1, 1] = H[70, 1, 1].real + 1j * trick
+    H[79, 1, 0] = trick + 1j * H[79, 1, 0].imag
     data = to_frfdata(f, H, ["1Z+", "9Z+"], quantity="receptance")
     path = tmp_path / "trick.uff"
     write(data, path, format="uff58b")
-    assert path.read_bytes().count(b"    -1\n@") == 2
+    assert path.read_bytes().count(b"    -1\n@") == 3
     back = read(path)
     np.testing.assert_array_equal(back.values, data.values)  # 58b stores doubles: exact
     assert back.format == "uff58b" and not any("normalis" in n for n in back.notices)

@@ -74,13 +74,15 @@ def _inside(payloads: list[tuple[int, int]], pos: int) -> bool:
 def _binary_payloads(raw: bytes, delims: list[int]) -> tuple[list[int], list[tuple[int, int]]]:
     """The delimiters outside 58b payloads, and the payloads' byte ranges.
 
-    A 58b's payload starts after its 13 header lines (delimiter, type line and 11 ASCII lines, as record 1
-    says) and is as long as record 1's byte count (field 6). Where the count is missing, unreadable or runs
-    past the file, the payload is taken to run to the next delimiter (pyuff's rule), and the dataset's own
-    checks report what is wrong.
+    A 58b's payload starts after its 13 header lines (delimiter, type line and the 11 ASCII lines record 1
+    announces). Its length is taken from the header — record 7's point count and data type (pyuff writes record
+    1's byte count as 8 bytes a point even for complex data), else record 1's byte count — when a closing
+    delimiter follows right after it. Otherwise the payload runs to the next delimiter (pyuff's rule), and the
+    dataset's own checks report what is wrong.
     """
     kept: list[int] = []
     payloads: list[tuple[int, int]] = []
+    delim_set = set(delims)
     k = 0
     while k < len(delims):
         opening = delims[k]
@@ -90,36 +92,53 @@ def _binary_payloads(raw: bytes, delims: list[int]) -> tuple[list[int], list[tup
             break
         start = raw.rfind(b"\n", 0, opening) + 1
         type_line, pos = _next_line(raw, _next_line(raw, start)[1])
-        span = _payload_span(raw, type_line, pos)
-        if span is not None:
-            payloads.append(span)
-            while k < len(delims) and delims[k] < span[1]:
-                k += 1  # delimiter-like bytes inside the payload
-        elif type_line[6:7] in (b"b", b"B"):
-            payloads.append((pos, delims[k]))
+        if type_line[6:7] in (b"b", b"B") and type_line[:6].strip() == b"58":
+            span = _payload_span(raw, type_line, pos, delim_set)
+            if span is not None:
+                while k < len(delims) and delims[k] < span[1]:
+                    k += 1  # delimiter-like bytes inside the payload
+            payloads.append(span or (pos, delims[k]))
         if k < len(delims):
             kept.append(delims[k])
             k += 1
     return kept, payloads
 
 
-def _payload_span(raw: bytes, type_line: bytes, after_type_line: int) -> tuple[int, int] | None:
-    """(first, end) byte offsets of a 58b payload from record 1 (None when it is not a 58b with a usable count)."""
-    if type_line[:6].strip() != b"58" or type_line[6:7] not in (b"b", b"B"):
-        return None
+_VALUE_BYTES = {2: 4, 4: 8, 5: 4, 6: 8}
+"""Record 7 ordinate data type → bytes per value."""
+
+
+def _payload_span(raw: bytes, type_line: bytes, after_type_line: int, delims: set[int]) -> tuple[int, int] | None:
+    """(first, end) byte offsets of a 58b payload whose length the header gives and a closing delimiter confirms."""
     try:
-        n_lines, n_bytes = int(type_line[19:31]), int(type_line[31:43])
+        n_lines, n_bytes = int(type_line[19:31]), int(type_line[31:43] or b"0")
     except ValueError:
         return None
-    pos = after_type_line
-    for _ in range(n_lines):
-        nl = raw.find(b"\n", pos)
-        if nl < 0:
+    pos, record7 = after_type_line, b""
+    for i in range(n_lines):
+        line, nxt = _next_line(raw, pos)
+        if nxt >= len(raw):
             return None
-        pos = nl + 1
-    if n_lines != 11 or n_bytes <= 0 or pos + n_bytes > len(raw):
-        return None
-    return pos, pos + n_bytes
+        if i == 6:
+            record7 = line
+        pos = nxt
+    lengths = []
+    try:
+        ord_type, num_pts, spacing = int(record7[0:10]), int(record7[10:20]), int(record7[20:30])
+        if ord_type in _VALUE_BYTES and num_pts > 0:
+            per_point = (2 if ord_type in (5, 6) else 1) + (1 if spacing == 0 else 0)
+            lengths.append(num_pts * per_point * _VALUE_BYTES[ord_type])
+    except ValueError:
+        pass
+    lengths.append(n_bytes)
+    for length in lengths:
+        end = pos + length
+        if length <= 0 or end > len(raw):
+            continue
+        after = end + (2 if raw[end:end + 2] == b"\r\n" else 1 if raw[end:end + 1] in (b"\n", b"\r") else 0)
+        if after + 4 in delims and raw[after:after + 4] == b"    ":
+            return pos, end
+    return None
 
 
 def _next_line(raw: bytes, pos: int) -> tuple[bytes, int]:
