@@ -126,6 +126,8 @@ def _rows() -> list[UnitDef]:
     add("frequency", 1e-3, "mHz")
     add("frequency", 1.0 / 60.0, "CPM", "cpm")
     add("angular frequency", 2.0 * math.pi / 60.0, "RPM", "rpm")
+    add("angular frequency", 2.0 * math.pi, "rps")
+    add("dimensionless", 1.0, "cycle", "cycles", "cyc")  # cycles/s, cycles/min
     # mass
     add("mass", 1.0, "kg")
     add("mass", 0.45359237, "lbm")

@@ -104,6 +104,7 @@ def test_make_units_is_case_sensitive():
     ("Hz", 1.0), ("hz", 1.0), ("kHz", 1e3), ("KHZ", 1e3), ("MHz", 1e6), ("1/s", 1.0), ("cps", 1.0),
     ("rad/s", 1 / (2 * math.pi)), ("rad/sec", 1 / (2 * math.pi)), ("RPM", 1 / 60), ("rpm", 1 / 60),
     ("CPM", 1 / 60), ("rev/min", 1 / 60), ("[Hz]", 1.0), ("(kHz)", 1e3), ("Hertz", 1.0),
+    ("cycles/s", 1.0), ("cycles/min", 1 / 60), ("rps", 1.0),
 ])
 def test_abscissa_units(label, hz):
     assert frequency_factor(label) == pytest.approx(hz, rel=1e-15)
