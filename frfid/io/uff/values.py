@@ -71,11 +71,10 @@ def fixed_width_values(data: bytes, widths: tuple[int, ...], group: int = 1) -> 
     if not data.endswith(ending):
         return None
     split = data.rfind(b"\n", 0, len(data) - 1) + 1  # start of the last line
-    for cut in (_standard(data, widths, ending, split), _padded(data, widths, ending)):
-        values = None if cut is None else _parse(*cut, widths, group)
-        if values is not None:
-            return values
-    return None
+    # a number ends in a digit: a last line ending in a blank is padded (and the standard layout cannot fit it)
+    cut = _padded(data, widths, ending) if data[:-len(ending)].endswith(b" ") else \
+        _standard(data, widths, ending, split)
+    return None if cut is None else _parse(*cut, widths, group)
 
 
 def _standard(data: bytes, widths: tuple[int, ...], ending: bytes, split: int
