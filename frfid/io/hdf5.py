@@ -16,8 +16,8 @@ and the dataset.
 
 from __future__ import annotations
 
+import io
 import os
-import re
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, ClassVar
@@ -29,11 +29,15 @@ from frfid.atomic import write_with
 from frfid.dof import DOF, parse_dof
 from frfid.errors import InputError
 from frfid.frf import QUANTITIES, FRFData
-from frfid.io.h5guard import attribute, check_dataset, check_file, check_type, object_name
-from frfid.units import Units, make_units
+from frfid.io.h5common import FORMAT, H5_ERRORS, flavour, open_hdf5
+from frfid.io.h5common import SKIP_GROUPS as _SKIP_GROUPS
+from frfid.io.h5common import as_text as _as_text
+from frfid.io.h5common import attr_text as _attr_text
+from frfid.io.h5common import reason as _reason
+from frfid.io.h5common import shape_text as _shape_text
+from frfid.io.h5guard import attribute, check_dataset, check_type, object_name
+from frfid.units import AmbiguousUnitError, Units, frequency_factor, make_units, split_frf_unit
 
-FORMAT = "frfid-frf"
-"""Value of the root attribute ``format`` that marks frfid's layout."""
 FORMAT_VERSION = 1
 """The layout version this module writes and the highest it reads."""
 
@@ -52,10 +56,6 @@ QUANTITY_SYNONYMS: dict[str, str] = {"inertance": "accelerance", "compliance": "
                                      "dynamic compliance": "receptance"}
 """Other names for the quantities that mean exactly the same thing."""
 
-H5_ERRORS: tuple[type[Exception], ...] = (OSError, KeyError, RuntimeError, TypeError, ValueError)
-"""What h5py raises on damaged or unexpected files (caught only around h5py calls)."""
-
-_SKIP_GROUPS = ("#refs#", "#subsystem#")
 _LIST_LIMIT = 20
 
 
@@ -78,7 +78,11 @@ def write_hdf5(data: FRFData, path: str | os.PathLike[str]) -> None:
     """
     units = _units_for_file(data)
     frf = _to_file_units(data.values, units.to_si)
-    write_with(path, lambda tmp: _write_layout(tmp, data, units, frf))
+    image = _layout_image(data, units, frf)
+    try:
+        write_with(path, lambda tmp: tmp.write_bytes(image))
+    except OSError as exc:  # disk full, past ulimit -f, permission: the temporary file is already removed
+        raise InputError(f"cannot write: {exc.strerror or exc}", path) from None
 
 
 def _units_for_file(data: FRFData) -> Units:
@@ -104,9 +108,17 @@ def _to_file_units(values: np.ndarray, to_si: float) -> np.ndarray:
     return out
 
 
-def _write_layout(tmp: Path, data: FRFData, units: Units, frf: np.ndarray) -> None:
+def _layout_image(data: FRFData, units: Units, frf: np.ndarray) -> bytes:
+    """The whole HDF5 file, built in memory: the HDF5 library never writes to disk itself, so a full disk or a
+    file-size limit is one Python ``OSError`` on a plain write (the library can crash when its own writes fail)."""
+    buffer = io.BytesIO()
+    _write_layout(buffer, data, units, frf)
+    return buffer.getvalue()
+
+
+def _write_layout(target: Path | io.BytesIO, data: FRFData, units: Units, frf: np.ndarray) -> None:
     text = h5py.string_dtype("utf-8")
-    with h5py.File(tmp, "w") as f:
+    with h5py.File(target, "w") as f:
         f.attrs["format"] = FORMAT
         f.attrs["format_version"] = np.int64(FORMAT_VERSION)
         f.attrs["quantity"] = data.quantity
@@ -151,8 +163,8 @@ def read_hdf5(
     Returns
     -------
     FRFData
-        Values in SI units; ``format`` is ``"frfid-hdf5"`` or ``"hdf5"`` (``"matlab-v7.3"`` when the file
-        turns out to be a MATLAB file without its header).
+        Values in SI units; ``format`` is ``"frfid-hdf5"`` or ``"hdf5"``. A MATLAB v7.3 file without its
+        header (variables with ``MATLAB_class``) is refused here; :func:`frfid.io.read` reads it as MATLAB.
 
     Raises
     ------
@@ -161,43 +173,19 @@ def read_hdf5(
     """
     with open_hdf5(path) as f:
         try:
-            if _attr_text(f, "format", path) == FORMAT:
+            kind = flavour(f, path)
+            if kind == "frfid":
                 data = NamedDatasetReader(f, path).read_layout()
                 if any(o is not None for o in (frf, freq, dofs)):
                     data.notices.append(f"{path}: frfid HDF5 layout: the dataset name options were not needed "
                                         "and are ignored")
                 return _check_quantity(data, quantity)
-            if _looks_like_matlab(f):
-                from frfid.io.matlab import MatlabReader
-
-                data = MatlabReader(f, path).read(quantity=quantity, frf=frf, freq=freq, dofs=dofs)
-                data.notices.insert(0, f"{path}: variables carry MATLAB_class attributes: read as a MATLAB "
-                                       "v7.3 file (axes reversed)")
-                return data
+            if kind == "matlab":
+                raise InputError("variables carry MATLAB_class attributes: a MATLAB v7.3 file (axes reversed); read "
+                                 "it with frfid.io.read or frfid.io.matlab.read_matlab", path)
             return NamedDatasetReader(f, path).read(quantity=quantity, frf=frf, freq=freq, dofs=dofs)
         except (OSError, RuntimeError) as exc:  # damage found deeper than the guarded calls
             raise InputError(f"damaged HDF5 content: {_reason(exc)}", path) from None
-
-
-def open_hdf5(path: str | os.PathLike[str]) -> h5py.File:
-    """Open an HDF5 (or MATLAB v7.3) file read-only; a missing, unreadable or non-HDF5 file is an InputError."""
-    p = Path(path)
-    if not p.exists():
-        raise InputError("file not found", path)
-    if p.is_dir():
-        raise InputError("is a directory, not a file", path)
-    check_file(p)  # damage the HDF5 library would hang or crash on
-    try:
-        return h5py.File(p, "r", locking=False)
-    except OSError as exc:
-        raise InputError(f"not a readable HDF5 file ({_reason(exc)})", path) from None
-
-
-def _looks_like_matlab(f: h5py.File) -> bool:
-    try:
-        return any("MATLAB_class" in f[name].attrs for name in f if name not in _SKIP_GROUPS)
-    except H5_ERRORS:
-        return False
 
 
 def _check_quantity(data: FRFData, quantity: str | None) -> FRFData:
@@ -217,49 +205,12 @@ def normalize_quantity(text: str, path: str | os.PathLike[str] | None, where: st
 
 
 def split_units(text: str) -> tuple[str, str]:
-    """Split a combined unit such as ``"in/lbf"`` or ``"m/s^2/N"`` into response and force units."""
-    t = str(text).strip()
-    if "/" not in t:
-        raise ValueError(f"unit {text!r} has no '/' between response and force")
-    response, force = t.rsplit("/", 1)
-    response = response.strip()
-    if response.startswith("(") and response.endswith(")"):
-        response = response[1:-1].strip()
-    return response, force.strip()
-
-
-def _reason(exc: BaseException) -> str:
-    """The useful part of an h5py error message (the innermost parenthesis, when there is one)."""
-    text = str(exc.args[0]) if isinstance(exc, KeyError) and exc.args else str(exc)
-    m = re.search(r"\(([^()]+)\)\s*'?$", text)
-    return m.group(1) if m else text
-
-
-def _attr_text(obj: h5py.HLObject, name: str, path: str | os.PathLike[str]) -> str | None:
-    """A text attribute as ``str`` (None when absent or not text)."""
-    try:
-        value = attribute(obj, name, f"'{object_name(obj)}'", path)
-        if value is None:
-            return None
-    except H5_ERRORS as exc:
-        raise InputError(f"damaged HDF5 attributes on '{object_name(obj)}': {_reason(exc)}", path) from None
-    return _as_text(value)
-
-
-def _as_text(value: Any) -> str | None:
-    if isinstance(value, np.ndarray):
-        if value.size != 1:
-            return None
-        value = value.reshape(-1)[0]
-    if isinstance(value, bytes | np.bytes_):
-        return bytes(value).decode("utf-8", errors="replace").rstrip("\x00")
-    if isinstance(value, str):
-        return value
-    return None
-
-
-def _shape_text(shape: Sequence[int]) -> str:
-    return "[" + ", ".join(str(s) for s in shape) + "]"
+    """Split a combined unit such as ``"in/lbf"`` or ``"m/s^2/N"`` into response and force units
+    (:func:`frfid.units.split_frf_unit`; ValueError when it is not a response over a force or moment)."""
+    split = split_frf_unit(str(text))
+    if split is None:
+        raise ValueError(f"unit {text!r} is not a response unit over a force unit")
+    return split
 
 
 class NamedDatasetReader:
@@ -526,15 +477,18 @@ class NamedDatasetReader:
     def frequency_scale(self, ds: h5py.Dataset) -> float:
         """Factor to Hz from a ``units`` attribute on the frequency dataset (Hz when absent)."""
         unit = _as_text(self.attr(ds, "units")) or _as_text(self.attr(ds, "unit"))
-        if unit is None:
+        if unit is None or not unit.strip():
             return 1.0
-        key = unit.strip().lower().replace(" ", "")
-        scales = {"hz": 1.0, "1/s": 1.0, "khz": 1e3, "rad/s": 1.0 / (2.0 * np.pi)}
-        if key not in scales:
-            raise InputError(f"{self.label(ds)} has units {unit!r}; frfid reads Hz, kHz or rad/s", self.path)
-        if key == "rad/s":
-            self.notices.append(f"{self.path}: frequency {self.label(ds)} is in rad/s: converted to Hz")
-        return scales[key]
+        try:
+            factor = frequency_factor(unit)
+        except AmbiguousUnitError as exc:
+            raise InputError(f"{self.label(ds)}: {exc}", self.path) from None
+        if factor is None:
+            raise InputError(f"{self.label(ds)} has units {unit!r}, not a frequency unit frfid knows (Hz, kHz, MHz, "
+                             "1/s, rad/s, RPM, CPM)", self.path)
+        if factor != 1.0:
+            self.notices.append(f"{self.path}: frequency {self.label(ds)} is in {unit.strip()}: converted to Hz")
+        return factor
 
     # ------------------------------------------------------------------ FRF axes
     def frf_axes(self, shape: tuple[int, ...], n: int, ds: h5py.Dataset) -> Callable[[np.ndarray], np.ndarray]:
@@ -672,11 +626,18 @@ class NamedDatasetReader:
         if response is None or force is None:
             self.notices.append(f"{self.path}: only one unit given with {self.label(frf_ds)}: "
                                 f"{'response ' + si if response is None else 'force N'} assumed for the other")
-        units = make_units(response or si, force or "N", quantity)
+        units = self.make_units(response or si, force or "N", quantity, f"units of {self.label(frf_ds)}")
         if not units.known:
             self.notices.append(f"{self.path}: units {response or si} / {force or 'N'} not recognised for "
                                 f"{quantity}: values used as they are, not converted to SI")
         return units
+
+    def make_units(self, response: str, force: str, quantity: str, where: str) -> Units:
+        """:func:`frfid.units.make_units`, an ambiguous label (``mn``: mN or MN) refused naming ``where``."""
+        try:
+            return make_units(response, force, quantity)
+        except AmbiguousUnitError as exc:
+            raise InputError(f"{where}: {exc}", self.path) from None
 
     def averages(self, frf_ds: h5py.Dataset) -> int | None:
         value = self.meta("averages", frf_ds)
@@ -777,7 +738,7 @@ class NamedDatasetReader:
             if attrs[name] is None:
                 raise InputError(f"frfid HDF5 file without the root attribute '{name}'", self.path)
         q = normalize_quantity(attrs["quantity"] or "", self.path, "root attribute 'quantity': ")
-        units = make_units(attrs["response_unit"] or "", attrs["force_unit"] or "", q)
+        units = self.make_units(attrs["response_unit"] or "", attrs["force_unit"] or "", q, "root attribute units")
         if not units.known:
             self.notices.append(f"{self.path}: units {attrs['response_unit']} / {attrs['force_unit']} not "
                                 f"recognised for {q}: values used as they are, not converted to SI")
