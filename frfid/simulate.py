@@ -13,8 +13,9 @@ Example
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import Union
 
 import numpy as np
 
@@ -102,13 +103,53 @@ def steel_bar(first_node: int = 1, length: float = 1.0, n_elements: int = 20, wi
                 first_node=first_node, rayleigh=(0.5, 2e-6))
 
 
+StiffnessLaw = Union[Callable[[np.ndarray], np.ndarray], np.ndarray]  # noqa: UP007
+"""A frequency-dependent complex stiffness: ``k(ω)`` (ω in rad/s, N/m complex) or an array with one value per
+frequency line of the grid :meth:`Structure.receptance` is called with."""
+
+
+def fractional_zener(k0: float, k_inf: float, tau: float, alpha: float) -> Callable[[np.ndarray], np.ndarray]:
+    """The fractional-derivative Zener law ``k(ω) = (k0 + k∞ (iωτ)^α) / (1 + (iωτ)^α)``.
+
+    Parameters
+    ----------
+    k0, k_inf
+        Static and high-frequency stiffness, N/m (``k_inf > k0`` for a material that stiffens).
+    tau
+        Relaxation time, s.
+    alpha
+        Fractional order, ``0 < alpha ≤ 1`` (1: the classical standard linear solid).
+
+    Returns
+    -------
+    ``k(omega)``: complex N/m at angular frequencies ``omega`` (rad/s).
+    """
+
+    def law(omega: np.ndarray) -> np.ndarray:
+        x = (1j * np.asarray(omega, dtype=float) * tau) ** alpha
+        return (k0 + k_inf * x) / (1.0 + x)
+
+    return law
+
+
+def kelvin_voigt(k: float, d: float) -> Callable[[np.ndarray], np.ndarray]:
+    """A constant spring–damper as a stiffness law: ``k(ω) = k + iωd`` (N/m, N s/m)."""
+    return lambda omega: k + 1j * np.asarray(omega, dtype=float) * d
+
+
 @dataclass
 class Structure:
-    """One or more beams (substructures) with grounded and pair connections of known stiffness and damping."""
+    """One or more beams (substructures) with grounded and pair connections of known stiffness and damping.
+
+    A connection's stiffness may be a constant ``k`` (with damping ``d`` and mass ``m``), or frequency-dependent:
+    a :data:`StiffnessLaw` (callable ``k(ω)`` or per-line array) added to the dynamic stiffness at each line
+    (:attr:`dynamic`); :meth:`matrices` holds the constant parts only.
+    """
 
     beams: Sequence[Beam]
     grounded: list[tuple[DOF, float, float, float]] = field(default_factory=list)
     pairs: list[tuple[DOF, DOF, float, float, float]] = field(default_factory=list)
+    dynamic: list[tuple[tuple[DOF, ...], StiffnessLaw]] = field(default_factory=list)
 
     @property
     def dofs(self) -> list[DOF]:
@@ -117,14 +158,28 @@ class Structure:
             raise ValueError("beams share node numbers; give each a distinct first_node")
         return out
 
-    def ground(self, dof: str | DOF, k: float, d: float = 0.0, m: float = 0.0) -> Structure:
-        """Add a spring ``k``, damper ``d`` (and mass ``m``) from ``dof`` to ground."""
-        self.grounded.append((parse_dof(dof), k, d, m))
+    def ground(self, dof: str | DOF, k: float | StiffnessLaw, d: float = 0.0, m: float = 0.0) -> Structure:
+        """Add a spring ``k``, damper ``d`` (and mass ``m``) from ``dof`` to ground.
+
+        ``k`` may be a :data:`StiffnessLaw` (e.g. :func:`fractional_zener`): complex N/m per line, added to
+        ``d`` and ``m``'s terms.
+        """
+        if callable(k) or np.ndim(k) > 0:
+            self.dynamic.append(((parse_dof(dof),), k))  # type: ignore[arg-type]
+            k = 0.0
+        self.grounded.append((parse_dof(dof), float(k), d, m))  # type: ignore[arg-type]
         return self
 
-    def pair(self, a: str | DOF, b: str | DOF, k: float, d: float = 0.0, m: float = 0.0) -> Structure:
-        """Add a spring–damper between two DOFs (``m`` adds k − ω²m dynamic stiffness between them)."""
-        self.pairs.append((parse_dof(a), parse_dof(b), k, d, m))
+    def pair(self, a: str | DOF, b: str | DOF, k: float | StiffnessLaw, d: float = 0.0,
+             m: float = 0.0) -> Structure:
+        """Add a spring–damper between two DOFs (``m`` adds k − ω²m dynamic stiffness between them).
+
+        ``k`` may be a :data:`StiffnessLaw`, as for :meth:`ground`.
+        """
+        if callable(k) or np.ndim(k) > 0:
+            self.dynamic.append(((parse_dof(a), parse_dof(b)), k))  # type: ignore[arg-type]
+            k = 0.0
+        self.pairs.append((parse_dof(a), parse_dof(b), float(k), d, m))  # type: ignore[arg-type]
         return self
 
     def without_connections(self) -> Structure:
@@ -165,9 +220,25 @@ class Structure:
         rhs = np.zeros((K.shape[0], len(sel)))
         rhs[sel, np.arange(len(sel))] = 1.0
         out = np.empty((w.size, len(sel), len(sel)), dtype=complex)
+        laws = []
+        for dofs_e, law in self.dynamic:
+            kw = np.asarray(law(w) if callable(law) else law, dtype=complex).reshape(-1)
+            if kw.size != w.size:
+                raise ValueError(f"stiffness array has {kw.size} values for {w.size} frequency lines")
+            laws.append(([index[d] for d in dofs_e], kw))
         for start in range(0, w.size, chunk):
             ww = w[start:start + chunk, None, None]
             Z = K[None] + 1j * ww * D[None] - ww**2 * M[None]
+            for ix, kw in laws:
+                kk = kw[start:start + chunk]
+                if len(ix) == 1:
+                    Z[:, ix[0], ix[0]] += kk
+                else:
+                    i, j = ix
+                    Z[:, i, i] += kk
+                    Z[:, j, j] += kk
+                    Z[:, i, j] -= kk
+                    Z[:, j, i] -= kk
             X = np.linalg.solve(Z, np.broadcast_to(rhs, (ww.shape[0], *rhs.shape)))
             out[start:start + chunk] = X[:, sel, :]
         return out

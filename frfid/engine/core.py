@@ -186,34 +186,17 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
     w = np.zeros_like(var)
     w[ok] = 1.0 / np.maximum(vs[ok], floor)
     omega = 2.0 * np.pi * freq
-    stats_all = LineStats.build(omega[ok], z[ok], w[ok], var[ok], cov[ok], patterns.B, patterns.cov_pairs,
-                                patterns.groups)
+    lines = Lines(omega, ok, sc, w, vs, patterns)
     mdl = MODELS[model]
     cand = reason[ok] == ""
 
-    # first robust fit; then entries and lines where linearisation fails; then the final robust fit
-    fit0 = robust_fit(stats_all, patterns.B, mdl, cand, ok, robust=robust)
-    # the noise yardstick for linearity: median-based, and never below what the FRFs themselves show (where
-    # propagation fails wholesale, the residuals understate the noise)
-    s2_fit = fit0.robust_s2
-    s2_frf = frf_noise_scale2(sc.curv[ok][cand], sc.curv_k)
-    s2 = max(s2_fit, s2_frf)
-    screen_scale = {"fit_median": float(np.sqrt(s2_fit)), "frf_second_difference": float(np.sqrt(s2_frf))}
-
-    def fit_with(w_: np.ndarray) -> FitResult:
-        st = LineStats.build(omega[ok], z[ok], w_, var[ok], cov[ok], patterns.B, patterns.cov_pairs, patterns.groups)
-        return robust_fit(st, patterns.B, mdl, cand & (w_.sum(axis=1) > 0), ok, robust=robust)
-
-    w_ok, undetermined, thresholds = drop_nonlinear_entries(w[ok], sc.entry_nl[ok], s2, cand, patterns, fit_with)
-    stats_display = stats_all  # per-line estimates use every entry
-    stats_all = LineStats.build(omega[ok], z[ok], w_ok, var[ok], cov[ok], patterns.B, patterns.cov_pairs,
-                                patterns.groups)
-    sens = cand & sensitive_lines(stats_all, mdl, fit0, s2, var[ok], vs[ok], cand, warnings)
-    active = cand & ~sens
+    scr = screened_fit(lines, mdl, cand, robust, warnings)
+    fit, stats_all, stats_display = scr.fit, scr.stats, scr.stats_display
+    w_ok, undetermined, thresholds, sens, active = scr.w, scr.undetermined, scr.thresholds, scr.sens, scr.active
+    s2_frf, screen_scale = scr.s2_frf, scr.screen_scale
     if active.sum() < MIN_LINES:
         raise InputError(f"only {int(active.sum())} usable line(s) left after excluding sensitive lines: too few "
                          "for an estimate", connected.source)
-    fit = robust_fit(stats_all, patterns.B, mdl, active, ok, robust=robust)
     sub = reason[ok]
     sub[sens] = "sensitive"
     sub[fit.outlier & active] = "outlier"
@@ -285,6 +268,80 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
                   model=model, confidence=float(confidence), noise_model=noise_model, noise_scale=s_bar,
                   n_eff=float(fit.n_eff), dofs=tuple(dofs), diagnostics=diag, warnings=warnings,
                   notices=notices)
+
+
+@dataclass
+class Lines:
+    """What the pass over the lines leaves for the fits: per-line quantities, weights and the patterns.
+
+    Estimators beside the whole-band fit (:mod:`frfid.engine.bands`, :mod:`frfid.engine.fractional`) start
+    from this, so that they see the same data, weights and screening.
+    """
+
+    omega: np.ndarray
+    """rad/s, every line of the grid."""
+    ok: np.ndarray
+    """Indices of the non-singular lines (the rows of every per-line array of the fits)."""
+    scan: _Scan
+    w: np.ndarray
+    """Weights ``1 / ṽ`` from the neighbours' variances, ``(n, T)``."""
+    vs: np.ndarray
+    """The smoothed variances, ``(n, T)``."""
+    patterns: Patterns
+
+    def stats(self, w_ok: np.ndarray) -> LineStats:
+        """Reduced per-line quantities over the non-singular lines with weights ``w_ok``."""
+        ok, sc, p = self.ok, self.scan, self.patterns
+        return LineStats.build(self.omega[ok], sc.z[ok], w_ok, sc.var[ok], sc.cov[ok], p.B, p.cov_pairs, p.groups)
+
+
+@dataclass
+class Screened:
+    """A fit with its screening (:func:`screened_fit`); per-line arrays over ``Lines.ok``."""
+
+    fit0: FitResult
+    fit: FitResult
+    stats: LineStats
+    """With the weights of entries where linearisation fails set to 0."""
+    stats_display: LineStats
+    """With every entry (for per-line estimates)."""
+    w: np.ndarray
+    undetermined: np.ndarray
+    thresholds: np.ndarray
+    sens: np.ndarray
+    active: np.ndarray
+    s2_frf: float
+    screen_scale: dict[str, float]
+
+
+def screened_fit(lines: Lines, mdl: Model, cand: np.ndarray, robust: bool, warnings: list[str]) -> Screened:
+    """The fit of model ``mdl`` on candidate lines ``cand`` (over ``lines.ok``), with the screening.
+
+    First robust fit; then entries and lines where linearisation fails; then the final robust fit. Warnings of
+    the screening are appended to ``warnings``.
+    """
+    ok, sc, B = lines.ok, lines.scan, lines.patterns.B
+    stats_all = lines.stats(lines.w[ok])
+    fit0 = robust_fit(stats_all, B, mdl, cand, ok, robust=robust)
+    # the noise yardstick for linearity: median-based, and never below what the FRFs themselves show (where
+    # propagation fails wholesale, the residuals understate the noise)
+    s2_fit = fit0.robust_s2
+    s2_frf = frf_noise_scale2(sc.curv[ok][cand], sc.curv_k)
+    s2 = max(s2_fit, s2_frf)
+    screen_scale = {"fit_median": float(np.sqrt(s2_fit)), "frf_second_difference": float(np.sqrt(s2_frf))}
+
+    def fit_with(w_: np.ndarray) -> FitResult:
+        return robust_fit(lines.stats(w_), B, mdl, cand & (w_.sum(axis=1) > 0), ok, robust=robust)
+
+    w_ok, undetermined, thresholds = drop_nonlinear_entries(lines.w[ok], sc.entry_nl[ok], s2, cand, lines.patterns,
+                                                            fit_with)
+    stats_display = stats_all  # per-line estimates use every entry
+    stats = lines.stats(w_ok)
+    sens = cand & sensitive_lines(stats, mdl, fit0, s2, sc.var[ok], lines.vs[ok], cand, warnings)
+    active = cand & ~sens
+    fit = robust_fit(stats, B, mdl, active, ok, robust=robust)
+    return Screened(fit0, fit, stats, stats_display, w_ok, undetermined, thresholds, sens, active, s2_frf,
+                    screen_scale)
 
 
 @dataclass
