@@ -81,6 +81,9 @@ def identify_options(fn: Callable[..., Any]) -> Callable[..., Any]:
         click.option("--max-rel-ci", multiple=True, metavar="[[CONN.]PARAM=]FRAC",
                      help="CI gate: interval half-width / |value| at most FRAC (every parameter, or the one "
                           "named); repeatable. Unmet: exit 1."),
+        click.option("--bands", metavar="third-octave|octave|EDGES",
+                     help="Also estimate k, η, |k| and L_k per band: third-octave, octave, a comma list of band "
+                          "edges in Hz, or a file of edges."),
     ]
     for opt in reversed(opts):
         fn = opt(fn)
@@ -104,12 +107,12 @@ def options_from(kw: dict[str, Any]) -> Any:
         model=kw["model"], confidence=kw["confidence"], averages=kw["averages"], quantity=kw["quantity"],
         units=kw["units"], h5_frf=kw["h5_frf"], h5_freq=kw["h5_freq"], h5_dofs=kw["h5_dofs"],
         common_lines=kw["common_lines"], robust=not kw["no_robust"], bootstrap=kw["bootstrap"],
-        noise=kw["noise"], expect=expect, max_rel_ci=max_rel)
+        noise=kw["noise"], expect=expect, max_rel_ci=max_rel, bands=kw.get("bands"))
 
 
 IDENTIFY_KEYS = ("ground", "pair", "band", "exclude", "model", "confidence", "averages", "noise", "quantity",
                  "units", "common_lines", "no_robust", "bootstrap", "h5_frf", "h5_freq", "h5_dofs", "expect",
-                 "max_rel_ci")
+                 "max_rel_ci", "bands")
 
 
 @click.group(cls=FrfidGroup, context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100})
@@ -234,6 +237,7 @@ def _check_outputs(paths: list[str], inputs: tuple[str, ...] = ()) -> None:
 @click.option("-o", "--output", metavar="PATH", help="Write the JSON report here ('-' for stdout).")
 @click.option("--csv", "csv_path", metavar="PATH", help="Write the per-frequency table (CSV) here.")
 @click.option("--summary-csv", metavar="PATH", help="Write one row per connection and parameter (CSV) here.")
+@click.option("--bands-csv", metavar="PATH", help="Write the per-band estimates (CSV) here (needs --bands).")
 @click.option("--plot", "plot_path", metavar="PATH", help="Plot k(ω), d(ω), weights and estimates (PNG or SVG; "
                                                           "needs the 'plot' extra: matplotlib).")
 @click.option("--format", "out_format", type=click.Choice(["auto", "table", "plain", "json"]), default="auto",
@@ -241,7 +245,8 @@ def _check_outputs(paths: list[str], inputs: tuple[str, ...] = ()) -> None:
                                       "otherwise; json = the report.")
 @click.option("-q", "--quiet", is_flag=True, help="Print nothing on stdout (files and exit code only).")
 def identify(connected: str, free: tuple[str, ...], output: str | None, csv_path: str | None,
-             summary_csv: str | None, plot_path: str | None, out_format: str, quiet: bool, **kw: Any) -> None:
+             summary_csv: str | None, plot_path: str | None, out_format: str, quiet: bool,
+             bands_csv: str | None = None, **kw: Any) -> None:
     """Identify connection stiffness and damping from a CONNECTED and one or more FREE state files.
 
     Several FREE files are substructures measured separately (joined by --pair connections).
@@ -256,7 +261,9 @@ def identify(connected: str, free: tuple[str, ...], output: str | None, csv_path
     from frfid.pipeline import identify_files
 
     options = options_from(kw)
-    outputs = [p for p in (output, csv_path, summary_csv, plot_path) if p and p != "-"]
+    if bands_csv and options.bands is None:
+        raise click.BadParameter("needs --bands (which bands to estimate)", param_hint="--bands-csv")
+    outputs = [p for p in (output, csv_path, summary_csv, plot_path, bands_csv) if p and p != "-"]
     _check_outputs(outputs, (connected, *free))
     if plot_path:
         from frfid.plot import require_matplotlib
@@ -267,16 +274,18 @@ def identify(connected: str, free: tuple[str, ...], output: str | None, csv_path
 
     with engine_progress() as progress:
         run = identify_files(connected, list(free), options, progress=progress)
-    _write_outputs(run, output, csv_path, summary_csv, plot_path)
+    _write_outputs(run, output, csv_path, summary_csv, plot_path, bands_csv)
     if not quiet and output != "-":
-        from frfid.terminal import print_report
+        from frfid.terminal import print_bands, print_report
 
         print_report(run.report, out_format)
+        if run.result.bands is not None and out_format != "json":
+            print_bands(run.report, out_format)
     sys.exit(EXIT_OK if run.passed else EXIT_CHECKS)
 
 
 def _write_outputs(run: Any, output: str | None, csv_path: str | None, summary_csv: str | None,
-                   plot_path: str | None) -> None:
+                   plot_path: str | None, bands_csv: str | None = None) -> None:
     """Render every requested output into temporary files first, then move them all into place.
 
     A failure while rendering or writing (disk full, a plot error) leaves every target as it was.
@@ -296,6 +305,10 @@ def _write_outputs(run: Any, output: str | None, csv_path: str | None, summary_c
         writers.append((csv_path, text_writer(per_line_csv(run.result, run.units))))
     if summary_csv:
         writers.append((summary_csv, text_writer(summary_text(run.report))))
+    if bands_csv:
+        from frfid.report import bands_csv as bands_text
+
+        writers.append((bands_csv, text_writer(bands_text(run.report))))
     if plot_path:
         from frfid.plot import plot_run
 

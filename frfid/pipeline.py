@@ -63,6 +63,9 @@ class IdentifyOptions:
         Engine options (robust outlier step, bootstrap replicates, noise model).
     expect, max_rel_ci
         CI gates (see :mod:`frfid.checks`).
+    bands
+        Also estimate per band: ``"third-octave"``, ``"octave"``, a comma list of band edges in Hz, or a file of
+        edges (:func:`frfid.engine.bands.parse_bands`); None: no band estimates.
     """
 
     ground: tuple[str, ...] = ()
@@ -83,6 +86,7 @@ class IdentifyOptions:
     noise: str = "auto"
     expect: tuple[Expectation, ...] = field(default_factory=tuple)
     max_rel_ci: tuple[Expectation, ...] = field(default_factory=tuple)
+    bands: str | None = None
 
     def settings(self) -> dict[str, Any]:
         """The settings section of the report (what a re-run needs to give the same numbers)."""
@@ -97,6 +101,7 @@ class IdentifyOptions:
             "robust": self.robust,
             "bootstrap": self.bootstrap,
             "noise_requested": self.noise,
+            "bands": self.bands,
         }
 
 
@@ -251,10 +256,15 @@ def identify_files(connected: str | os.PathLike[str], free: Sequence[str | os.Pa
     free_data = [read_state(p, options) for p in free]
     input_notices = check_inputs(conn_data, free_data, options)
     conns = connections_from(options)
+    bands = None
+    if options.bands is not None:
+        from frfid.engine.bands import parse_bands
+
+        bands = parse_bands(options.bands)
     result = identify(conn_data, free_data, conns, model=options.model, band=options.band,
                       exclude=list(options.exclude), confidence=options.confidence, averages=options.averages,
                       noise=options.noise, robust=options.robust, bootstrap=options.bootstrap,
-                      common_lines=options.common_lines, progress=progress)
+                      common_lines=options.common_lines, progress=progress, bands=bands)
     units, unit_notice = ReportUnits.choose(options.units, conn_data.units)
     if not conn_data.units.known:  # check_inputs made sure every file has the same unrecognised units
         units, unit_notice = UNRECOGNISED_UNITS, None

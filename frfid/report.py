@@ -109,6 +109,8 @@ def build_report(result: Result, inputs: dict[str, Any], settings: dict[str, Any
             f = units.scale(key)
             c[key] = {"value": est.value / f, "ci": [est.ci[0] / f, est.ci[1] / f], "std_error": est.std_error / f}
         c["warnings"] = list(cr.warnings)
+        if result.bands is not None:
+            c["bands"] = band_rows(result.bands.estimates[cr.connection.name], units)
         conns.append(c)
     settings = {**settings, "model": result.model, "confidence": result.confidence,
                 "noise_model": result.noise_model, "dofs": [d.name for d in result.dofs]}
@@ -126,7 +128,74 @@ def build_report(result: Result, inputs: dict[str, Any], settings: dict[str, Any
         "notices": [*(notices or []), *result.notices],
         "checks": {"passed": True, "items": []},
     }
+    if result.bands is not None:
+        from frfid.engine.bands import MIN_BAND_LINES
+
+        bs = result.bands
+        report["bands"] = {"kind": bs.kind, "count": len(bs.bands), "noise_scale": list(bs.noise_scale),
+                           "n_eff": bs.n_eff, "dof": bs.dof, "min_lines": MIN_BAND_LINES,
+                           "units": band_units(units)}
     return _clean(report)
+
+
+BAND_PARAMETERS = ("stiffness", "imag", "loss_factor", "magnitude", "level", "damping")
+"""Per-band parameters in reports and the band CSV (see docs/bands.md)."""
+
+
+def band_units(units: ReportUnits) -> dict[str, str]:
+    """Units of the per-band parameters in a report."""
+    return {"stiffness": units.stiffness, "imag": units.stiffness, "magnitude": units.stiffness,
+            "damping": units.damping, "loss_factor": "1", "level": "dB re 1 N/m", "frequency": "Hz"}
+
+
+def _band_scale(key: str, units: ReportUnits) -> float:
+    return units.factor if key in ("stiffness", "imag", "magnitude", "damping") else 1.0
+
+
+def band_rows(estimates: list[Any], units: ReportUnits) -> list[dict[str, Any]]:
+    """``connections[].bands[]`` of the report: one dict per band (values scaled to ``units``; the level L_k is
+    always re 1 N/m)."""
+    out = []
+    for be in estimates:
+        b = be.band
+        row: dict[str, Any] = {"f_lo": b.lo, "f_hi": b.hi, "f_centre": b.centre, "f_nominal": b.nominal,
+                               "lines_used": be.lines_used, "lines_total": be.lines_total, "partial": be.partial,
+                               "status": be.status, "reason": be.reason}
+        for key in BAND_PARAMETERS:
+            est = be.parameters.get(key)
+            if est is None:
+                row[key] = None
+                continue
+            f = _band_scale(key, units)
+            row[key] = {"value": est.value / f, "ci": [est.ci[0] / f, est.ci[1] / f], "std_error": est.std_error / f}
+        out.append(row)
+    return out
+
+
+BAND_COLUMNS = ("connection", "f_lo_hz", "f_hi_hz", "f_centre_hz", "f_nominal_hz", "lines_used", "lines_total",
+                "status", *(f"{k}{s}" for k in BAND_PARAMETERS for s in ("", "_ci_low", "_ci_high", "_std_error")),
+                "reason")
+
+
+def bands_csv(report: dict[str, Any]) -> str:
+    """Per-band table (``--bands-csv``): one row per connection and band, columns :data:`BAND_COLUMNS`, values
+    in the report's units (``report["bands"]["units"]``); empty cells where a band is not estimated."""
+    import csv
+
+    out = io.StringIO()
+    w = csv.writer(out, lineterminator="\n")
+    w.writerow(BAND_COLUMNS)
+    for c in report["connections"]:
+        for row in c.get("bands", []):
+            cells = [c["name"], _gj(row["f_lo"]), _gj(row["f_hi"]), _gj(row["f_centre"]), _gj(row["f_nominal"]),
+                     str(row["lines_used"]), str(row["lines_total"]), row["status"]]
+            for key in BAND_PARAMETERS:
+                est = row[key]
+                cells += (["", "", "", ""] if est is None else
+                          [_gj(est["value"]), _gj(est["ci"][0]), _gj(est["ci"][1]), _gj(est["std_error"])])
+            cells.append(row["reason"])
+            w.writerow(cells)
+    return out.getvalue()
 
 
 def dumps(report: dict[str, Any]) -> str:

@@ -117,6 +117,56 @@ def _print_table(report: dict[str, Any]) -> None:
                       f"{item['message']}", style=style)
 
 
+def _pm(est: dict[str, Any] | None, digits: int = 4) -> str:
+    """``value ± half-width`` of a report estimate (``—`` when absent)."""
+    if est is None or est.get("value") is None:
+        return "—"
+    lo, hi = est["ci"]
+    half = None if lo is None or hi is None else (hi - lo) / 2
+    return f"{est['value']:.{digits}g} ± {'∞' if half is None else f'{half:.2g}'}"
+
+
+def band_table_rows(conn: dict[str, Any]) -> list[tuple[str, ...]]:
+    """Rows ``(centre, band, lines, k, η, |k|, L_k, status)`` of one connection's per-band table."""
+    rows = []
+    for b in conn.get("bands", []):
+        status = b["status"] if not b["reason"] else f"{b['status']}: {b['reason']}"
+        rows.append((f"{b['f_nominal']:g}", f"{b['f_lo']:.4g}–{b['f_hi']:.4g}",
+                     f"{b['lines_used']}/{b['lines_total']}", _pm(b["stiffness"]), _pm(b["loss_factor"], 3),
+                     _pm(b["magnitude"]), _pm(b["level"], 4), status))
+    return rows
+
+
+BAND_HEADER = ("centre [Hz]", "band [Hz]", "lines", "k = Re k", "η", "|k|", "L_k [dB]", "status")
+
+
+def print_bands(report: dict[str, Any], fmt: str = "auto") -> None:
+    """Print the per-band estimates, one table per connection (tab-separated lines in a pipe)."""
+    units = report["bands"]["units"]
+    header = (*BAND_HEADER[:3], f"k [{units['stiffness']}]", "η", f"|k| [{units['magnitude']}]", *BAND_HEADER[6:])
+    level = f"{report['settings']['confidence'] * 100:g}"
+    if fmt == "plain" or (fmt == "auto" and not sys.stdout.isatty()):
+        for c in report["connections"]:
+            print(f"# bands ({report['bands']['kind']}) of {c['name']}, {level}% intervals")
+            print("\t".join(header))
+            for r in band_table_rows(c):
+                print("\t".join(r))
+        return
+    from rich.console import Console
+    from rich.markup import escape
+    from rich.table import Table
+
+    console = Console()
+    for c in report["connections"]:
+        table = Table(title=escape(f"{c['name']} · {report['bands']['kind']} bands · {level}% intervals"))
+        for i, h in enumerate(header):
+            table.add_column(escape(h), justify="left" if i in (1, 7) else "right")
+        for r in band_table_rows(c):
+            style = None if r[-1] == "ok" else "dim" if r[-1].startswith("too_few") else "yellow"
+            table.add_row(*(escape(x) for x in r), style=style)
+        console.print(table)
+
+
 @contextlib.contextmanager
 def engine_progress() -> Iterator[Callable[[int, int], None] | None]:
     """A progress callback drawing a bar on stderr when stderr is a terminal (None otherwise)."""

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from frfid.engine.bands import fit_bands, make_bands, trend_check
 from frfid.engine.connections import Connection, Patterns, build_patterns
 from frfid.engine.diagnostics import bootstrap_summary, summarize
 from frfid.engine.fit import MODELS, FitResult, LineStats, Model, per_line_estimates, robust_fit
@@ -43,7 +44,7 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
              exclude: Sequence[tuple[float, float]] = (), confidence: float = 0.95, averages: int | None = None,
              noise: str = "auto", robust: bool = True, bootstrap: int = 0, seed: int = 0,
              common_lines: bool = False, progress: Callable[[int, int], None] | None = None,
-             extra_dofs: bool = False) -> Result:
+             extra_dofs: bool = False, bands: tuple[str, Sequence[float]] | None = None) -> Result:
     """Identify connection stiffness and damping from FRFs measured with and without the connections.
 
     Uses ``Zc(ω) = H_conn⁻¹ − H_free⁻¹ = Σ_e c_e(ω) B_e`` (METHOD.md), fitted jointly over lines and entries by
@@ -84,6 +85,9 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
         Also form the matrices for the estimate over every other DOF complete in both states (Ren & Beards'
         over-determination). Off by default: with this estimator the extra DOFs raised the scatter 1.5–3×
         in Monte Carlo (tests/engine_cases.py). The topology check of untouched entries uses them either way.
+    bands
+        ``(kind, edges)`` from :func:`frfid.engine.bands.parse_bands`: also estimate every connection per band
+        (``Result.bands``, :func:`frfid.engine.bands.fit_bands`).
 
     Returns
     -------
@@ -262,12 +266,22 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
         warnings.append(f"only {n_used} of the lines in the band were usable")
     if bootstrap > 0:
         diag["bootstrap"] = bootstrap_summary(stats_all, fit, mdl, ok, bootstrap, seed, confidence, conns, results)
+    # does one constant describe the data? (band values of the same fit against the constant)
+    trend, trend_warnings = trend_check(stats_all, fit.h, mdl, freq[ok], patterns.B, [c.name for c in conns],
+                                        (fit.s_re, fit.s_im), fit.inflation)
+    diag["frequency_trend"] = trend
+    warnings.extend(trend_warnings)
+    band_set = None
+    if bands is not None:
+        band_set, band_warnings = fit_bands(lines, cand, make_bands(bands[0], bands[1], freq[ok][cand]), bands[0],
+                                            [c.name for c in conns], confidence, robust, freq)
+        warnings.extend(f"bands: {w}" for w in band_warnings)
     counts = {r: int((reason == r).sum()) for r in REASONS}
     return Result(connections=results, per_line=per,
                   lines={"total": n, "used": n_used, "excluded": counts},
                   model=model, confidence=float(confidence), noise_model=noise_model, noise_scale=s_bar,
                   n_eff=float(fit.n_eff), dofs=tuple(dofs), diagnostics=diag, warnings=warnings,
-                  notices=notices)
+                  notices=notices, bands=band_set)
 
 
 @dataclass

@@ -138,8 +138,16 @@ def _kron_sum(h: np.ndarray, phi: np.ndarray, psi: np.ndarray, X: np.ndarray, pa
               E: int) -> np.ndarray:
     """``Σ_n h_n (φ_nᵀ ψ_n) ⊗ X_n`` as a dense ``(na·E, nb·E)`` matrix (parameter index ``a·E + e``)."""
     n, na, nb = phi.shape[0], phi.shape[1], psi.shape[1]
+    Xr = X.real if not np.iscomplexobj(X) else X
+    if na * nb > 16:  # many basis functions (per-band models): only the pairs that share a line
+        a_ix, b_ix = np.nonzero((phi != 0).T.astype(float) @ (psi != 0).astype(float))
+        coef = h[:, None] * phi[:, a_ix] * psi[:, b_ix]
+        S = coef.T @ Xr
+        out = np.zeros((na, nb, E, E), dtype=S.dtype)
+        out[a_ix[:, None], b_ix[:, None], pairs[None, :, 0], pairs[None, :, 1]] = S
+        return out.transpose(0, 2, 1, 3).reshape(na * E, nb * E)
     coef = (h[:, None, None] * phi[:, :, None] * psi[:, None, :]).reshape(n, na * nb)
-    S = coef.T @ X.real if not np.iscomplexobj(X) else coef.T @ X
+    S = coef.T @ Xr
     out = np.zeros((na, nb, E, E), dtype=S.dtype)
     out[:, :, pairs[:, 0], pairs[:, 1]] = S.reshape(na, nb, -1)
     return out.transpose(0, 2, 1, 3).reshape(na * E, nb * E)

@@ -166,6 +166,8 @@ class Result:
         interval's degrees of freedom, bootstrap results (if run), ….
     warnings, notices
         Warnings about the result; notices from the readers and the engine.
+    bands
+        Per-band estimates (:class:`frfid.engine.bands.BandSet`) when they were asked for, else None.
     """
 
     connections: list[ConnectionResult]
@@ -180,6 +182,7 @@ class Result:
     diagnostics: dict[str, Any]
     warnings: list[str] = field(default_factory=list)
     notices: list[str] = field(default_factory=list)
+    bands: Any = None
 
     def __getitem__(self, name: str) -> ConnectionResult:
         """The result of the connection named ``name`` (e.g. ``"11Z+"`` or ``"21Z+:101Z+"``)."""
@@ -216,4 +219,6 @@ class Result:
         }
         if per_line:
             out["per_line"] = self.per_line.to_dict()
+        if self.bands is not None:
+            out["bands"] = self.bands.to_dict()
         return _num(out)

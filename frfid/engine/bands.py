@@ -1,0 +1,508 @@
+"""Per-band estimates of a connection's complex stiffness (ISO 10846 style), and the frequency-trend check.
+
+A band estimate is the whole-band estimator with a piecewise-constant model: in band ``b`` each connection's
+dynamic stiffness is one complex constant ``c_b = k_b + i h_b`` (``k`` the storage stiffness ``Re k``, ``h = Im k``,
+loss factor ``η = h / k``). All bands are fitted jointly, with the same weights, the same screening (entries where
+linearisation fails, sensitive lines, the robust step) and one noise calibration — the noise scale and the
+adjacent-line correlation are estimated once over the residuals of every band (pooled) and applied to each band,
+so that a band with few lines still gets an interval with the pooled degrees of freedom. The bands' parameters
+are disjoint, so each band's value is exactly the weighted least-squares value over its own lines.
+
+The *true band value* a band estimate targets is the same linear estimator applied to the exact ``c(ω)``:
+``c_b = (Σ_n h_n F_n)⁻¹ Σ_n h_n F_n c(ω_n)`` over the band's used lines, with ``F_n = Bᵀ W_n B`` the line's
+information and ``h_n`` its robust factor (:meth:`BandSet.true_values`).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from frfid.engine.fit import LineStats, Model, fit_part, model_c, residual_chi2
+from frfid.engine.quantiles import chi2_isf, t_ppf
+from frfid.engine.result import Estimate, _num
+from frfid.errors import InputError
+
+if TYPE_CHECKING:
+    from frfid.engine.core import Lines
+
+MIN_BAND_LINES = 5
+"""Fewest usable lines a band estimate is made from (ISO 10846 asks for at least five narrow-band lines)."""
+MISFIT_PVALUE = 1e-3
+"""A band whose residuals exceed the pooled noise with a tail probability below this …"""
+MISFIT_RATIO = 4.0
+"""… and by more than this factor in power (residuals twice the noise) is flagged as a misfit: a band value is an
+average, and a smooth change within the band (a viscous damper's Im k = ωd doubles across an octave) is what it
+averages, not a misfit."""
+TREND_PVALUE = 1e-3
+"""The frequency-trend warning needs band values this unlikely under a constant parameter (χ² test)."""
+TREND_MIN_SPREAD = 0.05
+"""… and band values that differ from the constant by at least this fraction (a practical, not only statistical,
+difference)."""
+R10 = (1.0, 1.25, 1.6, 2.0, 2.5, 3.15, 4.0, 5.0, 6.3, 8.0)
+"""ISO 266 / IEC 61260 preferred (nominal) third-octave centres within a decade."""
+
+
+# ---------------------------------------------------------------------------------------------------- bands
+@dataclass(frozen=True)
+class Band:
+    """One frequency band: edges and centres, Hz."""
+
+    lo: float
+    hi: float
+    centre: float
+    """Exact (geometric) centre, Hz."""
+    nominal: float
+    """Nominal centre for labels (ISO 266 preferred frequencies for octaves and third-octaves), Hz."""
+
+
+def standard_bands(kind: str, fmin: float, fmax: float) -> list[Band]:
+    """Base-10 octave or third-octave bands (IEC 61260-1) that overlap ``[fmin, fmax]`` Hz.
+
+    Exact centres ``1000 · 10^(x/10)`` Hz (every third ``x`` for octaves), edges at ``10^(±1/20)`` (±3/20 for
+    octaves) of the centre; nominal centres from the ISO 266 R10 series.
+    """
+    step = {"third-octave": 1, "octave": 3}[kind]
+    half = 10.0 ** (step / 20.0)
+    lo_x = math.floor(10.0 * math.log10(max(fmin, 1e-3) / 1000.0)) - step
+    hi_x = math.ceil(10.0 * math.log10(max(fmax, 1e-3) / 1000.0)) + step
+    out = []
+    for x in range(lo_x - lo_x % step, hi_x + 1, step):
+        fc = 1000.0 * 10.0 ** (x / 10.0)
+        lo, hi = fc / half, fc * half
+        if hi <= fmin or lo > fmax:
+            continue
+        nominal = R10[x % 10] * 10.0 ** (x // 10 + 3)
+        out.append(Band(lo, hi, fc, float(f"{nominal:.4g}")))
+    return out
+
+
+def edge_bands(edges: Sequence[float]) -> list[Band]:
+    """Bands between consecutive ``edges`` (Hz, strictly increasing, > 0); centres are geometric means."""
+    e = [float(x) for x in edges]
+    if len(e) < 2:
+        raise InputError("--bands: give at least two band edges (Hz)")
+    if not all(math.isfinite(x) and x > 0 for x in e):
+        raise InputError("--bands: band edges must be positive numbers of Hz")
+    if any(b <= a for a, b in itertools.pairwise(e)):
+        raise InputError("--bands: band edges must increase strictly")
+    return [Band(a, b, math.sqrt(a * b), float(f"{math.sqrt(a * b):.4g}")) for a, b in itertools.pairwise(e)]
+
+
+def parse_bands(spec: str) -> tuple[str, tuple[float, ...]]:
+    """``third-octave``, ``octave``, a comma list of edges in Hz, or a file of edges (commas, spaces or lines).
+
+    Returns
+    -------
+    kind, edges
+        ``("third-octave", ())``, ``("octave", ())`` or ``("edges", (e0, e1, ...))``.
+    """
+    text = spec.strip()
+    if text in ("third-octave", "octave"):
+        return text, ()
+    import os
+
+    if os.path.isfile(text):
+        try:
+            with open(text, encoding="utf-8") as fh:
+                body = "\n".join(ln.split("#", 1)[0] for ln in fh)
+        except (OSError, UnicodeDecodeError) as exc:
+            raise InputError(f"cannot read band edges: {exc}", text) from None
+        where = text
+    else:
+        body, where = text, None
+    try:
+        edges = tuple(float(t) for t in body.replace(",", " ").split())
+    except ValueError:
+        msg = "band edges must be numbers (Hz), separated by commas, spaces or lines"
+        raise InputError(msg if where else f"--bands {spec!r}: expected third-octave, octave, a comma list of "
+                         "edges in Hz or a file of edges", where) from None
+    try:
+        edge_bands(edges)
+    except InputError as exc:
+        raise InputError(str(exc), where) from None
+    return "edges", edges
+
+
+def make_bands(kind: str, edges: Sequence[float], freq: np.ndarray) -> list[Band]:
+    """The bands of a ``--bands`` spec over a frequency grid (Hz; only bands that hold a line)."""
+    bands = edge_bands(edges) if kind == "edges" else standard_bands(kind, float(freq.min()), float(freq.max()))
+    return [b for b in bands if np.any(_in_band(freq, b.lo, b.hi, b is bands[-1]))]
+
+
+def _in_band(f: np.ndarray, lo: float, hi: float, last: bool) -> np.ndarray:
+    return (f >= lo) & ((f <= hi) if last else (f < hi))
+
+
+def band_index(freq: np.ndarray, bands: Sequence[Band]) -> np.ndarray:
+    """Band of each line (``-1``: in none). A line on an edge belongs to the band above (the last band is closed)."""
+    idx = np.full(freq.shape, -1, dtype=np.intp)
+    for b, band in enumerate(bands):
+        idx[(idx < 0) & _in_band(freq, band.lo, band.hi, b == len(bands) - 1)] = b
+    return idx
+
+
+def piecewise_model(bands_of: Callable[[np.ndarray], np.ndarray], nb: int, im_power: int = 0,
+                    global_re: Callable[[np.ndarray], np.ndarray] | None = None) -> Model:
+    """A model with one complex constant per band: ``Re c = k_b``, ``Im c = ω^p h_b`` (``p = im_power``).
+
+    ``global_re`` adds real basis columns shared by every band (e.g. ``−ω²`` for a mass).
+    """
+
+    def one_hot(w: np.ndarray) -> np.ndarray:
+        idx = bands_of(w)
+        out = np.zeros((w.size, nb))
+        live = idx >= 0
+        out[np.nonzero(live)[0], idx[live]] = 1.0
+        return out
+
+    def re(w: np.ndarray) -> np.ndarray:
+        return one_hot(w) if global_re is None else np.column_stack([one_hot(w), global_re(w)])
+
+    def im(w: np.ndarray) -> np.ndarray:
+        return one_hot(w) * (w[:, None] ** im_power)
+
+    n_extra = 0 if global_re is None else 1
+    return Model("bands", tuple(f"k[{b}]" for b in range(nb + n_extra)), tuple(f"h[{b}]" for b in range(nb)),
+                 re, im)
+
+
+# ---------------------------------------------------------------------------------------------------- results
+@dataclass
+class BandEstimate:
+    """One band's estimate for one connection (SI).
+
+    Attributes
+    ----------
+    band
+        The band.
+    lines_total, lines_used
+        Lines of the grid in the band; lines the estimate rests on.
+    status
+        ``"ok"``, ``"too_few_lines"``, ``"not_determined"`` or ``"misfit"``.
+    reason
+        Why the status is not ``"ok"`` (empty otherwise).
+    parameters
+        ``stiffness`` (Re k, N/m), ``loss_factor`` (η = Im k / Re k), ``magnitude`` (|k|, N/m), ``level``
+        (L_k = 20 log10(|k| / 1 N/m), dB), ``damping`` (equivalent viscous Im k / ω at the exact centre,
+        N s/m), ``imag`` (Im k, N/m); empty when the band is not estimated.
+    partial
+        The data cover only part of the band.
+    """
+
+    band: Band
+    lines_total: int
+    lines_used: int
+    status: str
+    reason: str
+    parameters: dict[str, Estimate] = field(default_factory=dict)
+    partial: bool = False
+
+    def to_dict(self) -> dict[str, Any]:
+        b = self.band
+        return _num({"f_lo": b.lo, "f_hi": b.hi, "f_centre": b.centre, "f_nominal": b.nominal,
+                     "lines_total": self.lines_total, "lines_used": self.lines_used, "partial": self.partial,
+                     "status": self.status, "reason": self.reason,
+                     "parameters": {k: v.to_dict() for k, v in self.parameters.items()}})
+
+
+BAND_UNITS = {"stiffness": "N/m", "imag": "N/m", "magnitude": "N/m", "damping": "N s/m", "loss_factor": "1",
+              "level": "dB re 1 N/m"}
+
+
+@dataclass
+class BandSet:
+    """Per-band estimates of every connection, and what the intervals rest on.
+
+    Attributes
+    ----------
+    kind
+        ``"third-octave"``, ``"octave"`` or ``"edges"``.
+    bands
+        The bands, low to high.
+    estimates
+        ``{connection name: [BandEstimate per band]}``.
+    noise_scale
+        Pooled noise scale (real and imaginary parts) over every band's residuals.
+    n_eff, dof
+        Effective number of lines behind the pooled scale, and the intervals' degrees of freedom.
+    """
+
+    kind: str
+    bands: list[Band]
+    estimates: dict[str, list[BandEstimate]]
+    noise_scale: tuple[float, float]
+    n_eff: float
+    dof: float
+    confidence: float
+    _stats: LineStats | None = field(default=None, repr=False)
+    _h: np.ndarray | None = field(default=None, repr=False)
+    _index: np.ndarray | None = field(default=None, repr=False)
+    _names: tuple[str, ...] = ()
+
+    def true_values(self, laws: Sequence[Callable[[np.ndarray], np.ndarray]]) -> np.ndarray:
+        """What each band estimate targets for exact connection stiffness laws ``k_e(ω)`` (complex N/m).
+
+        Returns
+        -------
+        ``(n_bands, E)`` complex: the fit's weighted average of ``k_e(ω)`` over the band's used lines
+        (NaN for bands without used lines).
+        """
+        ls, h, idx = self._stats, self._h, self._index
+        if ls is None or h is None or idx is None:
+            raise ValueError("no fit state kept")
+        c = np.column_stack([np.asarray(law(ls.omega), dtype=complex) for law in laws])  # (n, E)
+        E = c.shape[1]
+        out = np.full((len(self.bands), E), np.nan, dtype=complex)
+        for g in ls.groups:
+            gi = list(g)
+            Fg = ls.group_block(ls.F, g)  # (n, k, k)
+            for b in range(len(self.bands)):
+                sel = (idx == b) & (h > 0)
+                if not sel.any():
+                    continue
+                N = np.einsum("n,nij->ij", h[sel], Fg[sel])
+                r = np.einsum("n,nij,nj->i", h[sel], Fg[sel], c[sel][:, gi])
+                try:
+                    out[b, gi] = np.linalg.solve(N, r)
+                except np.linalg.LinAlgError:
+                    pass
+        return out
+
+    def to_dict(self) -> dict[str, Any]:
+        return _num({"kind": self.kind, "noise_scale": list(self.noise_scale), "n_eff": self.n_eff,
+                     "dof": self.dof, "confidence": self.confidence, "units": dict(BAND_UNITS),
+                     "connections": {k: [b.to_dict() for b in v] for k, v in self.estimates.items()}})
+
+
+def _est(value: float, var: float, tq: float) -> Estimate:
+    if not (np.isfinite(var) and np.isfinite(value)) or var < 0:
+        return Estimate(float(value), math.inf, (-math.inf, math.inf))
+    se = math.sqrt(var)
+    return Estimate(float(value), se, (value - tq * se, value + tq * se))
+
+
+def band_parameters(k: float, h: float, vk: float, vh: float, ckh: float, omega_c: float,
+                    tq: float) -> dict[str, Estimate]:
+    """Derived band parameters with first-order (delta-method) intervals from ``Re k``, ``Im k`` and their
+    (co)variances (SI)."""
+    mag = math.hypot(k, h)
+    out = {"stiffness": _est(k, vk, tq), "imag": _est(h, vh, tq)}
+    if k != 0:
+        eta = h / k
+        out["loss_factor"] = _est(eta, (vh - 2 * eta * ckh + eta**2 * vk) / k**2, tq)
+    else:
+        out["loss_factor"] = _est(math.nan, math.inf, tq)
+    if mag > 0:
+        vm = (k * k * vk + 2 * k * h * ckh + h * h * vh) / mag**2
+        out["magnitude"] = _est(mag, vm, tq)
+        c = 20.0 / math.log(10.0)
+        out["level"] = _est(20.0 * math.log10(mag), c * c * vm / mag**2, tq)
+    else:
+        out["magnitude"] = _est(0.0, math.inf, tq)
+        out["level"] = _est(-math.inf, math.inf, tq)
+    out["damping"] = _est(h / omega_c, vh / omega_c**2, tq)
+    return out
+
+
+# ---------------------------------------------------------------------------------------------------- the fit
+def fit_bands(lines: Lines, cand: np.ndarray, bands: list[Band], kind: str, names: Sequence[str],
+              confidence: float, robust: bool, freq: np.ndarray) -> tuple[BandSet, list[str]]:
+    """Per-band estimates of every connection (see the module notes).
+
+    Parameters
+    ----------
+    lines
+        The pass over the lines (:class:`frfid.engine.core.Lines`).
+    cand
+        Candidate lines over ``lines.ok`` (the user's band and exclusions applied).
+    bands
+        The bands.
+    kind
+        Their kind, for the report.
+    names
+        Connection names, in the fit's order.
+    confidence
+        Interval level.
+    robust
+        Robust step as in the whole-band fit.
+    freq
+        Hz, every line of the grid.
+
+    Returns
+    -------
+    bands, warnings
+    """
+    from frfid.engine.core import screened_fit
+    from frfid.engine.screen import MIN_LINES
+
+    ok = lines.ok
+    nb = len(bands)
+    idx_all = band_index(freq, bands)
+    idx = idx_all[ok]
+    edges_w = np.array([2 * np.pi * b.lo for b in bands] + [2 * np.pi * bands[-1].hi])
+
+    def bands_of(w: np.ndarray) -> np.ndarray:
+        if w.shape == lines.omega[ok].shape and np.array_equal(w, lines.omega[ok]):
+            return idx
+        j = np.searchsorted(edges_w, w, side="right") - 1
+        j[w == edges_w[-1]] = nb - 1
+        return np.where((j >= 0) & (j < nb), j, -1)
+
+    mdl = piecewise_model(bands_of, nb)
+    in_band = cand & (idx >= 0)
+    total = np.bincount(idx_all[idx_all >= 0], minlength=nb)
+    warnings: list[str] = []
+    E = len(names)
+    partial = [bool(b.lo < freq.min() * (1 - 1e-9) or b.hi > freq.max() * (1 + 1e-9)) for b in bands]
+    if in_band.sum() < MIN_LINES:
+        est = {n: [BandEstimate(b, int(total[i]), 0, "too_few_lines", "no usable line in the band",
+                                partial=partial[i]) for i, b in enumerate(bands)] for n in names}
+        return BandSet(kind, bands, est, (math.nan, math.nan), 0.0, 0.0, confidence, _names=tuple(names)), warnings
+    scr = screened_fit(lines, mdl, in_band, robust, warnings)
+    fit, ls = scr.fit, scr.stats
+    used_line = fit.h > 0
+    has_info = ls.diag_F > 0  # (n, E)
+    n_used = np.zeros((nb, E), dtype=int)
+    for e in range(E):
+        sel = used_line & has_info[:, e] & (idx >= 0)
+        n_used[:, e] = np.bincount(idx[sel], minlength=nb)
+    live = n_used >= 1
+    n_par = 2 * int(live.sum())
+    dof = max(fit.n_eff - n_par, 1.0)
+    tq = float(t_ppf(0.5 + confidence / 2.0, dof))
+    # per-band misfit: the band's residual power against the pooled noise
+    phi, psi = mdl.re_basis(ls.omega), mdl.im_basis(ls.omega)
+    c = model_c(phi, psi, fit.theta_re, fit.theta_im)
+    chi_re, chi_im, expected = residual_chi2(ls, lines.patterns.B, c)
+    q = np.zeros_like(chi_re)
+    for chi, s in ((chi_re, fit.s_re), (chi_im, fit.s_im)):
+        if s > 0:
+            q += chi / s**2
+    estimates: dict[str, list[BandEstimate]] = {}
+    for e, name in enumerate(names):
+        rows = []
+        for b, band in enumerate(bands):
+            nu_b = int(n_used[b, e])
+            if nu_b < MIN_BAND_LINES:
+                rows.append(BandEstimate(band, int(total[b]), nu_b, "too_few_lines",
+                                         f"{nu_b} usable line(s), fewer than {MIN_BAND_LINES}: not estimated",
+                                         partial=partial[b]))
+                continue
+            i = b * E + e
+            params = band_parameters(float(fit.theta_re[b, e]), float(fit.theta_im[b, e]), float(fit.cov_re[i, i]),
+                                     float(fit.cov_im[i, i]), float(fit.cov_x[i, i]), 2 * np.pi * band.centre, tq)
+            status, reason = "ok", ""
+            if scr.undetermined[e] or not np.isfinite(params["stiffness"].std_error) \
+                    or (params["stiffness"].std_error == 0 and fit.s_re > 0):
+                status, reason = "not_determined", "the lines in this band do not determine the connection"
+            else:
+                sel = (idx == b) & used_line
+                parts = (fit.s_re > 0) + (fit.s_im > 0)
+                ex = float(np.sum(fit.h[sel] * expected[sel])) * parts
+                ratio = float(np.sum(fit.h[sel] * q[sel])) / ex if ex > 0 else 0.0
+                nu = max(nu_b * parts / max(fit.inflation, 1.0) - 2.0, 1.0)
+                if ratio > MISFIT_RATIO and ratio > chi2_isf(MISFIT_PVALUE, nu) / nu:
+                    status = "misfit"
+                    reason = (f"residuals {math.sqrt(ratio):.3g}× the pooled noise: one constant does not describe "
+                              "this band (a resonance of the connection, or a sharp change with frequency); the "
+                              "interval may not be honest")
+            if params["stiffness"].std_error * tq > 0.5 * abs(params["stiffness"].value) and status == "ok":
+                reason = "weakly determined: the stiffness interval is wider than ±50 % of the estimate"
+            rows.append(BandEstimate(band, int(total[b]), nu_b, status, reason, params, partial[b]))
+        estimates[name] = rows
+    bs = BandSet(kind, bands, estimates, (fit.s_re, fit.s_im), float(fit.n_eff), float(dof), confidence,
+                 ls, fit.h.copy(), idx, tuple(names))
+    return bs, warnings
+
+
+# ---------------------------------------------------------------------------------------------------- trend
+def trend_check(ls: LineStats, h: np.ndarray, model: Model, freq_ok: np.ndarray, B: np.ndarray,
+                names: Sequence[str], s_scale: tuple[float, float], inflation: float) -> tuple[dict[str, Any],
+                                                                                                list[str]]:
+    """Do third-octave band values of a constant model's parameters agree with the one constant?
+
+    The whole-band fit's lines and weights (robust factors ``h``) are kept; each third-octave band gets its own
+    stiffness (and its own damping, or ``h``, in the model's form: ``Im c = ω d_b`` for ``kd``/``kdm``, ``h_b``
+    for ``hysteretic``; a ``kdm`` mass stays global). With the noise scale from these band fits' residuals
+    (pooled), ``χ² = Σ_b (θ_b − θ̄)² / var_b`` over bands with ≥ :data:`MIN_BAND_LINES` lines is tested against
+    ``χ²_{B−1}`` (θ̄ the inverse-variance mean). A warning needs both ``p < TREND_PVALUE`` and band values
+    that differ from θ̄ by at least :data:`TREND_MIN_SPREAD` (relative).
+
+    Returns
+    -------
+    diagnostics, warnings
+        ``{connection: {"stiffness": {"chi2", "dof", "chi2_limit", "spread"}, ...}}`` (``chi2_limit``: the
+        χ² quantile at ``1 − TREND_PVALUE``) and the warnings to give.
+    """
+    used = h > 0
+    if used.sum() < 2 * MIN_BAND_LINES:
+        return {}, []
+    bands = standard_bands("third-octave", float(freq_ok[used].min()), float(freq_ok[used].max()))
+    idx = band_index(freq_ok, bands)
+    idx[~used] = -1
+    counts = np.bincount(idx[idx >= 0], minlength=len(bands))
+    keep = np.nonzero(counts >= MIN_BAND_LINES)[0]
+    if keep.size < 2:
+        return {}, []
+    remap = np.full(len(bands), -1, dtype=np.intp)
+    remap[keep] = np.arange(keep.size)
+    bidx = np.where(idx >= 0, remap[np.maximum(idx, 0)], -1)
+    hh = np.where(bidx >= 0, h, 0.0)
+    nb = keep.size
+    lookup = bidx
+
+    def bands_of(w: np.ndarray) -> np.ndarray:
+        return lookup
+
+    im_power = 0 if model.name == "hysteretic" else 1
+    global_re = (lambda w: -(w**2)) if model.name == "kdm" else None
+    mdl = piecewise_model(bands_of, nb, im_power, global_re)
+    phi, psi = mdl.re_basis(ls.omega), mdl.im_basis(ls.omega)
+    fr, fi = fit_part(ls, hh, phi, "re"), fit_part(ls, hh, psi, "im")
+    c = model_c(phi, psi, fr.theta, fi.theta)
+    chi_re, chi_im, expected = residual_chi2(ls, B, c)
+    E = len(names)
+    scales = []
+    for chi, part in ((chi_re, fr), (chi_im, fi)):
+        denom = float(np.sum(hh * expected) - np.trace(part.Ninv @ part.M))
+        scales.append(max(float(np.sum(hh * chi)) / denom, 0.0) if denom > 0 else 0.0)
+    diag: dict[str, Any] = {}
+    warnings: list[str] = []
+    labels = {"stiffness": "stiffness", "other": "loss factor" if model.name == "hysteretic" else "damping"}
+    for e, name in enumerate(names):
+        row: dict[str, Any] = {}
+        for key, part, s2 in (("stiffness", fr, scales[0]), ("other", fi, scales[1])):
+            idx_e = np.arange(nb) * E + e
+            theta = part.theta[:nb, e]
+            V = s2 * inflation * (part.Ninv @ part.M @ part.Ninv)
+            var = np.diagonal(V)[idx_e]
+            good = np.isfinite(var) & (var > 0)
+            if good.sum() < 2:
+                continue
+            t, v = theta[good], var[good]
+            mean = float(np.sum(t / v) / np.sum(1 / v))
+            chi2 = float(np.sum((t - mean) ** 2 / v))
+            nu = int(good.sum()) - 1
+            limit = float(chi2_isf(TREND_PVALUE, nu))
+            spread = float(np.max(np.abs(t - mean)) / abs(mean)) if mean != 0 else math.inf
+            row["stiffness" if key == "stiffness" else ("loss_factor" if im_power == 0 else "damping")] = {
+                "chi2": chi2, "dof": nu, "chi2_limit": limit, "spread": spread}
+            if chi2 > limit and spread >= TREND_MIN_SPREAD:
+                lo, hi = float(np.min(t)), float(np.max(t))
+                what = labels[key]
+                if key == "stiffness":
+                    warnings.append(f"{name}: stiffness depends on frequency (third-octave values "
+                                    f"{lo:.4g}–{hi:.4g} N/m, χ² = {chi2:.3g} on {nu} dof); see --bands or "
+                                    "--model fractional")
+                else:
+                    warnings.append(f"{name}: {what} depends on frequency (third-octave band values differ "
+                                    f"beyond their intervals, χ² = {chi2:.3g} on {nu} dof); see --bands or "
+                                    "--model fractional")
+        diag[name] = row
+    return diag, warnings
