@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from frfid.engine.fit import LineStats, Model, fit_part, model_c, residual_chi2
+from frfid.engine.fit import LineStats, Model, fit_part, lag1, model_c, residual_chi2
 from frfid.engine.quantiles import chi2_isf, t_ppf
 from frfid.engine.result import Estimate, _num
 from frfid.errors import InputError
@@ -41,9 +41,9 @@ average, and a smooth change within the band (a viscous damper's Im k = ωd doub
 averages, not a misfit."""
 TREND_PVALUE = 1e-3
 """The frequency-trend warning needs band values this unlikely under a constant parameter (χ² test)."""
-TREND_MIN_SPREAD = 0.05
-"""… and band values that differ from the constant by at least this fraction (a practical, not only statistical,
-difference)."""
+TREND_MIN_SPREAD = 0.02
+"""… and a band value that differs from the constant by at least this fraction beyond its own 95 % interval (a
+practical, not only statistical, difference: exact data differ in round-off only)."""
 R10 = (1.0, 1.25, 1.6, 2.0, 2.5, 3.15, 4.0, 5.0, 6.3, 8.0)
 """ISO 266 / IEC 61260 preferred (nominal) third-octave centres within a decade."""
 
@@ -423,16 +423,16 @@ def fit_bands(lines: Lines, cand: np.ndarray, bands: list[Band], kind: str, name
 
 # ---------------------------------------------------------------------------------------------------- trend
 def trend_check(ls: LineStats, h: np.ndarray, model: Model, freq_ok: np.ndarray, B: np.ndarray,
-                names: Sequence[str], s_scale: tuple[float, float], inflation: float) -> tuple[dict[str, Any],
-                                                                                                list[str]]:
+                names: Sequence[str], line_index: np.ndarray) -> tuple[dict[str, Any], list[str]]:
     """Do third-octave band values of a constant model's parameters agree with the one constant?
 
     The whole-band fit's lines and weights (robust factors ``h``) are kept; each third-octave band gets its own
     stiffness (and its own damping, or ``h``, in the model's form: ``Im c = ω d_b`` for ``kd``/``kdm``, ``h_b``
     for ``hysteretic``; a ``kdm`` mass stays global). With the noise scale from these band fits' residuals
-    (pooled), ``χ² = Σ_b (θ_b − θ̄)² / var_b`` over bands with ≥ :data:`MIN_BAND_LINES` lines is tested against
-    ``χ²_{B−1}`` (θ̄ the inverse-variance mean). A warning needs both ``p < TREND_PVALUE`` and band values
-    that differ from θ̄ by at least :data:`TREND_MIN_SPREAD` (relative).
+    (pooled) and the adjacent-line correlation of these residuals (not of the constant fit's, which a trend
+    correlates), ``χ² = Σ_b (θ_b − θ̄)² / var_b`` over bands with ≥ :data:`MIN_BAND_LINES` lines is tested against
+    ``χ²_{B−1}`` (θ̄ the inverse-variance mean). A warning needs both ``p < TREND_PVALUE`` and a band value
+    that differs from θ̄ by at least :data:`TREND_MIN_SPREAD` (relative) beyond its 95 % interval.
 
     Returns
     -------
@@ -472,6 +472,12 @@ def trend_check(ls: LineStats, h: np.ndarray, model: Model, freq_ok: np.ndarray,
     for chi, part in ((chi_re, fr), (chi_im, fi)):
         denom = float(np.sum(hh * expected) - np.trace(part.Ninv @ part.M))
         scales.append(max(float(np.sum(hh * chi)) / denom, 0.0) if denom > 0 else 0.0)
+    live = hh > 0
+    r = (ls.z - (c.real @ B.T + 1j * (c.imag @ B.T)))[live]
+    sw = np.sqrt(ls.w[live] * hh[live, None])
+    parts = [r.real * sw / np.sqrt(scales[0])] * (scales[0] > 0) + [r.imag * sw / np.sqrt(scales[1])] * (scales[1] > 0)
+    rho = float(np.clip(lag1(np.concatenate(parts, axis=1), line_index[live]), 0.0, 0.98)) if parts else 0.0
+    inflation = (1.0 + rho) / (1.0 - rho)
     diag: dict[str, Any] = {}
     warnings: list[str] = []
     labels = {"stiffness": "stiffness", "other": "loss factor" if model.name == "hysteretic" else "damping"}
@@ -490,19 +496,20 @@ def trend_check(ls: LineStats, h: np.ndarray, model: Model, freq_ok: np.ndarray,
             chi2 = float(np.sum((t - mean) ** 2 / v))
             nu = int(good.sum()) - 1
             limit = float(chi2_isf(TREND_PVALUE, nu))
-            spread = float(np.max(np.abs(t - mean)) / abs(mean)) if mean != 0 else math.inf
+            # how far the band values lie from the constant beyond their own intervals (relative)
+            tq = float(t_ppf(0.975, max(float(np.sum(used)) / inflation - 2.0 * nb, 1.0)))
+            beyond = np.maximum(np.abs(t - mean) - tq * np.sqrt(v), 0.0)
+            spread = float(np.max(beyond) / abs(mean)) if mean != 0 else math.inf
             row["stiffness" if key == "stiffness" else ("loss_factor" if im_power == 0 else "damping")] = {
                 "chi2": chi2, "dof": nu, "chi2_limit": limit, "spread": spread}
             if chi2 > limit and spread >= TREND_MIN_SPREAD:
                 lo, hi = float(np.min(t)), float(np.max(t))
                 what = labels[key]
                 if key == "stiffness":
-                    warnings.append(f"{name}: stiffness depends on frequency (third-octave values "
-                                    f"{lo:.4g}–{hi:.4g} N/m, χ² = {chi2:.3g} on {nu} dof); see --bands or "
-                                    "--model fractional")
+                    detail = f"third-octave band values {lo:.4g}–{hi:.4g} N/m"
                 else:
-                    warnings.append(f"{name}: {what} depends on frequency (third-octave band values differ "
-                                    f"beyond their intervals, χ² = {chi2:.3g} on {nu} dof); see --bands or "
-                                    "--model fractional")
+                    detail = "third-octave band values differ beyond their intervals"
+                warnings.append(f"{name}: {what} depends on frequency; see --bands or --model fractional ({detail}, "
+                                f"χ² = {chi2:.3g} on {nu} dof against one constant)")
         diag[name] = row
     return diag, warnings

@@ -267,8 +267,7 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
     if bootstrap > 0:
         diag["bootstrap"] = bootstrap_summary(stats_all, fit, mdl, ok, bootstrap, seed, confidence, conns, results)
     # does one constant describe the data? (band values of the same fit against the constant)
-    trend, trend_warnings = trend_check(stats_all, fit.h, mdl, freq[ok], patterns.B, [c.name for c in conns],
-                                        (fit.s_re, fit.s_im), fit.inflation)
+    trend, trend_warnings = trend_check(stats_all, fit.h, mdl, freq[ok], patterns.B, [c.name for c in conns], ok)
     diag["frequency_trend"] = trend
     warnings.extend(trend_warnings)
     band_set = None

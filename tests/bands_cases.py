@@ -1,0 +1,147 @@
+"""Frequency-dependent mounts with a known truth, and a Monte Carlo runner for per-band and fractional fits.
+
+Run as a script for the validation numbers: ``.venv/bin/python tests/bands_cases.py [runs]``.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from frfid.engine import Connection, identify
+from frfid.frf import FRFData
+from frfid.simulate import (
+    Structure,
+    add_noise,
+    fractional_zener,
+    kelvin_voigt,
+    noise_with_coherence,
+    steel_bar,
+    to_frfdata,
+)
+
+ZENER = {"k0": 2e5, "k_inf": 8e5, "tau": 1e-3, "alpha": 0.5}
+"""The issue's fractional Zener mount: stiffness rising ~2.4× over 10–1000 Hz, loss factor 0.15–0.3."""
+ZENER_SOFT = {"k0": 1e5, "k_inf": 6e5, "tau": 3e-4, "alpha": 0.35}
+"""A second mount: lower order, shorter relaxation time."""
+KV = (3e5, 60.0)
+"""A constant Kelvin–Voigt spring–damper, N/m and N s/m."""
+
+
+@dataclass
+class MountCase:
+    """Exact FRFs of a bar on one frequency-dependent connection, and the connection's law."""
+
+    name: str
+    frequency: np.ndarray
+    dofs: list[str]
+    H_conn: np.ndarray
+    H_free: list[np.ndarray]
+    free_dofs: list[list[str]]
+    connection: Connection
+    law: Callable[[np.ndarray], np.ndarray]
+
+    def draw(self, rng: np.random.Generator, level: float, coherence: bool) -> tuple[FRFData, list[FRFData]]:
+        """Noisy connected and free data: relative complex noise, or noise with a floor and its coherence."""
+
+        def one(H: np.ndarray, dofs: list[str], src: str) -> FRFData:
+            if coherence:
+                floor = 0.002 * float(np.median(np.abs(H)))
+                Hn, coh = noise_with_coherence(H, level, floor, 20, rng)
+                return to_frfdata(self.frequency, Hn, dofs, coherence=coh, averages=20, source=src)
+            return to_frfdata(self.frequency, add_noise(H, level, rng), dofs, source=src)
+
+        return (one(self.H_conn, self.dofs, "conn"),
+                [one(H, d, f"free{i}") for i, (H, d) in enumerate(zip(self.H_free, self.free_dofs, strict=True))])
+
+
+def grounded_mount(law: Callable[[np.ndarray], np.ndarray], name: str, n_lines: int = 700,
+                   fmin: float = 10.0, fmax: float = 1000.0) -> MountCase:
+    """A 1 m steel bar, free–free, on one grounded mount at ``3Z+``; measured at three DOFs."""
+    s = Structure([steel_bar(n_elements=20)]).ground("3Z+", law)
+    f = np.linspace(fmin, fmax, n_lines)
+    dofs = ["3Z+", "9Z+", "15Z+"]
+    return MountCase(name, f, dofs, s.receptance(f, dofs), [s.without_connections().receptance(f, dofs)], [dofs],
+                     Connection.ground("3Z+"), law)
+
+
+def pair_mount(law: Callable[[np.ndarray], np.ndarray], name: str, n_lines: int = 700) -> MountCase:
+    """Two bars (0.6 m and 0.8 m) joined by one mount between ``11Z+`` and ``101Z+``; free states apart."""
+    a, b = steel_bar(1, 0.6, 10), steel_bar(101, 0.8, 10)
+    a_dofs, b_dofs = ["6Z+", "11Z+"], ["101Z+", "106Z+"]
+    s = Structure([a, b]).pair("11Z+", "101Z+", law)
+    f = np.linspace(10.0, 1000.0, n_lines)
+    return MountCase(name, f, a_dofs + b_dofs, s.receptance(f, a_dofs + b_dofs),
+                     [Structure([a]).receptance(f, a_dofs), Structure([b]).receptance(f, b_dofs)],
+                     [a_dofs, b_dofs], Connection.pair("11Z+", "101Z+"), law)
+
+
+def zener(**kw: float) -> Callable[[np.ndarray], np.ndarray]:
+    p = {**ZENER, **kw}
+    return fractional_zener(p["k0"], p["k_inf"], p["tau"], p["alpha"])
+
+
+def band_coverage(case: MountCase, runs: int, level: float, coherence: bool, seed: int = 0,
+                  bands: str = "third-octave") -> dict[str, np.ndarray]:
+    """Per-band coverage of the true band values (Re k and Im k) over ``runs`` noisy datasets, and the share of
+    runs with a frequency-trend warning.
+
+    Returns
+    -------
+    ``{"k": (n_bands,), "imag": (n_bands,), "count": (n_bands,), "trend": float, "centre": (n_bands,)}``
+    """
+    rng = np.random.default_rng(seed)
+    hit_k = hit_i = count = None
+    trend = 0
+    centres = None
+    for _ in range(runs):
+        conn, free = case.draw(rng, level, coherence)
+        res = identify(conn, free, [case.connection], bands=(bands, ()))
+        trend += any("depends on frequency" in w for w in res.warnings)
+        bs = res.bands
+        truth = bs.true_values([case.law])[:, 0]
+        rows = bs.estimates[case.connection.name]
+        if hit_k is None:
+            hit_k, hit_i, count = (np.zeros(len(rows)) for _ in range(3))
+            centres = np.array([b.band.nominal for b in rows])
+        for b, be in enumerate(rows):
+            if be.status == "too_few_lines" or be.status == "not_determined":
+                continue
+            count[b] += 1
+            hit_k[b] += be.parameters["stiffness"].contains(truth[b].real)
+            hit_i[b] += be.parameters["imag"].contains(truth[b].imag)
+    with np.errstate(invalid="ignore"):
+        return {"k": hit_k / count, "imag": hit_i / count, "count": count, "trend": trend / runs,
+                "centre": centres}
+
+
+def trend_rate(case: MountCase, runs: int, level: float, coherence: bool, seed: int = 0) -> float:
+    """Share of ``runs`` noisy datasets whose whole-band kd fit warns that stiffness depends on frequency."""
+    rng = np.random.default_rng(seed)
+    hits = 0
+    for _ in range(runs):
+        conn, free = case.draw(rng, level, coherence)
+        res = identify(conn, free, [case.connection])
+        hits += any("depends on frequency" in w for w in res.warnings)
+    return hits / runs
+
+
+def main(runs: int) -> None:
+    cases = [grounded_mount(zener(), "zener grounded"), pair_mount(zener(), "zener pair"),
+             grounded_mount(kelvin_voigt(*KV), "kelvin-voigt grounded")]
+    for case in cases:
+        for level in (0.02, 0.05):
+            for coh in (False, True):
+                r = band_coverage(case, runs, level, coh)
+                live = r["count"] > 0
+                k, im = r["k"][live], r["imag"][live]
+                print(f"{case.name:24s} noise {level:.0%} coherence {coh!s:5s}: per-band coverage k "
+                      f"{k.min():.3f}–{k.max():.3f} (mean {k.mean():.3f}), Im k {im.min():.3f}–{im.max():.3f} "
+                      f"(mean {im.mean():.3f}); trend warnings {r['trend']:.1%}")
+
+
+if __name__ == "__main__":
+    main(int(sys.argv[1]) if len(sys.argv) > 1 else 200)

@@ -1,0 +1,181 @@
+"""Per-band estimates, the frequency-trend check and the band outputs, against frequency-dependent mounts."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from frfid.cli import main
+from frfid.engine import identify
+from frfid.engine.bands import band_index, edge_bands, make_bands, parse_bands, standard_bands
+from frfid.errors import InputError
+from frfid.io import write
+from frfid.simulate import kelvin_voigt
+from tests.bands_cases import KV, ZENER, band_coverage, grounded_mount, pair_mount, trend_rate, zener
+
+
+def test_third_octave_bands_follow_iec_61260() -> None:
+    bands = standard_bands("third-octave", 10.0, 1000.0)
+    nominal = [b.nominal for b in bands]
+    assert nominal[:4] == [10.0, 12.5, 16.0, 20.0] and 31.5 in nominal and nominal[-1] == 1000.0
+    for b in bands:
+        assert b.hi / b.lo == pytest.approx(10 ** 0.1)
+        assert b.centre == pytest.approx(np.sqrt(b.lo * b.hi))
+        assert abs(b.centre / b.nominal - 1) < 0.03
+    assert [b.nominal for b in standard_bands("octave", 30.0, 300.0)] == [31.5, 63.0, 125.0, 250.0]
+
+
+def test_band_edges_parsed_from_list_or_file(tmp_path: Path) -> None:
+    assert parse_bands("10, 20,40") == ("edges", (10.0, 20.0, 40.0))
+    p = tmp_path / "edges.txt"
+    p.write_text("# edges in Hz\n10\n20\n40 80\n")
+    assert parse_bands(str(p)) == ("edges", (10.0, 20.0, 40.0, 80.0))
+    for bad in ("20,10", "10", "10,abc", "0,10"):
+        with pytest.raises(InputError):
+            parse_bands(bad)
+    b = edge_bands([10, 20, 40])
+    idx = band_index(np.array([9.9, 10.0, 19.99, 20.0, 40.0, 40.1]), b)
+    assert idx.tolist() == [-1, 0, 0, 1, 1, -1]  # an edge line goes to the band above; the last band is closed
+    assert len(make_bands("edges", [1, 2, 30, 40], np.array([5.0, 25.0]))) == 1  # only bands with lines
+
+
+@pytest.fixture(scope="module")
+def zener_case():
+    return grounded_mount(zener(), "zener", n_lines=500)
+
+
+def test_zener_mount_band_values_follow_the_curve(zener_case) -> None:
+    rng = np.random.default_rng(3)
+    conn, free = zener_case.draw(rng, 0.02, False)
+    res = identify(conn, free, [zener_case.connection], bands=("third-octave", ()))
+    rows = res.bands.estimates["3Z+"]
+    truth = res.bands.true_values([zener_case.law])[:, 0]
+    ok = [(be, t) for be, t in zip(rows, truth, strict=True) if be.status == "ok"]
+    assert len(ok) >= 12
+    # the band values rise with frequency as the law does, each within a few intervals of its true value
+    ks = np.array([be.parameters["stiffness"].value for be, _ in ok])
+    assert ks[-1] > 1.4 * ks[0]
+    for be, t in ok:
+        k, eta = be.parameters["stiffness"], be.parameters["loss_factor"]
+        assert abs(k.value - t.real) < 4 * k.std_error
+        assert abs(eta.value - t.imag / t.real) < 4 * eta.std_error + 1e-3
+        lk = be.parameters["level"].value
+        assert lk == pytest.approx(20 * np.log10(abs(complex(k.value, be.parameters["imag"].value))))
+    # the whole-band constant fit says it does not describe the data
+    assert any("stiffness depends on frequency; see --bands or --model fractional" in w for w in res.warnings)
+
+
+def test_true_band_value_is_the_fits_weighted_average(zener_case) -> None:
+    conn, free = zener_case.draw(np.random.default_rng(4), 0.0, False)
+    res = identify(conn, free, [zener_case.connection], bands=("octave", ()))
+    truth = res.bands.true_values([zener_case.law])[:, 0]
+    for be, t in zip(res.bands.estimates["3Z+"], truth, strict=True):
+        if be.status == "ok":  # exact data: the estimate is its target to round-off
+            assert be.parameters["stiffness"].value == pytest.approx(t.real, rel=1e-6)
+            assert be.parameters["imag"].value == pytest.approx(t.imag, rel=1e-5)
+            f = np.linspace(be.band.lo, be.band.hi, 50)
+            k = zener_case.law(2 * np.pi * f).real
+            assert k.min() * 0.999 <= t.real <= k.max() * 1.001
+
+
+def test_band_with_too_few_lines_is_reported_not_estimated(zener_case) -> None:
+    conn, free = zener_case.draw(np.random.default_rng(5), 0.02, False)
+    f = zener_case.frequency
+    edges = (f[10] - 0.1, f[13] + 0.1, 300.0, 900.0)  # the first band holds 4 lines
+    res = identify(conn, free, [zener_case.connection], bands=("edges", edges))
+    first, second = res.bands.estimates["3Z+"][:2]
+    assert first.lines_total == 4 and first.status == "too_few_lines" and not first.parameters
+    assert "fewer than 5" in first.reason
+    assert second.status == "ok" and second.parameters["stiffness"].std_error > 0
+
+
+def test_band_intervals_cover_the_true_band_values(zener_case) -> None:
+    """A small Monte Carlo (the big one is tests/validation/test_bands_coverage.py, make validate)."""
+    r = band_coverage(zener_case, 40, 0.02, False, seed=11)
+    live = r["count"] >= 30
+    assert live.sum() >= 12
+    pooled = np.concatenate([r["k"][live], r["imag"][live]])
+    assert 0.92 <= pooled.mean() <= 0.98
+    assert pooled.min() >= 0.75
+
+
+def test_pair_mount_bands() -> None:
+    case = pair_mount(zener(), "pair", n_lines=500)
+    conn, free = case.draw(np.random.default_rng(6), 0.02, True)
+    res = identify(conn, free, [case.connection], bands=("octave", ()))
+    truth = res.bands.true_values([case.law])[:, 0]
+    ok = [(be, t) for be, t in zip(res.bands.estimates[case.connection.name], truth, strict=True)
+          if be.status == "ok"]
+    assert len(ok) >= 4
+    for be, t in ok:
+        k = be.parameters["stiffness"]
+        assert abs(k.value - t.real) < 4 * k.std_error
+
+
+def test_trend_check_quiet_on_a_constant_spring() -> None:
+    """False-alarm rate of the frequency-trend warning on a constant Kelvin–Voigt spring: ≤ 5 % of 100."""
+    case = grounded_mount(kelvin_voigt(*KV), "kv", n_lines=400)
+    assert trend_rate(case, 100, 0.05, False, seed=21) <= 0.05
+
+
+def test_trend_check_fires_on_a_modest_rise() -> None:
+    """A mount whose stiffness rises ~40 % across the band is not reported as one number without a warning."""
+    law = zener(k0=4e5, k_inf=6e5, tau=1e-3, alpha=0.5)
+    k = law(2 * np.pi * np.array([10.0, 1000.0])).real
+    assert 1.25 < k[1] / k[0] < 1.5
+    case = grounded_mount(law, "modest", n_lines=400)
+    assert trend_rate(case, 5, 0.02, False, seed=22) == 1.0
+
+
+# ---------------------------------------------------------------------------------------------------- CLI
+@pytest.fixture(scope="module")
+def mount_files(tmp_path_factory, zener_case) -> dict[str, Path]:
+    d = tmp_path_factory.mktemp("mount")
+    conn, free = zener_case.draw(np.random.default_rng(8), 0.02, True)
+    out = {"conn": d / "conn.uff", "free": d / "free.uff"}
+    write(conn, out["conn"])
+    write(free[0], out["free"])
+    return out
+
+
+def run(*args: object) -> tuple[int, str, str]:
+    r = CliRunner().invoke(main, [str(a) for a in args], catch_exceptions=False)
+    return r.exit_code, r.stdout, r.stderr
+
+
+def test_cli_bands_outputs(mount_files: dict[str, Path], tmp_path: Path) -> None:
+    rep_p, csv_p = tmp_path / "r.json", tmp_path / "bands.csv"
+    code, stdout, _ = run("identify", mount_files["conn"], mount_files["free"], "--ground", "3Z+", "--bands",
+                          "third-octave", "-o", rep_p, "--bands-csv", csv_p, "--format", "plain")
+    assert code == 0
+    rep = json.loads(rep_p.read_text())
+    bands = rep["connections"][0]["bands"]
+    assert rep["bands"]["kind"] == "third-octave" and rep["bands"]["units"]["level"] == "dB re 1 N/m"
+    ok = [b for b in bands if b["status"] == "ok"]
+    assert len(ok) >= 12 and all(b["lines_used"] >= 5 for b in ok)
+    assert ok[-1]["magnitude"]["value"] > 1.4 * ok[0]["magnitude"]["value"]
+    rows = list(csv.DictReader(io.StringIO(csv_p.read_text())))
+    assert len(rows) == len(bands) and rows[0]["connection"] == "3Z+"
+    assert float(rows[-1]["f_nominal_hz"]) == bands[-1]["f_nominal"]
+    assert "# bands (third-octave) of 3Z+" in stdout and "L_k [dB]" in stdout
+
+
+def test_cli_bands_bad_input(mount_files: dict[str, Path], tmp_path: Path) -> None:
+    code, _, err = run("identify", mount_files["conn"], mount_files["free"], "--bands", "40,20")
+    assert code == 2 and err.startswith("error: ") and "increase" in err
+    code, _, err = run("identify", mount_files["conn"], mount_files["free"], "--bands-csv", tmp_path / "x.csv")
+    assert code == 2 and "--bands" in err and not (tmp_path / "x.csv").exists()
+
+
+def test_zener_truth_constants() -> None:
+    k = zener()(2 * np.pi * np.array([5.0, 1000.0]))
+    assert 2.0 < k[1].real / k[0].real < 3.0  # the issue's "rising 2–3× across 5–1000 Hz"
+    eta = (k.imag / k.real)
+    assert 0.1 < eta.min() and eta.max() < 0.3
+    assert ZENER["alpha"] == 0.5
