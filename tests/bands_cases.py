@@ -145,3 +145,17 @@ def main(runs: int) -> None:
 
 if __name__ == "__main__":
     main(int(sys.argv[1]) if len(sys.argv) > 1 else 200)
+
+
+def fractional_coverage(case: MountCase, truth: dict[str, float], runs: int, level: float, coherence: bool,
+                        seed: int = 0) -> dict[str, float]:
+    """Share of ``runs`` noisy datasets whose fractional-model interval holds each true parameter."""
+    rng = np.random.default_rng(seed)
+    hits = dict.fromkeys(truth, 0)
+    for _ in range(runs):
+        conn, free = case.draw(rng, level, coherence)
+        res = identify(conn, free, [case.connection], model="fractional")
+        p = res.connections[0].parameters
+        for key, value in truth.items():
+            hits[key] += p[key].contains(value)
+    return {k: v / runs for k, v in hits.items()}

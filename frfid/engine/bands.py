@@ -244,6 +244,8 @@ class BandSet:
     _h: np.ndarray | None = field(default=None, repr=False)
     _index: np.ndarray | None = field(default=None, repr=False)
     _names: tuple[str, ...] = ()
+    _line_index: np.ndarray | None = field(default=None, repr=False)
+    _B: np.ndarray | None = field(default=None, repr=False)
 
     def true_values(self, laws: Sequence[Callable[[np.ndarray], np.ndarray]]) -> np.ndarray:
         """What each band estimate targets for exact connection stiffness laws ``k_e(ω)`` (complex N/m).
@@ -417,7 +419,7 @@ def fit_bands(lines: Lines, cand: np.ndarray, bands: list[Band], kind: str, name
             rows.append(BandEstimate(band, int(total[b]), nu_b, status, reason, params, partial[b]))
         estimates[name] = rows
     bs = BandSet(kind, bands, estimates, (fit.s_re, fit.s_im), float(fit.n_eff), float(dof), confidence,
-                 ls, fit.h.copy(), idx, tuple(names))
+                 ls, fit.h.copy(), idx, tuple(names), ok, lines.patterns.B)
     return bs, warnings
 
 

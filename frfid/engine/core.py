@@ -11,6 +11,7 @@ from frfid.engine.bands import fit_bands, make_bands, trend_check
 from frfid.engine.connections import Connection, Patterns, build_patterns
 from frfid.engine.diagnostics import bootstrap_summary, summarize
 from frfid.engine.fit import MODELS, FitResult, LineStats, Model, per_line_estimates, robust_fit
+from frfid.engine.fractional import FRACTIONAL, fit_fractional
 from frfid.engine.inputs import State, align, check_options, dof_sets, names
 from frfid.engine.noise import entry_variances, loo_smooth, symmetrisation_factor
 from frfid.engine.quantiles import t_ppf
@@ -60,7 +61,9 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
     connections
         Connections to identify; default one connection to ground at every DOF both states share.
     model
-        ``"kd"``: k + jωd; ``"kdm"``: k − ω²m + jωd; ``"hysteretic"``: k(1 + jη).
+        ``"kd"``: k + jωd; ``"kdm"``: k − ω²m + jωd; ``"hysteretic"``: k(1 + jη); ``"fractional"``: the
+        fractional Zener model (:mod:`frfid.engine.fractional`), fitted on the per-band fit of ``bands``
+        (third-octaves when not given).
     band
         ``(fmin, fmax)`` Hz: use only these lines.
     exclude
@@ -117,6 +120,11 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
       and outliers from a Huber-reweighted fit are left out and counted.
     """
     check_options(model, noise, confidence, bootstrap, band, exclude)
+    fractional = model == FRACTIONAL
+    keep_bands = bands is not None
+    if fractional:  # fitted on the per-band fit (a constant complex stiffness per band) of a hysteretic run
+        model = "hysteretic"
+        bands = bands if bands is not None else ("third-octave", ())
     frees = [free] if isinstance(free, FRFData) else list(free)
     if not frees:
         raise InputError("no free-state data given")
@@ -276,11 +284,16 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
                                             [c.name for c in conns], confidence, robust, freq)
         warnings.extend(f"bands: {w}" for w in band_warnings)
     counts = {r: int((reason == r).sum()) for r in REASONS}
-    return Result(connections=results, per_line=per,
-                  lines={"total": n, "used": n_used, "excluded": counts},
-                  model=model, confidence=float(confidence), noise_model=noise_model, noise_scale=s_bar,
-                  n_eff=float(fit.n_eff), dofs=tuple(dofs), diagnostics=diag, warnings=warnings,
-                  notices=notices, bands=band_set)
+    result = Result(connections=results, per_line=per,
+                    lines={"total": n, "used": n_used, "excluded": counts},
+                    model=model, confidence=float(confidence), noise_model=noise_model, noise_scale=s_bar,
+                    n_eff=float(fit.n_eff), dofs=tuple(dofs), diagnostics=diag, warnings=warnings,
+                    notices=notices, bands=band_set)
+    if fractional:
+        result = fit_fractional(result, confidence)
+        if not keep_bands:
+            result.bands = None
+    return result
 
 
 @dataclass

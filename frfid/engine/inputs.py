@@ -149,8 +149,8 @@ def dof_sets(conn: State, free: State, connections: list[Connection]) -> tuple[l
 
 def check_options(model: str, noise: str, confidence: float, bootstrap_n: int,
                    band: tuple[float, float] | None, exclude: Sequence[tuple[float, float]]) -> None:
-    if model not in MODELS:
-        raise InputError(f"unknown model {model!r} (expected one of {', '.join(MODELS)})")
+    if model not in MODELS and model != "fractional":
+        raise InputError(f"unknown model {model!r} (expected one of {', '.join(MODELS)}, fractional)")
     if noise not in ("auto", "coherence", "relative"):
         raise InputError(f"unknown noise model {noise!r} (expected auto, coherence or relative)")
     if not 0.0 < confidence < 1.0:

@@ -11,7 +11,8 @@ import numpy as np
 from frfid.dof import DOF
 from frfid.engine.connections import Connection
 
-PARAMETER_UNITS: dict[str, str] = {"stiffness": "N/m", "damping": "N s/m", "mass": "kg", "loss_factor": "1"}
+PARAMETER_UNITS: dict[str, str] = {"stiffness": "N/m", "damping": "N s/m", "mass": "kg", "loss_factor": "1",
+                                   "k0": "N/m", "k_inf": "N/m", "tau": "s", "alpha": "1"}
 """SI unit of each parameter name."""
 
 REASONS: tuple[str, ...] = ("band", "exclude", "singular", "sensitive", "outlier")
