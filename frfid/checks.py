@@ -15,6 +15,7 @@ PARAMETERS: dict[str, str] = {
     "d": "damping", "damping": "damping", "c": "damping",
     "m": "mass", "mass": "mass",
     "eta": "loss_factor", "loss_factor": "loss_factor",
+    "k0": "k0", "k_inf": "k_inf", "tau": "tau", "alpha": "alpha",
 }
 """Short and long parameter names accepted in expectations."""
 
@@ -78,7 +79,7 @@ def parse_expectation(text: str) -> Expectation:
     return make_expectation(key, lo, hi)
 
 
-_ESTIMATED = ("stiffness", "damping", "mass", "loss_factor")
+_ESTIMATED = ("stiffness", "damping", "mass", "loss_factor", "k0", "k_inf", "tau", "alpha")
 
 
 def parse_max_rel_ci(text: str) -> Expectation:

@@ -55,8 +55,9 @@ def identify_options(fn: Callable[..., Any]) -> Callable[..., Any]:
                      help="Connection between two DOFs (e.g. 21Z+:101Z+); repeatable."),
         click.option("--band", metavar="FMIN:FMAX", help="Use only lines in this band (Hz)."),
         click.option("--exclude", multiple=True, metavar="FMIN:FMAX", help="Leave out this band (Hz); repeatable."),
-        click.option("--model", type=click.Choice(["kd", "kdm", "hysteretic"]), default="kd", show_default=True,
-                     help="kd: k + jωd; kdm: k − ω²m + jωd; hysteretic: k(1 + jη)."),
+        click.option("--model", type=click.Choice(["kd", "kdm", "hysteretic", "fractional"]), default="kd",
+                     show_default=True, help="kd: k + jωd; kdm: k − ω²m + jωd; hysteretic: k(1 + jη); fractional: "
+                                             "(k0 + k∞(jωτ)^α)/(1 + (jωτ)^α)."),
         click.option("--confidence", type=click.FloatRange(0.5, 0.9999), default=0.95, show_default=True,
                      help="Confidence level of the intervals."),
         click.option("--averages", type=click.IntRange(1), help="Number of averages behind the FRFs (for the "
@@ -238,6 +239,9 @@ def _check_outputs(paths: list[str], inputs: tuple[str, ...] = ()) -> None:
 @click.option("--csv", "csv_path", metavar="PATH", help="Write the per-frequency table (CSV) here.")
 @click.option("--summary-csv", metavar="PATH", help="Write one row per connection and parameter (CSV) here.")
 @click.option("--bands-csv", metavar="PATH", help="Write the per-band estimates (CSV) here (needs --bands).")
+@click.option("--stiffness-table", metavar="PATH", help="Write k(f), η(f) (CSV) for multibody/FE tools: the "
+                                                        "fractional model's curve, else the band values, else "
+                                                        "the constant model.")
 @click.option("--plot", "plot_path", metavar="PATH", help="Plot k(ω), d(ω), weights and estimates (PNG or SVG; "
                                                           "needs the 'plot' extra: matplotlib).")
 @click.option("--format", "out_format", type=click.Choice(["auto", "table", "plain", "json"]), default="auto",
@@ -246,7 +250,7 @@ def _check_outputs(paths: list[str], inputs: tuple[str, ...] = ()) -> None:
 @click.option("-q", "--quiet", is_flag=True, help="Print nothing on stdout (files and exit code only).")
 def identify(connected: str, free: tuple[str, ...], output: str | None, csv_path: str | None,
              summary_csv: str | None, plot_path: str | None, out_format: str, quiet: bool,
-             bands_csv: str | None = None, **kw: Any) -> None:
+             bands_csv: str | None = None, stiffness_table: str | None = None, **kw: Any) -> None:
     """Identify connection stiffness and damping from a CONNECTED and one or more FREE state files.
 
     Several FREE files are substructures measured separately (joined by --pair connections).
@@ -263,7 +267,7 @@ def identify(connected: str, free: tuple[str, ...], output: str | None, csv_path
     options = options_from(kw)
     if bands_csv and options.bands is None:
         raise click.BadParameter("needs --bands (which bands to estimate)", param_hint="--bands-csv")
-    outputs = [p for p in (output, csv_path, summary_csv, plot_path, bands_csv) if p and p != "-"]
+    outputs = [p for p in (output, csv_path, summary_csv, plot_path, bands_csv, stiffness_table) if p and p != "-"]
     _check_outputs(outputs, (connected, *free))
     if plot_path:
         from frfid.plot import require_matplotlib
@@ -274,7 +278,7 @@ def identify(connected: str, free: tuple[str, ...], output: str | None, csv_path
 
     with engine_progress() as progress:
         run = identify_files(connected, list(free), options, progress=progress)
-    _write_outputs(run, output, csv_path, summary_csv, plot_path, bands_csv)
+    _write_outputs(run, output, csv_path, summary_csv, plot_path, bands_csv, stiffness_table)
     if not quiet and output != "-":
         from frfid.terminal import print_bands, print_report
 
@@ -285,7 +289,7 @@ def identify(connected: str, free: tuple[str, ...], output: str | None, csv_path
 
 
 def _write_outputs(run: Any, output: str | None, csv_path: str | None, summary_csv: str | None,
-                   plot_path: str | None, bands_csv: str | None = None) -> None:
+                   plot_path: str | None, bands_csv: str | None = None, stiffness_table: str | None = None) -> None:
     """Render every requested output into temporary files first, then move them all into place.
 
     A failure while rendering or writing (disk full, a plot error) leaves every target as it was.
@@ -309,6 +313,10 @@ def _write_outputs(run: Any, output: str | None, csv_path: str | None, summary_c
         from frfid.report import bands_csv as bands_text
 
         writers.append((bands_csv, text_writer(bands_text(run.report))))
+    if stiffness_table:
+        from frfid.report import stiffness_table as table_text
+
+        writers.append((stiffness_table, text_writer(table_text(run.result, run.units))))
     if plot_path:
         from frfid.plot import plot_run
 

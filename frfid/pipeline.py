@@ -25,7 +25,7 @@ if TYPE_CHECKING:
     from frfid.engine import Result
     from frfid.frf import FRFData
 
-MODELS = ("kd", "kdm", "hysteretic")
+MODELS = ("kd", "kdm", "hysteretic", "fractional")
 SAME_STATE_RTOL = 1e-9
 """Connected and free FRFs equal to this relative tolerance are taken to be the same measurement."""
 MIN_SHARED_LINES = 3
@@ -46,7 +46,7 @@ class IdentifyOptions:
     exclude
         Bands ``(fmin, fmax)`` Hz to leave out.
     model
-        ``"kd"``, ``"kdm"`` or ``"hysteretic"``.
+        ``"kd"``, ``"kdm"``, ``"hysteretic"`` or ``"fractional"`` (fractional Zener, fitted on the band fit).
     confidence
         Interval level, e.g. 0.95.
     averages

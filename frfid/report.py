@@ -22,7 +22,8 @@ if TYPE_CHECKING:
 
 SCHEMA = "frfid.report/1"
 
-PARAMETER_UNITS = {"stiffness": "stiffness", "damping": "damping", "mass": "mass", "loss_factor": None}
+PARAMETER_UNITS = {"stiffness": "stiffness", "damping": "damping", "mass": "mass", "loss_factor": None,
+                   "k0": "stiffness", "k_inf": "stiffness", "tau": None, "alpha": None}
 
 
 @dataclass(frozen=True)
@@ -54,7 +55,8 @@ class ReportUnits:
 
     def as_dict(self) -> dict[str, str]:
         return {"stiffness": self.stiffness, "damping": self.damping, "mass": self.mass,
-                "loss_factor": "1", "frequency": "Hz"}
+                "loss_factor": "1", "frequency": "Hz", "k0": self.stiffness, "k_inf": self.stiffness, "tau": "s",
+                "alpha": "1"}
 
     def scale(self, parameter: str) -> float:
         """Divide an SI value of ``parameter`` by this to get report units."""
@@ -243,7 +245,7 @@ def summary_rows(report: dict[str, Any], dataset: str = "") -> list[list[str]]:
     rows = []
     units = report["units"]
     for c in report["connections"]:
-        for key in ("stiffness", "damping", "mass", "loss_factor"):
+        for key in ("stiffness", "damping", "mass", "loss_factor", "k0", "k_inf", "tau", "alpha"):
             if key not in c:
                 continue
             est = c[key]
@@ -270,3 +272,81 @@ def _gj(x: float | None) -> str:
 
 def _csv_name(name: str) -> str:
     return f'"{name}"' if ("," in name or '"' in name) else name
+
+
+TABLE_COLUMNS = ("frequency_hz", "connection", "source", "storage_stiffness", "loss_stiffness", "magnitude",
+                 "loss_factor", "storage_stiffness_ci_low", "storage_stiffness_ci_high", "loss_factor_ci_low",
+                 "loss_factor_ci_high")
+TABLE_POINTS_PER_OCTAVE = 12
+"""Frequency resolution of a fitted model's stiffness table (log-spaced points per octave)."""
+
+
+def stiffness_table(result: Result, units: ReportUnits) -> str:
+    """A stiffness table ``k(f)``, ``η(f)`` for multibody and FE tools (``--stiffness-table``), CSV.
+
+    One row per frequency and connection, columns :data:`TABLE_COLUMNS`: storage stiffness ``Re k`` and loss
+    stiffness ``Im k`` and ``|k|`` in report stiffness units, loss factor ``η = Im k / Re k``, and their
+    interval bounds (empty where not available). The source, in order of preference: the fractional model
+    (``--model fractional``) on a log grid of :data:`TABLE_POINTS_PER_OCTAVE` points per octave over the lines
+    used; the per-band values at the bands' exact centres (``--bands``; bands estimated, not misfit); else the
+    constant model on the same log grid.
+    """
+    import numpy as np
+
+    if result.model == "fractional":
+        fmin, fmax = result.diagnostics["fractional"]["frequency_range_hz"]
+    else:
+        f_used = result.per_line.frequency[result.per_line.used]
+        fmin, fmax = float(f_used.min()), float(f_used.max())
+    n_pts = max(int(np.ceil(TABLE_POINTS_PER_OCTAVE * np.log2(fmax / fmin))) + 1, 2) if fmax > fmin else 1
+    grid = np.geomspace(fmin, fmax, n_pts)
+    w = 2 * np.pi * grid
+    fac = units.factor
+    rows: list[list[str]] = []
+
+    def emit(f: float, name: str, source: str, k: complex, ci_k: tuple[float, float] | None,
+             ci_eta: tuple[float, float] | None) -> None:
+        eta = k.imag / k.real if k.real != 0 else math.nan
+        rows.append([_g(f), _csv_name(name), source, _g(k.real / fac), _g(k.imag / fac), _g(abs(k) / fac), _g(eta),
+                     *((_g(ci_k[0] / fac), _g(ci_k[1] / fac)) if ci_k else ("", "")),
+                     *((_g(ci_eta[0]), _g(ci_eta[1])) if ci_eta else ("", ""))])
+
+    if result.model == "fractional":
+        from frfid.engine.fractional import curve
+        from frfid.engine.quantiles import t_ppf
+
+        fd = result.diagnostics["fractional"]
+        tq = float(t_ppf(0.5 + result.confidence / 2.0, fd["dof"]))
+        for cr in result.connections:
+            p = cr.parameters
+            cov = np.array(fd["covariance"][cr.name], dtype=float)
+            k, se_k, se_eta = curve([p["k0"].value, p["k_inf"].value, p["tau"].value, p["alpha"].value], w,
+                                    cov if np.isfinite(cov).all() else None)
+            for i, f in enumerate(grid):
+                eta = k[i].imag / k[i].real
+                emit(float(f), cr.name, "fractional", complex(k[i]),
+                     None if se_k is None else (k[i].real - tq * se_k[i], k[i].real + tq * se_k[i]),
+                     None if se_eta is None else (eta - tq * se_eta[i], eta + tq * se_eta[i]))
+    elif result.bands is not None:
+        for cr in result.connections:
+            for be in result.bands.estimates[cr.name]:
+                if be.status not in ("ok",):
+                    continue
+                p = be.parameters
+                emit(be.band.centre, cr.name, f"band {be.band.nominal:g} Hz",
+                     complex(p["stiffness"].value, p["imag"].value), p["stiffness"].ci, p["loss_factor"].ci)
+    else:
+        for cr in result.connections:
+            p = cr.parameters
+            k0 = p["stiffness"].value
+            for f, om in zip(grid, w, strict=True):
+                re = k0 - om**2 * p["mass"].value if "mass" in p else k0
+                im = p["loss_factor"].value * k0 if "loss_factor" in p else om * p["damping"].value
+                ci_k = p["stiffness"].ci if "mass" not in p else None
+                emit(float(f), cr.name, result.model, complex(re, im), ci_k,
+                     p["loss_factor"].ci if "loss_factor" in p else None)
+    out = io.StringIO()
+    out.write(",".join(TABLE_COLUMNS) + "\n")
+    for r in rows:
+        out.write(",".join(r) + "\n")
+    return out.getvalue()

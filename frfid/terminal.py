@@ -83,7 +83,7 @@ def _print_table(report: dict[str, Any]) -> None:
     table = Table(title=escape(f"frfid · {report['inputs']['connected']['path']} · model {report['settings']['model']} "
                         f"· {level}% intervals"))
     table.add_column("connection", style="bold")
-    params = [p for p in ("stiffness", "damping", "mass", "loss_factor")
+    params = [p for p in ("stiffness", "damping", "mass", "loss_factor", "k0", "k_inf", "tau", "alpha")
               if any(p in c for c in report["connections"])]
     for p in params:
         table.add_column(escape(f"{p.replace('_', ' ')} [{units[p]}]"), justify="right")

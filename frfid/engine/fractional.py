@@ -233,6 +233,7 @@ def fit_fractional(result: Result, confidence: float) -> Result:
     diag = {**result.diagnostics,
             "fractional": {"noise_scale": [math.sqrt(s2re), math.sqrt(s2im)], "residual_ratio_to_bands": ratio,
                            "rho": rho, "n_eff": n_eff, "dof": dof, "lines": int(use.sum()),
+                           "frequency_range_hz": [float(om.min() / (2 * np.pi)), float(om.max() / (2 * np.pi))],
                            "optimizer": {"cost": float(best.cost), "nfev": int(best.nfev), "status": int(best.status)},
                            "parameters": "k0, k_inf (N/m), log tau (tau in s), alpha; per connection",
                            "covariance": {name: cov[4 * e:4 * e + 4, 4 * e:4 * e + 4].tolist()
