@@ -149,13 +149,15 @@ if __name__ == "__main__":
 
 def fractional_coverage(case: MountCase, truth: dict[str, float], runs: int, level: float, coherence: bool,
                         seed: int = 0) -> dict[str, float]:
-    """Share of ``runs`` noisy datasets whose fractional-model interval holds each true parameter."""
+    """Share of ``runs`` noisy datasets whose fractional-model interval holds each true parameter, and (key
+    ``"misfit"``) the share flagged as not described by the model."""
     rng = np.random.default_rng(seed)
-    hits = dict.fromkeys(truth, 0)
+    hits = dict.fromkeys([*truth, "misfit"], 0)
     for _ in range(runs):
         conn, free = case.draw(rng, level, coherence)
         res = identify(conn, free, [case.connection], model="fractional")
         p = res.connections[0].parameters
         for key, value in truth.items():
             hits[key] += p[key].contains(value)
+        hits["misfit"] += any("fractional model does not describe" in w for w in res.warnings)
     return {k: v / runs for k, v in hits.items()}

@@ -44,8 +44,11 @@ PARAMETERS = ("k0", "k_inf", "tau", "alpha")
 """Parameter names (units N/m, N/m, s, 1)."""
 ALPHA_MIN = 1e-3
 """Smallest fractional order the fit may reach (α → 0 makes ``k`` constant and ``τ`` undetermined)."""
-MISFIT_RATIO = 2.0
-"""The fit is flagged when its residual power exceeds the per-band fit's by this factor."""
+MISFIT_RATIO = 1.25
+"""The fit is flagged when its residual power exceeds the per-band fit's by this factor (with the exact law the
+ratio is ≈ 1 or below: the band fit's residuals also carry the variation within each band) …"""
+MISFIT_RHO = 0.3
+"""… or when its residuals' adjacent-line correlation exceeds the band fit's by this much (a smooth misfit)."""
 
 
 def zener(omega: np.ndarray, k0: float, k_inf: float, tau: float, alpha: float) -> np.ndarray:
@@ -226,9 +229,12 @@ def fit_fractional(result: Result, confidence: float) -> Result:
                 warn.append(f"{key} is weakly determined: its interval is wider than ±50% of the estimate")
         conns.append(ConnectionResult(cr.connection, params, warn))
     ratio = 0.5 * (s2re / s2re_b + s2im / s2im_b) if s2re_b > 0 and s2im_b > 0 else 1.0
-    if ratio > MISFIT_RATIO:
+    infl_b = int(np.sum(h_all > 0)) / bs.n_eff if bs.n_eff > 0 else 1.0
+    rho_b = (infl_b - 1.0) / (infl_b + 1.0)
+    if ratio > MISFIT_RATIO or rho > rho_b + MISFIT_RHO:
         warnings.append(f"the fractional model does not describe the data: its residuals are {math.sqrt(ratio):.3g}× "
-                        "those of the per-band fit (look at the band values; the intervals are widened by it)")
+                        f"those of the per-band fit, adjacent-line correlation {rho:.2f} against {rho_b:.2f} (look "
+                        "at the band values; the intervals are widened by it but may not be honest)")
     warnings = [w for w in warnings if "depends on frequency; see --bands or --model fractional" not in w]
     diag = {**result.diagnostics,
             "fractional": {"noise_scale": [math.sqrt(s2re), math.sqrt(s2im)], "residual_ratio_to_bands": ratio,
