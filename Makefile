@@ -28,6 +28,12 @@ demo: install
 	@echo
 	@echo "# Two bars joined by one spring-damper (k = 3e5 N/m, d = 60 N s/m), free states in two files"
 	$(BIN)/frfid identify sample_data/joined_conn.uff sample_data/joined_free_a.uff sample_data/joined_free_b.uff --pair 11Z+:101Z+ --format table
+	@echo
+	@echo "# Two rubber mounts whose stiffness rises with frequency (fractional Zener; truth in sample_data/README.md)"
+	$(BIN)/frfid identify sample_data/mount_conn.uff sample_data/mount_free.uff --bands third-octave --format table
+	@echo
+	@echo "# The same with the fractional Zener model: k0, k_inf, tau, alpha with intervals"
+	$(BIN)/frfid identify sample_data/mount_conn.uff sample_data/mount_free.uff --model fractional --format table
 
 test: install
 	$(BIN)/python -m pytest -q -n 2

@@ -88,6 +88,15 @@ def bench_engine(rows: list) -> None:
     rows.append(("engine alone, 6 DOF x 6400 lines: frfid.identify / per-line pinv loop", t_engine, t_loop, "< 1"))
 
 
+def bench_bands(tmp: Path, rows: list) -> None:
+    """Per-band estimates against the whole-band fit, end to end, on the frequency-dependent mount sample."""
+    conn, free = ROOT / "sample_data" / "mount_conn.uff", ROOT / "sample_data" / "mount_free.uff"
+    t_bands = wall([*FRFID, "identify", str(conn), str(free), "--bands", "third-octave", "-q"])
+    t_whole = wall([*FRFID, "identify", str(conn), str(free), "-q"])
+    rows.append(("end to end, mount sample (2 DOF x 1991 lines): --bands third-octave / whole-band fit", t_bands,
+                 t_whole, "<= 1.3"))
+
+
 def bench_startup(rows: list) -> None:
     t_np = wall([PY, "-c", "import numpy"], repeat=5)
     for args in (["--version"], ["--help"]):
@@ -170,6 +179,7 @@ def main() -> None:
         tmp = Path(d)
         bench_end_to_end(tmp, rows)
         bench_engine(rows)
+        bench_bands(tmp, rows)
         bench_startup(rows)
         bench_batch(tmp, rows)
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "

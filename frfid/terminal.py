@@ -131,7 +131,7 @@ def band_table_rows(conn: dict[str, Any]) -> list[tuple[str, ...]]:
     rows = []
     for b in conn.get("bands", []):
         status = b["status"] if not b["reason"] else f"{b['status']}: {b['reason']}"
-        rows.append((f"{b['f_nominal']:g}", f"{b['f_lo']:.4g}–{b['f_hi']:.4g}",
+        rows.append((f"{b['f_nominal']:g}", f"{b['f_lo']:.4g}–{b['f_hi']:.4g}" + (" (partial)" if b["partial"] else ""),
                      f"{b['lines_used']}/{b['lines_total']}", _pm(b["stiffness"]), _pm(b["loss_factor"], 3),
                      _pm(b["magnitude"]), _pm(b["level"], 4), status))
     return rows

@@ -8,7 +8,10 @@ Datasets (true values in sample_data/README.md):
 - ``mounts_*``: a steel bar on two grounded spring–dampers, accelerance in g/N with coherence and noise (20
   averages), measured at four DOFs;
 - ``joined_*``: two bars joined by one spring–damper, mobility in (m/s)/N with 1% noise; the free state of each
-  bar in its own file.
+  bar in its own file;
+- ``mount_*``: a steel bar on two frequency-dependent (fractional Zener) rubber mounts, accelerance in (m/s²)/N
+  with coherence and noise (20 averages), measured at the two mount DOFs (its own seed: the other datasets do
+  not change).
 """
 
 from __future__ import annotations
@@ -19,13 +22,23 @@ from pathlib import Path
 import numpy as np
 
 from frfid.io import write
-from frfid.simulate import Structure, add_noise, noise_with_coherence, paper_beam, steel_bar, to_frfdata
+from frfid.simulate import (
+    Structure,
+    add_noise,
+    fractional_zener,
+    noise_with_coherence,
+    paper_beam,
+    steel_bar,
+    to_frfdata,
+)
 from frfid.units import make_units
 
 # true values, also in sample_data/README.md
 PAPER_K = 1000.0  # lbf/in
 MOUNTS = {"3Z+": (2.0e5, 40.0), "19Z+": (5.0e5, 80.0)}  # N/m, N s/m
 JOINT = ("11Z+", "101Z+", 3.0e5, 60.0)  # N/m, N s/m
+MOUNT = {"3Z+": (2.0e5, 8.0e5, 1.0e-3, 0.5), "19Z+": (1.0e5, 6.0e5, 3.0e-4, 0.35)}  # k0, k_inf N/m, tau s, alpha
+MOUNT_SEED = 20261213
 
 
 def paper(out: Path, rng: np.random.Generator) -> None:
@@ -75,6 +88,23 @@ def joined(out: Path, rng: np.random.Generator) -> None:
               out / f"joined_{name}.uff")
 
 
+def mount(out: Path) -> None:
+    s = Structure([steel_bar()])
+    for dof, (k0, k_inf, tau, alpha) in MOUNT.items():
+        s.ground(dof, fractional_zener(k0, k_inf, tau, alpha))
+    f = np.arange(10, 2001) * 0.5  # 5 … 1000 Hz, 0.5 Hz lines (≥ 5 lines from the 10 Hz third-octave up)
+    dofs = list(MOUNT)
+    units = make_units("m/s^2", "N", "accelerance")
+    rng = np.random.default_rng(MOUNT_SEED)
+    for state, struct in (("conn", s), ("free", s.without_connections())):
+        H = struct.receptance(f, dofs)
+        floor = 0.002 * float(np.median(np.abs(H)))
+        Hn, coh = noise_with_coherence(H, 0.01, floor, 20, rng)
+        data = to_frfdata(f, Hn, dofs, quantity="accelerance", units=units, coherence=coh, source=f"mount_{state}",
+                          averages=20)
+        write(data, out / f"mount_{state}.uff")
+
+
 def main(out_dir: str) -> None:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -82,6 +112,7 @@ def main(out_dir: str) -> None:
     paper(out, rng)
     mounts(out, rng)
     joined(out, rng)
+    mount(out)
     (out / "manifest.txt").write_text(
         "# frfid batch manifest: CONN FREE [FREE ...]\n"
         "sample_data/paper_conn.uff sample_data/paper_free.uff\n"

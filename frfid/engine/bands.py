@@ -314,7 +314,8 @@ def band_parameters(k: float, h: float, vk: float, vh: float, ckh: float, omega_
 
 # ---------------------------------------------------------------------------------------------------- the fit
 def fit_bands(lines: Lines, cand: np.ndarray, bands: list[Band], kind: str, names: Sequence[str],
-              confidence: float, robust: bool, freq: np.ndarray) -> tuple[BandSet, list[str]]:
+              confidence: float, robust: bool, freq: np.ndarray,
+              thresholds: np.ndarray | None = None) -> tuple[BandSet, list[str]]:
     """Per-band estimates of every connection (see the module notes).
 
     Parameters
@@ -335,6 +336,9 @@ def fit_bands(lines: Lines, cand: np.ndarray, bands: list[Band], kind: str, name
         Robust step as in the whole-band fit.
     freq
         Hz, every line of the grid.
+    thresholds
+        Per connection, the linearity thresholds the whole-band fit chose (applied with this fit's own noise
+        scale); None: choose them here.
 
     Returns
     -------
@@ -366,7 +370,7 @@ def fit_bands(lines: Lines, cand: np.ndarray, bands: list[Band], kind: str, name
         est = {n: [BandEstimate(b, int(total[i]), 0, "too_few_lines", "no usable line in the band",
                                 partial=partial[i]) for i, b in enumerate(bands)] for n in names}
         return BandSet(kind, bands, est, (math.nan, math.nan), 0.0, 0.0, confidence, _names=tuple(names)), warnings
-    scr = screened_fit(lines, mdl, in_band, robust, warnings)
+    scr = screened_fit(lines, mdl, in_band, robust, warnings, thresholds)
     fit, ls = scr.fit, scr.stats
     used_line = fit.h > 0
     has_info = ls.diag_F > 0  # (n, E)

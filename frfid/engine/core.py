@@ -20,6 +20,7 @@ from frfid.engine.screen import (
     ENTRY_NONLINEARITY_MAX,
     MIN_LINES,
     SMOOTH_HALF_WIDTH,
+    apply_thresholds,
     drop_nonlinear_entries,
     frf_noise_scale2,
     sensitive_lines,
@@ -281,7 +282,7 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
     band_set = None
     if bands is not None:
         band_set, band_warnings = fit_bands(lines, cand, make_bands(bands[0], bands[1], freq[ok][cand]), bands[0],
-                                            [c.name for c in conns], confidence, robust, freq)
+                                            [c.name for c in conns], confidence, robust, freq, thresholds)
         warnings.extend(f"bands: {w}" for w in band_warnings)
     counts = {r: int((reason == r).sum()) for r in REASONS}
     result = Result(connections=results, per_line=per,
@@ -340,11 +341,13 @@ class Screened:
     screen_scale: dict[str, float]
 
 
-def screened_fit(lines: Lines, mdl: Model, cand: np.ndarray, robust: bool, warnings: list[str]) -> Screened:
+def screened_fit(lines: Lines, mdl: Model, cand: np.ndarray, robust: bool, warnings: list[str],
+                 thresholds: np.ndarray | None = None) -> Screened:
     """The fit of model ``mdl`` on candidate lines ``cand`` (over ``lines.ok``), with the screening.
 
     First robust fit; then entries and lines where linearisation fails; then the final robust fit. Warnings of
-    the screening are appended to ``warnings``.
+    the screening are appended to ``warnings``. ``thresholds`` (per connection): apply the linearity thresholds
+    another fit of the same lines chose instead of choosing them again (:func:`screen.apply_thresholds`).
     """
     ok, sc, B = lines.ok, lines.scan, lines.patterns.B
     stats_all = lines.stats(lines.w[ok])
@@ -359,8 +362,11 @@ def screened_fit(lines: Lines, mdl: Model, cand: np.ndarray, robust: bool, warni
     def fit_with(w_: np.ndarray) -> FitResult:
         return robust_fit(lines.stats(w_), B, mdl, cand & (w_.sum(axis=1) > 0), ok, robust=robust)
 
-    w_ok, undetermined, thresholds = drop_nonlinear_entries(lines.w[ok], sc.entry_nl[ok], s2, cand, lines.patterns,
-                                                            fit_with)
+    if thresholds is None:
+        w_ok, undetermined, thresholds = drop_nonlinear_entries(lines.w[ok], sc.entry_nl[ok], s2, cand,
+                                                                lines.patterns, fit_with)
+    else:
+        w_ok, undetermined = apply_thresholds(lines.w[ok], sc.entry_nl[ok], s2, cand, lines.patterns, thresholds)
     stats_display = stats_all  # per-line estimates use every entry
     stats = lines.stats(w_ok)
     sens = cand & sensitive_lines(stats, mdl, fit0, s2, sc.var[ok], lines.vs[ok], cand, warnings)

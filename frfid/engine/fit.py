@@ -139,8 +139,12 @@ def _kron_sum(h: np.ndarray, phi: np.ndarray, psi: np.ndarray, X: np.ndarray, pa
     """``Σ_n h_n (φ_nᵀ ψ_n) ⊗ X_n`` as a dense ``(na·E, nb·E)`` matrix (parameter index ``a·E + e``)."""
     n, na, nb = phi.shape[0], phi.shape[1], psi.shape[1]
     Xr = X.real if not np.iscomplexobj(X) else X
-    if na * nb > 16:  # many basis functions (per-band models): only the pairs that share a line
-        a_ix, b_ix = np.nonzero((phi != 0).T.astype(float) @ (psi != 0).astype(float))
+    nz_a, nz_b = phi != 0, psi != 0
+    if na * nb > 16 and nz_a.sum(axis=1).max() <= 1 and nz_b.sum(axis=1).max() <= 1:
+        # one basis function per line (per-band models): only the pairs that share a line
+        both = nz_a.any(axis=1) & nz_b.any(axis=1)
+        key = np.unique(np.argmax(nz_a[both], axis=1) * nb + np.argmax(nz_b[both], axis=1))
+        a_ix, b_ix = key // nb, key % nb
         coef = h[:, None] * phi[:, a_ix] * psi[:, b_ix]
         S = coef.T @ Xr
         out = np.zeros((na, nb, E, E), dtype=S.dtype)

@@ -129,6 +129,25 @@ def drop_nonlinear_entries(w: np.ndarray, entry_nl: np.ndarray, s2: float, cand:
     return w_new, undetermined, ladder[level[group_of_conn]]
 
 
+def apply_thresholds(w: np.ndarray, entry_nl: np.ndarray, s2: float, cand: np.ndarray, patterns: Patterns,
+                     thresholds: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Zero the weight of entries above given per-connection thresholds (those :func:`drop_nonlinear_entries`
+    chose for another fit of the same data), without its ladder of fits.
+
+    Returns
+    -------
+    w, undetermined
+        New weights ``(n, T)``; ``(E,)`` bool: connections left with fewer than ``MIN_LINES`` lines.
+    """
+    nu = np.sqrt(s2 * loo_smooth(entry_nl, SMOOTH_HALF_WIDTH))
+    member = np.abs(patterns.B) > 0
+    thr = np.asarray(thresholds, dtype=float)[np.argmax(member, axis=1)]  # (T,)
+    w_new = np.where(nu > thr, 0.0, w)
+    undetermined = ((w_new[cand] @ member) > 0).sum(axis=0) < MIN_LINES
+    dead = member[:, undetermined].any(axis=1)
+    return np.where(dead, 0.0, w_new), undetermined
+
+
 def _hausman(loose: FitResult, strict: FitResult, E: int) -> np.ndarray:
     """Per connection, the largest ``|θ_loose − θ_strict| / sqrt(se_strict² − se_loose²)`` over its parameters.
 
