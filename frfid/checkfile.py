@@ -33,8 +33,10 @@ from frfid.errors import InputError
 from frfid.pipeline import MODELS, IdentifyOptions
 
 OPTION_KEYS = {"ground", "pair", "band", "exclude", "model", "confidence", "averages", "quantity", "units",
-               "h5_frf", "h5_freq", "h5_dofs", "common_lines", "robust", "bootstrap", "noise", "max_rel_ci"}
-DATASET_KEYS = OPTION_KEYS | {"name", "connected", "free", "expect"}
+               "h5_frf", "h5_freq", "h5_dofs", "common_lines", "robust", "bootstrap", "noise", "max_rel_ci",
+               "bands"}
+DATASET_KEYS = OPTION_KEYS | {"name", "connected", "free", "expect", "master_curve"}
+MASTER_KEYS = {"file", "connection", "range", "tolerance", "tolerance_db", "eta_tolerance"}
 
 
 @dataclass(frozen=True)
@@ -139,8 +141,50 @@ def load(path: str | Path) -> list[CheckDataset]:
             kline = _line_of(text, key, eline)
             exps.append(_expectation(key, rng, p, kline, where))
         opts = replace(opts, expect=tuple(exps))
+        if "master_curve" in ds:
+            curves = _master_curves(ds["master_curve"], p, text, line, where, problems)
+            opts = replace(opts, master_curves=curves, bands=opts.bands or "third-octave")
         out.append(CheckDataset(name, connected, free, opts, line, problems[0] if problems else None))
     return out
+
+
+def _master_curves(value: Any, p: Path, text: str, line: int, where: str, problems: list[str]) -> tuple[Any, ...]:
+    """``master_curve = {file = ..., tolerance = 0.1, range = [20, 800], connection = "3Z+"}`` (or a list of them,
+    or ``[[dataset.master_curve]]`` tables)."""
+    from frfid.master import load_curve
+
+    tables = value if isinstance(value, list) else [value]
+    kline = _line_of(text, "file", line) or _line_of(text, "master_curve", line)
+    out = []
+    for t in tables:
+        if not isinstance(t, dict):
+            raise InputError(f"line {kline}: {where}: 'master_curve' must be a table with file and tolerance", p)
+        for key in t:
+            if key not in MASTER_KEYS:
+                raise InputError(f"line {_line_of(text, key, line)}: unknown key {key!r} in {where}'s master_curve "
+                                 f"(known: {', '.join(sorted(MASTER_KEYS))})", p)
+        if "file" not in t:
+            raise InputError(f"line {kline}: {where}: master_curve has no 'file'", p)
+        settings: dict[str, Any] = {}
+        for key in ("tolerance", "tolerance_db", "eta_tolerance"):
+            if key in t:
+                v = t[key]
+                if not isinstance(v, int | float) or isinstance(v, bool) or not v > 0:
+                    raise InputError(f"line {_line_of(text, key, line)}: {where}: master_curve {key} must be a "
+                                     f"number > 0, got {v!r}", p)
+                settings[key] = float(v)
+        if "range" in t:
+            settings["f_range"] = _band(t["range"], "range", p, _line_of(text, "range", line), where)
+        if "connection" in t:
+            if not isinstance(t["connection"], str):
+                raise InputError(f"line {_line_of(text, 'connection', line)}: {where}: master_curve connection "
+                                 "must be a connection name", p)
+            settings["connection"] = t["connection"]
+        path = _path(t["file"], p, text, "file", line, where, problems)
+        if problems:
+            continue
+        out.append(load_curve(path, **settings))
+    return tuple(out)
 
 
 def _path(value: Any, check_file: Path, text: str, key: str, line: int, where: str, problems: list[str]) -> str:
@@ -229,6 +273,18 @@ def _options(table: dict[str, Any], base: IdentifyOptions, text: str, line: int,
         elif key in ("h5_frf", "h5_freq", "h5_dofs"):
             if not isinstance(value, str):
                 raise bad("a dataset name")
+            changes[key] = value
+        elif key == "bands":
+            if not isinstance(value, str) or not value:
+                raise bad('"third-octave", "octave" or a comma list of band edges in Hz')
+            from frfid.engine.bands import parse_bands
+
+            try:
+                if value not in ("third-octave", "octave") and (p.parent / value).is_file():
+                    value = str(p.parent / value)  # a file of band edges, relative to the check file
+                parse_bands(value)
+            except InputError as exc:
+                raise InputError(f"line {kline}: {where}: {exc}", p) from None
             changes[key] = value
         elif key == "max_rel_ci":
             items = {"": value} if not isinstance(value, dict) else value

@@ -68,6 +68,10 @@ def verdict_rows(outcomes: list[dict[str, Any]]) -> list[tuple[str, ...]]:
                 lo, hi = est["ci"]
                 value = f"{_fmt(est['value'])} [{_fmt(lo)}, {_fmt(hi)}] {unit}"
                 rng = f"[{_fmt(item['expected'][0])}, {_fmt(item['expected'][1])}]"
+            elif item["check"] == "master_curve":
+                ci = item.get("ci") or [None, None]
+                value = "—" if item["value"] is None else f"{_fmt(item['value'])} [{_fmt(ci[0])}, {_fmt(ci[1])}]"
+                rng = f"[{_fmt(item['expected'][0])}, {_fmt(item['expected'][1])}]"
             elif item["check"] == "max_rel_ci":
                 value = f"rel. half-width {_fmt(item['value'])}"
                 rng = f"<= {_fmt(item['expected'][1])}"

@@ -66,6 +66,8 @@ class IdentifyOptions:
     bands
         Also estimate per band: ``"third-octave"``, ``"octave"``, a comma list of band edges in Hz, or a file of
         edges (:func:`frfid.engine.bands.parse_bands`); None: no band estimates.
+    master_curves
+        Master-curve checks of the band estimates (:mod:`frfid.master`; they need ``bands``).
     """
 
     ground: tuple[str, ...] = ()
@@ -87,6 +89,7 @@ class IdentifyOptions:
     expect: tuple[Expectation, ...] = field(default_factory=tuple)
     max_rel_ci: tuple[Expectation, ...] = field(default_factory=tuple)
     bands: str | None = None
+    master_curves: tuple[Any, ...] = ()
 
     def settings(self) -> dict[str, Any]:
         """The settings section of the report (what a re-run needs to give the same numbers)."""
@@ -273,4 +276,11 @@ def identify_files(connected: str | os.PathLike[str], free: Sequence[str | os.Pa
     notices = [*input_notices, *([unit_notice] if unit_notice else [])]
     report = build_report(result, inputs, options.settings(), units, notices)
     report["checks"] = evaluate(report, list(options.expect), list(options.max_rel_ci))
+    if options.master_curves:
+        from frfid.master import evaluate_curve
+        from frfid.report import _clean
+
+        for curve in options.master_curves:
+            report["checks"]["items"] += _clean(evaluate_curve(report, curve))
+        report["checks"]["passed"] = all(i["passed"] for i in report["checks"]["items"])
     return Run(report, result, units)
