@@ -244,13 +244,15 @@ def _check_outputs(paths: list[str], inputs: tuple[str, ...] = ()) -> None:
                                                         "the constant model.")
 @click.option("--plot", "plot_path", metavar="PATH", help="Plot k(ω), d(ω), weights and estimates (PNG or SVG; "
                                                           "needs the 'plot' extra: matplotlib).")
+@click.option("--plot-log", is_flag=True, help="Logarithmic frequency axis in the plot.")
 @click.option("--format", "out_format", type=click.Choice(["auto", "table", "plain", "json"]), default="auto",
               show_default=True, help="What to print on stdout: auto = a table on a terminal, plain lines "
                                       "otherwise; json = the report.")
 @click.option("-q", "--quiet", is_flag=True, help="Print nothing on stdout (files and exit code only).")
 def identify(connected: str, free: tuple[str, ...], output: str | None, csv_path: str | None,
              summary_csv: str | None, plot_path: str | None, out_format: str, quiet: bool,
-             bands_csv: str | None = None, stiffness_table: str | None = None, **kw: Any) -> None:
+             bands_csv: str | None = None, stiffness_table: str | None = None, plot_log: bool = False,
+             **kw: Any) -> None:
     """Identify connection stiffness and damping from a CONNECTED and one or more FREE state files.
 
     Several FREE files are substructures measured separately (joined by --pair connections).
@@ -278,7 +280,7 @@ def identify(connected: str, free: tuple[str, ...], output: str | None, csv_path
 
     with engine_progress() as progress:
         run = identify_files(connected, list(free), options, progress=progress)
-    _write_outputs(run, output, csv_path, summary_csv, plot_path, bands_csv, stiffness_table)
+    _write_outputs(run, output, csv_path, summary_csv, plot_path, bands_csv, stiffness_table, plot_log)
     if not quiet and output != "-":
         from frfid.terminal import print_bands, print_report
 
@@ -289,7 +291,8 @@ def identify(connected: str, free: tuple[str, ...], output: str | None, csv_path
 
 
 def _write_outputs(run: Any, output: str | None, csv_path: str | None, summary_csv: str | None,
-                   plot_path: str | None, bands_csv: str | None = None, stiffness_table: str | None = None) -> None:
+                   plot_path: str | None, bands_csv: str | None = None, stiffness_table: str | None = None,
+                   plot_log: bool = False) -> None:
     """Render every requested output into temporary files first, then move them all into place.
 
     A failure while rendering or writing (disk full, a plot error) leaves every target as it was.
@@ -320,7 +323,7 @@ def _write_outputs(run: Any, output: str | None, csv_path: str | None, summary_c
     if plot_path:
         from frfid.plot import plot_run
 
-        writers.append((plot_path, lambda tmp: plot_run(run, tmp, fmt=_plot_format(plot_path))))
+        writers.append((plot_path, lambda tmp: plot_run(run, tmp, fmt=_plot_format(plot_path), log_x=plot_log)))
     atomic.write_all(writers)
     if output == "-":
         click.echo(dumps(run.report), nl=False)

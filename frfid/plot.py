@@ -29,11 +29,15 @@ def require_matplotlib() -> None:
 
 
 def plot_run(run: Any, path: str | os.PathLike[str], fmt: str = "png", *,
-             frequency_range: tuple[float, float] | None = None) -> None:
+             frequency_range: tuple[float, float] | None = None, log_x: bool = False) -> None:
     """Plot a :class:`frfid.pipeline.Run` to ``path`` (``fmt`` png, svg or pdf).
 
-    ``frequency_range`` ``(fmin, fmax)`` Hz shows only those lines (a zoom; the estimate is the run's).
+    ``frequency_range`` ``(fmin, fmax)`` Hz shows only those lines (a zoom; the estimate is the run's);
+    ``log_x``: logarithmic frequency axis. A run with per-band estimates is drawn by :func:`plot_bands`.
     """
+    if run.result.bands is not None:
+        plot_bands(run, path, fmt, log_x=log_x)
+        return
     import matplotlib
 
     matplotlib.use("Agg")
@@ -117,6 +121,9 @@ def plot_run(run: Any, path: str | os.PathLike[str], fmt: str = "png", *,
             ax.grid(alpha=0.3)
     for ax in axes[-1]:
         ax.set_xlabel("frequency [Hz]")
+    if log_x:
+        for ax in axes.ravel():
+            ax.set_xscale("log")
     if mappable is not None:
         cb = fig.colorbar(mappable, ax=axes.ravel().tolist(), fraction=0.025, pad=0.01)
         cb.set_label("line weight, log₁₀ of the largest", fontsize=8)
@@ -169,3 +176,98 @@ def _runs(mask: Any) -> list[tuple[int, int]]:
     m = np.concatenate([[False], np.asarray(mask, bool), [False]]).astype(int)
     d = np.diff(m)
     return list(zip(np.nonzero(d == 1)[0].tolist(), np.nonzero(d == -1)[0].tolist(), strict=True))
+
+
+BAND_STATUS_COLOURS = {"ok": "C0", "misfit": "C1"}
+
+
+def plot_bands(run: Any, path: str | os.PathLike[str], fmt: str = "png", *, log_x: bool = False) -> None:
+    """Per-band estimates, one row per connection: storage stiffness Re k over the per-line estimates, the level
+    L_k = 20 log10(|k| / 1 N/m) dB, and the loss factor η over the per-line values. Each band is a box spanning
+    its edges and its interval (orange: misfit), with the estimate as a line across it; bands with too few lines
+    are marked at the bottom. With ``--model fractional`` the fitted curve is drawn too.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+    from matplotlib.patches import Rectangle
+
+    res, units = run.result, run.units
+    pl = res.per_line
+    f = pl.frequency
+    used = np.zeros(f.size, bool)  # the lines the band fit used (its own screening)
+    bs = res.bands
+    if bs._line_index is not None and bs._h is not None:
+        used[bs._line_index[bs._h > 0]] = True
+    else:
+        used = pl.used
+    n = len(res.connections)
+    fig, axes = plt.subplots(n, 3, figsize=(14, 3.3 * n + 0.8), squeeze=False, sharex=True, layout="constrained")
+    level = f"{res.confidence * 100:g}%"
+    legend: dict[str, Any] = {}
+    for j, cr in enumerate(res.connections):
+        rows = res.bands.estimates[cr.name]
+        est = [b for b in rows if b.parameters]
+        k_line = pl.stiffness[:, j] / units.factor
+        with np.errstate(divide="ignore", invalid="ignore"):
+            eta_line = 2 * np.pi * f * pl.damping[:, j] / pl.stiffness[:, j]
+        panels = (("stiffness", f"Re k [{units.stiffness}]", k_line, units.factor),
+                  ("level", "L_k [dB re 1 N/m]", None, 1.0),
+                  ("loss_factor", "loss factor η", eta_line, 1.0))
+        for col, (key, label, line_vals, fac) in enumerate(panels):
+            ax = axes[j, col]
+            vals = [b.parameters[key] for b in est]
+            centre = np.array([b.parameters[key].value / fac for b in est])
+            if line_vals is not None:
+                ok = used & np.isfinite(line_vals)
+                legend["per-line estimates (lines the band fit used)"] = ax.scatter(
+                    f[ok], line_vals[ok], s=4, color="0.45", alpha=0.45, lw=0, zorder=1)
+            for b, e in zip(est, vals, strict=True):
+                lo, hi = e.ci[0] / fac, e.ci[1] / fac
+                colour = BAND_STATUS_COLOURS.get(b.status, "C0")
+                if np.isfinite(lo) and np.isfinite(hi):
+                    box = ax.add_patch(Rectangle((b.band.lo, lo), b.band.hi - b.band.lo, hi - lo, color=colour,
+                                                 alpha=0.35, lw=0, zorder=2))
+                    legend[f"band value, {level} interval" + (" (misfit)" if b.status == "misfit" else "")] = box
+                legend["band estimate"] = ax.hlines(e.value / fac, b.band.lo, b.band.hi, color="C3", lw=1.6,
+                                                    zorder=3)
+            if res.model == "fractional" and key in ("stiffness", "loss_factor", "level"):
+                from frfid.engine.fractional import zener
+
+                p = cr.parameters
+                fg = np.geomspace(max(f[used].min(), 1e-3), f[used].max(), 300)
+                kg = zener(2 * np.pi * fg, p["k0"].value, p["k_inf"].value, p["tau"].value, p["alpha"].value)
+                yg = {"stiffness": kg.real / units.factor, "loss_factor": kg.imag / kg.real,
+                      "level": 20 * np.log10(np.abs(kg))}[key]
+                (legend["fractional model"],) = ax.plot(fg, yg, color="k", lw=1.2, zorder=4)
+            finite = centre[np.isfinite(centre)]
+            if finite.size:
+                his = np.array([e.ci[1] / fac for e in vals])
+                los = np.array([e.ci[0] / fac for e in vals])
+                spread = max(float(finite.max() - finite.min()), 0.05 * float(np.abs(finite).max()))
+                top = float(np.nanmax(np.where(np.isfinite(his), np.minimum(his, finite.max() + spread), np.nan)))
+                bot = float(np.nanmin(np.where(np.isfinite(los), np.maximum(los, finite.min() - spread), np.nan)))
+                pad = 0.08 * (top - bot if top > bot else abs(top) + 1.0)
+                ax.set_ylim(bot - pad, top + pad)
+            few = [b for b in rows if not b.parameters]
+            if few:
+                y0 = ax.get_ylim()[0]
+                legend["band not estimated (too few lines)"] = ax.scatter(
+                    [b.band.centre for b in few], [y0] * len(few), marker="x", color="0.3", s=14, clip_on=False,
+                    zorder=5)
+            ax.set_ylabel(label)
+            ax.set_title(f"{cr.connection.name}: {label.split(' [')[0]} per {res.bands.kind} band", fontsize=9)
+            ax.grid(alpha=0.3, which="both")
+            if log_x:
+                ax.set_xscale("log")
+    for ax in axes[-1]:
+        ax.set_xlabel("frequency [Hz]")
+    if legend:
+        fig.legend(list(legend.values()), list(legend), loc="outside lower center", ncol=min(len(legend), 4),
+                   fontsize=7, frameon=False, markerscale=1.5)
+    fig.suptitle(f"{res.bands.kind} bands, model {res.model}, {level} intervals; pooled noise scale "
+                 f"{res.bands.noise_scale[0]:.3g} / {res.bands.noise_scale[1]:.3g}", fontsize=9)
+    fig.savefig(path, format=fmt, dpi=110)
+    plt.close(fig)

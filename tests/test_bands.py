@@ -179,3 +179,36 @@ def test_zener_truth_constants() -> None:
     eta = (k.imag / k.real)
     assert 0.1 < eta.min() and eta.max() < 0.3
     assert ZENER["alpha"] == 0.5
+
+
+def test_cli_band_plot(mount_files: dict[str, Path], tmp_path: Path) -> None:
+    pytest.importorskip("matplotlib")
+    png = tmp_path / "b.png"
+    code, _, _ = run("identify", mount_files["conn"], mount_files["free"], "--ground", "3Z+", "--bands", "octave",
+                     "--plot", png, "--plot-log", "-q")
+    assert code == 0 and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    from frfid.pipeline import IdentifyOptions, identify_files
+    from frfid.plot import plot_bands
+
+    r = identify_files(mount_files["conn"], [mount_files["free"]], IdentifyOptions(ground=("3Z+",), bands="octave"))
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    captured = {}
+    real = plt.Figure.savefig
+
+    def grab(self, *a, **k):  # inspect the figure: boxes per band, three panels, log axis
+        captured["axes"] = self.axes
+        return real(self, *a, **k)
+
+    plt.Figure.savefig = grab
+    try:
+        plot_bands(r, tmp_path / "c.png", log_x=True)
+    finally:
+        plt.Figure.savefig = real
+    axes = captured["axes"]
+    assert len(axes) == 3 and all(ax.get_xscale() == "log" for ax in axes)
+    n_ok = sum(1 for b in r.result.bands.estimates["3Z+"] if b.parameters)
+    assert len(axes[0].patches) == n_ok and axes[1].get_ylabel().startswith("L_k")
