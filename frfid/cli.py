@@ -323,7 +323,8 @@ def _write_outputs(run: Any, output: str | None, csv_path: str | None, summary_c
     if plot_path:
         from frfid.plot import plot_run
 
-        writers.append((plot_path, lambda tmp: plot_run(run, tmp, fmt=_plot_format(plot_path), log_x=plot_log)))
+        extra = {"log_x": True} if plot_log else {}
+        writers.append((plot_path, lambda tmp: plot_run(run, tmp, fmt=_plot_format(plot_path), **extra)))
     atomic.write_all(writers)
     if output == "-":
         click.echo(dumps(run.report), nl=False)
