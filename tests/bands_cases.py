@@ -143,9 +143,6 @@ def main(runs: int) -> None:
                       f"(mean {im.mean():.3f}); trend warnings {r['trend']:.1%}")
 
 
-if __name__ == "__main__":
-    main(int(sys.argv[1]) if len(sys.argv) > 1 else 200)
-
 
 def fractional_coverage(case: MountCase, truth: dict[str, float], runs: int, level: float, coherence: bool,
                         seed: int = 0) -> dict[str, float]:
@@ -161,3 +158,18 @@ def fractional_coverage(case: MountCase, truth: dict[str, float], runs: int, lev
             hits[key] += p[key].contains(value)
         hits["misfit"] += any("fractional model does not describe" in w for w in res.warnings)
     return {k: v / runs for k, v in hits.items()}
+
+
+def fractional_table(runs: int) -> None:
+    """Print the fractional model's coverage per configuration (the validation numbers of docs/bands.md)."""
+    case = grounded_mount(zener(), "zener grounded")
+    for level in (0.02, 0.05):
+        for coh in (False, True):
+            cov = fractional_coverage(case, ZENER, runs, level, coh, seed=200)
+            print(f"fractional, {case.name}, noise {level:.0%} coherence {coh!s:5s}: "
+                  + ", ".join(f"{k} {v:.3f}" for k, v in cov.items()))
+
+
+if __name__ == "__main__":
+    main(int(sys.argv[1]) if len(sys.argv) > 1 else 200)
+    fractional_table(int(sys.argv[1]) if len(sys.argv) > 1 else 200)
