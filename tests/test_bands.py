@@ -171,6 +171,19 @@ def test_cli_bands_bad_input(mount_files: dict[str, Path], tmp_path: Path) -> No
     assert code == 2 and err.startswith("error: ") and "increase" in err
     code, _, err = run("identify", mount_files["conn"], mount_files["free"], "--bands-csv", tmp_path / "x.csv")
     assert code == 2 and "--bands" in err and not (tmp_path / "x.csv").exists()
+    code, _, err = run("identify", mount_files["conn"], mount_files["free"], "--bands", "2000,3000")
+    assert code == 2 and "no band of --bands holds a frequency line" in err
+    code, _, err = run("identify", mount_files["conn"], mount_files["free"], "--bands", "nonsense")
+    assert code == 2 and "expected third-octave, octave" in err and len(err.strip().splitlines()) == 1
+
+
+def test_partial_bands_marked(zener_case) -> None:
+    conn, free = zener_case.draw(np.random.default_rng(9), 0.02, False)
+    res = identify(conn, free, [zener_case.connection], band=(30.0, 400.0), bands=("third-octave", ()))
+    rows = res.bands.estimates["3Z+"]
+    assert rows[0].band.nominal == 31.5 and rows[0].partial  # 28.2–35.5 Hz, lines from 30 Hz
+    assert rows[-1].band.nominal == 400 and rows[-1].partial
+    assert not any(r.partial for r in rows[1:-1])
 
 
 def test_zener_truth_constants() -> None:

@@ -365,7 +365,10 @@ def fit_bands(lines: Lines, cand: np.ndarray, bands: list[Band], kind: str, name
     total = np.bincount(idx_all[idx_all >= 0], minlength=nb)
     warnings: list[str] = []
     E = len(names)
-    partial = [bool(b.lo < freq.min() * (1 - 1e-9) or b.hi > freq.max() * (1 + 1e-9)) for b in bands]
+    # a band the lines considered reach only in part (the data's or the user's band ends inside it)
+    f_c = freq[ok][cand]
+    step = float(np.median(np.diff(f_c))) if f_c.size > 1 else 0.0
+    partial = [bool(b.lo < f_c.min() - step or b.hi > f_c.max() + step) for b in bands]
     if in_band.sum() < MIN_LINES:
         est = {n: [BandEstimate(b, int(total[i]), 0, "too_few_lines", "no usable line in the band",
                                 partial=partial[i]) for i, b in enumerate(bands)] for n in names}

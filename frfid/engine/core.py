@@ -281,8 +281,12 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
     warnings.extend(trend_warnings)
     band_set = None
     if bands is not None:
-        band_set, band_warnings = fit_bands(lines, cand, make_bands(bands[0], bands[1], freq[ok][cand]), bands[0],
-                                            [c.name for c in conns], confidence, robust, freq, thresholds)
+        band_list = make_bands(bands[0], bands[1], freq[ok][cand])
+        if not band_list:
+            raise InputError(f"no band of --bands holds a frequency line of the data used "
+                             f"({freq[ok][cand].min():g}–{freq[ok][cand].max():g} Hz)", connected.source)
+        band_set, band_warnings = fit_bands(lines, cand, band_list, bands[0], [c.name for c in conns], confidence,
+                                            robust, freq, thresholds)
         warnings.extend(f"bands: {w}" for w in band_warnings)
     counts = {r: int((reason == r).sum()) for r in REASONS}
     result = Result(connections=results, per_line=per,

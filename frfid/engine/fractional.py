@@ -33,6 +33,7 @@ import numpy as np
 from frfid.engine.fit import lag1, per_line_estimates, residual_chi2
 from frfid.engine.quantiles import t_ppf
 from frfid.engine.result import ConnectionResult, Estimate
+from frfid.errors import InputError
 
 if TYPE_CHECKING:
     from frfid.engine.bands import BandSet
@@ -131,10 +132,16 @@ def fit_fractional(result: Result, confidence: float) -> Result:
     # lines where every connection has information (F positive definite within each group)
     info = ls.diag_F > 0
     use = (h_all > 0) & info.all(axis=1)
+    if int(use.sum()) < max(4 * E + 4, 10):
+        raise InputError(f"the fractional model needs lines where every connection is determined; only "
+                         f"{int(use.sum())} such line(s)")
     om, cz, h = ls.omega[use], chat[use], h_all[use]
     Fg = {g: ls.group_block(ls.F, g)[use] for g in ls.groups}
     Qg = {g: ls.group_block(ls.Q, g)[use] for g in ls.groups}
-    chol = {g: np.linalg.cholesky(F) for g, F in Fg.items()}
+    try:
+        chol = {g: np.linalg.cholesky(F) for g, F in Fg.items()}
+    except np.linalg.LinAlgError:
+        raise InputError("the fractional model: the lines' information matrices are not positive definite") from None
     sr, si = (s_re if s_re > 0 else 1.0), (s_im if s_im > 0 else 1.0)
 
     def resid(x: np.ndarray) -> np.ndarray:
