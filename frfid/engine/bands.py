@@ -489,7 +489,7 @@ def trend_check(ls: LineStats, h: np.ndarray, model: Model, freq_ok: np.ndarray,
     inflation = (1.0 + rho) / (1.0 - rho)
     diag: dict[str, Any] = {}
     warnings: list[str] = []
-    labels = {"stiffness": "stiffness", "other": "loss factor" if model.name == "hysteretic" else "damping"}
+    labels = {"stiffness": "stiffness", "other": "loss stiffness (Im k)" if model.name == "hysteretic" else "damping"}
     for e, name in enumerate(names):
         row: dict[str, Any] = {}
         for key, part, s2 in (("stiffness", fr, scales[0]), ("other", fi, scales[1])):
@@ -509,7 +509,7 @@ def trend_check(ls: LineStats, h: np.ndarray, model: Model, freq_ok: np.ndarray,
             tq = float(t_ppf(0.975, max(float(np.sum(used)) / inflation - 2.0 * nb, 1.0)))
             beyond = np.maximum(np.abs(t - mean) - tq * np.sqrt(v), 0.0)
             spread = float(np.max(beyond) / abs(mean)) if mean != 0 else math.inf
-            row["stiffness" if key == "stiffness" else ("loss_factor" if im_power == 0 else "damping")] = {
+            row["stiffness" if key == "stiffness" else ("loss_stiffness" if im_power == 0 else "damping")] = {
                 "chi2": chi2, "dof": nu, "chi2_limit": limit, "spread": spread}
             if chi2 > limit and spread >= TREND_MIN_SPREAD:
                 lo, hi = float(np.min(t)), float(np.max(t))

@@ -48,8 +48,10 @@ def test_band_coverage(level: float, coherence: bool, mount: str) -> None:
 
 @pytest.mark.slow
 @pytest.mark.parametrize(("level", "coherence"), CONFIGS)
-def test_fractional_coverage(level: float, coherence: bool) -> None:
-    cov = fractional_coverage(grounded_mount(zener(), "zener"), ZENER, RUNS, level, coherence, seed=200)
+@pytest.mark.parametrize("mount", ["grounded", "pair"])
+def test_fractional_coverage(level: float, coherence: bool, mount: str) -> None:
+    case = grounded_mount(zener(), "zener") if mount == "grounded" else pair_mount(zener(), "zener pair")
+    cov = fractional_coverage(case, ZENER, RUNS, level, coherence, seed=200)
     lo, hi = coverage_bounds(RUNS)
     for key in ZENER:
         assert lo <= cov[key] <= hi, f"{level} {coherence} {key}: coverage {cov[key]:.3f}"
