@@ -45,6 +45,9 @@ PARAMETERS = ("k0", "k_inf", "tau", "alpha")
 """Parameter names (units N/m, N/m, s, 1)."""
 ALPHA_MIN = 1e-3
 """Smallest fractional order the fit may reach (α → 0 makes ``k`` constant and ``τ`` undetermined)."""
+CONSTANT_FIT_WARNINGS = ("depends on frequency; see --bands or --model fractional", "the fit's residuals are",
+                         "adjacent lines' residuals are strongly correlated", "the FRF noise is far from circular")
+"""Warnings of the whole-band constant fit that describe its own misfit (dropped from the fractional result)."""
 MISFIT_RATIO = 1.25
 """The fit is flagged when its residual power exceeds the per-band fit's by this factor (with the exact law the
 ratio is ≈ 1 or below: the band fit's residuals also carry the variation within each band) …"""
@@ -242,7 +245,8 @@ def fit_fractional(result: Result, confidence: float) -> Result:
         warnings.append(f"the fractional model does not describe the data: its residuals are {math.sqrt(ratio):.3g}× "
                         f"those of the per-band fit, adjacent-line correlation {rho:.2f} against {rho_b:.2f} (look "
                         "at the band values; the intervals are widened by it but may not be honest)")
-    warnings = [w for w in warnings if "depends on frequency; see --bands or --model fractional" not in w]
+    # the constant (hysteretic) whole-band fit's verdicts on its own misfit do not concern this model
+    warnings = [w for w in warnings if not any(t in w for t in CONSTANT_FIT_WARNINGS)]
     diag = {**result.diagnostics,
             "fractional": {"noise_scale": [math.sqrt(s2re), math.sqrt(s2im)], "residual_ratio_to_bands": ratio,
                            "rho": rho, "n_eff": n_eff, "dof": dof, "lines": int(use.sum()),
