@@ -225,3 +225,33 @@ def test_cli_band_plot(mount_files: dict[str, Path], tmp_path: Path) -> None:
     assert len(axes) == 3 and all(ax.get_xscale() == "log" for ax in axes)
     n_ok = sum(1 for b in r.result.bands.estimates["3Z+"] if b.parameters)
     assert len(axes[0].patches) == n_ok and axes[1].get_ylabel().startswith("L_k")
+
+
+def test_simulator_frequency_dependent_connections() -> None:
+    """A callable law, the same law as an array per line, and a pair mount: Zc recovers k(ω) exactly."""
+    from frfid.simulate import Structure, fractional_zener, steel_bar
+
+    law = fractional_zener(**ZENER)
+    f = np.linspace(5.0, 1000.0, 60)
+    w = 2 * np.pi * f
+    dofs = ["3Z+", "9Z+"]
+    s1 = Structure([steel_bar()]).ground("3Z+", law)
+    s2 = Structure([steel_bar()]).ground("3Z+", law(w))
+    H1, H2 = s1.receptance(f, dofs), s2.receptance(f, dofs)
+    assert np.allclose(H1, H2, rtol=1e-12)
+    Hf = s1.without_connections().receptance(f, dofs)
+    Z = np.linalg.inv(H1) - np.linalg.inv(Hf)
+    assert np.allclose(Z[:, 0, 0], law(w), rtol=1e-7)
+    assert np.max(np.abs(Z[:, 1, 1])) < 1e-6 * np.max(np.abs(law(w)))
+    a, b = steel_bar(1, 0.6, 10), steel_bar(101, 0.8, 10)
+    sp = Structure([a, b]).pair("11Z+", "101Z+", law)
+    Hp = sp.receptance(f, ["11Z+", "101Z+"])
+    Hfp = np.zeros_like(Hp)
+    Hfp[:, :1, :1] = Structure([a]).receptance(f, ["11Z+"])
+    Hfp[:, 1:, 1:] = Structure([b]).receptance(f, ["101Z+"])
+    Zp = np.linalg.inv(Hp) - np.linalg.inv(Hfp)
+    assert np.allclose(Zp[:, 0, 1], -law(w), rtol=1e-7) and np.allclose(Zp[:, 0, 0], law(w), rtol=1e-7)
+    with pytest.raises(ValueError, match="frequency lines"):
+        Structure([steel_bar()]).ground("3Z+", law(w[:5])).receptance(f, dofs)
+    K, _, _ = s1.matrices()  # the constant part only: the law is added per line
+    assert np.allclose(K, Structure([steel_bar()]).matrices()[0])
