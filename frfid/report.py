@@ -1,4 +1,4 @@
-"""Reports: the JSON report (schema ``frfid.report/1``), the per-frequency CSV and the summary CSV.
+"""Reports: the JSON report (schema ``frfid.report/2``), the per-frequency CSV and the summary CSV.
 
 All output is deterministic: the same inputs and options give byte-identical text (no timestamps, fixed
 ordering, fixed number formatting).
@@ -20,7 +20,9 @@ if TYPE_CHECKING:
     from frfid.engine import Result
     from frfid.units import Units
 
-SCHEMA = "frfid.report/1"
+SCHEMA = "frfid.report/2"
+"""Report schema: 2 adds the optional per-band estimates (``bands``, ``connections[].bands[]``; docs/bands.md), the
+fractional model's parameters and ``diagnostics.frequency_trend``; nothing of 1 changed meaning."""
 
 PARAMETER_UNITS = {"stiffness": "stiffness", "damping": "damping", "mass": "mass", "loss_factor": None,
                    "k0": "stiffness", "k_inf": "stiffness", "tau": None, "alpha": None}
@@ -87,7 +89,7 @@ def _clean(x: Any) -> Any:
 
 def build_report(result: Result, inputs: dict[str, Any], settings: dict[str, Any], units: ReportUnits,
                  notices: list[str] | None = None) -> dict[str, Any]:
-    """Assemble the ``frfid.report/1`` dictionary from an engine result (values scaled to ``units``).
+    """Assemble the ``frfid.report/2`` dictionary from an engine result (values scaled to ``units``).
 
     Parameters
     ----------

@@ -406,7 +406,7 @@ def test_batch_reports_each_bad_dataset_in_order_and_goes_on(files: dict[str, Pa
     assert len(lines) == len(rows)
     for n, (line, (a, b, expected)) in enumerate(zip(lines, rows, strict=True), start=1):
         if expected is None:
-            assert line["schema"] == "frfid.report/1" and "error" not in line
+            assert line["schema"] == "frfid.report/2" and "error" not in line
             assert stiffness(line) == pytest.approx({k: v[0] for k, v in TRUTH.items()}, rel=0.05)
         else:
             assert set(line) == {"inputs", "error"}

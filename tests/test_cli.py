@@ -27,7 +27,7 @@ def test_identify_report_contract(mounts_files: dict[str, Path], tmp_path: Path)
     code, stdout, _ = run("identify", mounts_files["conn_h5"], mounts_files["free_h5"], "-o", out)
     assert code == 0
     rep = json.loads(out.read_text())
-    assert rep["schema"] == "frfid.report/1"
+    assert rep["schema"] == "frfid.report/2"
     assert rep["units"]["stiffness"] == "N/m" and rep["units"]["damping"] == "N s/m"
     assert set(rep["inputs"]) == {"connected", "free"} and len(rep["inputs"]["free"][0]["sha256"]) == 64
     assert rep["lines"]["total"] == 400 and 0 < rep["lines"]["used"] <= 400
@@ -52,7 +52,7 @@ def test_identify_json_stdout_and_determinism(mounts_files: dict[str, Path], tmp
     code1, out1, _ = run(*args, "--format", "json")
     code2, out2, _ = run(*args, "-o", "-")
     assert code1 == code2 == 0
-    assert out1 == out2 and json.loads(out1)["schema"] == "frfid.report/1"
+    assert out1 == out2 and json.loads(out1)["schema"] == "frfid.report/2"
     run(*args, "--csv", tmp_path / "a.csv", "-q")
     run(*args, "--csv", tmp_path / "b.csv", "-q")
     assert (tmp_path / "a.csv").read_bytes() == (tmp_path / "b.csv").read_bytes()
@@ -165,7 +165,7 @@ def test_batch_order_isolation_and_jobs(mounts_files: dict[str, Path], tmp_path:
     assert out1 == out2
     lines = [json.loads(ln) for ln in out1.strip().splitlines()]
     assert len(lines) == 3
-    assert lines[0]["schema"] == "frfid.report/1" and lines[2]["schema"] == "frfid.report/1"
+    assert lines[0]["schema"] == "frfid.report/2" and lines[2]["schema"] == "frfid.report/2"
     assert "not found" in lines[1]["error"] and lines[1]["inputs"]["line"] == 3
     code, out, _ = run("batch", manifest, "--shard", "2/2")
     assert code == 2 and len(out.strip().splitlines()) == 1 and "error" in json.loads(out)
