@@ -484,7 +484,7 @@ def trend_check(ls: LineStats, h: np.ndarray, model: Model, freq_ok: np.ndarray,
     live = hh > 0
     r = (ls.z - (c.real @ B.T + 1j * (c.imag @ B.T)))[live]
     sw = np.sqrt(ls.w[live] * hh[live, None])
-    parts = [r.real * sw / np.sqrt(scales[0])] * (scales[0] > 0) + [r.imag * sw / np.sqrt(scales[1])] * (scales[1] > 0)
+    parts = [x * sw / np.sqrt(s2) for x, s2 in ((r.real, scales[0]), (r.imag, scales[1])) if s2 > 0]
     rho = float(np.clip(lag1(np.concatenate(parts, axis=1), line_index[live]), 0.0, 0.98)) if parts else 0.0
     inflation = (1.0 + rho) / (1.0 - rho)
     diag: dict[str, Any] = {}
