@@ -136,7 +136,7 @@ def main(runs: int) -> None:
         for level in (0.02, 0.05):
             for coh in (False, True):
                 r = band_coverage(case, runs, level, coh)
-                live = r["count"] > 0
+                live = r["count"] >= 0.9 * runs  # bands estimated in (nearly) every run
                 k, im = r["k"][live], r["imag"][live]
                 print(f"{case.name:24s} noise {level:.0%} coherence {coh!s:5s}: per-band coverage k "
                       f"{k.min():.3f}–{k.max():.3f} (mean {k.mean():.3f}), Im k {im.min():.3f}–{im.max():.3f} "
