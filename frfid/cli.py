@@ -55,8 +55,9 @@ def identify_options(fn: Callable[..., Any]) -> Callable[..., Any]:
                      help="Connection between two DOFs (e.g. 21Z+:101Z+); repeatable."),
         click.option("--band", metavar="FMIN:FMAX", help="Use only lines in this band (Hz)."),
         click.option("--exclude", multiple=True, metavar="FMIN:FMAX", help="Leave out this band (Hz); repeatable."),
-        click.option("--model", type=click.Choice(["kd", "kdm", "hysteretic"]), default="kd", show_default=True,
-                     help="kd: k + jωd; kdm: k − ω²m + jωd; hysteretic: k(1 + jη)."),
+        click.option("--model", type=click.Choice(["kd", "kdm", "hysteretic", "fractional"]), default="kd",
+                     show_default=True, help="kd: k + jωd; kdm: k − ω²m + jωd; hysteretic: k(1 + jη); fractional: "
+                                             "(k0 + k∞(jωτ)^α)/(1 + (jωτ)^α)."),
         click.option("--confidence", type=click.FloatRange(0.5, 0.9999), default=0.95, show_default=True,
                      help="Confidence level of the intervals."),
         click.option("--averages", type=click.IntRange(1), help="Number of averages behind the FRFs (for the "
@@ -92,6 +93,9 @@ def identify_options(fn: Callable[..., Any]) -> Callable[..., Any]:
         click.option("--max-rel-ci", multiple=True, metavar="[[CONN.]PARAM=]FRAC",
                      help="Check: interval half-width / |value| at most FRAC (every parameter, or the one "
                           "named; the total interval when a budget is declared); repeatable. Unmet: exit 1."),
+        click.option("--bands", metavar="third-octave|octave|EDGES",
+                     help="Also estimate k, η, |k| and L_k per band: third-octave, octave, a comma list of band "
+                          "edges in Hz, or a file of edges."),
     ]
     for opt in reversed(opts):
         fn = opt(fn)
@@ -117,12 +121,12 @@ def options_from(kw: dict[str, Any]) -> Any:
         common_lines=kw["common_lines"], robust=not kw["no_robust"], bootstrap=kw["bootstrap"],
         noise=kw["noise"], expect=expect, max_rel_ci=max_rel, calibration=kw["calibration"],
         calibration_connected=kw["calibration_connected"], calibration_free=kw["calibration_free"],
-        type_b=kw["type_b"])
+        type_b=kw["type_b"], bands=kw.get("bands"))
 
 
 IDENTIFY_KEYS = ("ground", "pair", "band", "exclude", "model", "confidence", "averages", "noise", "quantity",
                  "units", "common_lines", "no_robust", "bootstrap", "h5_frf", "h5_freq", "h5_dofs", "expect",
-                 "max_rel_ci", "calibration", "calibration_connected", "calibration_free", "type_b")
+                 "max_rel_ci", "calibration", "calibration_connected", "calibration_free", "type_b", "bands")
 
 
 @click.group(cls=FrfidGroup, context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100})
@@ -247,11 +251,16 @@ def _check_outputs(paths: list[str], inputs: tuple[str, ...] = ()) -> None:
 @click.option("-o", "--output", metavar="PATH", help="Write the JSON report here ('-' for stdout).")
 @click.option("--csv", "csv_path", metavar="PATH", help="Write the per-frequency table (CSV) here.")
 @click.option("--summary-csv", metavar="PATH", help="Write one row per connection and parameter (CSV) here.")
+@click.option("--bands-csv", metavar="PATH", help="Write the per-band estimates (CSV) here (needs --bands).")
+@click.option("--stiffness-table", metavar="PATH", help="Write k(f), η(f) (CSV) for multibody/FE tools: the "
+                                                        "fractional model's curve, else the band values, else "
+                                                        "the constant model.")
 @click.option("--plot", "plot_path", metavar="PATH", help="Plot k(ω), d(ω), weights and estimates (PNG or SVG; "
                                                           "needs the 'plot' extra: matplotlib).")
 @click.option("--html", "html_path", metavar="PATH", help="Write a self-contained HTML test report here (inputs "
                                                         "with sha256, settings, results, warnings, data quality, "
                                                         "the plot when matplotlib is installed).")
+@click.option("--plot-log", is_flag=True, help="Logarithmic frequency axis in the plot.")
 @click.option("--format", "out_format", type=click.Choice(["auto", "table", "plain", "json"]), default="auto",
               show_default=True, help="What to print on stdout: auto = a table on a terminal, plain lines "
                                       "otherwise; json = the report.")
@@ -259,6 +268,7 @@ def _check_outputs(paths: list[str], inputs: tuple[str, ...] = ()) -> None:
                                                   "notices still go to stderr).")
 def identify(connected: str, free: tuple[str, ...], output: str | None, csv_path: str | None,
              summary_csv: str | None, plot_path: str | None, html_path: str | None, out_format: str, quiet: bool,
+             bands_csv: str | None = None, stiffness_table: str | None = None, plot_log: bool = False,
              **kw: Any) -> None:
     """Identify connection stiffness and damping from a CONNECTED and one or more FREE state files.
 
@@ -274,7 +284,10 @@ def identify(connected: str, free: tuple[str, ...], output: str | None, csv_path
     from frfid.pipeline import identify_files
 
     options = options_from(kw)
-    outputs = [p for p in (output, csv_path, summary_csv, plot_path, html_path) if p and p != "-"]
+    if bands_csv and options.bands is None:
+        raise click.BadParameter("needs --bands (which bands to estimate)", param_hint="--bands-csv")
+    outputs = [p for p in (output, csv_path, summary_csv, plot_path, html_path, bands_csv, stiffness_table)
+               if p and p != "-"]
     _check_outputs(outputs, (connected, *free))
     if plot_path:
         from frfid.plot import require_matplotlib
@@ -285,17 +298,20 @@ def identify(connected: str, free: tuple[str, ...], output: str | None, csv_path
 
     with engine_progress() as progress:
         run = identify_files(connected, list(free), options, progress=progress)
-    _write_outputs(run, output, csv_path, summary_csv, plot_path, html_path)
-    from frfid.terminal import print_messages, print_report
+    _write_outputs(run, output, csv_path, summary_csv, plot_path, html_path, bands_csv, stiffness_table, plot_log)
+    from frfid.terminal import print_bands, print_messages, print_report
 
     if not quiet and output != "-":
         print_report(run.report, out_format)
+        if run.result.bands is not None and out_format != "json":
+            print_bands(run.report, out_format)
     print_messages(run.report, "json" if output == "-" else out_format, quiet or output == "-")
     sys.exit(EXIT_OK if run.passed else EXIT_CHECKS)
 
 
 def _write_outputs(run: Any, output: str | None, csv_path: str | None, summary_csv: str | None,
-                   plot_path: str | None, html_path: str | None = None) -> None:
+                   plot_path: str | None, html_path: str | None = None, bands_csv: str | None = None,
+                   stiffness_table: str | None = None, plot_log: bool = False) -> None:
     """Render every requested output into temporary files first, then move them all into place.
 
     A failure while rendering or writing (disk full, a plot error) leaves every target as it was.
@@ -315,10 +331,19 @@ def _write_outputs(run: Any, output: str | None, csv_path: str | None, summary_c
         writers.append((csv_path, text_writer(per_line_csv(run.result, run.units))))
     if summary_csv:
         writers.append((summary_csv, text_writer(summary_text(run.report))))
+    if bands_csv:
+        from frfid.report import bands_csv as bands_text
+
+        writers.append((bands_csv, text_writer(bands_text(run.report))))
+    if stiffness_table:
+        from frfid.report import stiffness_table as table_text
+
+        writers.append((stiffness_table, text_writer(table_text(run.result, run.units))))
     if plot_path:
         from frfid.plot import plot_run
 
-        writers.append((plot_path, lambda tmp: plot_run(run, tmp, fmt=_plot_format(plot_path))))
+        extra = {"log_x": True} if plot_log else {}
+        writers.append((plot_path, lambda tmp: plot_run(run, tmp, fmt=_plot_format(plot_path), **extra)))
     if html_path:
         writers.append((html_path, text_writer(_html_text(run))))
     atomic.write_all(writers)

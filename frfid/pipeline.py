@@ -25,7 +25,7 @@ if TYPE_CHECKING:
     from frfid.engine import Result
     from frfid.frf import FRFData
 
-MODELS = ("kd", "kdm", "hysteretic")
+MODELS = ("kd", "kdm", "hysteretic", "fractional")
 SAME_STATE_RTOL = 1e-9
 """Connected and free FRFs equal to this relative tolerance are taken to be the same measurement."""
 MIN_SHARED_LINES = 3
@@ -46,7 +46,7 @@ class IdentifyOptions:
     exclude
         Bands ``(fmin, fmax)`` Hz to leave out.
     model
-        ``"kd"``, ``"kdm"`` or ``"hysteretic"``.
+        ``"kd"``, ``"kdm"``, ``"hysteretic"`` or ``"fractional"`` (fractional Zener, fitted on the band fit).
     confidence
         Interval level, e.g. 0.95.
     averages
@@ -72,6 +72,11 @@ class IdentifyOptions:
         Any other declared relative standard uncertainty (rig, installation), applied to every parameter.
         The declared terms are combined with the statistical one into a total interval
         (:mod:`frfid.engine.budget`); 0 leaves a term out.
+    bands
+        Also estimate per band: ``"third-octave"``, ``"octave"``, a comma list of band edges in Hz, or a file of
+        edges (:func:`frfid.engine.bands.parse_bands`); None: no band estimates.
+    master_curves
+        Master-curve checks of the band estimates (:mod:`frfid.master`; they need ``bands``).
     """
 
     ground: tuple[str, ...] = ()
@@ -102,6 +107,8 @@ class IdentifyOptions:
         terms = {"calibration": self.calibration, "calibration_connected": self.calibration_connected,
                  "calibration_free": self.calibration_free, "type_b": self.type_b}
         return {k: v for k, v in terms.items() if v}
+    bands: str | None = None
+    master_curves: tuple[Any, ...] = ()
 
     def settings(self) -> dict[str, Any]:
         """The settings section of the report (what a re-run needs to give the same numbers)."""
@@ -119,6 +126,7 @@ class IdentifyOptions:
             "bootstrap": self.bootstrap,
             "noise_requested": self.noise,
             "uncertainty_budget": self.uncertainty() or None,
+            "bands": self.bands,
         }
 
 
@@ -284,11 +292,16 @@ def identify_files(connected: str | os.PathLike[str], free: Sequence[str | os.Pa
     free_data = [read_state(p, options) for p in free]
     input_notices = check_inputs(conn_data, free_data, options)
     conns = connections_from(options)
+    bands = None
+    if options.bands is not None:
+        from frfid.engine.bands import parse_bands
+
+        bands = parse_bands(options.bands)
     result = identify(conn_data, free_data, conns, model=options.model, band=options.band,
                       exclude=list(options.exclude), confidence=options.confidence, averages=options.averages,
                       noise=options.noise, robust=options.robust, bootstrap=options.bootstrap,
                       common_lines=options.common_lines, progress=progress,
-                      uncertainty=options.uncertainty() or None)
+                      uncertainty=options.uncertainty() or None, bands=bands)
     units, unit_notice = ReportUnits.choose(options.units, conn_data.units)
     if not conn_data.units.known:  # check_inputs made sure every file has the same unrecognised units
         units, unit_notice = UNRECOGNISED_UNITS, None
@@ -300,4 +313,11 @@ def identify_files(connected: str | os.PathLike[str], free: Sequence[str | os.Pa
 
     report["quality"] = {"connected": assess(conn_data), "free": [assess(d) for d in free_data]}
     report["checks"] = evaluate(report, list(options.expect), list(options.max_rel_ci))
+    if options.master_curves:
+        from frfid.master import evaluate_curve
+        from frfid.report import _clean
+
+        for curve in options.master_curves:
+            report["checks"]["items"] += _clean(evaluate_curve(report, curve))
+        report["checks"]["passed"] = all(i["passed"] for i in report["checks"]["items"])
     return Run(report, result, units)

@@ -1,4 +1,4 @@
-"""Reports: the JSON report (schema ``frfid.report/1``), the per-frequency CSV and the summary CSV.
+"""Reports: the JSON report (schema ``frfid.report/2``), the per-frequency CSV and the summary CSV.
 
 All output is deterministic: the same inputs and options give byte-identical text (no timestamps, fixed
 ordering, fixed number formatting).
@@ -20,7 +20,9 @@ if TYPE_CHECKING:
     from frfid.engine import Result
     from frfid.units import Units
 
-SCHEMA = "frfid.report/1"
+SCHEMA = "frfid.report/2"
+"""Report schema: 2 adds the optional per-band estimates (``bands``, ``connections[].bands[]``; docs/bands.md), the
+fractional model's parameters and ``diagnostics.frequency_trend``; nothing of 1 changed meaning."""
 
 INTERVAL_KINDS = {
     "ci": "statistical (type A): from the scatter of the fit, at the report's confidence level; std_error is its "
@@ -32,7 +34,8 @@ INTERVAL_KINDS = {
 }
 """What each interval of a parameter in the report is (the report's ``intervals`` section)."""
 
-PARAMETER_UNITS = {"stiffness": "stiffness", "damping": "damping", "mass": "mass", "loss_factor": None}
+PARAMETER_UNITS = {"stiffness": "stiffness", "damping": "damping", "mass": "mass", "loss_factor": None,
+                   "k0": "stiffness", "k_inf": "stiffness", "tau": None, "alpha": None}
 
 
 @dataclass(frozen=True)
@@ -64,7 +67,8 @@ class ReportUnits:
 
     def as_dict(self) -> dict[str, str]:
         return {"stiffness": self.stiffness, "damping": self.damping, "mass": self.mass,
-                "loss_factor": "1", "frequency": "Hz"}
+                "loss_factor": "1", "frequency": "Hz", "k0": self.stiffness, "k_inf": self.stiffness, "tau": "s",
+                "alpha": "1"}
 
     def scale(self, parameter: str) -> float:
         """Divide an SI value of ``parameter`` by this to get report units."""
@@ -100,7 +104,7 @@ def _clean(x: Any) -> Any:
 
 def build_report(result: Result, inputs: dict[str, Any], settings: dict[str, Any], units: ReportUnits,
                  notices: list[str] | None = None) -> dict[str, Any]:
-    """Assemble the ``frfid.report/1`` dictionary from an engine result (values scaled to ``units``).
+    """Assemble the ``frfid.report/2`` dictionary from an engine result (values scaled to ``units``).
 
     Parameters
     ----------
@@ -129,6 +133,8 @@ def build_report(result: Result, inputs: dict[str, Any], settings: dict[str, Any
         c["interval_reliable"] = cr.interval_reliable
         c["reasons"] = list(cr.reasons)
         c["warnings"] = list(cr.warnings)
+        if result.bands is not None:
+            c["bands"] = band_rows(result.bands.estimates[cr.connection.name], units)
         conns.append(c)
     settings = {**settings, "model": result.model, "confidence": result.confidence,
                 "noise_model": result.noise_model, "dofs": [d.name for d in result.dofs]}
@@ -147,6 +153,13 @@ def build_report(result: Result, inputs: dict[str, Any], settings: dict[str, Any
         "notices": list(dict.fromkeys([*(notices or []), *result.notices])),  # each distinct notice once
         "checks": {"passed": True, "items": []},
     }
+    if result.bands is not None:
+        from frfid.engine.bands import MIN_BAND_LINES
+
+        bs = result.bands
+        report["bands"] = {"kind": bs.kind, "count": len(bs.bands), "noise_scale": list(bs.noise_scale),
+                           "n_eff": bs.n_eff, "dof": bs.dof, "min_lines": MIN_BAND_LINES,
+                           "units": band_units(units)}
     return _clean(report)
 
 
@@ -154,6 +167,64 @@ def _scaled_budget(b: dict[str, Any], f: float) -> dict[str, Any]:
     """A parameter's budget entry in report units (``f``: SI value = report value × f)."""
     return {**b, "std_uncertainty": b["std_uncertainty"] / f, "ci": [b["ci"][0] / f, b["ci"][1] / f],
             "components": {k: v / f for k, v in b["components"].items()}}
+BAND_PARAMETERS = ("stiffness", "imag", "loss_factor", "magnitude", "level", "damping")
+"""Per-band parameters in reports and the band CSV (see docs/bands.md)."""
+
+
+def band_units(units: ReportUnits) -> dict[str, str]:
+    """Units of the per-band parameters in a report."""
+    return {"stiffness": units.stiffness, "imag": units.stiffness, "magnitude": units.stiffness,
+            "damping": units.damping, "loss_factor": "1", "level": "dB re 1 N/m", "frequency": "Hz"}
+
+
+def _band_scale(key: str, units: ReportUnits) -> float:
+    return units.factor if key in ("stiffness", "imag", "magnitude", "damping") else 1.0
+
+
+def band_rows(estimates: list[Any], units: ReportUnits) -> list[dict[str, Any]]:
+    """``connections[].bands[]`` of the report: one dict per band (values scaled to ``units``; the level L_k is
+    always re 1 N/m)."""
+    out = []
+    for be in estimates:
+        b = be.band
+        row: dict[str, Any] = {"f_lo": b.lo, "f_hi": b.hi, "f_centre": b.centre, "f_nominal": b.nominal,
+                               "lines_used": be.lines_used, "lines_total": be.lines_total, "partial": be.partial,
+                               "status": be.status, "reason": be.reason}
+        for key in BAND_PARAMETERS:
+            est = be.parameters.get(key)
+            if est is None:
+                row[key] = None
+                continue
+            f = _band_scale(key, units)
+            row[key] = {"value": est.value / f, "ci": [est.ci[0] / f, est.ci[1] / f], "std_error": est.std_error / f}
+        out.append(row)
+    return out
+
+
+BAND_COLUMNS = ("connection", "f_lo_hz", "f_hi_hz", "f_centre_hz", "f_nominal_hz", "lines_used", "lines_total",
+                "status", *(f"{k}{s}" for k in BAND_PARAMETERS for s in ("", "_ci_low", "_ci_high", "_std_error")),
+                "reason")
+
+
+def bands_csv(report: dict[str, Any]) -> str:
+    """Per-band table (``--bands-csv``): one row per connection and band, columns :data:`BAND_COLUMNS`, values
+    in the report's units (``report["bands"]["units"]``); empty cells where a band is not estimated."""
+    import csv
+
+    out = io.StringIO()
+    w = csv.writer(out, lineterminator="\n")
+    w.writerow(BAND_COLUMNS)
+    for c in report["connections"]:
+        for row in c.get("bands", []):
+            cells = [c["name"], _gj(row["f_lo"]), _gj(row["f_hi"]), _gj(row["f_centre"]), _gj(row["f_nominal"]),
+                     str(row["lines_used"]), str(row["lines_total"]), row["status"]]
+            for key in BAND_PARAMETERS:
+                est = row[key]
+                cells += (["", "", "", ""] if est is None else
+                          [_gj(est["value"]), _gj(est["ci"][0]), _gj(est["ci"][1]), _gj(est["std_error"])])
+            cells.append(row["reason"])
+            w.writerow(cells)
+    return out.getvalue()
 
 
 def dumps(report: dict[str, Any]) -> str:
@@ -240,7 +311,7 @@ def summary_rows(report: dict[str, Any], dataset: str | None = None) -> list[lis
     rows = []
     units = report["units"]
     for c in report["connections"]:
-        for key in ("stiffness", "damping", "mass", "loss_factor"):
+        for key in ("stiffness", "damping", "mass", "loss_factor", "k0", "k_inf", "tau", "alpha"):
             if key not in c:
                 continue
             est = c[key]
@@ -272,3 +343,85 @@ def _total_cells(total: dict[str, Any] | None) -> list[str]:
 
 def _gj(x: float | None) -> str:
     return "" if x is None else f"{x:.10g}"
+
+
+def _csv_name(name: str) -> str:
+    return f'"{name}"' if ("," in name or '"' in name) else name
+
+
+TABLE_COLUMNS = ("frequency_hz", "connection", "source", "storage_stiffness", "loss_stiffness", "magnitude",
+                 "loss_factor", "storage_stiffness_ci_low", "storage_stiffness_ci_high", "loss_factor_ci_low",
+                 "loss_factor_ci_high")
+TABLE_POINTS_PER_OCTAVE = 12
+"""Frequency resolution of a fitted model's stiffness table (log-spaced points per octave)."""
+
+
+def stiffness_table(result: Result, units: ReportUnits) -> str:
+    """A stiffness table ``k(f)``, ``η(f)`` for multibody and FE tools (``--stiffness-table``), CSV.
+
+    One row per frequency and connection, columns :data:`TABLE_COLUMNS`: storage stiffness ``Re k`` and loss
+    stiffness ``Im k`` and ``|k|`` in report stiffness units, loss factor ``η = Im k / Re k``, and their
+    interval bounds (empty where not available). The source, in order of preference: the fractional model
+    (``--model fractional``) on a log grid of :data:`TABLE_POINTS_PER_OCTAVE` points per octave over the lines
+    used; the per-band values at the bands' exact centres (``--bands``; bands estimated, not misfit); else the
+    constant model on the same log grid.
+    """
+    import numpy as np
+
+    if result.model == "fractional":
+        fmin, fmax = result.diagnostics["fractional"]["frequency_range_hz"]
+    else:
+        f_used = result.per_line.frequency[result.per_line.used]
+        fmin, fmax = float(f_used.min()), float(f_used.max())
+    n_pts = max(int(np.ceil(TABLE_POINTS_PER_OCTAVE * np.log2(fmax / fmin))) + 1, 2) if fmax > fmin else 1
+    grid = np.geomspace(fmin, fmax, n_pts)
+    w = 2 * np.pi * grid
+    fac = units.factor
+    rows: list[list[str]] = []
+
+    def emit(f: float, name: str, source: str, k: complex, ci_k: tuple[float, float] | None,
+             ci_eta: tuple[float, float] | None) -> None:
+        eta = k.imag / k.real if k.real != 0 else math.nan
+        rows.append([_g(f), _csv_name(name), source, _g(k.real / fac), _g(k.imag / fac), _g(abs(k) / fac), _g(eta),
+                     *((_g(ci_k[0] / fac), _g(ci_k[1] / fac)) if ci_k else ("", "")),
+                     *((_g(ci_eta[0]), _g(ci_eta[1])) if ci_eta else ("", ""))])
+
+    if result.model == "fractional":
+        from frfid.engine.fractional import curve
+        from frfid.engine.quantiles import t_ppf
+
+        fd = result.diagnostics["fractional"]
+        tq = float(t_ppf(0.5 + result.confidence / 2.0, fd["dof"]))
+        for cr in result.connections:
+            p = cr.parameters
+            cov = np.array(fd["covariance"][cr.name], dtype=float)
+            k, se_k, se_eta = curve([p["k0"].value, p["k_inf"].value, p["tau"].value, p["alpha"].value], w,
+                                    cov if np.isfinite(cov).all() else None)
+            for i, f in enumerate(grid):
+                eta = k[i].imag / k[i].real
+                emit(float(f), cr.name, "fractional", complex(k[i]),
+                     None if se_k is None else (k[i].real - tq * se_k[i], k[i].real + tq * se_k[i]),
+                     None if se_eta is None else (eta - tq * se_eta[i], eta + tq * se_eta[i]))
+    elif result.bands is not None:
+        for cr in result.connections:
+            for be in result.bands.estimates[cr.name]:
+                if be.status not in ("ok",):
+                    continue
+                p = be.parameters
+                emit(be.band.centre, cr.name, f"band {be.band.nominal:g} Hz",
+                     complex(p["stiffness"].value, p["imag"].value), p["stiffness"].ci, p["loss_factor"].ci)
+    else:
+        for cr in result.connections:
+            p = cr.parameters
+            k0 = p["stiffness"].value
+            for f, om in zip(grid, w, strict=True):
+                re = k0 - om**2 * p["mass"].value if "mass" in p else k0
+                im = p["loss_factor"].value * k0 if "loss_factor" in p else om * p["damping"].value
+                ci_k = p["stiffness"].ci if "mass" not in p else None
+                emit(float(f), cr.name, result.model, complex(re, im), ci_k,
+                     p["loss_factor"].ci if "loss_factor" in p else None)
+    out = io.StringIO()
+    out.write(",".join(TABLE_COLUMNS) + "\n")
+    for r in rows:
+        out.write(",".join(r) + "\n")
+    return out.getvalue()

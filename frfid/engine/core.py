@@ -7,11 +7,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from frfid.engine.bands import fit_bands, make_bands, trend_check
 from frfid.engine.budget import check_terms, combine, state_sensitivities
 from frfid.engine.connections import Connection, Patterns, build_patterns
 from frfid.engine.diagnostics import bootstrap_summary, bootstrap_warnings, summarize
 from frfid.engine.discover import discover
 from frfid.engine.fit import MODELS, FitResult, LineStats, Model, per_line_estimates, robust_fit
+from frfid.engine.fractional import FRACTIONAL, fit_fractional
 from frfid.engine.inputs import State, align, check_options, dof_sets, names
 from frfid.engine.noise import entry_variances, loo_smooth, symmetrisation_factor
 from frfid.engine.quantiles import t_ppf
@@ -20,6 +22,7 @@ from frfid.engine.screen import (
     ENTRY_NONLINEARITY_MAX,
     MIN_LINES,
     SMOOTH_HALF_WIDTH,
+    apply_thresholds,
     drop_nonlinear_entries,
     frf_noise_scale2,
     sensitive_lines,
@@ -57,7 +60,8 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
              exclude: Sequence[tuple[float, float]] = (), confidence: float = 0.95, averages: int | None = None,
              noise: str = "auto", robust: bool = True, bootstrap: int = 0, seed: int = 0,
              common_lines: bool = False, progress: Callable[[int, int], None] | None = None,
-             extra_dofs: bool = False, uncertainty: Mapping[str, float] | None = None) -> Result:
+             extra_dofs: bool = False, uncertainty: Mapping[str, float] | None = None,
+             bands: tuple[str, Sequence[float]] | None = None) -> Result:
     """Identify connection stiffness and damping from FRFs measured with and without the connections.
 
     Uses ``Zc(ω) = H_conn⁻¹ − H_free⁻¹ = Σ_e c_e(ω) B_e`` (docs/method.md, "The identity"), fitted jointly over
@@ -74,7 +78,9 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
         Connections to identify; default one connection to ground at every DOF both states share, or, with
         several free datasets (substructures), the connections the data show (:mod:`frfid.engine.discover`).
     model
-        ``"kd"``: k + jωd; ``"kdm"``: k − ω²m + jωd; ``"hysteretic"``: k(1 + jη).
+        ``"kd"``: k + jωd; ``"kdm"``: k − ω²m + jωd; ``"hysteretic"``: k(1 + jη); ``"fractional"``: the
+        fractional Zener model (:mod:`frfid.engine.fractional`), fitted on the per-band fit of ``bands``
+        (third-octaves when not given).
     band
         ``(fmin, fmax)`` Hz: use only these lines.
     exclude
@@ -103,6 +109,9 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
         Also form the matrices for the estimate over every other DOF complete in both states (Ren & Beards'
         over-determination). Off by default: with this estimator the extra DOFs raised the scatter 1.5–3×
         in Monte Carlo (tests/engine_cases.py). The topology check of untouched entries uses them either way.
+    bands
+        ``(kind, edges)`` from :func:`frfid.engine.bands.parse_bands`: also estimate every connection per band
+        (``Result.bands``, :func:`frfid.engine.bands.fit_bands`).
 
     Returns
     -------
@@ -132,13 +141,19 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
       and outliers from a Huber-reweighted fit are left out and counted.
     """
     check_options(model, noise, confidence, bootstrap, band, exclude)
+    fractional = model == FRACTIONAL
+    keep_bands = bands is not None
+    if fractional:  # fitted on the per-band fit (a constant complex stiffness per band) of a hysteretic run
+        model = "hysteretic"
+        bands = bands if bands is not None else ("third-octave", ())
     frees = [free] if isinstance(free, FRFData) else list(free)
     if not frees:
         raise InputError("no free-state data given")
     if connections is None and len(frees) > 1:  # substructures: find the connections, never ground them all
-        kw = {"model": model, "band": band, "exclude": exclude, "confidence": confidence, "averages": averages,
+        kw = {"band": band, "exclude": exclude, "confidence": confidence, "averages": averages,
               "noise": noise, "robust": robust, "bootstrap": bootstrap, "seed": seed, "common_lines": common_lines,
-              "progress": progress, "extra_dofs": extra_dofs, "uncertainty": uncertainty}
+              "progress": progress, "extra_dofs": extra_dofs, "uncertainty": uncertainty,
+              "bands": bands if keep_bands else None, "model": FRACTIONAL if fractional else model}
         found, msgs = discover(connected, frees, lambda cs: identify(connected, frees, cs, **kw))
         found.warnings[:0] = msgs
         return found
@@ -215,34 +230,17 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
     w = np.zeros_like(var)
     w[ok] = 1.0 / np.maximum(vs[ok], floor)
     omega = 2.0 * np.pi * freq
-    stats_all = LineStats.build(omega[ok], z[ok], w[ok], var[ok], cov[ok], patterns.B, patterns.cov_pairs,
-                                patterns.groups)
+    lines = Lines(omega, ok, sc, w, vs, patterns)
     mdl = MODELS[model]
     cand = reason[ok] == ""
 
-    # first robust fit; then entries and lines where linearisation fails; then the final robust fit
-    fit0 = robust_fit(stats_all, patterns.B, mdl, cand, ok, robust=robust)
-    # the noise yardstick for linearity: median-based, and never below what the FRFs themselves show (where
-    # propagation fails wholesale, the residuals understate the noise)
-    s2_fit = fit0.robust_s2
-    s2_frf = frf_noise_scale2(sc.curv[ok][cand], sc.curv_k)
-    s2 = max(s2_fit, s2_frf)
-    screen_scale = {"fit_median": float(np.sqrt(s2_fit)), "frf_second_difference": float(np.sqrt(s2_frf))}
-
-    def fit_with(w_: np.ndarray) -> FitResult:
-        st = LineStats.build(omega[ok], z[ok], w_, var[ok], cov[ok], patterns.B, patterns.cov_pairs, patterns.groups)
-        return robust_fit(st, patterns.B, mdl, cand & (w_.sum(axis=1) > 0), ok, robust=robust)
-
-    w_ok, undetermined, thresholds = drop_nonlinear_entries(w[ok], sc.entry_nl[ok], s2, cand, patterns, fit_with)
-    stats_display = stats_all  # per-line estimates use every entry
-    stats_all = LineStats.build(omega[ok], z[ok], w_ok, var[ok], cov[ok], patterns.B, patterns.cov_pairs,
-                                patterns.groups)
-    sens = cand & sensitive_lines(stats_all, mdl, fit0, s2, var[ok], vs[ok], cand, warnings)
-    active = cand & ~sens
+    scr = screened_fit(lines, mdl, cand, robust, warnings)
+    fit, stats_all, stats_display = scr.fit, scr.stats, scr.stats_display
+    w_ok, undetermined, thresholds, sens, active = scr.w, scr.undetermined, scr.thresholds, scr.sens, scr.active
+    s2_frf, screen_scale = scr.s2_frf, scr.screen_scale
     if active.sum() < MIN_LINES:
         raise InputError(f"only {int(active.sum())} usable line(s) left after excluding sensitive lines: too few "
                          "for an estimate", connected.source)
-    fit = robust_fit(stats_all, patterns.B, mdl, active, ok, robust=robust)
     sub = reason[ok]
     sub[sens] = "sensitive"
     sub[fit.outlier & active] = "outlier"
@@ -312,12 +310,109 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
         sens = state_sensitivities(stats_all, patterns.B, mdl, fit, sc.zc[ok]) if per_state else None
         combine(results, terms, dof_t, confidence, sens)
         diag["uncertainty_budget"] = dict(terms)
+    # does one constant describe the data? (band values of the same fit against the constant)
+    trend, trend_warnings = trend_check(stats_all, fit.h, mdl, freq[ok], patterns.B, [c.name for c in conns], ok)
+    diag["frequency_trend"] = trend
+    warnings.extend(trend_warnings)
+    band_set = None
+    if bands is not None:
+        band_list = make_bands(bands[0], bands[1], freq[ok][cand])
+        if not band_list:
+            raise InputError(f"no band of --bands holds a frequency line of the data used "
+                             f"({freq[ok][cand].min():g}–{freq[ok][cand].max():g} Hz)", connected.source)
+        band_set, band_warnings = fit_bands(lines, cand, band_list, bands[0], [c.name for c in conns], confidence,
+                                            robust, freq, thresholds)
+        warnings.extend(f"bands: {w}" for w in band_warnings)
     counts = {r: int((reason == r).sum()) for r in REASONS}
-    return Result(connections=results, per_line=per,
-                  lines={"total": n, "used": n_used, "excluded": counts},
-                  model=model, confidence=float(confidence), noise_model=noise_model, noise_scale=s_bar,
-                  n_eff=float(fit.n_eff), dofs=tuple(dofs), diagnostics=diag, warnings=warnings,
-                  notices=notices)
+    result = Result(connections=results, per_line=per,
+                    lines={"total": n, "used": n_used, "excluded": counts},
+                    model=model, confidence=float(confidence), noise_model=noise_model, noise_scale=s_bar,
+                    n_eff=float(fit.n_eff), dofs=tuple(dofs), diagnostics=diag, warnings=warnings,
+                    notices=notices, bands=band_set)
+    if fractional:
+        result = fit_fractional(result, confidence)
+        if not keep_bands:
+            result.bands = None
+    return result
+
+
+@dataclass
+class Lines:
+    """What the pass over the lines leaves for the fits: per-line quantities, weights and the patterns.
+
+    Estimators beside the whole-band fit (:mod:`frfid.engine.bands`, :mod:`frfid.engine.fractional`) start
+    from this, so that they see the same data, weights and screening.
+    """
+
+    omega: np.ndarray
+    """rad/s, every line of the grid."""
+    ok: np.ndarray
+    """Indices of the non-singular lines (the rows of every per-line array of the fits)."""
+    scan: _Scan
+    w: np.ndarray
+    """Weights ``1 / ṽ`` from the neighbours' variances, ``(n, T)``."""
+    vs: np.ndarray
+    """The smoothed variances, ``(n, T)``."""
+    patterns: Patterns
+
+    def stats(self, w_ok: np.ndarray) -> LineStats:
+        """Reduced per-line quantities over the non-singular lines with weights ``w_ok``."""
+        ok, sc, p = self.ok, self.scan, self.patterns
+        return LineStats.build(self.omega[ok], sc.z[ok], w_ok, sc.var[ok], sc.cov[ok], p.B, p.cov_pairs, p.groups)
+
+
+@dataclass
+class Screened:
+    """A fit with its screening (:func:`screened_fit`); per-line arrays over ``Lines.ok``."""
+
+    fit0: FitResult
+    fit: FitResult
+    stats: LineStats
+    """With the weights of entries where linearisation fails set to 0."""
+    stats_display: LineStats
+    """With every entry (for per-line estimates)."""
+    w: np.ndarray
+    undetermined: np.ndarray
+    thresholds: np.ndarray
+    sens: np.ndarray
+    active: np.ndarray
+    s2_frf: float
+    screen_scale: dict[str, float]
+
+
+def screened_fit(lines: Lines, mdl: Model, cand: np.ndarray, robust: bool, warnings: list[str],
+                 thresholds: np.ndarray | None = None) -> Screened:
+    """The fit of model ``mdl`` on candidate lines ``cand`` (over ``lines.ok``), with the screening.
+
+    First robust fit; then entries and lines where linearisation fails; then the final robust fit. Warnings of
+    the screening are appended to ``warnings``. ``thresholds`` (per connection): apply the linearity thresholds
+    another fit of the same lines chose instead of choosing them again (:func:`screen.apply_thresholds`).
+    """
+    ok, sc, B = lines.ok, lines.scan, lines.patterns.B
+    stats_all = lines.stats(lines.w[ok])
+    fit0 = robust_fit(stats_all, B, mdl, cand, ok, robust=robust)
+    # the noise yardstick for linearity: median-based, and never below what the FRFs themselves show (where
+    # propagation fails wholesale, the residuals understate the noise)
+    s2_fit = fit0.robust_s2
+    s2_frf = frf_noise_scale2(sc.curv[ok][cand], sc.curv_k)
+    s2 = max(s2_fit, s2_frf)
+    screen_scale = {"fit_median": float(np.sqrt(s2_fit)), "frf_second_difference": float(np.sqrt(s2_frf))}
+
+    def fit_with(w_: np.ndarray) -> FitResult:
+        return robust_fit(lines.stats(w_), B, mdl, cand & (w_.sum(axis=1) > 0), ok, robust=robust)
+
+    if thresholds is None:
+        w_ok, undetermined, thresholds = drop_nonlinear_entries(lines.w[ok], sc.entry_nl[ok], s2, cand,
+                                                                lines.patterns, fit_with)
+    else:
+        w_ok, undetermined = apply_thresholds(lines.w[ok], sc.entry_nl[ok], s2, cand, lines.patterns, thresholds)
+    stats_display = stats_all  # per-line estimates use every entry
+    stats = lines.stats(w_ok)
+    sens = cand & sensitive_lines(stats, mdl, fit0, s2, sc.var[ok], lines.vs[ok], cand, warnings)
+    active = cand & ~sens
+    fit = robust_fit(stats, B, mdl, active, ok, robust=robust)
+    return Screened(fit0, fit, stats, stats_display, w_ok, undetermined, thresholds, sens, active, s2_frf,
+                    screen_scale)
 
 
 def _setup_checks(results: list[ConnectionResult], diag: dict, warnings: list[str], ls: LineStats,

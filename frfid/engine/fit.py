@@ -138,8 +138,20 @@ def _kron_sum(h: np.ndarray, phi: np.ndarray, psi: np.ndarray, X: np.ndarray, pa
               E: int) -> np.ndarray:
     """``Σ_n h_n (φ_nᵀ ψ_n) ⊗ X_n`` as a dense ``(na·E, nb·E)`` matrix (parameter index ``a·E + e``)."""
     n, na, nb = phi.shape[0], phi.shape[1], psi.shape[1]
+    Xr = X.real if not np.iscomplexobj(X) else X
+    nz_a, nz_b = phi != 0, psi != 0
+    if na * nb > 16 and nz_a.sum(axis=1).max() <= 1 and nz_b.sum(axis=1).max() <= 1:
+        # one basis function per line (per-band models): only the pairs that share a line
+        both = nz_a.any(axis=1) & nz_b.any(axis=1)
+        key = np.unique(np.argmax(nz_a[both], axis=1) * nb + np.argmax(nz_b[both], axis=1))
+        a_ix, b_ix = key // nb, key % nb
+        coef = h[:, None] * phi[:, a_ix] * psi[:, b_ix]
+        S = coef.T @ Xr
+        out = np.zeros((na, nb, E, E), dtype=S.dtype)
+        out[a_ix[:, None], b_ix[:, None], pairs[None, :, 0], pairs[None, :, 1]] = S
+        return out.transpose(0, 2, 1, 3).reshape(na * E, nb * E)
     coef = (h[:, None, None] * phi[:, :, None] * psi[:, None, :]).reshape(n, na * nb)
-    S = coef.T @ X.real if not np.iscomplexobj(X) else coef.T @ X
+    S = coef.T @ Xr
     out = np.zeros((na, nb, E, E), dtype=S.dtype)
     out[:, :, pairs[:, 0], pairs[:, 1]] = S.reshape(na, nb, -1)
     return out.transpose(0, 2, 1, 3).reshape(na * E, nb * E)

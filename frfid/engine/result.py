@@ -11,7 +11,8 @@ import numpy as np
 from frfid.dof import DOF
 from frfid.engine.connections import Connection
 
-PARAMETER_UNITS: dict[str, str] = {"stiffness": "N/m", "damping": "N s/m", "mass": "kg", "loss_factor": "1"}
+PARAMETER_UNITS: dict[str, str] = {"stiffness": "N/m", "damping": "N s/m", "mass": "kg", "loss_factor": "1",
+                                   "k0": "N/m", "k_inf": "N/m", "tau": "s", "alpha": "1"}
 """SI unit of each parameter name."""
 
 REASONS: tuple[str, ...] = ("band", "exclude", "singular", "sensitive", "outlier")
@@ -190,6 +191,8 @@ class Result:
         interval's degrees of freedom, bootstrap results (if run), ….
     warnings, notices
         Warnings about the result; notices from the readers and the engine.
+    bands
+        Per-band estimates (:class:`frfid.engine.bands.BandSet`) when they were asked for, else None.
     """
 
     connections: list[ConnectionResult]
@@ -204,6 +207,7 @@ class Result:
     diagnostics: dict[str, Any]
     warnings: list[str] = field(default_factory=list)
     notices: list[str] = field(default_factory=list)
+    bands: Any = None
 
     def __getitem__(self, name: str) -> ConnectionResult:
         """The result of the connection named ``name`` (e.g. ``"11Z+"`` or ``"21Z+:101Z+"``)."""
@@ -240,4 +244,6 @@ class Result:
         }
         if per_line:
             out["per_line"] = self.per_line.to_dict()
+        if self.bands is not None:
+            out["bands"] = self.bands.to_dict()
         return _num(out)
