@@ -1,15 +1,46 @@
-"""Atomic file output: write to a temporary file beside the target, then rename over it.
+"""Every output of every command goes through here: targets checked before any work, then one commit point.
 
-A run that fails part-way leaves no partial file and never clobbers an existing one.
+Rules (``docs/bad-input-outputs.md``):
+
+- A target is checked before any work is done (:func:`check_targets`): not empty, not a folder, not an input
+  of the same run, not named twice, ``-`` (stdout) at most once, its folder exists and takes a new file.
+- An existing regular file is replaced only if it is empty or holds what frfid writes in that place (a JSON
+  report, a CSV table, JUnit XML, a plot, an FRF file for ``convert``); anything else (a README, a script, a
+  key file) is refused, saying what it holds, unless the user gives ``--force``.
+- Output is written to a temporary file first; only when every output of the run is complete are they moved
+  into place (:func:`write_all`), so a failing or interrupted run leaves no partial file and no temporary
+  file, and never clobbers an existing one.
+- ``-`` is stdout; a device node, FIFO or socket (``-o /dev/null``, ``-o /dev/stdout``, a named pipe) is
+  written *into*, never renamed over (renaming over ``/dev/null`` as root would destroy the device).
 """
 
 from __future__ import annotations
 
 import contextlib
 import os
+import shutil
+import stat
+import sys
 import tempfile
 from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass
 from pathlib import Path
+
+from frfid.errors import InputError
+
+STDOUT = "-"
+KINDS = ("json", "csv", "xml", "plot", "frf")
+"""What an output holds, so that an existing target can be recognised as a previous output of the same kind."""
+
+
+@dataclass(frozen=True)
+class Target:
+    """An output target: ``path`` (``"-"`` for stdout), what it will hold (one of :data:`KINDS`) and the option
+    that named it (for messages)."""
+
+    path: str
+    kind: str
+    option: str
 
 
 def _umask() -> int:
@@ -18,61 +49,204 @@ def _umask() -> int:
     return mask
 
 
+def is_special(path: str | os.PathLike[str]) -> bool:
+    """True for an existing device node, FIFO or socket (written into, never replaced)."""
+    try:
+        mode = os.stat(path).st_mode
+    except OSError:
+        return False
+    return not (stat.S_ISREG(mode) or stat.S_ISDIR(mode))
+
+
+# ---------------------------------------------------------------------------------------------------- checks
+def check_targets(targets: Sequence[Target], inputs: Sequence[str | os.PathLike[str]] = (), *,
+                  force: bool = False) -> None:
+    """Refuse targets that could not or must not be written, before any work is done.
+
+    Raises
+    ------
+    InputError
+        Naming the target and why (nothing is written).
+    """
+    seen: dict[str, str] = {}
+    stdout_by: str | None = None
+    for t in targets:
+        path = t.path
+        if path == "":
+            raise InputError(f"{t.option} was given an empty file name (use {t.option} PATH, or '-' for stdout)")
+        if path == STDOUT:
+            if stdout_by:
+                raise InputError(f"'-' (stdout) is given to both {stdout_by} and {t.option}: at most one output "
+                                 "can go to stdout")
+            stdout_by = t.option
+            continue
+        real = os.path.realpath(path)
+        if real in seen:
+            raise InputError(f"given as two outputs (also as {seen[real]})", path)
+        seen[real] = path
+        if os.path.isdir(path):
+            raise InputError("is a folder: give a file name for the output", path)
+        for inp in inputs:
+            if os.path.exists(inp) and os.path.exists(path) and os.path.samefile(inp, path):
+                raise InputError(f"is an input file ({os.fspath(inp)}) of this run: refusing to overwrite it with "
+                                 "output", path)
+        if is_special(path):
+            continue  # written into in place (a device or a pipe): no rename, no probe of /dev
+        parent = os.path.dirname(os.path.abspath(path))
+        if not os.path.isdir(parent):
+            raise InputError("output folder does not exist", path)
+        if os.path.lexists(path) and not force:
+            what = foreign(path, t.kind)
+            if what:
+                raise InputError(f"exists and {what}, not a previous frfid output: refusing to replace it "
+                                 "(choose another name, or give --force to replace it)", path)
+        try:
+            fd, probe = tempfile.mkstemp(prefix=".frfid-probe.", dir=parent)
+        except OSError as exc:
+            raise InputError(f"cannot write to the output folder: {exc.strerror}", path) from None
+        os.close(fd)
+        os.unlink(probe)
+
+
+def foreign(path: str | os.PathLike[str], kind: str) -> str | None:
+    """None if the existing file at ``path`` may be replaced by an output of ``kind`` (it is empty or holds
+    that kind of output); otherwise what it holds, for the message."""
+    try:
+        size = os.path.getsize(path)
+        with open(path, "rb") as fh:
+            head = fh.read(4096)
+    except OSError as exc:
+        return f"cannot be read ({exc.strerror})"
+    if size == 0:
+        return None
+    looks = {
+        "json": head.lstrip().startswith(b"{") and (b'"schema": "frfid.' in head or b'"schema":"frfid.' in head),
+        "csv": _csv_header(head),
+        "xml": head.lstrip().startswith(b"<?xml") and b"<testsuites" in head,
+        "plot": head.startswith((b"\x89PNG", b"%PDF")) or (head.lstrip().startswith((b"<?xml", b"<svg"))
+                                                         and b"<svg" in head),
+        "frf": _frf_file(path),
+    }
+    if looks.get(kind, False):
+        return None
+    return f"holds {describe(head, size)}"
+
+
+def _csv_header(head: bytes) -> bool:
+    """A first line of comma-separated column names (``frequency_hz,connection,...``)."""
+    import re
+
+    first = head.split(b"\n", 1)[0].rstrip(b"\r")
+    return bool(re.fullmatch(rb"[A-Za-z_][\w.\[\]/^()-]*(,[A-Za-z_][\w.\[\]/^() -]*)+", first))
+
+
+def _frf_file(path: str | os.PathLike[str]) -> bool:
+    from frfid.io import sniff
+
+    try:
+        sniff(path)
+    except InputError:
+        return False
+    return True
+
+
+def describe(head: bytes, size: int) -> str:
+    """A few words on what a file holds, from its first bytes."""
+    kinds = [(b"\x89PNG", "a PNG image"), (b"%PDF", "a PDF document"), (b"\x89HDF", "an HDF5 file"),
+             (b"MATLAB", "a MATLAB file"), (b"PK\x03\x04", "a zip archive"), (b"\x7fELF", "a program"),
+             (b"#!", "a script"), (b"-----BEGIN", "a key or certificate")]
+    what = next((name for magic, name in kinds if head.startswith(magic)), None)
+    if what is None:
+        try:
+            head.decode("utf-8")
+            what = "text"
+        except UnicodeDecodeError as exc:
+            what = "text" if exc.start > len(head) - 4 else "binary data"
+        if what == "text" and head.lstrip().startswith(b"{"):
+            what = "JSON that is not an frfid report"
+    return f"{what} ({size} bytes)"
+
+
+# ---------------------------------------------------------------------------------------------------- writing
+def _stage(target: Path) -> Path:
+    """A new temporary file for ``target``: beside it (so the final rename is atomic), or in the temporary
+    folder when the target is stdout or a special file (its folder, e.g. /dev, need not be writable)."""
+    special = str(target) == STDOUT or is_special(target)
+    folder = tempfile.gettempdir() if special else (target.parent or Path("."))
+    name = "stdout" if str(target) == STDOUT else target.name
+    fd, tmp = tempfile.mkstemp(prefix=f".{name}.", suffix=".tmp", dir=folder)
+    os.close(fd)
+    os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the file the mode open() would
+    return Path(tmp)
+
+
+def _commit(tmp: Path, target: Path) -> None:
+    """Move a complete temporary file into place: copy into stdout or a special file, rename otherwise."""
+    if str(target) == STDOUT:
+        sys.stdout.flush()
+        with tmp.open("rb") as src:
+            shutil.copyfileobj(src, sys.stdout.buffer)
+        sys.stdout.buffer.flush()
+        tmp.unlink()
+    elif is_special(target):
+        with tmp.open("rb") as src, target.open("wb") as dst:
+            shutil.copyfileobj(src, dst)
+        tmp.unlink()
+    else:
+        os.replace(tmp, target)
+
+
 @contextlib.contextmanager
 def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
-    """Yield a temporary path beside ``path``; on success it replaces ``path``, on error it is removed."""
+    """Yield a temporary path for ``path``; on success it replaces ``path``, on error it is removed."""
     target = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent or ".")
-    os.close(fd)
-    tmp_path = Path(tmp)
-    os.chmod(tmp_path, 0o666 & ~_umask())  # mkstemp makes 0600; give the file the mode open() would
+    tmp = _stage(target)
     try:
-        yield tmp_path
-        os.replace(tmp_path, target)
+        yield tmp
+        _commit(tmp, target)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
-            tmp_path.unlink()
+            tmp.unlink()
         raise
 
 
 def write_text(path: str | os.PathLike[str], text: str) -> None:
     """Write ``text`` (UTF-8, ``\\n`` newlines) to ``path`` atomically."""
-    with atomic_path(path) as tmp:
-        tmp.write_text(text, encoding="utf-8", newline="\n")
+    write_all([(path, lambda tmp: tmp.write_text(text, encoding="utf-8", newline="\n"))])
 
 
 def write_with(path: str | os.PathLike[str], writer: Callable[[Path], None]) -> None:
     """Call ``writer(tmp_path)`` and move the result to ``path`` atomically."""
-    with atomic_path(path) as tmp:
-        writer(tmp)
+    write_all([(path, writer)])
 
 
 def write_all(writers: Sequence[tuple[str | os.PathLike[str], Callable[[Path], None]]]) -> None:
     """Write several files as one step: every ``writer(tmp_path)`` runs first, then all are moved into place.
 
-    If any writer fails, every temporary file is removed and no target is touched; an :class:`OSError` (disk
-    full, permission) becomes an :class:`~frfid.errors.InputError` naming the target.
+    If any writer fails or the run is interrupted (Ctrl-C, SIGTERM: see :mod:`frfid.signals`), every temporary
+    file is removed and no target is touched; an :class:`OSError` (disk full, permission) becomes an
+    :class:`~frfid.errors.InputError` naming the target.
     """
-    from frfid.errors import InputError
-
     staged: list[tuple[Path, Path]] = []
     try:
         for path, writer in writers:
             target = Path(path)
             try:
-                fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent or ".")
+                tmp_path = _stage(target)
             except OSError as exc:
                 raise InputError(f"cannot write: {exc.strerror or exc}", path) from None
-            os.close(fd)
-            tmp_path = Path(tmp)
             staged.append((tmp_path, target))
-            os.chmod(tmp_path, 0o666 & ~_umask())
             try:
                 writer(tmp_path)
             except OSError as exc:
                 raise InputError(f"cannot write: {exc.strerror or exc}", path) from None
         for tmp_path, target in staged:
-            os.replace(tmp_path, target)
+            try:
+                _commit(tmp_path, target)
+            except BrokenPipeError:
+                raise
+            except OSError as exc:
+                raise InputError(f"cannot write: {exc.strerror or exc}", target) from None
     except BaseException:
         for tmp_path, _ in staged:
             with contextlib.suppress(FileNotFoundError):

@@ -9,6 +9,7 @@ from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from frfid.display import path_text, utf8_safe
 from frfid.errors import InputError
 
 EXIT_OK, EXIT_CHECKS, EXIT_INPUT = 0, 1, 2
@@ -16,22 +17,40 @@ EXIT_OK, EXIT_CHECKS, EXIT_INPUT = 0, 1, 2
 
 @dataclass(frozen=True)
 class Entry:
-    """One manifest line: the connected file and the free file(s), or what was wrong with the line."""
+    """One manifest line: the connected file, the free file(s) and the line's own options, or what was wrong
+    with the line."""
 
     line: int
     connected: str
     free: tuple[str, ...]
     problem: str | None = None
+    options: Any = None
+    """The line's :class:`~frfid.pipeline.IdentifyOptions` when it carries options of its own (None: the run's)."""
 
 
-def parse_manifest(text: str) -> list[Entry]:
-    """Parse manifest text: ``CONN FREE [FREE ...]`` per line, ``#`` comments and blank lines skipped.
+LineParser = Callable[[list[str]], tuple[list[str], Any]]
+"""``fields -> (files, options or None)``; raises ValueError with the message for a bad line."""
 
-    Fields are split like a shell would (quotes allowed for paths with spaces). A line with fewer than two
-    fields is kept as an entry with a ``problem`` so that it yields an error line in order.
+
+def manifest_lines(text: str) -> list[str]:
+    """Split manifest text into lines at ``\n`` and ``\r\n`` only (a form feed or U+2028 inside a line is
+    part of that line, unlike :meth:`str.splitlines`)."""
+    lines = text.split("\n")
+    if lines and lines[-1] == "":
+        lines.pop()
+    return [ln[:-1] if ln.endswith("\r") else ln for ln in lines]
+
+
+def parse_manifest(text: str, parse_line: LineParser | None = None) -> list[Entry]:
+    """Parse manifest text: ``CONN FREE [FREE ...] [OPTIONS]`` per line, ``#`` comments and blank lines skipped.
+
+    Fields are split like a shell would (quotes allowed for paths with spaces). ``parse_line`` separates the
+    files from the line's own identify options (the CLI passes one built on the command's own option
+    definitions); without it every field is a file. A bad line is kept as an entry with a ``problem`` so that
+    it yields an error line in order.
     """
     entries = []
-    for no, raw in enumerate(text.splitlines(), start=1):
+    for no, raw in enumerate(manifest_lines(text), start=1):
         try:
             fields = shlex.split(raw, comments=True)
         except ValueError as exc:
@@ -39,11 +58,21 @@ def parse_manifest(text: str) -> list[Entry]:
             continue
         if not fields:
             continue
-        if len(fields) < 2:
-            entries.append(Entry(no, fields[0], (), f"manifest line {no}: expected CONN FREE [FREE ...], "
-                                                    f"got one field"))
+        options = None
+        if parse_line is not None:
+            try:
+                files, options = parse_line(fields)
+            except ValueError as exc:
+                entries.append(Entry(no, fields[0], tuple(fields[1:]), f"manifest line {no}: {exc}"))
+                continue
+        else:
+            files = fields
+        if len(files) < 2:
+            entries.append(Entry(no, files[0] if files else "", tuple(files[1:]),
+                                 f"manifest line {no}: expected CONN FREE [FREE ...] [OPTIONS], got "
+                                 f"{len(files)} file(s)"))
             continue
-        entries.append(Entry(no, fields[0], tuple(fields[1:])))
+        entries.append(Entry(no, files[0], tuple(files[1:]), options=options))
     return entries
 
 
@@ -54,9 +83,18 @@ def parse_shard(text: str) -> tuple[int, int]:
         i, n = int(i_text), int(n_text)
     except ValueError:
         raise ValueError(f"{text!r} is not I/N (e.g. 1/4)") from None
+    if i == 0 and n >= 1:
+        raise ValueError(f"{text!r}: I counts from 1 to N; for a 0-based task id (SLURM_ARRAY_TASK_ID) give "
+                         f"$((SLURM_ARRAY_TASK_ID+1))/{n}")
     if not 1 <= i <= n:
         raise ValueError(f"{text!r}: I must be between 1 and N")
     return i, n
+
+
+def _inputs(entry: Entry) -> dict[str, Any]:
+    """The ``inputs`` of an error record: the same shape as a report's (``{"path": ...}`` objects)."""
+    return {"connected": {"path": path_text(entry.connected)},
+            "free": [{"path": path_text(f)} for f in entry.free], "line": entry.line}
 
 
 def identify_entry(work: tuple[Entry, Any]) -> tuple[dict[str, Any], int]:
@@ -69,7 +107,8 @@ def identify_entry(work: tuple[Entry, Any]) -> tuple[dict[str, Any], int]:
     from frfid.pipeline import identify_files
 
     entry, options = work
-    inputs = {"connected": entry.connected, "free": list(entry.free), "line": entry.line}
+    options = entry.options or options
+    inputs = _inputs(entry)
     if entry.problem:
         return {"inputs": inputs, "error": entry.problem}, EXIT_INPUT
     try:
@@ -80,12 +119,14 @@ def identify_entry(work: tuple[Entry, Any]) -> tuple[dict[str, Any], int]:
         message = f"internal error: {type(exc).__name__}: {exc}".rstrip(": ")
         return {"inputs": inputs, "error": f"{message} (a fault in frfid; please report it with this dataset)"}, \
             EXIT_INPUT
+    run.report["inputs"]["line"] = entry.line
     return run.report, EXIT_OK if run.passed else EXIT_CHECKS
 
 
 def json_line(report: dict[str, Any]) -> str:
     """One report as one line of JSON (no NaN/Infinity tokens: the report holds null for those)."""
-    return json.dumps(report, ensure_ascii=False, separators=(",", ":"), allow_nan=False)
+    return utf8_safe(json.dumps(report, ensure_ascii=False, separators=(",", ":"), allow_nan=False))
+
 
 
 def identify_entry_line(work: tuple[Entry, Any]) -> tuple[str, int]:
@@ -95,10 +136,14 @@ def identify_entry_line(work: tuple[Entry, Any]) -> tuple[str, int]:
     return json_line(report), status
 
 
-def _one_thread_per_worker() -> None:
-    """Worker processes share the cores: keep BLAS to one thread each (read when numpy loads in the worker)."""
+def _worker_init() -> None:
+    """Worker processes share the cores: keep BLAS to one thread each (read when numpy loads in the worker);
+    and they die with the parent (:func:`frfid.signals.worker_init`)."""
     import os
 
+    from frfid.signals import worker_init
+
+    worker_init()
     for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ[var] = "1"
 
@@ -114,9 +159,16 @@ def run_entries(work: Sequence[tuple[Entry, Any]], jobs: int = 1,
     from concurrent.futures import ProcessPoolExecutor
 
     ctx = multiprocessing.get_context("fork") if sys.platform.startswith("linux") else None
-    with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_one_thread_per_worker) as pool:
+    from frfid.signals import stop_workers
+
+    pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_worker_init)
+    try:
         # small chunks: the last ones keep every worker busy to the end (a dataset costs far more than a hand-off)
         yield from pool.map(fn, work, chunksize=max(1, len(work) // (jobs * 64)))
+    except BaseException:  # Ctrl-C, SIGTERM, a closed stdout, the consumer gone: the workers go now, too
+        stop_workers(pool)
+        raise
+    pool.shutdown()
 
 
 def run_batch(entries: Sequence[Entry], options: Any, jobs: int = 1,

@@ -36,12 +36,17 @@ def run_checks(checkfile: str, *, jobs: int = 1, junit_path: str | None = None, 
     finally:
         progress(-1)
     status = EXIT_INPUT if EXIT_INPUT in statuses else EXIT_CHECKS if EXIT_CHECKS in statuses else EXIT_OK
+    writers = []
     if junit_path:
-        atomic.write_text(junit_path, junit_xml(outcomes))
+        xml = junit_xml(outcomes)
+        writers.append((junit_path, lambda tmp: tmp.write_text(xml, encoding="utf-8", newline="\n")))
     if json_path:
-        atomic.write_text(json_path, dumps({"schema": "frfid.check/1", "check_file": checkfile,
-                                            "passed": status == EXIT_OK, "datasets": outcomes}))
-    print_verdicts(outcomes)
+        text = dumps({"schema": "frfid.check/1", "check_file": checkfile, "passed": status == EXIT_OK,
+                      "datasets": outcomes})
+        writers.append((json_path, lambda tmp: tmp.write_text(text, encoding="utf-8", newline="\n")))
+    atomic.write_all(writers)  # both or neither; '-' is stdout, and then the verdict table is not printed
+    if atomic.STDOUT not in (junit_path, json_path):
+        print_verdicts(outcomes)
     return status
 
 

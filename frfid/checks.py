@@ -1,4 +1,4 @@
-"""Expectations for CI gates: ``[CONN.]PARAM=LO:HI`` ranges and a maximum relative interval width.
+"""Checks (expectations): ``[CONN.]PARAM=LO:HI`` ranges and a maximum relative interval width.
 
 Checks are evaluated on a report (values in report units), so a lab states its ranges in the units it reads.
 """
@@ -82,7 +82,7 @@ _ESTIMATED = ("stiffness", "damping", "mass", "loss_factor")
 
 
 def parse_max_rel_ci(text: str) -> Expectation:
-    """Parse ``FRAC`` (every parameter of every connection) or ``[CONN.]PARAM=FRAC``."""
+    """Parse ``FRAC`` (every parameter of every connection) or ``[CONN.]PARAM=FRAC``; ``inf`` means no limit."""
     key, sep, val = text.rpartition("=")
     try:
         frac = float(val)
@@ -130,6 +130,8 @@ def evaluate(report: dict[str, Any], expectations: list[Expectation],
                                       if ok else
                                       f"{exp.parameter} = {_fmt(v)} is outside [{_fmt(exp.low)}, {_fmt(exp.high)}]")})
     for lim in max_rel_ci:
+        if lim.high == math.inf:  # 'inf': no limit (switches off a limit given in a check file's [defaults])
+            continue
         targets = [c for c in conns if lim.connection in (None, c["name"])]
         if not targets:
             items.append({"check": "max_rel_ci", "connection": lim.connection, "parameter": lim.parameter,

@@ -21,16 +21,34 @@ H5_DOFS_HELP = "DOF-name dataset(s) in HDF5/MATLAB files: one list, or RESP,REF.
 
 
 class FrfidGroup(click.Group):
-    """Turns :class:`InputError` into ``error: FILE: message`` on stderr and exit code 2 (no traceback)."""
+    """Turns :class:`InputError` into ``error: FILE: message`` on stderr and exit code 2 (no traceback), and
+    signals and a closed stdout into the Unix exit codes (130 Ctrl-C, 143 SIGTERM, 141 broken pipe; see
+    :mod:`frfid.signals`). Text from files is escaped before it reaches the terminal."""
 
     def invoke(self, ctx: click.Context) -> Any:
+        from frfid import signals
+        from frfid.display import printable
+
+        signals.install()
         try:
-            return super().invoke(ctx)
+            try:
+                return super().invoke(ctx)
+            finally:
+                sys.stdout.flush()  # a closed pipe shows here, inside the handlers below, not at exit
         except InputError as exc:
             if ctx.obj and ctx.obj.get("debug"):
                 raise
-            click.echo(f"error: {exc}", err=True)
+            click.echo(f"error: {printable(exc)}", err=True)
             ctx.exit(EXIT_INPUT)
+        except BrokenPipeError:
+            signals.quiet_stdout()
+            ctx.exit(signals.EXIT_SIGPIPE)
+        except KeyboardInterrupt:
+            click.echo("error: interrupted (SIGINT)", err=True)
+            ctx.exit(130)
+        except signals.Terminated as exc:
+            click.echo(f"error: interrupted ({exc})", err=True)
+            ctx.exit(exc.exit_code)
 
 
 def _band(text: str, what: str) -> tuple[float, float]:
@@ -38,8 +56,9 @@ def _band(text: str, what: str) -> tuple[float, float]:
 
     try:
         lo, hi = parse_range(text)
-    except ValueError as exc:
-        raise click.BadParameter(str(exc), param_hint=what) from None
+    except ValueError:
+        raise click.BadParameter(f"{text!r} is not a frequency band FMIN:FMAX in Hz (e.g. 5:1500)",
+                                 param_hint=what) from None
     if not (lo >= 0 and hi < float("inf")):
         raise click.BadParameter(f"{text!r}: give both FMIN and FMAX in Hz, FMIN >= 0", param_hint=what)
     return lo, hi
@@ -76,11 +95,11 @@ def identify_options(fn: Callable[..., Any]) -> Callable[..., Any]:
         click.option("--h5-freq", metavar="NAME", help="Frequency dataset in HDF5/MATLAB files."),
         click.option("--h5-dofs", metavar="NAME", help=H5_DOFS_HELP),
         click.option("--expect", multiple=True, metavar="[CONN.]PARAM=LO:HI",
-                     help="CI gate: PARAM (k, d, m, eta) of CONN (default every connection) must lie in "
+                     help="Check: PARAM (k, d, m, eta) of CONN (default every connection) must lie in "
                           "[LO, HI], report units; repeatable. Unmet: exit 1."),
         click.option("--max-rel-ci", multiple=True, metavar="[[CONN.]PARAM=]FRAC",
-                     help="CI gate: interval half-width / |value| at most FRAC (every parameter, or the one "
-                          "named); repeatable. Unmet: exit 1."),
+                     help="Check: interval half-width / |value| at most FRAC (every parameter, or the one "
+                          "named; 'inf': no limit); repeatable. Unmet: exit 1."),
     ]
     for opt in reversed(opts):
         fn = opt(fn)
@@ -173,15 +192,23 @@ def info(file: str, as_json: bool, quantity: str | None, h5_frf: str | None, h5_
 
 
 # ---------------------------------------------------------------------------------------------------- convert
+FORCE_HELP = "Replace an existing target even if it does not look like a previous frfid output."
+
+
 @main.command()
 @click.argument("source", type=click.Path(dir_okay=False))
-@click.argument("target", type=click.Path(dir_okay=False))
+@click.argument("target", type=click.Path(dir_okay=False, allow_dash=True))
 @click.option("--to", "fmt", type=click.Choice(["uff58", "uff58b", "hdf5"]),
-              help="Output format (default from TARGET's extension: .uff/.unv UFF58, .h5/.hdf5 HDF5).")
+              help="Output format (default from TARGET's extension: .uff/.unv UFF58, .h5/.hdf5 HDF5; needed "
+                   "for '-', stdout).")
 @reader_options
+@click.option("--force", is_flag=True, help=FORCE_HELP)
 def convert(source: str, target: str, fmt: str | None, quantity: str | None, h5_frf: str | None,
-            h5_freq: str | None, h5_dofs: str | None) -> None:
+            h5_freq: str | None, h5_dofs: str | None, force: bool) -> None:
     """Convert FRFs between UFF58 (ASCII or binary 58b) and frfid HDF5, in the file's own units.
+
+    TARGET is never an input of the run (write to a new name, then rename); an existing TARGET that is not an
+    FRF file (a README, a script) is replaced only with --force.
 
     \b
     Example:
@@ -190,40 +217,18 @@ def convert(source: str, target: str, fmt: str | None, quantity: str | None, h5_
     """
     from frfid.io import read, write
 
-    _check_outputs([target])
+    _check_outputs([("TARGET", target, "frf")], (source,), force=force)
     data = read(source, quantity=quantity, h5_frf=h5_frf, h5_freq=h5_freq, h5_dofs=h5_dofs)
     write(data, target, format=fmt)
 
 
-def _check_outputs(paths: list[str], inputs: tuple[str, ...] = ()) -> None:
-    """Refuse output targets that could not be written, before any work is done (exit 2, nothing written).
+def _check_outputs(targets: list[tuple[str, str | None, str]], inputs: tuple[str, ...] = (), *,
+                   force: bool = False) -> None:
+    """Refuse output targets that could not or must not be written, before any work is done (exit 2, nothing
+    written): ``(option, path or None, kind)`` each; the rules are :func:`frfid.atomic.check_targets`'."""
+    from frfid.atomic import Target, check_targets
 
-    Each target's folder must exist and take a new file (tried: a temporary file is created and removed, so a
-    read-only file system or missing permission shows here, not after the identification); a target must not
-    be a folder, an input file, or named twice.
-    """
-    import tempfile
-
-    seen: dict[str, str] = {}
-    for path in paths:
-        real = os.path.realpath(path)
-        if real in seen:
-            raise InputError(f"given as two outputs (also as {seen[real]})", path)
-        seen[real] = path
-        if os.path.isdir(path):
-            raise InputError("is a folder: give a file name for the output", path)
-        for inp in inputs:
-            if os.path.exists(inp) and os.path.exists(path) and os.path.samefile(inp, path):
-                raise InputError(f"is an input file ({inp}): refusing to overwrite it with output", path)
-        parent = os.path.dirname(os.path.abspath(path))
-        if not os.path.isdir(parent):
-            raise InputError("output folder does not exist", path)
-        try:
-            fd, probe = tempfile.mkstemp(prefix=".frfid-probe.", dir=parent)
-        except OSError as exc:
-            raise InputError(f"cannot write to the output folder: {exc.strerror}", path) from None
-        os.close(fd)
-        os.unlink(probe)
+    check_targets([Target(p, kind, opt) for opt, p, kind in targets if p is not None], inputs, force=force)
 
 
 # ---------------------------------------------------------------------------------------------------- identify
@@ -232,16 +237,20 @@ def _check_outputs(paths: list[str], inputs: tuple[str, ...] = ()) -> None:
 @click.argument("free", nargs=-1, required=True, type=click.Path(dir_okay=False))
 @identify_options
 @click.option("-o", "--output", metavar="PATH", help="Write the JSON report here ('-' for stdout).")
-@click.option("--csv", "csv_path", metavar="PATH", help="Write the per-frequency table (CSV) here.")
-@click.option("--summary-csv", metavar="PATH", help="Write one row per connection and parameter (CSV) here.")
-@click.option("--plot", "plot_path", metavar="PATH", help="Plot k(ω), d(ω), weights and estimates (PNG or SVG; "
-                                                          "needs the 'plot' extra: matplotlib).")
+@click.option("--csv", "csv_path", metavar="PATH", help="Write the per-frequency table (CSV) here ('-' for stdout).")
+@click.option("--summary-csv", metavar="PATH", help="Write one row per connection and parameter (CSV) here ('-' "
+                                                    "for stdout).")
+@click.option("--plot", "plot_path", metavar="PATH", help="Plot k(ω), d(ω), weights and estimates: PNG, SVG or PDF "
+                                                          "from the extension (needs the 'plot' extra: "
+                                                          "matplotlib).")
 @click.option("--format", "out_format", type=click.Choice(["auto", "table", "plain", "json"]), default="auto",
               show_default=True, help="What to print on stdout: auto = a table on a terminal, plain lines "
                                       "otherwise; json = the report.")
 @click.option("-q", "--quiet", is_flag=True, help="Print nothing on stdout (files and exit code only).")
+@click.option("--force", is_flag=True, help=FORCE_HELP)
 def identify(connected: str, free: tuple[str, ...], output: str | None, csv_path: str | None,
-             summary_csv: str | None, plot_path: str | None, out_format: str, quiet: bool, **kw: Any) -> None:
+             summary_csv: str | None, plot_path: str | None, out_format: str, quiet: bool, force: bool,
+             **kw: Any) -> None:
     """Identify connection stiffness and damping from a CONNECTED and one or more FREE state files.
 
     Several FREE files are substructures measured separately (joined by --pair connections).
@@ -256,8 +265,8 @@ def identify(connected: str, free: tuple[str, ...], output: str | None, csv_path
     from frfid.pipeline import identify_files
 
     options = options_from(kw)
-    outputs = [p for p in (output, csv_path, summary_csv, plot_path) if p and p != "-"]
-    _check_outputs(outputs, (connected, *free))
+    _check_outputs([("-o", output, "json"), ("--csv", csv_path, "csv"), ("--summary-csv", summary_csv, "csv"),
+                    ("--plot", plot_path, "plot")], (connected, *free), force=force)
     if plot_path:
         from frfid.plot import require_matplotlib
 
@@ -268,7 +277,7 @@ def identify(connected: str, free: tuple[str, ...], output: str | None, csv_path
     with engine_progress() as progress:
         run = identify_files(connected, list(free), options, progress=progress)
     _write_outputs(run, output, csv_path, summary_csv, plot_path)
-    if not quiet and output != "-":
+    if not quiet and "-" not in (output, csv_path, summary_csv, plot_path):
         from frfid.terminal import print_report
 
         print_report(run.report, out_format)
@@ -290,7 +299,7 @@ def _write_outputs(run: Any, output: str | None, csv_path: str | None, summary_c
     def text_writer(text: str) -> Callable[[Any], None]:
         return lambda tmp: tmp.write_text(text, encoding="utf-8", newline="\n")
 
-    if output and output != "-":
+    if output:
         writers.append((output, text_writer(dumps(run.report))))
     if csv_path:
         writers.append((csv_path, text_writer(per_line_csv(run.result, run.units))))
@@ -301,13 +310,14 @@ def _write_outputs(run: Any, output: str | None, csv_path: str | None, summary_c
 
         writers.append((plot_path, lambda tmp: plot_run(run, tmp, fmt=_plot_format(plot_path))))
     atomic.write_all(writers)
-    if output == "-":
-        click.echo(dumps(run.report), nl=False)
 
 
 def _plot_format(path: str) -> str:
     ext = os.path.splitext(path)[1].lower().lstrip(".")
     if ext not in ("png", "svg", "pdf"):
+        if path == "-":
+            raise InputError("--plot -: a plot cannot go to stdout (its format comes from the extension: give a "
+                             ".png, .svg or .pdf file)")
         raise InputError("plot format must be .png, .svg or .pdf", path)
     return ext
 
@@ -323,17 +333,21 @@ def _plot_format(path: str) -> str:
 def batch(manifest: str, jobs: int, shard: str | None, **kw: Any) -> None:
     """Identify many datasets; one JSON report per dataset on stdout (JSON Lines), in manifest order.
 
-    Each MANIFEST line is `CONN FREE [FREE ...]` (whitespace separated; '#' starts a comment; blank lines are
-    skipped; relative paths are relative to the current directory). '-' reads the manifest from stdin. A dataset
-    that fails gives {"inputs": ..., "error": "..."} and the others go on.
+    Each MANIFEST line is `CONN FREE [FREE ...] [OPTIONS]`: whitespace separated, quotes for paths with
+    spaces, '#' starts a comment, blank lines are skipped, relative paths are relative to the current
+    directory. OPTIONS are identify options for that line only (e.g. `--pair 11Z+:101Z+`), read by the same
+    rules as on the command line; an option given on a line replaces the command line's value of it. '-'
+    reads the manifest from stdin. A dataset that fails gives {"inputs": ..., "error": "..."} and the others
+    go on; every record's inputs carry the manifest line.
 
-    Exit code: 2 if any dataset had bad input, else 1 if any expectation failed, else 0.
+    Exit code: 2 if any dataset had bad input (or the manifest lists none), else 1 if any expectation failed,
+    else 0.
 
     \b
     Examples:
       frfid batch manifest.txt --units file > reports.jsonl
       find lab/ -name conn.uff | awk '{d=$0; sub(/conn.uff$/, "", d); print $0, d "free.uff"}' | frfid batch -
-      frfid batch manifest.txt --shard $SLURM_ARRAY_TASK_ID/8 --jobs 2
+      frfid batch manifest.txt --shard $((SLURM_ARRAY_TASK_ID+1))/8 --jobs 2   # task ids 0..7
     """
     from frfid.batch import parse_manifest, parse_shard, run_batch
 
@@ -342,30 +356,64 @@ def batch(manifest: str, jobs: int, shard: str | None, **kw: Any) -> None:
         index, count = parse_shard(shard) if shard else (1, 1)
     except ValueError as exc:
         raise click.BadParameter(str(exc), param_hint="--shard") from None
-    text = sys.stdin.read() if manifest == "-" else _read_text(manifest)
-    entries = parse_manifest(text)[index - 1::count]
+    raw = sys.stdin.buffer.read() if manifest == "-" else _read_bytes(manifest)
+    entries = parse_manifest(os.fsdecode(raw), _line_parser(kw))
+    name = "stdin" if manifest == "-" else manifest
+    if not entries:
+        raise InputError("the manifest lists no dataset (only blank or comment lines): expected lines "
+                         "CONN FREE [FREE ...] [OPTIONS]", name)
+    entries = entries[index - 1::count]
+    if not entries:
+        click.echo(f"notice: shard {index}/{count} holds no dataset (the manifest lists fewer than {index})",
+                   err=True)
     status = run_batch(entries, options, jobs=jobs, emit=lambda line: click.echo(line))
     sys.exit(status)
 
 
-def _read_text(path: str) -> str:
+def _line_parser(base: dict[str, Any]) -> Callable[[list[str]], tuple[list[str], Any]]:
+    """A manifest-line parser made of the identify options themselves (click's parser, the same definitions and
+    checks as the command line): ``fields -> (files, IdentifyOptions or None)``."""
+    from click.core import ParameterSource
+
+    cmd = identify_options(click.Command("manifest-line", add_help_option=False,
+                                         params=[click.Argument(["files"], nargs=-1)]))
+
+    def parse(fields: list[str]) -> tuple[list[str], Any]:
+        try:
+            ctx = cmd.make_context("manifest line", list(fields))
+            given = [k for k in ctx.params if k != "files"
+                     and ctx.get_parameter_source(k) is ParameterSource.COMMANDLINE]
+            files = list(ctx.params["files"])
+            if not given:
+                return files, None
+            return files, options_from({**base, **{k: ctx.params[k] for k in given}})
+        except click.UsageError as exc:
+            raise ValueError(exc.format_message()) from None
+
+    return parse
+
+
+def _read_bytes(path: str) -> bytes:
     try:
-        with open(path, encoding="utf-8") as fh:
+        with open(path, "rb") as fh:
             return fh.read()
     except FileNotFoundError:
         raise InputError("file not found", path) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"cannot read: {exc}", path) from None
+    except OSError as exc:
+        raise InputError(f"cannot read: {exc.strerror}", path) from None
 
 
 # ---------------------------------------------------------------------------------------------------- check
 @main.command()
 @click.argument("checkfile", type=click.Path(dir_okay=False))
-@click.option("--junit", "junit_path", metavar="PATH", help="Write JUnit XML (one test case per expectation).")
-@click.option("--json", "json_path", metavar="PATH", help="Write the full reports plus verdicts as JSON.")
+@click.option("--junit", "junit_path", metavar="PATH", help="Write JUnit XML (one test case per expectation; '-' "
+                                                            "for stdout).")
+@click.option("--json", "json_path", metavar="PATH", help="Write the full reports plus verdicts as JSON ('-' for "
+                                                          "stdout).")
 @click.option("-j", "--jobs", type=click.IntRange(1), default=1, show_default=True,
               help="Datasets identified in parallel processes.")
-def check(checkfile: str, junit_path: str | None, json_path: str | None, jobs: int) -> None:
+@click.option("--force", is_flag=True, help=FORCE_HELP)
+def check(checkfile: str, junit_path: str | None, json_path: str | None, jobs: int, force: bool) -> None:
     """Re-identify every dataset of a TOML CHECKFILE and check each expectation (lab CI).
 
     Paths in CHECKFILE are relative to it. Exit 0 when every expectation holds, 1 when any fails, 2 when the
@@ -375,8 +423,10 @@ def check(checkfile: str, junit_path: str | None, json_path: str | None, jobs: i
     Example:
       frfid check lab-checks.toml --junit frfid-junit.xml --jobs 2
     """
+    from frfid.checkfile import load
     from frfid.checkrun import run_checks
 
-    _check_outputs([p for p in (junit_path, json_path) if p], (checkfile,))
+    inputs = [checkfile, *(p for d in load(checkfile) for p in (d.connected, *d.free))]
+    _check_outputs([("--junit", junit_path, "xml"), ("--json", json_path, "json")], tuple(inputs), force=force)
     status = run_checks(checkfile, jobs=jobs, junit_path=junit_path, json_path=json_path)
     sys.exit(status)

@@ -62,7 +62,7 @@ class IdentifyOptions:
     robust, bootstrap, noise
         Engine options (robust outlier step, bootstrap replicates, noise model).
     expect, max_rel_ci
-        CI gates (see :mod:`frfid.checks`).
+        Checks (see :mod:`frfid.checks`).
     """
 
     ground: tuple[str, ...] = ()
@@ -208,9 +208,10 @@ def connections_from(options: IdentifyOptions) -> list[Any] | None:
 
 
 def _describe_input(path: str | os.PathLike[str], data: FRFData) -> dict[str, Any]:
+    from frfid.display import path_text
     from frfid.report import sha256
 
-    return {"path": os.fspath(path), "sha256": sha256(path), "format": data.format, "quantity": data.quantity,
+    return {"path": path_text(path), "sha256": sha256(path), "format": data.format, "quantity": data.quantity,
             "units": data.units.as_dict(), "lines": data.n_lines, "dofs": [d.name for d in data.dofs]}
 
 

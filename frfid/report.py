@@ -131,7 +131,9 @@ def build_report(result: Result, inputs: dict[str, Any], settings: dict[str, Any
 
 def dumps(report: dict[str, Any]) -> str:
     """The report as JSON text (indented, stable key order, newline-terminated)."""
-    return json.dumps(report, indent=2, ensure_ascii=False, allow_nan=False) + "\n"
+    from frfid.display import utf8_safe
+
+    return utf8_safe(json.dumps(report, indent=2, ensure_ascii=False, allow_nan=False)) + "\n"
 
 
 def _g(x: float) -> str:

@@ -30,7 +30,7 @@ from tests.conftest import TRUTH, two_mounts
 
 BAD = Path(__file__).resolve().parent / "data" / "bad"
 VENDOR = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "vendor-uff"
-KEEP = "existing report: must survive a failed run\n"
+KEEP = "connection,parameter,value\nexisting,report,1\n"  # a previous frfid CSV: must survive a failed run
 
 
 @dataclass
@@ -407,10 +407,12 @@ def test_batch_reports_each_bad_dataset_in_order_and_goes_on(files: dict[str, Pa
     for n, (line, (a, b, expected)) in enumerate(zip(lines, rows, strict=True), start=1):
         if expected is None:
             assert line["schema"] == "frfid.report/1" and "error" not in line
+            assert line["inputs"]["connected"]["path"] == str(a) and line["inputs"]["line"] == n
             assert stiffness(line) == pytest.approx({k: v[0] for k, v in TRUTH.items()}, rel=0.05)
         else:
             assert set(line) == {"inputs", "error"}
-            assert line["inputs"] == {"connected": str(a), "free": [str(b)], "line": n}
+            # one shape with the success records: {"path": ...} objects, and the manifest line
+            assert line["inputs"] == {"connected": {"path": str(a)}, "free": [{"path": str(b)}], "line": n}
             assert "\n" not in line["error"] and all(e in line["error"] for e in expected), line["error"]
 
 

@@ -106,13 +106,14 @@ def test_gates_and_exit_codes(mounts_files: dict[str, Path], tmp_path: Path) -> 
 
 def test_bad_input_exit_2_nothing_written(mounts_files: dict[str, Path], tmp_path: Path) -> None:
     existing = tmp_path / "r.json"
-    existing.write_text("keep me")
+    keep = '{"schema": "frfid.report/1", "note": "keep me"}\n'  # a previous report, not for a failed run
+    existing.write_text(keep)
     missing = tmp_path / "nope.uff"
     code, stdout, err = run("identify", missing, mounts_files["free_h5"], "-o", existing, "--csv",
                             tmp_path / "x.csv")
     assert code == 2 and stdout == ""
     assert err.strip() == f"error: {missing}: file not found"
-    assert existing.read_text() == "keep me" and not (tmp_path / "x.csv").exists()
+    assert existing.read_text() == keep and not (tmp_path / "x.csv").exists()
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporary files left
     code, _, err = run("identify", mounts_files["conn_h5"], mounts_files["free_h5"], "--ground", "77Z+")
     assert code == 2 and "77Z+" in err and err.startswith("error: ")
