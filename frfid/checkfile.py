@@ -50,18 +50,49 @@ class CheckDataset:
     """Why the dataset cannot run (a missing file), reported as that dataset's error; the others still run."""
 
 
+def _lines(text: str) -> list[str]:
+    """TOML lines: split at ``\n`` only (as TOML counts them; a form feed is not a line break)."""
+    return text.split("\n")
+
+
 def _line_of(text: str, key: str, after: int = 0) -> int:
-    """1-based line of ``key = ...`` at or after line ``after`` (best effort; ``after`` if not found)."""
-    pat = re.compile(rf'^\s*(?:"{re.escape(key)}"|{re.escape(key)})\s*=')
-    lines = text.splitlines()
+    """1-based line of ``key = ...`` at or after line ``after``, at the start of a line or inside an inline table
+    (best effort; ``after`` if not found)."""
+    pat = re.compile(rf'(?:^|[{{,])\s*(?:"{re.escape(key)}"|{re.escape(key)})\s*=')
+    lines = _lines(text)
     for i in range(max(after - 1, 0), len(lines)):
-        if pat.match(lines[i]):
+        if pat.search(lines[i]):
             return i + 1
     return after
 
 
-def _dataset_lines(text: str) -> list[int]:
-    return [i + 1 for i, ln in enumerate(text.splitlines()) if re.match(r"^\s*\[\[\s*dataset\s*\]\]", ln)]
+def _dataset_lines(text: str, count: int) -> list[int]:
+    """The first line of each dataset: its ``[[dataset]]`` header, or for datasets written as inline tables
+    (``dataset = [{...}, {...}]``) the line where each table opens."""
+    lines = _lines(text)
+    headers = [i + 1 for i, ln in enumerate(lines) if re.match(r"^\s*\[\[\s*dataset\s*\]\]", ln)]
+    if headers:
+        return headers
+    start = next((i for i, ln in enumerate(lines) if re.match(r"^\s*dataset\s*=", ln)), None)
+    if start is None:
+        return []
+    opens, depth, quote = [], 0, ""
+    for i in range(start, len(lines)):
+        for ch in lines[i]:
+            if quote:
+                quote = "" if ch == quote else quote
+            elif ch in "\"'":
+                quote = ch
+            elif ch == "#":
+                break
+            elif ch == "{":
+                depth += 1
+                if depth == 1:
+                    opens.append(i + 1)
+            elif ch == "}":
+                depth -= 1
+        quote = ""  # inline tables are on one line; a string never runs past the end of it (basic strings)
+    return opens[:count] or [start + 1] * count
 
 
 def load(path: str | Path) -> list[CheckDataset]:
@@ -74,7 +105,7 @@ def load(path: str | Path) -> list[CheckDataset]:
     """
     p = Path(path)
     try:
-        text = p.read_text(encoding="utf-8")
+        text = p.read_text(encoding="utf-8-sig")  # a byte-order mark (Windows editors) is not part of the TOML
     except FileNotFoundError:
         raise InputError("check file not found", p) from None
     except (OSError, UnicodeDecodeError) as exc:
@@ -91,7 +122,7 @@ def load(path: str | Path) -> list[CheckDataset]:
     defaults = doc.get("defaults", {})
     if not isinstance(defaults, dict):
         raise InputError("'defaults' must be a table", p)
-    dline = next((i + 1 for i, ln in enumerate(text.splitlines()) if re.match(r"^\s*\[\s*defaults\s*\]", ln)), 1)
+    dline = next((i + 1 for i, ln in enumerate(_lines(text)) if re.match(r"^\s*\[\s*defaults\s*\]", ln)), 1)
     for key in defaults:
         if key not in OPTION_KEYS:
             raise InputError(f"line {_line_of(text, key, dline)}: unknown key {key!r} in [defaults] "
@@ -99,12 +130,12 @@ def load(path: str | Path) -> list[CheckDataset]:
     datasets = doc.get("dataset", [])
     if not isinstance(datasets, list) or not datasets:
         raise InputError("no [[dataset]] entries", p)
-    starts = _dataset_lines(text)
+    starts = _dataset_lines(text, len(datasets))
     base = _options(defaults, IdentifyOptions(), text, dline, p, "[defaults]")
     out = []
     names: set[str] = set()
     for i, ds in enumerate(datasets):
-        line = starts[i] if i < len(starts) else 0
+        line = starts[i] if i < len(starts) else (starts[-1] if starts else 1)
         for key in ds:
             if key not in DATASET_KEYS:
                 raise InputError(f"line {_line_of(text, key, line)}: unknown key {key!r} in dataset {i + 1} "
@@ -131,7 +162,7 @@ def load(path: str | Path) -> list[CheckDataset]:
         if not isinstance(expect, dict):
             raise InputError(f"line {_line_of(text, 'expect', line)}: {where}: 'expect' must be a table", p)
         exps = []
-        lines = text.splitlines()
+        lines = _lines(text)
         stop = starts[i + 1] - 1 if i + 1 < len(starts) else len(lines)
         eline = next((j + 1 for j in range(line - 1, stop) if re.match(r"^\s*\[\s*dataset\.expect\s*\]", lines[j])),
                      line)

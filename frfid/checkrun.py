@@ -85,7 +85,9 @@ def verdict_rows(outcomes: list[dict[str, Any]]) -> list[tuple[str, ...]]:
 
 def print_verdicts(outcomes: list[dict[str, Any]]) -> None:
     """A rich table on a terminal, tab-separated lines otherwise."""
-    rows = verdict_rows(outcomes)
+    from frfid.display import printable
+
+    rows = [tuple(printable(x) for x in r) for r in verdict_rows(outcomes)]  # names from files: no raw escapes
     header = ("dataset", "connection", "parameter", "value [interval]", "range", "verdict")
     if not sys.stdout.isatty():
         print("\t".join(header))

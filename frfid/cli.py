@@ -184,7 +184,9 @@ def info(file: str, as_json: bool, quantity: str | None, h5_frf: str | None, h5_
     if as_json:
         import json
 
-        click.echo(json.dumps(desc, indent=2, ensure_ascii=False))
+        from frfid.display import utf8_safe
+
+        click.echo(utf8_safe(json.dumps(desc, indent=2, ensure_ascii=False)))
         return
     from frfid.terminal import print_info
 

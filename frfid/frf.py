@@ -264,8 +264,16 @@ def same_grid(a: FRFData, b: FRFData) -> bool:
 def check_same_grid(a: FRFData, b: FRFData) -> None:
     """Raise :class:`InputError` naming both grids if they differ."""
     if not same_grid(a, b):
+        shared = common_lines(a, b)[0].size
+        if shared >= 3:  # enough for an estimate (pipeline.MIN_SHARED_LINES)
+            hint = f"use --common-lines to keep the {shared} lines both share"
+        elif a.frequency[0] <= b.frequency[-1] and b.frequency[0] <= a.frequency[-1]:
+            hint = (f"they share only {shared} line(s), too few to identify on: export both states on one "
+                    "frequency grid")
+        else:
+            hint = "their frequency ranges do not overlap: are these two states of the same test?"
         raise InputError(f"frequency grid differs from {b.source}: {a.describe_grid()} here, "
-                         f"{b.describe_grid()} there (use --common-lines to keep only shared lines)", a.source)
+                         f"{b.describe_grid()} there ({hint})", a.source)
 
 
 def common_lines(a: FRFData, b: FRFData) -> tuple[np.ndarray, np.ndarray]:

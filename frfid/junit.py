@@ -3,9 +3,19 @@ error case per dataset that could not be identified."""
 
 from __future__ import annotations
 
+import re
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from typing import Any
+
+from frfid.display import printable
+
+_NOT_XML = re.compile("[\ud800-\udfff\ufffe\uffff]")
+
+
+def _x(text: object) -> str:
+    """Text XML 1.0 can hold: control characters (which it cannot, escaped or not) written as ``\\x1b``."""
+    return _NOT_XML.sub(lambda m: f"\\u{ord(m.group()):04x}", printable(text))
 
 
 def junit_xml(outcomes: Sequence[dict[str, Any]], suite: str = "frfid check") -> str:
@@ -26,11 +36,11 @@ def junit_xml(outcomes: Sequence[dict[str, Any]], suite: str = "frfid check") ->
     cases: list[ET.Element] = []
     failures = errors = 0
     for out in outcomes:
-        name = out["name"]
+        name = _x(out["name"])
         if out.get("error"):
             case = ET.Element("testcase", classname=f"frfid.{name}", name="identify", time="0")
-            err = ET.SubElement(case, "error", message=out["error"], type="InputError")
-            err.text = out["error"]
+            err = ET.SubElement(case, "error", message=_x(out["error"]), type="InputError")
+            err.text = _x(out["error"])
             errors += 1
             cases.append(case)
             continue
@@ -40,15 +50,15 @@ def junit_xml(outcomes: Sequence[dict[str, Any]], suite: str = "frfid check") ->
             continue
         for item in items:
             case = ET.Element("testcase", classname=f"frfid.{name}",
-                              name=f"{item['connection']}.{item['parameter']} {item['check']}", time="0")
+                              name=_x(f"{item['connection']}.{item['parameter']} {item['check']}"), time="0")
             if not item["passed"]:
-                fail = ET.SubElement(case, "failure", message=item["message"], type="ExpectationFailed")
-                fail.text = item["message"]
+                fail = ET.SubElement(case, "failure", message=_x(item["message"]), type="ExpectationFailed")
+                fail.text = _x(item["message"])
                 failures += 1
             cases.append(case)
     counts = {"tests": str(len(cases)), "failures": str(failures), "errors": str(errors), "skipped": "0"}
-    root = ET.Element("testsuites", name=suite, **counts, time="0")
-    ts = ET.SubElement(root, "testsuite", name=suite, **counts, time="0")
+    root = ET.Element("testsuites", name=_x(suite), **counts, time="0")
+    ts = ET.SubElement(root, "testsuite", name=_x(suite), **counts, time="0")
     ts.extend(cases)
     ET.indent(root)
     return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"

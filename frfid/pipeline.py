@@ -187,6 +187,18 @@ def check_inputs(connected: FRFData, free: Sequence[FRFData], options: IdentifyO
     return notices
 
 
+def averages_notices(averages: int | None, states: Sequence[FRFData], noise_model: str) -> list[str]:
+    """What ``--averages`` did: it overrides the number a file states, and it matters only to the coherence
+    noise model (with the relative model it changes nothing, and the notice says so)."""
+    if averages is None:
+        return []
+    if noise_model != "coherence":
+        return [f"--averages {averages} has no effect: the noise model is {noise_model} (the number of averages "
+                "is used only by the coherence noise model)"]
+    return [f"--averages {averages} overrides the {d.averages} averages stated in {d.source}"
+            for d in states if d.averages and d.averages != averages]
+
+
 def connections_from(options: IdentifyOptions) -> list[Any] | None:
     """Engine connections from the options' ``ground`` / ``pair`` specs (None: the engine's default)."""
     from frfid.engine import Connection
@@ -256,6 +268,7 @@ def identify_files(connected: str | os.PathLike[str], free: Sequence[str | os.Pa
                       exclude=list(options.exclude), confidence=options.confidence, averages=options.averages,
                       noise=options.noise, robust=options.robust, bootstrap=options.bootstrap,
                       common_lines=options.common_lines, progress=progress)
+    input_notices += averages_notices(options.averages, [conn_data, *free_data], result.noise_model)
     units, unit_notice = ReportUnits.choose(options.units, conn_data.units)
     if not conn_data.units.known:  # check_inputs made sure every file has the same unrecognised units
         units, unit_notice = UNRECOGNISED_UNITS, None

@@ -32,6 +32,9 @@ def print_info(desc: dict[str, Any]) -> None:
         rows.append(("function types", ", ".join(f"{k}: {v}" for k, v in desc["function_types"].items())))
     for n in desc["notices"]:
         rows.append(("notice", n))
+    from frfid.display import printable
+
+    rows = [(k, printable(v)) for k, v in rows]  # labels and names from the file: no raw escape sequences
     if not sys.stdout.isatty():
         for k, v in rows:
             print(f"{k}: {v}")

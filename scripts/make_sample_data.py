@@ -82,12 +82,14 @@ def main(out_dir: str) -> None:
     paper(out, rng)
     mounts(out, rng)
     joined(out, rng)
-    (out / "manifest.txt").write_text(
-        "# frfid batch manifest: CONN FREE [FREE ...]\n"
-        "sample_data/paper_conn.uff sample_data/paper_free.uff\n"
-        "sample_data/paper_noisy_conn.uff sample_data/paper_noisy_free.uff\n"
-        "sample_data/mounts_conn.uff sample_data/mounts_free.uff\n"
-        "sample_data/joined_conn.uff sample_data/joined_free_a.uff sample_data/joined_free_b.uff\n",
+    (out / "manifest.txt").write_text(  # each line with the options its dataset needs
+        "# frfid batch manifest: CONN FREE [FREE ...] [identify options for this line]\n"
+        "# (run from the repository root: paths are relative to the current directory)\n"
+        "sample_data/paper_conn.uff sample_data/paper_free.uff --units file\n"
+        "sample_data/paper_noisy_conn.uff sample_data/paper_noisy_free.uff --units file\n"
+        "sample_data/mounts_conn.uff sample_data/mounts_free.uff --ground 3Z+ --ground 19Z+\n"
+        "sample_data/joined_conn.uff sample_data/joined_free_a.uff sample_data/joined_free_b.uff "
+        "--pair 11Z+:101Z+\n",
         encoding="utf-8")
 
 

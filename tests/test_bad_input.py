@@ -223,7 +223,9 @@ CASES: list[tuple[str, Args, tuple[str, ...]]] = [
     ("h5-bad-dof-name", reading("dof_names_bad.h5", "free.h5"), ("entry 2, 'up', is not a DOF name",)),
     # the two states do not fit together
     ("grids-differ", with_free("free_61_lines.uff", named="conn"),
-     ("frequency grid differs from", "61 lines", "--common-lines")),
+     ("frequency grid differs from", "61 lines", "they share only 2 line(s), too few")),
+    ("grids-share-half", with_free("free_every_other_line.uff", named="conn"),
+     ("frequency grid differs from", "use --common-lines to keep the 30 lines both share")),
     ("common-lines-none-shared", with_free("free_shifted.uff", "--common-lines", named="conn"),
      ("--common-lines: only 0 frequency line(s) are shared",)),
     ("no-common-dof", with_free("free_other_dofs.uff", named="conn"), ("no DOF is measured in both states",)),

@@ -29,11 +29,13 @@ def test_connection_dof_not_measured(pair: tuple[FRFData, FRFData]) -> None:
     conn, free = pair
     with pytest.raises(InputError) as exc:
         identify(conn, free, [Connection.ground("7Z+")])
-    assert str(exc.value) == "conn.uff: connection 7Z+: DOF 7Z+ is not measured in the connected state"
+    assert str(exc.value) == ("conn.uff: connection 7Z+: DOF 7Z+ is not measured in the connected state "
+                              "(measured: 3Z+, 11Z+)")
     only_conn = to_frfdata(conn.frequency, np.ones((200, 1, 1)), ["3Z+"], source="free1.uff")
     with pytest.raises(InputError) as exc:
         identify(conn, only_conn, [Connection.pair("3Z+", "11Z+")])
-    assert str(exc.value) == "free1.uff: connection 3Z+:11Z+: DOF 11Z+ is not measured in the free state"
+    assert str(exc.value) == ("free1.uff: connection 3Z+:11Z+: DOF 11Z+ is not measured in the free state "
+                              "(measured: 3Z+)")
     _one_line(str(exc.value))
 
 
@@ -65,8 +67,27 @@ def test_grid_mismatch_names_both_files(pair: tuple[FRFData, FRFData]) -> None:
         identify(conn, other)
     msg = str(exc.value)
     assert msg.startswith("conn.uff: frequency grid differs from free.uff")
-    assert "--common-lines" in msg
+    # no line in common: --common-lines could not help, so it is not suggested
+    assert "--common-lines" not in msg and "they share only 0 line(s), too few" in msg
     _one_line(msg)
+    # every other line of the same grid: 100 lines in common, and --common-lines is the way
+    half = FRFData(free.frequency[::2], free.values[::2], free.responses, free.references, source="half.uff")
+    with pytest.raises(InputError, match="use --common-lines to keep the 100 lines both share"):
+        identify(conn, half)
+    # ranges that do not overlap: unrelated files
+    far = FRFData(free.frequency + 5000.0, free.values, free.responses, free.references, source="far.uff")
+    with pytest.raises(InputError) as exc:
+        identify(conn, far)
+    assert "--common-lines" not in str(exc.value) and "ranges do not overlap" in str(exc.value)
+
+
+def test_connection_listed_twice_says_which(pair: tuple[FRFData, FRFData]) -> None:
+    conn, free = pair
+    with pytest.raises(InputError, match=r"^connection 3Z\+ is listed twice$"):
+        identify(conn, free, [Connection.ground("3Z+"), Connection.ground("11Z+"), Connection.ground("3Z+")])
+    with pytest.raises(InputError, match=r"connection 11Z\+:3Z\+ is listed twice \(as 3Z\+:11Z\+ and as "
+                                         r"11Z\+:3Z\+: the same connection\)"):
+        identify(conn, free, [Connection.pair("3Z+", "11Z+"), Connection.pair("11Z+", "3Z+")])
 
 
 def test_no_shared_line_with_common_lines(pair: tuple[FRFData, FRFData]) -> None:

@@ -128,8 +128,13 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
     conns = [Connection.ground(d) for d in common] if connections is None else list(connections)
     if not conns:
         raise InputError("no connection to identify")
-    if len({c.name for c in conns}) != len(conns):
-        raise InputError("a connection is listed twice")
+    seen: dict[tuple[str, frozenset], str] = {}
+    for c in conns:  # the same pattern twice (11Z+:21Z+ and 21Z+:11Z+ are one spring) cannot be told apart
+        key = (c.kind, frozenset(c.dofs))
+        if key in seen:
+            same = "" if seen[key] == c.name else f" (as {seen[key]} and as {c.name}: the same connection)"
+            raise InputError(f"connection {c.name} is listed twice{same}")
+        seen[key] = c.name
     conn_dofs, check_dofs = dof_sets(conn, fr, conns)
     dofs = check_dofs if extra_dofs else conn_dofs
     patterns = build_patterns(conns, dofs)
@@ -177,6 +182,10 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
         raise InputError(f"the FRF matrix over {names(dofs)} is singular or not finite on every line used "
                          f"(with {fr.source})", connected.source)
 
+    mdl = MODELS[model]
+    if bootstrap > 0:
+        _check_bootstrap(bootstrap, int((reason == "").sum()), len(conns), max(len(mdl.re_names), len(mdl.im_names)))
+
     # weights from neighbouring lines' propagated variances, the line itself left out
     ok = np.nonzero(~singular)[0]
     vs = np.zeros_like(var)
@@ -188,7 +197,6 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
     omega = 2.0 * np.pi * freq
     stats_all = LineStats.build(omega[ok], z[ok], w[ok], var[ok], cov[ok], patterns.B, patterns.cov_pairs,
                                 patterns.groups)
-    mdl = MODELS[model]
     cand = reason[ok] == ""
 
     # first robust fit; then entries and lines where linearisation fails; then the final robust fit
@@ -389,3 +397,15 @@ def _per_line(freq: np.ndarray, ok: np.ndarray, c: np.ndarray, sd_re: np.ndarray
     return PerLine(freq.copy(), k, d, ks, ds, wt, used, np.array([str(r) for r in reason]))
 
 
+def _check_bootstrap(replicates: int, n_lines: int, n_conn: int, n_basis: int) -> None:
+    """Refuse a bootstrap larger than :func:`~frfid.engine.fit.bootstrap_limit` allows, before any work."""
+    from frfid.engine.fit import MAX_BOOTSTRAP, available_memory, bootstrap_limit
+
+    memory = available_memory()
+    limit, per = bootstrap_limit(n_lines, n_conn, n_basis, memory)
+    if replicates > limit:
+        why = (f"more than {MAX_BOOTSTRAP} change nothing in the report" if limit == MAX_BOOTSTRAP else
+               f"each needs {per / 1024:.0f} kB for {n_lines} lines and {n_conn} connection(s), and "
+               f"{memory / 2**30:.1f} GB of memory is available")
+        raise InputError(f"bootstrap of {replicates} replicates: at most {limit} for this problem ({why}; "
+                         "2000 are usual)")

@@ -433,6 +433,41 @@ def per_line_estimates(ls: LineStats, s_re: float, s_im: float) -> tuple[np.ndar
     return c, s_re * d, s_im * d
 
 
+MAX_BOOTSTRAP = 100_000
+"""Most bootstrap replicates a run takes: the Monte Carlo error of a percentile interval from this many is a few
+tenths of a percent of its width (2000 are usual); more only costs time."""
+
+
+def available_memory() -> int:
+    """Bytes of memory available to a new allocation (Linux ``MemAvailable``; else physical memory; 1 GiB if
+    neither can be read)."""
+    import os
+
+    try:
+        with open("/proc/meminfo", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return int(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+    except (OSError, ValueError, AttributeError):
+        return 1 << 30
+
+
+def bootstrap_limit(n_lines: int, n_conn: int, n_basis: int, memory: int | None = None) -> tuple[int, int]:
+    """The most replicates :func:`bootstrap` may take for this problem, and the bytes each needs.
+
+    Each replicate holds its block counts (at most one per line) and, per real/imaginary part, a dense normal
+    matrix ``(n_basis·E)²`` with its copies in the solve; the replicates may use half the available memory, and
+    never more than :data:`MAX_BOOTSTRAP` are taken.
+    """
+    per = 8 * (n_lines + 2 * (4 * (n_basis * n_conn) ** 2 + 4 * n_basis * n_conn))
+    memory = available_memory() if memory is None else memory
+    return int(min(MAX_BOOTSTRAP, memory // 2 // per)), per
+
+
 def bootstrap(ls: LineStats, h: np.ndarray, model: Model, line_index: np.ndarray, replicates: int, seed: int,
               rho: float) -> tuple[np.ndarray, np.ndarray, int]:
     """Non-overlapping block bootstrap over the used lines, with the fit's weights held fixed.

@@ -129,10 +129,11 @@ def dof_sets(conn: State, free: State, connections: list[Connection]) -> tuple[l
     for c in connections:
         for d in c.dofs:
             if d not in conn.dofs:
-                raise InputError(f"connection {c.name}: DOF {d.name} is not measured in the connected state",
-                                 conn.source)
+                raise InputError(f"connection {c.name}: DOF {d.name} is not measured in the connected state "
+                                 f"(measured: {names(conn.dofs)})", conn.source)
             if d not in free.dofs:
-                raise InputError(f"connection {c.name}: DOF {d.name} is not measured in the free state", free.source)
+                raise InputError(f"connection {c.name}: DOF {d.name} is not measured in the free state "
+                                 f"(measured: {names(free.dofs)})", free.source)
             if d not in dofs:
                 dofs.append(d)
     for state in (conn, free):  # complete over the connection DOFs? (the reader's message names the pairs)
