@@ -78,12 +78,15 @@ def identify_options(fn: Callable[..., Any]) -> Callable[..., Any]:
                      help="kd: k + jωd; kdm: k − ω²m + jωd; hysteretic: k(1 + jη)."),
         click.option("--confidence", type=click.FloatRange(0.5, 0.9999), default=0.95, show_default=True,
                      help="Confidence level of the intervals."),
-        click.option("--averages", type=click.IntRange(1), help="Number of averages behind the FRFs (for the "
-                                                                "coherence noise model)."),
+        click.option("--averages", type=click.IntRange(1), help="Number of averages behind the FRFs, for the "
+                                                                "coherence noise model; overrides what the files "
+                                                                "say (the report's notices say so)."),
         click.option("--noise", type=click.Choice(["auto", "coherence", "relative"]), default="auto",
                      show_default=True, help="Noise model: from coherence when both files carry it, or relative."),
         click.option("--quantity", type=click.Choice(["receptance", "mobility", "accelerance"]),
-                     help="Quantity of the inputs when a file does not say (overrides the file)."),
+                     help="Quantity of the input files, needed when a file does not say. A UFF file that says "
+                          "otherwise is read as this quantity (a notice records it); an HDF5/MATLAB file that "
+                          "states another quantity is refused."),
         click.option("--units", type=click.Choice(["si", "file"]), default="si", show_default=True,
                      help="Report in SI (N/m, N s/m) or in the connected file's units (e.g. lbf/in)."),
         click.option("--common-lines", is_flag=True, help="Use only the lines both states share when their "
@@ -143,7 +146,8 @@ def main(ctx: click.Context, debug: bool) -> None:
       frfid identify conn.uff free.uff --units file
       frfid info conn.uff
 
-    Exit codes: 0 done (and every expectation met), 1 an expectation not met, 2 bad invocation or bad input.
+    Exit codes: 0 done (and every expectation met), 1 an expectation not met, 2 bad invocation or bad input;
+    130 Ctrl-C, 143 SIGTERM, 141 stdout closed by the reader (e.g. `| head`).
     """
     ctx.ensure_object(dict)
     ctx.obj["debug"] = debug
@@ -153,7 +157,8 @@ def reader_options(fn: Callable[..., Any]) -> Callable[..., Any]:
     """The reader options of ``info`` and ``convert``: quantity and HDF5/MATLAB dataset names."""
     for opt in reversed([
         click.option("--quantity", type=click.Choice(["receptance", "mobility", "accelerance"]),
-                     help="Quantity when the file does not say."),
+                     help="Quantity of the file, needed when it does not say (UFF: read as this, with a "
+                          "notice, when it says otherwise; HDF5/MATLAB: a different stated quantity is refused)."),
         click.option("--h5-frf", metavar="NAME", help="FRF dataset in HDF5/MATLAB files."),
         click.option("--h5-freq", metavar="NAME", help="Frequency dataset in HDF5/MATLAB files."),
         click.option("--h5-dofs", metavar="NAME", help=H5_DOFS_HELP),

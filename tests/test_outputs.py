@@ -1,0 +1,342 @@
+"""Outputs that never destroy, signals and pipes with the Unix conventions, text from files escaped.
+
+The rules are in docs/bad-input-outputs.md. Signal tests run the CLI as a real process and send real signals;
+every wait is bounded and nothing is timed.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import select
+import shutil
+import signal
+import stat
+import subprocess
+import sys
+import textwrap
+import threading
+import time
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import pytest
+
+from frfid.atomic import Target, check_targets
+from frfid.errors import InputError
+from tests.test_bad_input import BAD, assert_one_error_line, run_cli
+
+ROOT = Path(__file__).resolve().parents[1]
+SAMPLE = ROOT / "sample_data"
+GOOD, GOOD_FREE = BAD / "good.uff", BAD / "good_free.uff"
+WAIT = 120  # seconds: the bound of every wait below (never reached when things work)
+
+
+def frfid_process(*args: object, cwd: Path | None = None, **kw: object) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "frfid", *map(os.fspath, args)], cwd=cwd,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, **kw)  # type: ignore[call-overload]
+
+
+def wait_for_line(stream, limit: float = WAIT) -> bytes:
+    """One line from a pipe, waiting at most ``limit`` seconds (fails the test otherwise)."""
+    ready, _, _ = select.select([stream], [], [], limit)
+    assert ready, "no output within the bound"
+    return stream.readline()
+
+
+@pytest.fixture
+def work(tmp_path: Path) -> Path:
+    for p in (GOOD, GOOD_FREE):
+        shutil.copy(p, tmp_path / p.name)
+    return tmp_path
+
+
+# ---------------------------------------------------------------------------------------------- never destroy
+def test_convert_never_writes_over_its_input(work: Path) -> None:
+    src = work / "good.uff"
+    before = src.read_bytes()
+    assert_one_error_line(run_cli("convert", src, src), src, "is an input file", "refusing to overwrite it")
+    link = work / "link.uff"
+    os.link(src, link)  # the same file under another name
+    assert_one_error_line(run_cli("convert", src, link, "--to", "uff58b"), link, "is an input file")
+    sym = work / "sym.uff"
+    sym.symlink_to(src)
+    assert_one_error_line(run_cli("convert", sym, src, "--force"), src, "is an input file")  # --force: still no
+    assert src.read_bytes() == before
+
+
+def test_convert_asks_for_force_before_replacing_a_file_that_is_not_frf_data(work: Path) -> None:
+    readme = work / "README.md"
+    readme.write_text("# notes\nnot FRF data\n")
+    out = run_cli("convert", work / "good.uff", readme, "--to", "uff58")
+    assert_one_error_line(out, readme, "exists and holds text (21 bytes), not a previous frfid output",
+                          "--force")
+    assert readme.read_text() == "# notes\nnot FRF data\n"
+    assert run_cli("convert", work / "good.uff", readme, "--to", "uff58", "--force").code == 0
+    assert readme.read_text().lstrip().startswith("-1")
+    # an existing FRF file (a previous conversion) is replaced without --force
+    h5 = work / "good.h5"
+    assert run_cli("convert", work / "good.uff", h5).code == 0
+    assert run_cli("convert", work / "good_free.uff", h5).code == 0
+    assert sorted(p.name for p in work.iterdir()) == ["README.md", "good.h5", "good.uff", "good_free.uff"]
+
+
+def test_identify_outputs_replace_only_previous_outputs(work: Path) -> None:
+    good = [work / "good.uff", work / "good_free.uff"]
+    notes = work / "notes.txt"
+    notes.write_text("lab notes, keep\n")
+    key = work / "id_key"
+    key.write_text("-----BEGIN OPENSSH PRIVATE KEY-----\n")
+    for option, target in (("-o", notes), ("--csv", key), ("--summary-csv", notes)):
+        assert_one_error_line(run_cli("identify", *good, option, target), target, "not a previous frfid output")
+    assert notes.read_text() == "lab notes, keep\n" and key.read_text().startswith("-----BEGIN")
+    assert "a key or certificate" in run_cli("identify", *good, "--csv", key).stderr
+    # a previous run's outputs are replaced: the second run over the first's files works
+    outs = ["-o", work / "r.json", "--csv", work / "l.csv", "--summary-csv", work / "s.csv"]
+    assert run_cli("identify", *good, *outs, "-q").code == 0
+    first = (work / "r.json").read_text()
+    assert run_cli("identify", *good, *outs, "-q").code == 0
+    assert (work / "r.json").read_text() == first
+    assert run_cli("identify", *good, "-o", notes, "--force", "-q").code == 0
+    assert json.loads(notes.read_text())["schema"] == "frfid.report/1"
+
+
+def test_check_refuses_junit_onto_a_file_it_reads(work: Path) -> None:
+    (work / "lab.toml").write_text('[[dataset]]\nname = "a"\nconnected = "good.uff"\nfree = "good_free.uff"\n')
+    data = work / "good_free.uff"
+    before = data.read_bytes()
+    for option in ("--junit", "--json"):
+        assert_one_error_line(run_cli("check", work / "lab.toml", option, data), data, "is an input file")
+    assert_one_error_line(run_cli("check", work / "lab.toml", "--junit", work / "lab.toml"), work / "lab.toml",
+                          "is an input file")
+    assert data.read_bytes() == before
+
+
+def test_empty_output_names_and_stdout_twice_are_refused(work: Path) -> None:
+    good = [work / "good.uff", work / "good_free.uff"]
+    for option in ("-o", "--csv", "--summary-csv", "--plot"):
+        out = run_cli("identify", *good, option, "")
+        assert out.code == 2 and out.stderr == f"error: {option} was given an empty file name (use {option} PATH, " \
+                                               "or '-' for stdout)\n"
+    (work / "lab.toml").write_text('[[dataset]]\nname = "a"\nconnected = "good.uff"\nfree = "good_free.uff"\n')
+    out = run_cli("check", work / "lab.toml", "--junit", "")
+    assert out.code == 2 and "--junit was given an empty file name" in out.stderr
+    out = run_cli("identify", *good, "-o", "-", "--summary-csv", "-")
+    assert out.code == 2 and "'-' (stdout) is given to both -o and --summary-csv" in out.stderr
+    assert sorted(p.name for p in work.iterdir()) == ["good.uff", "good_free.uff", "lab.toml"]
+
+
+def test_dash_is_stdout_for_every_output(work: Path) -> None:
+    good = [work / "good.uff", work / "good_free.uff"]
+    csv_out = run_cli("identify", *good, "--csv", "-")
+    assert csv_out.code == 0 and csv_out.stdout.startswith("frequency_hz,connection,")  # the CSV only, no table
+    assert run_cli("identify", *good, "--csv", work / "l.csv", "-q").code == 0
+    assert csv_out.stdout == (work / "l.csv").read_text()
+    summary = run_cli("identify", *good, "--summary-csv", "-", "-o", work / "r.json")
+    assert summary.stdout.startswith("dataset,connection,") and json.loads((work / "r.json").read_text())
+    (work / "lab.toml").write_text('[[dataset]]\nname = "a"\nconnected = "good.uff"\nfree = "good_free.uff"\n'
+                                   '[dataset.expect]\nk = [1e5, 1e6]\n')
+    junit = run_cli("check", work / "lab.toml", "--junit", "-")
+    assert junit.code == 0 and ET.fromstring(junit.stdout).get("tests") == "2"
+    checked = run_cli("check", work / "lab.toml", "--json", "-")
+    assert json.loads(checked.stdout)["schema"] == "frfid.check/1"
+    converted = run_cli("convert", work / "good.uff", "-", "--to", "uff58")
+    assert converted.code == 0 and converted.stdout.lstrip().startswith("-1")
+    assert "-" not in os.listdir(work)  # never a file named '-'
+
+
+def test_special_files_are_written_into_never_replaced(work: Path) -> None:
+    fifo = work / "pipe"
+    os.mkfifo(fifo)
+    got: list[bytes] = []
+    reader = threading.Thread(target=lambda: got.append(fifo.read_bytes()), daemon=True)
+    reader.start()
+    out = run_cli("identify", work / "good.uff", work / "good_free.uff", "-o", fifo, "-q")
+    reader.join(WAIT)
+    assert out.code == 0, out.stderr
+    assert stat.S_ISFIFO(os.stat(fifo).st_mode)  # still the FIFO, not a regular file renamed over it
+    assert json.loads(got[0])["schema"] == "frfid.report/1"
+    assert sorted(os.listdir(work)) == ["good.uff", "good_free.uff", "pipe"]  # no temporary file beside it
+    check_targets([Target(os.devnull, "json", "-o")])  # a device: accepted without probing /dev
+
+
+def test_sigterm_while_writing_leaves_no_temporary_file(work: Path) -> None:
+    """SIGTERM arrives while the outputs are staged (hidden temporary files exist): all are removed, no target
+    appears, exit 143."""
+    script = textwrap.dedent(f"""
+        import sys, time
+        import frfid.atomic as atomic
+        commit = atomic._commit
+        def slow_commit(tmp, target):
+            print("staged", flush=True)
+            time.sleep({WAIT})
+            commit(tmp, target)
+        atomic._commit = slow_commit
+        from frfid.cli import main
+        main(["identify", "good.uff", "good_free.uff", "-o", "r.json", "--csv", "l.csv", "-q"])
+    """)
+    proc = subprocess.Popen([sys.executable, "-c", script], cwd=work, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    assert wait_for_line(proc.stdout) == b"staged\n"
+    assert sorted(p.name for p in work.iterdir() if p.name.endswith(".tmp")) != []  # mid-write indeed
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=WAIT)
+    assert proc.returncode == 143
+    assert err.decode() == "error: interrupted (SIGTERM)\n"
+    assert sorted(os.listdir(work)) == ["good.uff", "good_free.uff"]
+
+
+# ---------------------------------------------------------------------------------------------- pipes, signals
+def _manifest(work: Path, n: int) -> Path:
+    m = work / "manifest.txt"
+    m.write_text(f"{work / 'good.uff'} {work / 'good_free.uff'}\n" * n)
+    return m
+
+
+def test_batch_into_head_exits_141_quietly(work: Path) -> None:
+    m = _manifest(work, 60)  # ~4 kB a line: far more than a pipe holds, so frfid writes after the reader left
+    proc = frfid_process("batch", m, cwd=work)
+    assert json.loads(wait_for_line(proc.stdout))["schema"] == "frfid.report/1"
+    proc.stdout.close()  # what `| head -1` does
+    _, err = proc.communicate(timeout=WAIT)
+    assert proc.returncode == 141
+    assert err == b""
+
+
+def test_ctrl_c_exits_130(work: Path) -> None:
+    proc = frfid_process("batch", _manifest(work, 4000), cwd=work)
+    wait_for_line(proc.stdout)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=WAIT)
+    assert proc.returncode == 130
+    assert err.decode() == "error: interrupted (SIGINT)\n"
+
+
+def _children(pid: int) -> set[int]:
+    out = set()
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                fields = Path(f"/proc/{entry}/stat").read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[1]) == pid:
+                out.add(int(entry))
+    return out
+
+
+def _gone(pids: set[int]) -> bool:
+    deadline = time.monotonic() + WAIT
+    while time.monotonic() < deadline:
+        alive = {p for p in pids if os.path.exists(f"/proc/{p}")
+                 and Path(f"/proc/{p}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"}
+        if not alive:
+            return True
+        time.sleep(0.05)
+    return False
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL])
+def test_workers_die_with_the_parent(work: Path, sig: signal.Signals) -> None:
+    """SIGTERM (handled) or SIGKILL (not): the workers go too, so a reader of stdout (`| jq`) sees its end."""
+    proc = frfid_process("batch", _manifest(work, 4000), "--jobs", "2", cwd=work)
+    wait_for_line(proc.stdout)
+    workers = _children(proc.pid)
+    assert len(workers) >= 2
+    proc.send_signal(sig)
+    proc.communicate(timeout=WAIT)  # returns only when every holder of stdout/stderr closed it
+    assert proc.returncode == (143 if sig == signal.SIGTERM else -signal.SIGKILL)
+    assert _gone(workers)
+
+
+# ---------------------------------------------------------------------------------------------- names and labels
+def test_non_utf8_file_name_with_outputs(work: Path) -> None:
+    name = os.fsdecode(b"conn\xff.uff")
+    shutil.copy(work / "good.uff", work / name)
+    r = subprocess.run([sys.executable, "-m", "frfid", "identify", name, "good_free.uff", "-o", "r.json",
+                        "--summary-csv", "s.csv", "-q"], cwd=work, capture_output=True, timeout=WAIT)
+    assert r.returncode == 0, r.stderr
+    rep = json.loads((work / "r.json").read_bytes().decode("utf-8"))
+    assert rep["inputs"]["connected"]["path"] == "conn\\xff.uff"  # the byte, readable, in valid UTF-8
+    r = subprocess.run([sys.executable, "-m", "frfid", "identify", name, name], cwd=work, capture_output=True,
+                       timeout=WAIT)
+    assert r.returncode == 2 and r.stderr.decode().startswith("error: conn\\xff.uff: holds the same FRFs")
+    info = subprocess.run([sys.executable, "-m", "frfid", "info", "--json", name], cwd=work, capture_output=True,
+                          timeout=WAIT)
+    assert info.returncode == 0 and json.loads(info.stdout)["source"] == "conn\\xff.uff"
+
+
+def test_control_characters_from_files_never_reach_the_terminal(work: Path) -> None:
+    evil = work / "c\x1b]0;owned\x07\x1b[2J.uff"
+    text = GOOD.read_text().replace("SI: Meter (newton)", "SI: Meter\x1b[31m\u202e", 1)
+    evil.write_text(text)
+    out = run_cli("info", evil)
+    assert out.code == 0, out.stderr
+    assert "\x1b" not in out.stdout and "\x07" not in out.stdout and "\u202e" not in out.stdout
+    assert "c\\x1b]0;owned\\x07\\x1b[2J.uff" in out.stdout
+    bad = work / "bad\x1b[2J\n.uff"
+    bad.write_text("not uff\n")
+    err = run_cli("identify", bad, work / "good_free.uff")
+    assert err.code == 2 and err.stderr == (f"error: {work}/bad\\x1b[2J\\n.uff: not a UFF58, HDF5 or MATLAB v7.3 "
+                                            "file (unrecognised content at the start)\n")
+
+
+def test_junit_with_control_characters_in_names_is_valid_xml(work: Path) -> None:
+    (work / "lab.toml").write_text('[[dataset]]\nname = "bolt\\u001b[31m\\u0007A"\nconnected = "good.uff"\n'
+                                   'free = "good_free.uff"\n[dataset.expect]\nk = [1, 2]\n'
+                                   '[[dataset]]\nname = "gone\\u0000"\nconnected = "nope.uff"\n'
+                                   'free = "good_free.uff"\n')
+    out = run_cli("check", work / "lab.toml", "--junit", work / "j.xml")
+    assert out.code == 2  # one dataset fails its check, the other has a missing file
+    root = ET.parse(work / "j.xml").getroot()  # parses: no raw control character in the XML
+    assert {c.get("classname") for c in root.iter("testcase")} == {"frfid.bolt\\x1b[31m\\x07A", "frfid.gone\\x00"}
+    assert "\x1b" not in out.stdout and "bolt\\x1b[31m\\x07A" in out.stdout
+
+
+# ---------------------------------------------------------------------------------------------- crashes -> errors
+def test_max_rel_ci_inf_is_no_limit(work: Path) -> None:
+    good = [work / "good.uff", work / "good_free.uff"]
+    rep = json.loads(run_cli("identify", *good, "--max-rel-ci", "inf", "--format", "json").stdout)
+    assert rep["checks"] == {"passed": True, "items": []}
+    out = run_cli("identify", *good, "--max-rel-ci", "nan")
+    assert out.code == 2 and "must be > 0" in out.stderr
+    # a check file switches a default limit off for one dataset; the other keeps it (and fails it)
+    (work / "lab.toml").write_text('[defaults]\nmax_rel_ci = 1e-9\n'
+                                   '[[dataset]]\nname = "off"\nconnected = "good.uff"\nfree = "good_free.uff"\n'
+                                   'max_rel_ci = inf\n'
+                                   '[[dataset]]\nname = "on"\nconnected = "good.uff"\nfree = "good_free.uff"\n')
+    checked = run_cli("check", work / "lab.toml", "--json", work / "c.json")
+    assert checked.code == 1
+    by_name = {d["name"]: d for d in json.loads((work / "c.json").read_text())["datasets"]}
+    assert by_name["off"]["report"]["checks"] == {"passed": True, "items": []}
+    assert not by_name["on"]["report"]["checks"]["passed"]
+    m = _manifest(work, 2)
+    batch = run_cli("batch", m, "--max-rel-ci", "inf")
+    assert batch.code == 0 and len(batch.stdout.splitlines()) == 2
+
+
+def test_bootstrap_beyond_the_limit_is_refused_up_front(work: Path) -> None:
+    good = [work / "good.uff", work / "good_free.uff"]
+    for n in ("100000000", "100000000000"):
+        out = run_cli("identify", *good, "--bootstrap", n, "-o", work / "r.json")
+        assert out.code == 2 and out.stderr.startswith(f"error: bootstrap of {n} replicates: at most 100000")
+    assert not (work / "r.json").exists()
+    from frfid.engine.fit import MAX_BOOTSTRAP, bootstrap_limit
+
+    assert bootstrap_limit(1000, 2, 1, memory=1 << 40)[0] == MAX_BOOTSTRAP
+    limit, per = bootstrap_limit(1000, 2, 1, memory=100 << 20)  # 100 MB available: half of it, per replicate
+    assert limit == (50 << 20) // per < MAX_BOOTSTRAP
+
+
+def test_check_targets_rules(tmp_path: Path) -> None:
+    with pytest.raises(InputError, match="given an empty file name"):
+        check_targets([Target("", "csv", "--csv")])
+    prev = tmp_path / "prev.json"
+    prev.write_text('{\n  "schema": "frfid.check/1"\n}\n')
+    check_targets([Target(str(prev), "json", "--json")])
+    with pytest.raises(InputError, match="holds JSON that is not an frfid report"):
+        prev.write_text('{"name": "package.json"}')
+        check_targets([Target(str(prev), "json", "--json")])
+    empty = tmp_path / "empty.xml"
+    empty.write_text("")
+    check_targets([Target(str(empty), "xml", "--junit")])  # an empty file holds nothing to lose
