@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import shlex
 import sys
@@ -62,8 +63,9 @@ def parse_manifest(text: str, parse_line: LineParser | None = None) -> list[Entr
         if parse_line is not None:
             try:
                 files, options = parse_line(fields)
-            except ValueError as exc:
-                entries.append(Entry(no, fields[0], tuple(fields[1:]), f"manifest line {no}: {exc}"))
+            except ValueError as exc:  # the record names the files the line gives before its options
+                files = list(itertools.takewhile(lambda f: not f.startswith("-"), fields)) or fields[:1]
+                entries.append(Entry(no, files[0], tuple(files[1:]), f"manifest line {no}: {exc}"))
                 continue
         else:
             files = fields

@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import os
 import subprocess
 import sys
 import xml.etree.ElementTree as ET
@@ -240,3 +241,137 @@ def test_check_command(mounts_files: dict[str, Path], tmp_path: Path) -> None:
     bad.write_text('[[dataset]]\nconnected = "conn.h5"\nfree = "free.h5"\n[dataset.expect]\nk = [2, 1]\n')
     code, _, err = run("check", bad)
     assert code == 2 and "line 5" in err
+
+
+# ---------------------------------------------------------------------- batch: per-line options, one record shape
+SAMPLE = Path(__file__).resolve().parents[1] / "sample_data"
+
+
+def test_shipped_manifest_sets_every_line_up_right() -> None:
+    """Each line of sample_data/manifest.txt carries its own options and gives the known truth."""
+    root = SAMPLE.parent
+    r = subprocess.run([sys.executable, "-m", "frfid", "batch", "sample_data/manifest.txt", "--units", "si",
+                        "--jobs", "2"], cwd=root, capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    reps = [json.loads(ln) for ln in r.stdout.splitlines()]
+    got = {rep["inputs"]["line"]: {c["name"]: c["stiffness"]["value"] for c in rep["connections"]} for rep in reps}
+    assert [rep["units"]["stiffness"] for rep in reps] == ["lbf/in", "lbf/in", "N/m", "N/m"]  # the line wins
+    assert got[3] == pytest.approx({"1Z+": 1000.0}, rel=1e-3)
+    assert got[4] == pytest.approx({"1Z+": 1000.0}, rel=0.05)
+    assert got[5] == pytest.approx({"3Z+": 2e5, "19Z+": 5e5}, rel=0.01)
+    assert got[6] == pytest.approx({"11Z+:101Z+": 3e5}, rel=0.01)
+
+
+def test_batch_line_options_errors_and_record_shape(mounts_files: dict[str, Path], tmp_path: Path) -> None:
+    c, f = mounts_files["conn_uff"], mounts_files["free_uff"]
+    m = tmp_path / "m.txt"
+    m.write_text(f"{c} {f} --ground 3Z+\n{c} {f} --ground\n{c} {f}\n{c} nope.uff --units file\n")
+    code, out, _ = run("batch", m, "--ground", "9Z+")
+    assert code == 2
+    recs = [json.loads(ln) for ln in out.splitlines()]
+    assert [x["name"] for x in recs[0]["connections"]] == ["3Z+"]  # the line's --ground replaces the run's
+    assert recs[1]["error"] == "manifest line 2: Option '--ground' requires an argument."
+    assert [x["name"] for x in recs[2]["connections"]] == ["9Z+"]
+    assert "nope.uff: file not found" in recs[3]["error"]
+    for rec in recs:  # one shape: inputs.connected is an object with the path, every record has its line
+        assert rec["inputs"]["connected"]["path"] == str(c)
+        assert [x["path"] for x in rec["inputs"]["free"]] in ([str(f)], ["nope.uff"])
+    assert [rec["inputs"]["line"] for rec in recs] == [1, 2, 3, 4]
+
+
+def test_empty_manifest_says_so(tmp_path: Path, mounts_files: dict[str, Path]) -> None:
+    m = tmp_path / "m.txt"
+    m.write_text("# nothing yet\n\n")
+    code, out, err = run("batch", m)
+    assert code == 2 and out == ""
+    assert err == f"error: {m}: the manifest lists no dataset (only blank or comment lines): expected lines " \
+                  "CONN FREE [FREE ...] [OPTIONS]\n"
+    r = CliRunner().invoke(main, ["batch", "-"], input="")
+    assert r.exit_code == 2 and r.stderr.startswith("error: stdin: the manifest lists no dataset")
+    m.write_text(f"{mounts_files['conn_uff']} {mounts_files['free_uff']}\n")
+    code, out, err = run("batch", m, "--shard", "2/3")  # an empty shard is normal in an array job: said, exit 0
+    assert code == 0 and out == "" and err == "notice: shard 2/3 holds no dataset (the manifest lists fewer than 2)\n"
+
+
+def test_manifest_with_non_utf8_paths_from_a_file_and_from_stdin(mounts_files: dict[str, Path],
+                                                                  tmp_path: Path) -> None:
+    import shutil
+
+    odd = os.fsdecode(b"conn\xe9.uff")  # Latin-1 e-acute: not UTF-8
+    shutil.copy(mounts_files["conn_uff"], tmp_path / odd)
+    raw = b"conn\xe9.uff " + os.fsencode(str(mounts_files["free_uff"])) + b"\n"
+    (tmp_path / "m.txt").write_bytes(raw)
+    a = subprocess.run([sys.executable, "-m", "frfid", "batch", "m.txt"], cwd=tmp_path, capture_output=True,
+                       timeout=300)
+    b = subprocess.run([sys.executable, "-m", "frfid", "batch", "-"], cwd=tmp_path, input=raw, capture_output=True,
+                       timeout=300)
+    assert a.returncode == b.returncode == 0, (a.stderr, b.stderr)
+    assert a.stdout == b.stdout
+    assert json.loads(a.stdout)["inputs"]["connected"]["path"] == "conn\\xe9.uff"
+
+
+# ---------------------------------------------------------------------- check files: BOM, inline tables
+def test_check_file_with_bom_and_inline_tables(mounts_files: dict[str, Path], tmp_path: Path) -> None:
+    c, f = mounts_files["conn_uff"], mounts_files["free_uff"]
+    bom = tmp_path / "bom.toml"
+    bom.write_bytes(b"\xef\xbb\xbf" + f'[[dataset]]\nname = "a"\nconnected = "{c}"\nfree = "{f}"\n'.encode())
+    code, _, err = run("check", bom)
+    assert code == 0, err
+    inline = tmp_path / "inline.toml"
+    inline.write_text(f'dataset = [\n  {{ name = "a", connected = "{c}", free = "{f}", expect = {{ k = [1, 2] }} }},\n'
+                      f'  {{ name = "b", connected = "{c}", free = "{f}", model = "xx" }},\n]\n')
+    code, _, err = run("check", inline)
+    assert code == 2 and err == (f"error: {inline}: line 3: dataset 'b': 'model' must be kd or kdm or hysteretic, "
+                                 "got 'xx'\n")
+    inline.write_text(f'dataset = [{{ name = "a", connected = "{c}", free = "{f}" }},\n'
+                      f'  {{ name = "b", connected = "{c}", free = "{f}", bogus = 1 }}]\n')
+    code, _, err = run("check", inline)
+    assert code == 2 and err.startswith(f"error: {inline}: line 2: unknown key 'bogus' in dataset 2")
+
+
+# ---------------------------------------------------------------------- help and messages
+def test_help_texts() -> None:
+    helps = {name: run(name, "--help")[1] for name in ("identify", "batch", "check", "convert", "info")}
+    helps["main"] = run("--help")[1]
+    for name, text in helps.items():
+        assert "CI gate" not in text and "gate" not in text.lower(), name
+    flat = {name: " ".join(text.split()) for name, text in helps.items()}
+    assert "PNG, SVG or PDF" in flat["identify"]
+    assert "--shard $((SLURM_ARRAY_TASK_ID+1))/8" in flat["batch"]
+    assert "[OPTIONS]" in flat["batch"] and "--pair 11Z+:101Z+" in flat["batch"]
+    q = flat["identify"].split("--quantity")[1].split("--units")[0]
+    assert "needed when a file does not say" in q and "overrides" not in q  # one rule, stated per format
+    assert "141" in flat["main"] and "130" in flat["main"] and "143" in flat["main"]
+
+
+def test_pdf_plot_works(mounts_files: dict[str, Path], tmp_path: Path) -> None:
+    pytest.importorskip("matplotlib")
+    for ext, magic in (("pdf", b"%PDF"), ("svg", b"<?xml")):
+        target = tmp_path / f"p.{ext}"
+        code, _, err = run("identify", mounts_files["conn_h5"], mounts_files["free_h5"], "--plot", target, "-q")
+        assert code == 0, err
+        assert target.read_bytes().startswith(magic)
+
+
+def test_band_error_gives_a_frequency_band_example(mounts_files: dict[str, Path]) -> None:
+    r = CliRunner().invoke(main, ["identify", str(mounts_files["conn_h5"]), str(mounts_files["free_h5"]),
+                                  "--band", "5-1500"])
+    assert r.exit_code == 2
+    assert "'5-1500' is not a frequency band FMIN:FMAX in Hz (e.g. 5:1500)" in r.stderr
+    assert "9.5e5" not in r.stderr
+
+
+def test_averages_option_says_what_it_does(mounts_files: dict[str, Path]) -> None:
+    conn, free = SAMPLE / "mounts_conn.uff", SAMPLE / "mounts_free.uff"  # coherence, 20 averages stated
+    code, out, _ = run("identify", conn, free, "--averages", "5", "--ground", "3Z+", "--format", "json")
+    assert code == 0
+    rep = json.loads(out)
+    assert rep["noise"]["model"] == "coherence"
+    assert f"--averages 5 overrides the 20 averages stated in {conn}" in rep["notices"]
+    assert f"--averages 5 overrides the 20 averages stated in {free}" in rep["notices"]
+    same = json.loads(run("identify", conn, free, "--averages", "20", "--ground", "3Z+", "--format", "json")[1])
+    assert not any(n.startswith("--averages") for n in same["notices"])
+    # no coherence in these files: the relative noise model, where the number of averages plays no part
+    rel = json.loads(run("identify", mounts_files["conn_uff"], mounts_files["free_uff"], "--averages", "5",
+                         "--format", "json")[1])
+    assert "--averages 5 has no effect: the noise model is relative" in " ".join(rel["notices"])
