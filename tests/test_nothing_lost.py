@@ -24,7 +24,7 @@ from frfid.frf import FRFData
 from frfid.io import write
 from tests.conftest import TRUTH, two_mounts
 
-KEEP = "an earlier report: a failed run must leave it alone\n"
+KEEP = '{"schema": "frfid.report/1", "note": "an earlier report: a failed run must leave it alone"}\n'
 
 
 def run(*args: object) -> tuple[int, str, str]:

@@ -63,6 +63,11 @@ def test_convert_never_writes_over_its_input(work: Path) -> None:
     sym.symlink_to(src)
     assert_one_error_line(run_cli("convert", sym, src, "--force"), src, "is an input file")  # --force: still no
     assert src.read_bytes() == before
+    mat = work / "x.mat"
+    shutil.copy(BAD / "time_datatype.mat", mat)
+    mat_before = mat.read_bytes()
+    assert_one_error_line(run_cli("convert", mat, mat, "--to", "hdf5"), mat, "is an input file")
+    assert mat.read_bytes() == mat_before
 
 
 def test_convert_asks_for_force_before_replacing_a_file_that_is_not_frf_data(work: Path) -> None:
