@@ -22,7 +22,6 @@ from pathlib import Path
 
 import pytest
 
-from frfid.atomic import Target, check_targets
 from frfid.errors import InputError
 from tests.test_bad_input import BAD, assert_one_error_line, run_cli
 
@@ -162,6 +161,8 @@ def test_special_files_are_written_into_never_replaced(work: Path) -> None:
     assert stat.S_ISFIFO(os.stat(fifo).st_mode)  # still the FIFO, not a regular file renamed over it
     assert json.loads(got[0])["schema"] == "frfid.report/1"
     assert sorted(os.listdir(work)) == ["good.uff", "good_free.uff", "pipe"]  # no temporary file beside it
+    from frfid.atomic import Target, check_targets
+
     check_targets([Target(os.devnull, "json", "-o")])  # a device: accepted without probing /dev
 
 
@@ -334,6 +335,8 @@ def test_bootstrap_beyond_the_limit_is_refused_up_front(work: Path) -> None:
 
 
 def test_check_targets_rules(tmp_path: Path) -> None:
+    from frfid.atomic import Target, check_targets
+
     with pytest.raises(InputError, match="given an empty file name"):
         check_targets([Target("", "csv", "--csv")])
     prev = tmp_path / "prev.json"
