@@ -75,7 +75,20 @@ def worker_init() -> None:
 
 
 def stop_workers(pool: Any) -> None:
-    """Kill a ProcessPoolExecutor's worker processes now (a run that is ending must not wait for them)."""
+    """Kill a ProcessPoolExecutor's worker processes now (a run that is ending must not wait for them).
+
+    The pool's manager thread then finds its workers gone and may trip over futures that ``map`` has already
+    cancelled (``InvalidStateError``, Python 3.11): its exceptions are not shown, the run is ending anyway.
+    """
+    import threading
+
+    previous = threading.excepthook
+
+    def hook(args: Any) -> None:
+        if type(args.thread).__name__ != "_ExecutorManagerThread":
+            previous(args)
+
+    threading.excepthook = hook
     for proc in list((getattr(pool, "_processes", None) or {}).values()):
         with contextlib.suppress(Exception):
             proc.kill()

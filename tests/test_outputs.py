@@ -198,9 +198,10 @@ def _manifest(work: Path, n: int) -> Path:
     return m
 
 
-def test_batch_into_head_exits_141_quietly(work: Path) -> None:
+@pytest.mark.parametrize("jobs", ["1", "2"])
+def test_batch_into_head_exits_141_quietly(work: Path, jobs: str) -> None:
     m = _manifest(work, 60)  # ~4 kB a line: far more than a pipe holds, so frfid writes after the reader left
-    proc = frfid_process("batch", m, cwd=work)
+    proc = frfid_process("batch", m, "--jobs", jobs, cwd=work)
     assert json.loads(wait_for_line(proc.stdout))["schema"] == "frfid.report/1"
     proc.stdout.close()  # what `| head -1` does
     _, err = proc.communicate(timeout=WAIT)
@@ -250,8 +251,9 @@ def test_workers_die_with_the_parent(work: Path, sig: signal.Signals) -> None:
     workers = _children(proc.pid)
     assert len(workers) >= 2
     proc.send_signal(sig)
-    proc.communicate(timeout=WAIT)  # returns only when every holder of stdout/stderr closed it
+    _, err = proc.communicate(timeout=WAIT)  # returns only when every holder of stdout/stderr closed it
     assert proc.returncode == (143 if sig == signal.SIGTERM else -signal.SIGKILL)
+    assert err.decode() == ("error: interrupted (SIGTERM)\n" if sig == signal.SIGTERM else "")  # no traceback
     assert _gone(workers)
 
 
