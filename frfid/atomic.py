@@ -240,6 +240,9 @@ def write_all(writers: Sequence[tuple[str | os.PathLike[str], Callable[[Path], N
                 writer(tmp_path)
             except OSError as exc:
                 raise InputError(f"cannot write: {exc.strerror or exc}", path) from None
+        # stdout and special files first: writing into them can fail half-way (a full device, a closed pipe),
+        # a rename cannot; so a failure there leaves the regular targets untouched
+        staged.sort(key=lambda st: not (str(st[1]) == STDOUT or is_special(st[1])))
         for tmp_path, target in staged:
             try:
                 _commit(tmp_path, target)

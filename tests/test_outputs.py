@@ -166,6 +166,13 @@ def test_special_files_are_written_into_never_replaced(work: Path) -> None:
     check_targets([Target(os.devnull, "json", "-o")])  # a device: accepted without probing /dev
 
 
+@pytest.mark.skipif(not os.path.exists("/dev/full"), reason="needs /dev/full")
+def test_a_full_device_fails_before_any_file_is_replaced(work: Path) -> None:
+    out = run_cli("identify", work / "good.uff", work / "good_free.uff", "-o", work / "r.json", "--csv", "/dev/full")
+    assert_one_error_line(out, "/dev/full", "cannot write: No space left on device")
+    assert sorted(os.listdir(work)) == ["good.uff", "good_free.uff"]  # r.json not written, nothing left over
+
+
 def test_sigterm_while_writing_leaves_no_temporary_file(work: Path) -> None:
     """SIGTERM arrives while the outputs are staged (hidden temporary files exist): all are removed, no target
     appears, exit 143."""
