@@ -93,7 +93,6 @@ def print_verdicts(outcomes: list[dict[str, Any]]) -> None:
         print("\t".join(header))
         for r in rows:
             print("\t".join(r))
-        print(summary_line(outcomes))
         return
     from rich.console import Console
     from rich.markup import escape
@@ -105,15 +104,4 @@ def print_verdicts(outcomes: list[dict[str, Any]]) -> None:
     for r in rows:
         style = "green" if r[-1] == "PASS" else "bold red" if r[-1].startswith(("FAIL", "ERROR")) else None
         table.add_row(*(escape(x) for x in r), style=style)
-    console = Console()
-    console.print(table)
-    console.print(escape(summary_line(outcomes)), highlight=False)
-
-
-def summary_line(outcomes: list[dict[str, Any]]) -> str:
-    """``N passed, M failed, K errors (D datasets)``: expectations passed and failed, datasets in error."""
-    items = [i for o in outcomes if not o["error"] for i in o["report"]["checks"]["items"]]
-    passed = sum(bool(i["passed"]) for i in items)
-    errors = sum(bool(o["error"]) for o in outcomes)
-    return (f"{passed} passed, {len(items) - passed} failed, {errors} error{'' if errors == 1 else 's'} "
-            f"({len(outcomes)} dataset{'' if len(outcomes) == 1 else 's'})")
+    Console().print(table)

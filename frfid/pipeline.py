@@ -276,16 +276,5 @@ def identify_files(connected: str | os.PathLike[str], free: Sequence[str | os.Pa
               "free": [_describe_input(p, d) for p, d in zip(free, free_data, strict=True)]}
     notices = [*input_notices, *([unit_notice] if unit_notice else [])]
     report = build_report(result, inputs, options.settings(), units, notices)
-    _check_named_connections(options, [c["name"] for c in report["connections"]])
     report["checks"] = evaluate(report, list(options.expect), list(options.max_rel_ci))
     return Run(report, result, units)
-
-
-def _check_named_connections(options: IdentifyOptions, names: list[str]) -> None:
-    """An expectation that names a connection the run does not have is a bad invocation (a typo, a connection
-    named in the other order), not an expectation that failed."""
-    for option, exps in (("--expect", options.expect), ("--max-rel-ci", options.max_rel_ci)):
-        for exp in exps:
-            if exp.connection is not None and exp.connection not in names:
-                raise InputError(f"{option} names connection {exp.connection!r}, which this run does not have "
-                                 f"(its connections: {', '.join(names)})")

@@ -375,30 +375,3 @@ def test_averages_option_says_what_it_does(mounts_files: dict[str, Path]) -> Non
     rel = json.loads(run("identify", mounts_files["conn_uff"], mounts_files["free_uff"], "--averages", "5",
                          "--format", "json")[1])
     assert "--averages 5 has no effect: the noise model is relative" in " ".join(rel["notices"])
-
-
-def test_expectation_naming_no_connection_is_a_bad_invocation(mounts_files: dict[str, Path],
-                                                               tmp_path: Path) -> None:
-    c, f = mounts_files["conn_h5"], mounts_files["free_h5"]
-    code, out, err = run("identify", c, f, "--expect", "2Z+.k=1:2")
-    assert code == 2 and out == ""
-    assert err == "error: --expect names connection '2Z+', which this run does not have (its connections: 3Z+, " \
-                  "9Z+)\n"
-    code, _, err = run("identify", c, f, "--max-rel-ci", "3Z+:9Z+.k=0.1")
-    assert code == 2 and "--max-rel-ci names connection '3Z+:9Z+'" in err
-    assert run("identify", c, f, "--expect", "3Z+.k=1:2", "-q")[0] == 1  # a real connection outside: a failure
-    (tmp_path / "lab.toml").write_text(f'[[dataset]]\nname = "typo"\nconnected = "{c}"\nfree = "{f}"\n'
-                                       '[dataset.expect]\n"2Z+.k" = [1, 2]\n')
-    code, out, _ = run("check", tmp_path / "lab.toml")
-    assert code == 2 and "ERROR --expect names connection '2Z+'" in out
-
-
-def test_check_ends_with_a_summary_line(mounts_files: dict[str, Path], tmp_path: Path) -> None:
-    c, f = mounts_files["conn_h5"], mounts_files["free_h5"]
-    (tmp_path / "lab.toml").write_text(
-        f'[[dataset]]\nname = "ok"\nconnected = "{c}"\nfree = "{f}"\n'
-        '[dataset.expect]\n"3Z+.k" = [1.9e5, 2.1e5]\n"9Z+.k" = [1, 2]\n'
-        f'[[dataset]]\nname = "gone"\nconnected = "missing.uff"\nfree = "{f}"\n')
-    code, out, _ = run("check", tmp_path / "lab.toml")
-    assert code == 2
-    assert out.splitlines()[-1] == "1 passed, 1 failed, 1 error (2 datasets)"
