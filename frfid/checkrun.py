@@ -36,18 +36,23 @@ def run_checks(checkfile: str, *, jobs: int = 1, junit_path: str | None = None, 
     finally:
         progress(-1)
     status = EXIT_INPUT if EXIT_INPUT in statuses else EXIT_CHECKS if EXIT_CHECKS in statuses else EXIT_OK
+    writers = []
     if junit_path:
-        atomic.write_text(junit_path, junit_xml(outcomes))
+        xml = junit_xml(outcomes)
+        writers.append((junit_path, lambda tmp: tmp.write_text(xml, encoding="utf-8", newline="\n")))
     if json_path:
-        atomic.write_text(json_path, dumps({"schema": "frfid.check/1", "check_file": checkfile,
-                                            "passed": status == EXIT_OK, "datasets": outcomes}))
+        text = dumps({"schema": "frfid.check/1", "check_file": checkfile, "passed": status == EXIT_OK,
+                      "datasets": outcomes})
+        writers.append((json_path, lambda tmp: tmp.write_text(text, encoding="utf-8", newline="\n")))
     if html_path:
         from frfid import __version__
         from frfid.htmlreport import render_check
 
-        atomic.write_text(html_path, render_check(checkfile, outcomes, verdict_rows(outcomes), status == EXIT_OK,
-                                                  __version__))
-    print_verdicts(outcomes)
+        page = render_check(checkfile, outcomes, verdict_rows(outcomes), status == EXIT_OK, __version__)
+        writers.append((html_path, lambda tmp: tmp.write_text(page, encoding="utf-8", newline="\n")))
+    atomic.write_all(writers)  # all or none; '-' is stdout, and then the verdict table is not printed
+    if atomic.STDOUT not in (junit_path, json_path, html_path):
+        print_verdicts(outcomes)
     return status
 
 
@@ -118,9 +123,11 @@ def message_lines(outcomes: list[dict[str, Any]]) -> list[str]:
 
 def print_verdicts(outcomes: list[dict[str, Any]]) -> None:
     """A rich table on a terminal, tab-separated lines otherwise."""
-    rows = verdict_rows(outcomes)
+    from frfid.display import printable
+
+    rows = [tuple(printable(x) for x in r) for r in verdict_rows(outcomes)]  # names from files: no raw escapes
     header = ("dataset", "connection", "parameter", "value [interval]", "range", "verdict")
-    notes = message_lines(outcomes)
+    notes = [printable(n) for n in message_lines(outcomes)]
     if not sys.stdout.isatty():
         print("\t".join(header))
         for r in rows:

@@ -1,4 +1,4 @@
-"""Expectations for CI gates: ``[CONN.]PARAM=LO:HI`` ranges and a maximum relative interval width.
+"""Checks (expectations): ``[CONN.]PARAM=LO:HI`` ranges and a maximum relative interval width.
 
 Checks are evaluated on a report (values in report units), so a lab states its ranges in the units it reads.
 """
@@ -85,7 +85,7 @@ _ESTIMATED = ("stiffness", "damping", "mass", "loss_factor", "k0", "k_inf", "tau
 
 
 def parse_max_rel_ci(text: str) -> Expectation:
-    """Parse ``FRAC`` (every parameter of every connection) or ``[CONN.]PARAM=FRAC``."""
+    """Parse ``FRAC`` (every parameter of every connection) or ``[CONN.]PARAM=FRAC``; ``inf`` means no limit."""
     key, sep, val = text.rpartition("=")
     try:
         frac = float(val)
@@ -175,6 +175,8 @@ def evaluate(report: dict[str, Any], expectations: list[Expectation],
                 verdict, msg = "pass", f"{exp.parameter} = {_fmt(v)} is within {where}"
             items.append({**base, "passed": verdict == "pass", "verdict": verdict, "message": msg})
     for lim in max_rel_ci:
+        if lim.high == math.inf:  # 'inf': no limit (switches off a limit given in a check file's [defaults])
+            continue
         for c in _targets(report, lim, "--max-rel-ci"):
             params = [lim.parameter] if lim.parameter != "*" else [p for p in _ESTIMATED if p in c]
             for param in params:

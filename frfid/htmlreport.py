@@ -249,6 +249,7 @@ def _plot(svg: str | None, plot_note: str | None) -> str:
 def _page(title: str, subtitle: str, body: str) -> str:
     return ("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
             "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">"
+            "<meta name=\"generator\" content=\"frfid\">"
             f"<title>{escape(title)}</title><style>{STYLE}</style></head><body>"
             f"<h1>{escape(title)}</h1><p class=\"meta\">{escape(subtitle)}</p>{body}</body></html>\n")
 

@@ -3,10 +3,12 @@ error case per dataset that could not be identified."""
 
 from __future__ import annotations
 
+import re
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from typing import Any
 
+from frfid.display import printable
 from frfid.terminal import messages
 
 FAILURE_TYPES = {"fail": "ExpectationFailed", "not determined": "NotDetermined", "unreliable": "UnreliableInterval"}
@@ -16,7 +18,15 @@ FAILURE_TYPES = {"fail": "ExpectationFailed", "not determined": "NotDetermined",
 def _system_out(case: ET.Element, text: str) -> None:
     """The dataset's warnings and notices, where CI systems show a test's output."""
     if text:
-        ET.SubElement(case, "system-out").text = text
+        ET.SubElement(case, "system-out").text = _x(text)
+
+
+_NOT_XML = re.compile("[\ud800-\udfff\ufffe\uffff]")
+
+
+def _x(text: object) -> str:
+    """Text XML 1.0 can hold: control characters (which it cannot, escaped or not) written as ``\\x1b``."""
+    return _NOT_XML.sub(lambda m: f"\\u{ord(m.group()):04x}", printable(text))
 
 
 def junit_xml(outcomes: Sequence[dict[str, Any]], suite: str = "frfid check") -> str:
@@ -37,11 +47,11 @@ def junit_xml(outcomes: Sequence[dict[str, Any]], suite: str = "frfid check") ->
     cases: list[ET.Element] = []
     failures = errors = 0
     for out in outcomes:
-        name = out["name"]
+        name = _x(out["name"])
         if out.get("error"):
             case = ET.Element("testcase", classname=f"frfid.{name}", name="identify", time="0")
-            err = ET.SubElement(case, "error", message=out["error"], type="InputError")
-            err.text = out["error"]
+            err = ET.SubElement(case, "error", message=_x(out["error"]), type="InputError")
+            err.text = _x(out["error"])
             errors += 1
             cases.append(case)
             continue
@@ -54,17 +64,17 @@ def junit_xml(outcomes: Sequence[dict[str, Any]], suite: str = "frfid check") ->
             continue
         for item in items:
             case = ET.Element("testcase", classname=f"frfid.{name}",
-                              name=f"{item['connection']}.{item['parameter']} {item['check']}", time="0")
+                              name=_x(f"{item['connection']}.{item['parameter']} {item['check']}"), time="0")
             if not item["passed"]:
                 kind = FAILURE_TYPES.get(item.get("verdict", "fail"), "ExpectationFailed")
-                fail = ET.SubElement(case, "failure", message=item["message"], type=kind)
-                fail.text = item["message"]
+                fail = ET.SubElement(case, "failure", message=_x(item["message"]), type=kind)
+                fail.text = _x(item["message"])
                 failures += 1
             _system_out(case, notes)
             cases.append(case)
     counts = {"tests": str(len(cases)), "failures": str(failures), "errors": str(errors), "skipped": "0"}
-    root = ET.Element("testsuites", name=suite, **counts, time="0")
-    ts = ET.SubElement(root, "testsuite", name=suite, **counts, time="0")
+    root = ET.Element("testsuites", name=_x(suite), **counts, time="0")
+    ts = ET.SubElement(root, "testsuite", name=_x(suite), **counts, time="0")
     ts.extend(cases)
     ET.indent(root)
     return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"

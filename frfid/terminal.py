@@ -41,6 +41,9 @@ def print_info(desc: dict[str, Any]) -> None:
         from frfid.quality import summary_lines
 
         rows.extend(summary_lines(desc["quality"], limit=INFO_QUALITY_ROWS))
+    from frfid.display import printable
+
+    rows = [(k, printable(v)) for k, v in rows]  # labels and names from the file: no raw escape sequences
     if not sys.stdout.isatty() or _width() < INFO_MIN_WIDTH:
         for k, v in rows:
             print(f"{k}: {v}")
@@ -226,7 +229,9 @@ def messages(report: dict[str, Any]) -> list[tuple[str, str]]:
             out.append(("warning", f"{c['name']}: {w}"))
     for n in report.get("notices", []):
         out.append(("notice", n))
-    return list(dict.fromkeys(out))
+    from frfid.display import printable
+
+    return list(dict.fromkeys((kind, printable(text)) for kind, text in out))  # text from files: no raw escapes
 
 
 class MessageSink:

@@ -30,7 +30,7 @@ from tests.conftest import TRUTH, two_mounts
 
 BAD = Path(__file__).resolve().parent / "data" / "bad"
 VENDOR = Path(__file__).resolve().parent / "data" / "vendor-uff"
-KEEP = "existing report: must survive a failed run\n"
+KEEP = "connection,parameter,value\nexisting,report,1\n"  # a previous frfid CSV: must survive a failed run
 
 
 @dataclass
@@ -225,7 +225,9 @@ CASES: list[tuple[str, Args, tuple[str, ...]]] = [
     ("h5-bad-dof-name", reading("dof_names_bad.h5", "free.h5"), ("entry 2, 'up', is not a DOF name",)),
     # the two states do not fit together
     ("grids-differ", with_free("free_61_lines.uff", named="conn"),
-     ("frequency grid differs from", "61 lines", "--common-lines")),
+     ("frequency grid differs from", "61 lines", "they share only 2 line(s), too few")),
+    ("grids-share-half", with_free("free_every_other_line.uff", named="conn"),
+     ("frequency grid differs from", "use --common-lines to keep the 30 lines both share")),
     ("common-lines-none-shared", with_free("free_shifted.uff", "--common-lines", named="conn"),
      ("--common-lines: only 0 frequency line(s) are shared",)),
     ("no-common-dof", with_free("free_other_dofs.uff", named="conn"), ("no DOF is measured in both states",)),
@@ -407,10 +409,12 @@ def test_batch_reports_each_bad_dataset_in_order_and_goes_on(files: dict[str, Pa
     for n, (line, (a, b, expected)) in enumerate(zip(lines, rows, strict=True), start=1):
         if expected is None:
             assert line["schema"] == "frfid.report/2" and "error" not in line
+            assert line["inputs"]["connected"]["path"] == str(a) and line["inputs"]["line"] == n
             assert stiffness(line) == pytest.approx({k: v[0] for k, v in TRUTH.items()}, rel=0.05)
         else:
             assert set(line) == {"inputs", "error"}
-            assert line["inputs"] == {"connected": str(a), "free": [str(b)], "line": n}
+            # one shape with the success records: {"path": ...} objects, and the manifest line
+            assert line["inputs"] == {"connected": {"path": str(a)}, "free": [{"path": str(b)}], "line": n}
             assert "\n" not in line["error"] and all(e in line["error"] for e in expected), line["error"]
 
 

@@ -129,7 +129,7 @@ def test_band_tables_from_any_list_of_dicts() -> None:
     assert rows == [["fmin_hz", "fmax_hz", "stiffness", "note"], ["5", "100", "125000", "—"],
                     ["100", "400", "150000", "stiffer"]]
     est = {"value": 1.0e5, "ci": [0.9e5, 1.1e5], "std_error": 5e3}
-    report = {"schema": "frfid.report/1", "frfid_version": "x", "settings": {"model": "kd", "confidence": 0.95},
+    report = {"schema": "frfid.report/2", "frfid_version": "x", "settings": {"model": "kd", "confidence": 0.95},
               "inputs": {"connected": {"path": "c.uff"}, "free": []}, "units": {"stiffness": "N/m",
               "damping": "N s/m"}, "lines": {"used": 1, "total": 1}, "warnings": [], "notices": [],
               "checks": {"passed": True, "items": []},
