@@ -219,8 +219,8 @@ def _options(table: dict[str, Any], base: IdentifyOptions, text: str, line: int,
                 raise bad('"si" or "file"')
             changes[key] = value
         elif key == "noise":
-            if value not in ("auto", "coherence", "relative"):
-                raise bad('"auto", "coherence" or "relative"')
+            if value not in ("auto", "coherence", "floor", "relative"):
+                raise bad('"auto", "coherence", "floor" or "relative"')
             changes[key] = value
         elif key == "quantity":
             if value not in ("receptance", "mobility", "accelerance"):

@@ -61,8 +61,9 @@ def identify_options(fn: Callable[..., Any]) -> Callable[..., Any]:
                      help="Confidence level of the intervals."),
         click.option("--averages", type=click.IntRange(1), help="Number of averages behind the FRFs (for the "
                                                                 "coherence noise model)."),
-        click.option("--noise", type=click.Choice(["auto", "coherence", "relative"]), default="auto",
-                     show_default=True, help="Noise model: from coherence when both files carry it, or relative."),
+        click.option("--noise", type=click.Choice(["auto", "coherence", "floor", "relative"]), default="auto",
+                     show_default=True, help="Noise model: from coherence when both files carry it, else floor "
+                                             "(relative + additive, estimated from the FRFs); relative: ∝ |H|."),
         click.option("--quantity", type=click.Choice(["receptance", "mobility", "accelerance"]),
                      help="Quantity of the inputs when a file does not say (overrides the file)."),
         click.option("--units", type=click.Choice(["si", "file"]), default="si", show_default=True,

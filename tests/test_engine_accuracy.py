@@ -148,7 +148,7 @@ def test_three_springs_soft_to_stiff_5_percent_noise(seed: int) -> None:
         truth = case.truth[cr.name]
         assert rel(cr["stiffness"].value, truth["stiffness"]) < 0.02
         assert rel(cr["damping"].value, truth["damping"]) < 0.15
-    assert res.noise_model == "relative"
+    assert res.noise_model == "floor"  # no coherence: relative + floor, here found (nearly) purely relative
     assert res.noise_scale == pytest.approx(0.05, rel=0.1)
     # METHOD.md quotes 28 % off on the 1e6 N/m spring for its naive estimator on its own case; on this case the
     # diagonal-only mean with weights from the noisy data is ~1 % low on 2e5 and 1e6 and ~7 % low on 5e7 N/m
@@ -183,9 +183,15 @@ def test_joined_from_mobility_files_gives_the_same_answer() -> None:
         H = x.values  # receptance, SI
         return to_frfdata(x.frequency, H, x.responses, quantity="mobility", units=mob, source=x.source)
 
-    a = identify(conn, frees, case.connections)
-    b = identify(as_mobility(conn), [as_mobility(f) for f in frees], case.connections)
+    a = identify(conn, frees, case.connections, noise="relative")
+    b = identify(as_mobility(conn), [as_mobility(f) for f in frees], case.connections, noise="relative")
     assert b["11Z+:101Z+"]["stiffness"].value == pytest.approx(a["11Z+:101Z+"]["stiffness"].value, rel=1e-9)
+    # the floor model (the default) takes the sensors' noise floor as flat in the file's quantity, so the file's
+    # quantity may move the estimate, but only by a small fraction of its standard error when the noise is relative
+    a, b = identify(conn, frees, case.connections), identify(as_mobility(conn), [as_mobility(f) for f in frees],
+                                                             case.connections)
+    ka, kb = a["11Z+:101Z+"]["stiffness"], b["11Z+:101Z+"]["stiffness"]
+    assert abs(ka.value - kb.value) < 0.1 * ka.std_error
 
 
 def test_coherence_noise_model_with_a_noise_floor() -> None:

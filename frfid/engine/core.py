@@ -12,6 +12,7 @@ from frfid.engine.diagnostics import bootstrap_summary, summarize
 from frfid.engine.fit import MODELS, FitResult, LineStats, Model, per_line_estimates, robust_fit
 from frfid.engine.inputs import State, align, check_options, dof_sets, names
 from frfid.engine.noise import entry_variances, loo_smooth, symmetrisation_factor
+from frfid.engine.noisefloor import floor_chunk, floor_coefficients
 from frfid.engine.quantiles import t_ppf
 from frfid.engine.result import REASONS, ConnectionResult, Estimate, PerLine, Result
 from frfid.engine.screen import (
@@ -69,7 +70,9 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
     averages
         Number of averages behind the FRFs (coherence noise model); overrides the files.
     noise
-        ``"auto"`` (coherence when both states carry it, else relative), ``"coherence"`` or ``"relative"``.
+        ``"auto"`` (coherence when both states carry it, else ``"floor"``), ``"coherence"``, ``"floor"``
+        (relative noise plus an additive floor per entry, both estimated from the FRFs' line-to-line roughness:
+        how H1 estimates behave; engine/noisefloor.py) or ``"relative"`` (noise proportional to |H|).
     robust
         Huber-reweighted fit and rejection of outlier lines.
     bootstrap
@@ -141,7 +144,9 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
         which = [s.source for s in (conn, fr) if not s.has_coherence(check_dofs)]
         raise InputError(f"noise model 'coherence' needs coherence for every FRF used; {', '.join(which)} "
                          "has none for some of them")
-    noise_model = "coherence" if (noise == "coherence" or (noise == "auto" and coh_ok)) else "relative"
+    noise_model = "coherence" if (noise == "coherence" or (noise == "auto" and coh_ok)) else \
+        ("relative" if noise == "relative" else "floor")
+    floor_coefs = floor_coefficients({"connected": conn, "free": fr}, check_dofs) if noise_model == "floor" else None
     navg = {"connected": 1.0, "free": 1.0}
     if noise_model == "coherence":
         for key, st in (("connected", conn), ("free", fr)):
@@ -156,7 +161,8 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
     freq = connected.frequency[conn.index[0]]
     n = freq.size
     m = len(dofs)
-    sc = _scan(conn, fr, check_dofs, patterns, check, len(dofs), noise_model == "coherence", navg, progress)
+    sc = _scan(conn, fr, check_dofs, patterns, check, len(dofs), noise_model == "coherence", navg, progress,
+               floor_coefs)
     notices += sc.notices
     z, var, cov, singular = sc.z, sc.var, sc.cov, sc.singular
 
@@ -268,7 +274,7 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
                         "model does not describe the data (a connection missing or misplaced, or another model "
                         "needed); the intervals are widened by it but may not be honest")
     lo_s, hi_s = sorted((fit.s_re, fit.s_im))
-    if noise_model == "relative" and s_bar**2 > 1e-4 and lo_s < 0.3 * hi_s:  # bias ≥ 0.01 %
+    if noise_model != "coherence" and s_bar**2 > 1e-4 and lo_s < 0.3 * hi_s:  # bias ≥ 0.01 %
         warnings.append(f"the FRF noise is far from circular (one of the real and imaginary residual scales is "
                         f"{100 * lo_s / hi_s:.0f} % of the other; magnitude-only errors?): its second-order bias, "
                         f"of relative order ε² ≈ {s_bar**2:.2g}, is not in the intervals")
@@ -307,7 +313,8 @@ class _Scan:
 
 
 def _scan(conn: State, fr: State, check_dofs: list, patterns: Patterns, check: Patterns, m: int, use_coh: bool,
-          navg: dict[str, float], progress: Callable[[int, int], None] | None) -> _Scan:
+          navg: dict[str, float], progress: Callable[[int, int], None] | None,
+          floor_coefs: dict[str, tuple[np.ndarray, np.ndarray, float]] | None = None) -> _Scan:
     """Load, convert, invert and propagate chunk by chunk (no loop over single lines)."""
     n = conn.index[0].size
     mc = len(check_dofs)
@@ -322,12 +329,16 @@ def _scan(conn: State, fr: State, check_dofs: list, patterns: Patterns, check: P
                 np.zeros(n), [])
     for start in range(0, n, chunk):
         sl = slice(start, min(n, start + chunk))
-        Hc, cc, nc = conn.load(sl, check_dofs, use_coh)
-        Hf, cf, nf = fr.load(sl, check_dofs, use_coh)
+        if floor_coefs is not None:  # relative + additive floor + leakage, per entry (engine/noisefloor.py)
+            Hc, Uc, nc = floor_chunk(conn, sl, check_dofs, alpha_c, *floor_coefs["connected"])
+            Hf, Uf, nf = floor_chunk(fr, sl, check_dofs, alpha_f, *floor_coefs["free"])
+        else:
+            Hc, cc, nc = conn.load(sl, check_dofs, use_coh)
+            Hf, cf, nf = fr.load(sl, check_dofs, use_coh)
+            Uc = entry_variances(Hc, alpha_c, cc, navg["connected"])
+            Uf = entry_variances(Hf, alpha_f, cf, navg["free"])
         if start == 0:
             out.notices += nc + nf
-        Uc = entry_variances(Hc, alpha_c, cc, navg["connected"])
-        Uf = entry_variances(Hf, alpha_f, cf, navg["free"])
         q = line_quantities(_sym(Hc), _sym(Hf), Uc, Uf, patterns, check, est)
         out.z[sl], out.var[sl], out.cov[sl], out.singular[sl], out.cond[sl] = q.z, q.var, q.cov, q.singular, q.cond
         out.nonlin[sl], out.entry_nl[sl], out.curv[sl] = q.nonlinearity, q.entry_nonlinearity, q.curvature

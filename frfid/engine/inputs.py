@@ -151,8 +151,8 @@ def check_options(model: str, noise: str, confidence: float, bootstrap_n: int,
                    band: tuple[float, float] | None, exclude: Sequence[tuple[float, float]]) -> None:
     if model not in MODELS:
         raise InputError(f"unknown model {model!r} (expected one of {', '.join(MODELS)})")
-    if noise not in ("auto", "coherence", "relative"):
-        raise InputError(f"unknown noise model {noise!r} (expected auto, coherence or relative)")
+    if noise not in ("auto", "coherence", "floor", "relative"):
+        raise InputError(f"unknown noise model {noise!r} (expected auto, coherence, floor or relative)")
     if not 0.0 < confidence < 1.0:
         raise InputError(f"confidence must lie between 0 and 1, got {confidence:g}")
     if bootstrap_n < 0:

@@ -153,9 +153,10 @@ class Result:
     confidence
         Confidence level of the intervals.
     noise_model
-        ``"coherence"`` or ``"relative"``.
+        ``"coherence"``, ``"floor"`` or ``"relative"``.
     noise_scale
-        Relative model: the estimated relative FRF noise ε (std of ``|δH|/|H|``). Coherence model: the square
+        Relative model: the estimated relative FRF noise ε (std of ``|δH|/|H|``). Floor model: the same for the
+        typical entry's relative part (its additive floor scales with it). Coherence model: the square
         root of the reduced χ² (1 when the coherence-predicted noise is right).
     n_eff
         Effective number of independent lines behind the intervals.
