@@ -64,7 +64,17 @@ def bench_end_to_end(tmp: Path, rows: list) -> None:
     t_frfid = wall([*FRFID, "identify", str(pc), str(pf), "-q"])
     t_base = wall([PY, str(ROOT / "bench" / "baseline_script.py"), str(pc), str(pf)])
     rows.append(("end to end, 6 DOF x 6400 lines ASCII UFF58: frfid identify / pyuff+numpy script",
-                 t_frfid, t_base, "<= 1.2"))
+                 t_frfid, t_base, "<= 1.1"))
+
+
+def _best(fn, repeat: int = 5) -> float:
+    """Best wall time of ``repeat`` calls, seconds."""
+    best = float("inf")
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
 
 
 def bench_engine(rows: list) -> None:
@@ -72,20 +82,30 @@ def bench_engine(rows: list) -> None:
 
     conn, free = beam_pair(6, 6400)
     identify(conn, [free])
-    t0 = time.perf_counter()
-    for _ in range(3):
-        identify(conn, [free])
-    t_engine = (time.perf_counter() - t0) / 3
+    t_engine = _best(lambda: identify(conn, [free]), 3)
+    t_relative = _best(lambda: identify(conn, [free], noise="relative"), 3)
     Hc, _ = conn.matrix(conn.dofs)
     Hf, _ = free.matrix(free.dofs)
-    t0 = time.perf_counter()
-    ks = []
-    for i in range(Hc.shape[0]):  # how notebook examples do it: a loop over lines with pinv
-        z = np.linalg.pinv(Hc[i]) - np.linalg.pinv(Hf[i])
-        ks.append(np.real(np.diag(z)))
-    np.mean(ks, axis=0)
-    t_loop = time.perf_counter() - t0
+    w = 2 * np.pi * conn.frequency
+
+    def batched() -> None:  # what a user writes with numpy: one batched inverse per state, a median per DOF
+        Zc = np.linalg.inv(Hc) - np.linalg.inv(Hf)
+        np.median(Zc.real.diagonal(axis1=1, axis2=2), axis=0)
+        np.median(Zc.imag.diagonal(axis1=1, axis2=2) / w[:, None], axis=0)
+
+    def loop() -> None:  # how notebook examples do it: a loop over lines with pinv
+        ks = []
+        for i in range(Hc.shape[0]):
+            z = np.linalg.pinv(Hc[i]) - np.linalg.pinv(Hf[i])
+            ks.append(np.real(np.diag(z)))
+        np.mean(ks, axis=0)
+
+    t_batched, t_loop = _best(batched), _best(loop, 3)
+    rows.append(("engine alone, 6 DOF x 6400 lines: frfid.identify / batched np.linalg.inv + median", t_engine,
+                 t_batched, "informs"))
     rows.append(("engine alone, 6 DOF x 6400 lines: frfid.identify / per-line pinv loop", t_engine, t_loop, "< 1"))
+    rows.append(("engine: default noise model (floor, estimated) / noise='relative'", t_engine, t_relative,
+                 "<= 1.1"))
 
 
 def bench_startup(rows: list) -> None:

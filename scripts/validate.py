@@ -101,6 +101,15 @@ def coverage_section(runs: int) -> tuple[str, list[mc.MCRun]]:
     return "\n".join(text), res
 
 
+def shaker_section(runs: int) -> str:
+    from tests import shaker_cases as sc
+
+    return "\n".join(["### Simulated shaker tests (H1, Hann frames, estimated coherence)", "",
+                      f"{runs} tests per cell of frfid/shaker.py (docs/noise.md): coherence estimated from 29 "
+                      "averages, errors correlated between neighbouring lines, written with and without coherence "
+                      "records.", "", sc.markdown_table(runs), ""])
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--runs", type=int, default=200, help="datasets per Monte Carlo cell (default 200)")
@@ -109,12 +118,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-paper", action="store_true", help="skip the paper section")
     ap.add_argument("--no-accuracy", action="store_true", help="skip the accuracy table")
     ap.add_argument("--no-coverage", action="store_true", help="skip the coverage table")
+    ap.add_argument("--no-shaker", action="store_true", help="skip the shaker-test table")
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
     timings = []
     for skip, name, fn, n in ((args.no_paper, "paper", paper_section, args.runs),
                               (args.no_accuracy, "accuracy", accuracy_section, args.runs),
-                              (args.no_coverage, "coverage", coverage_section, args.coverage_runs or 2 * args.runs)):
+                              (args.no_coverage, "coverage", coverage_section, args.coverage_runs or 2 * args.runs),
+                              (args.no_shaker, "shaker", shaker_section, min(args.runs, 150))):
         if skip:
             continue
         t = time.perf_counter()

@@ -1,7 +1,6 @@
 """Shaker-test cases (:mod:`frfid.shaker`) with a known truth, and a Monte Carlo runner over them.
 
-Run as a script for the table of docs/noise.md:
-``.venv/bin/python tests/shaker_cases.py [runs] [noise ...]`` (noise: relative/auto/coherence).
+Run as a script for the table of docs/noise.md: ``.venv/bin/python tests/shaker_cases.py [runs]``.
 """
 
 from __future__ import annotations
@@ -155,23 +154,44 @@ def monte_carlo(case: ShakerCase, test: ShakerTest, runs: int, seed: int = 0, **
     return ShakerRun(tallies, warned, runs, seen, models)
 
 
+CELLS = [(grounded, LAB, False, "auto"), (grounded, LAB, False, "relative"), (grounded, LAB, True, "auto"),
+         (grounded, NOISY, False, "auto"), (grounded, NOISY, False, "relative"), (grounded, NOISY, True, "auto"),
+         (joined, LAB, False, "auto"), (joined, LAB, False, "relative"), (joined, LAB, True, "auto"),
+         (joined, NOISY, False, "auto"), (joined, NOISY, False, "relative"), (joined, NOISY, True, "auto")]
+"""(case, response noise, coherence written, noise option) of the table in docs/noise.md."""
+
+
+def markdown_table(runs: int, seed: int = 1) -> str:
+    """Per cell: the noise model used, coverage of the 95 % intervals, predicted se / observed sd, not-determined
+    results and results carrying a warning (Markdown)."""
+    lines = ["| case | noise | coherence in file | model used | connection | coverage k / d [%] | "
+             "se / sd k / d | not determined | runs warned |", "|---|---|---|---|---|---|---|---|---|"]
+    for make, level, coh, noise in CELLS:
+        case = make()
+        r = monte_carlo(case, ShakerTest(response_noise=level, coherence=coh), runs, seed=seed, noise=noise)
+        tag = "lab" if level == LAB else "noisy"
+        for c in case.truth:
+            k, d = r.tallies[(c, "stiffness")], r.tallies[(c, "damping")]
+
+            def ratio(t: Tally) -> str:
+                if t.n < 3:
+                    return "—"
+                return f"{np.sqrt(np.mean(np.square(t.se))) / np.std(t.err):.2f}"
+
+            def cov(t: Tally) -> str:
+                return "—" if t.n == 0 else f"{100 * t.coverage:.1f}"
+
+            lines.append(f"| {case.name} | {tag} | {'yes' if coh else 'no'} | {'/'.join(sorted(r.noise_models))} | "
+                         f"`{c}` | {cov(k)} / {cov(d)} | {ratio(k)} / {ratio(d)} | {k.undetermined} of {runs} | "
+                         f"{r.warned} |")
+    return "\n".join(lines)
+
+
 def _main(argv: list[str]) -> None:  # pragma: no cover - the table of docs/noise.md
     runs = int(argv[0]) if argv else 150
-    noises = argv[1:] or ["auto"]
-    for case in (grounded(), joined()):
-        for level, tag in ((LAB, "lab"), (NOISY, "noisy")):
-            for coh in (False, True):
-                test = ShakerTest(response_noise=level, coherence=coh)
-                for noise in noises:
-                    if coh and noise != "auto":
-                        continue
-                    t0 = time.perf_counter()
-                    r = monte_carlo(case, test, runs, seed=1, noise=noise)
-                    print(f"{case.name} {tag} coherence={'yes' if coh else 'no'} noise={noise} "
-                          f"({sorted(r.noise_models)}; {runs} runs, {time.perf_counter() - t0:.0f} s; "
-                          f"warned {r.warned})")
-                    for (c, p), t in r.tallies.items():
-                        print(f"    {c:12s} {p:10s} {t}")
+    t0 = time.perf_counter()
+    print(markdown_table(runs))
+    print(f"\n<!-- tests/shaker_cases.py {runs}: {time.perf_counter() - t0:.0f} s -->")
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -22,8 +22,9 @@ def _check(stats: dict, lo: float, hi: float = 1.0) -> None:
 
 
 def test_coverage_2_percent_noise_200_datasets() -> None:
-    # measured: k 0.945, d 0.950 (bias < 0.1 sd, predicted se / sd 1.0–1.1)
-    _check(monte_carlo(one_spring(400), 0.02, 200, seed=1), 0.92, 0.98)
+    # measured: k 0.945, d 0.950 (bias < 0.1 sd, predicted se / sd 1.0–1.1); the relative model on relative noise
+    # (the default without coherence, the floor model, on the same data: tests/test_noise_floor.py)
+    _check(monte_carlo(one_spring(400), 0.02, 200, seed=1, noise="relative"), 0.92, 0.98)
 
 
 def test_coverage_5_percent_noise_200_datasets() -> None:

@@ -147,6 +147,10 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
     noise_model = "coherence" if (noise == "coherence" or (noise == "auto" and coh_ok)) else \
         ("relative" if noise == "relative" else "floor")
     floor_coefs = floor_coefficients({"connected": conn, "free": fr}, check_dofs) if noise_model == "floor" else None
+    if noise_model == "floor" and floor_coefs is None:
+        noise_model = "relative"
+        notices.append("the FRFs change shape between neighbouring lines on many lines (line spacing coarse for "
+                       "their resonances): their noise floor cannot be estimated, relative noise assumed")
     navg = {"connected": 1.0, "free": 1.0}
     if noise_model == "coherence":
         for key, st in (("connected", conn), ("free", fr)):

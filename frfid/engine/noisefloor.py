@@ -31,8 +31,10 @@ import numpy as np
 
 from frfid.dof import DOF
 
-MAX_TRIPLES = 1024
+MAX_TRIPLES = 768
 """Most triples of consecutive lines one state's fit reads (evenly spread over the band)."""
+PREPASS_BYTES = 2e6
+"""Size of one complex ``(lines, m, m)`` array the pre-pass loads at once."""
 MIN_TRIPLES = 8
 """Fewer triples than this: no fit, the relative model (``c = 0``) is used."""
 GRID_DECADES = (-6.0, 3.0)
@@ -41,6 +43,17 @@ GRID_POINTS = 37
 """Points of the grid on ``c`` (plus ``c = 0``)."""
 CLIP = 3.0
 """Residuals of the log fit beyond this (log units; a log-exponential variable has sd 1.28) count as this."""
+LEAKAGE_EXCESS = 3.0
+"""The leakage term counts only the part of ``|Δ²Ĝ|²`` beyond this many times its noise expectation (noise alone
+exceeds 3× its mean on 5 % of lines): where the roughness is noise, the noise model already holds it."""
+ROUGH_FACTOR = 10.0
+"""A triple whose ``|Δ²H|²`` exceeds the fitted noise expectation this many times is the FRF's own shape (noise
+alone does so with probability e⁻¹⁰)."""
+COARSE_FRACTION = 0.2
+"""When the FRFs change shape between neighbouring lines on more than this fraction of the triples (median over
+entries), the line spacing is too coarse for their roughness to show the noise: the relative model is used
+(measured: 0.01–0.06 on 1024-line shaker tests, 0.02–0.18 on the 300–4000-line validation cases, 0.22–0.29 on
+a 60–200-line bar with five modes in band)."""
 VARIANCE_FLOOR = 1e-12
 """Smallest unit-scale variance of an entry relative to its |H|² (never exactly 0)."""
 LN_MEDIAN_EXP = float(np.log(np.log(2.0)))
@@ -56,7 +69,15 @@ def triple_centres(n: int, max_triples: int = MAX_TRIPLES) -> np.ndarray:
     return np.unique(np.linspace(1, n - 2, max_triples).round().astype(np.intp))
 
 
-def fit_entries(Hm: np.ndarray, H0: np.ndarray, Hp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def roughness(Hm: np.ndarray, H0: np.ndarray, Hp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``|Δ²H|²`` and ``S = |H₋|² + 4|H₀|² + |H₊|²`` per triple and entry, ``(K, m·m)`` each."""
+    K = H0.shape[0]
+    d = (np.abs(Hp - 2.0 * H0 + Hm) ** 2).reshape(K, -1)
+    S = (np.abs(Hm) ** 2 + 4.0 * np.abs(H0) ** 2 + np.abs(Hp) ** 2).reshape(K, -1)
+    return d, S
+
+
+def fit_entries(Hm: np.ndarray, H0: np.ndarray, Hp: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
     """Coefficients ``(a, b)`` of ``E|δH|² = a |H|² + b`` per entry from triples of consecutive lines.
 
     Parameters
@@ -66,12 +87,17 @@ def fit_entries(Hm: np.ndarray, H0: np.ndarray, Hp: np.ndarray) -> tuple[np.ndar
 
     Returns
     -------
-    a, b
-        ``(m, m)`` each, ≥ 0 (``(0, 0)`` for an entry that is identically 0).
+    a, b, rough
+        ``(m, m)`` each, ≥ 0 (``(0, 0)`` for an entry that is identically 0); the fraction of triples (median
+        over entries) on which the FRF's own change between lines exceeds :data:`ROUGH_FACTOR` × the noise.
     """
-    K, m, _ = H0.shape
-    d = (np.abs(Hp - 2.0 * H0 + Hm) ** 2).reshape(K, -1)
-    S = (np.abs(Hm) ** 2 + 4.0 * np.abs(H0) ** 2 + np.abs(Hp) ** 2).reshape(K, -1)
+    d, S = roughness(Hm, H0, Hp)
+    return fit_roughness(d, S, H0.shape[1])
+
+
+def fit_roughness(d: np.ndarray, S: np.ndarray, m: int) -> tuple[np.ndarray, np.ndarray, float]:
+    """:func:`fit_entries` from the :func:`roughness` arrays."""
+    K = d.shape[0]
     a = np.zeros(m * m)
     b = np.zeros(m * m)
     live = (S > 0).any(axis=0)
@@ -79,7 +105,7 @@ def fit_entries(Hm: np.ndarray, H0: np.ndarray, Hp: np.ndarray) -> tuple[np.ndar
         if live.any():  # the relative model: a from the median ratio
             with np.errstate(divide="ignore", invalid="ignore"):
                 a[live] = np.nanmedian(d[:, live] / S[:, live], axis=0) / np.log(2.0)
-        return a.reshape(m, m), b.reshape(m, m)
+        return a.reshape(m, m), b.reshape(m, m), 1.0
     d, S = d[:, live], S[:, live]
     med_s = np.median(S, axis=0)
     med_s = np.where(med_s > 0, med_s, S.max(axis=0))
@@ -101,7 +127,8 @@ def fit_entries(Hm: np.ndarray, H0: np.ndarray, Hp: np.ndarray) -> tuple[np.ndar
     # white noise of variance a |H|² + a c per line gives E|Δ²δH|² = a (S + 6c)
     a[live] = best_a
     b[live] = best_a * best_c
-    return a.reshape(m, m), b.reshape(m, m)
+    rough = d > ROUGH_FACTOR * best_a[None, :] * (S + 6.0 * best_c[None, :])  # the FRF changes between lines
+    return a.reshape(m, m), b.reshape(m, m), float(np.median(rough.mean(axis=0)))
 
 
 def sensor_power(state, sel: slice | np.ndarray) -> np.ndarray:
@@ -115,25 +142,34 @@ def sensor_power(state, sel: slice | np.ndarray) -> np.ndarray:
     return {"receptance": np.ones_like(w), "mobility": w**2, "accelerance": w**4}[ds.quantity]
 
 
-def state_coefficients(state, dofs: Sequence[DOF]) -> tuple[np.ndarray, np.ndarray]:
+def state_coefficients(state, dofs: Sequence[DOF]) -> tuple[np.ndarray, np.ndarray, float]:
     """Fit :func:`fit_entries` on one state (an aligned :class:`frfid.engine.inputs.State`), in the quantity
     its files hold (where the sensors' noise floor is flat).
 
     Returns
     -------
-    a, b
-        ``(m, m)``: ``E|δH|² = a |H|² + b / P(ω)`` in receptance, with ``P`` from :func:`sensor_power`.
+    a, b, rough
+        ``(m, m)``: ``E|δH|² = a |H|² + b / P(ω)`` in receptance, with ``P`` from :func:`sensor_power`; the
+        rough fraction of :func:`fit_entries`.
     """
     n = state.index[0].size
     c = triple_centres(n)
     m = len(dofs)
     if c.size == 0:
-        return np.zeros((m, m)), np.zeros((m, m))
-    lines = np.unique(np.concatenate([c - 1, c, c + 1]))
-    H = state.load(lines, dofs, False)[0]
-    G = H * np.sqrt(sensor_power(state, lines))[:, None, None]  # |G| = |H| sqrt(P): only magnitudes matter
-    pos = np.searchsorted(lines, c)
-    return fit_entries(G[pos - 1], G[pos], G[pos + 1])
+        return np.zeros((m, m)), np.zeros((m, m)), 1.0
+    ds, Ss = [], []
+    step = max(16, int(PREPASS_BYTES // (48 * m * m)))  # triples per load: bounded memory
+    for k in range(0, c.size, step):
+        cc = c[k:k + step]
+        lines = np.unique(np.concatenate([cc - 1, cc, cc + 1]))
+        G = state.load(lines, dofs, False)[0]
+        G *= np.sqrt(sensor_power(state, lines))[:, None, None]  # |G| = |H| sqrt(P): only magnitudes matter
+        pos = np.searchsorted(lines, cc)
+        d, S = roughness(G[pos - 1], G[pos], G[pos + 1])
+        ds.append(d)
+        Ss.append(S)
+        del G
+    return fit_roughness(np.concatenate(ds), np.concatenate(Ss), m)
 
 
 def normalise(coefs: Sequence[tuple[np.ndarray, np.ndarray]]) -> list[tuple[np.ndarray, np.ndarray, float]]:
@@ -182,8 +218,9 @@ def floor_chunk(state, sl: slice, dofs: Sequence[DOF], alpha: np.ndarray, a: np.
     Besides ``a |H|² + b / P``, each line carries a leakage term: a window mixes each line with its neighbours
     (Hann: ``Ĥ_n ≈ H_n + Δ²H_n / 6``), an error that noise statistics do not see and that dominates at
     lightly damped resonances the line spacing does not resolve. Its size is taken from the measured second
-    difference, ``|Δ²Ĝ_n|² / 36`` in the sensors' quantity (over a smooth stretch that is ≈ 1/6 of the noise
-    variance, absorbed in the noise scale; at an unresolved resonance it keeps the line from being trusted).
+    difference, ``|Δ²Ĝ_n|² / 36`` in the sensors' quantity, counting only what exceeds :data:`LEAKAGE_EXCESS` times
+    the noise model's expectation of it (at an unresolved resonance it keeps the line from being trusted; over a
+    smooth stretch it is 0).
 
     Parameters
     ----------
@@ -209,18 +246,28 @@ def floor_chunk(state, sl: slice, dofs: Sequence[DOF], alpha: np.ndarray, a: np.
     inner = slice(sl.start - lo, sl.start - lo + (sl.stop - sl.start))
     leak = np.zeros(He.shape)
     if He.shape[0] >= 3:
-        G = He * np.sqrt(Pe)[:, None, None]
-        d2 = np.abs(G[2:] - 2.0 * G[1:-1] + G[:-2]) ** 2 / (36.0 * Pe[1:-1, None, None])
-        leak[1:-1] = d2
-        leak[0], leak[-1] = d2[0], d2[-1]
+        rp = np.sqrt(Pe)[:, None, None]
+        G = He * rp
+        excess = np.abs(G[2:] - 2.0 * G[1:-1] + G[:-2]) ** 2
+        p = np.abs(G) ** 2
+        del G
+        excess -= LEAKAGE_EXCESS * ref * (a * (p[2:] + 4.0 * p[1:-1] + p[:-2]) + 6.0 * b)  # beyond the noise
+        del p
+        np.maximum(excess, 0.0, out=excess)
+        leak[1:-1] = excess / (36.0 * Pe[1:-1, None, None])
+        del excess
+        leak[0], leak[-1] = leak[1], leak[-2]
     H = He[inner]
-    leak = leak[inner] / ref
+    leak = leak[inner]
+    leak /= ref
     return H, entry_variances_floor(H, alpha, a, b, Pe[inner], leak), notices
 
 
-def floor_coefficients(states: dict, dofs: Sequence[DOF]) -> dict[str, tuple[np.ndarray, np.ndarray, float]]:
+def floor_coefficients(states: dict, dofs: Sequence[DOF]) -> dict[str, tuple[np.ndarray, np.ndarray, float]] | None:
     """Normalised ``(a, b)`` and the normalisation per state name (``{"connected": State, "free": State}``) over
-    ``dofs``."""
+    ``dofs``; None when a state's line spacing is too coarse (:data:`COARSE_FRACTION`)."""
     keys = list(states)
     raw = [state_coefficients(states[k], dofs) for k in keys]
-    return dict(zip(keys, normalise(raw), strict=True))
+    if max(r[2] for r in raw) > COARSE_FRACTION:
+        return None
+    return dict(zip(keys, normalise([(a, b) for a, b, _ in raw]), strict=True))

@@ -6,8 +6,10 @@ A :class:`Scenario` holds exact FRFs of both states (in its own file units) and 
 :class:`ParamRuns` gives bias, scatter and coverage. :func:`coverage_bounds` turns "the 95 % intervals cover the
 truth 95 % of the time" into an acceptance range for a finite number of datasets (binomial distribution).
 
-The FE scenarios are deliberately *not* the engine's own test cases (``tests/engine_cases.py``): other beams,
-materials, DOFs, bands and connection values, so that the engine's tuning cannot have fitted them.
+The FE scenarios are not the engine's own test cases (``tests/engine_cases.py``): other beams, materials, DOFs,
+bands and connection values. They were not held out from the engine's development, though: the stiff
+connections here (Fig. 7's 1e6 lbf/in, the 1e8 N/m spring) drove changes of the entry screening
+(docs/validation.md says which).
 """
 
 from __future__ import annotations

@@ -9,6 +9,8 @@ the coherence noise model. Slow (``make validate``): the full cases, 400 dataset
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -33,9 +35,12 @@ def test_binomial_bounds() -> None:
 @pytest.mark.parametrize("scenario,n_lines", [(mc.grounded, 300), (mc.lap_joint, 400)],
                          ids=["grounded", "lap_joint"])
 def test_coverage_2_percent_200_datasets(scenario, n_lines: int) -> None:
+    # the relative noise model on relative noise (the floor model's calibration: tests/test_noise_floor.py)
     # measured: grounded coverage 95.0–98.0 % (k) and 95.0–97.0 % (d) over its 4 connections, predicted se / sd
     # 1.00–1.10; lap joint 94.0–95.5 %, se / sd 0.95–1.02
-    run = mc.run(scenario(n_lines), mc.Noise("complex", 0.02), 200, seed=1)
+    sc = scenario(n_lines)
+    sc = dataclasses.replace(sc, options={**sc.options, "noise": "relative"})
+    run = mc.run(sc, mc.Noise("complex", 0.02), 200, seed=1)
     lo, hi = mc.coverage_bounds(run.n)
     _check(run, lo, hi)
     # the test has teeth: intervals 40 % too narrow (true coverage ≈ 75 %) fall below the range

@@ -1,0 +1,174 @@
+"""The noise model for files without coherence (relative + additive floor, engine/noisefloor.py), checked on
+simulated shaker tests (frfid/shaker.py: H1 from Hann-windowed frames, additive noise on every channel).
+
+Fast versions run in ``make test``; the 150-realisation runs are ``slow`` (``make validate``). Measured numbers
+(seeded) are in docs/noise.md and in the comments.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from frfid.engine import identify
+from frfid.engine.noisefloor import fit_entries, sensor_power, triple_centres
+from frfid.shaker import ShakerTest
+from tests.shaker_cases import LAB, NOISY, ShakerRun, grounded, joined, monte_carlo
+
+
+def _smooth_frf(n: int) -> np.ndarray:
+    """A smooth 2 × 2 FRF matrix over ``n`` lines (varies by two decades, no sharp resonance)."""
+    x = np.linspace(0.0, 1.0, n)
+    h = np.exp(-4.0 * x) * (1.0 + 0.5j * x)
+    H = np.zeros((n, 2, 2), complex)
+    H[:, 0, 0], H[:, 1, 1], H[:, 0, 1], H[:, 1, 0] = h, 2 * h[::-1], 0.3 * h, 0.3 * h
+    return H
+
+
+def _triples(H: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    c = triple_centres(H.shape[0])
+    return H[c - 1], H[c], H[c + 1]
+
+
+@pytest.mark.parametrize("rel,add", [(0.01, 0.0), (0.0, 1e-3), (0.01, 1e-3)])
+def test_the_floor_fit_recovers_relative_and_additive_noise(rel: float, add: float) -> None:
+    rng = np.random.default_rng(3)
+    H = _smooth_frf(2000)
+    var = rel**2 * np.abs(H) ** 2 + add**2
+    Hn = H + np.sqrt(var / 2) * (rng.standard_normal(H.shape) + 1j * rng.standard_normal(H.shape))
+    a, b, rough = fit_entries(*_triples(Hn))
+    pred = a[None] * np.abs(H) ** 2 + b[None]
+    ratio = pred / var
+    # the predicted variance follows the true one over two decades of |H| (within ±35 % on 95 % of the lines;
+    # a pure relative model would be off by up to 1e4 where the floor dominates)
+    assert np.quantile(np.abs(np.log(ratio)), 0.95) < np.log(1.35)
+    assert rough < 0.05
+
+
+def test_a_coarse_grid_falls_back_to_the_relative_model() -> None:
+    """Five modes over 60 lines: the FRFs change shape between neighbouring lines, their roughness is not noise."""
+    from frfid.engine import Connection
+    from tests.conftest import TRUTH, two_mounts
+
+    conn, free = two_mounts(n_lines=60)
+    res = identify(conn, [free], [Connection.ground(d) for d in TRUTH])
+    assert res.noise_model == "relative"
+    assert any("noise floor cannot be estimated" in n for n in res.notices)
+    conn, free = two_mounts(n_lines=400)
+    assert identify(conn, [free], [Connection.ground(d) for d in TRUTH]).noise_model == "floor"
+
+
+def test_the_sensor_floor_is_flat_in_the_file_quantity() -> None:
+    from frfid.engine.inputs import align
+    from frfid.simulate import to_frfdata
+
+    f = np.array([10.0, 20.0])
+    H = np.ones((2, 1, 1), complex)
+    for q, p in (("receptance", 0), ("mobility", 2), ("accelerance", 4)):
+        conn, _, _ = align(to_frfdata(f, H, ["1Z+"], quantity=q), [to_frfdata(f, H, ["1Z+"], quantity=q)], False)
+        w = 2 * np.pi * f
+        np.testing.assert_allclose(sensor_power(conn, slice(0, 2)), w**p)
+
+
+def test_the_shaker_h1_is_biased_low_by_the_force_noise() -> None:
+    """H1 = S_xf / S_ff with S_ff holding the force noise: low by ≈ its power ratio (METHOD §7); no window, no
+    response noise, so nothing else moves it."""
+    rng = np.random.default_rng(0)
+    G = np.ones((4002, 1, 1), complex)
+    test = ShakerTest(averages=200, response_noise=0.0, force_noise=0.3, window="rect")
+    H1, coh = test.estimate(G, 0.0, rng)
+    assert np.mean(H1.real) == pytest.approx(1 / (1 + 0.09), rel=0.01)
+    assert np.mean(coh) == pytest.approx(1 / (1 + 0.09), rel=0.01)
+
+
+def test_the_hann_window_correlates_neighbouring_lines() -> None:
+    rng = np.random.default_rng(1)
+    G = np.full((8002, 1, 1), 1.0 + 0j)
+    err = {}
+    for win in ("hann", "rect"):
+        H1, _ = ShakerTest(averages=10, response_noise=0.0, force_noise=0.0, window=win).estimate(G, 0.3, rng)
+        e = H1[:, 0, 0] - 1.0
+        err[win] = float(np.real(np.mean(e[1:] * e[:-1].conj())) / np.mean(np.abs(e) ** 2))
+    assert abs(err["rect"]) < 0.05
+    assert 0.3 < err["hann"] < 0.6  # (−1/4 · 1/2 · 2)² / (3/8)² = 4/9 for the H1 error
+
+
+def test_the_shaker_coherence_is_estimated_from_the_averages() -> None:
+    """Exact FRF, no noise at all: coherence 1; with response noise it scatters like an estimate from n frames."""
+    rng = np.random.default_rng(2)
+    G = np.ones((2002, 1, 1), complex)
+    _, coh = ShakerTest(averages=8, response_noise=0.0, force_noise=0.0).estimate(G, 0.0, rng)
+    np.testing.assert_allclose(coh, 1.0)
+    _, coh = ShakerTest(averages=8, response_noise=0.0, force_noise=0.0, window="rect").estimate(G, 1.0, rng)
+    # true coherence 1/2; the estimate from 8 frames is biased high and spread (not the true value on every line)
+    assert 0.5 < np.mean(coh) < 0.62 and np.std(coh) > 0.1
+
+
+def test_on_purely_relative_noise_the_floor_model_stays_calibrated() -> None:
+    """The default without coherence on data whose noise *is* proportional to |H| (frfid.simulate.add_noise): the
+    fit finds (nearly) no floor; coverage within the binomial range of a true 95 % (measured 0.990, se/sd 1.06;
+    the relative model: 0.945)."""
+    from tests.engine_cases import monte_carlo as mc_engine
+    from tests.engine_cases import one_spring
+
+    st = mc_engine(one_spring(400), 0.02, 200, seed=1)["1Z+"]
+    for p in ("stiffness", "damping"):
+        assert 0.92 <= st[p].coverage <= 0.995, st[p]
+        assert 0.8 < st[p].mean_se / st[p].sd < 1.25, st[p]
+        assert abs(st[p].bias) < 0.3 * st[p].sd
+
+
+def _pooled(run: ShakerRun) -> tuple[float, int]:
+    cov = [c for t in run.tallies.values() for c in t.covered]
+    return (float(np.mean(cov)) if cov else float("nan")), sum(t.undetermined for t in run.tallies.values())
+
+
+def test_without_coherence_the_stiff_spring_is_determined_and_covered() -> None:
+    """The issue's case at the noisier level: the relative model leaves every connection not determined (150 of
+    150 runs, docs/noise.md); the floor model determines all with honest intervals."""
+    case = grounded()
+    test = ShakerTest(response_noise=NOISY, coherence=False)
+    run = monte_carlo(case, test, 30, seed=7)
+    assert run.noise_models == {"floor"}
+    cover, undetermined = _pooled(run)
+    assert undetermined == 0
+    assert 0.90 <= cover <= 1.0, cover  # measured 0.978 (pooled over the 6 parameters)
+    assert run.tallies[("19Z+", "stiffness")].coverage >= 0.85
+    rel = monte_carlo(case, test, 5, seed=7, noise="relative")
+    assert _pooled(rel)[1] >= 20  # of 30 parameter results
+
+
+def test_without_coherence_pair_connections_are_covered() -> None:
+    case = joined()
+    run = monte_carlo(case, ShakerTest(response_noise=LAB, coherence=False), 30, seed=8)
+    cover, undetermined = _pooled(run)
+    assert undetermined == 0 and run.warned <= 2
+    assert 0.90 <= cover <= 0.99, cover  # measured 0.967
+    for (c, p), t in run.tallies.items():
+        e = np.array(t.err)
+        assert abs(e.mean()) < 0.8 * e.std(), f"{c} {p}"  # H1's own biases are small, not 0 (METHOD §7)
+        assert 0.7 < np.sqrt(np.mean(np.square(t.se))) / e.std() < 1.6, f"{c} {p}"
+
+
+# ---------------------------------------------------------------------- slow: 150 realisations
+SLOW_CASES = [(grounded, LAB, False), (grounded, NOISY, False), (joined, LAB, False), (joined, NOISY, False),
+              (grounded, LAB, True), (grounded, NOISY, True), (joined, LAB, True)]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case,level,coherence", SLOW_CASES,
+                         ids=[f"{c.__name__}-{'lab' if lv == LAB else 'noisy'}-{'coh' if h else 'nocoh'}"
+                              for c, lv, h in SLOW_CASES])
+def test_shaker_coverage_150_realisations(case, level: float, coherence: bool) -> None:
+    run = monte_carlo(case(), ShakerTest(response_noise=level, coherence=coherence), 150, seed=1)
+    assert run.noise_models == ({"coherence"} if coherence else {"floor"})
+    for (c, p), t in run.tallies.items():
+        print(f"{c} {p}: {t}")
+        assert t.undetermined == 0, f"{c} {p}"
+        assert 0.90 <= t.coverage, f"{c} {p}: {t}"
+        e = np.array(t.err)
+        ratio = np.sqrt(np.mean(np.square(t.se))) / e.std()
+        assert 0.8 < ratio < 1.7, f"{c} {p}: predicted se / observed sd {ratio:.2f}"
+        assert abs(e.mean()) < 0.3 * e.std(), f"{c} {p}"
+    # false alarms on a correct set-up
+    assert run.warned <= 0.05 * run.runs, run.warnings[:5]
