@@ -17,16 +17,24 @@ THRESHOLD_LADDER = (0.3, 0.2, 0.13, 0.09, 0.06)
 """Thresholds tried on the square root of the second-order ratio (times the noise scale), loosest first: entries
 above are dropped. The inverse of a noisy FRF is biased towards 0 where its noise is not small (by
 ``exp(−1/x²)`` for a scalar with relative error ``x``); below 0.3 Monte Carlo finds the first-order variance
-within ~10 % and no bias above 0.01 of a line's noise."""
+within ~10 % and no bias above 0.01 of a line's noise. scripts/tune_screening.py: at half these values the paper's
+tube on 1e6 lbf/in (Fig. 7) is not determined in 30 of 30 runs and a 1e8 N/m spring's scatter grows 1.39×; at
+twice them no case there moved beyond its noise (tests/test_screening_constants.py)."""
 ENTRY_NONLINEARITY_MAX = THRESHOLD_LADDER[0]
 LADDER_MIN_LINES = 20
 """A stricter threshold is only tried while every connection concerned keeps this many lines."""
 HAUSMAN_Z = 2.5
-"""A stricter threshold is taken when the estimates differ by more than this many standard deviations."""
+"""A stricter threshold is taken when the estimates differ by more than this many standard deviations (≈ the
+two-sided 1 % point of a normal). scripts/tune_screening.py: no case there moves at half or twice this value: a
+safety net for stiff connections the ladder's first step does not clean."""
 PEAK_RATIO = 25.0
-"""Lines whose own propagated variance exceeds the smoothed one by this factor are 'sensitive' (near FRF zeros)."""
+"""Lines whose own propagated variance exceeds the smoothed one by this factor are 'sensitive' (near FRF zeros).
+scripts/tune_screening.py: at half of it Fig. 7's stiff spring is biased by 0.44–0.65 sd (0.04–0.07 at the value,
+tests/test_screening_constants.py); at twice it no case there moved."""
 REL_ERROR_MAX = 10.0
-"""Lines whose per-line estimate's standard error exceeds this multiple of every connection's |c| are 'sensitive'."""
+"""Lines whose per-line estimate's standard error exceeds this multiple of every connection's |c| are 'sensitive'.
+scripts/tune_screening.py: no case there moves at half or twice this value (a safety net: such lines carry
+almost no weight anyway)."""
 MIN_LINES = 3
 """Fewest lines an estimate is made from."""
 
