@@ -172,3 +172,29 @@ def test_shaker_coverage_150_realisations(case, level: float, coherence: bool) -
         assert abs(e.mean()) < 0.3 * e.std(), f"{c} {p}"
     # false alarms on a correct set-up
     assert run.warned <= 0.05 * run.runs, run.warnings[:5]
+
+
+@pytest.mark.parametrize("scenario", ["grounded", "lap_joint"])
+def test_magnitude_only_noise_on_damped_structures_is_flagged(scenario: str) -> None:
+    """The paper's ±10 % uniform magnitude noise on damped FE cases: its second-order bias (+var α ≈ +0.33 %) is
+    not in the intervals, so every result says so; circular noise of the same size, and shaker data, never."""
+    from tests.validation import montecarlo as mc
+
+    sc = getattr(mc, scenario)()
+    rng = np.random.default_rng(3)
+
+    def flagged(noise) -> int:
+        return sum(any("magnitude-only" in w or "far from circular" in w for w in sc.identify(noise, rng).warnings)
+                   for _ in range(5))
+
+    assert flagged(mc.Noise("magnitude", 0.10)) == 5
+    assert flagged(mc.Noise("complex", 0.05)) == 0
+
+
+def test_shaker_noise_is_circular() -> None:
+    rng = np.random.default_rng(4)
+    case = grounded()
+    for level in (LAB, NOISY):
+        conn, frees = case.draw(ShakerTest(response_noise=level, coherence=False), rng)
+        res = identify(conn, frees, case.connections)
+        assert not any("magnitude-only" in w for w in res.warnings)

@@ -12,7 +12,7 @@ from frfid.engine.diagnostics import bootstrap_summary, summarize
 from frfid.engine.fit import MODELS, FitResult, LineStats, Model, per_line_estimates, robust_fit
 from frfid.engine.inputs import State, align, check_options, dof_sets, names
 from frfid.engine.noise import entry_variances, loo_smooth, symmetrisation_factor
-from frfid.engine.noisefloor import floor_chunk, floor_coefficients
+from frfid.engine.noisefloor import CIRCULARITY_MIN, floor_chunk, floor_coefficients
 from frfid.engine.quantiles import t_ppf
 from frfid.engine.result import REASONS, ConnectionResult, Estimate, PerLine, Result
 from frfid.engine.screen import (
@@ -146,7 +146,8 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
                          "has none for some of them")
     noise_model = "coherence" if (noise == "coherence" or (noise == "auto" and coh_ok)) else \
         ("relative" if noise == "relative" else "floor")
-    floor_coefs = floor_coefficients({"connected": conn, "free": fr}, check_dofs) if noise_model == "floor" else None
+    floor_coefs, circularity = (floor_coefficients({"connected": conn, "free": fr}, check_dofs)
+                                if noise_model == "floor" else (None, 1.0))
     if noise_model == "floor" and floor_coefs is None:
         noise_model = "relative"
         notices.append("the FRFs change shape between neighbouring lines on many lines (line spacing coarse for "
@@ -282,6 +283,11 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
         warnings.append(f"the FRF noise is far from circular (one of the real and imaginary residual scales is "
                         f"{100 * lo_s / hi_s:.0f} % of the other; magnitude-only errors?): its second-order bias, "
                         f"of relative order ε² ≈ {s_bar**2:.2g}, is not in the intervals")
+    elif noise_model != "coherence" and s_bar**2 > 1e-4 and circularity < CIRCULARITY_MIN:
+        warnings.append(f"the FRF noise is magnitude-only (its line-to-line scatter out of phase with the FRF is "
+                        f"{100 * circularity:.0f} % of the in-phase part; circular noise gives ≈ 100 %): the "
+                        f"inverse's second-order bias, of relative order ε² ≈ {s_bar**2:.2g}, is not in the "
+                        "intervals")
     if fit.rho > 0.5:
         warnings.append(f"adjacent lines' residuals are strongly correlated (ρ = {fit.rho:.2f}): the model may "
                         "not fit (intervals are widened accordingly)")

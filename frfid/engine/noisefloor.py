@@ -37,6 +37,8 @@ PREPASS_BYTES = 2e6
 """Size of one complex ``(lines, m, m)`` array the pre-pass loads at once."""
 MIN_TRIPLES = 8
 """Fewer triples than this: no fit, the relative model (``c = 0``) is used."""
+CIRCULARITY_MIN = 0.3
+"""Roughness out of phase with the FRF below this fraction of the in-phase part: magnitude-only errors."""
 GRID_DECADES = (-6.0, 3.0)
 """Range of ``6c`` on the grid, in decades relative to the entry's median ``S``."""
 GRID_POINTS = 37
@@ -142,22 +144,23 @@ def sensor_power(state, sel: slice | np.ndarray) -> np.ndarray:
     return {"receptance": np.ones_like(w), "mobility": w**2, "accelerance": w**4}[ds.quantity]
 
 
-def state_coefficients(state, dofs: Sequence[DOF]) -> tuple[np.ndarray, np.ndarray, float]:
+def state_coefficients(state, dofs: Sequence[DOF]) -> tuple[np.ndarray, np.ndarray, float, float]:
     """Fit :func:`fit_entries` on one state (an aligned :class:`frfid.engine.inputs.State`), in the quantity
     its files hold (where the sensors' noise floor is flat).
 
     Returns
     -------
-    a, b, rough
+    a, b, rough, circularity
         ``(m, m)``: ``E|δH|² = a |H|² + b / P(ω)`` in receptance, with ``P`` from :func:`sensor_power`; the
-        rough fraction of :func:`fit_entries`.
+        rough fraction of :func:`fit_entries`; the median power of the roughness out of phase with the FRF over
+        that in phase (≈ 1 for circular noise, as an analyser's H1 has; ≈ 0 for magnitude-only errors).
     """
     n = state.index[0].size
     c = triple_centres(n)
     m = len(dofs)
     if c.size == 0:
         return np.zeros((m, m)), np.zeros((m, m)), 1.0
-    ds, Ss = [], []
+    ds, Ss, par, perp = [], [], [], []
     step = max(16, int(PREPASS_BYTES // (48 * m * m)))  # triples per load: bounded memory
     for k in range(0, c.size, step):
         cc = c[k:k + step]
@@ -168,8 +171,17 @@ def state_coefficients(state, dofs: Sequence[DOF]) -> tuple[np.ndarray, np.ndarr
         d, S = roughness(G[pos - 1], G[pos], G[pos + 1])
         ds.append(d)
         Ss.append(S)
+        ph = G[pos] / np.where(np.abs(G[pos]) > 0, np.abs(G[pos]), 1.0)
+        proj = ((G[pos + 1] - 2.0 * G[pos] + G[pos - 1]) * ph.conj()).reshape(len(cc), -1)
+        par.append(proj.real**2)
+        perp.append(proj.imag**2)
         del G
-    return fit_roughness(np.concatenate(ds), np.concatenate(Ss), m)
+    a, b, rough = fit_roughness(np.concatenate(ds), np.concatenate(Ss), m)
+    pa, pe = np.concatenate(par), np.concatenate(perp)
+    live = (pa + pe).any(axis=0)
+    mp = float(np.median(pa[:, live])) if live.any() else 0.0
+    circ = float(np.median(pe[:, live])) / mp if mp > 0 else 1.0
+    return a, b, rough, circ
 
 
 def normalise(coefs: Sequence[tuple[np.ndarray, np.ndarray]]) -> list[tuple[np.ndarray, np.ndarray, float]]:
@@ -263,11 +275,14 @@ def floor_chunk(state, sl: slice, dofs: Sequence[DOF], alpha: np.ndarray, a: np.
     return H, entry_variances_floor(H, alpha, a, b, Pe[inner], leak), notices
 
 
-def floor_coefficients(states: dict, dofs: Sequence[DOF]) -> dict[str, tuple[np.ndarray, np.ndarray, float]] | None:
+def floor_coefficients(states: dict, dofs: Sequence[DOF]
+                       ) -> tuple[dict[str, tuple[np.ndarray, np.ndarray, float]] | None, float]:
     """Normalised ``(a, b)`` and the normalisation per state name (``{"connected": State, "free": State}``) over
-    ``dofs``; None when a state's line spacing is too coarse (:data:`COARSE_FRACTION`)."""
+    ``dofs`` — None when a state's line spacing is too coarse (:data:`COARSE_FRACTION`) — and the smaller
+    circularity of the two states (:func:`state_coefficients`)."""
     keys = list(states)
     raw = [state_coefficients(states[k], dofs) for k in keys]
+    circ = min(r[3] for r in raw)
     if max(r[2] for r in raw) > COARSE_FRACTION:
-        return None
-    return dict(zip(keys, normalise([(a, b) for a, b, _ in raw]), strict=True))
+        return None, circ
+    return dict(zip(keys, normalise([r[:2] for r in raw]), strict=True)), circ
