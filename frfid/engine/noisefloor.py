@@ -31,7 +31,7 @@ import numpy as np
 
 from frfid.dof import DOF
 
-MAX_TRIPLES = 768
+MAX_TRIPLES = 384
 """Most triples of consecutive lines one state's fit reads (evenly spread over the band)."""
 PREPASS_BYTES = 2e6
 """Size of one complex ``(lines, m, m)`` array the pre-pass loads at once."""
@@ -41,7 +41,7 @@ CIRCULARITY_MIN = 0.3
 """Roughness out of phase with the FRF below this fraction of the in-phase part: magnitude-only errors."""
 GRID_DECADES = (-6.0, 3.0)
 """Range of ``6c`` on the grid, in decades relative to the entry's median ``S``."""
-GRID_POINTS = 37
+GRID_POINTS = 25
 """Points of the grid on ``c`` (plus ``c = 0``)."""
 CLIP = 3.0
 """Residuals of the log fit beyond this (log units; a log-exponential variable has sd 1.28) count as this."""
@@ -116,16 +116,17 @@ def fit_roughness(d: np.ndarray, S: np.ndarray, m: int) -> tuple[np.ndarray, np.
     g = np.concatenate([[0.0], 10.0 ** np.linspace(*GRID_DECADES, GRID_POINTS)])  # 6c / median S
     best = np.full(d.shape[1], np.inf)
     best_c = np.zeros(d.shape[1])
-    best_a = np.zeros(d.shape[1])
     for gi in g:  # a short loop over the grid, vectorised over triples and entries
         six_c = gi * med_s
         r = logd - np.log(np.maximum(S + six_c, tiny))
-        mu = np.median(r, axis=0)
+        mu = np.mean(r, axis=0)  # the level; the median (robust, dearer) is taken once c is chosen
+        mu = np.mean(np.clip(r, mu - CLIP, mu + CLIP), axis=0)
         obj = np.mean(np.minimum((r - mu) ** 2, CLIP**2), axis=0)
         better = obj < best - 1e-12
         best = np.where(better, obj, best)
         best_c = np.where(better, six_c / 6.0, best_c)
-        best_a = np.where(better, np.exp(mu - LN_MEDIAN_EXP), best_a)
+    r = logd - np.log(np.maximum(S + 6.0 * best_c, tiny))
+    best_a = np.exp(np.median(r, axis=0) - LN_MEDIAN_EXP)
     # white noise of variance a |H|² + a c per line gives E|Δ²δH|² = a (S + 6c)
     a[live] = best_a
     b[live] = best_a * best_c
@@ -230,7 +231,7 @@ def floor_chunk(state, sl: slice, dofs: Sequence[DOF], alpha: np.ndarray, a: np.
     Besides ``a |H|² + b / P``, each line carries a leakage term: a window mixes each line with its neighbours
     (Hann: ``Ĥ_n ≈ H_n + Δ²H_n / 6``), an error that noise statistics do not see and that dominates at
     lightly damped resonances the line spacing does not resolve. Its size is taken from the measured second
-    difference, ``|Δ²Ĝ_n|² / 36`` in the sensors' quantity, counting only what exceeds :data:`LEAKAGE_EXCESS` times
+    difference, ``|Δ²Ĥ_n|² / 36``, counting only what exceeds :data:`LEAKAGE_EXCESS` times
     the noise model's expectation of it (at an unresolved resonance it keeps the line from being trusted; over a
     smooth stretch it is 0).
 
@@ -257,17 +258,13 @@ def floor_chunk(state, sl: slice, dofs: Sequence[DOF], alpha: np.ndarray, a: np.
     Pe = sensor_power(state, slice(lo, hi))
     inner = slice(sl.start - lo, sl.start - lo + (sl.stop - sl.start))
     leak = np.zeros(He.shape)
-    if He.shape[0] >= 3:
-        rp = np.sqrt(Pe)[:, None, None]
-        G = He * rp
-        excess = np.abs(G[2:] - 2.0 * G[1:-1] + G[:-2]) ** 2
-        p = np.abs(G) ** 2
-        del G
-        excess -= LEAKAGE_EXCESS * ref * (a * (p[2:] + 4.0 * p[1:-1] + p[:-2]) + 6.0 * b)  # beyond the noise
-        del p
+    if He.shape[0] >= 3:  # in receptance (the sensors' power P varies little over three lines)
+        p = np.abs(He) ** 2
+        excess = np.abs(He[2:] - 2.0 * He[1:-1] + He[:-2]) ** 2
+        excess -= (LEAKAGE_EXCESS * ref) * (a * (p[2:] + 4.0 * p[1:-1] + p[:-2]) + (6.0 * b) / Pe[1:-1, None, None])
         np.maximum(excess, 0.0, out=excess)
-        leak[1:-1] = excess / (36.0 * Pe[1:-1, None, None])
-        del excess
+        excess *= 1.0 / 36.0
+        leak[1:-1] = excess
         leak[0], leak[-1] = leak[1], leak[-2]
     H = He[inner]
     leak = leak[inner]
