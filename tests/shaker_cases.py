@@ -161,36 +161,45 @@ CELLS = [(grounded, LAB, False, "auto"), (grounded, LAB, False, "relative"), (gr
 """(case, response noise, coherence written, noise option) of the table in docs/noise.md."""
 
 
-def markdown_table(runs: int, seed: int = 1) -> str:
-    """Per cell: the noise model used, coverage of the 95 % intervals, predicted se / observed sd, not-determined
-    results and results carrying a warning (Markdown)."""
-    lines = ["| case | noise | coherence in file | model used | connection | coverage k / d [%] | "
-             "se / sd k / d | not determined | runs warned |", "|---|---|---|---|---|---|---|---|---|"]
+HEADER = ("| case | noise | coherence in file | model used | connection | coverage k / d [%] | se / sd k / d | "
+          "not determined | runs warned |\n|---|---|---|---|---|---|---|---|---|")
+
+
+def table_rows(runs: int, seed: int = 1):
+    """Rows of :func:`markdown_table`, one cell at a time: per cell the noise model used, coverage of the 95 %
+    intervals, predicted se / observed sd, not-determined results and results carrying a warning."""
     for make, level, coh, noise in CELLS:
         case = make()
         r = monte_carlo(case, ShakerTest(response_noise=level, coherence=coh), runs, seed=seed, noise=noise)
         tag = "lab" if level == LAB else "noisy"
+        rows = []
         for c in case.truth:
             k, d = r.tallies[(c, "stiffness")], r.tallies[(c, "damping")]
+            rows.append(f"| {case.name} | {tag} | {'yes' if coh else 'no'} | {'/'.join(sorted(r.noise_models))} | "
+                        f"`{c}` | {_cov(k)} / {_cov(d)} | {_ratio(k)} / {_ratio(d)} | {k.undetermined} of {runs} | "
+                        f"{r.warned} |")
+        yield "\n".join(rows)
 
-            def ratio(t: Tally) -> str:
-                if t.n < 3:
-                    return "—"
-                return f"{np.sqrt(np.mean(np.square(t.se))) / np.std(t.err):.2f}"
 
-            def cov(t: Tally) -> str:
-                return "—" if t.n == 0 else f"{100 * t.coverage:.1f}"
+def _ratio(t: Tally) -> str:
+    return "—" if t.n < 3 else f"{np.sqrt(np.mean(np.square(t.se))) / np.std(t.err):.2f}"
 
-            lines.append(f"| {case.name} | {tag} | {'yes' if coh else 'no'} | {'/'.join(sorted(r.noise_models))} | "
-                         f"`{c}` | {cov(k)} / {cov(d)} | {ratio(k)} / {ratio(d)} | {k.undetermined} of {runs} | "
-                         f"{r.warned} |")
-    return "\n".join(lines)
+
+def _cov(t: Tally) -> str:
+    return "—" if t.n == 0 else f"{100 * t.coverage:.1f}"
+
+
+def markdown_table(runs: int, seed: int = 1) -> str:
+    """The table of docs/noise.md (Markdown)."""
+    return "\n".join([HEADER, *table_rows(runs, seed)])
 
 
 def _main(argv: list[str]) -> None:  # pragma: no cover - the table of docs/noise.md
     runs = int(argv[0]) if argv else 150
     t0 = time.perf_counter()
-    print(markdown_table(runs))
+    print(HEADER, flush=True)
+    for rows in table_rows(runs):
+        print(rows, flush=True)
     print(f"\n<!-- tests/shaker_cases.py {runs}: {time.perf_counter() - t0:.0f} s -->")
 
 
