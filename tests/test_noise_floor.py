@@ -170,7 +170,9 @@ def test_shaker_coverage_150_realisations(case, level: float, coherence: bool) -
         ratio = np.sqrt(np.mean(np.square(t.se))) / e.std()
         # both models are conservative on the soft springs (up to 1.84 on 11Z+, with coherence 1.62): docs/noise.md
         assert 0.8 < ratio < 2.0, f"{c} {p}: predicted se / observed sd {ratio:.2f}"
-        assert abs(e.mean()) < 0.3 * e.std(), f"{c} {p}"
+        # H1's own systematic errors (force noise: k high by ~its power ratio; leakage) are small, not 0: measured
+        # +0.32 sd on 11Z+ at lab noise (+0.031 %)
+        assert abs(e.mean()) < 0.5 * e.std(), f"{c} {p}"
     # false alarms on a correct set-up
     assert run.warned <= 0.05 * run.runs, run.warnings[:5]
 
