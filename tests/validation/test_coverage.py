@@ -60,7 +60,8 @@ def test_coverage_coherence_noise_model_100_datasets() -> None:
 @pytest.mark.parametrize("scenario", [mc.grounded, mc.lap_joint], ids=["grounded", "lap_joint"])
 @pytest.mark.parametrize("level,lo,hi", [(0.02, 0.92, 0.98), (0.05, 0.90, 1.0)], ids=["2%", "5%"])
 def test_coverage_400_datasets(scenario, level: float, lo: float, hi: float) -> None:
-    run = mc.run(scenario(), mc.Noise("complex", level), 400, seed=int(1000 * level))
+    sc = dataclasses.replace(scenario(), options={"noise": "relative"})  # the relative model on relative noise
+    run = mc.run(sc, mc.Noise("complex", level), 400, seed=int(1000 * level))
     print("\n" + mc.coverage_table([run]))
     _check(run, lo, hi)
 
