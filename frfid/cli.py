@@ -7,6 +7,7 @@ the commands that need them.
 from __future__ import annotations
 
 import os
+import signal
 import sys
 from collections.abc import Callable
 from typing import Any
@@ -32,9 +33,18 @@ class FrfidGroup(click.Group):
         signals.install()
         try:
             try:
-                return super().invoke(ctx)
+                out = super().invoke(ctx)
+            except SystemExit:
+                if not signals.received:
+                    raise
+                out = None
             finally:
                 sys.stdout.flush()  # a closed pipe shows here, inside the handlers below, not at exit
+            if signals.received:  # a signal whose exception Python could not raise where it arrived
+                sig = signal.Signals(signals.received[0])
+                click.echo(f"error: interrupted ({sig.name})", err=True)
+                ctx.exit(signals.exit_code(sig))
+            return out
         except InputError as exc:
             if ctx.obj and ctx.obj.get("debug"):
                 raise
@@ -82,8 +92,9 @@ def identify_options(fn: Callable[..., Any]) -> Callable[..., Any]:
         click.option("--averages", type=click.IntRange(1), help="Number of averages behind the FRFs, for the "
                                                                 "coherence noise model; overrides what the files "
                                                                 "say (the report's notices say so)."),
-        click.option("--noise", type=click.Choice(["auto", "coherence", "relative"]), default="auto",
-                     show_default=True, help="Noise model: from coherence when both files carry it, or relative."),
+        click.option("--noise", type=click.Choice(["auto", "coherence", "floor", "relative"]), default="auto",
+                     show_default=True, help="Noise model: from coherence when both files carry it, else floor "
+                                             "(relative + additive, estimated from the FRFs); relative: ∝ |H|."),
         click.option("--quantity", type=click.Choice(["receptance", "mobility", "accelerance"]),
                      help="Quantity of the input files, needed when a file does not say. A UFF file that says "
                           "otherwise is read as this quantity (a notice records it); an HDF5/MATLAB file that "

@@ -35,8 +35,25 @@ class Terminated(BaseException):
         return 128 + self.signum
 
 
+received: list[int] = []
+"""Signals this process received, in order. A signal's exception can be swallowed where Python cannot raise it
+(it arrives inside a finaliser or a callback, and Python prints "Exception ignored" and goes on); the CLI looks
+here when a command ends, so a run that was interrupted never ends with exit code 0."""
+
+
 def _raise_terminated(signum: int, frame: Any) -> None:
+    received.append(signum)
     raise Terminated(signum)
+
+
+def _raise_interrupt(signum: int, frame: Any) -> None:
+    received.append(signum)
+    raise KeyboardInterrupt
+
+
+def exit_code(signum: int) -> int:
+    """The Unix exit code of a run ended by signal ``signum`` (128 + its number)."""
+    return 128 + signum
 
 
 def install() -> None:
@@ -45,6 +62,8 @@ def install() -> None:
     with contextlib.suppress(ValueError):  # not in the main thread (a host application): leave its handlers
         for sig in (signal.SIGTERM, signal.SIGHUP):
             signal.signal(sig, _raise_terminated)
+        if signal.getsignal(signal.SIGINT) is signal.default_int_handler:  # not when started with SIGINT ignored
+            signal.signal(signal.SIGINT, _raise_interrupt)
 
 
 def quiet_stdout() -> None:

@@ -381,7 +381,7 @@ def test_averages_option_says_what_it_does(mounts_files: dict[str, Path]) -> Non
     assert f"--averages 5 overrides the 20 averages stated in {free}" in rep["notices"]
     same = json.loads(run("identify", conn, free, "--averages", "20", "--ground", "3Z+", "--format", "json")[1])
     assert not any(n.startswith("--averages") for n in same["notices"])
-    # no coherence in these files: the relative noise model, where the number of averages plays no part
+    # no coherence in these files: the floor noise model, where the number of averages plays no part
     rel = json.loads(run("identify", mounts_files["conn_uff"], mounts_files["free_uff"], "--averages", "5",
                          "--format", "json")[1])
-    assert "--averages 5 has no effect: the noise model is relative" in " ".join(rel["notices"])
+    assert "--averages 5 has no effect: the noise model is floor" in " ".join(rel["notices"])
