@@ -108,6 +108,7 @@ def _settings(report: dict[str, Any]) -> str:
 
 
 def _results(report: dict[str, Any]) -> str:
+    from frfid.numfmt import column_label
     from frfid.report import summary_rows
     from frfid.terminal import result_columns
 
@@ -115,7 +116,7 @@ def _results(report: dict[str, Any]) -> str:
     conns = report["connections"]
     lines = report["lines"]
     level = f"{report['settings']['confidence'] * 100:g}"
-    header = ["connection", "type", *(f"{p.replace('_', ' ')} [{u}]" for p, u, _ in columns), "lines used"]
+    header = ["connection", "type", *(column_label(p.replace('_', ' '), u) for p, u, _ in columns), "lines used"]
     rows = []
     for i, c in enumerate(conns):
         cls = ' class="warn"' if c["warnings"] else ""
@@ -128,8 +129,8 @@ def _results(report: dict[str, Any]) -> str:
     full = [[r[1], r[4], r[5], r[6], r[7], r[8], r[9], r[12]] for r in summary_rows(report)]
     out.append("<h3>Full precision</h3>")
     out.append(table(["connection", "parameter", "value", "interval low", "interval high", "standard error",
-                      "unit", "warnings"], [[a, b, _f(c), _f(d), _f(e), _f(g), h, w] for a, b, c, d, e, g, h, w
-                                            in full]))
+                      "unit", "warnings"], [[a, b, _f(c), _f(d), _f(e), _f(g), "–" if h == "1" else h, w]
+                                            for a, b, c, d, e, g, h, w in full]))
     return "".join(out)
 
 

@@ -8,8 +8,9 @@ The rule (one place, used by the terminal table and the HTML report):
   precision is written ``<`` one unit of the last digit shown (``1000.00 ± <0.01``: exact data);
 - **one scale per column**: every cell of a column is in the same unit, chosen from the column's largest
   magnitude. SI units built on the newton or the kilogram take an SI prefix (``kN/m``, ``MN/m``, ``kN s/m``,
-  ``g``); other units (``lbf/in``, the loss factor's ``1``) keep their name and take a power-of-ten factor in the
-  unit label (``×10⁻¹⁵ lbf s/in``) only when the column's magnitude is outside 10⁻³ … 10⁵;
+  ``g``); other units (``lbf/in``) keep their name and take a power-of-ten factor in the unit label
+  (``×10⁻¹⁵ lbf s/in``) only when the column's magnitude is outside 10⁻³ … 10⁵; a dimensionless quantity (the
+  report's unit ``1``: loss factor, fractional order) is shown without a unit (``""``, or ``×10⁻⁶`` alone);
 - fixed-point notation always (never ``1.9989e+05``), an ASCII ``-`` for negative values, never ``-0``.
 
 Machine outputs (JSON, CSV) keep full precision; this module is for reading.
@@ -66,6 +67,8 @@ def choose_scale(unit: str, magnitudes: Sequence[float | None]) -> Scale:
     magnitudes
         Numbers the column shows; None and non-finite entries are ignored.
     """
+    if unit == "1":
+        unit = ""  # dimensionless: no unit shown
     finite = [abs(m) for m in magnitudes if m is not None and math.isfinite(m) and m != 0]
     top = max(finite) if finite else 0.0
     pattern = _prefixable(unit)
@@ -79,7 +82,12 @@ def choose_scale(unit: str, magnitudes: Sequence[float | None]) -> Scale:
         return Scale(1.0, unit)
     exp = _engineering_exponent(top)
     label = f"×10{str(exp).translate(_SUPERSCRIPT)}"
-    return Scale(10.0 ** exp, label if unit in ("", "1") else f"{label} {unit}")
+    return Scale(10.0 ** exp, label if unit == "" else f"{label} {unit}")
+
+
+def column_label(name: str, unit: str) -> str:
+    """A column header: ``name [unit]``, or the name alone for a dimensionless column (display unit ``""``)."""
+    return f"{name} [{unit}]" if unit else name
 
 
 def _fixed(x: float, decimals: int) -> str:
@@ -133,7 +141,7 @@ def format_column(unit: str, cells: Sequence[tuple[float, float | None] | None])
     Parameters
     ----------
     unit
-        The values' unit (report units).
+        The values' unit (report units; ``1`` for dimensionless, shown as no unit).
     cells
         ``(value, half_width)`` per row, or None for a row without this parameter (shown as ``—``).
 

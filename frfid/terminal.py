@@ -132,6 +132,8 @@ def _print_table(report: dict[str, Any]) -> None:
     from rich.measure import Measurement
     from rich.table import Table
 
+    from frfid.numfmt import column_label
+
     level = f"{report['settings']['confidence'] * 100:g}"
     title = (f"frfid · {report['inputs']['connected']['path']} · model {report['settings']['model']} "
              f"· {level}% intervals")
@@ -141,7 +143,7 @@ def _print_table(report: dict[str, Any]) -> None:
     table = Table(box=box.SIMPLE_HEAD, pad_edge=False)
     table.add_column("connection", style="bold", no_wrap=True)
     for p, unit, _ in columns:
-        table.add_column(escape(f"{p.replace('_', ' ')} [{unit}]"), justify="right", no_wrap=True)
+        table.add_column(escape(column_label(p.replace('_', ' '), unit)), justify="right", no_wrap=True)
     table.add_column("lines", justify="right", no_wrap=True)
     for i, name in enumerate(names):
         table.add_row(escape(name).replace("⚠", "[yellow]⚠[/]").replace("✗", "[bold red]✗[/]"),
@@ -187,7 +189,7 @@ def total_lines(report: dict[str, Any]) -> list[str]:
             if total and None not in total["ci"]:
                 half = (total["ci"][1] - total["ci"][0]) / 2
                 out.append(f"{c['name']} {p.replace('_', ' ')}: total interval (statistical and declared terms) "
-                           f"± {_fmt(half)} {report['units'][p]}")
+                           f"± {_fmt(half)} {'' if report['units'][p] == '1' else report['units'][p]}".rstrip())
     return out
 
 
@@ -199,7 +201,7 @@ def _print_vertical(report: dict[str, Any], title: str, names: list[str],
     for i, name in enumerate(names):
         print(name)
         for p, unit, cells in columns:
-            print(f"  {p.replace('_', ' '):<{label}}  {cells[i].strip()} {unit}".rstrip())
+            print(f"  {p.replace('_', ' '):<{label}}  {' '.join(cells[i].split())} {unit}".rstrip())
         print(f"  {'lines used':<{label}}  {used}")
     excluded = _excluded_text(report["lines"])
     if excluded:
@@ -298,8 +300,63 @@ def band_table_rows(conn: dict[str, Any]) -> list[tuple[str, ...]]:
 BAND_HEADER = ("centre [Hz]", "band [Hz]", "lines", "k = Re k", "η", "|k|", "L_k [dB]", "status")
 
 
+def _edge(x: float) -> str:
+    """A band edge in Hz to 4 significant digits, fixed-point, without trailing zeros (``8.913``, ``1122``)."""
+    import math
+
+    d = max(3 - math.floor(math.log10(abs(x))), 0) if x else 0
+    text = f"{x:.{d}f}"
+    return text.rstrip("0").rstrip(".") if "." in text else text
+
+
+BandColumn = tuple[str, str, list[str]]
+"""A column of the band table: (name, display unit, cells)."""
+
+BAND_VALUES = (("Re k", "stiffness"), ("η", "loss_factor"), ("|k|", "magnitude"), ("L_k", "level"))
+"""The estimate columns of the band table: (label, key of ``connections[].bands[]`` and ``bands.units``)."""
+
+
+def band_columns(report: dict[str, Any], conn: dict[str, Any]) -> tuple[list[BandColumn], list[str]]:
+    """One connection's per-band table as text columns, and the notes printed under it.
+
+    Columns: nominal centre, band edges (``*``: a partial band), lines used/total, Re k, η, |k|, L_k (each
+    ``value ± half-width`` by the :mod:`frfid.numfmt` rule, one scale per column) and the status code. Why a band
+    is not ``ok`` (or is ``ok`` but weakly determined) is a note, one per band, never a table cell.
+    """
+    from frfid.numfmt import format_column
+
+    units = report["bands"]["units"]
+    bands = conn.get("bands", [])
+    cols: list[BandColumn] = [
+        ("centre", "Hz", [f"{b['f_nominal']:g}" for b in bands]),
+        ("band", "Hz", [f"{_edge(b['f_lo'])}–{_edge(b['f_hi'])}" + ("*" if b["partial"] else "") for b in bands]),
+        ("lines", "", [f"{b['lines_used']}/{b['lines_total']}" for b in bands]),
+    ]
+    for label, key in BAND_VALUES:
+        cells = []
+        for b in bands:
+            est = b.get(key)
+            if est is None or est.get("value") is None:
+                cells.append(None)
+                continue
+            lo, hi = est["ci"]
+            cells.append((est["value"], (hi - lo) / 2 if lo is not None and hi is not None else None))
+        shown, text = format_column(units[key], cells)  # a level ("dB re 1 N/m") takes no prefix
+        cols.append((label, shown, text))
+    cols.append(("status", "", [b["status"] for b in bands]))
+    notes = [f"{b['f_nominal']:g} Hz: {b['status']}: {b['reason']}" if b["status"] != "ok"
+             else f"{b['f_nominal']:g} Hz: {b['reason']}" for b in bands if b.get("reason")]
+    if any(b["partial"] for b in bands):
+        notes.append("* partial band: the data cover only part of it")
+    return cols, notes
+
+
 def print_bands(report: dict[str, Any], fmt: str = "auto") -> None:
-    """Print the per-band estimates, one table per connection (tab-separated lines in a pipe)."""
+    """Print the per-band estimates, one table per connection (tab-separated lines in a pipe).
+
+    On a terminal: a table when it fits the width (nothing is ever cut or wrapped), else one value per line, as
+    :func:`_print_vertical` does for the results.
+    """
     units = report["bands"]["units"]
     header = (*BAND_HEADER[:3], f"k [{units['stiffness']}]", "η", f"|k| [{units['magnitude']}]", *BAND_HEADER[6:])
     level = f"{report['settings']['confidence'] * 100:g}"
@@ -312,17 +369,78 @@ def print_bands(report: dict[str, Any], fmt: str = "auto") -> None:
         return
     from rich.console import Console
     from rich.markup import escape
-    from rich.table import Table
 
     console = Console()
+    width = _width()
     for c in report["connections"]:
-        table = Table(title=escape(f"{c['name']} · {report['bands']['kind']} bands · {level}% intervals"))
-        for i, h in enumerate(header):
-            table.add_column(escape(h), justify="left" if i in (1, 7) else "right")
-        for r in band_table_rows(c):
-            style = None if r[-1] == "ok" else "dim" if r[-1].startswith("too_few") else "yellow"
-            table.add_row(*(escape(x) for x in r), style=style)
-        console.print(table)
+        title = f"{c['name']} · {report['bands']['kind']} bands · {level}% intervals"
+        cols, notes = band_columns(report, c)
+        groups = _band_groups(console, cols, width)
+        if not groups:
+            _print_bands_vertical(title, cols, notes)
+            continue
+        console.print(escape(title), style="bold", highlight=False)
+        for g in groups:
+            console.print(_band_table(g, cols[-1][2]))
+        for n in notes:
+            console.print(escape(n), style="dim", highlight=False)
+
+
+def _band_table(cols: list[BandColumn], status: list[str]) -> Any:
+    """A rich table of these band columns (never wrapped: its width is measured before it is printed)."""
+    from rich import box
+    from rich.markup import escape
+    from rich.table import Table
+
+    table = Table(box=box.SIMPLE_HEAD, pad_edge=False)
+    for name, unit, _ in cols:
+        table.add_column(escape(f"{name}\n[{unit}]" if unit else name),
+                         justify="left" if name in ("band", "status") else "right", no_wrap=True)
+    for i, st in enumerate(status):
+        style = None if st == "ok" else "dim" if st == "too_few_lines" else "yellow"
+        table.add_row(*(escape(col[2][i]) for col in cols), style=style)
+    return table
+
+
+def _band_groups(console: Any, cols: list[BandColumn], width: int) -> list[list[BandColumn]]:
+    """The band columns split into tables that fit ``width``, each led by the centre column; [] if none can.
+
+    One table when it fits; else as many as needed, columns kept in order (a wide table wrapped like a
+    pandas frame); empty when the centre and one column do not fit (the caller prints one value per line).
+    """
+    from rich.measure import Measurement
+
+    def fits(group: list[BandColumn]) -> bool:
+        table = _band_table(group, cols[-1][2])
+        return Measurement.get(console, console.options.update_width(10_000), table).maximum <= width
+
+    if width <= 0:
+        return []
+    groups: list[list[BandColumn]] = []
+    current = [cols[0]]
+    for col in cols[1:]:
+        if fits([*current, col]):
+            current.append(col)
+        elif len(current) > 1 and fits([cols[0], col]):
+            groups.append(current)
+            current = [cols[0], col]
+        else:
+            return []
+    groups.append(current)
+    return groups
+
+
+def _print_bands_vertical(title: str, cols: list[BandColumn], notes: list[str]) -> None:
+    """The band table one value per line (a block per band), for terminals too narrow for it."""
+    print(title)
+    label = max(len(name) for name, _, _ in cols[1:])
+    for i, centre in enumerate(cols[0][2]):
+        print(f"{centre} Hz")
+        for name, unit, cells in cols[1:]:
+            if cells[i] != "—":
+                print(f"  {name:<{label}}  {' '.join(cells[i].split())} {unit}".rstrip())
+    for n in notes:
+        print(n)
 
 
 @contextlib.contextmanager

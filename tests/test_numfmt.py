@@ -41,7 +41,9 @@ def test_si_prefixes_per_column() -> None:
 def test_units_without_prefixes_keep_their_name() -> None:
     assert format_column("lbf/in", [(1000.0, 1.6121e-10)]) == ("lbf/in", ["1000.00 ± <0.01"])
     assert format_column("lbf s/in", [(-1.8534e-14, 2.9491e-14)]) == ("×10⁻¹⁵ lbf s/in", ["-19 ± 29"])
-    assert format_column("1", [(0.02, 0.0013)]) == ("1", ["0.0200 ± 0.0013"])
+    assert format_column("1", [(0.02, 0.0013)]) == ("", ["0.0200 ± 0.0013"])  # dimensionless: no unit
+    assert format_column("1", [(2e-7, 1e-8)]) == ("×10⁻⁹", ["200 ± 10"])
+    assert format_estimate(0.50391, 0.00902, "1") == "0.5039 ± 0.0090"
     assert format_column("lbf/in", [(2.5e6, 1.2e4)]) == ("×10⁶ lbf/in", ["2.500 ± 0.012"])
     assert choose_scale("lbf/in", [None, float("nan")]).unit == "lbf/in"
 
@@ -116,3 +118,13 @@ def test_plot_titles_round_like_the_table(monkeypatch: pytest.MonkeyPatch) -> No
     plot.plot_run(run, io.BytesIO(), fmt="png")
     assert titles == ["3Z+: stiffness = 199.82 ± 0.30 kN/m", "3Z+: damping = 39.31 ± 0.65 N s/m",
                       "19Z+: stiffness = 499.82 ± 0.56 kN/m", "19Z+: damping = 80.93 ± 0.81 N s/m"]
+
+
+def test_dimensionless_columns_show_no_unit() -> None:
+    from frfid.terminal import result_columns
+
+    report = {"units": {"stiffness": "N/m", "loss_factor": "1"},
+              "connections": [{"name": "3Z+", "warnings": [], "stiffness": {"value": 2.0e5, "ci": [1.9e5, 2.1e5]},
+                               "loss_factor": {"value": 0.5039, "ci": [0.4949, 0.5129]}}]}
+    _, columns = result_columns(report)
+    assert columns == [("stiffness", "kN/m", ["200 ± 10"]), ("loss_factor", "", ["0.5039 ± 0.0090"])]
