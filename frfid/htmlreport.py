@@ -175,11 +175,24 @@ def _warnings(report: dict[str, Any]) -> str:
 
 
 def _bands(report: dict[str, Any]) -> str:
+    """Per-band tables: frfid's own bands (``--bands``) as the terminal shows them, any other list of dicts as is."""
+    from frfid.numfmt import column_label
+    from frfid.terminal import band_columns
+
+    own = isinstance(report.get("bands"), dict) and "units" in report["bands"]
     out = []
     for c in report["connections"]:
         bands = c.get("bands")
-        if isinstance(bands, list) and bands and all(isinstance(b, dict) for b in bands):
+        if not (isinstance(bands, list) and bands and all(isinstance(b, dict) for b in bands)):
+            continue
+        if not own:
             out.append(f"<h3>{escape(c['name'])}</h3>" + dict_table(bands))
+            continue
+        cols, notes = band_columns(report, c)
+        rows = [[f'<td class="num">{escape(col[2][i])}</td>' if col[0] not in ("band", "status")
+                 else _cell(col[2][i]) for col in cols] for i in range(len(bands))]
+        out.append(f"<h3>{escape(c['name'])}</h3>" + table([column_label(n, u) for n, u, _ in cols], rows, raw=True)
+                   + "".join(f"<p>{escape(n)}</p>" for n in notes))
     return ("<h2>Bands</h2>" + "".join(out)) if out else ""
 
 

@@ -203,3 +203,21 @@ def test_without_matplotlib_plot_advice_names_an_install_that_works(monkeypatch:
     assert str(exc.value) == "--plot needs matplotlib: pip install '.[plot]' in the frfid folder, or pip install " \
                              "matplotlib"
     assert "frfid[plot]" not in str(exc.value)  # no index has a package named frfid
+
+
+def test_frfid_bands_in_html_as_in_the_terminal() -> None:
+    from tests.test_band_table import REPORT
+
+    report = {**REPORT, "schema": "frfid.report/2", "frfid_version": "x",
+              "settings": {"model": "kd", "confidence": 0.95}, "inputs": {"connected": {"path": "c.uff"}, "free": []},
+              "units": {"loss_factor": "1"}, "lines": {"used": 1, "total": 1}, "warnings": [], "notices": [],
+              "checks": {"passed": True, "items": []},
+              "connections": [{**REPORT["connections"][0], "type": "ground", "dofs": ["3Z+"], "warnings": [],
+                               "loss_factor": {"value": 0.5039, "ci": [0.4949, 0.5129], "std_error": 0.0046}}]}
+    cells = _parse(render_report(report)).rows
+    assert ["connection", "type", "loss factor", "lines used"] in cells  # dimensionless: no "[1]"
+    assert ["3Z+", "ground", "0.5039 ± 0.0090", "1/1"] in cells
+    assert ["centre [Hz]", "band [Hz]", "lines", "Re k [kN/m]", "η", "|k| [kN/m]", "L_k [dB re 1 N/m]",
+            "status"] in cells
+    assert ["100", "89.12–112.2", "46/46", "458.82 ± 0.99", "0.2656 ± 0.0019", "474.73 ± 0.98", "113.529 ± 0.018",
+            "ok"] in cells

@@ -77,14 +77,18 @@ def test_readme_outputs_are_what_the_commands_print(tmp_path: Path, monkeypatch:
     """Each sh block followed by a text block: every line shown (but '…') is in the command's output."""
     import shlex
 
-    pairs = re.findall(r"```sh\n(frfid [^\n]*)\n```\n\n```text\n(.*?)```", README, re.S)
-    assert len(pairs) >= 3
+    pairs = re.findall(r"```sh\n((?:COLUMNS=\d+ )?frfid [^\n]*)\n```\n\n```text\n(.*?)```", README, re.S)
+    assert len(pairs) >= 4 and any(cmd.startswith("COLUMNS=80 ") and "--bands" in cmd for cmd, _ in pairs)
     _in_a_clone(tmp_path, monkeypatch)
     for cmd, shown in pairs:
+        columns = "200"  # warnings unwrapped, as shown; a block may state its width (the band table at 80)
+        if cmd.startswith("COLUMNS="):
+            width, cmd = cmd.split(" ", 1)
+            columns = width.removeprefix("COLUMNS=")
         args = shlex.split(cmd)[1:]
         if args[0] == "identify":
             args += ["--format", "table"]
-        r = CliRunner().invoke(main, args, env={"COLUMNS": "200"})  # warnings unwrapped, as shown
+        r = CliRunner().invoke(main, args, env={"COLUMNS": columns})
         assert r.exit_code == 0, r.output
         printed = {ln.strip() for ln in r.stdout.splitlines()}
         for line in shown.splitlines():
