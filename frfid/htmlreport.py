@@ -108,6 +108,7 @@ def _settings(report: dict[str, Any]) -> str:
 
 
 def _results(report: dict[str, Any]) -> str:
+    from frfid.numfmt import column_label
     from frfid.report import summary_rows
     from frfid.terminal import result_columns
 
@@ -115,7 +116,7 @@ def _results(report: dict[str, Any]) -> str:
     conns = report["connections"]
     lines = report["lines"]
     level = f"{report['settings']['confidence'] * 100:g}"
-    header = ["connection", "type", *(f"{p.replace('_', ' ')} [{u}]" for p, u, _ in columns), "lines used"]
+    header = ["connection", "type", *(column_label(p.replace('_', ' '), u) for p, u, _ in columns), "lines used"]
     rows = []
     for i, c in enumerate(conns):
         cls = ' class="warn"' if c["warnings"] else ""
@@ -128,8 +129,8 @@ def _results(report: dict[str, Any]) -> str:
     full = [[r[1], r[4], r[5], r[6], r[7], r[8], r[9], r[12]] for r in summary_rows(report)]
     out.append("<h3>Full precision</h3>")
     out.append(table(["connection", "parameter", "value", "interval low", "interval high", "standard error",
-                      "unit", "warnings"], [[a, b, _f(c), _f(d), _f(e), _f(g), h, w] for a, b, c, d, e, g, h, w
-                                            in full]))
+                      "unit", "warnings"], [[a, b, _f(c), _f(d), _f(e), _f(g), "–" if h == "1" else h, w]
+                                            for a, b, c, d, e, g, h, w in full]))
     return "".join(out)
 
 
@@ -174,11 +175,24 @@ def _warnings(report: dict[str, Any]) -> str:
 
 
 def _bands(report: dict[str, Any]) -> str:
+    """Per-band tables: frfid's own bands (``--bands``) as the terminal shows them, any other list of dicts as is."""
+    from frfid.numfmt import column_label
+    from frfid.terminal import band_columns
+
+    own = isinstance(report.get("bands"), dict) and "units" in report["bands"]
     out = []
     for c in report["connections"]:
         bands = c.get("bands")
-        if isinstance(bands, list) and bands and all(isinstance(b, dict) for b in bands):
+        if not (isinstance(bands, list) and bands and all(isinstance(b, dict) for b in bands)):
+            continue
+        if not own:
             out.append(f"<h3>{escape(c['name'])}</h3>" + dict_table(bands))
+            continue
+        cols, notes = band_columns(report, c)
+        rows = [[f'<td class="num">{escape(col[2][i])}</td>' if col[0] not in ("band", "status")
+                 else _cell(col[2][i]) for col in cols] for i in range(len(bands))]
+        out.append(f"<h3>{escape(c['name'])}</h3>" + table([column_label(n, u) for n, u, _ in cols], rows, raw=True)
+                   + "".join(f"<p>{escape(n)}</p>" for n in notes))
     return ("<h2>Bands</h2>" + "".join(out)) if out else ""
 
 
