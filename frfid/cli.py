@@ -53,6 +53,18 @@ def identify_options(fn: Callable[..., Any]) -> Callable[..., Any]:
                           "to both states."),
         click.option("--pair", "pair", multiple=True, metavar="DOF:DOF",
                      help="Connection between two DOFs (e.g. 21Z+:101Z+); repeatable."),
+        click.option("--joint", "joint", multiple=True, metavar="NODE:NODE[:DIRS]",
+                     help="Multi-DOF joint between two nodes over every direction measured at both (21:101) or "
+                          "some (21:101:Z,RY); repeatable. A multi-DOF ground: --ground 21:Z,RY."),
+        click.option("--joint-matrix", type=click.Choice(["diagonal", "full"]), default="diagonal",
+                     show_default=True, help="Joint parameterisation: one k, d per direction, or a symmetric K "
+                                             "and C with the coupling terms."),
+        click.option("--in-situ", is_flag=True, help="Identify --pair/--joint connections from the assembled "
+                                                     "structure alone (no free state): off-diagonal block of "
+                                                     "the FRF matrix's inverse. See docs/joints.md."),
+        click.option("--side-a", metavar="NODES", help="In-situ: nodes on side A (e.g. 1,2,3,21), to check the "
+                                                       "in-situ condition with their DOFs."),
+        click.option("--side-b", metavar="NODES", help="In-situ: nodes on side B (e.g. 101,102)."),
         click.option("--band", metavar="FMIN:FMAX", help="Use only lines in this band (Hz)."),
         click.option("--exclude", multiple=True, metavar="FMIN:FMAX", help="Leave out this band (Hz); repeatable."),
         click.option("--model", type=click.Choice(["kd", "kdm", "hysteretic"]), default="kd", show_default=True,
@@ -104,12 +116,25 @@ def options_from(kw: dict[str, Any]) -> Any:
         model=kw["model"], confidence=kw["confidence"], averages=kw["averages"], quantity=kw["quantity"],
         units=kw["units"], h5_frf=kw["h5_frf"], h5_freq=kw["h5_freq"], h5_dofs=kw["h5_dofs"],
         common_lines=kw["common_lines"], robust=not kw["no_robust"], bootstrap=kw["bootstrap"],
-        noise=kw["noise"], expect=expect, max_rel_ci=max_rel)
+        noise=kw["noise"], expect=expect, max_rel_ci=max_rel, joint=tuple(kw.get("joint", ())),
+        joint_matrix=kw.get("joint_matrix", "diagonal"), in_situ=bool(kw.get("in_situ", False)),
+        side_a=_nodes(kw.get("side_a"), "--side-a"), side_b=_nodes(kw.get("side_b"), "--side-b"))
+
+
+def _nodes(text: str | None, what: str) -> tuple[int, ...]:
+    """A comma-separated node list (``1,2,3,21``)."""
+    if not text:
+        return ()
+    parts = [p.strip() for p in text.split(",") if p.strip()]
+    if not parts or not all(p.isdigit() for p in parts):
+        raise click.BadParameter(f"{text!r}: expected node numbers separated by commas, e.g. 1,2,3,21",
+                                 param_hint=what)
+    return tuple(int(p) for p in parts)
 
 
 IDENTIFY_KEYS = ("ground", "pair", "band", "exclude", "model", "confidence", "averages", "noise", "quantity",
                  "units", "common_lines", "no_robust", "bootstrap", "h5_frf", "h5_freq", "h5_dofs", "expect",
-                 "max_rel_ci")
+                 "max_rel_ci", "joint", "joint_matrix", "in_situ", "side_a", "side_b")
 
 
 @click.group(cls=FrfidGroup, context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100})
@@ -229,7 +254,7 @@ def _check_outputs(paths: list[str], inputs: tuple[str, ...] = ()) -> None:
 # ---------------------------------------------------------------------------------------------------- identify
 @main.command()
 @click.argument("connected", type=click.Path(dir_okay=False))
-@click.argument("free", nargs=-1, required=True, type=click.Path(dir_okay=False))
+@click.argument("free", nargs=-1, type=click.Path(dir_okay=False))
 @identify_options
 @click.option("-o", "--output", metavar="PATH", help="Write the JSON report here ('-' for stdout).")
 @click.option("--csv", "csv_path", metavar="PATH", help="Write the per-frequency table (CSV) here.")
@@ -244,13 +269,16 @@ def identify(connected: str, free: tuple[str, ...], output: str | None, csv_path
              summary_csv: str | None, plot_path: str | None, out_format: str, quiet: bool, **kw: Any) -> None:
     """Identify connection stiffness and damping from a CONNECTED and one or more FREE state files.
 
-    Several FREE files are substructures measured separately (joined by --pair connections).
+    Several FREE files are substructures measured separately (joined by --pair connections). With --in-situ,
+    no FREE file: the joints are identified from the assembled CONNECTED state alone.
 
     \b
     Examples:
       frfid identify conn.uff free.uff
       frfid identify conn.uff free.uff --units file --band 5:1500 -o report.json --csv lines.csv
       frfid identify joined.uff beamA.uff beamB.uff --pair 21Z+:101Z+
+      frfid identify joined.uff beamA.uff beamB.uff --joint 21:101:Z,RY --joint-matrix full
+      frfid identify joined.uff --in-situ --joint 21:101 --side-a 1,11,21 --side-b 101,111,121
       frfid identify conn.h5 free.h5 --expect k=9.5e5:1.05e6 --max-rel-ci k=0.05 -q
     """
     from frfid.pipeline import identify_files

@@ -14,7 +14,8 @@ def describe(data: FRFData) -> dict[str, Any]:
     -------
     dict with ``format``, ``source``, ``dofs`` (names), ``responses``, ``references``, ``quantity``, ``units``
     (the file's, with the SI factor), ``lines``, ``frequency_hz`` ([min, max]), ``frequency_step_hz``,
-    ``measured_pairs``, ``coherence``, ``averages``, ``function_types`` and ``notices``.
+    ``measured_pairs``, ``coherence``, ``averages``, ``function_types`` and ``notices``; ``dof_units``: per
+    DOF its kind (translation, rotation, scalar) and the units of its response and of the excitation there.
     """
     import numpy as np
 
@@ -29,6 +30,7 @@ def describe(data: FRFData) -> dict[str, Any]:
         "references": [d.name for d in data.references],
         "quantity": data.quantity,
         "units": {**data.units.as_dict(), "frf": _frf_unit(data)},
+        "dof_units": _dof_units(data),
         "lines": data.n_lines,
         "frequency_hz": [float(f[0]), float(f[-1])],
         "frequency_step_hz": step,
@@ -45,3 +47,17 @@ def _frf_unit(data: FRFData) -> str:
     if not u.known:
         return "unknown"
     return f"{u.response}/{u.force}"
+
+
+def _dof_units(data: FRFData) -> list[dict[str, Any]]:
+    from frfid.dofunits import dof_kind, excitation_label, response_label
+
+    u = data.units
+    out = []
+    for d in data.dofs:
+        kind = dof_kind(d)
+        known = u.known
+        out.append({"dof": d.name, "kind": kind,
+                    "response": (response_label(u, kind, data.quantity) if known else None) or "unknown",
+                    "excitation": (excitation_label(u, kind) if known else None) or "unknown"})
+    return out

@@ -63,6 +63,17 @@ class IdentifyOptions:
         Engine options (robust outlier step, bootstrap replicates, noise model).
     expect, max_rel_ci
         CI gates (see :mod:`frfid.checks`).
+    joint
+        Multi-DOF joints ``NODE:NODE`` (every direction measured at both nodes) or ``NODE:NODE:Z,RY``; a
+        ``ground`` entry ``NODE:Z,RY`` is a multi-DOF joint to ground (:mod:`frfid.engine.joints`).
+    joint_matrix
+        ``"diagonal"`` (one k, d per direction) or ``"full"`` (symmetric K and C, coupling terms included).
+    in_situ
+        Identify the joints from the assembled (connected) state alone (:mod:`frfid.engine.insitu`): no free
+        state; joints from ``pair`` and ``joint``.
+    side_a, side_b
+        In-situ: node numbers on each side of the joints (beyond the joint nodes themselves, which the joint
+        assigns); their DOFs check the in-situ condition.
     """
 
     ground: tuple[str, ...] = ()
@@ -83,6 +94,11 @@ class IdentifyOptions:
     noise: str = "auto"
     expect: tuple[Expectation, ...] = field(default_factory=tuple)
     max_rel_ci: tuple[Expectation, ...] = field(default_factory=tuple)
+    joint: tuple[str, ...] = ()
+    joint_matrix: str = "diagonal"
+    in_situ: bool = False
+    side_a: tuple[int, ...] = ()
+    side_b: tuple[int, ...] = ()
 
     def settings(self) -> dict[str, Any]:
         """The settings section of the report (what a re-run needs to give the same numbers)."""
@@ -97,6 +113,10 @@ class IdentifyOptions:
             "robust": self.robust,
             "bootstrap": self.bootstrap,
             "noise_requested": self.noise,
+            "joints_requested": list(self.joint),
+            "joint_matrix": self.joint_matrix,
+            "in_situ": self.in_situ,
+            **({"side_a": list(self.side_a), "side_b": list(self.side_b)} if self.in_situ else {}),
         }
 
 
@@ -204,6 +224,8 @@ def connections_from(options: IdentifyOptions) -> list[Any] | None:
 
     out = []
     for text in options.ground:
+        if "," in text:  # a multi-DOF ground (NODE:Z,RY): a joint, resolved against the files' DOFs
+            continue
         try:
             out.append(Connection.ground(text))
         except ValueError as exc:
@@ -254,18 +276,25 @@ def identify_files(connected: str | os.PathLike[str], free: Sequence[str | os.Pa
     from frfid.report import build_report
 
     options = options or IdentifyOptions()
-    if not free:
+    if options.in_situ and free:
+        raise InputError("--in-situ identifies joints from the assembled structure alone: give no free-state file")
+    if not free and not options.in_situ:
         raise InputError("no free-state file given")
     if options.model not in MODELS:
         raise InputError(f"unknown model {options.model!r} (use {', '.join(MODELS)})")
     conn_data = read_state(connected, options)
     free_data = [read_state(p, options) for p in free]
-    input_notices = check_inputs(conn_data, free_data, options)
-    conns = connections_from(options)
-    result = identify(conn_data, free_data, conns, model=options.model, band=options.band,
-                      exclude=list(options.exclude), confidence=options.confidence, averages=options.averages,
-                      noise=options.noise, robust=options.robust, bootstrap=options.bootstrap,
-                      common_lines=options.common_lines, progress=progress)
+    input_notices = check_inputs(conn_data, free_data, options) if free_data else []
+    conns, joints = _connections(options, conn_data, free_data)
+    kw = dict(model=options.model, band=options.band, exclude=list(options.exclude), confidence=options.confidence,
+              averages=options.averages, noise=options.noise, robust=options.robust, bootstrap=options.bootstrap,
+              progress=progress)
+    if options.in_situ:
+        from frfid.engine.insitu import identify_in_situ
+
+        result = identify_in_situ(conn_data, conns or [], side_a=options.side_a, side_b=options.side_b, **kw)
+    else:
+        result = identify(conn_data, free_data, conns, common_lines=options.common_lines, **kw)
     units, unit_notice = ReportUnits.choose(options.units, conn_data.units)
     if not conn_data.units.known:  # check_inputs made sure every file has the same unrecognised units
         units, unit_notice = UNRECOGNISED_UNITS, None
@@ -273,5 +302,28 @@ def identify_files(connected: str | os.PathLike[str], free: Sequence[str | os.Pa
               "free": [_describe_input(p, d) for p, d in zip(free, free_data, strict=True)]}
     notices = [*input_notices, *([unit_notice] if unit_notice else [])]
     report = build_report(result, inputs, options.settings(), units, notices)
+    if joints:
+        from frfid.engine.joints import joint_reports
+
+        report["joints"] = joint_reports(joints, result, units)
     report["checks"] = evaluate(report, list(options.expect), list(options.max_rel_ci))
     return Run(report, result, units)
+
+
+def _connections(options: IdentifyOptions, conn_data: FRFData, free_data: Sequence[FRFData]
+                 ) -> tuple[list[Any] | None, list[Any]]:
+    """Connections from ``ground`` / ``pair`` and the multi-DOF joints (``joint``, ``ground`` as NODE:Z,RY),
+    the joints' directions resolved against the DOFs every state measures."""
+    from frfid.engine.joints import MATRICES, JointSpec, resolve_joints
+
+    if options.joint_matrix not in MATRICES:
+        raise InputError(f"unknown joint matrix {options.joint_matrix!r} (use {' or '.join(MATRICES)})")
+    conns = connections_from(options) or []
+    specs = [JointSpec.parse_ground(t) for t in options.ground if "," in t]
+    specs += [JointSpec.parse_joint(t) for t in options.joint]
+    available = [set(conn_data.dofs)]  # the free state: every free file together (substructures side by side)
+    if free_data:
+        available.append({d for ds in free_data for d in ds.dofs})
+    joints = resolve_joints(specs, available, options.joint_matrix)
+    conns += [c for j in joints for c in j.connections]
+    return (conns or None), joints

@@ -56,17 +56,19 @@ def plot_run(run: Any, path: str | os.PathLike[str], fmt: str = "png", *,
     for j, cr in enumerate(res.connections):
         w = pl.weight[:, j]
         wmax = float(np.nanmax(w)) if np.any(w > 0) else 1.0
-        for col, (key, label, unit) in enumerate((("stiffness", "stiffness", units.stiffness),
-                                                  ("damping", "damping", units.damping))):
+        per = units.for_connection(cr.connection)
+        for col, (key, label, unit) in enumerate((("stiffness", "stiffness", per["stiffness"][0]),
+                                                  ("damping", "damping", per["damping"][0]))):
             ax = axes[j, col]
-            y = getattr(pl, key)[:, j] / units.factor
+            factor = per[key][1]
+            y = getattr(pl, key)[:, j] / factor
             ok = used & np.isfinite(y) & shown
             bad = ~used & np.isfinite(y) & shown
             est = cr.parameters.get(key)
             v = lo = hi = None
             title = f"{cr.connection.name}: {label}"
             if est is not None:
-                v, lo, hi = (est.value / units.factor, est.ci[0] / units.factor, est.ci[1] / units.factor)
+                v, lo, hi = (est.value / factor, est.ci[0] / factor, est.ci[1] / factor)
                 title += f" = {v:.5g} [{lo:.5g}, {hi:.5g}] {unit}"
             if ok.any():
                 span = _limits(y[ok], w[ok], v, lo, hi)

@@ -41,6 +41,8 @@ class ReportUnits:
     damping: str = "N s/m"
     mass: str = "kg"
     factor: float = 1.0
+    file_units: Units | None = None
+    """The file units reported in (None: SI); parameters at rotational DOFs take their units from them."""
 
     @classmethod
     def choose(cls, system: str, file_units: Units) -> tuple[ReportUnits, str | None]:
@@ -49,8 +51,20 @@ class ReportUnits:
             return cls(), None
         if file_units.known and file_units.length:
             return cls(file_units.stiffness, file_units.damping, f"{file_units.force} s^2/{file_units.length}",
-                       file_units.stiffness_to_si), None
+                       file_units.stiffness_to_si, file_units), None
         return cls(), "results in SI units: the connected file's units have no length unit to report in"
+
+    def for_connection(self, connection: Any) -> dict[str, tuple[str, float]]:
+        """Each parameter's unit label and factor (SI = reported × factor) for one connection: translational
+        entries in :attr:`stiffness` etc., rotational ones in N·m/rad (or file moment / angle), couplings
+        between a translation and a rotation in N/rad (:mod:`frfid.dofunits`)."""
+        from frfid.dofunits import parameter_units
+
+        kind = connection.entry_kind
+        if kind == "translation":
+            return {"stiffness": (self.stiffness, self.factor), "damping": (self.damping, self.factor),
+                    "mass": (self.mass, self.factor), "loss_factor": ("1", 1.0)}
+        return parameter_units(kind, self.file_units)
 
     def as_dict(self) -> dict[str, str]:
         return {"stiffness": self.stiffness, "damping": self.damping, "mass": self.mass,
@@ -105,9 +119,11 @@ def build_report(result: Result, inputs: dict[str, Any], settings: dict[str, Any
     for cr in result.connections:
         c: dict[str, Any] = {"name": cr.connection.name, "type": cr.connection.kind,
                              "dofs": [d.name for d in cr.connection.dofs]}
+        per = units.for_connection(cr.connection)
         for key, est in cr.parameters.items():
-            f = units.scale(key)
+            f = per[key][1]
             c[key] = {"value": est.value / f, "ci": [est.ci[0] / f, est.ci[1] / f], "std_error": est.std_error / f}
+        c["units"] = {key: per[key][0] for key in cr.parameters}
         c["warnings"] = list(cr.warnings)
         conns.append(c)
     settings = {**settings, "model": result.model, "confidence": result.confidence,
@@ -147,8 +163,10 @@ def per_line_csv(result: Result, units: ReportUnits) -> str:
 
     Values in report units; an empty cell where a per-line value is undefined (singular line).
     """
+    import numpy as np
+
     pl = result.per_line
-    f = units.factor
+    f = np.array([units.for_connection(cr.connection)["stiffness"][1] for cr in result.connections])
     out = io.StringIO()
     out.write(",".join(PER_LINE_COLUMNS) + "\n")
     names = [cr.connection.name for cr in result.connections]
@@ -179,7 +197,8 @@ def summary_rows(report: dict[str, Any], dataset: str = "") -> list[list[str]]:
                 continue
             est = c[key]
             rows.append([dataset, c["name"], c["type"], " ".join(c["dofs"]), key, _gj(est["value"]),
-                         _gj(est["ci"][0]), _gj(est["ci"][1]), _gj(est["std_error"]), units[key],
+                         _gj(est["ci"][0]), _gj(est["ci"][1]), _gj(est["std_error"]),
+                         c.get("units", {}).get(key, units[key]),
                          str(report["lines"]["used"]), str(report["lines"]["total"]), " | ".join(c["warnings"])])
     return rows
 

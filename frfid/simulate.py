@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from frfid.dof import DOF, parse_dof
+from frfid.dofunits import factor_matrix, uniform
 from frfid.frf import FRFData
 from frfid.units import Units, make_units
 
@@ -264,11 +265,18 @@ def to_frfdata(frequency_hz: np.ndarray, H: np.ndarray, dofs: Sequence[str | DOF
 
     ``H`` is receptance in file units; it is converted to SI and to ``quantity`` (mobility jωH, accelerance
     −ω²H); ``units`` names the file units for that quantity (e.g. ``make_units("in", "lbf", "receptance")``).
+    Entries at rotational DOFs are in the units' angle (rad) per force, length per moment (force × length), or
+    angle per moment, and convert per entry (:mod:`frfid.dofunits`).
     """
     units = units or make_units({"receptance": "m", "mobility": "m/s", "accelerance": "m/s^2"}[quantity], "N",
                                 quantity)
     w = 2 * np.pi * np.asarray(frequency_hz, dtype=float)[:, None, None]
     factor = {"receptance": 1.0, "mobility": 1j * w, "accelerance": -(w**2)}[quantity]
     dofs = tuple(parse_dof(d) for d in dofs)
-    return FRFData(np.asarray(frequency_hz, float), H * factor * units.to_si, dofs, dofs, quantity, units,
+    to_si: float | np.ndarray = units.to_si
+    if not uniform(units, dofs, dofs):  # rotational DOFs: radians, and moments in force x length
+        to_si, problems = factor_matrix(units, dofs, dofs, quantity)
+        if problems:
+            raise ValueError(f"units of rotational entries not known: {', '.join(problems)}")
+    return FRFData(np.asarray(frequency_hz, float), H * factor * to_si, dofs, dofs, quantity, units,
                    coherence, source, "memory", [], averages)

@@ -20,6 +20,7 @@ def print_info(desc: dict[str, Any]) -> None:
         ("quantity", desc["quantity"]),
         ("units", desc["units"]["frf"] + ("" if desc["units"]["known"] else " (not recognised; values as in file)")),
         ("DOFs", " ".join(desc["dofs"])),
+        *_dof_unit_rows(desc),
         ("responses × references", f"{len(desc['responses'])} × {len(desc['references'])} "
                                    f"({desc['measured_pairs']} pairs measured)"),
         ("lines", str(desc["lines"])),
@@ -46,6 +47,15 @@ def print_info(desc: dict[str, Any]) -> None:
     for k, v in rows:
         table.add_row(k, escape(v))
     Console().print(table)
+
+
+def _dof_unit_rows(desc: dict[str, Any]) -> list[tuple[str, str]]:
+    """One row per DOF kind present: its DOFs and their response / excitation units."""
+    groups: dict[tuple[str, str, str], list[str]] = {}
+    for d in desc.get("dof_units", []):
+        groups.setdefault((d["kind"], d["response"], d["excitation"]), []).append(d["dof"])
+    return [(f"{kind} DOFs", f"{' '.join(names)} (response {resp}, excitation {exc})")
+            for (kind, resp, exc), names in groups.items()]
 
 
 def print_report(report: dict[str, Any], fmt: str = "auto") -> None:
@@ -85,8 +95,10 @@ def _print_table(report: dict[str, Any]) -> None:
     table.add_column("connection", style="bold")
     params = [p for p in ("stiffness", "damping", "mass", "loss_factor")
               if any(p in c for c in report["connections"])]
-    for p in params:
-        table.add_column(escape(f"{p.replace('_', ' ')} [{units[p]}]"), justify="right")
+    mixed = {p for p in params if len({c.get("units", {}).get(p, units[p]) for c in report["connections"]}) > 1}
+    for p in params:  # units in the header, or in each cell when connections differ (N/m, N·m/rad, N/rad)
+        head = p.replace('_', ' ') if p in mixed else f"{p.replace('_', ' ')} [{units[p]}]"
+        table.add_column(escape(head), justify="right")
     table.add_column("lines used", justify="right")
     lines = report["lines"]
     for c in report["connections"]:
@@ -97,7 +109,8 @@ def _print_table(report: dict[str, Any]) -> None:
                 cells.append("—")
                 continue
             half = (est["ci"][1] - est["ci"][0]) / 2 if None not in est["ci"] else None
-            cells.append(f"{_fmt(est['value'])} ± {_fmt(half)}")
+            unit = f" {c.get('units', {}).get(p, units[p])}" if p in mixed else ""
+            cells.append(escape(f"{_fmt(est['value'])} ± {_fmt(half)}{unit}"))
         cells.append(f"{lines['used']}/{lines['total']}")
         if c["warnings"]:
             cells[0] += " [yellow]⚠[/]"

@@ -500,6 +500,12 @@ class Units:
         Factor with which file values were multiplied to get SI values (m/N, m/s/N or m/s^2/N).
     known
         False when the response or force unit was not recognised (``to_si`` is then 1).
+    angle
+        Angle unit of rotational responses (``rad`` unless the file says otherwise).
+    moment
+        Moment unit of excitations at rotational DOFs; ``""`` means the force unit times the length unit.
+        Entries at rotational DOFs convert per entry (:mod:`frfid.dofunits`); ``to_si`` is the factor of
+        translational entries.
     """
 
     response: str = "m"
@@ -507,6 +513,8 @@ class Units:
     length: str | None = "m"
     to_si: float = 1.0
     known: bool = True
+    angle: str = "rad"
+    moment: str = ""
 
     @property
     def stiffness(self) -> str:

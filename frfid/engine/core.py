@@ -22,7 +22,7 @@ from frfid.engine.screen import (
     frf_noise_scale2,
     sensitive_lines,
 )
-from frfid.engine.stiffness import line_quantities
+from frfid.engine.stiffness import LineQuantities, line_quantities
 from frfid.errors import InputError
 from frfid.frf import FRFData
 
@@ -43,7 +43,7 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
              exclude: Sequence[tuple[float, float]] = (), confidence: float = 0.95, averages: int | None = None,
              noise: str = "auto", robust: bool = True, bootstrap: int = 0, seed: int = 0,
              common_lines: bool = False, progress: Callable[[int, int], None] | None = None,
-             extra_dofs: bool = False) -> Result:
+             extra_dofs: bool = False, identity: Identity | None = None) -> Result:
     """Identify connection stiffness and damping from FRFs measured with and without the connections.
 
     Uses ``Zc(ω) = H_conn⁻¹ − H_free⁻¹ = Σ_e c_e(ω) B_e`` (METHOD.md), fitted jointly over lines and entries by
@@ -84,6 +84,10 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
         Also form the matrices for the estimate over every other DOF complete in both states (Ren & Beards'
         over-determination). Off by default: with this estimator the extra DOFs raised the scatter 1.5–3×
         in Monte Carlo (tests/engine_cases.py). The topology check of untouched entries uses them either way.
+    identity
+        Which identity turns the FRFs into connection dynamic stiffness (the DOF sets, the entries used, the
+        per-line quantities); default :data:`STANDARD`, ``Zc = H_conn⁻¹ − H_free⁻¹``. The in-situ estimator
+        (:mod:`frfid.engine.insitu`) supplies its own.
 
     Returns
     -------
@@ -130,10 +134,11 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
         raise InputError("no connection to identify")
     if len({c.name for c in conns}) != len(conns):
         raise InputError("a connection is listed twice")
-    conn_dofs, check_dofs = dof_sets(conn, fr, conns)
+    identity = identity or STANDARD
+    conn_dofs, check_dofs = identity.dof_sets(*dof_sets(conn, fr, conns))
     dofs = check_dofs if extra_dofs else conn_dofs
-    patterns = build_patterns(conns, dofs)
-    check = build_patterns(conns, check_dofs)
+    patterns = identity.patterns(conns, dofs)
+    check = identity.patterns(conns, check_dofs)
 
     # noise model
     coh_ok = conn.has_coherence(check_dofs) and fr.has_coherence(check_dofs)
@@ -156,7 +161,8 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
     freq = connected.frequency[conn.index[0]]
     n = freq.size
     m = len(dofs)
-    sc = _scan(conn, fr, check_dofs, patterns, check, len(dofs), noise_model == "coherence", navg, progress)
+    sc = _scan(conn, fr, check_dofs, patterns, check, len(dofs), noise_model == "coherence", navg, progress,
+               identity.lines)
     notices += sc.notices
     z, var, cov, singular = sc.z, sc.var, sc.cov, sc.singular
 
@@ -284,7 +290,44 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
                   lines={"total": n, "used": n_used, "excluded": counts},
                   model=model, confidence=float(confidence), noise_model=noise_model, noise_scale=s_bar,
                   n_eff=float(fit.n_eff), dofs=tuple(dofs), diagnostics=diag, warnings=warnings,
-                  notices=notices)
+                  notices=notices, covariance=_covariance(conns, mdl, fit))
+
+
+class Identity:
+    """The standard identity ``Zc = H_conn⁻¹ − H_free⁻¹`` over the connections' DOFs (METHOD: docs/method.md).
+
+    A subclass changes which DOFs and entries are used and how the per-line quantities are formed, and keeps
+    everything else of :func:`identify` (weights, screening, the fit, intervals, diagnostics).
+    """
+
+    def dof_sets(self, conn_dofs: list, check_dofs: list) -> tuple[list, list]:
+        """The estimation and check DOF sets, from the connection DOFs and every complete DOF."""
+        return conn_dofs, check_dofs
+
+    def patterns(self, conns: Sequence[Connection], dofs: Sequence) -> Patterns:
+        """The connections' patterns over a DOF set (the entries used and the untouched ones checked)."""
+        return build_patterns(conns, dofs)
+
+    def lines(self, Hc: np.ndarray, Hf: np.ndarray, Uc: np.ndarray, Uf: np.ndarray, patterns: Patterns,
+              check: Patterns, est: np.ndarray) -> LineQuantities:
+        """Per-line quantities of one chunk (:func:`frfid.engine.stiffness.line_quantities`)."""
+        return line_quantities(Hc, Hf, Uc, Uf, patterns, check, est)
+
+
+STANDARD = Identity()
+
+
+def _covariance(conns: list[Connection], mdl: Model, fit: FitResult) -> dict:
+    """Covariance of every linear parameter (SI), for reports of multi-DOF joints.
+
+    Parameters are named ``CONNECTION.PARAMETER`` in the order real parts (stiffness, mass) then imaginary
+    parts (damping, or ``h = kη`` for the hysteretic model), connection by connection within each.
+    """
+    names = [f"{c.name}.{p}" for p in mdl.re_names for c in conns]
+    names += [f"{c.name}.{'h' if mdl.name == 'hysteretic' else p}" for p in mdl.im_names for c in conns]
+    top = np.hstack([fit.cov_re, fit.cov_x])
+    bottom = np.hstack([fit.cov_x.T, fit.cov_im])
+    return {"parameters": names, "matrix": np.vstack([top, bottom])}
 
 
 @dataclass
@@ -307,7 +350,8 @@ class _Scan:
 
 
 def _scan(conn: State, fr: State, check_dofs: list, patterns: Patterns, check: Patterns, m: int, use_coh: bool,
-          navg: dict[str, float], progress: Callable[[int, int], None] | None) -> _Scan:
+          navg: dict[str, float], progress: Callable[[int, int], None] | None,
+          lines: Callable[..., LineQuantities] = line_quantities) -> _Scan:
     """Load, convert, invert and propagate chunk by chunk (no loop over single lines)."""
     n = conn.index[0].size
     mc = len(check_dofs)
@@ -328,7 +372,7 @@ def _scan(conn: State, fr: State, check_dofs: list, patterns: Patterns, check: P
             out.notices += nc + nf
         Uc = entry_variances(Hc, alpha_c, cc, navg["connected"])
         Uf = entry_variances(Hf, alpha_f, cf, navg["free"])
-        q = line_quantities(_sym(Hc), _sym(Hf), Uc, Uf, patterns, check, est)
+        q = lines(_sym(Hc), _sym(Hf), Uc, Uf, patterns, check, est)
         out.z[sl], out.var[sl], out.cov[sl], out.singular[sl], out.cond[sl] = q.z, q.var, q.cov, q.singular, q.cond
         out.nonlin[sl], out.entry_nl[sl], out.curv[sl] = q.nonlinearity, q.entry_nonlinearity, q.curvature
         out.curv_k = max(out.curv_k, q.curvature_entries)  # 0 from a chunk too short for second differences

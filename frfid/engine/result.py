@@ -93,9 +93,16 @@ class ConnectionResult:
     def to_dict(self) -> dict[str, Any]:
         return _num({"name": self.connection.name, "kind": self.connection.kind,
                      "dofs": [d.name for d in self.connection.dofs],
-                     "parameters": {k: {**v.to_dict(), "unit": PARAMETER_UNITS[k]}
+                     "parameters": {k: {**v.to_dict(), "unit": _units_of(self.connection)[k]}
                                     for k, v in self.parameters.items()},
                      "warnings": list(self.warnings)})
+
+
+def _units_of(connection: Connection) -> dict[str, str]:
+    """SI unit of each parameter of a connection: N/m, N·m/rad or N/rad (and the damping, mass analogues)."""
+    from frfid.dofunits import SI_PARAMETER_UNITS
+
+    return SI_PARAMETER_UNITS[connection.entry_kind]
 
 
 @dataclass
@@ -180,6 +187,8 @@ class Result:
     diagnostics: dict[str, Any]
     warnings: list[str] = field(default_factory=list)
     notices: list[str] = field(default_factory=list)
+    covariance: dict[str, Any] | None = None
+    """Covariance of the linear parameters, SI: ``{"parameters": ["CONN.stiffness", …], "matrix": (P, P)}``."""
 
     def __getitem__(self, name: str) -> ConnectionResult:
         """The result of the connection named ``name`` (e.g. ``"11Z+"`` or ``"21Z+:101Z+"``)."""

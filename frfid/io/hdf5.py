@@ -19,6 +19,7 @@ from __future__ import annotations
 import io
 import os
 from collections.abc import Callable, Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -27,6 +28,7 @@ import numpy as np
 
 from frfid.atomic import write_with
 from frfid.dof import DOF, parse_dof
+from frfid.dofunits import factor_matrix, has_rotations, moment_unit, uniform
 from frfid.errors import InputError
 from frfid.frf import QUANTITIES, FRFData
 from frfid.io.h5common import FORMAT, H5_ERRORS, flavour, open_hdf5
@@ -77,7 +79,14 @@ def write_hdf5(data: FRFData, path: str | os.PathLike[str]) -> None:
         Output file (conventionally ``.h5``).
     """
     units = _units_for_file(data)
-    frf = _to_file_units(data.values, units.to_si)
+    if uniform(units, data.responses, data.references):
+        frf = _to_file_units(data.values, units.to_si)
+    else:
+        factors, problems = factor_matrix(units, data.responses, data.references, data.quantity)
+        if problems:
+            raise InputError(f"cannot write entries in {', '.join(problems)}: the units of the rotational DOFs are "
+                             "not known", path)
+        frf = _to_file_units(data.values, factors)
     image = _layout_image(data, units, frf)
     try:
         write_with(path, lambda tmp: tmp.write_bytes(image))
@@ -90,17 +99,19 @@ def _units_for_file(data: FRFData) -> Units:
     units = make_units(data.units.response, data.units.force, data.quantity)
     if data.units.known and not units.known:  # e.g. the default SI receptance units on accelerance data
         units = make_units(SI_RESPONSE[data.quantity], "N", data.quantity)
+    elif units.known:  # the data's own units: their angle and moment units too
+        units = replace(units, angle=data.units.angle, moment=data.units.moment)
     return units
 
 
-def _to_file_units(values: np.ndarray, to_si: float) -> np.ndarray:
+def _to_file_units(values: np.ndarray, to_si: float | np.ndarray) -> np.ndarray:
     """File-unit values ``y = x / to_si``, real and imaginary parts separately (as the reader multiplies).
 
     For ``x = fl(v * to_si)`` (SI values that came from file units) ``fl(y * to_si) == x`` held for every one
     of 1.6 million values tried over eight unit pairs; ``x * (1 / to_si)`` fails for up to a quarter of them.
     """
     values = np.asarray(values, dtype=np.complex128)
-    if to_si == 1.0:
+    if np.all(np.asarray(to_si) == 1.0):  # per entry (``(n_resp, n_ref)``) with rotational DOFs
         return values.copy()
     out = np.empty_like(values)
     out.real = values.real / to_si
@@ -124,6 +135,9 @@ def _write_layout(target: Path | io.BytesIO, data: FRFData, units: Units, frf: n
         f.attrs["quantity"] = data.quantity
         f.attrs["response_unit"] = units.response
         f.attrs["force_unit"] = units.force
+        if has_rotations(data.responses) or has_rotations(data.references):
+            f.attrs["angle_unit"] = units.angle or "rad"
+            f.attrs["moment_unit"] = moment_unit(units) or "N*m"
         if data.averages is not None:
             f.attrs["averages"] = np.int64(data.averages)
         freq = f.create_dataset("frequency", data=data.frequency, dtype=np.float64, track_times=False)
@@ -630,7 +644,23 @@ class NamedDatasetReader:
         if not units.known:
             self.notices.append(f"{self.path}: units {response or si} / {force or 'N'} not recognised for "
                                 f"{quantity}: values used as they are, not converted to SI")
-        return units
+        return self.rotation_units(units, self.meta_text("angle_unit", frf_ds), self.meta_text("moment_unit", frf_ds))
+
+    def rotation_units(self, units: Units, angle: str | None, moment: str | None) -> Units:
+        """``units`` with the file's angle and moment units (radian and force × length when not given)."""
+        from frfid.units import parse_unit
+
+        for label, kind, name in ((angle, "angle", "angle_unit"), (moment, "moment", "moment_unit")):
+            if label is None:
+                continue
+            try:
+                m = parse_unit(label)
+            except AmbiguousUnitError as exc:
+                raise InputError(f"'{name}': {exc}", self.path) from None
+            if m is None or m.kind != kind:
+                raise InputError(f"'{name}' {label!r} is not {'an angle' if kind == 'angle' else 'a moment'} unit "
+                                 f"frfid knows (e.g. {'rad, deg' if kind == 'angle' else 'N*m, lbf*in'})", self.path)
+        return replace(units, angle=angle or "rad", moment=moment or "")
 
     def make_units(self, response: str, force: str, quantity: str, where: str) -> Units:
         """:func:`frfid.units.make_units`, an ambiguous label (``mn``: mN or MN) refused naming ``where``."""
@@ -699,9 +729,16 @@ class NamedDatasetReader:
               references: Sequence[DOF], quantity: str, coherence: np.ndarray | None,
               averages: int | None, fmt: str | None = None) -> FRFData:
         """FRFData in SI from file-unit values."""
+        factor: float | np.ndarray = units.to_si
+        if not uniform(units, responses, references):
+            factor, problems = factor_matrix(units, responses, references, quantity)
+            if problems:
+                raise InputError(f"the units of entries at rotational DOFs ({', '.join(problems)}) are not "
+                                 "recognised: give 'angle_unit' (e.g. rad, deg) and 'moment_unit' (e.g. N*m, "
+                                 "lbf*in) attributes", self.path)
         values = np.empty(file_values.shape, dtype=np.complex128)
-        values.real = file_values.real * units.to_si
-        values.imag = file_values.imag * units.to_si
+        values.real = file_values.real * factor
+        values.imag = file_values.imag * factor
         return FRFData(f, values, tuple(responses), tuple(references), quantity, units, coherence, self.path,
                        fmt or self.format_name, self.notices, averages)
 
@@ -739,6 +776,8 @@ class NamedDatasetReader:
                 raise InputError(f"frfid HDF5 file without the root attribute '{name}'", self.path)
         q = normalize_quantity(attrs["quantity"] or "", self.path, "root attribute 'quantity': ")
         units = self.make_units(attrs["response_unit"] or "", attrs["force_unit"] or "", q, "root attribute units")
+        units = self.rotation_units(units, _attr_text(self.f, "angle_unit", self.path),
+                                    _attr_text(self.f, "moment_unit", self.path))
         if not units.known:
             self.notices.append(f"{self.path}: units {attrs['response_unit']} / {attrs['force_unit']} not "
                                 f"recognised for {q}: values used as they are, not converted to SI")

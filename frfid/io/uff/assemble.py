@@ -4,17 +4,19 @@ from __future__ import annotations
 
 import os
 from collections import Counter
+from dataclasses import replace
 
 import numpy as np
 
 from frfid.dof import DOF
+from frfid.dofunits import dof_kind
 from frfid.errors import InputError
 from frfid.frf import GRID_RTOL, QUANTITIES, FRFData
 from frfid.io.uff.bridge import _block_bytes, _pyuff_parse, _PyuffFailure, _read_58
 from frfid.io.uff.codes import COHERENCE_TYPE, FRF_TYPE, FUNCTION_TYPES, function_type_name
 from frfid.io.uff.records import _Record, _record, _unit_system, _UnitSystem
 from frfid.io.uff.scan import _Block, _check_binary_header, _header58, _scan
-from frfid.units import Units, make_units
+from frfid.units import FRFUnit, Units, make_units, parse_frf_unit, parse_unit
 
 
 def _describe_contents(blocks: list[_Block]) -> str:
@@ -75,11 +77,28 @@ def _resolve_quantity(frfs: list[_Record], quantity: str | None, path: str, noti
     return file_q
 
 
-def _resolve_units(frfs: list[_Record], quantity: str, notices: list[str]) -> tuple[Units, list[float]]:
-    """The file's :class:`Units` and each record's factor to SI (all 1 when any record's units are unknown)."""
-    per = [make_units(r.resp_unit or "", r.force_unit or "", quantity) if r.resp_unit and r.force_unit else None
-           for r in frfs]
-    unknown = [r for r, u in zip(frfs, per, strict=True) if u is None or not u.known]
+def _resolve_units(frfs: list[_Record], quantity: str, notices: list[str],
+                   path: str = "") -> tuple[Units, list[float]]:
+    """The file's :class:`Units` and each record's factor to SI (all 1 when any record's units are unknown).
+
+    Records between translational DOFs convert with their response and force units; a record at a rotational
+    DOF has an angle response and/or a moment excitation (:mod:`frfid.dofunits`), checked against its DOFs.
+    """
+    rotational = [dof_kind(r.response) == "rotation" or dof_kind(r.reference) == "rotation" for r in frfs]
+    per: list[Units | None] = []
+    rot_units: dict[int, FRFUnit] = {}
+    for k, (r, rot) in enumerate(zip(frfs, rotational, strict=True)):
+        if not rot:
+            per.append(make_units(r.resp_unit or "", r.force_unit or "", quantity)
+                       if r.resp_unit and r.force_unit else None)
+            continue
+        per.append(None)
+        fu = parse_frf_unit(r.resp_unit, r.force_unit) if r.resp_unit and r.force_unit else None
+        if fu is not None:
+            _check_kinds(r, fu, quantity, path)
+            rot_units[k] = fu
+    unknown = [r for k, (r, u) in enumerate(zip(frfs, per, strict=True))
+               if (k not in rot_units) and (u is None or not u.known)]
     if unknown:
         r = unknown[0]
         label = f"{r.resp_unit or 'NONE'} over {r.force_unit or 'NONE'}"
@@ -92,7 +111,56 @@ def _resolve_units(frfs: list[_Record], quantity: str, notices: list[str]) -> tu
         names = sorted({f"{u.response} over {u.force}" for u in units})
         notices.append(f"records use different units ({'; '.join(names)}): each converted to SI; file units "
                        f"taken as {units[0].response} over {units[0].force}")
-    return units[0], [u.to_si for u in units]
+    file_units = units[0] if units else _units_from_rotational(list(rot_units.values()), quantity)
+    file_units = _with_rotation_units(file_units, list(rot_units.values()))
+    factors = [rot_units[k].to_si if k in rot_units else u.to_si  # type: ignore[union-attr]
+               for k, u in enumerate(per)]
+    return file_units, factors
+
+
+def _check_kinds(r: _Record, fu: FRFUnit, quantity: str, path: str) -> None:
+    """A rotational record's units must be an angle response at a rotation and a moment at a rotation."""
+    want_r = "rotation" if dof_kind(r.response) == "rotation" else "translation"
+    want_e = "rotation" if dof_kind(r.reference) == "rotation" else "translation"
+    got_r, got_e = fu.dof_kinds
+    if (got_r, got_e) != (want_r, want_e):
+        what = {"translation": ("a length", "a force"), "rotation": ("an angle", "a moment")}
+        raise InputError(f"dataset {r.number} ({r.pair}): units {fu.response} over {fu.excitation} do not fit its "
+                         f"DOFs: the response at {r.response.name} must be {what[want_r][0]} and the excitation at "
+                         f"{r.reference.name} {what[want_e][1]}", path)
+    if fu.quantity != quantity:
+        raise InputError(f"dataset {r.number} ({r.pair}): units {fu.response} over {fu.excitation} are "
+                         f"{fu.quantity}, the file holds {quantity}", path)
+
+
+def _units_from_rotational(units: list[FRFUnit], quantity: str) -> Units:
+    """File units when every record involves a rotation: force and length from a moment (``lbf·in``)."""
+    for fu in units:
+        m = parse_unit(fu.excitation)
+        if m is not None and m.kind == "moment":
+            force, length = m.symbol_of("force"), m.symbol_of("length")
+            if force and length:
+                suffix = {"receptance": "", "mobility": "/s", "accelerance": "/s^2"}[quantity]
+                return make_units(length + suffix, force, quantity)
+    return Units("m", "N", "m", 1.0, True)
+
+
+def _with_rotation_units(file_units: Units, units: list[FRFUnit]) -> Units:
+    """Record the file's angle and moment units (the first rotational records'), for writing it back."""
+    angle, moment = "rad", ""
+    for fu in units:
+        r = parse_unit(fu.response)
+        if fu.response_kind == "angle" and r is not None and r.symbol_of("angle"):
+            angle = r.symbol_of("angle") or "rad"
+            break
+    for fu in units:
+        if fu.excitation_kind == "moment":
+            derived = parse_unit(f"{file_units.force}*{file_units.length}") if file_units.length else None
+            given = parse_unit(fu.excitation)
+            if derived is None or given is None or derived.si != given.si:
+                moment = fu.excitation
+            break
+    return replace(file_units, angle=angle, moment=moment)
 
 
 def _assemble(frfs: list[_Record], cohs: list[_Record], path: str, notices: list[str]
@@ -204,7 +272,7 @@ def read_uff(path: str | os.PathLike[str], *, quantity: str | None = None) -> FR
         _check_grid(r, frfs[0], source)
     _note_ignored(blocks, function_types, frfs, notices)
     q = _resolve_quantity(frfs, quantity, source, notices)
-    units, factors = _resolve_units(frfs, q, notices)
+    units, factors = _resolve_units(frfs, q, notices, source)
     values, responses, references, coherence = _assemble(frfs, cohs, source, notices)
     rows = {d: i for i, d in enumerate(responses)}
     cols = {d: j for j, d in enumerate(references)}

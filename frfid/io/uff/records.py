@@ -28,6 +28,7 @@ from frfid.units import (
     AmbiguousUnitError,
     force_factor,
     frequency_factor,
+    parse_frf_unit,
     parse_response_unit,
     parse_unit,
     split_frf_unit,
@@ -98,8 +99,13 @@ def _system_units(dset: dict[str, Any], hdr: _Header58, system: _UnitSystem | No
     spec = int(dset.get("ordinate_spec_data_type", 0))
     if spec in SPEC_QUANTITY and 1 <= abs(hdr.rsp_dir) <= 3 and system.length:
         resp = system.length + _TIME_SUFFIX[SPEC_QUANTITY[spec]]
+    if spec in SPEC_QUANTITY and 4 <= abs(hdr.rsp_dir) <= 6:  # a rotation: the standard's unit is the radian
+        resp = "rad" + _TIME_SUFFIX[SPEC_QUANTITY[spec]]
     if int(dset.get("orddenom_spec_data_type", 0)) in FORCE_SPECS and 1 <= abs(hdr.ref_dir) <= 3:
         force = system.force
+    if int(dset.get("orddenom_spec_data_type", 0)) in FORCE_SPECS and 4 <= abs(hdr.ref_dir) <= 6 and \
+            system.force and system.length:  # a force at a rotational DOF is a moment: force x length
+        force = f"{system.force}*{system.length}"
     return resp, force
 
 
@@ -254,10 +260,19 @@ def _record_units(rec: _Record, dset: dict[str, Any], hdr: _Header58, system: _U
     rec.resp_unit = rec.resp_unit or sys_resp
     rec.force_unit = rec.force_unit or sys_force
     spec, den = int(dset.get("ordinate_spec_data_type", 0)), int(dset.get("orddenom_spec_data_type", 0))
-    force_known = rec.force_unit is not None and force_factor(rec.force_unit) is not None
+    force_known = rec.force_unit is not None and _excitation_factor(rec.force_unit) is not None
     if spec in SPEC_QUANTITY and (den in FORCE_SPECS or (den == 0 and force_known)):
         rec.spec_quantity = SPEC_QUANTITY[spec]
     rec.label_quantity = _label_quantity(rec.resp_unit, rec.force_unit)
+    if rec.label_quantity is None and rec.resp_unit and rec.force_unit:  # an angle, or over a moment
+        fu = parse_frf_unit(rec.resp_unit, rec.force_unit)
+        rec.label_quantity = fu.quantity if fu is not None else None
+
+
+def _excitation_factor(label: str) -> float | None:
+    """SI factor of a force or moment label (None for anything else)."""
+    m = parse_unit(label)
+    return m.si if m is not None and m.kind in ("force", "moment") else None
 
 
 def _length_of(unit: str) -> str | None:

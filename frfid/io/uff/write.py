@@ -15,6 +15,7 @@ import pyuff
 from frfid import __version__
 from frfid.atomic import write_with
 from frfid.dof import DOF
+from frfid.dofunits import dof_kind, excitation_label, factor_matrix, response_label, uniform
 from frfid.errors import InputError
 from frfid.frf import GRID_RTOL, FRFData
 from frfid.io.uff.bridge import _pyuff_message
@@ -102,8 +103,17 @@ def _dataset_164(units: Units) -> dict[str, Any] | None:
                              force=1.0 / ff, temp=1.0, temp_offset=273.15)
 
 
+def _entry_labels(units: Units, rsp: DOF, ref: DOF, quantity: str) -> tuple[str, str]:
+    """Unit labels of one entry: the file's own for translations, angle / moment at rotational DOFs."""
+    if not units.known or (dof_kind(rsp) != "rotation" and dof_kind(ref) != "rotation"):
+        return _unit_labels(units)
+    resp = response_label(units, dof_kind(rsp), quantity) or "NONE"
+    exc = excitation_label(units, dof_kind(ref)) or "NONE"
+    return _text_field(resp.replace("·", "*"), 20), _text_field(exc.replace("·", "*"), 20)
+
+
 def _frf_dataset(data: FRFData, values: np.ndarray, rsp: DOF, ref: DOF, common: dict[str, Any]) -> dict[str, Any]:
-    resp_label, force_label = _unit_labels(data.units)
+    resp_label, force_label = _entry_labels(data.units, rsp, ref, data.quantity)
     dset = pyuff.prepare_58(func_type=FRF_TYPE, data=np.ascontiguousarray(values, dtype=np.complex128),
                             ordinate_spec_data_type=QUANTITY_SPEC[data.quantity], ordinate_axis_units_lab=resp_label,
                             orddenom_spec_data_type=13, orddenom_axis_units_lab=force_label,
@@ -130,7 +140,8 @@ def _datasets(data: FRFData, binary: bool, path: str) -> list[tuple[str, dict[st
     even = _is_even(f)
     _check_grid_representable(f, even, binary, path)
     x = f[0] + np.arange(f.size) * ((f[-1] - f[0]) / (f.size - 1)) if even else f
-    scale = 1.0 / data.units.to_si if data.units.known else 1.0
+    factors = (np.full((len(data.responses), len(data.references)), data.units.to_si if data.units.known else 1.0)
+               if uniform(data.units, data.responses, data.references) else _factors(data, path))
     out: list[tuple[str, dict[str, Any]]] = []
     header = _dataset_164(data.units)
     if header is not None:
@@ -147,6 +158,7 @@ def _datasets(data: FRFData, binary: bool, path: str) -> list[tuple[str, dict[st
             common = {"binary": int(binary), "x": np.asarray(x, dtype=np.float64), "abscissa_spacing": int(even),
                       "abscissa_spec_data_type": 18, "abscissa_axis_units_lab": "Hz", "rsp_node": int(rsp.node),
                       "rsp_dir": int(rsp.code), "ref_node": int(ref.node), "ref_dir": int(ref.code)}
+            scale = 1.0 / factors[i, j] if data.units.known else 1.0
             out.append((f"the FRF {pair}", _frf_dataset(data, data.values[:, i, j] * scale, rsp, ref, common)))
             if coh is None or np.isnan(coh[:, i, j]).all():
                 continue
@@ -156,6 +168,14 @@ def _datasets(data: FRFData, binary: bool, path: str) -> list[tuple[str, dict[st
     if not any(name.startswith("the FRF") for name, _ in out):
         raise InputError("no measured response/reference pair to write (all NaN)", path)
     return out
+
+
+def _factors(data: FRFData, path: str) -> np.ndarray:
+    factors, problems = factor_matrix(data.units, data.responses, data.references, data.quantity)
+    if problems:
+        raise InputError(f"cannot write entries in {', '.join(problems)}: the units of the rotational DOFs are not "
+                         "known", path)
+    return factors
 
 
 def _write_sets(datasets: list[tuple[str, dict[str, Any]]], target: Path, path: str) -> None:
