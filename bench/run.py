@@ -88,6 +88,43 @@ def bench_engine(rows: list) -> None:
     rows.append(("engine alone, 6 DOF x 6400 lines: frfid.identify / per-line pinv loop", t_engine, t_loop, "< 1"))
 
 
+def bench_joint(rows: list, n_lines: int = 6400) -> None:
+    """A 12-DOF joint case (Z and RY at six nodes of two bars, full 2-direction joint): the standard method and
+    the in-situ one over ``n_lines`` lines, each against a quarter of the lines × 4 (time linear in lines: ≈ 1)."""
+    from frfid.engine import identify
+    from frfid.engine.insitu import identify_in_situ
+    from frfid.engine.joints import JointSpec
+    from frfid.simulate import add_noise, to_frfdata
+    from frfid.simulate_joint import two_beam_joint
+
+    case = two_beam_joint()
+    conns = JointSpec.parse_joint("21:101").connections(("Z", "RY"), "full")
+    rng = np.random.default_rng(3)
+
+    def states(n: int):
+        f = np.arange(1, n + 1) * (400.0 / n)
+        m = case.measured
+        ma, mb = [d for d in m if d.node in case.side_a], [d for d in m if d.node in case.side_b]
+        return [to_frfdata(f, add_noise(st.receptance(f, dofs), 0.01, rng), dofs)
+                for st, dofs in ((case.assembled, m), (case.free_a, ma), (case.free_b, mb))]
+
+    def best(fn, data, repeat: int = 3) -> float:
+        out = float("inf")
+        for _ in range(repeat):
+            t = time.perf_counter()
+            fn(data)
+            out = min(out, time.perf_counter() - t)
+        return out
+
+    full, quarter = states(n_lines), states(n_lines // 4)
+    for name, run in (("--joint full", lambda s: identify(s[0], s[1:], conns)),
+                      ("--in-situ --joint full", lambda s: identify_in_situ(s[0], conns, side_a=case.side_a,
+                                                                            side_b=case.side_b))):
+        run(quarter)  # warm
+        rows.append((f"12-DOF joint {name}, {n_lines} lines / 4 × {n_lines // 4} lines (linear in lines)",
+                     best(run, full), 4 * best(run, quarter), "≈ 1"))
+
+
 def bench_startup(rows: list) -> None:
     t_np = wall([PY, "-c", "import numpy"], repeat=5)
     for args in (["--version"], ["--help"]):
@@ -170,6 +207,7 @@ def main() -> None:
         tmp = Path(d)
         bench_end_to_end(tmp, rows)
         bench_engine(rows)
+        bench_joint(rows)
         bench_startup(rows)
         bench_batch(tmp, rows)
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "

@@ -63,7 +63,7 @@ def verdict_rows(outcomes: list[dict[str, Any]]) -> list[tuple[str, ...]]:
         for item in rep["checks"]["items"]:
             c = conns.get(item["connection"] or "", {})
             est = c.get(item["parameter"])
-            unit = rep["units"].get(item["parameter"], "")
+            unit = c.get("units", {}).get(item["parameter"]) or rep["units"].get(item["parameter"], "")
             if item["check"] == "range" and est:
                 lo, hi = est["ci"]
                 value = f"{_fmt(est['value'])} [{_fmt(lo)}, {_fmt(hi)}] {unit}"

@@ -61,6 +61,11 @@ class ReportUnits:
         from frfid.dofunits import parameter_units
 
         kind = connection.entry_kind
+        if self.stiffness.startswith("unrecognised") and kind != "translation":  # values in the files' own units
+            top = "moment" if kind == "rotation" else "force"
+            return {"stiffness": (f"unrecognised file {top}/angle", 1.0),
+                    "damping": (f"unrecognised file {top} s/angle", 1.0),
+                    "mass": (f"unrecognised file {top} s^2/angle", 1.0), "loss_factor": ("1", 1.0)}
         if kind == "translation":
             return {"stiffness": (self.stiffness, self.factor), "damping": (self.damping, self.factor),
                     "mass": (self.mass, self.factor), "loss_factor": ("1", 1.0)}

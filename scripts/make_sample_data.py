@@ -9,6 +9,9 @@ Datasets (true values in sample_data/README.md):
   averages), measured at four DOFs;
 - ``joined_*``: two bars joined by one spring–damper, mobility in (m/s)/N with 1% noise; the free state of each
   bar in its own file.
+- ``rotjoint_*``: two bars joined at 21–101 by a joint over Z and RY with a coupling term (k_z, k_θ, k_zθ and
+  damping), receptance in in/lbf (rotations in rad, moments in lbf·in) with 1% noise; assembled state and each
+  bar alone (its own random stream, so the other files stay byte-identical).
 """
 
 from __future__ import annotations
@@ -26,6 +29,8 @@ from frfid.units import make_units
 PAPER_K = 1000.0  # lbf/in
 MOUNTS = {"3Z+": (2.0e5, 40.0), "19Z+": (5.0e5, 80.0)}  # N/m, N s/m
 JOINT = ("11Z+", "101Z+", 3.0e5, 60.0)  # N/m, N s/m
+ROT_JOINT = {"k_z": 1e5, "k_theta": 2e3, "k_ztheta": 5e3, "d_z": 20.0, "d_theta": 0.5, "d_ztheta": 1.0}
+"""N/m, N·m/rad, N/rad; N·s/m, N·m·s/rad, N·s/rad."""
 
 
 def paper(out: Path, rng: np.random.Generator) -> None:
@@ -75,6 +80,22 @@ def joined(out: Path, rng: np.random.Generator) -> None:
               out / f"joined_{name}.uff")
 
 
+def rotjoint(out: Path, rng: np.random.Generator) -> None:
+    from frfid.dofunits import factor_matrix
+    from frfid.simulate_joint import two_beam_joint
+
+    case = two_beam_joint(**ROT_JOINT, measured_nodes=(11,), measured_nodes_b=(111,))
+    f = np.arange(1, 401) * 1.0
+    units = make_units("in", "lbf", "receptance")
+    m = case.measured
+    parts = (("conn", case.assembled, m), ("free_a", case.free_a, [d for d in m if d.node in case.side_a]),
+             ("free_b", case.free_b, [d for d in m if d.node in case.side_b]))
+    for name, struct, dofs in parts:
+        H = add_noise(struct.receptance(f, dofs), 0.01, rng)  # SI: m/N, rad/N, m/(N·m), rad/(N·m)
+        to_file = factor_matrix(units, dofs, dofs, "receptance")[0]  # file units per entry -> SI
+        write(to_frfdata(f, H / to_file, dofs, units=units, source=f"rotjoint_{name}"), out / f"rotjoint_{name}.uff")
+
+
 def main(out_dir: str) -> None:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -82,6 +103,7 @@ def main(out_dir: str) -> None:
     paper(out, rng)
     mounts(out, rng)
     joined(out, rng)
+    rotjoint(out, np.random.default_rng(20261215))
     (out / "manifest.txt").write_text(
         "# frfid batch manifest: CONN FREE [FREE ...]\n"
         "sample_data/paper_conn.uff sample_data/paper_free.uff\n"

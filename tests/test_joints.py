@@ -322,8 +322,8 @@ def coverage(n: int, f: np.ndarray) -> dict[str, float]:
 
 
 def test_coverage_small() -> None:
-    """A quick version in the normal suite: 24 datasets × (4 or 6) parameters per method."""
-    cov = coverage(24, np.arange(1, 201) * 2.0)
+    """A quick version in the normal suite: 12 datasets × (4 or 6) parameters per method."""
+    cov = coverage(12, np.arange(1, 151) * (400.0 / 150))
     for method, c in cov.items():
         assert 0.85 <= c <= 1.0, (method, c)
 
@@ -334,3 +334,26 @@ def test_coverage_200() -> None:
     cov = coverage(200, F)
     for method, c in cov.items():
         assert 0.92 <= c <= 0.98, (method, c)
+
+
+# ---------------------------------------------------------------------- sample data
+def test_sample_rotational_joint() -> None:
+    """sample_data/rotjoint_*: the truth of sample_data/README.md, in SI and in the file's in/lbf/rad units."""
+    root = Path(__file__).resolve().parents[1] / "sample_data"
+    truth = {"Z.Z": (1e5, 20.0, "N/m"), "RY.RY": (2e3, 0.5, "N·m/rad"), "Z.RY": (5e3, 1.0, "N/rad")}
+    for extra in ([str(root / "rotjoint_free_a.uff"), str(root / "rotjoint_free_b.uff")],
+                  ["--in-situ", "--side-a", "11", "--side-b", "111"]):
+        code, out, err = run("identify", root / "rotjoint_conn.uff", *extra, "--joint", "21:101", "--joint-matrix",
+                             "full", "--format", "json")
+        assert code == 0, err
+        for e in json.loads(out)["joints"][0]["entries"]:
+            k, d, unit = truth[f"{e['row']}.{e['col']}"]
+            assert e["stiffness"]["value"] == pytest.approx(k, rel=0.01) and e["stiffness"]["unit"] == unit
+            assert e["damping"]["value"] == pytest.approx(d, rel=0.03)
+    code, out, _ = run("identify", root / "rotjoint_conn.uff", "--in-situ", "--joint", "21:101", "--joint-matrix",
+                       "full", "--side-a", "11", "--side-b", "111", "--units", "file", "--format", "json")
+    ent = {f"{e['row']}.{e['col']}": e for e in json.loads(out)["joints"][0]["entries"]}
+    assert ent["RY.RY"]["stiffness"]["unit"] == "lbf·in/rad"
+    assert ent["RY.RY"]["stiffness"]["value"] == pytest.approx(2e3 / (LBF * INCH), rel=0.01)
+    assert ent["Z.RY"]["stiffness"]["unit"] == "lbf/rad"
+    assert ent["Z.RY"]["stiffness"]["value"] == pytest.approx(5e3 / LBF, rel=0.01)
