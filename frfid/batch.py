@@ -24,11 +24,12 @@ class Entry:
     problem: str | None = None
 
 
-def parse_manifest(text: str) -> list[Entry]:
+def parse_manifest(text: str, in_situ: bool = False) -> list[Entry]:
     """Parse manifest text: ``CONN FREE [FREE ...]`` per line, ``#`` comments and blank lines skipped.
 
     Fields are split like a shell would (quotes allowed for paths with spaces). A line with fewer than two
-    fields is kept as an entry with a ``problem`` so that it yields an error line in order.
+    fields is kept as an entry with a ``problem`` so that it yields an error line in order. With ``in_situ``
+    each line is one assembled-state file (``ASSEMBLED``), and more fields are the problem.
     """
     entries = []
     for no, raw in enumerate(text.splitlines(), start=1):
@@ -38,6 +39,13 @@ def parse_manifest(text: str) -> list[Entry]:
             entries.append(Entry(no, raw.strip(), (), f"manifest line {no}: {exc}"))
             continue
         if not fields:
+            continue
+        if in_situ:
+            if len(fields) != 1:
+                entries.append(Entry(no, fields[0], (), f"manifest line {no}: --in-situ expects one file (the "
+                                                        f"assembled state) per line, got {len(fields)} fields"))
+                continue
+            entries.append(Entry(no, fields[0], ()))
             continue
         if len(fields) < 2:
             entries.append(Entry(no, fields[0], (), f"manifest line {no}: expected CONN FREE [FREE ...], "

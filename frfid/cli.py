@@ -371,7 +371,7 @@ def batch(manifest: str, jobs: int, shard: str | None, **kw: Any) -> None:
     except ValueError as exc:
         raise click.BadParameter(str(exc), param_hint="--shard") from None
     text = sys.stdin.read() if manifest == "-" else _read_text(manifest)
-    entries = parse_manifest(text)[index - 1::count]
+    entries = parse_manifest(text, in_situ=options.in_situ)[index - 1::count]
     status = run_batch(entries, options, jobs=jobs, emit=lambda line: click.echo(line))
     sys.exit(status)
 

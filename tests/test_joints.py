@@ -76,11 +76,13 @@ def test_entry_units_follow_dof_kinds() -> None:
     assert not problems and fac[0, 0] == 1.0
 
 
-def _write_uff(path: Path, f: np.ndarray, H: np.ndarray, dofs: list[DOF], labels) -> None:
-    """A UFF58 file written with pyuff directly (frfid's writer not involved), one record per entry."""
+def _write_uff(path: Path, f: np.ndarray, H: np.ndarray, dofs: list[DOF], labels, inch_164: bool = False) -> None:
+    """A UFF58 file written with pyuff directly (frfid's writer not involved), one record per entry; with
+    ``inch_164`` a dataset 164 (in, lbf) first."""
     import pyuff
 
-    sets = []
+    sets = [pyuff.prepare_164(units_code=7, units_description="IN: Inch (pound f)", temp_mode=1, length=1 / INCH,
+                              force=1 / LBF, temp=1.0, temp_offset=273.15)] if inch_164 else []
     for i, r in enumerate(dofs):
         for j, c in enumerate(dofs):
             resp, exc = labels(r, c)
@@ -126,6 +128,22 @@ def test_mixed_non_si_file_converts_per_entry(mixed_files) -> None:
     data = read(mixed_files["conn"])
     assert data.units.angle == "deg"
     np.testing.assert_allclose(data.values, mixed_files["conn_H"], rtol=1e-10)
+
+
+def test_units_from_dataset_164_at_rotational_dofs(tmp_path: Path) -> None:
+    """No unit labels: dataset 164 (in, lbf) and the standard's exponents make rotations radians and a force at a
+    rotational DOF a moment in lbf·in."""
+    from frfid.io import read
+
+    s = Structure([steel_bar(1, n_elements=6)])
+    f = np.arange(2, 52) * 1.0
+    dofs = [parse_dof("3Z+"), parse_dof("3RY+")]
+    H = s.receptance(f, dofs)
+    scale = factor_matrix(make_units("in", "lbf", "receptance"), dofs, dofs, "receptance")[0]
+    _write_uff(tmp_path / "u164.uff", f, H / scale, dofs, lambda r, c: ("NONE", "NONE"), inch_164=True)
+    data = read(tmp_path / "u164.uff")
+    assert data.units.known and data.units.length == "in"
+    np.testing.assert_allclose(data.values, H, rtol=1e-10)
 
 
 def test_rotational_spring_reported_in_moment_per_radian(mixed_files) -> None:
@@ -357,3 +375,12 @@ def test_sample_rotational_joint() -> None:
     assert ent["RY.RY"]["stiffness"]["value"] == pytest.approx(2e3 / (LBF * INCH), rel=0.01)
     assert ent["Z.RY"]["stiffness"]["unit"] == "lbf/rad"
     assert ent["Z.RY"]["stiffness"]["value"] == pytest.approx(5e3 / LBF, rel=0.01)
+
+
+def test_batch_in_situ_takes_one_file_per_line() -> None:
+    root = Path(__file__).resolve().parents[1] / "sample_data"
+    r = CliRunner().invoke(main, ["batch", "-", "--in-situ", "--joint", "21:101", "--side-a", "11", "--side-b", "111"],
+                           input=f"{root / 'rotjoint_conn.uff'}\n{root / 'rotjoint_conn.uff'} extra.uff\n")
+    first, second = (json.loads(line) for line in r.stdout.splitlines())
+    assert first["connections"][0]["stiffness"]["value"] == pytest.approx(1e5, rel=0.01)
+    assert "one file" in second["error"] and r.exit_code == 2
