@@ -33,7 +33,8 @@ from frfid.errors import InputError
 from frfid.pipeline import MODELS, IdentifyOptions
 
 OPTION_KEYS = {"ground", "pair", "band", "exclude", "model", "confidence", "averages", "quantity", "units",
-               "h5_frf", "h5_freq", "h5_dofs", "common_lines", "robust", "bootstrap", "noise", "max_rel_ci"}
+               "h5_frf", "h5_freq", "h5_dofs", "common_lines", "robust", "bootstrap", "noise", "max_rel_ci", "joint",
+               "joint_matrix"}
 DATASET_KEYS = OPTION_KEYS | {"name", "connected", "free", "expect"}
 
 
@@ -193,7 +194,11 @@ def _options(table: dict[str, Any], base: IdentifyOptions, text: str, line: int,
                 raise bad("a list of [fmin, fmax] bands")
             bands = value if value and isinstance(value[0], list) else [value]
             changes["exclude"] = tuple(_band(b, key, p, kline, where) for b in bands)
-        elif key in ("ground", "pair"):
+        elif key == "joint_matrix":
+            if value not in ("diagonal", "full"):
+                raise bad('"diagonal" or "full"')
+            changes[key] = value
+        elif key in ("ground", "pair", "joint"):
             vals = [value] if isinstance(value, str) else value
             if not isinstance(vals, list) or not all(isinstance(v, str) for v in vals):
                 raise bad("a DOF string or a list of them")

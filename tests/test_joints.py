@@ -384,3 +384,22 @@ def test_batch_in_situ_takes_one_file_per_line() -> None:
     first, second = (json.loads(line) for line in r.stdout.splitlines())
     assert first["connections"][0]["stiffness"]["value"] == pytest.approx(1e5, rel=0.01)
     assert "one file" in second["error"] and r.exit_code == 2
+
+
+def test_check_file_with_a_full_joint(tmp_path: Path) -> None:
+    root = Path(__file__).resolve().parents[1] / "sample_data"
+    toml = tmp_path / "lab.toml"
+    toml.write_text(f"""
+[[dataset]]
+name = "rotjoint"
+connected = "{root / 'rotjoint_conn.uff'}"
+free = ["{root / 'rotjoint_free_a.uff'}", "{root / 'rotjoint_free_b.uff'}"]
+joint = "21:101"
+joint_matrix = "full"
+[dataset.expect]
+"21RY+:101RY+.k" = [1.95e3, 2.05e3]
+"21Z+/21RY+:101Z+/101RY+.k" = [4.8e3, 5.2e3]
+""", encoding="utf-8")
+    code, out, err = run("check", toml)
+    assert code == 0, out + err
+    assert "N·m/rad" in out and "N/rad" in out

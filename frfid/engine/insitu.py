@@ -255,7 +255,7 @@ def identify_in_situ(assembled: FRFData, connections: Sequence[Connection], *, s
     else:
         notice = (f"in-situ: the inverse's entries between the sides away from the joint are {other[1]:.2g} of "
                   f"the joint entries' size ({other[0]:.2g}× their noise): the in-situ condition holds")
-    result.notices = [*notices, notice, *result.notices]
+    result.notices = list(dict.fromkeys([*notices, notice, *result.notices]))  # the one file serves both roles
     result.diagnostics["in_situ"] = {
         "sides": {str(n): s for n, s in sorted(side.items())},
         "away_from_joint": None if other is None else {"chi2_median": other[0], "rms_ratio": other[1]},
