@@ -294,7 +294,12 @@ def identify_files(connected: str | os.PathLike[str], free: Sequence[str | os.Pa
 
         result = identify_in_situ(conn_data, conns or [], side_a=options.side_a, side_b=options.side_b, **kw)
     else:
-        result = identify(conn_data, free_data, conns, common_lines=options.common_lines, **kw)
+        from frfid.engine.joints import coupling_check
+
+        checker = coupling_check(joints)
+        result = identify(conn_data, free_data, conns, common_lines=options.common_lines, identity=checker, **kw)
+        if checker is not None:
+            checker.warn(result)
     units, unit_notice = ReportUnits.choose(options.units, conn_data.units)
     if not conn_data.units.known:  # check_inputs made sure every file has the same unrecognised units
         units, unit_notice = UNRECOGNISED_UNITS, None

@@ -403,3 +403,17 @@ joint_matrix = "full"
     code, out, err = run("check", toml)
     assert code == 0, out + err
     assert "N·m/rad" in out and "N/rad" in out
+
+
+@pytest.mark.parametrize("noise", [0.0, 0.02])
+def test_diagonal_joint_warns_about_coupling_it_leaves_out(tmp_path: Path, noise: float) -> None:
+    from frfid.io import write
+
+    for truth, coupled in ((two_beam_joint(), True), (two_beam_joint(k_ztheta=0.0, d_ztheta=0.0), False)):
+        for x, name in zip(states(truth, noise, seed=1), ("conn", "fa", "fb"), strict=True):
+            write(x, tmp_path / f"{name}.h5")
+        code, out, err = run("identify", tmp_path / "conn.h5", tmp_path / "fa.h5", tmp_path / "fb.h5", "--joint",
+                             "21:101", "--format", "json")
+        assert code == 0, err
+        warned = any("--joint-matrix full" in w for w in json.loads(out)["warnings"])
+        assert warned == coupled, (noise, coupled)

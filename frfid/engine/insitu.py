@@ -28,6 +28,7 @@ import numpy as np
 from frfid.dof import DOF
 from frfid.engine.connections import Connection, Patterns, build_patterns, restrict
 from frfid.engine.core import Identity, identify
+from frfid.engine.joints import UNMODELLED_CHI2
 from frfid.engine.noise import second_difference_ratio
 from frfid.engine.result import Result
 from frfid.engine.stiffness import LineQuantities, _untouched_var, invert, propagate, second_order_ratio
@@ -244,7 +245,7 @@ def identify_in_situ(assembled: FRFData, connections: Sequence[Connection], *, s
                          "a DOF that is not measured (e.g. the joint's rotation) or are coupled elsewhere, so the "
                          "joint estimate would be biased. Measure every joint direction, rotations included, at "
                          "both joint nodes, or check --side-a / --side-b", assembled.source)
-    if extra is not None and extra[0] > CONDITION_CHI2 and extra[1] > CONDITION_RATIO:
+    if extra is not None and extra[0] > UNMODELLED_CHI2 and extra[1] > CONDITION_RATIO:
         result.warnings.append(f"entries between the joint nodes that the joint model leaves out are "
                                f"{extra[1]:.3g} of the joint entries' size and {extra[0]:.3g}× their noise: the "
                                "joint has coupling terms the model lacks (try --joint-matrix full)")

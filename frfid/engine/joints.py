@@ -242,3 +242,72 @@ def joint_reports(joints: Sequence[Joint], result: Any, units: Any) -> list[dict
                                    "entries of different joints are estimated independently"},
         })
     return out
+
+
+UNMODELLED_CHI2 = 2.0
+"""Entries between a diagonal joint's DOFs that no pattern reaches, with a median power (over lines) above this
+multiple of their predicted noise (pure noise: about 0.6, the FRFs' own noise estimate erring high), and above
+:data:`UNMODELLED_RATIO` of the joint entries' size: the joint has coupling terms the diagonal model leaves out
+(a warning only: with noise correlated between lines the yardstick errs low)."""
+UNMODELLED_RATIO = 1e-3
+
+
+def coupling_check(joints: Sequence[Joint]) -> Any:
+    """An identity for :func:`frfid.engine.identify` that also watches the entries between each diagonal
+    joint's DOFs that the model leaves out (None when no diagonal joint has two directions or more)."""
+    from frfid.engine.core import Identity
+    from frfid.engine.stiffness import _untouched_var, invert
+
+    dofs = {d for j in joints if j.matrix == "diagonal" and len(j.directions) > 1 for c in j.connections
+            for d in c.dofs}
+    if not dofs:
+        return None
+
+    class CouplingCheck(Identity):
+        def __init__(self) -> None:
+            self.masks: dict[int, np.ndarray] = {}
+            self.store: list[tuple[np.ndarray, np.ndarray]] = []
+
+        def patterns(self, conns: Sequence[Connection], dofset: Sequence) -> Any:
+            p = super().patterns(conns, dofset)
+            inside = np.array([d in dofs for d in dofset])
+            self.masks[id(p)] = p.untouched & inside[:, None] & inside[None, :]
+            return p
+
+        def lines(self, Hc, Hf, Uc, Uf, patterns, check, est):  # type: ignore[no-untyped-def]
+            q = super().lines(Hc, Hf, Uc, Uf, patterns, check, est)
+            mask = self.masks[id(check)]
+            if mask.any():
+                Zc, bc, _ = invert(Hc)
+                Zf, bf, _ = invert(Hf)
+                pw = np.sum(np.abs(Zc[:, mask] - Zf[:, mask]) ** 2, axis=1)
+                vr = _untouched_var(Zc, Uc, mask) + _untouched_var(Zf, Uf, mask)
+                bad = bc | bf | q.singular
+                pw[bad], vr[bad] = 0.0, 0.0
+                self.store.append((pw, vr))
+            return q
+
+        def warn(self, result: Any) -> None:
+            """Add a warning to ``result`` when the left-out entries are far above their noise."""
+            if not self.store:
+                return
+            used = result.per_line.used
+            pw = np.concatenate([a for a, _ in self.store])[used]
+            vr = np.concatenate([b for _, b in self.store])[used]
+            ok = vr > 0
+            sc = result.diagnostics.get("screening_noise_scale") or {}
+            s = float(sc.get("frf_second_difference") or 0.0) or result.noise_scale
+            pl = result.per_line
+            c2 = (pl.stiffness**2 + (2 * np.pi * pl.frequency[:, None] * pl.damping) ** 2)[used]
+            tpow = float(np.median(c2.sum(axis=1))) if c2.size else 0.0
+            if not ok.any() or s <= 0 or tpow <= 0:
+                return
+            chi = float(np.median(pw[ok] / vr[ok])) / s**2
+            ratio = float(np.sqrt(np.median(pw) / tpow))
+            result.diagnostics["joint_coupling_check"] = {"chi2_median": chi, "rms_ratio": ratio}
+            if chi > UNMODELLED_CHI2 and ratio > UNMODELLED_RATIO:
+                result.warnings.append(f"entries between the joint's DOFs that the diagonal model leaves out are "
+                                       f"{ratio:.3g} of the joint entries' size and {chi:.3g}× their noise: the "
+                                       "joint has coupling terms (try --joint-matrix full)")
+
+    return CouplingCheck()
