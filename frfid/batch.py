@@ -42,13 +42,14 @@ def manifest_lines(text: str) -> list[str]:
     return [ln[:-1] if ln.endswith("\r") else ln for ln in lines]
 
 
-def parse_manifest(text: str, parse_line: LineParser | None = None) -> list[Entry]:
+def parse_manifest(text: str, parse_line: LineParser | None = None, in_situ: bool = False) -> list[Entry]:
     """Parse manifest text: ``CONN FREE [FREE ...] [OPTIONS]`` per line, ``#`` comments and blank lines skipped.
 
     Fields are split like a shell would (quotes allowed for paths with spaces). ``parse_line`` separates the
     files from the line's own identify options (the CLI passes one built on the command's own option
     definitions); without it every field is a file. A bad line is kept as an entry with a ``problem`` so that
-    it yields an error line in order.
+    it yields an error line in order. With ``in_situ`` each line names one assembled-state file (``ASSEMBLED
+    [OPTIONS]``).
     """
     entries = []
     for no, raw in enumerate(manifest_lines(text), start=1):
@@ -69,6 +70,13 @@ def parse_manifest(text: str, parse_line: LineParser | None = None) -> list[Entr
                 continue
         else:
             files = fields
+        if in_situ:
+            if len(files) != 1:
+                entries.append(Entry(no, files[0] if files else "", (), f"manifest line {no}: --in-situ expects "
+                                     f"one file (the assembled state) per line, got {len(files)}"))
+                continue
+            entries.append(Entry(no, files[0], (), None, options) if options is not None else Entry(no, files[0], ()))
+            continue
         if len(files) < 2:
             entries.append(Entry(no, files[0] if files else "", tuple(files[1:]),
                                  f"manifest line {no}: expected CONN FREE [FREE ...] [OPTIONS], got "

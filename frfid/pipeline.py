@@ -77,6 +77,17 @@ class IdentifyOptions:
         edges (:func:`frfid.engine.bands.parse_bands`); None: no band estimates.
     master_curves
         Master-curve checks of the band estimates (:mod:`frfid.master`; they need ``bands``).
+    joint
+        Multi-DOF joints ``NODE:NODE`` (every direction measured at both nodes) or ``NODE:NODE:Z,RY``; a
+        ``ground`` entry ``NODE:Z,RY`` is a multi-DOF joint to ground (:mod:`frfid.engine.joints`).
+    joint_matrix
+        ``"diagonal"`` (one k, d per direction) or ``"full"`` (symmetric K and C, coupling terms included).
+    in_situ
+        Identify the joints from the assembled (connected) state alone (:mod:`frfid.engine.insitu`): no free
+        state; joints from ``pair`` and ``joint``.
+    side_a, side_b
+        In-situ: node numbers on each side of the joints (beyond the joint nodes themselves, which the joint
+        assigns); their DOFs check the in-situ condition.
     """
 
     ground: tuple[str, ...] = ()
@@ -109,6 +120,11 @@ class IdentifyOptions:
         return {k: v for k, v in terms.items() if v}
     bands: str | None = None
     master_curves: tuple[Any, ...] = ()
+    joint: tuple[str, ...] = ()
+    joint_matrix: str = "diagonal"
+    in_situ: bool = False
+    side_a: tuple[int, ...] = ()
+    side_b: tuple[int, ...] = ()
 
     def settings(self) -> dict[str, Any]:
         """The settings section of the report (what a re-run needs to give the same numbers)."""
@@ -127,6 +143,10 @@ class IdentifyOptions:
             "noise_requested": self.noise,
             "uncertainty_budget": self.uncertainty() or None,
             "bands": self.bands,
+            "joints_requested": list(self.joint),
+            "joint_matrix": self.joint_matrix,
+            "in_situ": self.in_situ,
+            **({"side_a": list(self.side_a), "side_b": list(self.side_b)} if self.in_situ else {}),
         }
 
 
@@ -246,6 +266,8 @@ def connections_from(options: IdentifyOptions) -> list[Any] | None:
 
     out = []
     for text in options.ground:
+        if "," in text:  # a multi-DOF ground (NODE:Z,RY): a joint, resolved against the files' DOFs
+            continue
         try:
             out.append(Connection.ground(text))
         except ValueError as exc:
@@ -297,24 +319,35 @@ def identify_files(connected: str | os.PathLike[str], free: Sequence[str | os.Pa
     from frfid.report import build_report
 
     options = options or IdentifyOptions()
-    if not free:
+    if options.in_situ and free:
+        raise InputError("--in-situ identifies joints from the assembled structure alone: give no free-state file")
+    if not free and not options.in_situ:
         raise InputError("no free-state file given")
     if options.model not in MODELS:
         raise InputError(f"unknown model {options.model!r} (use {', '.join(MODELS)})")
     conn_data = read_state(connected, options)
     free_data = [read_state(p, options) for p in free]
-    input_notices = check_inputs(conn_data, free_data, options)
-    conns = connections_from(options)
+    input_notices = check_inputs(conn_data, free_data, options) if free_data else []
+    conns, joints = _connections(options, conn_data, free_data)
     bands = None
     if options.bands is not None:
         from frfid.engine.bands import parse_bands
 
         bands = parse_bands(options.bands)
-    result = identify(conn_data, free_data, conns, model=options.model, band=options.band,
-                      exclude=list(options.exclude), confidence=options.confidence, averages=options.averages,
-                      noise=options.noise, robust=options.robust, bootstrap=options.bootstrap,
-                      common_lines=options.common_lines, progress=progress,
-                      uncertainty=options.uncertainty() or None, bands=bands)
+    kw = dict(model=options.model, band=options.band, exclude=list(options.exclude), confidence=options.confidence,
+              averages=options.averages, noise=options.noise, robust=options.robust, bootstrap=options.bootstrap,
+              progress=progress, uncertainty=options.uncertainty() or None, bands=bands)
+    if options.in_situ:
+        from frfid.engine.insitu import identify_in_situ
+
+        result = identify_in_situ(conn_data, conns or [], side_a=options.side_a, side_b=options.side_b, **kw)
+    else:
+        from frfid.engine.joints import coupling_check
+
+        checker = coupling_check(joints)
+        result = identify(conn_data, free_data, conns, common_lines=options.common_lines, identity=checker, **kw)
+        if checker is not None:
+            checker.warn(result)
     input_notices += averages_notices(options.averages, [conn_data, *free_data], result.noise_model)
     units, unit_notice = ReportUnits.choose(options.units, conn_data.units)
     if not conn_data.units.known:  # check_inputs made sure every file has the same unrecognised units
@@ -326,6 +359,10 @@ def identify_files(connected: str | os.PathLike[str], free: Sequence[str | os.Pa
     from frfid.quality import assess
 
     report["quality"] = {"connected": assess(conn_data), "free": [assess(d) for d in free_data]}
+    if joints:
+        from frfid.engine.joints import joint_reports
+
+        report["joints"] = joint_reports(joints, result, units)
     report["checks"] = evaluate(report, list(options.expect), list(options.max_rel_ci))
     if options.master_curves:
         from frfid.master import evaluate_curve
@@ -335,3 +372,22 @@ def identify_files(connected: str | os.PathLike[str], free: Sequence[str | os.Pa
             report["checks"]["items"] += _clean(evaluate_curve(report, curve))
         report["checks"]["passed"] = all(i["passed"] for i in report["checks"]["items"])
     return Run(report, result, units)
+
+
+def _connections(options: IdentifyOptions, conn_data: FRFData, free_data: Sequence[FRFData]
+                 ) -> tuple[list[Any] | None, list[Any]]:
+    """Connections from ``ground`` / ``pair`` and the multi-DOF joints (``joint``, ``ground`` as NODE:Z,RY),
+    the joints' directions resolved against the DOFs every state measures."""
+    from frfid.engine.joints import MATRICES, JointSpec, resolve_joints
+
+    if options.joint_matrix not in MATRICES:
+        raise InputError(f"unknown joint matrix {options.joint_matrix!r} (use {' or '.join(MATRICES)})")
+    conns = connections_from(options) or []
+    specs = [JointSpec.parse_ground(t) for t in options.ground if "," in t]
+    specs += [JointSpec.parse_joint(t) for t in options.joint]
+    available = [set(conn_data.dofs)]  # the free state: every free file together (substructures side by side)
+    if free_data:
+        available.append({d for ds in free_data for d in ds.dofs})
+    joints = resolve_joints(specs, available, options.joint_matrix)
+    conns += [c for j in joints for c in j.connections]
+    return (conns or None), joints

@@ -25,6 +25,7 @@ def print_info(desc: dict[str, Any]) -> None:
         ("quantity", desc["quantity"]),
         ("units", desc["units"]["frf"] + ("" if desc["units"]["known"] else " (not recognised; values as in file)")),
         ("DOFs", " ".join(desc["dofs"])),
+        *_dof_unit_rows(desc),
         ("responses × references", f"{len(desc['responses'])} × {len(desc['references'])} "
                                    f"({desc['measured_pairs']} pairs measured)"),
         ("lines", str(desc["lines"])),
@@ -58,6 +59,15 @@ def print_info(desc: dict[str, Any]) -> None:
     for k, v in rows:
         table.add_row(k, escape(v))
     Console().print(table)
+
+
+def _dof_unit_rows(desc: dict[str, Any]) -> list[tuple[str, str]]:
+    """One row per DOF kind present: its DOFs and their response / excitation units."""
+    groups: dict[tuple[str, str, str], list[str]] = {}
+    for d in desc.get("dof_units", []):
+        groups.setdefault((d["kind"], d["response"], d["excitation"]), []).append(d["dof"])
+    return [(f"{kind} DOFs", f"{' '.join(names)} (response {resp}, excitation {exc})")
+            for (kind, resp, exc), names in groups.items()]
 
 
 def print_report(report: dict[str, Any], fmt: str = "auto") -> None:
@@ -113,7 +123,16 @@ def result_columns(report: dict[str, Any]) -> tuple[list[str], list[tuple[str, s
             lo, hi = est["ci"]
             half = (hi - lo) / 2 if lo is not None and hi is not None else None
             cells.append((est["value"], half) if est["value"] is not None else None)
-        unit, text = format_column(report["units"][p], cells)
+        own = [c.get("units", {}).get(p, report["units"][p]) for c in conns]  # N/m, N·m/rad, N/rad per connection
+        if len(set(own)) == 1:
+            unit, text = format_column(own[0], cells)
+        else:  # connections in different units: each cell says its own
+            unit, text = "", []
+            for u, cell in zip(own, cells, strict=True):
+                cu, ct = format_column(u, [cell])
+                text.append(f"{ct[0]} {cu}".rstrip() if cell is not None else ct[0])
+            width = max(len(t) for t in text)
+            text = [t.rjust(width) for t in text]
         columns.append((p, unit, text))
     return names, columns
 

@@ -11,7 +11,10 @@ Datasets (true values in sample_data/README.md):
   bar in its own file;
 - ``mount_*``: a steel bar on two frequency-dependent (fractional Zener) rubber mounts, accelerance in (m/s²)/N
   with coherence and noise (20 averages), measured at the two mount DOFs (its own seed: the other datasets do
-  not change).
+  not change).;
+- ``rotjoint_*``: two bars joined at 21–101 by a joint over Z and RY with a coupling term (k_z, k_θ, k_zθ and
+  damping), receptance in in/lbf (rotations in rad, moments in lbf·in) with 1% noise; assembled state and each
+  bar alone (its own random stream, so the other files stay byte-identical).
 """
 
 from __future__ import annotations
@@ -39,6 +42,9 @@ MOUNTS = {"3Z+": (2.0e5, 40.0), "19Z+": (5.0e5, 80.0)}  # N/m, N s/m
 JOINT = ("11Z+", "101Z+", 3.0e5, 60.0)  # N/m, N s/m
 MOUNT = {"3Z+": (2.0e5, 8.0e5, 1.0e-3, 0.5), "19Z+": (1.0e5, 6.0e5, 3.0e-4, 0.35)}  # k0, k_inf N/m, tau s, alpha
 MOUNT_SEED = 20261213
+
+ROT_JOINT = {"k_z": 1e5, "k_theta": 2e3, "k_ztheta": 5e3, "d_z": 20.0, "d_theta": 0.5, "d_ztheta": 1.0}
+"""N/m, N·m/rad, N/rad; N·s/m, N·m·s/rad, N·s/rad."""
 
 
 def paper(out: Path, rng: np.random.Generator) -> None:
@@ -105,6 +111,22 @@ def mount(out: Path) -> None:
         write(data, out / f"mount_{state}.uff")
 
 
+def rotjoint(out: Path, rng: np.random.Generator) -> None:
+    from frfid.dofunits import factor_matrix
+    from frfid.simulate_joint import two_beam_joint
+
+    case = two_beam_joint(**ROT_JOINT, measured_nodes=(11,), measured_nodes_b=(111,))
+    f = np.arange(1, 401) * 1.0
+    units = make_units("in", "lbf", "receptance")
+    m = case.measured
+    parts = (("conn", case.assembled, m), ("free_a", case.free_a, [d for d in m if d.node in case.side_a]),
+             ("free_b", case.free_b, [d for d in m if d.node in case.side_b]))
+    for name, struct, dofs in parts:
+        H = add_noise(struct.receptance(f, dofs), 0.01, rng)  # SI: m/N, rad/N, m/(N·m), rad/(N·m)
+        to_file = factor_matrix(units, dofs, dofs, "receptance")[0]  # file units per entry -> SI
+        write(to_frfdata(f, H / to_file, dofs, units=units, source=f"rotjoint_{name}"), out / f"rotjoint_{name}.uff")
+
+
 def main(out_dir: str) -> None:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -113,6 +135,7 @@ def main(out_dir: str) -> None:
     mounts(out, rng)
     joined(out, rng)
     mount(out)
+    rotjoint(out, np.random.default_rng(20261215))
     (out / "manifest.txt").write_text(  # each line with the options its dataset needs
         "# frfid batch manifest: CONN FREE [FREE ...] [identify options for this line]\n"
         "# (run from the repository root: paths are relative to the current directory)\n"

@@ -115,12 +115,19 @@ class ConnectionResult:
     def to_dict(self) -> dict[str, Any]:
         return _num({"name": self.connection.name, "kind": self.connection.kind,
                      "dofs": [d.name for d in self.connection.dofs],
-                     "parameters": {k: {**v.to_dict(), "unit": PARAMETER_UNITS[k],
+                     "parameters": {k: {**v.to_dict(), "unit": _units_of(self.connection)[k],
                                         "interval_reliable": k not in self.unreliable,
                                         **({"total": self.budget[k]} if k in self.budget else {})}
                                     for k, v in self.parameters.items()},
                      "interval_reliable": self.interval_reliable, "reasons": list(self.reasons),
                      "warnings": list(self.warnings)})
+
+
+def _units_of(connection: Connection) -> dict[str, str]:
+    """SI unit of each parameter of a connection: N/m, N·m/rad or N/rad (and the damping, mass analogues)."""
+    from frfid.dofunits import SI_PARAMETER_UNITS
+
+    return {**PARAMETER_UNITS, **SI_PARAMETER_UNITS[connection.entry_kind]}  # fractional model: k0, k_inf, tau, alpha
 
 
 @dataclass
@@ -209,6 +216,8 @@ class Result:
     warnings: list[str] = field(default_factory=list)
     notices: list[str] = field(default_factory=list)
     bands: Any = None
+    covariance: dict[str, Any] | None = None
+    """Covariance of the linear parameters, SI: ``{"parameters": ["CONN.stiffness", …], "matrix": (P, P)}``."""
 
     def __getitem__(self, name: str) -> ConnectionResult:
         """The result of the connection named ``name`` (e.g. ``"11Z+"`` or ``"21Z+:101Z+"``)."""
