@@ -26,6 +26,31 @@ class FrfidGroup(click.Group):
     signals and a closed stdout into the Unix exit codes (130 Ctrl-C, 143 SIGTERM, 141 broken pipe; see
     :mod:`frfid.signals`). Text from files is escaped before it reaches the terminal."""
 
+    def main(self, *args: Any, standalone_mode: bool = True, **kwargs: Any) -> Any:
+        """click's main, with a usage error (a bad option value, an unknown option, a missing argument) as one
+        ``error:`` line on stderr and exit code 2, like every other bad input."""
+        if not standalone_mode:
+            return super().main(*args, standalone_mode=False, **kwargs)
+        try:
+            rv = super().main(*args, standalone_mode=False, **kwargs)
+        except click.UsageError as exc:
+            from frfid.display import printable
+
+            if type(exc).__name__ == "NoArgsIsHelpError":  # `frfid` alone: the help, as click shows it
+                exc.show()
+                sys.exit(exc.exit_code)
+
+            where = f" (see '{exc.ctx.command_path} --help')" if exc.ctx is not None else ""
+            click.echo(f"error: {printable(exc.format_message())}{where}", err=True)
+            sys.exit(exc.exit_code)
+        except click.ClickException as exc:
+            exc.show()
+            sys.exit(exc.exit_code)
+        except click.Abort:
+            click.echo("error: aborted", err=True)
+            sys.exit(1)
+        sys.exit(rv if isinstance(rv, int) else 0)
+
     def invoke(self, ctx: click.Context) -> Any:
         from frfid import signals
         from frfid.display import printable

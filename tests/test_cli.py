@@ -19,7 +19,7 @@ from tests.conftest import TRUTH
 
 
 def run(*args: object) -> tuple[int, str, str]:
-    r = CliRunner().invoke(main, [str(a) for a in args], catch_exceptions=False)
+    r = CliRunner().invoke(main, [str(a) for a in args], catch_exceptions=False, prog_name="frfid")
     return r.exit_code, r.stdout, r.stderr
 
 
@@ -385,3 +385,16 @@ def test_averages_option_says_what_it_does(mounts_files: dict[str, Path]) -> Non
     rel = json.loads(run("identify", mounts_files["conn_uff"], mounts_files["free_uff"], "--averages", "5",
                          "--format", "json")[1])
     assert "--averages 5 has no effect: the noise model is floor" in " ".join(rel["notices"])
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (("identify", "c.uff", "f.uff", "--bootstrap", "1e8"), "error: Invalid value for '--bootstrap': '1e8' is not a "
+                                                           "valid integer range. (see 'frfid identify --help')"),
+    (("identify", "c.uff", "--bogus"), "error: No such option '--bogus'. (see 'frfid identify --help')"),
+    (("identify",), "error: Missing argument 'CONNECTED'. (see 'frfid identify --help')"),
+    (("nosuch",), "error: No such command 'nosuch'. (see 'frfid --help')"),
+])
+def test_usage_errors_are_one_error_line(args: tuple[str, ...], message: str) -> None:
+    """A bad invocation is bad input too: one `error:` line on stderr, exit 2, nothing on stdout."""
+    code, out, err = run(*args)
+    assert (code, out, err) == (2, "", message + "\n")
