@@ -1,6 +1,6 @@
 """Every output of every command goes through here: targets checked before any work, then one commit point.
 
-Rules (``docs/bad-input-outputs.md``):
+Rules (``docs/bad-input.md``, "Outputs, signals, pipes"):
 
 - A target is checked before any work is done (:func:`check_targets`): not empty, not a folder, not an input
   of the same run, not named twice, ``-`` (stdout) at most once, its folder exists and takes a new file.
