@@ -71,8 +71,8 @@ def test_the_sensor_floor_is_flat_in_the_file_quantity() -> None:
 
 
 def test_the_shaker_h1_is_biased_low_by_the_force_noise() -> None:
-    """H1 = S_xf / S_ff with S_ff holding the force noise: low by ≈ its power ratio (METHOD §7); no window, no
-    response noise, so nothing else moves it."""
+    """H1 = S_xf / S_ff with S_ff holding the force noise: low by ≈ its power ratio (docs/method.md §8); no window,
+    no response noise, so nothing else moves it."""
     rng = np.random.default_rng(0)
     G = np.ones((4002, 1, 1), complex)
     test = ShakerTest(averages=200, response_noise=0.0, force_noise=0.3, window="rect")
@@ -146,7 +146,7 @@ def test_without_coherence_pair_connections_are_covered() -> None:
     assert 0.90 <= cover <= 0.99, cover  # measured 0.967
     for (c, p), t in run.tallies.items():
         e = np.array(t.err)
-        assert abs(e.mean()) < 0.8 * e.std(), f"{c} {p}"  # H1's own biases are small, not 0 (METHOD §7)
+        assert abs(e.mean()) < 0.8 * e.std(), f"{c} {p}"  # H1's own biases are small, not 0 (docs/method.md §8)
         assert 0.7 < np.sqrt(np.mean(np.square(t.se))) / e.std() < 1.6, f"{c} {p}"
 
 

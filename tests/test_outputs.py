@@ -1,7 +1,7 @@
 """Outputs that never destroy, signals and pipes with the Unix conventions, text from files escaped.
 
-The rules are in docs/bad-input.md ("Outputs, signals, pipes"). Signal tests run the CLI as a real process and send real signals;
-every wait is bounded and nothing is timed.
+The rules are in docs/bad-input.md ("Outputs, signals, pipes"). Signal tests run the CLI as a real process and
+send real signals; every wait is bounded and nothing is timed.
 """
 
 from __future__ import annotations

@@ -482,7 +482,7 @@ def _setup_checks(results: list[ConnectionResult], diag: dict, warnings: list[st
 
 
 class Identity:
-    """The standard identity ``Zc = H_conn⁻¹ − H_free⁻¹`` over the connections' DOFs (METHOD: docs/method.md).
+    """The standard identity ``Zc = H_conn⁻¹ − H_free⁻¹`` over the connections' DOFs (docs/method.md §2).
 
     A subclass changes which DOFs and entries are used and how the per-line quantities are formed, and keeps
     everything else of :func:`identify` (weights, screening, the fit, intervals, diagnostics).
