@@ -20,20 +20,24 @@ install: $(STAMP)
 demo: install
 	$(BIN)/frfid info sample_data/paper_conn.uff
 	@echo
-	@echo "# The paper's example: a steel tube on a grounded spring of 1000 lbf/in (exact FRFs)"
+	@echo "# The paper's example: a steel tube on a 1000 lbf/in grounded spring, exact FRFs"
 	$(BIN)/frfid identify sample_data/paper_conn.uff sample_data/paper_free.uff --units file --format table
 	@echo
-	@echo "# The same with the paper's +-10% uniform magnitude noise on both states (its Fig. 6)"
+	@echo "# The same with the paper's +-10% magnitude noise on both states (its Fig. 6)"
 	$(BIN)/frfid identify sample_data/paper_noisy_conn.uff sample_data/paper_noisy_free.uff --units file --format table
 	@echo
-	@echo "# Two bars joined by one spring-damper (k = 3e5 N/m, d = 60 N s/m), free states in two files"
+	@echo "# Two bars joined by a spring-damper (k = 3e5 N/m, d = 60 N s/m), 2 free files"
 	$(BIN)/frfid identify sample_data/joined_conn.uff sample_data/joined_free_a.uff sample_data/joined_free_b.uff --pair 11Z+:101Z+ --format table
 	@echo
-	@echo "# Two rubber mounts whose stiffness rises with frequency (fractional Zener; truth in sample_data/README.md)"
+	@echo "# Two rubber mounts whose stiffness rises with frequency: third-octave bands"
 	$(BIN)/frfid identify sample_data/mount_conn.uff sample_data/mount_free.uff --bands third-octave --format table
 	@echo
-	@echo "# The same with the fractional Zener model: k0, k_inf, tau, alpha with intervals"
+	@echo "# The same with the fractional Zener model: k0, k_inf, tau, alpha"
 	$(BIN)/frfid identify sample_data/mount_conn.uff sample_data/mount_free.uff --model fractional --format table
+	@echo
+	@echo "# A joint between two bars over Z and RY, with their coupling (file in in/lbf,"
+	@echo "# rad, lbf.in): k_z = 1e5 N/m, k_theta = 2e3 N.m/rad, k_z,theta = 5e3 N/rad"
+	$(BIN)/frfid identify sample_data/rotjoint_conn.uff sample_data/rotjoint_free_a.uff sample_data/rotjoint_free_b.uff --joint 21:101 --joint-matrix full --format table
 
 test: install
 	$(BIN)/python -m pytest -q -n 2
