@@ -190,11 +190,20 @@ def _half_power_crossing(f: np.ndarray, mag: np.ndarray, p: int, half: float, di
     side = mag[p + direction::direction] if direction > 0 else mag[p - 1::-1]
     if side.size == 0:
         return None
-    below = np.nonzero(side < half)[0]
-    above = np.nonzero(side > mag[p])[0]
-    if below.size == 0 or (above.size and above[0] < below[0]):
-        return None
-    k = int(below[0])
+    k = None
+    width = 32  # look near the peak first: a noise peak is decided within a few lines (no O(n) scan per peak)
+    while True:
+        seg = side[:width]
+        below = np.nonzero(seg < half)[0]
+        above = np.nonzero(seg > mag[p])[0]
+        if above.size and (below.size == 0 or above[0] < below[0]):
+            return None
+        if below.size:
+            k = int(below[0])
+            break
+        if width >= side.size:
+            return None
+        width *= 8
     i_out = p + direction * (k + 1)
     i_in = i_out - direction
     m_in, m_out = mag[i_in], mag[i_out]
