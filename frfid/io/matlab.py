@@ -88,19 +88,23 @@ def matlab_class(obj: h5py.HLObject) -> str | None:
     return str(value) if value is not None else None
 
 
-class MatlabReader(NamedDatasetReader):
-    """:class:`~frfid.io.hdf5.NamedDatasetReader` with MATLAB v7.3 conventions."""
+class MatlabNames:
+    """MATLAB's names for what the HDF5 readers find: variables, ``struct.field`` paths (v7.3 and v5 alike)."""
 
-    format_name = "matlab-v7.3"
     item = "variable"
 
-    # ------------------------------------------------------------------ names
     def h5path(self, name: str) -> str:
         return "/" + name.strip().strip("/").replace(".", "/")
 
     def label(self, obj_or_path: h5py.HLObject | str) -> str:
         name = obj_or_path if isinstance(obj_or_path, str) else object_name(obj_or_path)
         return f"variable '{name.strip('/').replace('/', '.')}'"
+
+
+class MatlabReader(MatlabNames, NamedDatasetReader):
+    """:class:`~frfid.io.hdf5.NamedDatasetReader` with MATLAB v7.3 conventions."""
+
+    format_name = "matlab-v7.3"
 
     def describe(self, name: str, ds: h5py.Dataset) -> str:
         cls = matlab_class(ds) or "?"

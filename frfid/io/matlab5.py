@@ -19,22 +19,14 @@ import numpy as np
 
 from frfid.errors import InputError
 from frfid.frf import FRFData
-from frfid.io.h5guard import object_name
 from frfid.io.hdf5 import NamedDatasetReader
+from frfid.io.matlab import MatlabNames
 
 
-class Matlab5Reader(NamedDatasetReader):
+class Matlab5Reader(MatlabNames, NamedDatasetReader):
     """:class:`NamedDatasetReader` over the variables of a v5 .mat file (already in MATLAB's axis order)."""
 
     format_name = "matlab-v5"
-    item = "variable"
-
-    def h5path(self, name: str) -> str:
-        return "/" + name.strip().strip("/").replace(".", "/")
-
-    def label(self, obj_or_path: h5py.HLObject | str) -> str:
-        name = obj_or_path if isinstance(obj_or_path, str) else object_name(obj_or_path)
-        return f"variable '{name.strip('/').replace('/', '.')}'"
 
     def axis_hint(self) -> str:
         return ""
