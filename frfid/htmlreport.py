@@ -109,7 +109,7 @@ def _settings(report: dict[str, Any]) -> str:
 
 def _results(report: dict[str, Any]) -> str:
     from frfid.numfmt import column_label
-    from frfid.report import summary_rows
+    from frfid.report import summary_rows, warnings_for
     from frfid.terminal import result_columns
 
     names, columns = result_columns(report)
@@ -126,11 +126,14 @@ def _results(report: dict[str, Any]) -> str:
     out = [f"<h2>Results ({escape(level)} % intervals, ± half-width)</h2>", table(header, rows, raw=True)]
     excluded = ", ".join(f"{v} {k}" for k, v in lines.get("excluded", {}).items() if v) or "none"
     out.append(f"<p>Lines used: {lines['used']} of {lines['total']}; excluded: {escape(excluded)}.</p>")
-    full = [[r[1], r[4], r[5], r[6], r[7], r[8], r[9], r[12]] for r in summary_rows(report)]
+    own = {(c["name"], p): " | ".join(warnings_for(c, p)) for c in conns for p in c if isinstance(c[p], dict)}
+    full = [[r[1], r[4], r[5], r[6], r[7], r[8], r[9], r[13], own.get((r[1], r[4]), "")]
+            for r in summary_rows(report)]  # each row its own warnings; the run's are listed once, below
     out.append("<h3>Full precision</h3>")
     out.append(table(["connection", "parameter", "value", "interval low", "interval high", "standard error",
-                      "unit", "warnings"], [[a, b, _f(c), _f(d), _f(e), _f(g), "–" if h == "1" else h, w]
-                                            for a, b, c, d, e, g, h, w in full]))
+                      "unit", "interval reliable", "warnings"],
+                     [[a, b, _f(c), _f(d), _f(e), _f(g), "–" if h == "1" else h, rel, w]
+                      for a, b, c, d, e, g, h, rel, w in full]))
     return "".join(out)
 
 
@@ -160,15 +163,17 @@ def _checks(report: dict[str, Any]) -> str:
 
 
 def _warnings(report: dict[str, Any]) -> str:
-    items = [f"{c['name']}: {w}" for c in report["connections"] for w in c["warnings"]]
-    items += list(report.get("warnings", []))
+    from frfid.terminal import messages
+
+    msgs = messages(report)  # as on the terminal: why an interval is unreliable first, each message once
+    items = [text for kind, text in msgs if kind == "warning"]
     out = ["<h2>Warnings</h2>"]
     if items:
         out.append('<ul class="warnings">' + "".join(f'<li class="warn">⚠ {escape(w)}</li>' for w in items)
                    + "</ul>")
     else:
         out.append("<p>None.</p>")
-    notices = report.get("notices", [])
+    notices = [text for kind, text in msgs if kind == "notice"]
     if notices:
         out.append("<h3>Notices</h3><ul>" + "".join(f"<li>{escape(n)}</li>" for n in notices) + "</ul>")
     return "".join(out)
