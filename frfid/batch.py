@@ -138,12 +138,14 @@ def json_line(report: dict[str, Any]) -> str:
     return utf8_safe(json.dumps(report, ensure_ascii=False, separators=(",", ":"), allow_nan=False))
 
 
+def identify_entry_line(work: tuple[Entry, Any]) -> tuple[str, int, list[tuple[str, str]]]:
+    """:func:`identify_entry` with the report serialised where it was made, and its warnings and notices (a
+    worker sends back one string and a short list, not a nested dict to unpickle or parse, so the parent process
+    only writes)."""
+    from frfid.terminal import messages
 
-def identify_entry_line(work: tuple[Entry, Any]) -> tuple[str, int]:
-    """:func:`identify_entry` with the report serialised where it was made (a worker sends back one string, not
-    a nested dict to unpickle, so the parent process only writes)."""
     report, status = identify_entry(work)
-    return json_line(report), status
+    return json_line(report), status, (messages(report) if status != EXIT_INPUT else [])
 
 
 def _worker_init() -> None:
@@ -191,10 +193,9 @@ def run_batch(entries: Sequence[Entry], options: Any, jobs: int = 1,
     sink = MessageSink()  # warnings and notices on stderr, each distinct one once for the whole batch
     try:
         work = [(e, options) for e in entries]
-        for n, (line, status) in enumerate(run_entries(work, jobs, identify_entry_line), start=1):
+        for n, (line, status, msgs) in enumerate(run_entries(work, jobs, identify_entry_line), start=1):
             emit(line)
-            if status != EXIT_INPUT:
-                sink.emit(json.loads(line), f"manifest line {entries[n - 1].line}")
+            sink.emit_messages(msgs, f"manifest line {entries[n - 1].line}")
             worst_input |= status == EXIT_INPUT
             worst_check |= status == EXIT_CHECKS
             progress(n)

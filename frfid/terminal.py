@@ -264,8 +264,12 @@ class MessageSink:
 
     def emit(self, report: dict[str, Any], where: str = "") -> None:
         """Print the report's messages not printed before (``where`` prefixes them, e.g. a dataset name)."""
+        self.emit_messages(messages(report), where)
+
+    def emit_messages(self, msgs: list[tuple[str, str]], where: str = "") -> None:
+        """Print ``(kind, text)`` messages (from :func:`messages`) not printed before."""
         stream = self.stream or sys.stderr
-        for kind, text in messages(report):
+        for kind, text in msgs:
             if (kind, text) in self.seen:
                 continue
             self.seen.add((kind, text))
