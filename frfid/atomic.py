@@ -212,9 +212,14 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
         raise
 
 
+def text_writer(text: str) -> Callable[[Path], None]:
+    """A writer for :func:`write_all` that puts ``text`` into the staged file (UTF-8, ``\\n`` line ends)."""
+    return lambda tmp: tmp.write_text(text, encoding="utf-8", newline="\n")
+
+
 def write_text(path: str | os.PathLike[str], text: str) -> None:
     """Write ``text`` (UTF-8, ``\\n`` newlines) to ``path`` atomically."""
-    write_all([(path, lambda tmp: tmp.write_text(text, encoding="utf-8", newline="\n"))])
+    write_all([(path, text_writer(text))])
 
 
 def write_with(path: str | os.PathLike[str], writer: Callable[[Path], None]) -> None:

@@ -39,17 +39,17 @@ def run_checks(checkfile: str, *, jobs: int = 1, junit_path: str | None = None, 
     writers = []
     if junit_path:
         xml = junit_xml(outcomes)
-        writers.append((junit_path, lambda tmp: tmp.write_text(xml, encoding="utf-8", newline="\n")))
+        writers.append((junit_path, atomic.text_writer(xml)))
     if json_path:
         text = dumps({"schema": "frfid.check/1", "check_file": checkfile, "passed": status == EXIT_OK,
                       "datasets": outcomes})
-        writers.append((json_path, lambda tmp: tmp.write_text(text, encoding="utf-8", newline="\n")))
+        writers.append((json_path, atomic.text_writer(text)))
     if html_path:
         from frfid import __version__
         from frfid.htmlreport import render_check
 
         page = render_check(checkfile, outcomes, verdict_rows(outcomes), status == EXIT_OK, __version__)
-        writers.append((html_path, lambda tmp: tmp.write_text(page, encoding="utf-8", newline="\n")))
+        writers.append((html_path, atomic.text_writer(page)))
     atomic.write_all(writers)  # all or none; '-' is stdout, and then the verdict table is not printed
     if atomic.STDOUT not in (junit_path, json_path, html_path):
         print_verdicts(outcomes)

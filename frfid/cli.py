@@ -400,13 +400,11 @@ def _write_outputs(run: Any, output: str | None, csv_path: str | None, summary_c
     A failure while rendering or writing (disk full, a plot error) leaves every target as it was.
     """
     from frfid import atomic
+    from frfid.atomic import text_writer
     from frfid.report import dumps, per_line_csv
     from frfid.report import summary_csv as summary_text
 
     writers: list[tuple[str, Callable[[Any], None]]] = []
-
-    def text_writer(text: str) -> Callable[[Any], None]:
-        return lambda tmp: tmp.write_text(text, encoding="utf-8", newline="\n")
 
     if output:
         writers.append((output, text_writer(dumps(run.report))))
