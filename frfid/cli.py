@@ -132,6 +132,10 @@ def identify_options(fn: Callable[..., Any]) -> Callable[..., Any]:
         click.option("--noise", type=click.Choice(["auto", "coherence", "floor", "relative"]), default="auto",
                      show_default=True, help="Noise model: from coherence when both files carry it, else floor "
                                              "(relative + additive, estimated from the FRFs); relative: ∝ |H|."),
+        click.option("--covariance", type=click.Choice(["empirical", "model"]), default="empirical",
+                     show_default=True, help="Intervals from the fit's own residuals (correlated neighbouring "
+                                             "lines and per-connection noise taken as found), or from the noise "
+                                             "model alone (one noise scale, AR(1) inflation)."),
         click.option("--quantity", type=click.Choice(["receptance", "mobility", "accelerance"]),
                      help="Quantity of the input files, needed when a file does not say. A UFF file that says "
                           "otherwise is read as this quantity (a notice records it); an HDF5/MATLAB file that "
@@ -190,7 +194,8 @@ def options_from(kw: dict[str, Any]) -> Any:
         model=kw["model"], confidence=kw["confidence"], averages=kw["averages"], quantity=kw["quantity"],
         units=kw["units"], h5_frf=kw["h5_frf"], h5_freq=kw["h5_freq"], h5_dofs=kw["h5_dofs"],
         common_lines=kw["common_lines"], robust=not kw["no_robust"], bootstrap=kw["bootstrap"],
-        noise=kw["noise"], expect=expect, max_rel_ci=max_rel, calibration=kw["calibration"],
+        noise=kw["noise"], covariance=kw.get("covariance", "empirical"),
+        expect=expect, max_rel_ci=max_rel, calibration=kw["calibration"],
         calibration_connected=kw["calibration_connected"], calibration_free=kw["calibration_free"],
         type_b=kw["type_b"], bands=kw.get("bands"), joint=tuple(kw.get("joint", ())),
         joint_matrix=kw.get("joint_matrix", "diagonal"), in_situ=bool(kw.get("in_situ", False)),

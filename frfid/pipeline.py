@@ -61,6 +61,8 @@ class IdentifyOptions:
         Use only the lines both states share when their grids differ.
     robust, bootstrap, noise
         Engine options (robust outlier step, bootstrap replicates, noise model).
+    covariance
+        ``"empirical"`` (intervals from the fit's residuals, :mod:`frfid.engine.hac`) or ``"model"``.
     expect, max_rel_ci
         Checks (see :mod:`frfid.checks`).
     calibration
@@ -106,6 +108,7 @@ class IdentifyOptions:
     robust: bool = True
     bootstrap: int = 0
     noise: str = "auto"
+    covariance: str = "empirical"
     expect: tuple[Expectation, ...] = field(default_factory=tuple)
     max_rel_ci: tuple[Expectation, ...] = field(default_factory=tuple)
     calibration: float = 0.0
@@ -141,6 +144,7 @@ class IdentifyOptions:
             "robust": self.robust,
             "bootstrap": self.bootstrap,
             "noise_requested": self.noise,
+            "covariance": self.covariance,
             "uncertainty_budget": self.uncertainty() or None,
             "bands": self.bands,
             "joints_requested": list(self.joint),
@@ -336,7 +340,8 @@ def identify_files(connected: str | os.PathLike[str], free: Sequence[str | os.Pa
         bands = parse_bands(options.bands)
     kw = dict(model=options.model, band=options.band, exclude=list(options.exclude), confidence=options.confidence,
               averages=options.averages, noise=options.noise, robust=options.robust, bootstrap=options.bootstrap,
-              progress=progress, uncertainty=options.uncertainty() or None, bands=bands)
+              progress=progress, uncertainty=options.uncertainty() or None, bands=bands,
+              covariance=options.covariance)
     if options.in_situ:
         from frfid.engine.insitu import identify_in_situ
 

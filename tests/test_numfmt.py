@@ -74,7 +74,7 @@ def test_numbers_are_never_cut(columns: str) -> None:
     out = _table(MOUNTS, columns)
     assert "…" not in out
     # sample_data/README.md: 3Z+ k = 2e5 N/m, d = 40 N s/m; 19Z+ k = 5e5 N/m, d = 80 N s/m
-    for cell in ("199.89 ± 0.38", "39.37 ± 0.61", "499.41 ± 0.70", "80.98 ± 0.85"):
+    for cell in ("199.89 ± 0.32", "39.37 ± 0.60", "499.41 ± 0.77", "80.98 ± 0.86"):
         assert cell in out
     assert ("kN/m" in out) and ("e+0" not in out)
 
@@ -93,8 +93,8 @@ def test_table_rows_fit_80_columns_without_wrapping(extra: list[str]) -> None:
 
 def test_narrow_terminal_gets_one_value_per_line() -> None:
     out = _table(MOUNTS, "20")
-    assert "  stiffness   199.89 ± 0.38 kN/m" in out.splitlines()
-    assert "  damping     39.37 ± 0.61 N s/m" in out.splitlines()
+    assert "  stiffness   199.89 ± 0.32 kN/m" in out.splitlines()
+    assert "  damping     39.37 ± 0.60 N s/m" in out.splitlines()
 
 
 def test_plot_titles_round_like_the_table(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -116,8 +116,8 @@ def test_plot_titles_round_like_the_table(monkeypatch: pytest.MonkeyPatch) -> No
 
     monkeypatch.setattr(plt.Figure, "savefig", grab)
     plot.plot_run(run, io.BytesIO(), fmt="png")
-    assert titles == ["3Z+: stiffness = 199.82 ± 0.30 kN/m", "3Z+: damping = 39.31 ± 0.65 N s/m",
-                      "19Z+: stiffness = 499.82 ± 0.56 kN/m", "19Z+: damping = 80.93 ± 0.81 N s/m"]
+    assert titles == ["3Z+: stiffness = 199.82 ± 0.26 kN/m", "3Z+: damping = 39.31 ± 0.61 N s/m",
+                      "19Z+: stiffness = 499.82 ± 0.54 kN/m", "19Z+: damping = 80.93 ± 0.77 N s/m"]
 
 
 def test_dimensionless_columns_show_no_unit() -> None:

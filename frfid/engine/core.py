@@ -14,6 +14,7 @@ from frfid.engine.diagnostics import bootstrap_summary, bootstrap_warnings, summ
 from frfid.engine.discover import discover
 from frfid.engine.fit import MODELS, FitResult, LineStats, Model, per_line_estimates, robust_fit
 from frfid.engine.fractional import FRACTIONAL, fit_fractional
+from frfid.engine.hac import empirical_covariance
 from frfid.engine.inputs import State, align, check_options, dof_sets, names
 from frfid.engine.noise import entry_variances, loo_smooth, symmetrisation_factor
 from frfid.engine.noisefloor import CIRCULARITY_MIN, floor_chunk, floor_coefficients
@@ -62,7 +63,8 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
              noise: str = "auto", robust: bool = True, bootstrap: int = 0, seed: int = 0,
              common_lines: bool = False, progress: Callable[[int, int], None] | None = None,
              extra_dofs: bool = False, uncertainty: Mapping[str, float] | None = None,
-             bands: tuple[str, Sequence[float]] | None = None, identity: Identity | None = None) -> Result:
+             bands: tuple[str, Sequence[float]] | None = None, identity: Identity | None = None,
+             covariance: str = "empirical") -> Result:
     """Identify connection stiffness and damping from FRFs measured with and without the connections.
 
     Uses ``Zc(ω) = H_conn⁻¹ − H_free⁻¹ = Σ_e c_e(ω) B_e`` (docs/method.md, "The identity"), fitted jointly over
@@ -260,6 +262,10 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
 
     scr = screened_fit(lines, mdl, cand, robust, warnings)
     fit, stats_all, stats_display = scr.fit, scr.stats, scr.stats_display
+    if covariance == "empirical":
+        fit = empirical_covariance(stats_all, patterns.B, mdl, fit, ok)
+    elif covariance != "model":
+        raise ValueError(f"unknown covariance {covariance!r} (model or empirical)")
     w_ok, undetermined, thresholds, sens, active = scr.w, scr.undetermined, scr.thresholds, scr.sens, scr.active
     s2_frf, screen_scale = scr.s2_frf, scr.screen_scale
     if active.sum() < MIN_LINES:
@@ -280,7 +286,7 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
     n_par = (len(mdl.re_names) + len(mdl.im_names)) * E
     dof_t = max(fit.n_eff - n_par, 1.0)
     tq = float(t_ppf(0.5 + confidence / 2.0, dof_t))
-    results = _parameters(conns, mdl, fit, tq)
+    results = _parameters(conns, mdl, fit, tq, confidence)
     if undetermined.any():  # a value from all their entries on the lines used, marked as biased
         ent = (np.abs(patterns.B[:, undetermined]) > 0).any(axis=1)
         w_u = np.where(ent, w[ok], w_ok)
@@ -587,9 +593,16 @@ def _sym(H: np.ndarray) -> np.ndarray:
     return 0.5 * (H + np.swapaxes(H, 1, 2))
 
 
-def _parameters(conns: list[Connection], mdl: Model, fit: FitResult, tq: float) -> list[ConnectionResult]:
+def _parameters(conns: list[Connection], mdl: Model, fit: FitResult, tq: float,
+                confidence: float | None = None) -> list[ConnectionResult]:
     f = fit
     E = len(conns)
+    n_re = len(mdl.re_names) * E
+    tq_re, tq_im = np.full(n_re, tq), np.full(f.cov_im.shape[0], tq)
+    if confidence is not None and f.dof_re is not None and f.dof_im is not None:
+        p = 0.5 + confidence / 2.0
+        tq_re = np.array([float(t_ppf(p, max(v, 1.0))) for v in f.dof_re])
+        tq_im = np.array([float(t_ppf(p, max(v, 1.0))) for v in f.dof_im])
     out = []
     for e, c in enumerate(conns):
         params: dict[str, Estimate] = {}
@@ -598,15 +611,15 @@ def _parameters(conns: list[Connection], mdl: Model, fit: FitResult, tq: float) 
         und_im = bool(f.undetermined_im[0, e]) if f.undetermined_im is not None else False
         for a, name in enumerate(mdl.re_names):
             i = a * E + e
-            params[name] = _est(f.theta_re[a, e], np.inf if und_re[a] else f.cov_re[i, i], tq)
+            params[name] = _est(f.theta_re[a, e], np.inf if und_re[a] else f.cov_re[i, i], tq_re[i])
         if mdl.name == "hysteretic":
             k, h = f.theta_re[0, e], f.theta_im[0, e]
             vk, vh, ckh = f.cov_re[e, e], f.cov_im[e, e], f.cov_x[e, e]
             eta = h / k if k != 0 else 0.0
             var_eta = (vh - 2 * eta * ckh + eta**2 * vk) / k**2 if k != 0 else np.inf
-            params["loss_factor"] = _est(eta, np.inf if (und_im or und_re[0]) else var_eta, tq)
+            params["loss_factor"] = _est(eta, np.inf if (und_im or und_re[0]) else var_eta, max(tq_re[e], tq_im[e]))
         else:
-            params["damping"] = _est(f.theta_im[0, e], np.inf if und_im else f.cov_im[e, e], tq)
+            params["damping"] = _est(f.theta_im[0, e], np.inf if und_im else f.cov_im[e, e], tq_im[e])
         lost = [n for n, v in params.items() if not np.isfinite(v.std_error)]
         if lost:
             warn.append(f"{', '.join(lost)} not determined by these lines (the {mdl.name} model's parameters "
@@ -615,7 +628,7 @@ def _parameters(conns: list[Connection], mdl: Model, fit: FitResult, tq: float) 
         if k.value <= 0:
             warn.append("stiffness estimate is not positive")
         for name, est in params.items():
-            if est.value != 0 and np.isfinite(est.std_error) and est.std_error * tq > 0.5 * abs(est.value):
+            if est.value != 0 and np.isfinite(est.std_error) and est.ci[1] - est.value > 0.5 * abs(est.value):
                 if est.ci[0] <= 0.0 <= est.ci[1]:
                     warn.append(f"{name} is consistent with 0: its interval contains 0 (weakly determined)")
                 else:
@@ -627,7 +640,7 @@ def _parameters(conns: list[Connection], mdl: Model, fit: FitResult, tq: float) 
 def _est(value: float, variance: float, tq: float) -> Estimate:
     se = float(np.sqrt(variance)) if np.isfinite(variance) and variance > 0 else (0.0 if variance == 0 else np.inf)
     v = float(value)
-    half = tq * se
+    half = float(tq) * se
     return Estimate(v, se, (v - half, v + half))
 
 

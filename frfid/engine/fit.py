@@ -274,6 +274,13 @@ class FitResult:
     """``(nb_re, E)`` bool: real-part parameters the lines cannot determine (no interval is given for them)."""
     undetermined_im: np.ndarray | None = None
     """``(nb_im, E)`` bool: the same for the imaginary part."""
+    dof_re: np.ndarray | None = None
+    """Per-parameter degrees of freedom of the real part's variances (``nb_re·E``), when the covariance is the
+    residual-based one (:mod:`frfid.engine.hac`); ``None``: one ``n_eff`` for all."""
+    dof_im: np.ndarray | None = None
+    """The same for the imaginary part."""
+    lags: int = -1
+    """Lags summed by the residual-based covariance (−1: the model-based covariance)."""
 
 
 def _scale(chi2: np.ndarray, expected: np.ndarray, h: np.ndarray, part: PartFit) -> float:

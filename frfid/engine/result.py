@@ -59,7 +59,7 @@ class Estimate:
 
     def contains(self, x: float) -> bool:
         """True when ``x`` lies in the confidence interval."""
-        return self.ci[0] <= x <= self.ci[1]
+        return bool(self.ci[0] <= x <= self.ci[1])
 
     def to_dict(self) -> dict[str, Any]:
         return _num({"value": self.value, "std_error": self.std_error, "ci": list(self.ci)})

@@ -1,0 +1,176 @@
+"""Residual-based ("empirical") covariance of the whole-band fit: heteroskedasticity- and
+autocorrelation-consistent (HC + HAC, Newey–West style), per parameter.
+
+The default covariance (:func:`frfid.engine.fit.robust_fit`) is the sandwich ``s² N⁻¹ M N⁻¹`` with ``M`` from the
+noise model's per-line variances, one noise scale ``s²`` shared by every connection, and one variance inflation
+``(1+ρ)/(1−ρ)`` for correlated neighbouring lines. On H1 estimates from a windowed random test that is right on
+average but not per connection: a Hann window correlates neighbouring lines' errors (ρ₁ ≈ 0.4) but hardly lines
+two apart (ρ₂ ≈ 0.03), so the AR(1) inflation is too large where a connection's information comes from smooth
+stretches of lines; where its sensitivity rotates in phase from line to line (near a resonance) the real parts
+of neighbouring errors barely correlate at all; and a noise model whose shape is off by tens of percent at the
+lines that inform one connection is corrected for all connections together.
+
+Here the middle of the sandwich is taken from the fit's own residuals instead,
+
+    M = Σ_t g_t g_tᵀ + Σ_{k=1..L} Σ_t (g_t g_{t+k}ᵀ + g_{t+k} g_tᵀ),     g_t = h_t (φ_t ⊗ Bᵀ W_t r_t) / √(1 − ℓ_t)
+
+(``r_t`` the residuals of line ``t``, ``ℓ_t`` its leverage — residuals are smaller than the errors by that
+much, most where a few lines carry a connection —, ``L`` the lags over which the residuals are correlated,
+chosen from their autocorrelation). Each parameter's interval uses Student's t with the degrees of freedom of
+its own variance estimate (the effective number of lines that carry it, divided by its lag inflation), so a
+parameter carried by a few lines gets the wider quantile its noisier variance calls for.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from .fit import FitResult, LineStats, Model, fit_part, model_c
+
+MAX_LAG = 10
+"""Longest lag (lines) summed; a correlation still significant there is a systematic misfit, flagged elsewhere."""
+LEVERAGE_CAP = 0.9
+"""Leverages are capped here before the HC2 correction (a line that alone determines a parameter)."""
+
+
+def _lag_pairs(idx: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """Positions ``a, b`` in the sorted grid indices ``idx`` with ``idx[b] = idx[a] + k``."""
+    pos = np.searchsorted(idx, idx + k)
+    pos = np.minimum(pos, idx.size - 1)
+    a = np.nonzero(idx[pos] == idx + k)[0]
+    return a, pos[a]
+
+
+def residual_lags(u: np.ndarray, idx: np.ndarray, max_lag: int = MAX_LAG) -> int:
+    """Number of leading lags over which normalised residuals ``u`` (lines × components) are positively
+    correlated beyond one standard error of a sample autocorrelation (Bartlett's, ``√((1 + 2 Σ_{j<k} ρ_j²)/N)``:
+    a lag too many costs a little noise, one too few biases the variance low); ``idx`` are the lines' positions
+    in the grid (sorted)."""
+    n_lags = 0
+    acc = 1.0
+    for k in range(1, max_lag + 1):
+        a, b = _lag_pairs(idx, k)
+        if a.size < 3:
+            break
+        x, y = u[a], u[b]
+        den = 0.5 * float(np.sum(x**2) + np.sum(y**2))
+        rho = float(np.sum(x * y)) / den if den > 0 else 0.0
+        if rho <= np.sqrt(acc / x.size):
+            break
+        acc += 2.0 * rho**2
+        n_lags = k
+    return n_lags
+
+
+def _leverage(ls: LineStats, h: np.ndarray, basis: np.ndarray, Ninv: np.ndarray) -> np.ndarray:
+    """Per-line leverage ``trace(N⁻¹ N_t)`` of one part (``N_t`` the line's share of the normal matrix)."""
+    E, nb = ls.n_conn, basis.shape[1]
+    Nr = Ninv.reshape(nb, E, nb, E)
+    P = Nr[:, ls.pairs[:, 1], :, ls.pairs[:, 0]]  # (G, nb, nb): N⁻¹[(b, f), (a, e)] for each pair (e, f)
+    coef = h[:, None, None] * basis[:, :, None] * basis[:, None, :]  # (n, nb, nb)
+    return np.einsum("tab,tg,gba->t", coef, ls.F, P)
+
+
+def _scores(ls: LineStats, B: np.ndarray, h: np.ndarray, basis: np.ndarray, resid: np.ndarray,
+            lev: np.ndarray) -> np.ndarray:
+    """Per-line scores ``g_t`` of one part, ``(n, nb·E)`` (parameter index ``a·E + e``), HC2-corrected."""
+    y = (ls.w * resid) @ B  # (n, E)
+    g = (h[:, None, None] * basis[:, :, None] * y[:, None, :]).reshape(h.size, -1)
+    return g / np.sqrt(1.0 - np.clip(lev, 0.0, LEVERAGE_CAP))[:, None]
+
+
+def _meat(ga: np.ndarray, gb: np.ndarray, idx: np.ndarray, lags: int) -> np.ndarray:
+    """``Σ_t g_a,t g_b,tᵀ`` plus both directions of every lag up to ``lags``."""
+    M = ga.T @ gb
+    for k in range(1, lags + 1):
+        a, b = _lag_pairs(idx, k)
+        M += ga[a].T @ gb[b] + ga[b].T @ gb[a]
+    return M
+
+
+def _dof(contrib: np.ndarray) -> np.ndarray:
+    """Effective number of lines behind each parameter's variance: ``(Σ_t c_t)² / Σ_t c_t²`` over the lines'
+    model contributions ``c_t`` (``(n, P)``)."""
+    s1, s2 = contrib.sum(axis=0), np.sum(contrib**2, axis=0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(s2 > 0, s1**2 / s2, 1.0)
+
+
+def empirical_covariance(ls: LineStats, B: np.ndarray, model: Model, fit: FitResult,
+                         line_index: np.ndarray) -> FitResult:
+    """``fit`` with its covariance replaced by the residual-based HC + HAC sandwich, and per-parameter degrees
+    of freedom (``dof_re``, ``dof_im``) for the intervals.
+
+    Parameters
+    ----------
+    ls
+        The fit's per-line statistics (over the non-singular lines).
+    B
+        Pattern matrix ``(T, E)``.
+    model
+        Parameter model.
+    fit
+        The robust fit (its line factors ``h`` and parameters are kept).
+    line_index
+        Each row's position in the full grid.
+    """
+    h = fit.h
+    used = h > 0
+    if used.sum() < 3:
+        return fit
+    phi, psi = model.re_basis(ls.omega), model.im_basis(ls.omega)
+    c = model_c(phi, psi, fit.theta_re, fit.theta_im)
+    r = ls.z - (c.real @ B.T + 1j * (c.imag @ B.T))
+    idx = line_index[used]
+    # lags: from the residuals normalised by the model (as the default fit's ρ)
+    sw = np.sqrt(ls.w[used] * h[used, None])
+    parts_u = [x * sw / s for x, s in ((r.real[used], fit.s_re), (r.imag[used], fit.s_im)) if s > 0]
+    lags = residual_lags(np.concatenate(parts_u, axis=1), idx) if parts_u else 0
+    out: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+    for part, basis, res in (("re", phi, r.real), ("im", psi, r.imag)):
+        pf = fit_part(ls, h, basis, part)
+        lev = _leverage(ls, h, basis, pf.Ninv)
+        g = _scores(ls, B, h, basis, res, lev)[used]
+        M = _meat(g, g, idx, lags)
+        cov = pf.Ninv @ M @ pf.Ninv
+        # model contributions per line (for the degrees of freedom): diag(N⁻¹ (h² φφᵀ ⊗ Q_t/2) N⁻¹)
+        E, nb = ls.n_conn, basis.shape[1]
+        Q = ls.Q.real[used] / 2.0
+        contrib = np.zeros((int(used.sum()), nb * E))
+        hb = h[used, None] * basis[used]  # (t, nb)
+        for p in range(nb * E):
+            s_t = hb @ pf.Ninv[p].reshape(nb, E)  # (t, E): the line's weight on each connection's equations
+            contrib[:, p] = _quad(s_t, Q, ls.pairs)
+        d0 = np.diagonal(g.T @ g)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            lag_ratio = np.where(d0 > 0, np.diagonal(M) / d0, 1.0)
+        dof = _dof(contrib) / np.maximum(lag_ratio, 1.0)
+        out[part] = (cov, dof, g)
+    cov_re, dof_re, g_re = out["re"]
+    cov_im, dof_im, g_im = out["im"]
+    pr, pi = fit_part(ls, h, phi, "re"), fit_part(ls, h, psi, "im")
+    cov_x = pr.Ninv @ _meat(g_re, g_im, idx, lags) @ pi.Ninv
+    und_re = np.diagonal(cov_re) <= 0
+    und_im = np.diagonal(cov_im) <= 0
+    cov_re = _psd(cov_re)
+    cov_im = _psd(cov_im)
+    return replace(fit, cov_re=cov_re, cov_im=cov_im, cov_x=cov_x, dof_re=np.where(und_re, 1.0, dof_re),
+                   dof_im=np.where(und_im, 1.0, dof_im), lags=lags)
+
+
+def _quad(s: np.ndarray, Q: np.ndarray, pairs: np.ndarray) -> np.ndarray:
+    """``Σ_{(e,f) ∈ pairs} s_e Q_ef s_f`` per line."""
+    return np.sum(s[:, pairs[:, 0]] * Q * s[:, pairs[:, 1]], axis=1)
+
+
+def _psd(C: np.ndarray) -> np.ndarray:
+    """Nearest positive semi-definite symmetric matrix (negative eigenvalues of a truncated HAC sum set to 0)."""
+    C = 0.5 * (C + C.T)
+    if C.size == 0:
+        return C
+    lam, V = np.linalg.eigh(C)
+    if lam.min() >= 0:
+        return C
+    return (V * np.maximum(lam, 0.0)) @ V.T

@@ -1,0 +1,75 @@
+"""The residual-based covariance (frfid/engine/hac.py): lags from the residuals, and intervals that neither over- nor
+under-cover on H1 data whose errors are correlated between neighbouring lines (Hann window)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from frfid.engine import identify
+from frfid.engine.hac import residual_lags
+from tests.shaker_cases import LAB, ShakerTest, grounded, joined, monte_carlo
+
+
+def _ma(rng: np.random.Generator, n: int, kernel: list[float], cols: int = 4) -> np.ndarray:
+    e = rng.standard_normal((n + len(kernel), cols))
+    return np.stack([np.convolve(e[:, j], kernel, mode="valid")[:n] for j in range(cols)], axis=1)
+
+
+def test_residual_lags_follow_the_correlation_length() -> None:
+    """Over 10 seeds: the median number of lags is the true correlation length (an occasional lag too many is by
+    design: it costs a little noise, where a lag too few would bias the variance low)."""
+    idx = np.arange(2000)
+    for kernel, q in (([1.0], 0), ([1.0, 1.0], 1), ([1.0, 1.0, 1.0, 1.0], 3)):
+        lags = [residual_lags(_ma(np.random.default_rng(s), 2000, kernel), idx) for s in range(10)]
+        assert int(np.median(lags)) == q, (kernel, lags)
+        assert sum(x >= q for x in lags) >= 9, (kernel, lags)
+    # a gap in the grid: rows next to each other but two lines apart in the grid are not lag-1 neighbours
+    u = _ma(np.random.default_rng(1), 4000, [1.0, 1.0])
+    assert residual_lags(u[::2], np.arange(4000)[::2]) == 0
+
+
+def _ratio(run, name: str, p: str = "stiffness") -> float:
+    t = run.tallies[(name, p)]
+    return float(np.sqrt(np.mean(np.square(t.se))) / np.std(t.err))
+
+
+def test_soft_springs_are_not_over_covered_on_windowed_h1_data() -> None:
+    """Hann-windowed H1 (neighbouring lines' errors correlated, ρ₁ ≈ 0.4, ρ₂ ≈ 0.03): the model-based covariance's
+    AR(1) inflation and shared noise scale made the 1e6 N/m spring's k interval 1.6–1.9× too wide (coverage 100 %,
+    docs/noise.md); from the residuals it is about right. Measured with 40 runs: model 1.69, empirical 1.08."""
+    case, test = grounded(), ShakerTest(response_noise=LAB, coherence=False)
+    emp = monte_carlo(case, test, 40, seed=21)
+    model = monte_carlo(case, test, 40, seed=21, covariance="model")
+    assert _ratio(model, "11Z+") > 1.35  # the defect this replaces: the test can tell them apart
+    _calibrated(emp)
+
+
+def _calibrated(run) -> None:
+    """Predicted se / observed sd per parameter within what 40 runs can tell (the sd itself is uncertain by
+    ~11 %), and about 1 on average over the parameters (150 runs: 0.90–1.10, docs/noise.md)."""
+    ratios = {k: _ratio(run, *k) for k in run.tallies}
+    for k, r in ratios.items():
+        assert 0.7 < r < 1.5, (k, r)
+    assert 0.8 < float(np.exp(np.mean(np.log(list(ratios.values()))))) < 1.25, ratios
+
+
+def test_pair_connections_keep_their_coverage() -> None:
+    run = monte_carlo(joined(), ShakerTest(response_noise=LAB, coherence=False), 40, seed=22)
+    _calibrated(run)
+    for (c, p), t in run.tallies.items():
+        assert t.undetermined == 0
+        assert t.coverage >= 0.85, (c, p, t)
+
+
+def test_exact_data_and_the_model_option() -> None:
+    """On exact data both covariances are ~0; an unknown name is refused."""
+    case = grounded(256)
+    conn, frees = case.draw(ShakerTest(response_noise=LAB, coherence=False), np.random.default_rng(3))
+    a = identify(conn, frees, case.connections)
+    b = identify(conn, frees, case.connections, covariance="model")
+    for ca, cb in zip(a.connections, b.connections, strict=True):
+        assert ca["stiffness"].value == cb["stiffness"].value  # the estimate is the same; only its interval differs
+        assert 0.3 < ca["stiffness"].std_error / cb["stiffness"].std_error < 3.0
+    with pytest.raises(ValueError, match="covariance"):
+        identify(conn, frees, case.connections, covariance="sandwich")
