@@ -165,11 +165,11 @@ def test_shaker_coverage_150_realisations(case, level: float, coherence: bool) -
     for (c, p), t in run.tallies.items():
         print(f"{c} {p}: {t}")
         assert t.undetermined == 0, f"{c} {p}"
-        assert 0.90 <= t.coverage, f"{c} {p}: {t}"
+        assert 0.90 <= t.coverage <= 0.98, f"{c} {p}: {t}"
         e = np.array(t.err)
         ratio = np.sqrt(np.mean(np.square(t.se))) / e.std()
-        # both models are conservative on the soft springs (up to 1.84 on 11Z+, with coherence 1.62): docs/noise.md
-        assert 0.8 < ratio < 2.0, f"{c} {p}: predicted se / observed sd {ratio:.2f}"
+        # residual-based covariance: 0.91–1.08 over the cells of docs/noise.md (the model-based one reached 1.84)
+        assert 0.8 < ratio < 1.25, f"{c} {p}: predicted se / observed sd {ratio:.2f}"
         # H1's own systematic errors (force noise: k high by ~its power ratio; leakage) are small, not 0: measured
         # +0.32 sd on 11Z+ at lab noise (+0.031 %)
         assert abs(e.mean()) < 0.5 * e.std(), f"{c} {p}"

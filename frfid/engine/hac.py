@@ -128,7 +128,7 @@ def empirical_covariance(ls: LineStats, B: np.ndarray, model: Model, fit: FitRes
     sw = np.sqrt(ls.w[used] * h[used, None])
     parts_u = [x * sw / s for x, s in ((r.real[used], fit.s_re), (r.imag[used], fit.s_im)) if s > 0]
     lags = residual_lags(np.concatenate(parts_u, axis=1), idx) if parts_u else 0
-    out: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+    out: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = {}
     for part, basis, res in (("re", phi, r.real), ("im", psi, r.imag)):
         pf = fit_part(ls, h, basis, part)
         lev = _leverage(ls, h, basis, pf.Ninv)
@@ -147,11 +147,10 @@ def empirical_covariance(ls: LineStats, B: np.ndarray, model: Model, fit: FitRes
         with np.errstate(divide="ignore", invalid="ignore"):
             lag_ratio = np.where(d0 > 0, np.diagonal(M) / d0, 1.0)
         dof = _dof(contrib) / np.maximum(lag_ratio, 1.0)
-        out[part] = (cov, dof, g)
-    cov_re, dof_re, g_re = out["re"]
-    cov_im, dof_im, g_im = out["im"]
-    pr, pi = fit_part(ls, h, phi, "re"), fit_part(ls, h, psi, "im")
-    cov_x = pr.Ninv @ _meat(g_re, g_im, idx, lags) @ pi.Ninv
+        out[part] = (cov, dof, g, pf.Ninv)
+    cov_re, dof_re, g_re, ninv_re = out["re"]
+    cov_im, dof_im, g_im, ninv_im = out["im"]
+    cov_x = ninv_re @ _meat(g_re, g_im, idx, lags) @ ninv_im
     und_re = np.diagonal(cov_re) <= 0
     und_im = np.diagonal(cov_im) <= 0
     cov_re = _psd(cov_re)
