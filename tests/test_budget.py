@@ -70,7 +70,8 @@ def test_budget_entries_and_gum_combination() -> None:
             u = np.sqrt(est.std_error**2 + (0.01 * est.value) ** 2 + (0.002 * est.value) ** 2)
             assert b["std_uncertainty"] == pytest.approx(u, rel=1e-12)
             assert b["components"]["statistical"] == est.std_error
-            dof = res.diagnostics["t_dof"] * (u / est.std_error) ** 4  # Welch–Satterthwaite, ν_B = ∞
+            nu_a = est.dof if est.dof is not None else res.diagnostics["t_dof"]  # the parameter's own
+            dof = nu_a * (u / est.std_error) ** 4  # Welch–Satterthwaite, ν_B = ∞
             assert b["effective_dof"] == pytest.approx(dof, rel=1e-9)
             assert b["ci"][1] - b["ci"][0] == pytest.approx(2 * b["coverage_factor"] * u, rel=1e-12)
             assert b["ci"][1] - b["ci"][0] > est.ci[1] - est.ci[0]

@@ -133,7 +133,8 @@ def combine(results: list[ConnectionResult], terms: Mapping[str, float], dof_a: 
             if "type_b" in terms:
                 comp["type_b"] = abs(theta) * terms["type_b"]
             u_c = math.sqrt(sum(v**2 for v in comp.values()))
-            nu = dof_a * (u_c / u_a) ** 4 if u_a > 0 else math.inf
+            nu_a = est.dof if est.dof is not None else dof_a  # the parameter's own, where the fit gives one
+            nu = nu_a * (u_c / u_a) ** 4 if u_a > 0 else math.inf
             k = float(t_ppf(0.5 + confidence / 2.0, nu))
             cr.budget[name] = {"kind": "total: statistical (type A) and declared type-B terms combined (GUM)",
                                "std_uncertainty": u_c, "coverage_factor": k,

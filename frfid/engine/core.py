@@ -601,8 +601,11 @@ def _parameters(conns: list[Connection], mdl: Model, fit: FitResult, tq: float,
     tq_re, tq_im = np.full(n_re, tq), np.full(f.cov_im.shape[0], tq)
     if confidence is not None and f.dof_re is not None and f.dof_im is not None:
         p = 0.5 + confidence / 2.0
-        tq_re = np.array([float(t_ppf(p, max(v, 1.0))) for v in f.dof_re])
-        tq_im = np.array([float(t_ppf(p, max(v, 1.0))) for v in f.dof_im])
+        dof_re, dof_im = np.maximum(f.dof_re, 1.0), np.maximum(f.dof_im, 1.0)
+        tq_re = np.array([float(t_ppf(p, v)) for v in dof_re])
+        tq_im = np.array([float(t_ppf(p, v)) for v in dof_im])
+    else:
+        dof_re = dof_im = None
     out = []
     for e, c in enumerate(conns):
         params: dict[str, Estimate] = {}
@@ -611,15 +614,18 @@ def _parameters(conns: list[Connection], mdl: Model, fit: FitResult, tq: float,
         und_im = bool(f.undetermined_im[0, e]) if f.undetermined_im is not None else False
         for a, name in enumerate(mdl.re_names):
             i = a * E + e
-            params[name] = _est(f.theta_re[a, e], np.inf if und_re[a] else f.cov_re[i, i], tq_re[i])
+            params[name] = _est(f.theta_re[a, e], np.inf if und_re[a] else f.cov_re[i, i], tq_re[i],
+                                None if dof_re is None else dof_re[i])
         if mdl.name == "hysteretic":
             k, h = f.theta_re[0, e], f.theta_im[0, e]
             vk, vh, ckh = f.cov_re[e, e], f.cov_im[e, e], f.cov_x[e, e]
             eta = h / k if k != 0 else 0.0
             var_eta = (vh - 2 * eta * ckh + eta**2 * vk) / k**2 if k != 0 else np.inf
-            params["loss_factor"] = _est(eta, np.inf if (und_im or und_re[0]) else var_eta, max(tq_re[e], tq_im[e]))
+            params["loss_factor"] = _est(eta, np.inf if (und_im or und_re[0]) else var_eta, max(tq_re[e], tq_im[e]),
+                                         None if dof_im is None else min(dof_re[e], dof_im[e]))
         else:
-            params["damping"] = _est(f.theta_im[0, e], np.inf if und_im else f.cov_im[e, e], tq_im[e])
+            params["damping"] = _est(f.theta_im[0, e], np.inf if und_im else f.cov_im[e, e], tq_im[e],
+                                     None if dof_im is None else dof_im[e])
         lost = [n for n, v in params.items() if not np.isfinite(v.std_error)]
         if lost:
             warn.append(f"{', '.join(lost)} not determined by these lines (the {mdl.name} model's parameters "
@@ -637,11 +643,11 @@ def _parameters(conns: list[Connection], mdl: Model, fit: FitResult, tq: float,
     return out
 
 
-def _est(value: float, variance: float, tq: float) -> Estimate:
+def _est(value: float, variance: float, tq: float, dof: float | None = None) -> Estimate:
     se = float(np.sqrt(variance)) if np.isfinite(variance) and variance > 0 else (0.0 if variance == 0 else np.inf)
     v = float(value)
     half = float(tq) * se
-    return Estimate(v, se, (v - half, v + half))
+    return Estimate(v, se, (v - half, v + half), None if dof is None else float(dof))
 
 
 def _per_line(freq: np.ndarray, ok: np.ndarray, c: np.ndarray, sd_re: np.ndarray, sd_im: np.ndarray,

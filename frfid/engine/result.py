@@ -51,11 +51,15 @@ class Estimate:
         Standard error, same unit.
     ci
         Confidence interval ``(lo, hi)`` at the result's confidence level.
+    dof
+        Degrees of freedom of the standard error (its Student-t quantile), when it is the parameter's own;
+        ``None``: the fit's ``n_eff`` less the number of parameters.
     """
 
     value: float
     std_error: float
     ci: tuple[float, float]
+    dof: float | None = field(default=None, compare=False)
 
     def contains(self, x: float) -> bool:
         """True when ``x`` lies in the confidence interval."""
