@@ -19,6 +19,23 @@ from frfid.errors import InputError
 
 EXIT_OK, EXIT_CHECKS, EXIT_INPUT = 0, 1, 2
 H5_DOFS_HELP = "DOF-name dataset(s) in HDF5/MATLAB files: one list, or RESP,REF."
+BLAS_THREAD_VARS = ("OPENBLAS_NUM_THREADS", "GOTO_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+"""Environment variables that set the BLAS thread count; when none is set, the CLI uses one thread."""
+
+
+def single_threaded_blas() -> None:
+    """Keep BLAS (numpy's linear algebra) to one thread unless the user chose a thread count.
+
+    frfid's matrices are small (a few DOFs, or a few hundred band parameters): a BLAS thread pool costs more
+    than it saves on them, and on a machine whose cores are busy its threads wait for each other — the engine
+    of a 6-DOF, 6,400-line run took 3× longer with OpenBLAS's default threads than with one on a shared 2-core
+    machine, with identical numbers to 1e-14 (docs/performance.md). ``batch --jobs`` is how frfid uses several
+    cores. Must run before numpy is imported (OpenBLAS reads the variables when it loads); a thread count the
+    user set in any of :data:`BLAS_THREAD_VARS` is left alone.
+    """
+    if not any(os.environ.get(v) for v in BLAS_THREAD_VARS):
+        for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+            os.environ[var] = "1"
 
 
 class FrfidGroup(click.Group):
@@ -29,6 +46,7 @@ class FrfidGroup(click.Group):
     def main(self, *args: Any, standalone_mode: bool = True, **kwargs: Any) -> Any:
         """click's main, with a usage error (a bad option value, an unknown option, a missing argument) as one
         ``error:`` line on stderr and exit code 2, like every other bad input."""
+        single_threaded_blas()
         if not standalone_mode:
             return super().main(*args, standalone_mode=False, **kwargs)
         try:
