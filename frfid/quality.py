@@ -19,7 +19,7 @@
   ``B`` the peak is under-resolved and windowed FRFs are biased near it (leakage; for a Hann window the peak's
   bias is about ``(1.5 Δf / B)² / 3``).
 
-Everything is vectorised over frequency lines; loops run over DOF pairs and resonances only.
+Everything is vectorised over frequency lines and resonances; loops run over DOF pairs only.
 """
 
 from __future__ import annotations
@@ -162,53 +162,71 @@ def resolution_summary(data: FRFData) -> dict[str, Any]:
         power += np.nansum(np.abs(data.values[:, i, :]) ** 2, axis=1)
     mag = np.sqrt(power)
     peaks = np.nonzero((mag[1:-1] > mag[:-2]) & (mag[1:-1] >= mag[2:]))[0] + 1
-    best: tuple[float, float] | None = None
-    count = 0
-    for p in peaks:
-        half = mag[p] / math.sqrt(2.0)
-        lo = _half_power_crossing(f, mag, p, half, -1)
-        hi = _half_power_crossing(f, mag, p, half, +1)
-        if lo is None or hi is None:
-            continue
-        count += 1
-        bw = hi - lo
-        if best is None or bw < best[1]:
-            best = (float(f[p]), bw)
-    out["resonances"] = count
-    if best is not None:
-        lines = best[1] / step
+    half = mag[peaks] / math.sqrt(2.0)
+    lo, lo_ok = _half_power_crossings(f, mag, peaks, half, -1)
+    hi, hi_ok = _half_power_crossings(f, mag, peaks, half, +1)
+    both = lo_ok & hi_ok
+    bw = hi[both] - lo[both]
+    out["resonances"] = int(bw.size)
+    if bw.size:
+        # the first narrowest (a bandwidth that is NaN from overflowing values never wins, unless it comes first)
+        b = 0 if np.isnan(bw[0]) else int(np.nanargmin(bw))
+        lines = float(bw[b]) / step
         # the bias estimate is a small-ratio expansion: meaningless below 2 lines per bandwidth
-        out.update(frequency_hz=best[0], bandwidth_hz=best[1], lines_per_bandwidth=lines,
+        out.update(frequency_hz=float(f[peaks[both][b]]), bandwidth_hz=float(bw[b]), lines_per_bandwidth=lines,
                    peak_bias=(1.5 / lines) ** 2 / 3.0 if lines >= 2 else None,
                    leakage_risk=bool(lines < MIN_LINES_PER_BANDWIDTH))
     return out
 
 
-def _half_power_crossing(f: np.ndarray, mag: np.ndarray, p: int, half: float, direction: int) -> float | None:
-    """Frequency where ``mag`` first falls below ``half`` going from peak ``p`` in ``direction`` (interpolated),
-    or None when the curve rises above the peak first or the data end (not a resonance that stands out)."""
-    side = mag[p + direction::direction] if direction > 0 else mag[p - 1::-1]
-    if side.size == 0:
-        return None
-    k = None
-    width = 32  # look near the peak first: a noise peak is decided within a few lines (no O(n) scan per peak)
-    while True:
-        seg = side[:width]
-        below = np.nonzero(seg < half)[0]
-        above = np.nonzero(seg > mag[p])[0]
-        if above.size and (below.size == 0 or above[0] < below[0]):
-            return None
-        if below.size:
-            k = int(below[0])
-            break
-        if width >= side.size:
-            return None
+_WINDOW_CELLS = 1 << 20
+"""Most values one step of :func:`_half_power_crossings` gathers at once (peaks × window lines)."""
+
+
+def _half_power_crossings(f: np.ndarray, mag: np.ndarray, peaks: np.ndarray, half: np.ndarray,
+                          direction: int) -> tuple[np.ndarray, np.ndarray]:
+    """Per peak, the frequency (Hz) where ``mag`` first falls below ``half`` going from the peak in
+    ``direction`` (interpolated between the two lines around the crossing), and whether there is one: not when
+    the curve rises above the peak first or the data end (not a resonance that stands out).
+
+    Vectorised over peaks: the lines next to every peak are gathered in a window of 32 lines, and only the few
+    peaks not decided in it are looked at again in a window 8× wider (no O(n) scan per peak).
+    """
+    n = mag.size
+    k = np.full(peaks.size, -1, dtype=np.intp)  # lines from the peak to the first one below half power
+    todo = np.arange(peaks.size)
+    width = 32
+    while todo.size:
+        undecided = []
+        step = max(_WINDOW_CELLS // width, 1)
+        for s in range(0, todo.size, step):
+            sel = todo[s:s + step]
+            p = peaks[sel]
+            idx = p[:, None] + direction * np.arange(1, width + 1)
+            inside = (idx >= 0) & (idx < n)
+            seg = mag[np.clip(idx, 0, n - 1)]
+            below = inside & (seg < half[sel, None])
+            above = inside & (seg > mag[p][:, None])
+            any_below, any_above = below.any(axis=1), above.any(axis=1)
+            first_below = np.where(any_below, below.argmax(axis=1), width)
+            first_above = np.where(any_above, above.argmax(axis=1), width)
+            found = any_below & (first_below < first_above)
+            k[sel[found]] = first_below[found]
+            # still open: neither found in the window, and the data go on beyond it
+            rest = (n - 1 - p) if direction > 0 else p
+            undecided.append(sel[~any_below & ~any_above & (rest > width)])
+        todo = np.concatenate(undecided)
         width *= 8
-    i_out = p + direction * (k + 1)
+    out = np.full(peaks.size, np.nan)
+    ok = k >= 0
+    i_out = peaks[ok] + direction * (k[ok] + 1)
     i_in = i_out - direction
     m_in, m_out = mag[i_in], mag[i_out]
-    t = (m_in - half) / (m_in - m_out) if m_in != m_out else 0.0
-    return float(f[i_in] + t * (f[i_out] - f[i_in]))
+    h = half[ok]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(m_in != m_out, (m_in - h) / (m_in - m_out), 0.0)
+    out[ok] = f[i_in] + t * (f[i_out] - f[i_in])
+    return out, ok
 
 
 def assess(data: FRFData) -> dict[str, Any]:
