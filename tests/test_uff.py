@@ -661,6 +661,28 @@ def test_non_standard_data_lines_go_to_pyuff(tmp_path, what, change):
     assert fixed_width_values(change(text).encode(), (20,) * 4) is None, what
 
 
+@pytest.mark.parametrize(("form", "width"), [("{:20.12e}", 20), ("{:20.11E}", 20), ("{:21.14e}", 21),
+                                             ("{:13.5e}", 13), ("{:+13.5e}", 13)])
+def test_e_form_columns_give_the_doubles_float_gives(form, width):
+    """The integer fast path for E-form columns (exponents within 10**±22 of the digits) and numpy's parser for
+    the rest of the column give, bit for bit, what ``float()`` gives for each field: signs, -0.0, 15 digits,
+    exponents up to ±99 (the subnormal and overflow ends included)."""
+    from frfid.io.uff.values import _e_form, fixed_width_values
+
+    rng = np.random.default_rng(7)
+    values = rng.standard_normal(400) * 10.0 ** rng.integers(-99, 99, 400)
+    values[:6] = [0.0, -0.0, 1.0, -1.0, 9.999999999999999e98, 1.0000000000000001e-99]
+    fields = [form.format(v) for v in values]
+    assert {len(x) for x in fields} == {width}
+    per_line = 80 // width
+    lines = ["".join(fields[i:i + per_line]) + "\n" for i in range(0, len(fields), per_line)]
+    got = fixed_width_values("".join(lines).encode(), (width,) * per_line)
+    expected = np.array([float(x) for x in fields])
+    column = np.frombuffer("".join(fields).encode(), dtype=np.uint8).reshape(-1, width)
+    assert _e_form(column.min(axis=0), column.max(axis=0)) is not None  # the fast path is the one under test
+    np.testing.assert_array_equal(got.view(np.int64), expected.view(np.int64))
+
+
 def test_fixed_width_fields_may_touch():
     """Fixed-width fields are cut by column, not by blanks: ``-1.5e-100`` fills its 20 characters' neighbour."""
     from frfid.io.uff.values import fixed_width_values

@@ -4,7 +4,9 @@ pyuff parses every field of the data block with its own ``float()`` call — mos
 a large ASCII file. Files in the standard layout (every data line the same fixed-width fields, the last line a
 shorter run of whole fields), and in the same layout with every line blank-filled to 80 characters (SDynPy's
 writer; pyuff cannot read the padded last line of double-precision data), are parsed here by slicing the
-fixed-width columns out of one byte matrix and converting each column with numpy. The result is bit-identical
+fixed-width columns out of one byte matrix and converting them with numpy: columns in Fortran's E form (what
+pyuff, frfid and most analysers write) with exact integer arithmetic and one correctly rounded multiply or
+divide per number (:func:`_block_floats`), others with numpy's string parser. The result is bit-identical
 to pyuff's (``tests/test_uff.py`` compares them on every UFF file the tests know); anything outside these
 layouts returns None, and the caller hands the dataset to pyuff, so that non-standard files keep pyuff's
 reading and frfid's error messages about it.
@@ -41,6 +43,9 @@ groups)."""
 _NUMBER_BYTES = b"0123456789+-.eE \r\n"
 """All a data block in the standard layout holds; anything else (``D`` exponents, tabs, NUL, ``nan``, non-ASCII)
 goes to pyuff."""
+_POW10 = np.array([10.0**k for k in range(23)])
+"""The powers of ten a double holds exactly (10**22 is the last)."""
+_DIGIT, _SPACE, _POINT, _MINUS, _PLUS = ord("0"), ord(" "), ord("."), ord("-"), ord("+")
 
 
 def fixed_width_values(data: bytes, widths: tuple[int, ...], group: int = 1) -> np.ndarray | None:
@@ -84,11 +89,12 @@ def _standard(data: bytes, widths: tuple[int, ...], ending: bytes, split: int
     full, last = data[:split], data[split:]
     if len(full) % period:
         return None
-    rows = np.frombuffer(full, dtype=np.uint8).reshape(len(full) // period, period)
+    n = len(full) // period
+    rows = np.frombuffer(full, dtype=np.uint8).reshape(n, period)
     if not (rows[:, width:] == np.frombuffer(ending, dtype=np.uint8)).all():
         return None  # a line longer or shorter than the layout, or mixed line ends
     block = rows[:, :width]
-    if (block == 10).any() or (block == 13).any():
+    if n and block.min() < _SPACE:  # a line end inside a line: the only bytes below blank a data block may hold
         return None
     return block, last[:-len(ending)]
 
@@ -115,16 +121,96 @@ def _parse(block: np.ndarray, last: bytes, widths: tuple[int, ...], group: int) 
     if n_last == 0 or n_last > len(widths) or ends[n_last - 1] != len(last) or n_last % group or b"\r" in last:
         return None
     try:
-        columns = []
-        if len(block):
-            for start, w in zip(ends - widths, widths, strict=True):
-                column = np.ascontiguousarray(block[:, start:start + w]).view(f"S{w}")[:, 0]
-                columns.append(column.astype(np.float64))  # numpy's parser: the same doubles as float()
-        head = np.column_stack(columns).ravel() if columns else np.empty(0)
+        head = _block_floats(block, widths) if len(block) else np.empty(0)
         tail = [float(last[a:a + w]) for a, w in zip(ends[:n_last] - widths[:n_last], widths[:n_last], strict=True)]
     except ValueError:  # a blank or garbled field
         return None
     return np.concatenate([head, np.asarray(tail, dtype=np.float64)])
+
+
+def _block_floats(block: np.ndarray, widths: tuple[int, ...]) -> np.ndarray:
+    """The numbers of full data lines (a ``(lines, sum(widths))`` byte matrix of the bytes ``0-9+-.eE`` and blank
+    only, as :func:`fixed_width_values` makes sure), in reading order, as ``float()`` reads them.
+
+    A column of fields in Fortran's E form, right-aligned in the same places on every line
+    (``[blanks][sign]d.ddd…e±dd``, at most 15 significant digits: what pyuff, frfid and most analysers write), is
+    converted with exact arithmetic: the digits as an integer ``m`` (< 2**53, summed exactly in doubles) and the
+    value ``m × 10**q`` or ``m / 10**-q`` — one correctly rounded operation on two exact doubles while
+    ``|q| <= 22`` (Clinger's fast path, which C's ``strtod`` and Python's ``float()`` take too): the very double
+    ``float()`` gives, at a fraction of the cost. Fields with larger exponents, and columns in any other form, go
+    through numpy's string parser (the same doubles as ``float()``).
+
+    Raises
+    ------
+    ValueError
+        A field that is not a number (from numpy's parser).
+    """
+    n = len(block)
+    lo, hi = block.min(axis=0), block.max(axis=0)
+    starts = np.cumsum(widths) - widths
+    forms = [_e_form(lo[a:a + w], hi[a:a + w]) for a, w in zip(starts, widths, strict=True)]
+    if len(set(widths)) == 1 and len(set(forms)) == 1 and forms[0] is not None:  # every column alike: at once
+        return _e_values(block.reshape(n, len(widths), widths[0]), *forms[0]).ravel()
+    columns = []
+    for a, w, form in zip(starts, widths, forms, strict=True):
+        col = block[:, a:a + w]
+        columns.append(_e_values(col[:, None, :], *form)[:, 0] if form is not None else _text_floats(col))
+    return np.column_stack(columns).ravel()
+
+
+def _text_floats(fields: np.ndarray) -> np.ndarray:
+    """numpy's string parser on fixed-width fields (``(..., width)`` bytes): the same doubles as ``float()``."""
+    return np.ascontiguousarray(fields).view(f"S{fields.shape[-1]}")[..., 0].astype(np.float64)
+
+
+def _e_values(fields: np.ndarray, point: int, k: int) -> np.ndarray:
+    """The values of fields ``(lines, columns, width)`` in the E form :func:`_e_form` found (decimal point at
+    ``point``, ``k`` fraction digits)."""
+    w = fields.shape[-1]
+    weight = np.zeros(w)
+    weight[point - 1] = 10.0**k
+    weight[point + 1:point + 1 + k] = 10.0 ** np.arange(k - 1, -1, -1)
+    # the digits' bytes weighted and summed: integers below 2**53 throughout, so exact in any order
+    m = np.einsum("ncw,w->nc", fields.astype(np.float64), weight) - _DIGIT * float(weight.sum())
+    e = (fields[..., w - 2].astype(np.int64) - _DIGIT) * 10 + (fields[..., w - 1].astype(np.int64) - _DIGIT)
+    q = np.where(fields[..., w - 3] == _MINUS, -e, e) - k
+    qa = np.minimum(np.abs(q), 22)
+    out = np.where(q >= 0, m * _POW10[qa], m / _POW10[qa])
+    if point >= 2:
+        out = np.where(fields[..., point - 2] == _MINUS, -out, out)
+    slow = np.abs(q) > 22
+    if slow.any():
+        out[slow] = _text_floats(fields[slow])
+    return out
+
+
+def _e_form(lo: np.ndarray, hi: np.ndarray) -> tuple[int, int] | None:
+    """(decimal point's place, number of fraction digits) when every field of a column is
+    ``[blanks][sign]d.ddd…[eE][+-]dd`` with its point and exponent in the same places, else None.
+
+    Decided from the smallest (``lo``) and largest (``hi``) byte at each place of the column's fields: among the
+    bytes a data line may hold, a range ``'0'…'9'`` holds digits only, ``' '…'-'`` only blank, ``+`` and ``-``,
+    ``'+'…'-'`` only signs and ``'E'…'e'`` only the exponent letters.
+    """
+    w = lo.size
+    if w < 6:
+        return None
+    where = np.nonzero((lo == _POINT) & (hi == _POINT))[0]
+    if where.size != 1:
+        return None
+    point = int(where[0])
+    k = w - 5 - point  # fraction digits, between the point and the exponent letter
+    if point < 1 or k < 1 or k > 14:  # at most 15 digits: the integer of the digits stays below 2**53
+        return None
+    digit = (lo >= _DIGIT) & (hi <= _DIGIT + 9)
+    if not (digit[point - 1] and digit[point + 1:w - 4].all() and digit[w - 2:].all()):
+        return None
+    if not (lo[w - 4] >= ord("E") and hi[w - 4] <= ord("e") and lo[w - 3] >= _PLUS and hi[w - 3] <= _MINUS):
+        return None
+    if point >= 2 and not (lo[point - 2] >= _SPACE and hi[point - 2] <= _MINUS
+                           and (lo[:point - 2] == _SPACE).all() and (hi[:point - 2] == _SPACE).all()):
+        return None
+    return point, k
 
 
 def dataset_values(header: dict[str, Any], data: bytes) -> dict[str, Any] | None:
