@@ -218,26 +218,48 @@ class FRFData:
         InputError
             Naming the response/reference pairs that were measured neither way.
         """
-        dofs = [parse_dof(d) for d in dofs]
         src = self.values if not coherence else self.coherence
         if src is None:
             src = np.full(self.values.shape, np.nan)
-        rows = {d: i for i, d in enumerate(self.responses)}
-        cols = {d: j for j, d in enumerate(self.references)}
+        rows, cols, filled = self.matrix_index(dofs)
+        notices = []
+        if filled and not coherence:
+            notices.append(f"{self.source}: filled {', '.join(filled)} by reciprocity (H_ij = H_ji)")
+        flat = rows * src.shape[2] + cols
+        return np.take(src.reshape(src.shape[0], -1), flat, axis=1), notices  # C-contiguous, as the engine expects
+
+    def matrix_index(self, dofs: Sequence[DOF | str]) -> tuple[np.ndarray, np.ndarray, list[str]]:
+        """Where :meth:`matrix` takes each entry from: ``values[:, rows, cols]`` is the matrix over ``dofs``.
+
+        Returns
+        -------
+        rows, cols, filled
+            Integer ``(m, m)`` response and reference indices, and the ``resp/ref`` names of the entries filled
+            by reciprocity (H_ij = H_ji).
+
+        Raises
+        ------
+        InputError
+            Naming the response/reference pairs that were measured neither way.
+        """
+        dofs = [parse_dof(d) for d in dofs]
+        resp = {d: i for i, d in enumerate(self.responses)}
+        ref = {d: j for j, d in enumerate(self.references)}
         measured = self.measured
         m = len(dofs)
-        out = np.empty((self.n_lines, m, m), dtype=src.dtype)
+        rows = np.zeros((m, m), dtype=np.intp)
+        cols = np.zeros((m, m), dtype=np.intp)
         missing: list[str] = []
         filled: list[str] = []
         for a, da in enumerate(dofs):
             for b, db in enumerate(dofs):
-                i, j = rows.get(da), cols.get(db)
+                i, j = resp.get(da), ref.get(db)
                 if i is not None and j is not None and measured[i, j]:
-                    out[:, a, b] = src[:, i, j]
+                    rows[a, b], cols[a, b] = i, j
                     continue
-                i, j = rows.get(db), cols.get(da)
+                i, j = resp.get(db), ref.get(da)
                 if i is not None and j is not None and measured[i, j]:
-                    out[:, a, b] = src[:, i, j]
+                    rows[a, b], cols[a, b] = i, j
                     filled.append(f"{da.name}/{db.name}")
                     continue
                 missing.append(f"{da.name}/{db.name}")
@@ -245,10 +267,7 @@ class FRFData:
             raise InputError(
                 f"cannot complete the FRF matrix over {', '.join(d.name for d in dofs)}: response/reference "
                 f"pair(s) {', '.join(missing)} measured neither way", self.source)
-        notices = []
-        if filled and not coherence:
-            notices.append(f"{self.source}: filled {', '.join(filled)} by reciprocity (H_ij = H_ji)")
-        return out, notices
+        return rows, cols, filled
 
 
 # ---------------------------------------------------------------------- grids and assembly

@@ -25,6 +25,7 @@ class State:
     def __post_init__(self) -> None:
         self._measured = [ds.measured for ds in self.datasets]  # one scan of each dataset
         self._home = {d: k for k, ds in enumerate(self.datasets) for d in ds.dofs}
+        self._indices: dict[tuple, tuple[np.ndarray, np.ndarray, list[str]]] = {}
 
     @property
     def dofs(self) -> list[DOF]:
@@ -33,11 +34,31 @@ class State:
     def load(self, sel: slice | np.ndarray, dofs: Sequence[DOF],
              coherence: bool) -> tuple[np.ndarray, np.ndarray | None, list[str]]:
         """Receptance (and coherence) matrices over ``dofs`` for some of the aligned lines."""
+        ds, lines = self.datasets[0], self.index[0][sel]
+        if len(self.datasets) == 1 and ds.quantity == "receptance" and lines.size:
+            # lines of a receptance dataset as they are: nothing to convert, and a subset of data checked on
+            # reading cannot fail FRFData's checks, so gather the matrix without building a dataset per chunk
+            rows, cols, filled = self._index(ds, dofs)
+            notices = [f"{ds.source}: filled {', '.join(filled)} by reciprocity (H_ij = H_ji)"] if filled else []
+            H = np.take(ds.values[lines].reshape(lines.size, -1), rows * ds.values.shape[2] + cols, axis=1)
+            coh = None
+            if coherence:
+                src = ds.coherence[lines] if ds.coherence is not None else np.full((lines.size, *ds.values.shape[1:]),
+                                                                                 np.nan)
+                coh = np.take(src.reshape(lines.size, -1), rows * ds.values.shape[2] + cols, axis=1)
+            return H, coh, notices
         parts = [ds.select_lines(ix[sel]).to_receptance() for ds, ix in zip(self.datasets, self.index, strict=True)]
         data = block_diagonal(parts) if len(parts) > 1 else parts[0]
         H, notices = data.matrix(dofs)
         coh = data.matrix(dofs, coherence=True)[0] if coherence else None
         return H, coh, notices
+
+    def _index(self, ds: FRFData, dofs: Sequence[DOF]) -> tuple[np.ndarray, np.ndarray, list[str]]:
+        """:meth:`FRFData.matrix_index` of a dataset over ``dofs``, worked out once per DOF set."""
+        key = (id(ds), tuple(dofs))
+        if key not in self._indices:
+            self._indices[key] = ds.matrix_index(dofs)
+        return self._indices[key]
 
     def direct(self, a: DOF, b: DOF) -> bool:
         """Response ``a`` / reference ``b`` was measured (within one dataset)."""

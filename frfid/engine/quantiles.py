@@ -36,6 +36,7 @@ beyond ~1e-150 for small ``df``), mpmath spot checks put these at ≤ 3e-14.
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import TYPE_CHECKING
 
@@ -244,8 +245,13 @@ def _gamma_start(a: float, prob: float, upper: bool) -> float:
     return math.log(a) + 3.0 * math.log(w) if w > 0.0 else math.log(a)
 
 
+@functools.lru_cache(maxsize=4096)
 def _gamma_inv(a: float, prob: float, upper: bool) -> float:
-    """``x`` with ``P(a, x) = prob`` (``Q(a, x) = prob`` if ``upper``), ``0 < prob < 1``."""
+    """``x`` with ``P(a, x) = prob`` (``Q(a, x) = prob`` if ``upper``), ``0 < prob < 1``.
+
+    Cached (a pure function of its three arguments): one identification asks for the same χ² quantiles many
+    times (the robust fit's calibration asks for ``χ²_ν``'s median and 90 % point at its bracket's ends at every
+    iteration)."""
     if prob > 0.5:  # solve on the tail that holds at most 1/2; 1 - prob is exact here
         prob, upper = 1.0 - prob, not upper
     u = _gamma_start(a, prob, upper)
