@@ -179,8 +179,30 @@ def resolution_summary(data: FRFData) -> dict[str, Any]:
     return out
 
 
-_WINDOW_CELLS = 1 << 20
-"""Most values one step of :func:`_half_power_crossings` gathers at once (peaks × window lines)."""
+def _first_beyond(x: np.ndarray, start: np.ndarray, limit: np.ndarray, above: bool) -> np.ndarray:
+    """Per query, the first index ``i >= start`` with ``x[i] > limit`` (``above``) or ``x[i] < limit``, or
+    ``x.size`` when there is none.
+
+    Binary lifting over a table of running maxima (minima) of ``x`` over windows of 1, 2, 4, … lines: about
+    ``log2(n)`` vectorised steps over all queries, however far each has to look.
+    """
+    n = x.size
+    pad = -np.inf if above else np.inf
+    levels = max(int(n).bit_length(), 1)
+    reduce = np.maximum if above else np.minimum
+    table = [np.concatenate([x, np.full((1 << levels) + 1, pad)])]
+    for k in range(1, levels + 1):  # table[k][i]: max (min) of x[i : i + 2**k]
+        prev, h = table[-1], 1 << (k - 1)
+        table.append(reduce(prev[:-h], prev[h:]))
+    pos = start.copy()
+    for k in range(levels, -1, -1):
+        t = table[k]
+        inside = pos < t.size
+        blk = t[np.minimum(pos, t.size - 1)]
+        # the whole window [pos, pos + 2**k) stays on this side of the limit: jump over it
+        jump = inside & ((blk <= limit) if above else (blk >= limit))
+        pos = np.where(jump, pos + (1 << k), pos)
+    return np.minimum(pos, n)
 
 
 def _half_power_crossings(f: np.ndarray, mag: np.ndarray, peaks: np.ndarray, half: np.ndarray,
@@ -189,37 +211,17 @@ def _half_power_crossings(f: np.ndarray, mag: np.ndarray, peaks: np.ndarray, hal
     ``direction`` (interpolated between the two lines around the crossing), and whether there is one: not when
     the curve rises above the peak first or the data end (not a resonance that stands out).
 
-    Vectorised over peaks: the lines next to every peak are gathered in a window of 32 lines, and only the few
-    peaks not decided in it are looked at again in a window 8× wider (no O(n) scan per peak).
+    Vectorised over peaks (:func:`_first_beyond`: no scan per peak).
     """
     n = mag.size
-    k = np.full(peaks.size, -1, dtype=np.intp)  # lines from the peak to the first one below half power
-    todo = np.arange(peaks.size)
-    width = 32
-    while todo.size:
-        undecided = []
-        step = max(_WINDOW_CELLS // width, 1)
-        for s in range(0, todo.size, step):
-            sel = todo[s:s + step]
-            p = peaks[sel]
-            idx = p[:, None] + direction * np.arange(1, width + 1)
-            inside = (idx >= 0) & (idx < n)
-            seg = mag[np.clip(idx, 0, n - 1)]
-            below = inside & (seg < half[sel, None])
-            above = inside & (seg > mag[p][:, None])
-            any_below, any_above = below.any(axis=1), above.any(axis=1)
-            first_below = np.where(any_below, below.argmax(axis=1), width)
-            first_above = np.where(any_above, above.argmax(axis=1), width)
-            found = any_below & (first_below < first_above)
-            k[sel[found]] = first_below[found]
-            # still open: neither found in the window, and the data go on beyond it
-            rest = (n - 1 - p) if direction > 0 else p
-            undecided.append(sel[~any_below & ~any_above & (rest > width)])
-        todo = np.concatenate(undecided)
-        width *= 8
+    x = mag if direction > 0 else mag[::-1]
+    p = peaks if direction > 0 else n - 1 - peaks
+    below = _first_beyond(x, p + 1, half, above=False)
+    rise = _first_beyond(x, p + 1, x[p], above=True)
+    ok = (below < n) & (below < rise)
+    k = below[ok] - p[ok] - 1  # lines from the peak to the first one below half power
     out = np.full(peaks.size, np.nan)
-    ok = k >= 0
-    i_out = peaks[ok] + direction * (k[ok] + 1)
+    i_out = peaks[ok] + direction * (k + 1)
     i_in = i_out - direction
     m_in, m_out = mag[i_in], mag[i_out]
     h = half[ok]
