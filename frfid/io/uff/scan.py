@@ -5,6 +5,8 @@ from __future__ import annotations
 import bisect
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from frfid.errors import InputError
 from frfid.io.uff.codes import _FIRST_LINE_DELIM, _LINE_DELIM, _NONE_LABELS, _PYUFF_DELIM, _RECORD6
 
@@ -52,8 +54,14 @@ def _delimiters(raw: bytes, path: str) -> list[int]:
     Inside a dataset 58b the payload may hold any bytes, ``    -1\n`` included: its end is taken from record 1's
     byte count (:func:`_binary_payloads`), and delimiter-like bytes inside it are not delimiters.
     """
-    pyuff_rule, payloads = _binary_payloads(raw, [m.start() + 4 for m in _PYUFF_DELIM.finditer(raw)])
-    line_rule = [m.start(1) for m in _LINE_DELIM.finditer(raw)]
+    candidates = _minus_ones(raw)
+    pyuff_rule, payloads = _binary_payloads(raw, [p for p in candidates if p >= 4 and _PYUFF_DELIM.match(raw, p - 4)])
+    line_rule = []
+    for p in candidates:
+        s = raw.rfind(b"\n", 0, p)
+        m = _LINE_DELIM.match(raw, s) if s >= 0 else None
+        if m and m.start(1) == p:
+            line_rule.append(p)
     m0 = _FIRST_LINE_DELIM.match(raw)
     if m0:
         line_rule.insert(0, m0.start(1))
@@ -64,6 +72,27 @@ def _delimiters(raw: bytes, path: str) -> list[int]:
         raise InputError(f"line {line}: a '-1' delimiter line not in the standard form (I6: four blanks, then "
                          "-1, then nothing or 74 blanks); pyuff would misread the file", path)
     return pyuff_rule
+
+
+def _minus_ones(raw: bytes) -> list[int]:
+    """Offsets of every ``-1`` followed by a blank, a tab, a line end or the end of the file, in order.
+
+    Both delimiter rules (:data:`_PYUFF_DELIM`, :data:`_LINE_DELIM`) match only at such a ``-1``; each candidate
+    is then checked with the rule itself. Found by comparing the bytes two at a time (numpy, at both
+    alignments): a regular expression looking for the rules stops at every ``-`` of the data lines' exponents.
+    """
+    n = len(raw)
+    if n < 2:
+        return []
+    found = []
+    for off in (0, 1):
+        pairs = np.frombuffer(raw, dtype="<u2", count=(n - off) // 2, offset=off)
+        found.append(np.flatnonzero(pairs == 0x312D) * 2 + off)  # b"-1" read as a little-endian uint16
+    at = np.sort(np.concatenate(found))
+    after = at + 2
+    nxt = np.frombuffer(raw, dtype=np.uint8)[np.minimum(after, n - 1)]
+    keep = (after >= n) | (nxt == 32) | (nxt == 9) | (nxt == 10) | (nxt == 13)
+    return at[keep].tolist()
 
 
 def _inside(payloads: list[tuple[int, int]], pos: int) -> bool:
