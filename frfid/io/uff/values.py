@@ -167,11 +167,12 @@ def _e_values(fields: np.ndarray, point: int, k: int) -> np.ndarray:
     """The values of fields ``(lines, columns, width)`` in the E form :func:`_e_form` found (decimal point at
     ``point``, ``k`` fraction digits)."""
     w = fields.shape[-1]
-    weight = np.zeros(w)
-    weight[point - 1] = 10.0**k
-    weight[point + 1:point + 1 + k] = 10.0 ** np.arange(k - 1, -1, -1)
+    weight = np.zeros(k + 2)  # over the digit before the point, the point (weight 0) and the fraction digits
+    weight[0] = 10.0**k
+    weight[2:] = 10.0 ** np.arange(k - 1, -1, -1)
     # the digits' bytes weighted and summed: integers below 2**53 throughout, so exact in any order
-    m = np.einsum("ncw,w->nc", fields.astype(np.float64), weight) - _DIGIT * float(weight.sum())
+    digits = fields[..., point - 1:point + 1 + k].astype(np.float64)
+    m = np.einsum("ncw,w->nc", digits, weight) - _DIGIT * float(weight.sum())
     e = (fields[..., w - 2].astype(np.int64) - _DIGIT) * 10 + (fields[..., w - 1].astype(np.int64) - _DIGIT)
     q = np.where(fields[..., w - 3] == _MINUS, -e, e) - k
     qa = np.minimum(np.abs(q), 22)
