@@ -70,7 +70,7 @@ def reciprocity_summary(data: FRFData) -> list[dict[str, Any]]:
     rows = {d: i for i, d in enumerate(data.responses)}
     cols = {d: j for j, d in enumerate(data.references)}
     measured = data.measured
-    out = []
+    pairs = []
     dofs = data.dofs
     for a in range(len(dofs)):
         for b in range(a + 1, len(dofs)):
@@ -79,14 +79,28 @@ def reciprocity_summary(data: FRFData) -> list[dict[str, Any]]:
             ji = (rows.get(db), cols.get(da))
             if None in ij or None in ji or not (measured[ij] and measured[ji]):
                 continue
-            h1, h2 = data.values[:, ij[0], ij[1]], data.values[:, ji[0], ji[1]]
-            scale = 0.5 * (np.abs(h1) + np.abs(h2))
-            ok = scale > 0
-            if not ok.any():
+            pairs.append((f"{da.name}/{db.name}", ij, ji))
+    if not pairs:
+        return []
+    v = data.values
+    h1 = v[:, [p[1][0] for p in pairs], [p[1][1] for p in pairs]]  # (lines, pairs)
+    h2 = v[:, [p[2][0] for p in pairs], [p[2][1] for p in pairs]]
+    scale = 0.5 * (np.abs(h1) + np.abs(h2))
+    ok = scale > 0
+    whole = ok.all(axis=0)  # pairs with every line usable: their statistics at once, column by column
+    med = np.full(len(pairs), np.nan)
+    p95 = np.full(len(pairs), np.nan)
+    if whole.any():
+        rel = np.abs(h1[:, whole] - h2[:, whole]) / scale[:, whole]
+        med[whole], p95[whole] = np.median(rel, axis=0), np.percentile(rel, 95, axis=0)
+    out = []
+    for k, (name, _, _) in enumerate(pairs):
+        if not whole[k]:
+            if not ok[:, k].any():
                 continue
-            rel = np.abs(h1 - h2)[ok] / scale[ok]
-            out.append({"pair": f"{da.name}/{db.name}", "median": float(np.median(rel)),
-                        "p95": float(np.percentile(rel, 95))})
+            rel_k = np.abs(h1[:, k] - h2[:, k])[ok[:, k]] / scale[ok[:, k], k]
+            med[k], p95[k] = np.median(rel_k), np.percentile(rel_k, 95)
+        out.append({"pair": name, "median": float(med[k]), "p95": float(p95[k])})
     return out
 
 
