@@ -17,7 +17,15 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
+if not any(os.environ.get(v) for v in ("OPENBLAS_NUM_THREADS", "GOTO_NUM_THREADS", "OMP_NUM_THREADS",
+                                       "MKL_NUM_THREADS")):
+    # BLAS on one thread, as the frfid CLI runs it (frfid/cli.py::single_threaded_blas): the in-process rows then
+    # time the engine as `frfid identify` runs it. The baselines' numpy calls (batched inverses of small matrices,
+    # per-line pinv) do not use BLAS threads either way. Set OPENBLAS_NUM_THREADS to time another set-up.
+    for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ[_var] = "1"
+
+import numpy as np  # after the thread count: OpenBLAS reads it when numpy loads
 
 ROOT = Path(__file__).resolve().parents[1]
 PY = sys.executable
