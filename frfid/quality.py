@@ -19,7 +19,7 @@
   ``B`` the peak is under-resolved and windowed FRFs are biased near it (leakage; for a Hann window the peak's
   bias is about ``(1.5 Δf / B)² / 3``).
 
-Everything is vectorised over frequency lines; loops run over DOF pairs and resonances only.
+Everything is vectorised over frequency lines and resonances; loops run over DOF pairs only.
 """
 
 from __future__ import annotations
@@ -70,7 +70,7 @@ def reciprocity_summary(data: FRFData) -> list[dict[str, Any]]:
     rows = {d: i for i, d in enumerate(data.responses)}
     cols = {d: j for j, d in enumerate(data.references)}
     measured = data.measured
-    out = []
+    pairs = []
     dofs = data.dofs
     for a in range(len(dofs)):
         for b in range(a + 1, len(dofs)):
@@ -79,14 +79,28 @@ def reciprocity_summary(data: FRFData) -> list[dict[str, Any]]:
             ji = (rows.get(db), cols.get(da))
             if None in ij or None in ji or not (measured[ij] and measured[ji]):
                 continue
-            h1, h2 = data.values[:, ij[0], ij[1]], data.values[:, ji[0], ji[1]]
-            scale = 0.5 * (np.abs(h1) + np.abs(h2))
-            ok = scale > 0
-            if not ok.any():
+            pairs.append((f"{da.name}/{db.name}", ij, ji))
+    if not pairs:
+        return []
+    v = data.values
+    h1 = v[:, [p[1][0] for p in pairs], [p[1][1] for p in pairs]]  # (lines, pairs)
+    h2 = v[:, [p[2][0] for p in pairs], [p[2][1] for p in pairs]]
+    scale = 0.5 * (np.abs(h1) + np.abs(h2))
+    ok = scale > 0
+    whole = ok.all(axis=0)  # pairs with every line usable: their statistics at once, column by column
+    med = np.full(len(pairs), np.nan)
+    p95 = np.full(len(pairs), np.nan)
+    if whole.any():
+        rel = np.abs(h1[:, whole] - h2[:, whole]) / scale[:, whole]
+        med[whole], p95[whole] = np.median(rel, axis=0), np.percentile(rel, 95, axis=0)
+    out = []
+    for k, (name, _, _) in enumerate(pairs):
+        if not whole[k]:
+            if not ok[:, k].any():
                 continue
-            rel = np.abs(h1 - h2)[ok] / scale[ok]
-            out.append({"pair": f"{da.name}/{db.name}", "median": float(np.median(rel)),
-                        "p95": float(np.percentile(rel, 95))})
+            rel_k = np.abs(h1[:, k] - h2[:, k])[ok[:, k]] / scale[ok[:, k], k]
+            med[k], p95[k] = np.median(rel_k), np.percentile(rel_k, 95)
+        out.append({"pair": name, "median": float(med[k]), "p95": float(p95[k])})
     return out
 
 
@@ -162,53 +176,73 @@ def resolution_summary(data: FRFData) -> dict[str, Any]:
         power += np.nansum(np.abs(data.values[:, i, :]) ** 2, axis=1)
     mag = np.sqrt(power)
     peaks = np.nonzero((mag[1:-1] > mag[:-2]) & (mag[1:-1] >= mag[2:]))[0] + 1
-    best: tuple[float, float] | None = None
-    count = 0
-    for p in peaks:
-        half = mag[p] / math.sqrt(2.0)
-        lo = _half_power_crossing(f, mag, p, half, -1)
-        hi = _half_power_crossing(f, mag, p, half, +1)
-        if lo is None or hi is None:
-            continue
-        count += 1
-        bw = hi - lo
-        if best is None or bw < best[1]:
-            best = (float(f[p]), bw)
-    out["resonances"] = count
-    if best is not None:
-        lines = best[1] / step
+    half = mag[peaks] / math.sqrt(2.0)
+    lo, lo_ok = _half_power_crossings(f, mag, peaks, half, -1)
+    hi, hi_ok = _half_power_crossings(f, mag, peaks, half, +1)
+    both = lo_ok & hi_ok
+    bw = hi[both] - lo[both]
+    out["resonances"] = int(bw.size)
+    if bw.size:
+        # the first narrowest (a bandwidth that is NaN from overflowing values never wins, unless it comes first)
+        b = 0 if np.isnan(bw[0]) else int(np.nanargmin(bw))
+        lines = float(bw[b]) / step
         # the bias estimate is a small-ratio expansion: meaningless below 2 lines per bandwidth
-        out.update(frequency_hz=best[0], bandwidth_hz=best[1], lines_per_bandwidth=lines,
+        out.update(frequency_hz=float(f[peaks[both][b]]), bandwidth_hz=float(bw[b]), lines_per_bandwidth=lines,
                    peak_bias=(1.5 / lines) ** 2 / 3.0 if lines >= 2 else None,
                    leakage_risk=bool(lines < MIN_LINES_PER_BANDWIDTH))
     return out
 
 
-def _half_power_crossing(f: np.ndarray, mag: np.ndarray, p: int, half: float, direction: int) -> float | None:
-    """Frequency where ``mag`` first falls below ``half`` going from peak ``p`` in ``direction`` (interpolated),
-    or None when the curve rises above the peak first or the data end (not a resonance that stands out)."""
-    side = mag[p + direction::direction] if direction > 0 else mag[p - 1::-1]
-    if side.size == 0:
-        return None
-    k = None
-    width = 32  # look near the peak first: a noise peak is decided within a few lines (no O(n) scan per peak)
-    while True:
-        seg = side[:width]
-        below = np.nonzero(seg < half)[0]
-        above = np.nonzero(seg > mag[p])[0]
-        if above.size and (below.size == 0 or above[0] < below[0]):
-            return None
-        if below.size:
-            k = int(below[0])
-            break
-        if width >= side.size:
-            return None
-        width *= 8
-    i_out = p + direction * (k + 1)
+def _first_beyond(x: np.ndarray, start: np.ndarray, limit: np.ndarray, above: bool) -> np.ndarray:
+    """Per query, the first index ``i >= start`` with ``x[i] > limit`` (``above``) or ``x[i] < limit``, or
+    ``x.size`` when there is none.
+
+    Binary lifting over a table of running maxima (minima) of ``x`` over windows of 1, 2, 4, … lines: about
+    ``log2(n)`` vectorised steps over all queries, however far each has to look.
+    """
+    n = x.size
+    pad = -np.inf if above else np.inf
+    levels = max(int(n).bit_length(), 1)
+    reduce = np.maximum if above else np.minimum
+    table = [np.concatenate([x, np.full((1 << levels) + 1, pad)])]
+    for k in range(1, levels + 1):  # table[k][i]: max (min) of x[i : i + 2**k]
+        prev, h = table[-1], 1 << (k - 1)
+        table.append(reduce(prev[:-h], prev[h:]))
+    pos = start.copy()
+    for k in range(levels, -1, -1):
+        t = table[k]
+        inside = pos < t.size
+        blk = t[np.minimum(pos, t.size - 1)]
+        # the whole window [pos, pos + 2**k) stays on this side of the limit: jump over it
+        jump = inside & ((blk <= limit) if above else (blk >= limit))
+        pos = np.where(jump, pos + (1 << k), pos)
+    return np.minimum(pos, n)
+
+
+def _half_power_crossings(f: np.ndarray, mag: np.ndarray, peaks: np.ndarray, half: np.ndarray,
+                          direction: int) -> tuple[np.ndarray, np.ndarray]:
+    """Per peak, the frequency (Hz) where ``mag`` first falls below ``half`` going from the peak in
+    ``direction`` (interpolated between the two lines around the crossing), and whether there is one: not when
+    the curve rises above the peak first or the data end (not a resonance that stands out).
+
+    Vectorised over peaks (:func:`_first_beyond`: no scan per peak).
+    """
+    n = mag.size
+    x = mag if direction > 0 else mag[::-1]
+    p = peaks if direction > 0 else n - 1 - peaks
+    below = _first_beyond(x, p + 1, half, above=False)
+    rise = _first_beyond(x, p + 1, x[p], above=True)
+    ok = (below < n) & (below < rise)
+    k = below[ok] - p[ok] - 1  # lines from the peak to the first one below half power
+    out = np.full(peaks.size, np.nan)
+    i_out = peaks[ok] + direction * (k + 1)
     i_in = i_out - direction
     m_in, m_out = mag[i_in], mag[i_out]
-    t = (m_in - half) / (m_in - m_out) if m_in != m_out else 0.0
-    return float(f[i_in] + t * (f[i_out] - f[i_in]))
+    h = half[ok]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(m_in != m_out, (m_in - h) / (m_in - m_out), 0.0)
+    out[ok] = f[i_in] + t * (f[i_out] - f[i_in])
+    return out, ok
 
 
 def assess(data: FRFData) -> dict[str, Any]:
