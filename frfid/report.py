@@ -26,7 +26,7 @@ fractional model's parameters and ``diagnostics.frequency_trend``; nothing of 1 
 
 INTERVAL_KINDS = {
     "ci": "statistical (type A): from the scatter of the fit, at the report's confidence level; std_error is its "
-          "standard error",
+          "standard error, dof the degrees of freedom of its Student-t quantile",
     "total.ci": "present when type-B terms were declared (settings.uncertainty_budget): the statistical and the "
                 "declared terms combined (GUM; Welch-Satterthwaite effective dof, Student-t coverage factor); "
                 "total.components lists each standard uncertainty",
@@ -149,6 +149,8 @@ def build_report(result: Result, inputs: dict[str, Any], settings: dict[str, Any
         for key, est in cr.parameters.items():
             f = per[key][1]
             c[key] = {"value": est.value / f, "ci": [est.ci[0] / f, est.ci[1] / f], "std_error": est.std_error / f}
+            if est.dof is not None and math.isfinite(est.std_error):
+                c[key]["dof"] = est.dof
             c[key]["interval_reliable"] = key not in cr.unreliable
             if key in cr.budget:
                 c[key]["total"] = _scaled_budget(cr.budget[key], f)

@@ -66,7 +66,10 @@ class Estimate:
         return bool(self.ci[0] <= x <= self.ci[1])
 
     def to_dict(self) -> dict[str, Any]:
-        return _num({"value": self.value, "std_error": self.std_error, "ci": list(self.ci)})
+        d: dict[str, Any] = {"value": self.value, "std_error": self.std_error, "ci": list(self.ci)}
+        if self.dof is not None and math.isfinite(self.std_error):
+            d["dof"] = self.dof
+        return _num(d)
 
 
 @dataclass
