@@ -192,6 +192,17 @@ def test_magnitude_only_noise_on_damped_structures_is_flagged(scenario: str) -> 
 
     assert flagged(mc.Noise("magnitude", 0.10)) == 5
     assert flagged(mc.Noise("complex", 0.05)) == 0
+    # per connection: an interval whose bias bound ε²|θ| exceeds half its standard error is marked unreliable —
+    # the tightest (relative) intervals, not the wide ones (grounded: 15Z+ and 25Z+ at ±0.3–0.5 %, not 1Z+ at ±1.2 %)
+    for noise, expect in ((mc.Noise("magnitude", 0.10), True), (mc.Noise("complex", 0.05), False)):
+        res = sc.identify(noise, rng)
+        rel = {cr.name: cr["stiffness"].std_error / abs(cr["stiffness"].value) for cr in res.connections}
+        marked = {cr.name for cr in res.connections if any("non-circular" in r for r in cr.reasons)}
+        if expect:
+            assert min(rel, key=rel.get) in marked
+            assert all(rel[m] <= rel[u] for m in marked for u in set(rel) - marked)
+        else:
+            assert not marked
 
 
 def test_shaker_noise_is_circular() -> None:

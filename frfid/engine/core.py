@@ -324,15 +324,18 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
                         "model does not describe the data (a connection missing or misplaced, or another model "
                         "needed); the intervals are widened by it but may not be honest")
     lo_s, hi_s = sorted((fit.s_re, fit.s_im))
-    if noise_model != "coherence" and s_bar**2 > 1e-4 and lo_s < 0.3 * hi_s:  # bias ≥ 0.01 %
+    non_circular = noise_model != "coherence" and s_bar**2 > 1e-4
+    if non_circular and lo_s < 0.3 * hi_s:  # bias ≥ 0.01 %
         warnings.append(f"the FRF noise is far from circular (one of the real and imaginary residual scales is "
                         f"{100 * lo_s / hi_s:.0f} % of the other; magnitude-only errors?): its second-order bias, "
                         f"of relative order ε² ≈ {s_bar**2:.2g}, is not in the intervals")
-    elif noise_model != "coherence" and s_bar**2 > 1e-4 and circularity < CIRCULARITY_MIN:
+        _flag_bias(results, s_bar**2)
+    elif non_circular and circularity < CIRCULARITY_MIN:
         warnings.append(f"the FRF noise is magnitude-only (its line-to-line scatter out of phase with the FRF is "
                         f"{100 * circularity:.0f} % of the in-phase part; circular noise gives ≈ 100 %): the "
                         f"inverse's second-order bias, of relative order ε² ≈ {s_bar**2:.2g}, is not in the "
                         "intervals")
+        _flag_bias(results, s_bar**2)
     if fit.rho > 0.5:
         warnings.append(f"adjacent lines' residuals are strongly correlated (ρ = {fit.rho:.2f}): the model may "
                         "not fit (intervals are widened accordingly)")
@@ -641,6 +644,23 @@ def _parameters(conns: list[Connection], mdl: Model, fit: FitResult, tq: float,
                     warn.append(f"{name} is weakly determined: its interval is wider than ±50% of the estimate")
         out.append(ConnectionResult(c, params, warn))
     return out
+
+
+BIAS_SHARE_MAX = 0.5
+"""A magnitude-only bias bound larger than this share of a parameter's standard error marks its interval
+unreliable (a bias of half a standard error lowers a 95 % interval's coverage to about 92 %)."""
+
+
+def _flag_bias(results: list[ConnectionResult], eps2: float) -> None:
+    """Per connection: mark the parameters whose second-order bias bound ``ε²·|θ|`` (non-circular noise, not in the
+    intervals) reaches :data:`BIAS_SHARE_MAX` of their standard error."""
+    for cr in results:
+        hit = [n for n, est in cr.parameters.items()
+               if np.isfinite(est.std_error) and eps2 * abs(est.value) > BIAS_SHARE_MAX * est.std_error]
+        if hit:
+            worst = max(eps2 * abs(cr.parameters[n].value) / cr.parameters[n].std_error for n in hit)
+            cr.add_reason(f"non-circular (magnitude-only) FRF noise: its bias, up to ε² ≈ {eps2:.2g} of the value, "
+                          f"reaches {worst:.2g} standard errors of {', '.join(hit)}", hit)
 
 
 def _est(value: float, variance: float, tq: float, dof: float | None = None) -> Estimate:
