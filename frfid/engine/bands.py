@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from frfid.engine.fit import LineStats, Model, fit_part, lag1, model_c, residual_chi2
+from frfid.engine.fit import FitResult, LineStats, Model, fit_part, lag1, model_c, residual_chi2
 from frfid.engine.quantiles import chi2_isf, t_ppf
 from frfid.engine.result import Estimate, _num
 from frfid.errors import InputError
@@ -375,24 +375,21 @@ def fit_bands(lines: Lines, cand: np.ndarray, bands: list[Band], kind: str, name
         return BandSet(kind, bands, est, (math.nan, math.nan), 0.0, 0.0, confidence, _names=tuple(names)), warnings
     scr = screened_fit(lines, mdl, in_band, robust, warnings, thresholds)
     fit, ls = scr.fit, scr.stats
+    # the noise from residuals about a smooth curve within each band, not about the band's constant
+    wb = within_band_noise(ls, lines.patterns.B, fit.h, idx, ok, edges_w)
+    fit = _rescaled(fit, wb)
     used_line = fit.h > 0
     has_info = ls.diag_F > 0  # (n, E)
     n_used = np.zeros((nb, E), dtype=int)
     for e in range(E):
         sel = used_line & has_info[:, e] & (idx >= 0)
         n_used[:, e] = np.bincount(idx[sel], minlength=nb)
-    live = n_used >= 1
-    n_par = 2 * int(live.sum())
+    n_par = 2 * wb.n_par  # the noise scale's degrees of freedom: the polynomials' coefficients removed
     dof = max(fit.n_eff - n_par, 1.0)
     tq = float(t_ppf(0.5 + confidence / 2.0, dof))
-    # per-band misfit: the band's residual power against the pooled noise
-    phi, psi = mdl.re_basis(ls.omega), mdl.im_basis(ls.omega)
-    c = model_c(phi, psi, fit.theta_re, fit.theta_im)
-    chi_re, chi_im, expected = residual_chi2(ls, lines.patterns.B, c)
-    q = np.zeros_like(chi_re)
-    for chi, s in ((chi_re, fit.s_re), (chi_im, fit.s_im)):
-        if s > 0:
-            q += chi / s**2
+    # per-band misfit: the band's residual power about its smooth curve against the pooled noise
+    expected = np.sum(ls.w * ls.var, axis=1) / 2.0
+    q = wb.q
     estimates: dict[str, list[BandEstimate]] = {}
     for e, name in enumerate(names):
         rows = []
@@ -414,8 +411,9 @@ def fit_bands(lines: Lines, cand: np.ndarray, bands: list[Band], kind: str, name
                 sel = (idx == b) & used_line
                 parts = (fit.s_re > 0) + (fit.s_im > 0)
                 ex = float(np.sum(fit.h[sel] * expected[sel])) * parts
-                ratio = float(np.sum(fit.h[sel] * q[sel])) / ex if ex > 0 else 0.0
-                nu = max(nu_b * parts / max(fit.inflation, 1.0) - 2.0, 1.0)
+                kept = max(1.0 - float(wb.n_coef[b, e]) / nu_b, 1.0 / nu_b)  # the polynomial's share removed
+                ratio = float(np.sum(fit.h[sel] * q[sel])) / (ex * kept) if ex > 0 else 0.0
+                nu = max((nu_b / max(fit.inflation, 1.0) - float(wb.n_coef[b, e])) * parts, 1.0)
                 if ratio > MISFIT_RATIO and ratio > chi2_isf(MISFIT_PVALUE, nu) / nu:
                     status = "misfit"
                     reason = (f"residuals {math.sqrt(ratio):.3g}× the pooled noise: one constant does not describe "
@@ -428,6 +426,115 @@ def fit_bands(lines: Lines, cand: np.ndarray, bands: list[Band], kind: str, name
     bs = BandSet(kind, bands, estimates, (fit.s_re, fit.s_im), float(fit.n_eff), float(dof), confidence,
                  ls, fit.h.copy(), idx, tuple(names), ok, lines.patterns.B)
     return bs, warnings
+
+
+TREND_DEGREE = 2
+"""Degree of the polynomial in log ω fitted within each band for the noise scale (fewer where a band has few
+lines: a band with ``m`` used lines gets degree ``min(TREND_DEGREE, (m − 1) // 3)``)."""
+
+
+@dataclass
+class WithinBand:
+    """Residuals about a low-order polynomial in log ω within each band (:func:`within_band_noise`)."""
+
+    s_re: float
+    s_im: float
+    """Noise scales of the real and imaginary parts (unit-scale model → data)."""
+    rho: float
+    """Lag-1 correlation of adjacent lines' residuals, corrected for the fitted coefficients, in [0, 0.98]."""
+    n_par: int
+    """Polynomial coefficients per part (all bands and connections): the noise scale's lost degrees of freedom."""
+    q: np.ndarray
+    """Per line, normalised residual power ``χ_re/s_re² + χ_im/s_im²`` (expectation ≈ ``parts · expected``)."""
+    n_coef: np.ndarray
+    """Coefficients per band and connection (degree + 1; 0 for a band without used lines)."""
+
+    @property
+    def inflation(self) -> float:
+        return (1.0 + self.rho) / (1.0 - self.rho)
+
+
+def within_band_noise(ls: LineStats, B: np.ndarray, h: np.ndarray, idx: np.ndarray, line_index: np.ndarray,
+                      edges_w: np.ndarray) -> WithinBand:
+    """Noise scales and adjacent-line correlation from the residuals about a low-order polynomial in log ω
+    within each band, with the band fit's lines and robust factors ``h``.
+
+    The band value is the fit's weighted average of ``c(ω)`` over the band (a linear estimator: its covariance
+    is ``s² N⁻¹ M N⁻¹`` whatever ``c(ω)`` does inside the band), but residuals about that constant also hold the
+    change of ``c`` across the band: pooled over the bands, that change enters the noise scale (by ~13 % in s²
+    on a Zener mount at 2 % noise) and, being smooth, the adjacent-line correlation — both widen every band's
+    interval. Residuals about a polynomial of degree :data:`TREND_DEGREE` in ``log ω`` per band (lower in bands
+    with few lines) hold the noise and, to second order, nothing of a smooth ``c(ω)``. The polynomial's
+    coefficients bias the residuals' lag-1 correlation by about ``−p / (N − p)`` (``p`` coefficients, ``N``
+    residual components; a smooth regressor's leverage is nearly the same on adjacent lines), which is added back.
+
+    Parameters
+    ----------
+    ls
+        The band fit's per-line statistics.
+    B
+        Pattern matrix ``(T, E)``.
+    h
+        Robust factors of the band fit (0: line not used), ``(n,)``.
+    idx
+        Band of each line (``-1``: none), ``(n,)``.
+    line_index
+        Position of each line in the full grid.
+    edges_w
+        Band edges, rad/s, ``(nb + 1,)``.
+    """
+    nb = edges_w.size - 1
+    E = ls.n_conn
+    used = (h > 0) & (idx >= 0)
+    counts = np.bincount(idx[used], minlength=nb)
+    deg = np.minimum(TREND_DEGREE, np.maximum(counts - 1, 0) // 3)
+    centre = np.sqrt(edges_w[:-1] * edges_w[1:])
+    half = np.log(edges_w[1:] / edges_w[:-1]) / 2.0
+    j = np.maximum(idx, 0)
+    x = np.where(idx >= 0, np.log(ls.omega / centre[j]) / half[j], 0.0)
+    cols = [np.where(idx == b, x**d, 0.0) for d in range(TREND_DEGREE + 1) for b in range(nb)
+            if counts[b] > 0 and deg[b] >= d]
+    n_coef = np.where(counts > 0, deg + 1, 0)[:, None].repeat(E, axis=1)
+    if not cols:
+        return WithinBand(0.0, 0.0, 0.0, 0, np.zeros(ls.omega.size), n_coef)
+    basis = np.column_stack(cols)
+    fr, fi = fit_part(ls, h, basis, "re"), fit_part(ls, h, basis, "im")
+    c = model_c(basis, basis, fr.theta, fi.theta)
+    chi_re, chi_im, expected = residual_chi2(ls, B, c)
+    s2 = []
+    for chi, part in ((chi_re, fr), (chi_im, fi)):
+        denom = float(np.sum(h * expected) - np.trace(part.Ninv @ part.M))
+        s2.append(max(float(np.sum(h * chi)) / denom, 0.0) if denom > 0 else 0.0)
+    q = np.zeros_like(chi_re)
+    for chi, v in zip((chi_re, chi_im), s2, strict=True):
+        if v > 0:
+            q += chi / v
+    n_par = int(np.sum(np.diagonal(fr.Ninv) > 0))
+    live = h > 0
+    r = (ls.z - (c.real @ B.T + 1j * (c.imag @ B.T)))[live]
+    sw = np.sqrt(ls.w[live] * h[live, None])
+    parts = [v * sw / math.sqrt(s2p) for v, s2p in ((r.real, s2[0]), (r.imag, s2[1])) if s2p > 0]
+    rho = 0.0
+    if parts:
+        u = np.concatenate(parts, axis=1)
+        n_comp = int(np.count_nonzero(u[:-1][np.diff(line_index[live]) == 1]))
+        p_tot = n_par * len(parts)
+        rho = float(lag1(u, line_index[live])) + p_tot / max(n_comp - p_tot, 1)
+    return WithinBand(math.sqrt(s2[0]), math.sqrt(s2[1]), float(np.clip(rho, 0.0, 0.98)), n_par, q, n_coef)
+
+
+def _rescaled(fit: FitResult, wb: WithinBand) -> FitResult:
+    """``fit`` with its covariances, noise scales, correlation and effective line count for the within-band
+    noise ``wb``."""
+    from dataclasses import replace
+
+    gr = wb.s_re / fit.s_re if fit.s_re > 0 else 1.0
+    gi = wb.s_im / fit.s_im if fit.s_im > 0 else 1.0
+    infl = wb.inflation / fit.inflation if fit.inflation > 0 else 1.0
+    n_used = fit.n_eff * fit.inflation
+    return replace(fit, s_re=fit.s_re * gr, s_im=fit.s_im * gi, cov_re=fit.cov_re * gr**2 * infl,
+                   cov_im=fit.cov_im * gi**2 * infl, cov_x=fit.cov_x * gr * gi * infl, rho=wb.rho,
+                   inflation=wb.inflation, n_eff=n_used / wb.inflation)
 
 
 # ---------------------------------------------------------------------------------------------------- trend
