@@ -130,6 +130,14 @@ def trend_rate(case: MountCase, runs: int, level: float, coherence: bool, seed: 
 
 
 def main(runs: int) -> None:
+    """Print the per-band coverage per configuration (the validation numbers of docs/bands.md).
+
+    Per configuration: the lowest and highest per-band coverage and their mean over the bands estimated in ≥ 90 %
+    of the runs, and how many of those band values (Re k and Im k) fall outside 92–98 % against how many a true
+    95 % would leave there by chance (binomial, the runs each band was estimated in).
+    """
+    from scipy.stats import binom
+
     cases = [grounded_mount(zener(), "zener grounded"), pair_mount(zener(), "zener pair"),
              grounded_mount(kelvin_voigt(*KV), "kelvin-voigt grounded")]
     for case in cases:
@@ -137,11 +145,16 @@ def main(runs: int) -> None:
             for coh in (False, True):
                 r = band_coverage(case, runs, level, coh)
                 live = r["count"] >= 0.9 * runs  # bands estimated in (nearly) every run
-                k, im = r["k"][live], r["imag"][live]
+                k, im, n = r["k"][live], r["imag"][live], r["count"][live]
+                cov = np.concatenate([k, im])
+                nn = np.concatenate([n, n])
+                outside = int(np.sum((cov < 0.92) | (cov > 0.98)))
+                chance = float(np.sum(binom.cdf(np.ceil(0.92 * nn) - 1, nn, 0.95)
+                                      + binom.sf(np.floor(0.98 * nn), nn, 0.95)))
                 print(f"{case.name:24s} noise {level:.0%} coherence {coh!s:5s}: per-band coverage k "
                       f"{k.min():.3f}–{k.max():.3f} (mean {k.mean():.3f}), Im k {im.min():.3f}–{im.max():.3f} "
-                      f"(mean {im.mean():.3f}); trend warnings {r['trend']:.1%}")
-
+                      f"(mean {im.mean():.3f}); outside 92–98 %: {outside} of {cov.size} (chance {chance:.1f}); "
+                      f"trend warnings {r['trend']:.1%}", flush=True)
 
 
 def fractional_coverage(case: MountCase, truth: dict[str, float], runs: int, level: float, coherence: bool,
@@ -162,12 +175,12 @@ def fractional_coverage(case: MountCase, truth: dict[str, float], runs: int, lev
 
 def fractional_table(runs: int) -> None:
     """Print the fractional model's coverage per configuration (the validation numbers of docs/bands.md)."""
-    case = grounded_mount(zener(), "zener grounded")
-    for level in (0.02, 0.05):
-        for coh in (False, True):
-            cov = fractional_coverage(case, ZENER, runs, level, coh, seed=200)
-            print(f"fractional, {case.name}, noise {level:.0%} coherence {coh!s:5s}: "
-                  + ", ".join(f"{k} {v:.3f}" for k, v in cov.items()))
+    for case in (grounded_mount(zener(), "zener grounded"), pair_mount(zener(), "zener pair")):
+        for level in (0.02, 0.05):
+            for coh in (False, True):
+                cov = fractional_coverage(case, ZENER, runs, level, coh, seed=200)
+                print(f"fractional, {case.name}, noise {level:.0%} coherence {coh!s:5s}: "
+                      + ", ".join(f"{k} {v:.3f}" for k, v in cov.items()), flush=True)
 
 
 if __name__ == "__main__":

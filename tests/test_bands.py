@@ -105,6 +105,25 @@ def test_band_intervals_cover_the_true_band_values(zener_case) -> None:
     assert pooled.min() >= 0.75
 
 
+def test_wide_band_intervals_match_the_scatter(zener_case) -> None:
+    """Decade-wide bands, over which the Zener stiffness rises ~40 %: the intervals follow the estimates' scatter
+    over 40 datasets (the change of k inside a band is no noise: it entered the noise scale and the adjacent-line
+    correlation and made these intervals ~3× too wide, sd / se ≈ 0.3)."""
+    rng = np.random.default_rng(12)
+    err, se = [], []
+    for _ in range(40):
+        conn, free = zener_case.draw(rng, 0.02, False)
+        bs = identify(conn, free, [zener_case.connection], bands=("edges", (10.0, 100.0, 1000.0))).bands
+        truth = bs.true_values([zener_case.law])[:, 0]
+        rows = bs.estimates["3Z+"]
+        assert [b.status for b in rows] == ["ok", "ok"]  # a smooth change inside a band is not a misfit
+        err.append([b.parameters[k].value - getattr(t, part) for b, t in zip(rows, truth, strict=True)
+                    for k, part in (("stiffness", "real"), ("imag", "imag"))])
+        se.append([b.parameters[k].std_error for b in rows for k in ("stiffness", "imag")])
+    ratio = np.std(err, axis=0) / np.sqrt(np.mean(np.square(se), axis=0))
+    assert np.all((ratio > 0.75) & (ratio < 1.3)), ratio  # sd of a sd from 40 runs: ~11 %
+
+
 def test_pair_mount_bands() -> None:
     case = pair_mount(zener(), "pair", n_lines=500)
     conn, free = case.draw(np.random.default_rng(6), 0.02, True)

@@ -5,8 +5,10 @@ dynamic stiffness is one complex constant ``c_b = k_b + i h_b`` (``k`` the stora
 loss factor ``η = h / k``). All bands are fitted jointly, with the same weights, the same screening (entries where
 linearisation fails, sensitive lines, the robust step) and one noise calibration — the noise scale and the
 adjacent-line correlation are estimated once over the residuals of every band (pooled) and applied to each band,
-so that a band with few lines still gets an interval with the pooled degrees of freedom. The bands' parameters
-are disjoint, so each band's value is exactly the weighted least-squares value over its own lines.
+so that a band with few lines still gets an interval with the pooled degrees of freedom. Those residuals are taken
+about a quadratic in log ω within each band (:func:`within_band_noise`), not about the band's constant: the change
+of ``c(ω)`` across a band is what the band value averages, not noise. The bands' parameters are disjoint, so each
+band's value is exactly the weighted least-squares value over its own lines.
 
 The *true band value* a band estimate targets is the same linear estimator applied to the exact ``c(ω)``:
 ``c_b = (Σ_n h_n F_n)⁻¹ Σ_n h_n F_n c(ω_n)`` over the band's used lines, with ``F_n = Bᵀ W_n B`` the line's
@@ -228,9 +230,11 @@ class BandSet:
     estimates
         ``{connection name: [BandEstimate per band]}``.
     noise_scale
-        Pooled noise scale (real and imaginary parts) over every band's residuals.
+        Pooled noise scale (real and imaginary parts) over every band's residuals about a quadratic in log ω
+        within the band (:func:`within_band_noise`).
     n_eff, dof
-        Effective number of lines behind the pooled scale, and the intervals' degrees of freedom.
+        Effective number of lines behind the pooled scale (lines over the adjacent-line inflation of those
+        residuals), and the intervals' degrees of freedom (``n_eff`` less the quadratics' coefficients).
     """
 
     kind: str

@@ -13,6 +13,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from frfid.engine import identify
+from frfid.engine.bands import parse_bands
 from frfid.simulate import kelvin_voigt
 from tests.bands_cases import (
     KV,
@@ -56,6 +58,40 @@ def test_fractional_coverage(level: float, coherence: bool, mount: str) -> None:
     for key in ZENER:
         assert lo <= cov[key] <= hi, f"{level} {coherence} {key}: coverage {cov[key]:.3f}"
     assert cov["misfit"] <= 0.05
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("level", "coherence"), [(0.02, False), (0.05, True)])
+@pytest.mark.parametrize("bands", ["octave", "10,100,1000"])
+def test_wide_band_coverage(level: float, coherence: bool, bands: str) -> None:
+    """Octave and decade bands, across which the Zener stiffness changes by up to ~40 %: coverage in the binomial
+    range, and the predicted standard errors match the estimates' scatter (0.85–1.15; the change of k inside a band
+    is not noise)."""
+    case = grounded_mount(zener(), "zener")
+    spec = parse_bands(bands)
+    rng = np.random.default_rng(400)
+    err, se, hit = [], [], []
+    for _ in range(RUNS):
+        conn, free = case.draw(rng, level, coherence)
+        bs = identify(conn, free, [case.connection], bands=spec).bands
+        truth = bs.true_values([case.law])[:, 0]
+        e, s, h = [], [], []
+        for b, t in zip(bs.estimates[case.connection.name], truth, strict=True):
+            for key, value in (("stiffness", t.real), ("imag", t.imag)):
+                p = b.parameters.get(key) if b.status in ("ok", "misfit") else None
+                e.append(p.value - value if p else np.nan)
+                s.append(p.std_error if p else np.nan)
+                h.append(p.contains(value) if p else np.nan)
+        err.append(e), se.append(s), hit.append(h)
+    err, se, hit = np.array(err), np.array(se), np.array(hit)
+    live = np.mean(np.isfinite(err), axis=0) >= 0.9
+    assert live.sum() >= 4
+    for j in np.nonzero(live)[0]:
+        ok = np.isfinite(err[:, j])
+        lo, hi = coverage_bounds(int(ok.sum()))
+        assert lo <= float(np.mean(hit[ok, j])) <= hi, (bands, j)
+        ratio = float(np.std(err[ok, j]) / np.sqrt(np.mean(se[ok, j] ** 2)))
+        assert 0.85 <= ratio <= 1.15, (bands, j, ratio)
 
 
 @pytest.mark.slow
