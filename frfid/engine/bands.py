@@ -601,13 +601,15 @@ def trend_check(ls: LineStats, h: np.ndarray, model: Model, freq_ok: np.ndarray,
     diag: dict[str, Any] = {}
     warnings: list[str] = []
     labels = {"stiffness": "stiffness", "other": "loss stiffness (Im k)" if model.name == "hysteretic" else "damping"}
+    # the band values' variances, once per part (only the diagonal is used)
+    var_all = {id(part): s2 * inflation * np.einsum("ij,jk,ik->i", part.Ninv, part.M, part.Ninv)
+               for part, s2 in ((fr, scales[0]), (fi, scales[1]))}
     for e, name in enumerate(names):
         row: dict[str, Any] = {}
-        for key, part, s2 in (("stiffness", fr, scales[0]), ("other", fi, scales[1])):
+        for key, part in (("stiffness", fr), ("other", fi)):
             idx_e = np.arange(nb) * E + e
             theta = part.theta[:nb, e]
-            V = s2 * inflation * (part.Ninv @ part.M @ part.Ninv)
-            var = np.diagonal(V)[idx_e]
+            var = var_all[id(part)][idx_e]
             good = np.isfinite(var) & (var > 0)
             if good.sum() < 2:
                 continue
