@@ -73,3 +73,21 @@ def test_exact_data_and_the_model_option() -> None:
         assert 0.3 < ca["stiffness"].std_error / cb["stiffness"].std_error < 3.0
     with pytest.raises(ValueError, match="covariance"):
         identify(conn, frees, case.connections, covariance="sandwich")
+
+
+def test_a_smooth_misfit_keeps_the_model_based_covariance() -> None:
+    """A frequency-dependent mount fitted with a constant model: its residuals stay correlated ten lines apart
+    (ρ ≈ 0.96). A truncated lag sum would understate that, so the AR(1)-inflated model-based covariance is kept
+    (and the connection is marked unreliable by the setup checks)."""
+    from pathlib import Path
+
+    from frfid.io import read
+
+    root = Path(__file__).resolve().parents[1] / "sample_data"
+    conn, free = read(root / "mount_conn.uff"), read(root / "mount_free.uff")
+    cons = None
+    a = identify(conn, free, cons)
+    b = identify(conn, free, cons, covariance="model")
+    for ca, cb in zip(a.connections, b.connections, strict=True):
+        assert not ca.interval_reliable
+        assert ca["stiffness"].std_error == pytest.approx(cb["stiffness"].std_error, rel=1e-12)

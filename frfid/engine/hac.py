@@ -16,9 +16,11 @@ Here the middle of the sandwich is taken from the fit's own residuals instead,
 
 (``r_t`` the residuals of line ``t``, ``ℓ_t`` its leverage — residuals are smaller than the errors by that
 much, most where a few lines carry a connection —, ``L`` the lags over which the residuals are correlated,
-chosen from their autocorrelation). Each parameter's interval uses Student's t with the degrees of freedom of
-its own variance estimate (the effective number of lines that carry it, divided by its lag inflation), so a
-parameter carried by a few lines gets the wider quantile its noisier variance calls for.
+chosen from their autocorrelation). Residuals correlated over more than :data:`MAX_LAG` lines are a smooth
+misfit, not noise; then the model-based covariance is kept. Each parameter's interval uses Student's t with
+the degrees of freedom of its own variance estimate (the effective number of lines that carry it, divided by
+its lag inflation), so a parameter carried by a few lines gets the wider quantile its noisier variance calls
+for.
 """
 
 from __future__ import annotations
@@ -30,7 +32,8 @@ import numpy as np
 from .fit import FitResult, LineStats, Model, fit_part, model_c
 
 MAX_LAG = 10
-"""Longest lag (lines) summed; a correlation still significant there is a systematic misfit, flagged elsewhere."""
+"""Longest lag (lines) summed. Residuals still correlated at this lag are a smooth misfit, not noise: the
+model-based covariance (AR(1) inflation, which extrapolates the correlation) is kept for them."""
 LEVERAGE_CAP = 0.9
 """Leverages are capped here before the HC2 correction (a line that alone determines a parameter)."""
 
@@ -128,6 +131,11 @@ def empirical_covariance(ls: LineStats, B: np.ndarray, model: Model, fit: FitRes
     sw = np.sqrt(ls.w[used] * h[used, None])
     parts_u = [x * sw / s for x, s in ((r.real[used], fit.s_re), (r.imag[used], fit.s_im)) if s > 0]
     lags = residual_lags(np.concatenate(parts_u, axis=1), idx) if parts_u else 0
+    if lags >= MAX_LAG:
+        # residuals still correlated ten lines apart: a smooth misfit, not noise. A truncated sum would understate
+        # it; the model-based covariance's AR(1) inflation extrapolates the correlation and is kept (the setup
+        # checks mark such a connection unreliable).
+        return replace(fit, lags=lags)
     out: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = {}
     for part, basis, res in (("re", phi, r.real), ("im", psi, r.imag)):
         pf = fit_part(ls, h, basis, part)
