@@ -34,9 +34,8 @@ from frfid.errors import InputError
 from frfid.pipeline import MODELS, IdentifyOptions
 
 OPTION_KEYS = {"ground", "pair", "band", "exclude", "model", "confidence", "averages", "quantity", "units",
-               "h5_frf", "h5_freq", "h5_dofs", "common_lines", "robust", "bootstrap", "noise", "max_rel_ci",
-               "calibration", "type_b", "bands", "joint",
-               "joint_matrix"}
+               "h5_frf", "h5_freq", "h5_dofs", "common_lines", "robust", "bootstrap", "noise", "covariance",
+               "max_rel_ci", "calibration", "type_b", "bands", "joint", "joint_matrix"}
 DATASET_KEYS = OPTION_KEYS | {"name", "connected", "free", "expect", "master_curve"}
 MASTER_KEYS = {"file", "connection", "range", "tolerance", "tolerance_db", "eta_tolerance"}
 
@@ -302,6 +301,10 @@ def _options(table: dict[str, Any], base: IdentifyOptions, text: str, line: int,
         elif key == "noise":
             if value not in ("auto", "coherence", "floor", "relative"):
                 raise bad('"auto", "coherence", "floor" or "relative"')
+            changes[key] = value
+        elif key == "covariance":
+            if value not in ("empirical", "model"):
+                raise bad('"empirical" or "model"')
             changes[key] = value
         elif key == "quantity":
             if value not in ("receptance", "mobility", "accelerance"):

@@ -91,3 +91,21 @@ def test_a_smooth_misfit_keeps_the_model_based_covariance() -> None:
     for ca, cb in zip(a.connections, b.connections, strict=True):
         assert not ca.interval_reliable
         assert ca["stiffness"].std_error == pytest.approx(cb["stiffness"].std_error, rel=1e-12)
+
+
+def test_the_covariance_option_reaches_the_engine_from_a_check_file(tmp_path) -> None:
+    from pathlib import Path
+
+    from frfid.checkfile import load
+    from frfid.errors import InputError
+
+    root = Path(__file__).resolve().parents[1] / "sample_data"
+    for name in ("mounts_conn.uff", "mounts_free.uff"):
+        (tmp_path / name).symlink_to(root / name)
+    text = ('[[dataset]]\nname = "m"\nconnected = "mounts_conn.uff"\nfree = "mounts_free.uff"\n'
+            'ground = ["3Z+"]\ncovariance = "{}"\n')
+    (tmp_path / "c.toml").write_text(text.format("model"))
+    assert load(tmp_path / "c.toml")[0].options.covariance == "model"
+    (tmp_path / "c.toml").write_text(text.format("sandwich"))
+    with pytest.raises(InputError, match='"empirical" or "model"'):
+        load(tmp_path / "c.toml")
