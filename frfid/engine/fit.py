@@ -140,11 +140,10 @@ def _kron_sum(h: np.ndarray, phi: np.ndarray, psi: np.ndarray, X: np.ndarray, pa
     n, na, nb = phi.shape[0], phi.shape[1], psi.shape[1]
     Xr = X.real if not np.iscomplexobj(X) else X
     nz_a, nz_b = phi != 0, psi != 0
-    if na * nb > 16 and nz_a.sum(axis=1).max() <= 1 and nz_b.sum(axis=1).max() <= 1:
-        # one basis function per line (per-band models): only the pairs that share a line
-        both = nz_a.any(axis=1) & nz_b.any(axis=1)
-        key = np.unique(np.argmax(nz_a[both], axis=1) * nb + np.argmax(nz_b[both], axis=1))
-        a_ix, b_ix = key // nb, key % nb
+    if na * nb > 16 and n and nz_a.sum(axis=1).max() <= SPARSE_PER_LINE and nz_b.sum(axis=1).max() <= SPARSE_PER_LINE:
+        # few basis functions per line (per-band models, within-band polynomials): only the pairs that share a line
+        co = (nz_a.T.astype(np.float64) @ nz_b.astype(np.float64)) > 0
+        a_ix, b_ix = np.nonzero(co)
         coef = h[:, None] * phi[:, a_ix] * psi[:, b_ix]
         S = coef.T @ Xr
         out = np.zeros((na, nb, E, E), dtype=S.dtype)
@@ -156,6 +155,9 @@ def _kron_sum(h: np.ndarray, phi: np.ndarray, psi: np.ndarray, X: np.ndarray, pa
     out[:, :, pairs[:, 0], pairs[:, 1]] = S.reshape(na, nb, -1)
     return out.transpose(0, 2, 1, 3).reshape(na * E, nb * E)
 
+
+SPARSE_PER_LINE = 4
+"""Basis functions per line up to which :func:`_kron_sum` sums only the basis pairs that share a line."""
 
 SCALED_RCOND = 1e-12
 """Reciprocal condition number of the column-scaled normal matrix below which its null directions are dropped
