@@ -7,6 +7,8 @@ Fast versions run in ``make test``; the 150-realisation runs are ``slow`` (``mak
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -212,3 +214,20 @@ def test_shaker_noise_is_circular() -> None:
         conn, frees = case.draw(ShakerTest(response_noise=level, coherence=False), rng)
         res = identify(conn, frees, case.connections)
         assert not any("magnitude-only" in w for w in res.warnings)
+
+
+def test_a_declared_type_b_term_carries_the_magnitude_only_bias() -> None:
+    """The paper's noisy sample (±10 % magnitude-only noise): k is marked unreliable, the reason says which
+    --type-b would carry the bias; with a type-B term of at least ε² declared the mark goes (the total interval
+    holds the bias), and the damping's own misfit mark stays."""
+    from frfid.pipeline import IdentifyOptions, identify_files
+
+    root = Path(__file__).resolve().parents[1] / "sample_data"
+    args = (root / "paper_noisy_conn.uff", [root / "paper_noisy_free.uff"])
+    bare = identify_files(*args, IdentifyOptions(units="file")).result.connections[0]
+    why = [r for r in bare.reasons if "non-circular" in r]
+    assert why and "stiffness" in bare.unreliable and "--type-b 0.0031" in why[0]
+    declared = identify_files(*args, IdentifyOptions(units="file", type_b=0.0035)).result.connections[0]
+    assert not any("non-circular" in r for r in declared.reasons)
+    assert "stiffness" not in declared.unreliable and "damping" in declared.unreliable
+    assert "total" in declared.budget["stiffness"]["kind"]

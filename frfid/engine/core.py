@@ -329,13 +329,13 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
         warnings.append(f"the FRF noise is far from circular (one of the real and imaginary residual scales is "
                         f"{100 * lo_s / hi_s:.0f} % of the other; magnitude-only errors?): its second-order bias, "
                         f"of relative order ε² ≈ {s_bar**2:.2g}, is not in the intervals")
-        _flag_bias(results, s_bar**2)
+        _flag_bias(results, s_bar**2, terms.get("type_b", 0.0))
     elif non_circular and circularity < CIRCULARITY_MIN:
         warnings.append(f"the FRF noise is magnitude-only (its line-to-line scatter out of phase with the FRF is "
                         f"{100 * circularity:.0f} % of the in-phase part; circular noise gives ≈ 100 %): the "
                         f"inverse's second-order bias, of relative order ε² ≈ {s_bar**2:.2g}, is not in the "
                         "intervals")
-        _flag_bias(results, s_bar**2)
+        _flag_bias(results, s_bar**2, terms.get("type_b", 0.0))
     if fit.rho > 0.5:
         warnings.append(f"adjacent lines' residuals are strongly correlated (ρ = {fit.rho:.2f}): the model may "
                         "not fit (intervals are widened accordingly)")
@@ -651,16 +651,30 @@ BIAS_SHARE_MAX = 0.5
 unreliable (a bias of half a standard error lowers a 95 % interval's coverage to about 92 %)."""
 
 
-def _flag_bias(results: list[ConnectionResult], eps2: float) -> None:
+def _flag_bias(results: list[ConnectionResult], eps2: float, type_b: float = 0.0) -> None:
     """Per connection: mark the parameters whose second-order bias bound ``ε²·|θ|`` (non-circular noise, not in the
-    intervals) reaches :data:`BIAS_SHARE_MAX` of their standard error."""
+    intervals) reaches :data:`BIAS_SHARE_MAX` of their standard error — unless a declared type-B term of at least
+    ``ε²`` (relative) already accounts for it in the total interval."""
+    if type_b >= eps2:
+        return
     for cr in results:
         hit = [n for n, est in cr.parameters.items()
                if np.isfinite(est.std_error) and eps2 * abs(est.value) > BIAS_SHARE_MAX * est.std_error]
         if hit:
             worst = max(eps2 * abs(cr.parameters[n].value) / cr.parameters[n].std_error for n in hit)
             cr.add_reason(f"non-circular (magnitude-only) FRF noise: its bias, up to ε² ≈ {eps2:.2g} of the value, "
-                          f"reaches {worst:.2g} standard errors of {', '.join(hit)}", hit)
+                          f"reaches {worst:.2g} standard errors of {', '.join(hit)} (declare it with --type-b "
+                          f"{_up(eps2)} to carry it in a total interval)", hit)
+
+
+def _up(x: float) -> str:
+    """``x`` rounded up to two significant digits, as text."""
+    import math
+
+    if x <= 0:
+        return "0"
+    e = math.floor(math.log10(x)) - 1
+    return f"{math.ceil(x / 10**e) * 10**e:.2g}"
 
 
 def _est(value: float, variance: float, tq: float, dof: float | None = None) -> Estimate:
