@@ -26,6 +26,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from frfid.engine.fit import FitResult, LineStats, Model, fit_part, lag1, model_c, residual_chi2
+from frfid.engine.hac import empirical_covariance
 from frfid.engine.quantiles import chi2_isf, t_ppf
 from frfid.engine.result import Estimate, _num
 from frfid.errors import InputError
@@ -319,7 +320,7 @@ def band_parameters(k: float, h: float, vk: float, vh: float, ckh: float, omega_
 # ---------------------------------------------------------------------------------------------------- the fit
 def fit_bands(lines: Lines, cand: np.ndarray, bands: list[Band], kind: str, names: Sequence[str],
               confidence: float, robust: bool, freq: np.ndarray,
-              thresholds: np.ndarray | None = None) -> tuple[BandSet, list[str]]:
+              thresholds: np.ndarray | None = None, covariance: str = "empirical") -> tuple[BandSet, list[str]]:
     """Per-band estimates of every connection (see the module notes).
 
     Parameters
@@ -343,6 +344,9 @@ def fit_bands(lines: Lines, cand: np.ndarray, bands: list[Band], kind: str, name
     thresholds
         Per connection, the linearity thresholds the whole-band fit chose (applied with this fit's own noise
         scale); None: choose them here.
+    covariance
+        ``"empirical"``: each band's variance from the residuals about the within-band polynomials
+        (:mod:`frfid.engine.hac`); ``"model"``: the pooled noise scale and AR(1) inflation.
 
     Returns
     -------
@@ -382,6 +386,9 @@ def fit_bands(lines: Lines, cand: np.ndarray, bands: list[Band], kind: str, name
     # the noise from residuals about a smooth curve within each band, not about the band's constant
     wb = within_band_noise(ls, lines.patterns.B, fit.h, idx, ok, edges_w)
     fit = _rescaled(fit, wb)
+    pooled = fit  # the pooled noise scale's covariance: for bands too short for their own
+    if covariance == "empirical" and wb.resid is not None:
+        fit = empirical_covariance(ls, lines.patterns.B, mdl, fit, ok, wb.resid, wb.basis)
     used_line = fit.h > 0
     has_info = ls.diag_F > 0  # (n, E)
     n_used = np.zeros((nb, E), dtype=int)
@@ -405,8 +412,14 @@ def fit_bands(lines: Lines, cand: np.ndarray, bands: list[Band], kind: str, name
                                          partial=partial[b]))
                 continue
             i = b * E + e
-            params = band_parameters(float(fit.theta_re[b, e]), float(fit.theta_im[b, e]), float(fit.cov_re[i, i]),
-                                     float(fit.cov_im[i, i]), float(fit.cov_x[i, i]), 2 * np.pi * band.centre, tq)
+            # the band's own variance: its effective lines less the polynomial's coefficients
+            nu_own = (min(fit.dof_re[i], fit.dof_im[i]) - float(wb.n_coef[b, e])
+                      if fit.dof_re is not None and fit.dof_im is not None else 0.0)
+            own = nu_own >= OWN_VARIANCE_DOF
+            src = fit if own else pooled
+            tq_b = float(t_ppf(0.5 + confidence / 2.0, nu_own)) if own else tq
+            params = band_parameters(float(fit.theta_re[b, e]), float(fit.theta_im[b, e]), float(src.cov_re[i, i]),
+                                     float(src.cov_im[i, i]), float(src.cov_x[i, i]), 2 * np.pi * band.centre, tq_b)
             status, reason = "ok", ""
             if scr.undetermined[e] or not np.isfinite(params["stiffness"].std_error) \
                     or (params["stiffness"].std_error == 0 and fit.s_re > 0):
@@ -423,7 +436,7 @@ def fit_bands(lines: Lines, cand: np.ndarray, bands: list[Band], kind: str, name
                     reason = (f"residuals {math.sqrt(ratio):.3g}× the pooled noise: one constant does not describe "
                               "this band (a resonance of the connection, or a sharp change with frequency); the "
                               "interval may not be honest")
-            if params["stiffness"].std_error * tq > 0.5 * abs(params["stiffness"].value) and status == "ok":
+            if params["stiffness"].std_error * tq_b > 0.5 * abs(params["stiffness"].value) and status == "ok":
                 reason = "weakly determined: the stiffness interval is wider than ±50 % of the estimate"
             rows.append(BandEstimate(band, int(total[b]), nu_b, status, reason, params, partial[b]))
         estimates[name] = rows
@@ -431,6 +444,10 @@ def fit_bands(lines: Lines, cand: np.ndarray, bands: list[Band], kind: str, name
                  ls, fit.h.copy(), idx, tuple(names), ok, lines.patterns.B)
     return bs, warnings
 
+
+OWN_VARIANCE_DOF = 8.0
+"""A band whose own residual-based variance rests on at least this many effective lines gets it (and Student's
+t on them); shorter bands keep the variance from the noise scale pooled over all bands."""
 
 TREND_DEGREE = 2
 """Degree of the polynomial in log ω fitted within each band for the noise scale (fewer where a band has few
@@ -452,6 +469,10 @@ class WithinBand:
     """Per line, normalised residual power ``χ_re/s_re² + χ_im/s_im²`` (expectation ≈ ``parts · expected``)."""
     n_coef: np.ndarray
     """Coefficients per band and connection (degree + 1; 0 for a band without used lines)."""
+    resid: np.ndarray | None = None
+    """The residuals about the polynomials, complex ``(n, T)``."""
+    basis: np.ndarray | None = None
+    """The polynomials' basis ``(n, n_coef)`` (for the residuals' leverage)."""
 
     @property
     def inflation(self) -> float:
@@ -524,7 +545,9 @@ def within_band_noise(ls: LineStats, B: np.ndarray, h: np.ndarray, idx: np.ndarr
         n_comp = int(np.count_nonzero(u[:-1][np.diff(line_index[live]) == 1]))
         p_tot = n_par * len(parts)
         rho = float(lag1(u, line_index[live])) + p_tot / max(n_comp - p_tot, 1)
-    return WithinBand(math.sqrt(s2[0]), math.sqrt(s2[1]), float(np.clip(rho, 0.0, 0.98)), n_par, q, n_coef)
+    resid = ls.z - (c.real @ B.T + 1j * (c.imag @ B.T))
+    return WithinBand(math.sqrt(s2[0]), math.sqrt(s2[1]), float(np.clip(rho, 0.0, 0.98)), n_par, q, n_coef,
+                      resid, basis)
 
 
 def _rescaled(fit: FitResult, wb: WithinBand) -> FitResult:

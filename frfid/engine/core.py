@@ -359,7 +359,7 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
             raise InputError(f"no band of --bands holds a frequency line of the data used "
                              f"({freq[ok][cand].min():g}–{freq[ok][cand].max():g} Hz)", connected.source)
         band_set, band_warnings = fit_bands(lines, cand, band_list, bands[0], [c.name for c in conns], confidence,
-                                            robust, freq, thresholds)
+                                            robust, freq, thresholds, covariance)
         warnings.extend(f"bands: {w}" for w in band_warnings)
     counts = {r: int((reason == r).sum()) for r in REASONS}
     result = Result(connections=results, per_line=per,

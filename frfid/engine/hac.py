@@ -102,7 +102,8 @@ def _dof(contrib: np.ndarray) -> np.ndarray:
 
 
 def empirical_covariance(ls: LineStats, B: np.ndarray, model: Model, fit: FitResult,
-                         line_index: np.ndarray) -> FitResult:
+                         line_index: np.ndarray, resid: np.ndarray | None = None,
+                         resid_basis: np.ndarray | None = None) -> FitResult:
     """``fit`` with its covariance replaced by the residual-based HC + HAC sandwich, and per-parameter degrees
     of freedom (``dof_re``, ``dof_im``) for the intervals.
 
@@ -118,14 +119,21 @@ def empirical_covariance(ls: LineStats, B: np.ndarray, model: Model, fit: FitRes
         The robust fit (its line factors ``h`` and parameters are kept).
     line_index
         Each row's position in the full grid.
+    resid, resid_basis
+        Residuals to take the scores from instead of the fit's own, complex ``(n, T)``, and the basis (real and
+        imaginary part alike) of the fit that left them, for their leverage: per-band fits pass residuals about a
+        smooth curve within each band, which hold the noise and not the change of ``c(ω)`` across the band.
     """
     h = fit.h
     used = h > 0
     if used.sum() < 3:
         return fit
     phi, psi = model.re_basis(ls.omega), model.im_basis(ls.omega)
-    c = model_c(phi, psi, fit.theta_re, fit.theta_im)
-    r = ls.z - (c.real @ B.T + 1j * (c.imag @ B.T))
+    if resid is None:
+        c = model_c(phi, psi, fit.theta_re, fit.theta_im)
+        r = ls.z - (c.real @ B.T + 1j * (c.imag @ B.T))
+    else:
+        r = resid
     idx = line_index[used]
     # lags: from the residuals normalised by the model (as the default fit's ρ)
     sw = np.sqrt(ls.w[used] * h[used, None])
@@ -139,7 +147,10 @@ def empirical_covariance(ls: LineStats, B: np.ndarray, model: Model, fit: FitRes
     out: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = {}
     for part, basis, res in (("re", phi, r.real), ("im", psi, r.imag)):
         pf = fit_part(ls, h, basis, part)
-        lev = _leverage(ls, h, basis, pf.Ninv)
+        if resid_basis is None:
+            lev = _leverage(ls, h, basis, pf.Ninv)
+        else:
+            lev = _leverage(ls, h, resid_basis, fit_part(ls, h, resid_basis, part).Ninv)
         g = _scores(ls, B, h, basis, res, lev)[used]
         M = _meat(g, g, idx, lags)
         cov = pf.Ninv @ M @ pf.Ninv
