@@ -63,7 +63,7 @@ def test_pair_connections_keep_their_coverage() -> None:
 
 
 def test_exact_data_and_the_model_option() -> None:
-    """On exact data both covariances are ~0; an unknown name is refused."""
+    """The option changes only the interval, never the estimate; an unknown name is refused."""
     case = grounded(256)
     conn, frees = case.draw(ShakerTest(response_noise=LAB, coherence=False), np.random.default_rng(3))
     a = identify(conn, frees, case.connections)
@@ -85,9 +85,8 @@ def test_a_smooth_misfit_keeps_the_model_based_covariance() -> None:
 
     root = Path(__file__).resolve().parents[1] / "sample_data"
     conn, free = read(root / "mount_conn.uff"), read(root / "mount_free.uff")
-    cons = None
-    a = identify(conn, free, cons)
-    b = identify(conn, free, cons, covariance="model")
+    a = identify(conn, free)  # no connection given: the mount's two grounds are found from the data
+    b = identify(conn, free, covariance="model")
     for ca, cb in zip(a.connections, b.connections, strict=True):
         assert not ca.interval_reliable
         assert ca["stiffness"].std_error == pytest.approx(cb["stiffness"].std_error, rel=1e-12)

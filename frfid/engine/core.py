@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
@@ -669,8 +670,6 @@ def _flag_bias(results: list[ConnectionResult], eps2: float, type_b: float = 0.0
 
 def _up(x: float) -> str:
     """``x`` rounded up to two significant digits, as text."""
-    import math
-
     if x <= 0:
         return "0"
     e = math.floor(math.log10(x)) - 1

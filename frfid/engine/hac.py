@@ -29,7 +29,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from .fit import FitResult, LineStats, Model, fit_part, model_c
+from frfid.engine.fit import FitResult, LineStats, Model, fit_part, model_c
 
 MAX_LAG = 10
 """Longest lag (lines) summed. Residuals still correlated at this lag are a smooth misfit, not noise: the
