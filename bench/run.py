@@ -42,6 +42,16 @@ def wall(cmd: list[str], repeat: int = 3, **kw: object) -> float:
     return best
 
 
+def wall_pair(cmd_a: list[str], cmd_b: list[str], repeat: int = 5) -> tuple[float, float]:
+    """Best wall times of two commands run alternately ``repeat`` times each, seconds: a load that comes and goes
+    during the measurement then falls on both alike, and the ratio stays steady."""
+    best_a = best_b = float("inf")
+    for _ in range(repeat):
+        best_a = min(best_a, wall(cmd_a, repeat=1))
+        best_b = min(best_b, wall(cmd_b, repeat=1))
+    return best_a, best_b
+
+
 def beam_pair(n_dofs: int, n_lines: int, noise: float = 0.01, seed: int = 1):
     """Connected/free FRFData of a free-free steel bar on grounded springs, measured at ``n_dofs`` Z DOFs."""
     from frfid.simulate import Structure, add_noise, steel_bar, to_frfdata
@@ -69,8 +79,8 @@ def bench_end_to_end(tmp: Path, rows: list) -> None:
     pc, pf = tmp / "conn.uff", tmp / "free.uff"
     write(conn, pc)
     write(free, pf)
-    t_frfid = wall([*FRFID, "identify", str(pc), str(pf), "-q"])
-    t_base = wall([PY, str(ROOT / "bench" / "baseline_script.py"), str(pc), str(pf)])
+    t_frfid, t_base = wall_pair([*FRFID, "identify", str(pc), str(pf), "-q"],
+                                [PY, str(ROOT / "bench" / "baseline_script.py"), str(pc), str(pf)])
     rows.append(("end to end, 6 DOF x 6400 lines ASCII UFF58: frfid identify / pyuff+numpy script",
                  t_frfid, t_base, "<= 1.1"))
 
@@ -119,8 +129,8 @@ def bench_engine(rows: list) -> None:
 def bench_bands(tmp: Path, rows: list) -> None:
     """Per-band estimates against the whole-band fit, end to end, on the frequency-dependent mount sample."""
     conn, free = ROOT / "sample_data" / "mount_conn.uff", ROOT / "sample_data" / "mount_free.uff"
-    t_bands = wall([*FRFID, "identify", str(conn), str(free), "--bands", "third-octave", "-q"])
-    t_whole = wall([*FRFID, "identify", str(conn), str(free), "-q"])
+    t_bands, t_whole = wall_pair([*FRFID, "identify", str(conn), str(free), "--bands", "third-octave", "-q"],
+                                 [*FRFID, "identify", str(conn), str(free), "-q"])
     rows.append(("end to end, mount sample (2 DOF x 1991 lines): --bands third-octave / whole-band fit", t_bands,
                  t_whole, "<= 1.3"))
 
@@ -178,8 +188,8 @@ def bench_batch(tmp: Path, rows: list, n: int = 200) -> None:
     write(free, pf)
     manifest = tmp / "manifest.txt"
     manifest.write_text("".join(f"{pc} {pf}\n" for _ in range(n)))
-    t1 = wall([*FRFID, "batch", str(manifest), "--jobs", "1"], repeat=3)
-    t2 = wall([*FRFID, "batch", str(manifest), "--jobs", "2"], repeat=3)
+    t1, t2 = wall_pair([*FRFID, "batch", str(manifest), "--jobs", "1"], [*FRFID, "batch", str(manifest), "--jobs", "2"],
+                       repeat=3)
     rows.append((f"batch of {n} small datasets: --jobs 1 / --jobs 2 (speed-up)", t1, t2, ">= 1.7"))
     # The machine's own limit: two independent --jobs 1 runs of half the manifest each, side by side.
     half = tmp / "half.txt"

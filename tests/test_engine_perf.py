@@ -63,3 +63,36 @@ def test_65536_lines_24_dofs_two_states() -> None:
                                                                                     strict=True)]
     assert np.mean(np.abs(z) < 3) > 0.8
 
+
+
+@pytest.mark.parametrize("per_line", [1, 3])
+@pytest.mark.parametrize("complex_x", [False, True])
+def test_sparse_sums_equal_dense(per_line: int, complex_x: bool, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The per-band bases' sparse normal-matrix sum and leverage equal the dense ones (to round-off)."""
+    import frfid.engine.fit as fit
+    import frfid.engine.hac as hac
+
+    rng = np.random.default_rng(3)
+    n, nb, E = 400, 12, 2
+    band = np.sort(rng.integers(0, nb, n))
+    x = rng.standard_normal(n)
+    basis = np.zeros((n, nb * per_line))
+    for d in range(per_line):
+        basis[np.arange(n), band * per_line + d] = x**d
+    basis[::7] = 0.0  # lines without any basis function
+    pairs = np.array([[0, 0], [0, 1], [1, 1]])
+    X = rng.random((n, 3)) + (1j * rng.random((n, 3)) if complex_x else 0.0)
+    h = rng.random(n)
+
+    class LS:  # the fields _leverage reads
+        n_conn, F = E, X.real
+
+    LS.pairs = pairs
+    Ninv = np.linalg.inv(fit._kron_sum(h, basis, basis, X.real, pairs, E) + np.eye(nb * per_line * E))
+    sparse = fit._kron_sum(h, basis, basis, X, pairs, E), hac._leverage(LS, h, basis, Ninv)
+    monkeypatch.setattr(fit, "SPARSE_PER_LINE", 0)
+    monkeypatch.setattr(hac, "SPARSE_PER_LINE", 0)
+    dense = fit._kron_sum(h, basis, basis, X, pairs, E), hac._leverage(LS, h, basis, Ninv)
+    for s, d in zip(sparse, dense, strict=True):
+        assert np.max(np.abs(s - d)) <= 1e-12 * np.max(np.abs(d))
+    assert np.max(np.abs(dense[0])) > 0 and np.max(dense[1]) > 0

@@ -14,6 +14,7 @@ first-order noise model whatever the weights, so lines whose smoothed weight mis
 from __future__ import annotations
 
 import math
+import weakref
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -140,19 +141,60 @@ def _kron_sum(h: np.ndarray, phi: np.ndarray, psi: np.ndarray, X: np.ndarray, pa
     n, na, nb = phi.shape[0], phi.shape[1], psi.shape[1]
     Xr = X.real if not np.iscomplexobj(X) else X
     nz_a, nz_b = phi != 0, psi != 0
-    if na * nb > 16 and n and nz_a.sum(axis=1).max() <= SPARSE_PER_LINE and nz_b.sum(axis=1).max() <= SPARSE_PER_LINE:
-        # few basis functions per line (per-band models, within-band polynomials): only the pairs that share a line
-        co = (nz_a.T.astype(np.float64) @ nz_b.astype(np.float64)) > 0
-        a_ix, b_ix = np.nonzero(co)
-        coef = h[:, None] * phi[:, a_ix] * psi[:, b_ix]
-        S = coef.T @ Xr
-        out = np.zeros((na, nb, E, E), dtype=S.dtype)
-        out[a_ix[:, None], b_ix[:, None], pairs[None, :, 0], pairs[None, :, 1]] = S
-        return out.transpose(0, 2, 1, 3).reshape(na * E, nb * E)
+    if na * nb > 16 and n:
+        ka, kb = int(np.count_nonzero(nz_a, axis=1).max()), int(np.count_nonzero(nz_b, axis=1).max())
+        if ka <= SPARSE_PER_LINE and kb <= SPARSE_PER_LINE:
+            return _kron_sum_sparse(h, phi, psi, nz_a, nz_b, ka, kb, Xr, pairs, E)
     coef = (h[:, None, None] * phi[:, :, None] * psi[:, None, :]).reshape(n, na * nb)
     S = coef.T @ Xr
     out = np.zeros((na, nb, E, E), dtype=S.dtype)
     out[:, :, pairs[:, 0], pairs[:, 1]] = S.reshape(na, nb, -1)
+    return out.transpose(0, 2, 1, 3).reshape(na * E, nb * E)
+
+
+_NONZEROS: list[tuple[weakref.ref, int, tuple[np.ndarray, np.ndarray]]] = []
+"""The last few bases' :func:`nonzeros_per_line` (a robust fit passes the same basis arrays to every
+iteration; the engine never changes a basis in place)."""
+
+
+def nonzeros_per_line(basis: np.ndarray, nz: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """Each line's nonzero basis columns and values, ``(n, k)`` each (padded with column 0, value 0)."""
+    for ref, kk, out in _NONZEROS:
+        if ref() is basis and kk == k:
+            return out
+    out = _nonzeros(basis, nz, k)
+    _NONZEROS.insert(0, (weakref.ref(basis), k, out))
+    del _NONZEROS[4:]
+    return out
+
+
+def _nonzeros(basis: np.ndarray, nz: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+    flat = np.flatnonzero(nz)  # row-major: sorted by line
+    r, c = np.divmod(flat, nz.shape[1])
+    pos = np.arange(flat.size) - np.searchsorted(r, r, side="left")  # rank within its line
+    ix = np.zeros((nz.shape[0], k), dtype=np.intp)
+    ix[r, pos] = c
+    val = np.zeros((nz.shape[0], k), dtype=basis.dtype)
+    val[r, pos] = basis.reshape(-1)[flat]
+    return ix, val
+
+
+def _kron_sum_sparse(h: np.ndarray, phi: np.ndarray, psi: np.ndarray, nz_a: np.ndarray, nz_b: np.ndarray, ka: int,
+                     kb: int, X: np.ndarray, pairs: np.ndarray, E: int) -> np.ndarray:
+    """:func:`_kron_sum` for bases with at most ``ka``/``kb`` nonzero functions per line (per-band models,
+    within-band polynomials): each line adds only its ``ka·kb`` products, scattered by ``bincount``."""
+    n, na, nb = phi.shape[0], phi.shape[1], psi.shape[1]
+    ia, va = nonzeros_per_line(phi, nz_a, ka)
+    ib, vb = nonzeros_per_line(psi, nz_b, kb)
+    code = (ia[:, :, None] * nb + ib[:, None, :]).reshape(n, -1)
+    w = (h[:, None, None] * va[:, :, None] * vb[:, None, :]).reshape(n, -1)
+    flat = code.ravel()
+    parts = [X.real, X.imag] if np.iscomplexobj(X) else [X]
+    S = [np.stack([np.bincount(flat, weights=(w * P[:, g, None]).ravel(), minlength=na * nb)
+                   for g in range(P.shape[1])], axis=1) for P in parts]  # a loop over pairs, not lines
+    S_all = S[0] + 1j * S[1] if len(S) == 2 else S[0]
+    out = np.zeros((na, nb, E, E), dtype=S_all.dtype)
+    out[:, :, pairs[:, 0], pairs[:, 1]] = S_all.reshape(na, nb, -1)
     return out.transpose(0, 2, 1, 3).reshape(na * E, nb * E)
 
 

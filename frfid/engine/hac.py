@@ -29,7 +29,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from frfid.engine.fit import FitResult, LineStats, Model, fit_part, model_c
+from frfid.engine.fit import SPARSE_PER_LINE, FitResult, LineStats, Model, fit_part, model_c, nonzeros_per_line
 
 MAX_LAG = 10
 """Longest lag (lines) summed. Residuals still correlated at this lag are a smooth misfit, not noise: the
@@ -72,6 +72,14 @@ def _leverage(ls: LineStats, h: np.ndarray, basis: np.ndarray, Ninv: np.ndarray)
     E, nb = ls.n_conn, basis.shape[1]
     Nr = Ninv.reshape(nb, E, nb, E)
     P = Nr[:, ls.pairs[:, 1], :, ls.pairs[:, 0]]  # (G, nb, nb): N⁻¹[(b, f), (a, e)] for each pair (e, f)
+    nz = basis != 0
+    k = int(np.count_nonzero(nz, axis=1).max()) if basis.size else 0
+    if nb > SPARSE_PER_LINE and k <= SPARSE_PER_LINE:
+        # a few basis functions per line (per-band models): only each line's own k × k block of N⁻¹
+        ix, val = nonzeros_per_line(basis, nz, k)
+        coef = h[:, None, None] * val[:, :, None] * val[:, None, :]  # (n, k, k)
+        Pt = P[:, ix[:, None, :], ix[:, :, None]]  # (G, n, k, k): [g, t, i, j] = P[g, ix[t, j], ix[t, i]]
+        return np.einsum("tij,tg,gtij->t", coef, ls.F, Pt)
     coef = h[:, None, None] * basis[:, :, None] * basis[:, None, :]  # (n, nb, nb)
     return np.einsum("tab,tg,gba->t", coef, ls.F, P)
 

@@ -376,6 +376,38 @@ def coverage_bounds(n: int, p: float = 0.95, alpha: float = 0.002) -> tuple[floa
     return float(lo) / n, float(hi) / n
 
 
+
+def calibration_failures(coverage: Sequence[float], counts: Sequence[int], labels: Sequence[str], p: float = 0.95,
+                         alpha: float = 0.002) -> list[str]:
+    """What is wrong with many coverage fractions at once (e.g. every band of a Monte Carlo cell), if anything.
+
+    Two tests, each of which a true coverage ``p`` fails with probability at most about ``alpha``:
+
+    * each fraction inside its binomial acceptance range at the family-wise level ``alpha`` (Bonferroni: the
+      range of :func:`coverage_bounds` at ``alpha / m`` for ``m`` fractions). A per-value range at ``alpha``
+      would fail a perfect method in ``1 − (1 − alpha)^m`` of the runs: ~6 % of them for 30 band values;
+    * the fractions scatter about ``p`` no more than binomial noise allows: ``Σ n_i (c_i − p)² / (p (1 − p))``
+      below the ``1 − alpha`` quantile of χ² on ``m`` degrees of freedom. This keeps the power the wider
+      per-value ranges give up: several bands off by a little fail it together.
+
+    Returns
+    -------
+    One message per failure (empty: calibrated).
+    """
+    from scipy.stats import binom, chi2
+
+    cov, n = np.asarray(coverage, dtype=float), np.asarray(counts, dtype=float)
+    m = int(cov.size)
+    a = alpha / max(m, 1)
+    lo, hi = binom.ppf(a / 2, n, p) / n, binom.isf(a / 2, n, p) / n  # coverage_bounds, for all at once
+    out = [f"{label}: coverage {c:.3f} outside {lo_i:.3f}–{hi_i:.3f} (family-wise {alpha:g} over {m})"
+           for c, lo_i, hi_i, label in zip(cov, lo, hi, labels, strict=True) if not lo_i <= c <= hi_i]
+    x = float(np.sum(n * (cov - p) ** 2) / (p * (1.0 - p)))
+    limit = float(chi2.isf(alpha, m)) if m else math.inf
+    if x > limit:
+        out.append(f"coverages scatter about {p:g} beyond binomial noise: χ² = {x:.1f} > {limit:.1f} on {m} dof")
+    return out
+
 # ---------------------------------------------------------------------- tables (Markdown)
 def _pct(x: float, digits: int = 2) -> str:
     return "—" if not math.isfinite(x) else f"{100 * x:.{digits}f}"

@@ -2,10 +2,11 @@
 
 200 datasets per configuration (2 % and 5 % noise; relative noise without coherence, and noise with a floor and
 its coherence): each band's intervals of Re k and Im k must cover the true band value (the fit's weighted average
-of the true k over the band's used lines, ``BandSet.true_values``) at a rate inside the binomial range a true
-95 % leaves with probability 0.2 % (0.895–0.99 for 200), and on average over the bands within 93–97 %; the
-fractional model's intervals must cover k0, k∞, τ and α in the same range; the frequency-trend warning must fire
-on the Zener mount and stay quiet (≤ 5 %) on a constant Kelvin–Voigt spring.
+of the true k over the band's used lines, ``BandSet.true_values``) at rates a true 95 % would give — every band
+inside its binomial range at a family-wise 0.2 % over the cell's band values, the bands' coverages scattered about
+95 % no more than binomial noise allows (χ² at 0.2 %; both in ``calibration_failures``) — and on average over the
+bands within 93–97 %; the fractional model's intervals must cover k0, k∞, τ and α by the same tests; the
+frequency-trend warning must fire on the Zener mount and stay quiet (≤ 5 %) on a constant Kelvin–Voigt spring.
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ from tests.bands_cases import (
     trend_rate,
     zener,
 )
-from tests.validation.montecarlo import coverage_bounds
+from tests.validation.montecarlo import calibration_failures
 
 RUNS = 200
 CONFIGS = [(0.02, False), (0.05, False), (0.02, True), (0.05, True)]
@@ -41,10 +42,11 @@ def test_band_coverage(level: float, coherence: bool, mount: str) -> None:
     live = r["count"] >= 0.9 * RUNS
     assert live.sum() >= 10
     assert r["trend"] == 1.0
+    labels = [f"{mount} {level} {coherence} band {c:g} Hz {key}" for key in ("k", "imag") for c in r["centre"][live]]
+    cov = np.concatenate([r["k"][live], r["imag"][live]])
+    failures = calibration_failures(cov, np.tile(r["count"][live], 2), labels)
+    assert not failures, "; ".join(failures)
     for key in ("k", "imag"):
-        for c, n, cov in zip(r["centre"][live], r["count"][live], r[key][live], strict=True):
-            lo, hi = coverage_bounds(int(n))
-            assert lo <= cov <= hi, f"{mount} {level} {coherence} band {c:g} Hz {key}: coverage {cov:.3f}"
         assert 0.93 <= float(np.mean(r[key][live])) <= 0.97
 
 
@@ -54,9 +56,9 @@ def test_band_coverage(level: float, coherence: bool, mount: str) -> None:
 def test_fractional_coverage(level: float, coherence: bool, mount: str) -> None:
     case = grounded_mount(zener(), "zener") if mount == "grounded" else pair_mount(zener(), "zener pair")
     cov = fractional_coverage(case, ZENER, RUNS, level, coherence, seed=200)
-    lo, hi = coverage_bounds(RUNS)
-    for key in ZENER:
-        assert lo <= cov[key] <= hi, f"{level} {coherence} {key}: coverage {cov[key]:.3f}"
+    failures = calibration_failures([cov[key] for key in ZENER], [RUNS] * len(ZENER),
+                                    [f"{mount} {level} {coherence} {key}" for key in ZENER])
+    assert not failures, "; ".join(failures)
     assert cov["misfit"] <= 0.05
 
 
@@ -86,10 +88,13 @@ def test_wide_band_coverage(level: float, coherence: bool, bands: str) -> None:
     err, se, hit = np.array(err), np.array(se), np.array(hit)
     live = np.mean(np.isfinite(err), axis=0) >= 0.9
     assert live.sum() >= 4
-    for j in np.nonzero(live)[0]:
+    cols = np.nonzero(live)[0]
+    n_ok = [int(np.isfinite(err[:, j]).sum()) for j in cols]
+    cov = [float(np.nanmean(hit[np.isfinite(err[:, j]), j])) for j in cols]
+    failures = calibration_failures(cov, n_ok, [f"{bands} value {j}" for j in cols])
+    assert not failures, "; ".join(failures)
+    for j in cols:
         ok = np.isfinite(err[:, j])
-        lo, hi = coverage_bounds(int(ok.sum()))
-        assert lo <= float(np.mean(hit[ok, j])) <= hi, (bands, j)
         ratio = float(np.std(err[ok, j]) / np.sqrt(np.mean(se[ok, j] ** 2)))
         assert 0.85 <= ratio <= 1.15, (bands, j, ratio)
 

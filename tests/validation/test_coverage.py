@@ -32,6 +32,23 @@ def test_binomial_bounds() -> None:
     assert mc.coverage_bounds(400, alpha=0.01) == (0.92, 0.975)
 
 
+def test_calibration_failures() -> None:
+    """The family-wise test passes a true 95 % at its false-alarm rate and catches one bad value or many
+    slightly bad ones."""
+    rng = np.random.default_rng(5)
+    n, m = 200, 30
+    false = sum(bool(mc.calibration_failures(rng.binomial(n, 0.95, m) / n, [n] * m, [str(i) for i in range(m)]))
+                for _ in range(500))
+    assert false <= 5  # ≤ 1 % of 500 cells (designed ≈ 0.2–0.4 %); per-value ranges at 0.2 % fail ~6 %
+    one_bad = np.full(m, 0.95)
+    one_bad[3] = 0.85
+    assert any(msg.startswith("3:") for msg in mc.calibration_failures(one_bad, [n] * m, [str(i) for i in range(m)]))
+    slightly = np.full(m, 0.98)  # each inside its own range, together far too wide
+    msgs = mc.calibration_failures(slightly, [n] * m, [str(i) for i in range(m)])
+    assert len(msgs) == 1 and "beyond binomial noise" in msgs[0]
+    assert not mc.calibration_failures(np.full(m, 0.95), [n] * m, [str(i) for i in range(m)])
+
+
 @pytest.mark.parametrize("scenario,n_lines", [(mc.grounded, 300), (mc.lap_joint, 400)],
                          ids=["grounded", "lap_joint"])
 def test_coverage_2_percent_200_datasets(scenario, n_lines: int) -> None:
