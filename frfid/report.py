@@ -277,32 +277,42 @@ def per_line_csv(result: Result, units: ReportUnits) -> str:
     """Per-frequency table: one row per line per connection, columns :func:`per_line_header`.
 
     Values in report units, named in the header (``stiffness [N/m]``: one header row, so pandas and
-    spreadsheets read the file as it is); an empty cell where a per-line value is undefined (singular line).
-    ``excluded`` says why a line was left out of the fit (``band``, ``exclude``, ``singular``, ``sensitive``,
-    ``outlier``), empty for a used line.
+    spreadsheets read the file as it is). When the connections' units differ (rotational entries in N·m/rad,
+    translation–rotation couplings in N/rad), the value columns carry no unit and two last columns,
+    ``stiffness_unit`` and ``damping_unit``, give each row's. An empty cell where a per-line value is undefined
+    (singular line). ``excluded`` says why a line was left out of the fit (``band``, ``exclude``, ``singular``,
+    ``sensitive``, ``outlier``), empty for a used line.
     """
     import csv
 
     import numpy as np
 
     pl = result.per_line
-    f = np.array([units.for_connection(cr.connection)["stiffness"][1] for cr in result.connections])
+    per_conn = [units.for_connection(cr.connection) for cr in result.connections]
+    f = np.array([u["stiffness"][1] for u in per_conn])
+    fd = np.array([u["damping"][1] for u in per_conn])
+    labels = [(u["stiffness"][0], u["damping"][0]) for u in per_conn]
+    mixed = any(lab != (units.stiffness, units.damping) for lab in labels)
     out = io.StringIO()
     w = csv.writer(out, lineterminator="\n")
-    w.writerow(per_line_header(units))
+    if mixed:  # rotational or coupling entries: one unit per row, not one per column
+        w.writerow([c.replace(" [{stiffness}]", "").replace(" [{damping}]", "") for c in PER_LINE_COLUMNS]
+                   + ["stiffness_unit", "damping_unit"])
+    else:
+        w.writerow(per_line_header(units))
     names = [cr.connection.name for cr in result.connections]
     freq = pl.frequency.tolist()
     used = pl.used.tolist()
     reasons = [str(r) for r in pl.reason]
     singular = [r == "singular" for r in reasons]  # the engine stores 0 there: no value exists
-    cols = [(pl.stiffness / f).tolist(), (pl.damping / f).tolist(), (pl.stiffness_std / f).tolist(),
-            (pl.damping_std / f).tolist(), pl.weight.tolist()]
+    cols = [(pl.stiffness / f).tolist(), (pl.damping / fd).tolist(), (pl.stiffness_std / f).tolist(),
+            (pl.damping_std / fd).tolist(), pl.weight.tolist()]
     for i, fr in enumerate(freq):
         for j, name in enumerate(names):
             k, d, ks, ds = ("", "", "", "") if singular[i] else (_g(cols[0][i][j]), _g(cols[1][i][j]),
                                                                  _g(cols[2][i][j]), _g(cols[3][i][j]))
             w.writerow([f"{fr:.10g}", name, k, d, ks, ds, _g(cols[4][i][j]), int(bool(used[i])),
-                        "" if used[i] else reasons[i]])
+                        "" if used[i] else reasons[i], *(labels[j] if mixed else ())])
     return out.getvalue()
 
 

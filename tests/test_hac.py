@@ -71,6 +71,9 @@ def test_exact_data_and_the_model_option() -> None:
     for ca, cb in zip(a.connections, b.connections, strict=True):
         assert ca["stiffness"].value == cb["stiffness"].value  # the estimate is the same; only its interval differs
         assert 0.3 < ca["stiffness"].std_error / cb["stiffness"].std_error < 3.0
+    used = a.diagnostics["covariance_method"]
+    assert used["used"] == "empirical" and 0 <= used["lags"] < 10
+    assert b.diagnostics["covariance_method"]["used"] == "model"
     with pytest.raises(ValueError, match="covariance"):
         identify(conn, frees, case.connections, covariance="sandwich")
 
@@ -90,6 +93,9 @@ def test_a_smooth_misfit_keeps_the_model_based_covariance() -> None:
     for ca, cb in zip(a.connections, b.connections, strict=True):
         assert not ca.interval_reliable
         assert ca["stiffness"].std_error == pytest.approx(cb["stiffness"].std_error, rel=1e-12)
+    method = a.diagnostics["covariance_method"]
+    assert (method["requested"], method["used"], method["lags"]) == ("empirical", "model", 10)
+    assert "smooth misfit" in method["reason"]
 
 
 def test_the_covariance_option_reaches_the_engine_from_a_check_file(tmp_path) -> None:

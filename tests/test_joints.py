@@ -163,6 +163,28 @@ def test_rotational_spring_reported_in_moment_per_radian(mixed_files) -> None:
     assert rot["stiffness"]["value"] == pytest.approx(5e3 * (math.pi / 180) / (LBF * INCH), rel=1e-6)
 
 
+
+def test_per_line_csv_names_each_rows_unit(mixed_files, tmp_path: Path) -> None:
+    """Rotational and translational connections in one per-line CSV: each row says its unit, and the values are
+    in it (N·m/rad for 3RY+, N/m for 1Z+); a translational-only table keeps the units in its header."""
+    import csv
+
+    out = tmp_path / "lines.csv"
+    code, _, err = run("identify", mixed_files["conn"], mixed_files["free"], "--ground", "3RY+", "--ground", "1Z+",
+                       "--csv", out, "-q")
+    assert code == 0, err
+    rows = list(csv.DictReader(out.open()))
+    assert "stiffness_unit" in rows[0] and "stiffness [N/m]" not in rows[0]
+    by = {r["connection"]: r for r in rows if r["used"] == "1"}
+    assert by["3RY+"]["stiffness_unit"] == "N·m/rad" and by["3RY+"]["damping_unit"] == "N·m·s/rad"
+    assert by["1Z+"]["stiffness_unit"] == "N/m"
+    assert float(by["3RY+"]["stiffness"]) == pytest.approx(5e3, rel=1e-4)
+    assert float(by["1Z+"]["stiffness"]) == pytest.approx(1e5, rel=1e-4)
+    code, _, err = run("identify", mixed_files["conn"], mixed_files["free"], "--ground", "1Z+", "--csv", out, "-q")
+    assert code == 0, err
+    head = out.read_text().splitlines()[0]
+    assert head.startswith("frequency [Hz],connection,stiffness [N/m],damping [N s/m]") and "unit" not in head
+
 def test_info_shows_each_dof_kind_and_units(mixed_files) -> None:
     code, out, _ = run("info", mixed_files["conn"], "--json")
     assert code == 0

@@ -15,7 +15,7 @@ from frfid.engine.diagnostics import bootstrap_summary, bootstrap_warnings, summ
 from frfid.engine.discover import discover
 from frfid.engine.fit import MODELS, FitResult, LineStats, Model, per_line_estimates, robust_fit
 from frfid.engine.fractional import FRACTIONAL, fit_fractional
-from frfid.engine.hac import empirical_covariance
+from frfid.engine.hac import MAX_LAG, empirical_covariance
 from frfid.engine.inputs import State, align, check_options, dof_sets, names
 from frfid.engine.noise import entry_variances, loo_smooth, symmetrisation_factor
 from frfid.engine.noisefloor import CIRCULARITY_MIN, floor_chunk, floor_coefficients
@@ -318,6 +318,7 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
     diag["check_dofs"] = [d.name for d in check_dofs]
     diag["screening_noise_scale"] = screen_scale
     diag["linearity_threshold"] = {c.name: float(t) for c, t in zip(conns, thresholds, strict=True)}
+    diag["covariance_method"] = _covariance_method(covariance, fit.lags)
     _setup_checks(results, diag, warnings, stats_all, patterns, check, check_dofs, mdl, fit, ok, used, sc, s_frf,
                   s_bar)
     if s_frf > 0 and s_bar > 3.0 * s_frf:
@@ -513,6 +514,20 @@ class Identity:
 
 
 STANDARD = Identity()
+
+
+def _covariance_method(requested: str, lags: int) -> dict[str, object]:
+    """Which covariance the intervals rest on, and why (``diagnostics.covariance_method``)."""
+    if requested == "model":
+        return {"requested": "model", "used": "model", "lags": None, "reason": "requested"}
+    if lags < 0:
+        return {"requested": requested, "used": "model", "lags": None,
+                "reason": "too few lines for a residual-based covariance"}
+    if lags >= MAX_LAG:
+        return {"requested": requested, "used": "model", "lags": lags,
+                "reason": f"residuals correlated over {MAX_LAG}+ lines: a smooth misfit, not noise"}
+    return {"requested": requested, "used": "empirical", "lags": lags,
+            "reason": f"HC2 + HAC, residual correlation summed over {lags} lag(s)"}
 
 
 def _covariance(conns: list[Connection], mdl: Model, fit: FitResult) -> dict:
