@@ -205,6 +205,57 @@ def test_mislabelled_quantity_is_flagged_per_connection() -> None:
     assert not got["passed"] and all(i["verdict"] == "unreliable" for i in got["items"])
 
 
+
+def test_mislabelled_quantity_on_a_pure_damper_is_flagged() -> None:
+    """An undamped bar on one grounded pure damper, mobility labelled as receptance: inv(iωH) differences are
+    Zc/(iω) = d exactly, a constant the kd model fits perfectly ('k' = d, tight). Only the FRFs' own phase shows
+    it: a passive driving point's receptance never leads the force, and this one does on a quarter of the lines."""
+    from frfid.simulate import Structure, add_noise, steel_bar, to_frfdata
+
+    s = Structure([steel_bar(n_elements=10)]).ground("3Z+", 0.0, 80.0)
+    f = np.linspace(5.0, 800.0, 300)
+    dofs = ["3Z+", "9Z+"]
+    rng = np.random.default_rng(4)
+    jw = 2j * np.pi * f[:, None, None]
+    conn, free = (to_frfdata(f, add_noise(st.receptance(f, dofs), 0.01, rng) * jw, dofs, source=name)
+                  for name, st in (("conn", s), ("free", s.without_connections())))
+    res = identify(conn, free, [Connection.ground("3Z+")])
+    c = res.connections[0]
+    assert c["stiffness"].value == pytest.approx(80.0, rel=0.05)  # the damping, read as a stiffness
+    assert not c.interval_reliable
+    assert any("not the receptance of a passive structure" in r for r in c.reasons)
+    assert sum("not the receptance of a passive structure" in w for w in res.warnings) == 2  # both files
+    got = evaluate(_report(res), [parse_expectation("k=70:90")])
+    assert not got["passed"]
+
+
+def test_states_in_opposite_phase_conventions_are_flagged() -> None:
+    """One file conjugated (or holding accelerance labelled as receptance: a real factor −ω² flips the sign of
+    Im H): each file alone is passive, together they disagree. Both conjugated: consistent, no alarm from it."""
+    conn, free = two_mounts(noise=0.01, seed=3, n_lines=200)
+    res = identify(conn, replace(free, values=np.conj(free.values)), GROUNDS)
+    assert any("disagree in the sign of their driving points' phase" in w for w in res.warnings)
+    assert all(not c.interval_reliable for c in res.connections)
+    both = identify(replace(conn, values=np.conj(conn.values)), replace(free, values=np.conj(free.values)), GROUNDS)
+    assert not any("phase" in w for w in both.warnings)
+
+
+def test_driving_point_phase_stays_quiet_on_noisy_shaker_data() -> None:
+    """H1 from a simulated shaker test with 30 % response noise (far noisier than a usable test): the largest
+    minority share stays under half the threshold; mobility read as receptance is at twice it."""
+    from frfid.engine.setup_checks import PHASE_WRONG_MAX, driving_point_phase
+    from frfid.shaker import ShakerTest
+    from tests.shaker_cases import grounded, joined as joined_shaker
+
+    rng = np.random.default_rng(8)
+    for case in (grounded(512), joined_shaker(512)):
+        for _ in range(3):
+            conn, frees = case.draw(ShakerTest(response_noise=0.3, coherence=False), rng)
+            for d in (conn, *frees):
+                assert driving_point_phase(d).wrong < 0.6 * PHASE_WRONG_MAX, d.source
+                jw = 2j * np.pi * d.frequency[:, None, None]
+                assert driving_point_phase(replace(d, values=d.values * jw)).wrong > 1.5 * PHASE_WRONG_MAX
+
 # ------------------------------------------------------------------------------------------ systematic errors
 def test_smooth_distortion_marks_the_interval_unreliable() -> None:
     """A smooth 0.3 % drift of one state's calibration over the band (a sensor's frequency response): the

@@ -35,6 +35,7 @@ from frfid.engine.setup_checks import (
     band_reasons,
     connection_misfit,
     misfit_reasons,
+    quantity_reasons,
     swapped,
     untouched_entries,
 )
@@ -321,6 +322,10 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
     diag["covariance_method"] = _covariance_method(covariance, fit.lags)
     _setup_checks(results, diag, warnings, stats_all, patterns, check, check_dofs, mdl, fit, ok, used, sc, s_frf,
                   s_bar)
+    for why in quantity_reasons([connected, *frees]):  # a wrong quantity is wrong for every connection
+        warnings.append(why)
+        for cr in results:
+            cr.add_reason(why)
     if s_frf > 0 and s_bar > 3.0 * s_frf:
         warnings.append(f"the fit's residuals are {s_bar / s_frf:.3g}× the noise seen in the FRFs themselves: the "
                         "model does not describe the data (a connection missing or misplaced, or another model "

@@ -28,6 +28,7 @@ import numpy as np
 from frfid.dof import DOF
 from frfid.engine.fit import FitResult, LineStats, Model, fit_part, lag1
 from frfid.engine.quantiles import chi2_isf
+from frfid.frf import FRFData
 
 RHO_SYSTEMATIC = 0.8
 """Lag-1 residual autocorrelation of a connection's entries above which its interval is unreliable. Noise alone
@@ -302,3 +303,85 @@ def swapped(params: Sequence[dict[str, tuple[float, float]]]) -> bool:
             if not (math.isfinite(se) and v < -SWAP_Z * se and v < 0):
                 return False
     return True
+
+
+PHASE_SHARE = 0.8
+"""A line counts for the driving-point phase test when its imaginary part is at least this share of its
+magnitude (after conversion to receptance): the response there is mostly out of phase with the force."""
+PHASE_WRONG_MAX = 0.1
+"""A state whose driving points have more than this share of lines on the minority side of the phase test
+holds another quantity than its label says. Measured: correctly labelled data 0 (simulated, sample files) to
+0.05 (H1 from a shaker test with 30 % response noise); mobility read as receptance or accelerance, or the
+reverse, 0.21–0.25 on the same data."""
+PHASE_MIN_LINES = 20
+"""Fewest lines of a driving point for the phase test."""
+
+
+@dataclass(frozen=True)
+class DrivingPhase:
+    """The phase test of one state's driving points (:func:`driving_point_phase`)."""
+
+    source: str
+    dof: str
+    """The driving point with the largest minority share."""
+    wrong: float
+    """Share of its lines whose receptance is mostly imaginary with the minority sign."""
+    sign: int
+    """Sign of Im H on the majority side over all driving points (−1 for e^{iωt}, +1 for a conjugated file;
+    0: no driving point or too few lines)."""
+
+
+def driving_point_phase(data: FRFData) -> DrivingPhase:
+    """Whether a state's driving-point FRFs have the phase of a passive structure's receptance.
+
+    A driving-point receptance ``H_ii`` of a passive structure has ``Im H_ii ≤ 0`` at every frequency (with the
+    ``e^{iωt}`` convention; a conjugated file has ``≥ 0``). Mobility read as receptance (or accelerance) is
+    ``iω H``, whose imaginary part is ``ω Re H``: it changes sign at every resonance and antiresonance. Noise
+    can put a line on the wrong side only where it is comparable to the FRF (deep antiresonances). Counted: the
+    lines whose receptance is mostly imaginary (:data:`PHASE_SHARE`) on each side.
+
+    Parameters
+    ----------
+    data
+        One state; its quantity as labelled (SI values).
+    """
+    w = 2.0 * np.pi * data.frequency
+    with np.errstate(divide="ignore", invalid="ignore"):
+        conv = {"receptance": np.ones_like(w), "mobility": 1.0 / (1j * w),
+                "accelerance": -1.0 / w**2}[data.quantity]
+    worst, worst_dof, pos_all, neg_all = 0.0, "", 0, 0
+    for i, r in enumerate(data.responses):
+        if r not in data.references:
+            continue
+        x = data.values[:, i, data.references.index(r)] * conv
+        x = x[np.isfinite(x) & (np.abs(x) > 0)]
+        if x.size < PHASE_MIN_LINES:
+            continue
+        share = x.imag / np.abs(x)
+        pos, neg = int(np.sum(share > PHASE_SHARE)), int(np.sum(share < -PHASE_SHARE))
+        pos_all, neg_all = pos_all + pos, neg_all + neg
+        wrong = min(pos, neg) / x.size
+        if wrong >= worst:
+            worst, worst_dof = wrong, r.name
+    sign = 0 if pos_all == neg_all else (1 if pos_all > neg_all else -1)
+    return DrivingPhase(data.source, worst_dof, worst, sign)
+
+
+def quantity_reasons(states: Sequence[FRFData]) -> list[str]:
+    """Reasons a result cannot be trusted because a state's FRFs do not have the phase their quantity implies,
+    or the states disagree in the sign of that phase (:func:`driving_point_phase`)."""
+    tests = [driving_point_phase(s) for s in states]
+    out = []
+    for s, t in zip(states, tests, strict=True):
+        if t.wrong > PHASE_WRONG_MAX:
+            out.append(f"{t.source}: the driving point {t.dof} is not the {s.quantity} of a passive structure (its "
+                       f"phase flips between lag and lead on {100 * t.wrong:.0f} % of the lines): the file may "
+                       f"hold another quantity than its label says (mobility read as receptance or accelerance, "
+                       f"or the reverse); check the file's data type or set --quantity")
+    signs = {t.sign for t in tests if t.sign != 0 and t.wrong <= PHASE_WRONG_MAX}
+    if len(signs) > 1:
+        lead = [t.source for t in tests if t.sign == 1]
+        out.append(f"the states disagree in the sign of their driving points' phase ({', '.join(lead)} leads, the "
+                   "others lag): one file is conjugated (another time convention) or holds another quantity than "
+                   "its label says (receptance read as accelerance or the reverse)")
+    return out
