@@ -353,7 +353,8 @@ def driving_point_phase(data: FRFData) -> DrivingPhase:
     for i, r in enumerate(data.responses):
         if r not in data.references:
             continue
-        x = data.values[:, i, data.references.index(r)] * conv
+        with np.errstate(invalid="ignore", over="ignore"):  # a 0 Hz line of a mobility or accelerance file
+            x = data.values[:, i, data.references.index(r)] * conv
         x = x[np.isfinite(x) & (np.abs(x) > 0)]
         if x.size < PHASE_MIN_LINES:
             continue
