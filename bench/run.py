@@ -11,6 +11,7 @@ import compileall
 import json
 import os
 import platform
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -43,13 +44,15 @@ def wall(cmd: list[str], repeat: int = 3, **kw: object) -> float:
 
 
 def wall_pair(cmd_a: list[str], cmd_b: list[str], repeat: int = 5) -> tuple[float, float]:
-    """Best wall times of two commands run alternately ``repeat`` times each, seconds: a load that comes and goes
-    during the measurement then falls on both alike, and the ratio stays steady."""
-    best_a = best_b = float("inf")
+    """Median wall times of two commands run alternately ``repeat`` times each, seconds. On a shared machine the
+    speed drifts over tens of seconds and comes in bursts: alternating puts the drift on both alike, and the
+    median is not moved by a burst the way the best of a few runs is (measured: the best-of-9 ratio of the bands
+    row ranged 0.98–1.36 over three sets on an idle VM, the median of the paired ratios of 20 runs 1.15)."""
+    ta, tb = [], []
     for _ in range(repeat):
-        best_a = min(best_a, wall(cmd_a, repeat=1))
-        best_b = min(best_b, wall(cmd_b, repeat=1))
-    return best_a, best_b
+        ta.append(wall(cmd_a, repeat=1))
+        tb.append(wall(cmd_b, repeat=1))
+    return statistics.median(ta), statistics.median(tb)
 
 
 def beam_pair(n_dofs: int, n_lines: int, noise: float = 0.01, seed: int = 1):
@@ -130,7 +133,7 @@ def bench_bands(tmp: Path, rows: list) -> None:
     """Per-band estimates against the whole-band fit, end to end, on the frequency-dependent mount sample."""
     conn, free = ROOT / "sample_data" / "mount_conn.uff", ROOT / "sample_data" / "mount_free.uff"
     t_bands, t_whole = wall_pair([*FRFID, "identify", str(conn), str(free), "--bands", "third-octave", "-q"],
-                                 [*FRFID, "identify", str(conn), str(free), "-q"])
+                                 [*FRFID, "identify", str(conn), str(free), "-q"], repeat=15)
     rows.append(("end to end, mount sample (2 DOF x 1991 lines): --bands third-octave / whole-band fit", t_bands,
                  t_whole, "<= 1.3"))
 

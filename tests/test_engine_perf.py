@@ -90,9 +90,12 @@ def test_sparse_sums_equal_dense(per_line: int, complex_x: bool, monkeypatch: py
     LS.pairs = pairs
     Ninv = np.linalg.inv(fit._kron_sum(h, basis, basis, X.real, pairs, E) + np.eye(nb * per_line * E))
     sparse = fit._kron_sum(h, basis, basis, X, pairs, E), hac._leverage(LS, h, basis, Ninv)
+    assert fit.sparse_structure(basis) is not None  # the sparse path was taken
     monkeypatch.setattr(fit, "SPARSE_PER_LINE", 0)
     monkeypatch.setattr(hac, "SPARSE_PER_LINE", 0)
-    dense = fit._kron_sum(h, basis, basis, X, pairs, E), hac._leverage(LS, h, basis, Ninv)
+    other = basis.copy()  # a new array: not in the structure cache
+    assert fit.sparse_structure(other) is None
+    dense = fit._kron_sum(h, other, other, X, pairs, E), hac._leverage(LS, h, other, Ninv)
     for s, d in zip(sparse, dense, strict=True):
         assert np.max(np.abs(s - d)) <= 1e-12 * np.max(np.abs(d))
     assert np.max(np.abs(dense[0])) > 0 and np.max(dense[1]) > 0

@@ -388,7 +388,7 @@ def fit_bands(lines: Lines, cand: np.ndarray, bands: list[Band], kind: str, name
     fit = _rescaled(fit, wb)
     pooled = fit  # the pooled noise scale's covariance: for bands too short for their own
     if covariance == "empirical" and wb.resid is not None:
-        fit = empirical_covariance(ls, lines.patterns.B, mdl, fit, ok, wb.resid, wb.basis)
+        fit = empirical_covariance(ls, lines.patterns.B, mdl, fit, ok, wb.resid, wb.basis, wb.ninv)
     used_line = fit.h > 0
     has_info = ls.diag_F > 0  # (n, E)
     n_used = np.zeros((nb, E), dtype=int)
@@ -473,6 +473,8 @@ class WithinBand:
     """The residuals about the polynomials, complex ``(n, T)``."""
     basis: np.ndarray | None = None
     """The polynomials' basis ``(n, n_coef)`` (for the residuals' leverage)."""
+    ninv: tuple[np.ndarray, np.ndarray] | None = None
+    """Inverse normal matrices of the polynomials' fit (real and imaginary part), with the band fit's ``h``."""
 
     @property
     def inflation(self) -> float:
@@ -547,7 +549,7 @@ def within_band_noise(ls: LineStats, B: np.ndarray, h: np.ndarray, idx: np.ndarr
         rho = float(lag1(u, line_index[live])) + p_tot / max(n_comp - p_tot, 1)
     resid = ls.z - (c.real @ B.T + 1j * (c.imag @ B.T))
     return WithinBand(math.sqrt(s2[0]), math.sqrt(s2[1]), float(np.clip(rho, 0.0, 0.98)), n_par, q, n_coef,
-                      resid, basis)
+                      resid, basis, (fr.Ninv, fi.Ninv))
 
 
 def _rescaled(fit: FitResult, wb: WithinBand) -> FitResult:

@@ -140,11 +140,10 @@ def _kron_sum(h: np.ndarray, phi: np.ndarray, psi: np.ndarray, X: np.ndarray, pa
     """``Σ_n h_n (φ_nᵀ ψ_n) ⊗ X_n`` as a dense ``(na·E, nb·E)`` matrix (parameter index ``a·E + e``)."""
     n, na, nb = phi.shape[0], phi.shape[1], psi.shape[1]
     Xr = X.real if not np.iscomplexobj(X) else X
-    nz_a, nz_b = phi != 0, psi != 0
     if na * nb > 16 and n:
-        ka, kb = int(np.count_nonzero(nz_a, axis=1).max()), int(np.count_nonzero(nz_b, axis=1).max())
-        if ka <= SPARSE_PER_LINE and kb <= SPARSE_PER_LINE:
-            return _kron_sum_sparse(h, phi, psi, nz_a, nz_b, ka, kb, Xr, pairs, E)
+        sa, sb = sparse_structure(phi), sparse_structure(psi)
+        if sa is not None and sb is not None:
+            return _kron_sum_sparse(h, sa, sb, na, nb, Xr, pairs, E)
     coef = (h[:, None, None] * phi[:, :, None] * psi[:, None, :]).reshape(n, na * nb)
     S = coef.T @ Xr
     out = np.zeros((na, nb, E, E), dtype=S.dtype)
@@ -152,19 +151,23 @@ def _kron_sum(h: np.ndarray, phi: np.ndarray, psi: np.ndarray, X: np.ndarray, pa
     return out.transpose(0, 2, 1, 3).reshape(na * E, nb * E)
 
 
-_NONZEROS: list[tuple[weakref.ref, int, tuple[np.ndarray, np.ndarray]]] = []
-"""The last few bases' :func:`nonzeros_per_line` (a robust fit passes the same basis arrays to every
-iteration; the engine never changes a basis in place)."""
+_STRUCTURES: list[tuple[weakref.ref, tuple[np.ndarray, np.ndarray] | None]] = []
+"""The last few bases' :func:`sparse_structure` (a robust fit passes the same basis arrays to every iteration;
+the engine never changes a basis in place)."""
 
 
-def nonzeros_per_line(basis: np.ndarray, nz: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
-    """Each line's nonzero basis columns and values, ``(n, k)`` each (padded with column 0, value 0)."""
-    for ref, kk, out in _NONZEROS:
-        if ref() is basis and kk == k:
+def sparse_structure(basis: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """Each line's nonzero basis columns and values, ``(n, k)`` each (padded with column 0, value 0), when no
+    line has more than :data:`SPARSE_PER_LINE` nonzero basis functions (per-band models, within-band
+    polynomials); ``None`` otherwise. Remembered for the last few bases."""
+    for ref, out in _STRUCTURES:
+        if ref() is basis:
             return out
-    out = _nonzeros(basis, nz, k)
-    _NONZEROS.insert(0, (weakref.ref(basis), k, out))
-    del _NONZEROS[4:]
+    nz = basis != 0
+    k = int(np.count_nonzero(nz, axis=1).max()) if basis.size else 0
+    out = _nonzeros(basis, nz, k) if k <= SPARSE_PER_LINE else None
+    _STRUCTURES.insert(0, (weakref.ref(basis), out))
+    del _STRUCTURES[4:]
     return out
 
 
@@ -179,13 +182,12 @@ def _nonzeros(basis: np.ndarray, nz: np.ndarray, k: int) -> tuple[np.ndarray, np
     return ix, val
 
 
-def _kron_sum_sparse(h: np.ndarray, phi: np.ndarray, psi: np.ndarray, nz_a: np.ndarray, nz_b: np.ndarray, ka: int,
-                     kb: int, X: np.ndarray, pairs: np.ndarray, E: int) -> np.ndarray:
-    """:func:`_kron_sum` for bases with at most ``ka``/``kb`` nonzero functions per line (per-band models,
-    within-band polynomials): each line adds only its ``ka·kb`` products, scattered by ``bincount``."""
-    n, na, nb = phi.shape[0], phi.shape[1], psi.shape[1]
-    ia, va = nonzeros_per_line(phi, nz_a, ka)
-    ib, vb = nonzeros_per_line(psi, nz_b, kb)
+def _kron_sum_sparse(h: np.ndarray, sa: tuple[np.ndarray, np.ndarray], sb: tuple[np.ndarray, np.ndarray], na: int,
+                     nb: int, X: np.ndarray, pairs: np.ndarray, E: int) -> np.ndarray:
+    """:func:`_kron_sum` for sparse bases (:func:`sparse_structure`): each line adds only the products of its
+    own few basis functions, scattered by ``bincount``."""
+    (ia, va), (ib, vb) = sa, sb
+    n = h.size
     code = (ia[:, :, None] * nb + ib[:, None, :]).reshape(n, -1)
     w = (h[:, None, None] * va[:, :, None] * vb[:, None, :]).reshape(n, -1)
     flat = code.ravel()
@@ -264,15 +266,16 @@ class PartFit:
     undetermined: np.ndarray  # (nb, E) bool: not determined by the lines used
 
 
-def fit_part(ls: LineStats, h: np.ndarray, basis: np.ndarray, part: str) -> PartFit:
-    """Weighted least squares of one part with line factors ``h`` (0 drops a line)."""
+def fit_part(ls: LineStats, h: np.ndarray, basis: np.ndarray, part: str, with_m: bool = True) -> PartFit:
+    """Weighted least squares of one part with line factors ``h`` (0 drops a line); ``with_m=False`` leaves out
+    the covariance's middle ``M`` (an iteration that needs only the estimate)."""
     E = ls.n_conn
     N = _kron_sum(h, basis, basis, ls.F, ls.pairs, E)
     yp = ls.y.real if part == "re" else ls.y.imag
     rhs = ((h[:, None] * basis).T @ yp).reshape(-1)
     Ninv, ok, und = _solve_spd(N)
     theta = (Ninv @ rhs).reshape(basis.shape[1], E)
-    M = _kron_sum(h * h, basis, basis, ls.Q.real / 2.0, ls.pairs, E)
+    M = _kron_sum(h * h, basis, basis, ls.Q.real / 2.0, ls.pairs, E) if with_m else np.zeros((0, 0))
     return PartFit(theta, Ninv, M, ok, und.reshape(basis.shape[1], E))
 
 
@@ -454,7 +457,7 @@ def robust_fit(ls: LineStats, B: np.ndarray, model: Model, active: np.ndarray, l
     it = 0
     c_previous = None
     for it in range(1, max_iter + 1):  # noqa: B007 - `it` is reported
-        fr, fi = fit_part(ls, h, phi, "re"), fit_part(ls, h, psi, "im")
+        fr, fi = fit_part(ls, h, phi, "re", with_m=False), fit_part(ls, h, psi, "im", with_m=False)
         c = model_c(phi, psi, fr.theta, fi.theta)
         if not robust:
             break

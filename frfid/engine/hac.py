@@ -29,7 +29,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from frfid.engine.fit import SPARSE_PER_LINE, FitResult, LineStats, Model, fit_part, model_c, nonzeros_per_line
+from frfid.engine.fit import SPARSE_PER_LINE, FitResult, LineStats, Model, fit_part, model_c, sparse_structure
 
 MAX_LAG = 10
 """Longest lag (lines) summed. Residuals still correlated at this lag are a smooth misfit, not noise: the
@@ -72,11 +72,10 @@ def _leverage(ls: LineStats, h: np.ndarray, basis: np.ndarray, Ninv: np.ndarray)
     E, nb = ls.n_conn, basis.shape[1]
     Nr = Ninv.reshape(nb, E, nb, E)
     P = Nr[:, ls.pairs[:, 1], :, ls.pairs[:, 0]]  # (G, nb, nb): N⁻¹[(b, f), (a, e)] for each pair (e, f)
-    nz = basis != 0
-    k = int(np.count_nonzero(nz, axis=1).max()) if basis.size else 0
-    if nb > SPARSE_PER_LINE and k <= SPARSE_PER_LINE:
+    sparse = sparse_structure(basis) if nb > SPARSE_PER_LINE else None
+    if sparse is not None:
         # a few basis functions per line (per-band models): only each line's own k × k block of N⁻¹
-        ix, val = nonzeros_per_line(basis, nz, k)
+        ix, val = sparse
         coef = h[:, None, None] * val[:, :, None] * val[:, None, :]  # (n, k, k)
         Pt = P[:, ix[:, None, :], ix[:, :, None]]  # (G, n, k, k): [g, t, i, j] = P[g, ix[t, j], ix[t, i]]
         return np.einsum("tij,tg,gtij->t", coef, ls.F, Pt)
@@ -111,7 +110,8 @@ def _dof(contrib: np.ndarray) -> np.ndarray:
 
 def empirical_covariance(ls: LineStats, B: np.ndarray, model: Model, fit: FitResult,
                          line_index: np.ndarray, resid: np.ndarray | None = None,
-                         resid_basis: np.ndarray | None = None) -> FitResult:
+                         resid_basis: np.ndarray | None = None,
+                         resid_ninv: tuple[np.ndarray, np.ndarray] | None = None) -> FitResult:
     """``fit`` with its covariance replaced by the residual-based HC + HAC sandwich, and per-parameter degrees
     of freedom (``dof_re``, ``dof_im``) for the intervals.
 
@@ -131,6 +131,8 @@ def empirical_covariance(ls: LineStats, B: np.ndarray, model: Model, fit: FitRes
         Residuals to take the scores from instead of the fit's own, complex ``(n, T)``, and the basis (real and
         imaginary part alike) of the fit that left them, for their leverage: per-band fits pass residuals about a
         smooth curve within each band, which hold the noise and not the change of ``c(ω)`` across the band.
+    resid_ninv
+        That fit's inverse normal matrices (real, imaginary part) with the same line factors, if already known.
     """
     h = fit.h
     used = h > 0
@@ -153,12 +155,13 @@ def empirical_covariance(ls: LineStats, B: np.ndarray, model: Model, fit: FitRes
         # checks mark such a connection unreliable).
         return replace(fit, lags=lags)
     out: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = {}
-    for part, basis, res in (("re", phi, r.real), ("im", psi, r.imag)):
+    for k_part, (part, basis, res) in enumerate((("re", phi, r.real), ("im", psi, r.imag))):
         pf = fit_part(ls, h, basis, part)
         if resid_basis is None:
             lev = _leverage(ls, h, basis, pf.Ninv)
         else:
-            lev = _leverage(ls, h, resid_basis, fit_part(ls, h, resid_basis, part).Ninv)
+            ninv = resid_ninv[k_part] if resid_ninv is not None else fit_part(ls, h, resid_basis, part).Ninv
+            lev = _leverage(ls, h, resid_basis, ninv)
         g = _scores(ls, B, h, basis, res, lev)[used]
         M = _meat(g, g, idx, lags)
         cov = pf.Ninv @ M @ pf.Ninv
