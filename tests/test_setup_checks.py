@@ -245,7 +245,8 @@ def test_driving_point_phase_stays_quiet_on_noisy_shaker_data() -> None:
     minority share stays under half the threshold; mobility read as receptance is at twice it."""
     from frfid.engine.setup_checks import PHASE_WRONG_MAX, driving_point_phase
     from frfid.shaker import ShakerTest
-    from tests.shaker_cases import grounded, joined as joined_shaker
+    from tests.shaker_cases import grounded
+    from tests.shaker_cases import joined as joined_shaker
 
     rng = np.random.default_rng(8)
     for case in (grounded(512), joined_shaker(512)):
