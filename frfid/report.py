@@ -268,17 +268,13 @@ PER_LINE_COLUMNS = ("frequency [Hz]", "connection", "stiffness [{stiffness}]", "
 """Per-line CSV header; ``{stiffness}`` and ``{damping}`` are the report units (e.g. ``N/m``, ``lbf s/in``)."""
 
 
-def per_line_header(units: ReportUnits) -> list[str]:
-    """The per-line CSV's column names with the units filled in."""
-    return [c.format(stiffness=units.stiffness, damping=units.damping) for c in PER_LINE_COLUMNS]
-
-
 def per_line_csv(result: Result, units: ReportUnits) -> str:
-    """Per-frequency table: one row per line per connection, columns :func:`per_line_header`.
+    """Per-frequency table: one row per line per connection, columns :data:`PER_LINE_COLUMNS`.
 
     Values in report units, named in the header (``stiffness [N/m]``: one header row, so pandas and
-    spreadsheets read the file as it is). When the connections' units differ (rotational entries in N·m/rad,
-    translation–rotation couplings in N/rad), the value columns carry no unit and two last columns,
+    spreadsheets read the file as it is; ``N·m/rad`` when every connection is rotational). When the connections'
+    units differ (rotational entries in N·m/rad beside translational ones in N/m, translation–rotation couplings
+    in N/rad), the value columns carry no unit and two last columns,
     ``stiffness_unit`` and ``damping_unit``, give each row's. An empty cell where a per-line value is undefined
     (singular line). ``excluded`` says why a line was left out of the fit (``band``, ``exclude``, ``singular``,
     ``sensitive``, ``outlier``), empty for a used line.
@@ -292,14 +288,15 @@ def per_line_csv(result: Result, units: ReportUnits) -> str:
     f = np.array([u["stiffness"][1] for u in per_conn])
     fd = np.array([u["damping"][1] for u in per_conn])
     labels = [(u["stiffness"][0], u["damping"][0]) for u in per_conn]
-    mixed = any(lab != (units.stiffness, units.damping) for lab in labels)
+    mixed = len(set(labels)) > 1
     out = io.StringIO()
     w = csv.writer(out, lineterminator="\n")
-    if mixed:  # rotational or coupling entries: one unit per row, not one per column
+    if mixed:  # rotational or coupling entries beside translational ones: one unit per row, not per column
         w.writerow([c.replace(" [{stiffness}]", "").replace(" [{damping}]", "") for c in PER_LINE_COLUMNS]
                    + ["stiffness_unit", "damping_unit"])
     else:
-        w.writerow(per_line_header(units))
+        k_unit, d_unit = labels[0] if labels else (units.stiffness, units.damping)
+        w.writerow([c.format(stiffness=k_unit, damping=d_unit) for c in PER_LINE_COLUMNS])
     names = [cr.connection.name for cr in result.connections]
     freq = pl.frequency.tolist()
     used = pl.used.tolist()

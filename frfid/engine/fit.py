@@ -172,6 +172,7 @@ def sparse_structure(basis: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
 
 
 def _nonzeros(basis: np.ndarray, nz: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """Columns and values of each line's (at most ``k``) nonzero basis functions, ``(n, k)`` each."""
     flat = np.flatnonzero(nz)  # row-major: sorted by line
     r, c = np.divmod(flat, nz.shape[1])
     pos = np.arange(flat.size) - np.searchsorted(r, r, side="left")  # rank within its line
@@ -201,7 +202,7 @@ def _kron_sum_sparse(h: np.ndarray, sa: tuple[np.ndarray, np.ndarray], sb: tuple
 
 
 SPARSE_PER_LINE = 4
-"""Basis functions per line up to which :func:`_kron_sum` sums only the basis pairs that share a line."""
+"""Nonzero basis functions per line up to which :func:`_kron_sum` adds each line's own products only."""
 
 SCALED_RCOND = 1e-12
 """Reciprocal condition number of the column-scaled normal matrix below which its null directions are dropped
