@@ -31,6 +31,16 @@ COHERENCE_TOL = 1e-6
 """Coherence may exceed [0, 1] by this much (round-off in the file); it is then clipped."""
 
 
+
+def receptance_factor(quantity: str, frequency: np.ndarray) -> np.ndarray:
+    """Per line, the factor that turns ``quantity`` into receptance: 1, ``1/(jω)`` (mobility) or ``−1/ω²``
+    (accelerance), complex ``(n_lines,)``; ``frequency`` in Hz (inf/nan at 0 Hz for the latter two)."""
+    w = 2.0 * np.pi * np.asarray(frequency, dtype=float)
+    if quantity == "receptance":
+        return np.ones(w.shape, dtype=complex)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return (-1.0 / w**2 if quantity == "accelerance" else 1.0 / (1j * w)).astype(complex)
+
 @dataclass
 class FRFData:
     """Measured FRFs of one structure state.
@@ -180,8 +190,7 @@ class FRFData:
             data = self.select_lines(keep)
             if data.n_lines == 0:
                 raise InputError("no line left after dropping 0 Hz", self.source)
-        w = data.omega[:, None, None]
-        factor = -1.0 / w**2 if self.quantity == "accelerance" else 1.0 / (1j * w)
+        factor = receptance_factor(self.quantity, data.frequency)[:, None, None]
         return replace(data, values=data.values * factor, quantity="receptance", notices=notices)
 
     def select_lines(self, mask_or_index: np.ndarray) -> FRFData:

@@ -143,7 +143,7 @@ def _kron_sum(h: np.ndarray, phi: np.ndarray, psi: np.ndarray, X: np.ndarray, pa
     if na * nb > 16 and n:
         sa, sb = sparse_structure(phi), sparse_structure(psi)
         if sa is not None and sb is not None:
-            return _kron_sum_sparse(h, sa, sb, na, nb, Xr, pairs, E)
+            return _kron_sum_sparse(h, phi, psi, sa, sb, Xr, pairs, E)
     coef = (h[:, None, None] * phi[:, :, None] * psi[:, None, :]).reshape(n, na * nb)
     S = coef.T @ Xr
     out = np.zeros((na, nb, E, E), dtype=S.dtype)
@@ -183,26 +183,45 @@ def _nonzeros(basis: np.ndarray, nz: np.ndarray, k: int) -> tuple[np.ndarray, np
     return ix, val
 
 
-def _kron_sum_sparse(h: np.ndarray, sa: tuple[np.ndarray, np.ndarray], sb: tuple[np.ndarray, np.ndarray], na: int,
-                     nb: int, X: np.ndarray, pairs: np.ndarray, E: int) -> np.ndarray:
-    """:func:`_kron_sum` for sparse bases (:func:`sparse_structure`): each line adds only the products of its
-    own few basis functions, scattered by ``bincount``."""
-    (ia, va), (ib, vb) = sa, sb
-    n = h.size
+_LAYOUTS: list[tuple[weakref.ref, weakref.ref, tuple[np.ndarray, np.ndarray]]] = []
+"""The last few basis pairs' :func:`_pair_layout`."""
+
+
+def _pair_layout(phi: np.ndarray, psi: np.ndarray, ia: np.ndarray, ib: np.ndarray,
+                 nb: int) -> tuple[np.ndarray, np.ndarray]:
+    """The basis pairs ``a·nb + b`` that share a line (sorted), and for each line's products its position in a
+    ``(lines, pairs)`` matrix (flat). Remembered for the last few basis pairs."""
+    for ra, rb, out in _LAYOUTS:
+        if ra() is phi and rb() is psi:
+            return out
+    n = ia.shape[0]
     code = (ia[:, :, None] * nb + ib[:, None, :]).reshape(n, -1)
-    w = (h[:, None, None] * va[:, :, None] * vb[:, None, :]).reshape(n, -1)
-    flat = code.ravel()
-    parts = [X.real, X.imag] if np.iscomplexobj(X) else [X]
-    S = [np.stack([np.bincount(flat, weights=(w * P[:, g, None]).ravel(), minlength=na * nb)
-                   for g in range(P.shape[1])], axis=1) for P in parts]  # a loop over pairs, not lines
-    S_all = S[0] + 1j * S[1] if len(S) == 2 else S[0]
-    out = np.zeros((na, nb, E, E), dtype=S_all.dtype)
-    out[:, :, pairs[:, 0], pairs[:, 1]] = S_all.reshape(na, nb, -1)
+    u, inv = np.unique(code, return_inverse=True)
+    out = (u, (np.arange(n)[:, None] * u.size + inv.reshape(code.shape)).ravel())
+    _LAYOUTS.insert(0, (weakref.ref(phi), weakref.ref(psi), out))
+    del _LAYOUTS[4:]
+    return out
+
+
+def _kron_sum_sparse(h: np.ndarray, phi: np.ndarray, psi: np.ndarray, sa: tuple[np.ndarray, np.ndarray],
+                     sb: tuple[np.ndarray, np.ndarray], X: np.ndarray, pairs: np.ndarray, E: int) -> np.ndarray:
+    """:func:`_kron_sum` for sparse bases (:func:`sparse_structure`): only the basis pairs that share a line,
+    each line's own products scattered into their columns, then one product with ``X``."""
+    (ia, va), (ib, vb) = sa, sb
+    n, na, nb = h.size, phi.shape[1], psi.shape[1]
+    u, flat = _pair_layout(phi, psi, ia, ib, nb)
+    w = (h[:, None, None] * va[:, :, None] * vb[:, None, :]).ravel()
+    coef = np.bincount(flat, weights=w, minlength=n * u.size).reshape(n, u.size)  # pads add 0
+    S = coef.T @ X
+    full = np.zeros((na * nb, X.shape[1]), dtype=S.dtype)
+    full[u] = S
+    out = np.zeros((na, nb, E, E), dtype=S.dtype)
+    out[:, :, pairs[:, 0], pairs[:, 1]] = full.reshape(na, nb, -1)
     return out.transpose(0, 2, 1, 3).reshape(na * E, nb * E)
 
 
 SPARSE_PER_LINE = 4
-"""Nonzero basis functions per line up to which :func:`_kron_sum` adds each line's own products only."""
+"""Nonzero basis functions per line up to which :func:`_kron_sum` sums only the basis pairs that share a line."""
 
 SCALED_RCOND = 1e-12
 """Reciprocal condition number of the column-scaled normal matrix below which its null directions are dropped

@@ -28,7 +28,7 @@ import numpy as np
 from frfid.dof import DOF
 from frfid.engine.fit import FitResult, LineStats, Model, fit_part, lag1
 from frfid.engine.quantiles import chi2_isf
-from frfid.frf import FRFData
+from frfid.frf import FRFData, receptance_factor
 
 RHO_SYSTEMATIC = 0.8
 """Lag-1 residual autocorrelation of a connection's entries above which its interval is unreliable. Noise alone
@@ -345,10 +345,7 @@ def driving_point_phase(data: FRFData) -> DrivingPhase:
     data
         One state; its quantity as labelled (SI values).
     """
-    w = 2.0 * np.pi * data.frequency
-    with np.errstate(divide="ignore", invalid="ignore"):
-        conv = {"receptance": np.ones_like(w), "mobility": 1.0 / (1j * w),
-                "accelerance": -1.0 / w**2}[data.quantity]
+    conv = receptance_factor(data.quantity, data.frequency)
     worst, worst_dof, pos_all, neg_all = 0.0, "", 0, 0
     for i, r in enumerate(data.responses):
         if r not in data.references:
