@@ -22,7 +22,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-import frfid.engine.core as core
+import frfid.engine.parameters as parameters
 import frfid.engine.screen as screen
 from frfid.shaker import ShakerTest
 
@@ -36,7 +36,7 @@ def set_constant(name: str, factor: float) -> Callable[[], None]:
     setattr(screen, name, new)
     extra = []
     if name == "THRESHOLD_LADDER":
-        for mod in (screen, core):
+        for mod in (screen, parameters):
             extra.append((mod, mod.ENTRY_NONLINEARITY_MAX))
             mod.ENTRY_NONLINEARITY_MAX = new[0]
 

@@ -9,7 +9,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-import frfid.engine.core as core
+import frfid.engine.lines as lines_stage
+from frfid.engine.noise import loo_smooth
 from tests.engine_cases import joined, monte_carlo, one_spring, paper, three_springs
 
 
@@ -42,7 +43,7 @@ def test_weights_from_the_noisy_line_itself_are_over_confident(monkeypatch: pyte
     """
     case = one_spring(1600)
     smoothed = monte_carlo(case, 0.05, 120, seed=3)["1Z+"]["stiffness"]
-    monkeypatch.setattr(core, "WEIGHTING", "naive")
+    monkeypatch.setattr(lines_stage, "WEIGHTING", "naive")
     naive = monte_carlo(case, 0.05, 120, seed=3)["1Z+"]["stiffness"]
     assert naive.coverage < 0.80
     assert naive.bias < -1.0 * naive.sd
@@ -97,7 +98,7 @@ def test_weighting_candidates_monte_carlo() -> None:
     rng = np.random.default_rng(1)
 
     def loo(v: np.ndarray) -> np.ndarray:
-        return core.loo_smooth(v, 2)
+        return loo_smooth(v, 2)
 
     def fit(z: np.ndarray, wt: np.ndarray, v: np.ndarray) -> tuple[float, float, float]:
         k = np.sum(wt * z.real) / np.sum(wt)

@@ -17,22 +17,27 @@ information and ``h_n`` its robust factor (:meth:`BandSet.true_values`).
 
 from __future__ import annotations
 
-import itertools
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 
+from frfid.engine.bandspec import R10, Band, band_index, edge_bands, make_bands, parse_bands, standard_bands
 from frfid.engine.fit import FitResult, LineStats, Model, fit_part, lag1, model_c, residual_chi2
 from frfid.engine.hac import empirical_covariance
+from frfid.engine.lines import Lines
 from frfid.engine.quantiles import chi2_isf, t_ppf
 from frfid.engine.result import Estimate, _num
+from frfid.engine.screen import MIN_LINES
+from frfid.engine.screened import screened_fit
+from frfid.engine.wholeband import Fitted
 from frfid.errors import InputError
 
-if TYPE_CHECKING:
-    from frfid.engine.core import Lines
+__all__ = ["R10", "Band", "BandEstimate", "BandSet", "band_index", "band_parameters", "edge_bands", "estimate_bands",
+           "fit_bands", "make_bands", "parse_bands", "piecewise_model", "standard_bands", "trend_check",
+           "trend_stage"]
 
 MIN_BAND_LINES = 5
 """Fewest usable lines a band estimate is made from (ISO 10846 asks for at least five narrow-band lines)."""
@@ -47,109 +52,9 @@ TREND_PVALUE = 1e-3
 TREND_MIN_SPREAD = 0.02
 """… and a band value that differs from the constant by at least this fraction beyond its own 95 % interval (a
 practical, not only statistical, difference: exact data differ in round-off only)."""
-R10 = (1.0, 1.25, 1.6, 2.0, 2.5, 3.15, 4.0, 5.0, 6.3, 8.0)
-"""ISO 266 / IEC 61260 preferred (nominal) third-octave centres within a decade."""
 
 
-# ---------------------------------------------------------------------------------------------------- bands
-@dataclass(frozen=True)
-class Band:
-    """One frequency band: edges and centres, Hz."""
-
-    lo: float
-    hi: float
-    centre: float
-    """Exact (geometric) centre, Hz."""
-    nominal: float
-    """Nominal centre for labels (ISO 266 preferred frequencies for octaves and third-octaves), Hz."""
-
-
-def standard_bands(kind: str, fmin: float, fmax: float) -> list[Band]:
-    """Base-10 octave or third-octave bands (IEC 61260-1) that overlap ``[fmin, fmax]`` Hz.
-
-    Exact centres ``1000 · 10^(x/10)`` Hz (every third ``x`` for octaves), edges at ``10^(±1/20)`` (±3/20 for
-    octaves) of the centre; nominal centres from the ISO 266 R10 series.
-    """
-    step = {"third-octave": 1, "octave": 3}[kind]
-    half = 10.0 ** (step / 20.0)
-    lo_x = math.floor(10.0 * math.log10(max(fmin, 1e-3) / 1000.0)) - step
-    hi_x = math.ceil(10.0 * math.log10(max(fmax, 1e-3) / 1000.0)) + step
-    out = []
-    for x in range(lo_x - lo_x % step, hi_x + 1, step):
-        fc = 1000.0 * 10.0 ** (x / 10.0)
-        lo, hi = fc / half, fc * half
-        if hi <= fmin or lo > fmax:
-            continue
-        nominal = R10[x % 10] * 10.0 ** (x // 10 + 3)
-        out.append(Band(lo, hi, fc, float(f"{nominal:.4g}")))
-    return out
-
-
-def edge_bands(edges: Sequence[float]) -> list[Band]:
-    """Bands between consecutive ``edges`` (Hz, strictly increasing, > 0); centres are geometric means."""
-    e = [float(x) for x in edges]
-    if len(e) < 2:
-        raise InputError("--bands: give at least two band edges (Hz)")
-    if not all(math.isfinite(x) and x > 0 for x in e):
-        raise InputError("--bands: band edges must be positive numbers of Hz")
-    if any(b <= a for a, b in itertools.pairwise(e)):
-        raise InputError("--bands: band edges must increase strictly")
-    return [Band(a, b, math.sqrt(a * b), float(f"{math.sqrt(a * b):.4g}")) for a, b in itertools.pairwise(e)]
-
-
-def parse_bands(spec: str) -> tuple[str, tuple[float, ...]]:
-    """``third-octave``, ``octave``, a comma list of edges in Hz, or a file of edges (commas, spaces or lines).
-
-    Returns
-    -------
-    kind, edges
-        ``("third-octave", ())``, ``("octave", ())`` or ``("edges", (e0, e1, ...))``.
-    """
-    text = spec.strip()
-    if text in ("third-octave", "octave"):
-        return text, ()
-    import os
-
-    if os.path.isfile(text):
-        try:
-            with open(text, encoding="utf-8") as fh:
-                body = "\n".join(ln.split("#", 1)[0] for ln in fh)
-        except (OSError, UnicodeDecodeError) as exc:
-            raise InputError(f"cannot read band edges: {exc}", text) from None
-        where = text
-    else:
-        body, where = text, None
-    try:
-        edges = tuple(float(t) for t in body.replace(",", " ").split())
-    except ValueError:
-        msg = "band edges must be numbers (Hz), separated by commas, spaces or lines"
-        raise InputError(msg if where else f"--bands {spec!r}: expected third-octave, octave, a comma list of "
-                         "edges in Hz or a file of edges", where) from None
-    try:
-        edge_bands(edges)
-    except InputError as exc:
-        raise InputError(str(exc), where) from None
-    return "edges", edges
-
-
-def make_bands(kind: str, edges: Sequence[float], freq: np.ndarray) -> list[Band]:
-    """The bands of a ``--bands`` spec over a frequency grid (Hz; only bands that hold a line)."""
-    bands = edge_bands(edges) if kind == "edges" else standard_bands(kind, float(freq.min()), float(freq.max()))
-    return [b for b in bands if np.any(_in_band(freq, b.lo, b.hi, b is bands[-1]))]
-
-
-def _in_band(f: np.ndarray, lo: float, hi: float, last: bool) -> np.ndarray:
-    return (f >= lo) & ((f <= hi) if last else (f < hi))
-
-
-def band_index(freq: np.ndarray, bands: Sequence[Band]) -> np.ndarray:
-    """Band of each line (``-1``: in none). A line on an edge belongs to the band above (the last band is closed)."""
-    idx = np.full(freq.shape, -1, dtype=np.intp)
-    for b, band in enumerate(bands):
-        idx[(idx < 0) & _in_band(freq, band.lo, band.hi, b == len(bands) - 1)] = b
-    return idx
-
-
+# ---------------------------------------------------------------------------------------------------- models
 def piecewise_model(bands_of: Callable[[np.ndarray], np.ndarray], nb: int, im_power: int = 0,
                     global_re: Callable[[np.ndarray], np.ndarray] | None = None) -> Model:
     """A model with one complex constant per band: ``Re c = k_b``, ``Im c = ω^p h_b`` (``p = im_power``).
@@ -287,33 +192,26 @@ class BandSet:
                      "connections": {k: [b.to_dict() for b in v] for k, v in self.estimates.items()}})
 
 
-def _est(value: float, var: float, tq: float) -> Estimate:
-    if not (np.isfinite(var) and np.isfinite(value)) or var < 0:
-        return Estimate(float(value), math.inf, (-math.inf, math.inf))
-    se = math.sqrt(var)
-    return Estimate(float(value), se, (value - tq * se, value + tq * se))
-
-
 def band_parameters(k: float, h: float, vk: float, vh: float, ckh: float, omega_c: float,
                     tq: float) -> dict[str, Estimate]:
     """Derived band parameters with first-order (delta-method) intervals from ``Re k``, ``Im k`` and their
     (co)variances (SI)."""
     mag = math.hypot(k, h)
-    out = {"stiffness": _est(k, vk, tq), "imag": _est(h, vh, tq)}
+    out = {"stiffness": Estimate.of(k, vk, tq), "imag": Estimate.of(h, vh, tq)}
     if k != 0:
         eta = h / k
-        out["loss_factor"] = _est(eta, (vh - 2 * eta * ckh + eta**2 * vk) / k**2, tq)
+        out["loss_factor"] = Estimate.of(eta, (vh - 2 * eta * ckh + eta**2 * vk) / k**2, tq)
     else:
-        out["loss_factor"] = _est(math.nan, math.inf, tq)
+        out["loss_factor"] = Estimate.of(math.nan, math.inf, tq)
     if mag > 0:
         vm = (k * k * vk + 2 * k * h * ckh + h * h * vh) / mag**2
-        out["magnitude"] = _est(mag, vm, tq)
+        out["magnitude"] = Estimate.of(mag, vm, tq)
         c = 20.0 / math.log(10.0)
-        out["level"] = _est(20.0 * math.log10(mag), c * c * vm / mag**2, tq)
+        out["level"] = Estimate.of(20.0 * math.log10(mag), c * c * vm / mag**2, tq)
     else:
-        out["magnitude"] = _est(0.0, math.inf, tq)
-        out["level"] = _est(-math.inf, math.inf, tq)
-    out["damping"] = _est(h / omega_c, vh / omega_c**2, tq)
+        out["magnitude"] = Estimate.of(0.0, math.inf, tq)
+        out["level"] = Estimate.of(-math.inf, math.inf, tq)
+    out["damping"] = Estimate.of(h / omega_c, vh / omega_c**2, tq)
     return out
 
 
@@ -326,7 +224,7 @@ def fit_bands(lines: Lines, cand: np.ndarray, bands: list[Band], kind: str, name
     Parameters
     ----------
     lines
-        The pass over the lines (:class:`frfid.engine.core.Lines`).
+        The pass over the lines (:class:`frfid.engine.lines.Lines`).
     cand
         Candidate lines over ``lines.ok`` (the user's band and exclusions applied).
     bands
@@ -352,9 +250,6 @@ def fit_bands(lines: Lines, cand: np.ndarray, bands: list[Band], kind: str, name
     -------
     bands, warnings
     """
-    from frfid.engine.core import screened_fit
-    from frfid.engine.screen import MIN_LINES
-
     ok = lines.ok
     nb = len(bands)
     idx_all = band_index(freq, bands)
@@ -555,8 +450,6 @@ def within_band_noise(ls: LineStats, B: np.ndarray, h: np.ndarray, idx: np.ndarr
 def _rescaled(fit: FitResult, wb: WithinBand) -> FitResult:
     """``fit`` with its covariances, noise scales, correlation and effective line count for the within-band
     noise ``wb``."""
-    from dataclasses import replace
-
     gr = wb.s_re / fit.s_re if fit.s_re > 0 else 1.0
     gi = wb.s_im / fit.s_im if fit.s_im > 0 else 1.0
     infl = wb.inflation / fit.inflation if fit.inflation > 0 else 1.0
@@ -660,3 +553,34 @@ def trend_check(ls: LineStats, h: np.ndarray, model: Model, freq_ok: np.ndarray,
                                 f"χ² = {chi2:.3g} on {nu} dof against one constant)")
         diag[name] = row
     return diag, warnings
+
+
+def trend_stage(f: Fitted, diag: dict) -> list[str]:
+    """Does one constant describe the data? The band values of the whole-band fit against its constant
+    (:func:`trend_check`), into ``diag["frequency_trend"]``; its warnings."""
+    trend, warnings = trend_check(f.stats, f.fit.h, f.model, f.problem.frequency[f.ok], f.problem.patterns.B,
+                                  [c.name for c in f.problem.connections], f.ok)
+    diag["frequency_trend"] = trend
+    return warnings
+
+
+def estimate_bands(f: Fitted, spec: tuple[str, Sequence[float]] | None) -> tuple[BandSet | None, list[str]]:
+    """The per-band estimates ``spec`` asks for (None: none), with the whole-band fit's screening thresholds;
+    their warnings prefixed ``bands:``.
+
+    Raises
+    ------
+    InputError
+        No band of ``spec`` holds a line of the data used.
+    """
+    if spec is None:
+        return None, []
+    freq, ok, cand = f.problem.frequency, f.ok, f.cand
+    band_list = make_bands(spec[0], spec[1], freq[ok][cand])
+    if not band_list:
+        raise InputError(f"no band of --bands holds a frequency line of the data used "
+                         f"({freq[ok][cand].min():g}–{freq[ok][cand].max():g} Hz)", f.problem.source)
+    band_set, warnings = fit_bands(f.lines, cand, band_list, spec[0], [c.name for c in f.problem.connections],
+                                   f.options.confidence, f.options.robust, freq, f.screened.thresholds,
+                                   f.options.covariance)
+    return band_set, [f"bands: {w}" for w in warnings]

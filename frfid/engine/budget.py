@@ -31,26 +31,36 @@ from dataclasses import replace
 import numpy as np
 
 from frfid.engine.fit import FitResult, LineStats, Model, fit_part
+from frfid.engine.options import TERMS, declared_terms
 from frfid.engine.quantiles import t_ppf
 from frfid.engine.result import ConnectionResult
-from frfid.errors import InputError
+from frfid.engine.wholeband import Fitted
 
-TERMS = ("calibration", "calibration_connected", "calibration_free", "type_b")
-"""Declarable relative standard uncertainties (fractions, e.g. 0.01 for 1 %)."""
+__all__ = ["TERMS", "apply_budget", "check_terms", "combine", "needs_states", "state_sensitivities"]
+
+PER_STATE_TERMS = ("calibration_connected", "calibration_free")
+"""The terms that need each state's own dynamic stiffness (:func:`state_sensitivities`)."""
 
 
-def check_terms(terms: Mapping[str, float] | None) -> dict[str, float]:
-    """The declared terms, validated (unknown names, negative or non-finite values are an :class:`InputError`)."""
-    out: dict[str, float] = {}
-    for k, v in (terms or {}).items():
-        if k not in TERMS:
-            raise InputError(f"unknown uncertainty term {k!r} (known: {', '.join(TERMS)})")
-        v = float(v)
-        if not (math.isfinite(v) and 0.0 <= v < 1.0):
-            raise InputError(f"uncertainty term {k} must be a relative standard uncertainty in [0, 1), got {v:g}")
-        if v > 0:
-            out[k] = v
-    return out
+check_terms = declared_terms
+"""The declared terms, validated (:func:`frfid.engine.options.declared_terms`)."""
+
+
+def needs_states(terms: Mapping[str, float]) -> bool:
+    """True when a declared term concerns one state only (the scan then keeps the connected state's inverse)."""
+    return bool(set(PER_STATE_TERMS) & set(terms))
+
+
+def apply_budget(f: Fitted, results: list[ConnectionResult], diag: dict) -> None:
+    """The declared type-B terms combined with each parameter's statistical term (``ConnectionResult.budget``),
+    and the terms into ``diag["uncertainty_budget"]``; nothing when none is declared."""
+    terms = f.options.uncertainty
+    if not terms:
+        return
+    sens = (state_sensitivities(f.stats, f.problem.patterns.B, f.model, f.fit, f.scan.zc[f.ok])
+            if needs_states(terms) else None)
+    combine(results, terms, f.dof_t, f.options.confidence, sens)
+    diag["uncertainty_budget"] = dict(terms)
 
 
 def state_sensitivities(ls: LineStats, B: np.ndarray, mdl: Model, fit: FitResult, z_conn: np.ndarray,

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from frfid.dof import DOF, parse_dof
+from frfid.dofunits import entry_kind
 from frfid.errors import InputError
 
 KIND_DOFS: dict[str, int] = {"ground": 1, "pair": 2, "ground_coupling": 2, "joint_coupling": 4}
@@ -71,8 +72,6 @@ class Connection:
     @property
     def entry_kind(self) -> str:
         """``"translation"``, ``"rotation"`` or ``"coupling"`` (:func:`frfid.dofunits.entry_kind`)."""
-        from frfid.dofunits import entry_kind
-
         return entry_kind(*self.row_col)
 
     def entries(self, index: dict[DOF, int]) -> list[tuple[tuple[int, int], float]]:

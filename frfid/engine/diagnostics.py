@@ -5,8 +5,24 @@ from __future__ import annotations
 import numpy as np
 
 from frfid.engine.connections import Connection, Patterns
-from frfid.engine.fit import FitResult, LineStats, Model, bootstrap
+from frfid.engine.fit import MAX_BOOTSTRAP, FitResult, LineStats, Model, available_memory, bootstrap, bootstrap_limit
+from frfid.engine.hac import covariance_method
 from frfid.engine.result import ConnectionResult
+from frfid.engine.wholeband import Fitted
+from frfid.errors import InputError
+
+
+def diagnose(f: Fitted) -> dict:
+    """The ``diagnostics`` dict of a run after its fit (:func:`summarize` and what the stages chose)."""
+    p, sc = f.problem, f.scan
+    diag = summarize(p.check, f.used, sc.cond, sc.nonlin, sc.tpow, sc.upow, sc.uvar, f.s_bar, f.s_frf, f.fit,
+                     f.dof_t, f.tq, len(p.dofs), f.lines.weighting)
+    diag["check_dofs"] = [d.name for d in p.check_dofs]
+    diag["screening_noise_scale"] = f.screened.screen_scale
+    diag["linearity_threshold"] = {c.name: float(t) for c, t in zip(p.connections, f.screened.thresholds,
+                                                                    strict=True)}
+    diag["covariance_method"] = covariance_method(f.options.covariance, f.fit.lags)
+    return diag
 
 
 def summarize(patterns: Patterns, used: np.ndarray, cond: np.ndarray, nonlin: np.ndarray, tpow: np.ndarray,
@@ -128,3 +144,26 @@ def bootstrap_warnings(boot: dict | None) -> list[str]:
                            "interval may be " + ("too narrow" if r > 1 else "too wide")
                            + " (see diagnostics.bootstrap)")
     return out
+
+
+def check_bootstrap(replicates: int, n_lines: int, n_conn: int, n_basis: int) -> None:
+    """Refuse a bootstrap larger than :func:`~frfid.engine.fit.bootstrap_limit` allows, before any work."""
+    if replicates <= 0:
+        return
+    memory = available_memory()
+    limit, per = bootstrap_limit(n_lines, n_conn, n_basis, memory)
+    if replicates > limit:
+        why = (f"more than {MAX_BOOTSTRAP} change nothing in the report" if limit == MAX_BOOTSTRAP else
+               f"each needs {per / 1024:.0f} kB for {n_lines} lines and {n_conn} connection(s), and "
+               f"{memory / 2**30:.1f} GB of memory is available")
+        raise InputError(f"bootstrap of {replicates} replicates: at most {limit} for this problem ({why}; "
+                         "2000 are usual)")
+
+
+def run_bootstrap(f: Fitted, results: list[ConnectionResult], diag: dict) -> list[str]:
+    """The block bootstrap the options ask for, into ``diag["bootstrap"]``; its warnings."""
+    if f.options.bootstrap <= 0:
+        return []
+    diag["bootstrap"] = bootstrap_summary(f.stats, f.fit, f.model, f.ok, f.options.bootstrap, f.options.seed,
+                                          f.options.confidence, f.problem.connections, results)
+    return bootstrap_warnings(diag["bootstrap"])

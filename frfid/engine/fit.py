@@ -14,6 +14,7 @@ first-order noise model whatever the weights, so lines whose smoothed weight mis
 from __future__ import annotations
 
 import math
+import os
 import weakref
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -562,8 +563,6 @@ tenths of a percent of its width (2000 are usual); more only costs time."""
 def available_memory() -> int:
     """Bytes of memory available to a new allocation (Linux ``MemAvailable``; else physical memory; 1 GiB if
     neither can be read)."""
-    import os
-
     try:
         with open("/proc/meminfo", encoding="ascii") as fh:
             for line in fh:

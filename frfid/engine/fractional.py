@@ -31,16 +31,17 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from frfid.engine.fit import lag1, per_line_estimates, residual_chi2
+from frfid.engine.options import FRACTIONAL
 from frfid.engine.quantiles import t_ppf
 from frfid.engine.result import ConnectionResult, Estimate
 from frfid.errors import InputError
+
+__all__ = ["FRACTIONAL", "PARAMETERS", "curve", "fit_fractional", "zener"]
 
 if TYPE_CHECKING:
     from frfid.engine.bands import BandSet
     from frfid.engine.result import Result
 
-FRACTIONAL = "fractional"
-"""The model's name (``identify(model=...)``, ``--model``)."""
 PARAMETERS = ("k0", "k_inf", "tau", "alpha")
 """Parameter names (units N/m, N/m, s, 1)."""
 ALPHA_MIN = 1e-3
@@ -228,8 +229,8 @@ def fit_fractional(result: Result, confidence: float) -> Result:
     for e, cr in enumerate(result.connections):
         k0, ki, lt, a = x[4 * e:4 * e + 4]
         v = np.diagonal(cov)[4 * e:4 * e + 4]
-        params = {"k0": _est(k0, v[0], tq), "k_inf": _est(ki, v[1], tq),
-                  "tau": _log_est(math.exp(lt), v[2], tq), "alpha": _est(a, v[3], tq)}
+        params = {"k0": Estimate.of(k0, v[0], tq), "k_inf": Estimate.of(ki, v[1], tq),
+                  "tau": _log_est(math.exp(lt), v[2], tq), "alpha": Estimate.of(a, v[3], tq)}
         warn = []
         if a >= 1.0 - 1e-9 or a <= ALPHA_MIN * 1.001 or k0 <= 1e-9 * abs(ki) or ki <= 1e-9 * abs(k0):
             warn.append("a parameter of the fractional model sits on its bound: the interval is not reliable")
@@ -258,13 +259,6 @@ def fit_fractional(result: Result, confidence: float) -> Result:
                            "correlation": _corr(cov).tolist()}}
     return replace(result, connections=conns, model="fractional", warnings=warnings, diagnostics=diag,
                    n_eff=float(n_eff))
-
-
-def _est(value: float, var: float, tq: float) -> Estimate:
-    if not (math.isfinite(var) and var >= 0):
-        return Estimate(float(value), math.inf, (-math.inf, math.inf))
-    se = math.sqrt(var)
-    return Estimate(float(value), se, (float(value - tq * se), float(value + tq * se)))
 
 
 def _log_est(value: float, var_log: float, tq: float) -> Estimate:

@@ -203,3 +203,17 @@ def _psd(C: np.ndarray) -> np.ndarray:
     if lam.min() >= 0:
         return C
     return (V * np.maximum(lam, 0.0)) @ V.T
+
+
+def covariance_method(requested: str, lags: int) -> dict[str, object]:
+    """Which covariance the intervals rest on, and why (``diagnostics.covariance_method``)."""
+    if requested == "model":
+        return {"requested": "model", "used": "model", "lags": None, "reason": "requested"}
+    if lags < 0:
+        return {"requested": requested, "used": "model", "lags": None,
+                "reason": "too few lines for a residual-based covariance"}
+    if lags >= MAX_LAG:
+        return {"requested": requested, "used": "model", "lags": lags,
+                "reason": f"residuals correlated over {MAX_LAG}+ lines: a smooth misfit, not noise"}
+    return {"requested": requested, "used": "empirical", "lags": lags,
+            "reason": f"HC2 + HAC, residual correlation summed over {lags} lag(s)"}

@@ -27,7 +27,8 @@ import numpy as np
 
 from frfid.dof import DOF
 from frfid.engine.connections import Connection, Patterns, build_patterns, restrict
-from frfid.engine.core import Identity, identify
+from frfid.engine.core import identify
+from frfid.engine.identity import Identity
 from frfid.engine.joints import UNMODELLED_CHI2
 from frfid.engine.noise import second_difference_ratio
 from frfid.engine.result import Result

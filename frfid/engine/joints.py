@@ -24,6 +24,8 @@ import numpy as np
 
 from frfid.dof import DIRECTIONS, DOF
 from frfid.engine.connections import Connection
+from frfid.engine.identity import Identity
+from frfid.engine.stiffness import _untouched_var, invert
 from frfid.errors import InputError
 
 MATRICES: tuple[str, ...] = ("diagonal", "full")
@@ -255,9 +257,6 @@ UNMODELLED_RATIO = 1e-3
 def coupling_check(joints: Sequence[Joint]) -> Any:
     """An identity for :func:`frfid.engine.identify` that also watches the entries between each diagonal
     joint's DOFs that the model leaves out (None when no diagonal joint has two directions or more)."""
-    from frfid.engine.core import Identity
-    from frfid.engine.stiffness import _untouched_var, invert
-
     dofs = {d for j in joints if j.matrix == "diagonal" and len(j.directions) > 1 for c in j.connections
             for d in c.dofs}
     if not dofs:

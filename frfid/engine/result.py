@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from frfid.dof import DOF
+from frfid.dofunits import SI_PARAMETER_UNITS
 from frfid.engine.connections import Connection
 
 PARAMETER_UNITS: dict[str, str] = {"stiffness": "N/m", "damping": "N s/m", "mass": "kg", "loss_factor": "1",
@@ -60,6 +61,20 @@ class Estimate:
     std_error: float
     ci: tuple[float, float]
     dof: float | None = field(default=None, compare=False)
+
+    @classmethod
+    def of(cls, value: float, variance: float, tq: float, dof: float | None = None) -> Estimate:
+        """An estimate with its symmetric interval ``value ± tq·√variance``.
+
+        A variance that is not a finite non-negative number, or a value that is not finite, gives no interval:
+        infinite standard error, interval ``(−∞, ∞)`` (the parameter is not determined).
+        """
+        v, var = float(value), float(variance)
+        if not (math.isfinite(v) and math.isfinite(var) and var >= 0.0):
+            return cls(v, math.inf, (-math.inf, math.inf), None if dof is None else float(dof))
+        se = math.sqrt(var)
+        half = float(tq) * se
+        return cls(v, se, (v - half, v + half), None if dof is None else float(dof))
 
     def contains(self, x: float) -> bool:
         """True when ``x`` lies in the confidence interval."""
@@ -132,8 +147,6 @@ class ConnectionResult:
 
 def _units_of(connection: Connection) -> dict[str, str]:
     """SI unit of each parameter of a connection: N/m, N·m/rad or N/rad (and the damping, mass analogues)."""
-    from frfid.dofunits import SI_PARAMETER_UNITS
-
     return {**PARAMETER_UNITS, **SI_PARAMETER_UNITS[connection.entry_kind]}  # fractional model: k0, k_inf, tau, alpha
 
 
