@@ -25,7 +25,19 @@ from typing import Any
 import numpy as np
 
 from frfid.engine.bandspec import R10, Band, band_index, edge_bands, make_bands, parse_bands, standard_bands
-from frfid.engine.fit import FitResult, LineStats, Model, fit_part, lag1, model_c, residual_chi2
+from frfid.engine.fit import (
+    FitResult,
+    LineStats,
+    Model,
+    ar1_inflation,
+    fit_part,
+    lag1,
+    model_c,
+    noise_scale2,
+    normalised,
+    residual_chi2,
+    residuals,
+)
 from frfid.engine.hac import empirical_covariance
 from frfid.engine.lines import Lines
 from frfid.engine.quantiles import chi2_isf, t_ppf
@@ -43,10 +55,10 @@ MIN_BAND_LINES = 5
 """Fewest usable lines a band estimate is made from (ISO 10846 asks for at least five narrow-band lines)."""
 MISFIT_PVALUE = 1e-3
 """A band whose residuals exceed the pooled noise with a tail probability below this …"""
-MISFIT_RATIO = 4.0
-"""… and by more than this factor in power (residuals twice the noise) is flagged as a misfit: a band value is an
-average, and a smooth change within the band (a viscous damper's Im k = ωd doubles across an octave) is what it
-averages, not a misfit."""
+MISFIT_SCALE = 2.0
+"""… and whose residual scale exceeds the pooled noise scale by more than this factor (4× in power) is flagged as
+a misfit: a band value is an average, and a smooth change within the band (a viscous damper's Im k = ωd doubles
+across an octave) is what it averages, not a misfit."""
 TREND_PVALUE = 1e-3
 """The frequency-trend warning needs band values this unlikely under a constant parameter (χ² test)."""
 TREND_MIN_SPREAD = 0.02
@@ -292,52 +304,73 @@ def fit_bands(lines: Lines, cand: np.ndarray, bands: list[Band], kind: str, name
         n_used[:, e] = np.bincount(idx[sel], minlength=nb)
     n_par = 2 * wb.n_par  # the noise scale's degrees of freedom: the polynomials' coefficients removed
     dof = max(fit.n_eff - n_par, 1.0)
-    tq = float(t_ppf(0.5 + confidence / 2.0, dof))
-    # per-band misfit: the band's residual power about its smooth curve against the pooled noise
-    expected = np.sum(ls.w * ls.var, axis=1) / 2.0
-    q = wb.q
-    estimates: dict[str, list[BandEstimate]] = {}
-    for e, name in enumerate(names):
-        rows = []
-        for b, band in enumerate(bands):
-            nu_b = int(n_used[b, e])
-            if nu_b < MIN_BAND_LINES:
-                rows.append(BandEstimate(band, int(total[b]), nu_b, "too_few_lines",
-                                         f"{nu_b} usable line(s), fewer than {MIN_BAND_LINES}: not estimated",
-                                         partial=partial[b]))
-                continue
-            i = b * E + e
-            # the band's own variance: its effective lines less the polynomial's coefficients
-            nu_own = (min(fit.dof_re[i], fit.dof_im[i]) - float(wb.n_coef[b, e])
-                      if fit.dof_re is not None and fit.dof_im is not None else 0.0)
-            own = nu_own >= OWN_VARIANCE_DOF
-            src = fit if own else pooled
-            tq_b = float(t_ppf(0.5 + confidence / 2.0, nu_own)) if own else tq
-            params = band_parameters(float(fit.theta_re[b, e]), float(fit.theta_im[b, e]), float(src.cov_re[i, i]),
-                                     float(src.cov_im[i, i]), float(src.cov_x[i, i]), 2 * np.pi * band.centre, tq_b)
-            status, reason = "ok", ""
-            if scr.undetermined[e] or not np.isfinite(params["stiffness"].std_error) \
-                    or (params["stiffness"].std_error == 0 and fit.s_re > 0):
-                status, reason = "not_determined", "the lines in this band do not determine the connection"
-            else:
-                sel = (idx == b) & used_line
-                parts = (fit.s_re > 0) + (fit.s_im > 0)
-                ex = float(np.sum(fit.h[sel] * expected[sel])) * parts
-                kept = max(1.0 - float(wb.n_coef[b, e]) / nu_b, 1.0 / nu_b)  # the polynomial's share removed
-                ratio = float(np.sum(fit.h[sel] * q[sel])) / (ex * kept) if ex > 0 else 0.0
-                nu = max((nu_b / max(fit.inflation, 1.0) - float(wb.n_coef[b, e])) * parts, 1.0)
-                if ratio > MISFIT_RATIO and ratio > chi2_isf(MISFIT_PVALUE, nu) / nu:
-                    status = "misfit"
-                    reason = (f"residuals {math.sqrt(ratio):.3g}× the pooled noise: one constant does not describe "
-                              "this band (a resonance of the connection, or a sharp change with frequency); the "
-                              "interval may not be honest")
-            if params["stiffness"].std_error * tq_b > 0.5 * abs(params["stiffness"].value) and status == "ok":
-                reason = "weakly determined: the stiffness interval is wider than ±50 % of the estimate"
-            rows.append(BandEstimate(band, int(total[b]), nu_b, status, reason, params, partial[b]))
-        estimates[name] = rows
+    bf = _BandFit(fit, pooled, wb, scr.undetermined, idx, used_line, np.sum(ls.w * ls.var, axis=1) / 2.0,
+                  float(t_ppf(0.5 + confidence / 2.0, dof)), confidence, E)
+    estimates = {name: [bf.row(b, band, e, int(n_used[b, e]), int(total[b]), partial[b])
+                        for b, band in enumerate(bands)] for e, name in enumerate(names)}
     bs = BandSet(kind, bands, estimates, (fit.s_re, fit.s_im), float(fit.n_eff), float(dof), confidence,
                  ls, fit.h.copy(), idx, tuple(names), ok, lines.patterns.B)
     return bs, warnings
+
+
+@dataclass
+class _BandFit:
+    """The band fit's pieces one band's estimate is read from (:meth:`row`)."""
+
+    fit: FitResult
+    """With each band's own (residual-based) covariance where asked for."""
+    pooled: FitResult
+    """With the pooled noise scale's covariance (for bands too short for their own)."""
+    wb: WithinBand
+    undetermined: np.ndarray
+    idx: np.ndarray
+    used_line: np.ndarray
+    expected: np.ndarray
+    """Per line, the unit-scale expectation of its residual power."""
+    tq: float
+    confidence: float
+    n_conn: int
+
+    def row(self, b: int, band: Band, e: int, nu_b: int, total: int, partial: bool) -> BandEstimate:
+        """Band ``b``'s estimate of connection ``e`` (``nu_b`` its usable lines, ``total`` the grid's)."""
+        if nu_b < MIN_BAND_LINES:
+            return BandEstimate(band, total, nu_b, "too_few_lines",
+                                f"{nu_b} usable line(s), fewer than {MIN_BAND_LINES}: not estimated", partial=partial)
+        fit, i = self.fit, b * self.n_conn + e
+        # the band's own variance: its effective lines less the polynomial's coefficients
+        nu_own = (min(fit.dof_re[i], fit.dof_im[i]) - float(self.wb.n_coef[b, e])
+                  if fit.dof_re is not None and fit.dof_im is not None else 0.0)
+        own = nu_own >= OWN_VARIANCE_DOF
+        src = fit if own else self.pooled
+        tq_b = float(t_ppf(0.5 + self.confidence / 2.0, nu_own)) if own else self.tq
+        params = band_parameters(float(fit.theta_re[b, e]), float(fit.theta_im[b, e]), float(src.cov_re[i, i]),
+                                 float(src.cov_im[i, i]), float(src.cov_x[i, i]), 2 * np.pi * band.centre, tq_b)
+        status, reason = "ok", ""
+        if self.undetermined[e] or not np.isfinite(params["stiffness"].std_error) \
+                or (params["stiffness"].std_error == 0 and fit.s_re > 0):
+            status, reason = "not_determined", "the lines in this band do not determine the connection"
+        else:
+            ratio, nu = self.misfit(b, e, nu_b)
+            if ratio > MISFIT_SCALE**2 and ratio > chi2_isf(MISFIT_PVALUE, nu) / nu:
+                status = "misfit"
+                reason = (f"residuals {math.sqrt(ratio):.3g}× the pooled noise: one constant does not describe "
+                          "this band (a resonance of the connection, or a sharp change with frequency); the "
+                          "interval may not be honest")
+        if params["stiffness"].std_error * tq_b > 0.5 * abs(params["stiffness"].value) and status == "ok":
+            reason = "weakly determined: the stiffness interval is wider than ±50 % of the estimate"
+        return BandEstimate(band, total, nu_b, status, reason, params, partial)
+
+    def misfit(self, b: int, e: int, nu_b: int) -> tuple[float, float]:
+        """Band ``b``'s residual power about its smooth curve over the pooled noise's expectation (the
+        polynomial's share removed), and that ratio's degrees of freedom."""
+        fit, n_coef = self.fit, float(self.wb.n_coef[b, e])
+        sel = (self.idx == b) & self.used_line
+        parts = (fit.s_re > 0) + (fit.s_im > 0)
+        ex = float(np.sum(fit.h[sel] * self.expected[sel])) * parts
+        kept = max(1.0 - n_coef / nu_b, 1.0 / nu_b)  # the polynomial's share removed
+        ratio = float(np.sum(fit.h[sel] * self.wb.q[sel])) / (ex * kept) if ex > 0 else 0.0
+        nu = max((nu_b / max(fit.inflation, 1.0) - n_coef) * parts, 1.0)
+        return ratio, nu
 
 
 OWN_VARIANCE_DOF = 8.0
@@ -373,7 +406,7 @@ class WithinBand:
 
     @property
     def inflation(self) -> float:
-        return (1.0 + self.rho) / (1.0 - self.rho)
+        return ar1_inflation(self.rho)[1]
 
 
 def within_band_noise(ls: LineStats, B: np.ndarray, h: np.ndarray, idx: np.ndarray, line_index: np.ndarray,
@@ -423,27 +456,21 @@ def within_band_noise(ls: LineStats, B: np.ndarray, h: np.ndarray, idx: np.ndarr
     fr, fi = fit_part(ls, h, basis, "re"), fit_part(ls, h, basis, "im")
     c = model_c(basis, basis, fr.theta, fi.theta)
     chi_re, chi_im, expected = residual_chi2(ls, B, c)
-    s2 = []
-    for chi, part in ((chi_re, fr), (chi_im, fi)):
-        denom = float(np.sum(h * expected) - np.trace(part.Ninv @ part.M))
-        s2.append(max(float(np.sum(h * chi)) / denom, 0.0) if denom > 0 else 0.0)
+    s2 = [noise_scale2(chi_re, expected, h, fr), noise_scale2(chi_im, expected, h, fi)]
     q = np.zeros_like(chi_re)
     for chi, v in zip((chi_re, chi_im), s2, strict=True):
         if v > 0:
             q += chi / v
     n_par = int(np.sum(np.diagonal(fr.Ninv) > 0))
     live = h > 0
-    r = (ls.z - (c.real @ B.T + 1j * (c.imag @ B.T)))[live]
-    sw = np.sqrt(ls.w[live] * h[live, None])
-    parts = [v * sw / math.sqrt(s2p) for v, s2p in ((r.real, s2[0]), (r.imag, s2[1])) if s2p > 0]
+    resid = residuals(ls, B, c)
+    u = normalised(resid[live], ls.w[live] * h[live, None], math.sqrt(s2[0]), math.sqrt(s2[1]))
     rho = 0.0
-    if parts:
-        u = np.concatenate(parts, axis=1)
+    if u.shape[1]:
         n_comp = int(np.count_nonzero(u[:-1][np.diff(line_index[live]) == 1]))
-        p_tot = n_par * len(parts)
+        p_tot = n_par * ((s2[0] > 0) + (s2[1] > 0))
         rho = float(lag1(u, line_index[live])) + p_tot / max(n_comp - p_tot, 1)
-    resid = ls.z - (c.real @ B.T + 1j * (c.imag @ B.T))
-    return WithinBand(math.sqrt(s2[0]), math.sqrt(s2[1]), float(np.clip(rho, 0.0, 0.98)), n_par, q, n_coef,
+    return WithinBand(math.sqrt(s2[0]), math.sqrt(s2[1]), ar1_inflation(rho)[0], n_par, q, n_coef,
                       resid, basis, (fr.Ninv, fi.Ninv))
 
 
@@ -506,16 +533,11 @@ def trend_check(ls: LineStats, h: np.ndarray, model: Model, freq_ok: np.ndarray,
     c = model_c(phi, psi, fr.theta, fi.theta)
     chi_re, chi_im, expected = residual_chi2(ls, B, c)
     E = len(names)
-    scales = []
-    for chi, part in ((chi_re, fr), (chi_im, fi)):
-        denom = float(np.sum(hh * expected) - np.trace(part.Ninv @ part.M))
-        scales.append(max(float(np.sum(hh * chi)) / denom, 0.0) if denom > 0 else 0.0)
+    scales = [noise_scale2(chi_re, expected, hh, fr), noise_scale2(chi_im, expected, hh, fi)]
     live = hh > 0
-    r = (ls.z - (c.real @ B.T + 1j * (c.imag @ B.T)))[live]
-    sw = np.sqrt(ls.w[live] * hh[live, None])
-    parts = [x * sw / np.sqrt(s2) for x, s2 in ((r.real, scales[0]), (r.imag, scales[1])) if s2 > 0]
-    rho = float(np.clip(lag1(np.concatenate(parts, axis=1), line_index[live]), 0.0, 0.98)) if parts else 0.0
-    inflation = (1.0 + rho) / (1.0 - rho)
+    u = normalised(residuals(ls, B, c)[live], ls.w[live] * hh[live, None], math.sqrt(scales[0]),
+                   math.sqrt(scales[1]))
+    _, inflation = ar1_inflation(lag1(u, line_index[live]) if u.shape[1] else 0.0)
     diag: dict[str, Any] = {}
     warnings: list[str] = []
     labels = {"stiffness": "stiffness", "other": "loss stiffness (Im k)" if model.name == "hysteretic" else "damping"}

@@ -313,9 +313,36 @@ def residual_chi2(ls: LineStats, B: np.ndarray, c: np.ndarray) -> tuple[np.ndarr
     chi2_re, chi2_im, expected
         ``Σ_t w_t (Re r_t)²``, ``Σ_t w_t (Im r_t)²`` and ``Σ_t w_t v_t / 2``, each ``(n,)``.
     """
-    r = ls.z - (c.real @ B.T + 1j * (c.imag @ B.T))
+    r = residuals(ls, B, c)
     return (np.sum(ls.w * r.real**2, axis=1), np.sum(ls.w * r.imag**2, axis=1),
             np.sum(ls.w * ls.var, axis=1) / 2.0)
+
+
+def residuals(ls: LineStats, B: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """Residuals ``z_n − B c_n`` of the touched entries, N/m, complex ``(n, T)`` (``c`` complex ``(n, E)``)."""
+    return ls.z - (c.real @ B.T + 1j * (c.imag @ B.T))
+
+
+def normalised(r: np.ndarray, w: np.ndarray, s_re: float, s_im: float) -> np.ndarray:
+    """Residuals ``r`` (lines × entries) weighted by ``√w`` and divided by their part's noise scale, real parts
+    then imaginary parts side by side (lines × components); a part whose scale is 0 is left out.
+
+    With the right weights and scales the components have unit variance: their lag-1 correlation over adjacent
+    lines (:func:`lag1`) measures how correlated neighbouring lines' errors are."""
+    sw = np.sqrt(w)
+    parts = [x * sw / s for x, s in ((r.real, s_re), (r.imag, s_im)) if s > 0]
+    return np.concatenate(parts, axis=1) if parts else np.zeros((r.shape[0], 0))
+
+
+RHO_MAX = 0.98
+"""Largest adjacent-line correlation an AR(1) inflation is computed for (it diverges as ρ → 1)."""
+
+
+def ar1_inflation(rho: float) -> tuple[float, float]:
+    """``ρ`` clipped to ``[0, RHO_MAX]`` and the AR(1) variance inflation ``(1 + ρ)/(1 − ρ)`` of a mean over
+    lines whose errors correlate by ``ρ`` between neighbours (the effective number of lines is ``n`` over it)."""
+    rho_c = float(np.clip(rho, 0.0, RHO_MAX))
+    return rho_c, (1.0 + rho_c) / (1.0 - rho_c)
 
 
 @dataclass
@@ -351,8 +378,10 @@ class FitResult:
     """Lags summed by the residual-based covariance (−1: the model-based covariance)."""
 
 
-def _scale(chi2: np.ndarray, expected: np.ndarray, h: np.ndarray, part: PartFit) -> float:
-    """Noise scale² of one part: weighted residual power over its expectation (fitted parameters removed)."""
+def noise_scale2(chi2: np.ndarray, expected: np.ndarray, h: np.ndarray, part: PartFit) -> float:
+    """Noise scale² of one part: weighted residual power ``Σ h χ²`` over its unit-scale expectation with the
+    fitted parameters' share removed, ``Σ h·expected − tr(N⁻¹ M)`` (when the parameters leave no residual
+    degrees of freedom, the expectation without that correction: a scale biased low rather than none)."""
     denom = float(np.sum(h * expected) - np.trace(part.Ninv @ part.M))
     num = float(np.sum(h * chi2))
     if denom <= 0.0:
@@ -505,20 +534,14 @@ def robust_fit(ls: LineStats, B: np.ndarray, model: Model, active: np.ndarray, l
     c = model_c(phi, psi, fr.theta, fi.theta)
     chi_re, chi_im, expected = residual_chi2(ls, B, c)
     rs_re, rs_im = _robust_scales(chi_re, chi_im, expected, h > 0, T)
-    s2re = _scale(chi_re, expected, h, fr)
-    s2im = _scale(chi_im, expected, h, fi)
+    s2re = noise_scale2(chi_re, expected, h, fr)
+    s2im = noise_scale2(chi_im, expected, h, fi)
     used = h > 0
     # lag-1 autocorrelation of normalised residuals over adjacent used lines
-    r = (ls.z - (c.real @ B.T + 1j * (c.imag @ B.T)))[used]
-    sw = np.sqrt(ls.w[used] * h[used, None])
-    parts = []
-    if s2re > 0:
-        parts.append(r.real * sw / np.sqrt(s2re))
-    if s2im > 0:
-        parts.append(r.imag * sw / np.sqrt(s2im))
-    rho = lag1(np.concatenate(parts, axis=1), line_index[used]) if parts else 0.0
-    rho_c = float(np.clip(rho, 0.0, 0.98))
-    inflation = (1.0 + rho_c) / (1.0 - rho_c)
+    u = normalised(residuals(ls, B, c)[used], ls.w[used] * h[used, None], np.sqrt(max(s2re, 0.0)),
+                   np.sqrt(max(s2im, 0.0)))
+    rho = lag1(u, line_index[used]) if u.shape[1] else 0.0
+    _, inflation = ar1_inflation(rho)
     n_used = int(used.sum())
     n_eff = n_used / inflation
     Mx = _kron_sum(h * h, phi, psi, -ls.Q.imag / 2.0, ls.pairs, ls.n_conn)

@@ -25,12 +25,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import replace
-from typing import TYPE_CHECKING
+from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from frfid.engine.fit import lag1, per_line_estimates, residual_chi2
+from frfid.engine.fit import LineStats, ar1_inflation, lag1, per_line_estimates, residual_chi2
 from frfid.engine.options import FRACTIONAL
 from frfid.engine.quantiles import t_ppf
 from frfid.engine.result import ConnectionResult, Estimate
@@ -49,7 +49,7 @@ ALPHA_MIN = 1e-3
 CONSTANT_FIT_WARNINGS = ("depends on frequency; see --bands or --model fractional", "the fit's residuals are",
                          "adjacent lines' residuals are strongly correlated", "the FRF noise is far from circular")
 """Warnings of the whole-band constant fit that describe its own misfit (dropped from the fractional result)."""
-MISFIT_RATIO = 1.25
+RESIDUAL_POWER_MAX = 1.25
 """The fit is flagged when its residual power exceeds the per-band fit's by this factor (with the exact law the
 ratio is ≈ 1 or below: the band fit's residuals also carry the variation within each band) …"""
 MISFIT_RHO = 0.3
@@ -125,33 +125,109 @@ def fit_fractional(result: Result, confidence: float) -> Result:
     The result with ``model = "fractional"``, parameters ``k0``, ``k_inf`` (N/m), ``tau`` (s), ``alpha`` per
     connection, and the fit's diagnostics in ``diagnostics["fractional"]``.
     """
+    bs = result.bands
+    data = _Data.of(bs)
+    best = _optimise(data, bs)
+    x = best.x
+    E, ls = data.E, data.ls
+    c = _model(ls.omega, x, E)
+    # the fit's own noise scales and the adjacent-line correlation of its residuals
+    chi_re, chi_im, expected = residual_chi2(ls, bs._B, c)
+    hh = np.where(data.use, data.h_all, 0.0)
+    n_par = 4 * E
+    den = float(np.sum(hh * expected)) - n_par / 2.0
+    s2re = float(np.sum(hh * chi_re)) / den if den > 0 else math.inf
+    s2im = float(np.sum(hh * chi_im)) / den if den > 0 else math.inf
+    rho, inflation = _residual_correlation(data, c, hh, s2re, s2im)
+    n_eff = int(data.use.sum()) / inflation
+    cov = _sandwich(data, x, s2re, s2im, inflation)
+    dof = max(n_eff - n_par, 1.0)
+    tq = float(t_ppf(0.5 + confidence / 2.0, dof))
+    conns = [_connection(cr, x[4 * e:4 * e + 4], np.diagonal(cov)[4 * e:4 * e + 4], tq)
+             for e, cr in enumerate(result.connections)]
+    s_re, s_im = bs.noise_scale
+    ratio = 0.5 * (s2re / s_re**2 + s2im / s_im**2) if s_re > 0 and s_im > 0 else 1.0
+    infl_b = int(np.sum(data.h_all > 0)) / bs.n_eff if bs.n_eff > 0 else 1.0
+    rho_b = (infl_b - 1.0) / (infl_b + 1.0)
+    warnings = list(result.warnings)
+    if ratio > RESIDUAL_POWER_MAX or rho > rho_b + MISFIT_RHO:
+        warnings.append(f"the fractional model does not describe the data: its residuals are {math.sqrt(ratio):.3g}× "
+                        f"those of the per-band fit, adjacent-line correlation {rho:.2f} against {rho_b:.2f} (look "
+                        "at the band values; the intervals are widened by it but may not be honest)")
+    # the constant (hysteretic) whole-band fit's verdicts on its own misfit do not concern this model
+    warnings = [w for w in warnings if not any(t in w for t in CONSTANT_FIT_WARNINGS)]
+    om = data.omega
+    diag = {**result.diagnostics,
+            "fractional": {"noise_scale": [math.sqrt(s2re), math.sqrt(s2im)], "residual_ratio_to_bands": ratio,
+                           "rho": rho, "n_eff": n_eff, "dof": dof, "lines": int(data.use.sum()),
+                           "frequency_range_hz": [float(om.min() / (2 * np.pi)), float(om.max() / (2 * np.pi))],
+                           "optimizer": {"cost": float(best.cost), "nfev": int(best.nfev), "status": int(best.status)},
+                           "parameters": "k0, k_inf (N/m), log tau (tau in s), alpha; per connection",
+                           "covariance": {name: cov[4 * e:4 * e + 4, 4 * e:4 * e + 4].tolist()
+                                          for e, name in enumerate(data.names)},
+                           "correlation": _corr(cov).tolist()}}
+    return replace(result, connections=conns, model="fractional", warnings=warnings, diagnostics=diag,
+                   n_eff=float(n_eff))
+
+
+@dataclass
+class _Data:
+    """The band fit's per-line estimates and information on the lines where every connection is determined."""
+
+    ls: LineStats
+    h_all: np.ndarray
+    line_index: np.ndarray
+    names: list[str]
+    chat: np.ndarray
+    """Per-line estimates ``ĉ_n``, complex ``(n, E)`` N/m (every line of the band fit)."""
+    use: np.ndarray
+    """Lines used: robust factor > 0 and every connection informed."""
+    Fg: dict
+    Qg: dict
+    chol: dict
+    """Per group of connections, ``F_n``, ``Q_n`` and the Cholesky factor of ``F_n`` on the lines used."""
+
+    @property
+    def E(self) -> int:
+        return len(self.names)
+
+    @property
+    def omega(self) -> np.ndarray:
+        return self.ls.omega[self.use]
+
+    @classmethod
+    def of(cls, bs: BandSet) -> _Data:
+        ls, h_all = bs._stats, bs._h
+        names = list(bs._names)
+        E = len(names)
+        chat, _, _ = per_line_estimates(ls, 1.0, 1.0)
+        # lines where every connection has information (F positive definite within each group)
+        use = (h_all > 0) & (ls.diag_F > 0).all(axis=1)
+        if int(use.sum()) < max(4 * E + 4, 10):
+            raise InputError(f"the fractional model needs lines where every connection is determined; only "
+                             f"{int(use.sum())} such line(s)")
+        Fg = {g: ls.group_block(ls.F, g)[use] for g in ls.groups}
+        Qg = {g: ls.group_block(ls.Q, g)[use] for g in ls.groups}
+        try:
+            chol = {g: np.linalg.cholesky(F) for g, F in Fg.items()}
+        except np.linalg.LinAlgError:
+            raise InputError("the fractional model: the lines' information matrices are not positive "
+                             "definite") from None
+        return cls(ls, h_all, bs._line_index, names, chat, use, Fg, Qg, chol)
+
+
+def _optimise(data: _Data, bs: BandSet) -> Any:
+    """The bounded Gauss–Newton (trust-region) fit of ``[k0, k∞, log τ, α] × E`` from the best grid starts."""
     from scipy.optimize import least_squares
 
-    bs = result.bands
-    ls, h_all, line_index = bs._stats, bs._h, bs._line_index
-    names = list(bs._names)
-    E = len(names)
+    E, om, cz, h = data.E, data.omega, data.chat[data.use], data.h_all[data.use]
     s_re, s_im = bs.noise_scale
-    chat, _, _ = per_line_estimates(ls, 1.0, 1.0)
-    # lines where every connection has information (F positive definite within each group)
-    info = ls.diag_F > 0
-    use = (h_all > 0) & info.all(axis=1)
-    if int(use.sum()) < max(4 * E + 4, 10):
-        raise InputError(f"the fractional model needs lines where every connection is determined; only "
-                         f"{int(use.sum())} such line(s)")
-    om, cz, h = ls.omega[use], chat[use], h_all[use]
-    Fg = {g: ls.group_block(ls.F, g)[use] for g in ls.groups}
-    Qg = {g: ls.group_block(ls.Q, g)[use] for g in ls.groups}
-    try:
-        chol = {g: np.linalg.cholesky(F) for g, F in Fg.items()}
-    except np.linalg.LinAlgError:
-        raise InputError("the fractional model: the lines' information matrices are not positive definite") from None
     sr, si = (s_re if s_re > 0 else 1.0), (s_im if s_im > 0 else 1.0)
 
     def resid(x: np.ndarray) -> np.ndarray:
         d = cz - _model(om, x, E)
         out = []
-        for g, L in chol.items():
+        for g, L in data.chol.items():
             dg = d[:, list(g)]
             out.append((np.sqrt(h)[:, None] * np.einsum("nji,nj->ni", L, dg.real)).ravel() / sr)
             out.append((np.sqrt(h)[:, None] * np.einsum("nji,nj->ni", L, dg.imag)).ravel() / si)
@@ -160,16 +236,13 @@ def fit_fractional(result: Result, confidence: float) -> Result:
     def jac(x: np.ndarray) -> np.ndarray:
         J = _jacobian(om, x, E)
         out = []
-        for g, L in chol.items():
+        for g, L in data.chol.items():
             Jg = J[:, list(g), :]
             for part, s in ((Jg.real, sr), (Jg.imag, si)):
                 out.append((-np.sqrt(h)[:, None, None] * np.einsum("nji,njp->nip", L, part)).reshape(-1, 4 * E) / s)
         return np.concatenate(out)
 
-    x0 = []
-    for e, name in enumerate(names):
-        wt = h * ls.diag_F[use][:, e]
-        x0.append(_starts(om, cz[:, e], wt, bs, name))
+    x0 = [_starts(om, cz[:, e], h * data.ls.diag_F[data.use][:, e], bs, name) for e, name in enumerate(data.names)]
     lo = np.tile([0.0, 0.0, -np.inf, ALPHA_MIN], E)
     hi = np.tile([np.inf, np.inf, np.inf, 1.0], E)
     best = None
@@ -181,17 +254,14 @@ def fit_fractional(result: Result, confidence: float) -> Result:
                             xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=400)
         if best is None or sol.cost < best.cost:
             best = sol
-    x = best.x
-    c = _model(ls.omega, x, E)
-    # the fit's own noise scales and the adjacent-line correlation of its residuals
-    chi_re, chi_im, expected = residual_chi2(ls, bs._B, c)
-    hh = np.where(use, h_all, 0.0)
-    n_par = 4 * E
-    den = float(np.sum(hh * expected)) - n_par / 2.0
-    s2re = float(np.sum(hh * chi_re)) / den if den > 0 else math.inf
-    s2im = float(np.sum(hh * chi_im)) / den if den > 0 else math.inf
-    s2re_b, s2im_b = s_re**2, s_im**2
-    d = chat - c
+    return best
+
+
+def _residual_correlation(data: _Data, c: np.ndarray, hh: np.ndarray, s2re: float,
+                          s2im: float) -> tuple[float, float]:
+    """Lag-1 correlation of the fit's residuals (whitened by each line's information) and its AR(1) inflation."""
+    ls, use = data.ls, data.use
+    d = data.chat - c
     u_parts = []
     for g in ls.groups:
         L = np.linalg.cholesky(ls.group_block(ls.F, g)[use])
@@ -199,17 +269,22 @@ def fit_fractional(result: Result, confidence: float) -> Result:
         sq = np.sqrt(hh[use])[:, None]
         u_parts += [sq * np.einsum("nji,nj->ni", L, dg.real) / math.sqrt(max(s2re, 1e-300)),
                     sq * np.einsum("nji,nj->ni", L, dg.imag) / math.sqrt(max(s2im, 1e-300))]
-    rho = float(np.clip(lag1(np.concatenate(u_parts, axis=1), line_index[use]), 0.0, 0.98))
-    inflation = (1.0 + rho) / (1.0 - rho)
-    n_eff = int(use.sum()) / inflation
-    # sandwich covariance
-    J = _jacobian(om, x, E)
+    return ar1_inflation(lag1(np.concatenate(u_parts, axis=1), data.line_index[use]))
+
+
+def _sandwich(data: _Data, x: np.ndarray, s2re: float, s2im: float, inflation: float) -> np.ndarray:
+    """``inflation · A⁻¹ Cov(∇S/2) A⁻¹`` with the Gauss–Newton ``A`` and the gradient's covariance from each
+    line's own propagated covariance ``Q_n`` (the nonlinear counterpart of ``s² N⁻¹ M N⁻¹``)."""
+    E = data.E
+    n_par = 4 * E
+    h = data.h_all[data.use]
+    J = _jacobian(data.omega, x, E)
     A = np.zeros((n_par, n_par))
     U = np.zeros((n_par, n_par))
-    for g in ls.groups:
+    for g in data.ls.groups:
         gi = list(g)
         Jr, Ji = J[:, gi, :].real, J[:, gi, :].imag  # (n, k, P)
-        F, Q = Fg[g], Qg[g]
+        F, Q = data.Fg[g], data.Qg[g]
         A += np.einsum("n,nap,nab,nbq->pq", h, Jr, F, Jr) / s2re + np.einsum("n,nap,nab,nbq->pq", h, Ji, F, Ji) / s2im
         h2 = h * h
         U += (np.einsum("n,nap,nab,nbq->pq", h2, Jr, Q.real / 2, Jr) / s2re
@@ -218,47 +293,23 @@ def fit_fractional(result: Result, confidence: float) -> Result:
         U += X + X.T
     try:
         Ainv = np.linalg.inv(A)
-        cov = inflation * Ainv @ U @ Ainv
+        return inflation * Ainv @ U @ Ainv
     except np.linalg.LinAlgError:
-        cov = np.full((n_par, n_par), np.inf)
-    dof = max(n_eff - n_par, 1.0)
-    tq = float(t_ppf(0.5 + confidence / 2.0, dof))
-    conns = []
-    warnings = list(result.warnings)
-    at_bound = []
-    for e, cr in enumerate(result.connections):
-        k0, ki, lt, a = x[4 * e:4 * e + 4]
-        v = np.diagonal(cov)[4 * e:4 * e + 4]
-        params = {"k0": Estimate.of(k0, v[0], tq), "k_inf": Estimate.of(ki, v[1], tq),
-                  "tau": _log_est(math.exp(lt), v[2], tq), "alpha": Estimate.of(a, v[3], tq)}
-        warn = []
-        if a >= 1.0 - 1e-9 or a <= ALPHA_MIN * 1.001 or k0 <= 1e-9 * abs(ki) or ki <= 1e-9 * abs(k0):
-            warn.append("a parameter of the fractional model sits on its bound: the interval is not reliable")
-            at_bound.append(cr.name)
-        for key, est in params.items():
-            if not math.isfinite(est.std_error) or est.std_error * tq > 0.5 * abs(est.value):
-                warn.append(f"{key} is weakly determined: its interval is wider than ±50% of the estimate")
-        conns.append(ConnectionResult(cr.connection, params, warn))
-    ratio = 0.5 * (s2re / s2re_b + s2im / s2im_b) if s2re_b > 0 and s2im_b > 0 else 1.0
-    infl_b = int(np.sum(h_all > 0)) / bs.n_eff if bs.n_eff > 0 else 1.0
-    rho_b = (infl_b - 1.0) / (infl_b + 1.0)
-    if ratio > MISFIT_RATIO or rho > rho_b + MISFIT_RHO:
-        warnings.append(f"the fractional model does not describe the data: its residuals are {math.sqrt(ratio):.3g}× "
-                        f"those of the per-band fit, adjacent-line correlation {rho:.2f} against {rho_b:.2f} (look "
-                        "at the band values; the intervals are widened by it but may not be honest)")
-    # the constant (hysteretic) whole-band fit's verdicts on its own misfit do not concern this model
-    warnings = [w for w in warnings if not any(t in w for t in CONSTANT_FIT_WARNINGS)]
-    diag = {**result.diagnostics,
-            "fractional": {"noise_scale": [math.sqrt(s2re), math.sqrt(s2im)], "residual_ratio_to_bands": ratio,
-                           "rho": rho, "n_eff": n_eff, "dof": dof, "lines": int(use.sum()),
-                           "frequency_range_hz": [float(om.min() / (2 * np.pi)), float(om.max() / (2 * np.pi))],
-                           "optimizer": {"cost": float(best.cost), "nfev": int(best.nfev), "status": int(best.status)},
-                           "parameters": "k0, k_inf (N/m), log tau (tau in s), alpha; per connection",
-                           "covariance": {name: cov[4 * e:4 * e + 4, 4 * e:4 * e + 4].tolist()
-                                          for e, name in enumerate(names)},
-                           "correlation": _corr(cov).tolist()}}
-    return replace(result, connections=conns, model="fractional", warnings=warnings, diagnostics=diag,
-                   n_eff=float(n_eff))
+        return np.full((n_par, n_par), np.inf)
+
+
+def _connection(cr: ConnectionResult, p: np.ndarray, v: np.ndarray, tq: float) -> ConnectionResult:
+    """One connection's fractional parameters (``p = [k0, k∞, log τ, α]``, ``v`` their variances)."""
+    k0, ki, lt, a = p
+    params = {"k0": Estimate.of(k0, v[0], tq), "k_inf": Estimate.of(ki, v[1], tq),
+              "tau": _log_est(math.exp(lt), v[2], tq), "alpha": Estimate.of(a, v[3], tq)}
+    warn = []
+    if a >= 1.0 - 1e-9 or a <= ALPHA_MIN * 1.001 or k0 <= 1e-9 * abs(ki) or ki <= 1e-9 * abs(k0):
+        warn.append("a parameter of the fractional model sits on its bound: the interval is not reliable")
+    for key, est in params.items():
+        if not math.isfinite(est.std_error) or est.std_error * tq > 0.5 * abs(est.value):
+            warn.append(f"{key} is weakly determined: its interval is wider than ±50% of the estimate")
+    return ConnectionResult(cr.connection, params, warn)
 
 
 def _log_est(value: float, var_log: float, tq: float) -> Estimate:

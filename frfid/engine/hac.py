@@ -1,9 +1,10 @@
 """Residual-based ("empirical") covariance of the whole-band fit: heteroskedasticity- and
 autocorrelation-consistent (HC + HAC, Newey–West style), per parameter.
 
-The default covariance (:func:`frfid.engine.fit.robust_fit`) is the sandwich ``s² N⁻¹ M N⁻¹`` with ``M`` from the
-noise model's per-line variances, one noise scale ``s²`` shared by every connection, and one variance inflation
-``(1+ρ)/(1−ρ)`` for correlated neighbouring lines. On H1 estimates from a windowed random test that is right on
+This is the default (``covariance="empirical"``). The model-based covariance (:func:`frfid.engine.fit.robust_fit`,
+``covariance="model"``) is the sandwich ``s² N⁻¹ M N⁻¹`` with ``M`` from the noise model's per-line variances,
+one noise scale ``s²`` shared by every connection, and one variance inflation ``(1+ρ)/(1−ρ)`` for correlated
+neighbouring lines. On H1 estimates from a windowed random test that is right on
 average but not per connection: a Hann window correlates neighbouring lines' errors (ρ₁ ≈ 0.4) but hardly lines
 two apart (ρ₂ ≈ 0.03), so the AR(1) inflation is too large where a connection's information comes from smooth
 stretches of lines; where its sensitivity rotates in phase from line to line (near a resonance) the real parts
@@ -29,7 +30,17 @@ from dataclasses import replace
 
 import numpy as np
 
-from frfid.engine.fit import SPARSE_PER_LINE, FitResult, LineStats, Model, fit_part, model_c, sparse_structure
+from frfid.engine.fit import (
+    SPARSE_PER_LINE,
+    FitResult,
+    LineStats,
+    Model,
+    fit_part,
+    model_c,
+    normalised,
+    residuals,
+    sparse_structure,
+)
 
 MAX_LAG = 10
 """Longest lag (lines) summed. Residuals still correlated at this lag are a smooth misfit, not noise: the
@@ -139,16 +150,11 @@ def empirical_covariance(ls: LineStats, B: np.ndarray, model: Model, fit: FitRes
     if used.sum() < 3:
         return fit
     phi, psi = model.re_basis(ls.omega), model.im_basis(ls.omega)
-    if resid is None:
-        c = model_c(phi, psi, fit.theta_re, fit.theta_im)
-        r = ls.z - (c.real @ B.T + 1j * (c.imag @ B.T))
-    else:
-        r = resid
+    r = residuals(ls, B, model_c(phi, psi, fit.theta_re, fit.theta_im)) if resid is None else resid
     idx = line_index[used]
-    # lags: from the residuals normalised by the model (as the default fit's ρ)
-    sw = np.sqrt(ls.w[used] * h[used, None])
-    parts_u = [x * sw / s for x, s in ((r.real[used], fit.s_re), (r.imag[used], fit.s_im)) if s > 0]
-    lags = residual_lags(np.concatenate(parts_u, axis=1), idx) if parts_u else 0
+    # lags: from the residuals normalised by the model (as the model-based fit's ρ)
+    u = normalised(r[used], ls.w[used] * h[used, None], fit.s_re, fit.s_im)
+    lags = residual_lags(u, idx) if u.shape[1] else 0
     if lags >= MAX_LAG:
         # residuals still correlated ten lines apart: a smooth misfit, not noise. A truncated sum would understate
         # it; the model-based covariance's AR(1) inflation extrapolates the correlation and is kept (the setup

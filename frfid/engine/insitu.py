@@ -30,9 +30,10 @@ from frfid.engine.connections import Connection, Patterns, build_patterns, restr
 from frfid.engine.core import identify
 from frfid.engine.identity import Identity
 from frfid.engine.joints import UNMODELLED_CHI2
+from frfid.engine.leftout import LeftOut
 from frfid.engine.noise import second_difference_ratio
 from frfid.engine.result import Result
-from frfid.engine.stiffness import LineQuantities, _untouched_var, invert, propagate, second_order_ratio
+from frfid.engine.stiffness import LineQuantities, invert, propagate, second_order_ratio, untouched_variances
 from frfid.errors import InputError
 from frfid.frf import FRFData
 
@@ -51,8 +52,10 @@ class InSitu(Identity):
         self.side = side
         self.joint_nodes = joint_nodes
         self._masks: dict[int, tuple[np.ndarray, np.ndarray]] = {}
-        self.other: list[tuple[np.ndarray, np.ndarray]] = []
-        self.joint_extra: list[tuple[np.ndarray, np.ndarray]] = []
+        self.other = LeftOut()
+        """A–B entries away from the joint nodes (the in-situ condition: they must be noise)."""
+        self.joint_extra = LeftOut()
+        """Entries between the joint nodes that no joint pattern reaches (couplings the model lacks)."""
 
     def dof_sets(self, conn_dofs: list, check_dofs: list) -> tuple[list, list]:
         return conn_dofs, [d for d in check_dofs if d.node in self.side]
@@ -76,24 +79,9 @@ class InSitu(Identity):
         Z, bad, _ = invert(Hc)
         for mask, store in ((other, self.other), (joint, self.joint_extra)):
             if mask.any():
-                pw, vr = np.sum(np.abs(Z[:, mask]) ** 2, axis=1), _untouched_var(Z, Uc, mask).sum(axis=1)
-                pw[bad | q.singular], vr[bad | q.singular] = 0.0, 0.0
-                store.append((pw, vr))
+                store.add(np.sum(np.abs(Z[:, mask]) ** 2, axis=1), untouched_variances(Z, Uc, mask).sum(axis=1),
+                          bad | q.singular)
         return q
-
-    def statistic(self, store: list[tuple[np.ndarray, np.ndarray]], used: np.ndarray, tpow: float,
-                  s2: float) -> tuple[float, float] | None:
-        """Median over the used lines of an entry set's power over its predicted noise (× ``s2``), and its RMS
-        relative to the joint entries' (``tpow``: their median power per entry); None without such entries."""
-        if not store:
-            return None
-        pw = np.concatenate([a for a, _ in store])[used]
-        vr = np.concatenate([b for _, b in store])[used]
-        ok = vr > 0
-        if not ok.any():
-            return None
-        chi = float(np.median(pw[ok] / vr[ok])) / max(s2, 1e-300)
-        return chi, float(np.sqrt(np.median(pw) / tpow)) if tpow > 0 else float("inf")
 
 
 def insitu_line_quantities(H: np.ndarray, U: np.ndarray, patterns: Patterns, check: Patterns,
@@ -123,7 +111,7 @@ def insitu_line_quantities(H: np.ndarray, U: np.ndarray, patterns: Patterns, che
     touched_power = np.sum(np.abs(Z_all[:, ck, cl]) ** 2, axis=1)
     if check.untouched.any():
         uz = Z_all[:, check.untouched].copy()
-        uv = _untouched_var(Z_all, U, check.untouched)
+        uv = untouched_variances(Z_all, U, check.untouched)
     else:
         uz, uv = np.zeros((len(z), 0), complex), np.zeros((len(z), 0))
     singular = bad
@@ -240,8 +228,8 @@ def identify_in_situ(assembled: FRFData, connections: Sequence[Connection], *, s
     s2 = (s_frf if s_frf > 0 else result.noise_scale) ** 2
     T = int(result.diagnostics.get("touched_entries") or 1)
     tpow = _joint_power(result) / T
-    other = ins.statistic(ins.other, used, tpow, s2)
-    extra = ins.statistic(ins.joint_extra, used, tpow, s2)
+    other = ins.other.statistic(used, tpow, s2)
+    extra = ins.joint_extra.statistic(used, tpow, s2)
     if other is not None and other[0] > CONDITION_CHI2 and other[1] > CONDITION_RATIO:
         raise InputError(f"in-situ condition violated: entries of the FRF matrix's inverse between DOFs on the two "
                          f"sides away from the joint are {other[1]:.3g} of the joint entries' size and "

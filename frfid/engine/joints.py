@@ -25,7 +25,8 @@ import numpy as np
 from frfid.dof import DIRECTIONS, DOF
 from frfid.engine.connections import Connection
 from frfid.engine.identity import Identity
-from frfid.engine.stiffness import _untouched_var, invert
+from frfid.engine.leftout import LeftOut
+from frfid.engine.stiffness import invert, untouched_variances
 from frfid.errors import InputError
 
 MATRICES: tuple[str, ...] = ("diagonal", "full")
@@ -265,7 +266,7 @@ def coupling_check(joints: Sequence[Joint]) -> Any:
     class CouplingCheck(Identity):
         def __init__(self) -> None:
             self.masks: dict[int, np.ndarray] = {}
-            self.store: list[tuple[np.ndarray, np.ndarray]] = []
+            self.left_out = LeftOut()
 
         def patterns(self, conns: Sequence[Connection], dofset: Sequence) -> Any:
             p = super().patterns(conns, dofset)
@@ -279,30 +280,23 @@ def coupling_check(joints: Sequence[Joint]) -> Any:
             if mask.any():
                 Zc, bc, _ = invert(Hc)
                 Zf, bf, _ = invert(Hf)
-                pw = np.sum(np.abs(Zc[:, mask] - Zf[:, mask]) ** 2, axis=1)
-                vr = (_untouched_var(Zc, Uc, mask) + _untouched_var(Zf, Uf, mask)).sum(axis=1)
-                bad = bc | bf | q.singular
-                pw[bad], vr[bad] = 0.0, 0.0
-                self.store.append((pw, vr))
+                self.left_out.add(np.sum(np.abs(Zc[:, mask] - Zf[:, mask]) ** 2, axis=1),
+                                  (untouched_variances(Zc, Uc, mask) + untouched_variances(Zf, Uf, mask)).sum(axis=1),
+                                  bc | bf | q.singular)
             return q
 
         def warn(self, result: Any) -> None:
             """Add a warning to ``result`` when the left-out entries are far above their noise."""
-            if not self.store:
-                return
-            used = result.per_line.used
-            pw = np.concatenate([a for a, _ in self.store])[used]
-            vr = np.concatenate([b for _, b in self.store])[used]
-            ok = vr > 0
+            pl = result.per_line
+            used = pl.used
             sc = result.diagnostics.get("screening_noise_scale") or {}
             s = float(sc.get("frf_second_difference") or 0.0) or result.noise_scale
-            pl = result.per_line
             c2 = (pl.stiffness**2 + (2 * np.pi * pl.frequency[:, None] * pl.damping) ** 2)[used]
             tpow = float(np.median(c2.sum(axis=1))) if c2.size else 0.0
-            if not ok.any() or s <= 0 or tpow <= 0:
+            stat = self.left_out.statistic(used, tpow, s**2) if s > 0 and tpow > 0 else None
+            if stat is None:
                 return
-            chi = float(np.median(pw[ok] / vr[ok])) / s**2
-            ratio = float(np.sqrt(np.median(pw) / tpow))
+            chi, ratio = stat
             result.diagnostics["joint_coupling_check"] = {"chi2_median": chi, "rms_ratio": ratio}
             if chi > UNMODELLED_CHI2 and ratio > UNMODELLED_RATIO:
                 result.warnings.append(f"entries between the joint's DOFs that the diagonal model leaves out are "

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from frfid.dof import DOF
-from frfid.engine.fit import FitResult, LineStats, Model, fit_part, lag1
+from frfid.engine.fit import FitResult, LineStats, Model, fit_part, lag1, model_c, normalised, residuals
 from frfid.engine.quantiles import chi2_isf
 from frfid.frf import FRFData, receptance_factor
 
@@ -87,9 +87,8 @@ def connection_misfit(ls: LineStats, B: np.ndarray, mdl: Model, fit: FitResult, 
         Noise scale seen in the FRFs (second differences; 0 when unavailable).
     """
     phi, psi = mdl.re_basis(ls.omega), mdl.im_basis(ls.omega)
-    c = phi @ fit.theta_re + 1j * (psi @ fit.theta_im)
     used = fit.h > 0
-    r = (ls.z - (c.real @ B.T + 1j * (c.imag @ B.T)))[used]
+    r = residuals(ls, B, model_c(phi, psi, fit.theta_re, fit.theta_im))[used]
     w = ls.w[used] * fit.h[used, None]
     var = ls.var[used]
     out = []
@@ -100,14 +99,9 @@ def connection_misfit(ls: LineStats, B: np.ndarray, mdl: Model, fit: FitResult, 
         if live.sum() < 3:
             out.append(Misfit(0.0, None, int(live.sum())))
             continue
-        sw = np.sqrt(we[live])
-        parts = []
-        if fit.s_re > 0:
-            parts.append(r[live][:, ent].real * sw / fit.s_re)
-        if fit.s_im > 0:
-            parts.append(r[live][:, ent].imag * sw / fit.s_im)
+        u = normalised(r[live][:, ent], we[live], fit.s_re, fit.s_im)
         idx = line_index[used][live]
-        rho = lag1(np.concatenate(parts, axis=1), idx) if parts and live.sum() >= MIN_LINES_FOR_RHO else 0.0
+        rho = lag1(u, idx) if u.shape[1] and live.sum() >= MIN_LINES_FOR_RHO else 0.0
         num = float(np.sum(we[live] * np.abs(r[live][:, ent]) ** 2))
         den = float(np.sum(we[live] * var[live][:, ent]))
         ratio = math.sqrt(num / den) / s_frf if den > 0 and s_frf > 0 else None

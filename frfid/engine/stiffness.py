@@ -153,7 +153,7 @@ def propagate(Z: np.ndarray, U: np.ndarray, quads: np.ndarray) -> np.ndarray:
     return out
 
 
-def _untouched_var(Z: np.ndarray, U: np.ndarray, mask: np.ndarray) -> np.ndarray:
+def untouched_variances(Z: np.ndarray, U: np.ndarray, mask: np.ndarray) -> np.ndarray:
     """Approximate unit-scale noise variances of the entries in ``mask`` (cross terms dropped), ``(n, U)``."""
     P = np.abs(Z) ** 2
     Ud = np.diagonal(U, axis1=1, axis2=2)
@@ -218,7 +218,7 @@ def line_quantities(Hc: np.ndarray, Hf: np.ndarray, Uc: np.ndarray, Uf: np.ndarr
     touched_power = np.sum(np.abs(dZ[:, ck, cl]) ** 2, axis=1)
     if check.untouched.any():
         uz = dZ[:, check.untouched]
-        uv = _untouched_var(Zc_all, Uc, check.untouched) + _untouched_var(Zf_all, Uf, check.untouched)
+        uv = untouched_variances(Zc_all, Uc, check.untouched) + untouched_variances(Zf_all, Uf, check.untouched)
     else:
         uz, uv = np.zeros((len(z), 0), complex), np.zeros((len(z), 0))
     bad_check = bad_c_all | bad_f_all | singular
