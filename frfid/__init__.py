@@ -22,6 +22,7 @@ _LAZY = {
     "InputError": ("frfid.errors", "InputError"),
     "identify": ("frfid.engine", "identify"),
     "Connection": ("frfid.engine", "Connection"),
+    "Options": ("frfid.engine", "Options"),
 }
 
 __all__ = ["__version__", *_LAZY]

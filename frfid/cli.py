@@ -196,28 +196,32 @@ def identify_options(fn: Callable[..., Any]) -> Callable[..., Any]:
 
 
 def options_from(kw: dict[str, Any]) -> Any:
-    """Build :class:`frfid.pipeline.IdentifyOptions` from the click keyword arguments."""
+    """Build :class:`frfid.pipeline.IdentifyOptions` from the click keyword arguments of
+    :func:`identify_options`: each flag's value goes to the field of the same name (``--no-robust`` to
+    ``robust``), parsed where the command line spells it as text (bands ``FMIN:FMAX``, node lists, checks)."""
     from frfid.checks import parse_expectation, parse_max_rel_ci
     from frfid.pipeline import IdentifyOptions
 
+    convert: dict[str, Callable[[Any], Any]] = {
+        "band": lambda v: _band(v, "--band") if v else None,
+        "exclude": lambda v: tuple(_band(t, "--exclude") for t in v),
+        "side_a": lambda v: _nodes(v, "--side-a"),
+        "side_b": lambda v: _nodes(v, "--side-b"),
+        "expect": lambda v: tuple(parse_expectation(t) for t in v),
+        "max_rel_ci": lambda v: tuple(parse_max_rel_ci(t) for t in v),
+        "in_situ": bool,
+        "ground": tuple, "pair": tuple, "joint": tuple,
+    }
+    values: dict[str, Any] = {}
     try:
-        expect = tuple(parse_expectation(t) for t in kw["expect"])
-        max_rel = tuple(parse_max_rel_ci(t) for t in kw["max_rel_ci"])
+        for key, value in kw.items():
+            if key == "no_robust":
+                values["robust"] = not value
+            else:
+                values[key] = convert[key](value) if key in convert else value
     except ValueError as exc:
         raise click.BadParameter(str(exc)) from None
-    return IdentifyOptions(
-        ground=tuple(kw["ground"]), pair=tuple(kw["pair"]),
-        band=_band(kw["band"], "--band") if kw["band"] else None,
-        exclude=tuple(_band(t, "--exclude") for t in kw["exclude"]),
-        model=kw["model"], confidence=kw["confidence"], averages=kw["averages"], quantity=kw["quantity"],
-        units=kw["units"], h5_frf=kw["h5_frf"], h5_freq=kw["h5_freq"], h5_dofs=kw["h5_dofs"],
-        common_lines=kw["common_lines"], robust=not kw["no_robust"], bootstrap=kw["bootstrap"],
-        noise=kw["noise"], covariance=kw.get("covariance", "empirical"),
-        expect=expect, max_rel_ci=max_rel, calibration=kw["calibration"],
-        calibration_connected=kw["calibration_connected"], calibration_free=kw["calibration_free"],
-        type_b=kw["type_b"], bands=kw.get("bands"), joint=tuple(kw.get("joint", ())),
-        joint_matrix=kw.get("joint_matrix", "diagonal"), in_situ=bool(kw.get("in_situ", False)),
-        side_a=_nodes(kw.get("side_a"), "--side-a"), side_b=_nodes(kw.get("side_b"), "--side-b"))
+    return IdentifyOptions(**values)
 
 
 def _nodes(text: str | None, what: str) -> tuple[int, ...]:
@@ -229,12 +233,6 @@ def _nodes(text: str | None, what: str) -> tuple[int, ...]:
         raise click.BadParameter(f"{text!r}: expected node numbers separated by commas, e.g. 1,2,3,21",
                                  param_hint=what)
     return tuple(int(p) for p in parts)
-
-
-IDENTIFY_KEYS = ("ground", "pair", "band", "exclude", "model", "confidence", "averages", "noise", "quantity",
-                 "units", "common_lines", "no_robust", "bootstrap", "h5_frf", "h5_freq", "h5_dofs", "expect",
-                 "max_rel_ci", "calibration", "calibration_connected", "calibration_free", "type_b", "bands",
-                 "joint", "joint_matrix", "in_situ", "side_a", "side_b")
 
 
 @click.group(cls=FrfidGroup, context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100})

@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from frfid.checks import Expectation, evaluate
+from frfid.engine.options import MODEL_NAMES, Options
 from frfid.errors import InputError
 from frfid.report import ReportUnits
 
@@ -25,7 +26,7 @@ if TYPE_CHECKING:
     from frfid.engine import Result
     from frfid.frf import FRFData
 
-MODELS = ("kd", "kdm", "hysteretic", "fractional")
+MODELS = MODEL_NAMES
 SAME_STATE_RTOL = 1e-9
 """Connected and free FRFs equal to this relative tolerance are taken to be the same measurement."""
 MIN_SHARED_LINES = 3
@@ -33,50 +34,24 @@ MIN_SHARED_LINES = 3
 
 
 @dataclass(frozen=True)
-class IdentifyOptions:
-    """Options of one identification run (the CLI's identify options).
+class IdentifyOptions(Options):
+    """Options of one identification run from files (the CLI's identify options): the engine's
+    (:class:`frfid.engine.options.Options`: model, band, exclude, confidence, averages, noise, robust, bootstrap,
+    common_lines, covariance, the declared type-B terms, bands, …) and these file-level ones.
 
     Attributes
     ----------
     ground, pair
         Connection specs: DOF names (``11Z+``) and ``A:B`` pairs; both empty means a grounded connection at
         every DOF common to both states.
-    band
-        ``(fmin, fmax)`` Hz, or None for all lines.
-    exclude
-        Bands ``(fmin, fmax)`` Hz to leave out.
-    model
-        ``"kd"``, ``"kdm"``, ``"hysteretic"`` or ``"fractional"`` (fractional Zener, fitted on the band fit).
-    confidence
-        Interval level, e.g. 0.95.
-    averages
-        Number of averages behind the FRFs (coherence noise model), overriding the files.
     quantity
         Quantity of the input files when they do not say (or to override).
     units
         ``"si"`` or ``"file"`` (the connected file's units).
     h5_frf, h5_freq, h5_dofs
         Dataset names in HDF5 / MATLAB files.
-    common_lines
-        Use only the lines both states share when their grids differ.
-    robust, bootstrap, noise
-        Engine options (robust outlier step, bootstrap replicates, noise model).
-    covariance
-        ``"empirical"`` (intervals from the fit's residuals, :mod:`frfid.engine.hac`) or ``"model"``.
     expect, max_rel_ci
         Checks (see :mod:`frfid.checks`).
-    calibration
-        Relative standard uncertainty of the sensors' calibration (response over force sensitivity), shared by
-        both states (same sensors): every stiffness, damping and mass scales by it — fully correlated.
-    calibration_connected, calibration_free
-        A further, independent calibration uncertainty of one state only (sensors changed between the states).
-    type_b
-        Any other declared relative standard uncertainty (rig, installation), applied to every parameter.
-        The declared terms are combined with the statistical one into a total interval
-        (:mod:`frfid.engine.budget`); 0 leaves a term out.
-    bands
-        Also estimate per band: ``"third-octave"``, ``"octave"``, a comma list of band edges in Hz, or a file of
-        edges (:func:`frfid.engine.bands.parse_bands`); None: no band estimates.
     master_curves
         Master-curve checks of the band estimates (:mod:`frfid.master`; they need ``bands``).
     joint
@@ -94,34 +69,13 @@ class IdentifyOptions:
 
     ground: tuple[str, ...] = ()
     pair: tuple[str, ...] = ()
-    band: tuple[float, float] | None = None
-    exclude: tuple[tuple[float, float], ...] = ()
-    model: str = "kd"
-    confidence: float = 0.95
-    averages: int | None = None
     quantity: str | None = None
     units: str = "si"
     h5_frf: str | None = None
     h5_freq: str | None = None
     h5_dofs: str | None = None
-    common_lines: bool = False
-    robust: bool = True
-    bootstrap: int = 0
-    noise: str = "auto"
-    covariance: str = "empirical"
     expect: tuple[Expectation, ...] = field(default_factory=tuple)
     max_rel_ci: tuple[Expectation, ...] = field(default_factory=tuple)
-    calibration: float = 0.0
-    calibration_connected: float = 0.0
-    calibration_free: float = 0.0
-    type_b: float = 0.0
-
-    def uncertainty(self) -> dict[str, float]:
-        """The declared type-B terms (non-zero ones), as the engine takes them."""
-        terms = {"calibration": self.calibration, "calibration_connected": self.calibration_connected,
-                 "calibration_free": self.calibration_free, "type_b": self.type_b}
-        return {k: v for k, v in terms.items() if v}
-    bands: str | None = None
     master_curves: tuple[Any, ...] = ()
     joint: tuple[str, ...] = ()
     joint_matrix: str = "diagonal"
@@ -145,7 +99,7 @@ class IdentifyOptions:
             "bootstrap": self.bootstrap,
             "noise_requested": self.noise,
             "covariance": self.covariance,
-            "uncertainty_budget": self.uncertainty() or None,
+            "uncertainty_budget": self.uncertainty or None,
             "bands": self.bands,
             "joints_requested": list(self.joint),
             "joint_matrix": self.joint_matrix,
@@ -333,24 +287,17 @@ def identify_files(connected: str | os.PathLike[str], free: Sequence[str | os.Pa
     free_data = [read_state(p, options) for p in free]
     input_notices = check_inputs(conn_data, free_data, options) if free_data else []
     conns, joints = _connections(options, conn_data, free_data)
-    bands = None
-    if options.bands is not None:
-        from frfid.engine.bands import parse_bands
-
-        bands = parse_bands(options.bands)
-    kw = dict(model=options.model, band=options.band, exclude=list(options.exclude), confidence=options.confidence,
-              averages=options.averages, noise=options.noise, robust=options.robust, bootstrap=options.bootstrap,
-              progress=progress, uncertainty=options.uncertainty() or None, bands=bands,
-              covariance=options.covariance)
+    engine = options.engine()
     if options.in_situ:
         from frfid.engine.insitu import identify_in_situ
 
-        result = identify_in_situ(conn_data, conns or [], side_a=options.side_a, side_b=options.side_b, **kw)
+        result = identify_in_situ(conn_data, conns or [], engine, side_a=options.side_a, side_b=options.side_b,
+                                  progress=progress)
     else:
         from frfid.engine.joints import coupling_check
 
         checker = coupling_check(joints)
-        result = identify(conn_data, free_data, conns, common_lines=options.common_lines, identity=checker, **kw)
+        result = identify(conn_data, free_data, conns, engine, progress=progress, identity=checker)
         if checker is not None:
             checker.warn(result)
     input_notices += averages_notices(options.averages, [conn_data, *free_data], result.noise_model)

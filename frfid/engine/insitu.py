@@ -20,7 +20,7 @@ See docs/joints.md for the derivation and the rules for which DOF is on which si
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -32,6 +32,7 @@ from frfid.engine.identity import Identity
 from frfid.engine.joints import UNMODELLED_CHI2
 from frfid.engine.leftout import LeftOut
 from frfid.engine.noise import second_difference_ratio
+from frfid.engine.options import Options
 from frfid.engine.result import Result
 from frfid.engine.stiffness import LineQuantities, invert, propagate, second_order_ratio, untouched_variances
 from frfid.errors import InputError
@@ -185,8 +186,9 @@ def check_directions(connections: Sequence[Connection], side: dict[int, str], me
                              "measured at both joint nodes (the diagonal blocks of the inverse cannot stand in)")
 
 
-def identify_in_situ(assembled: FRFData, connections: Sequence[Connection], *, side_a: Sequence[int] = (),
-                     side_b: Sequence[int] = (), **kw: Any) -> Result:
+def identify_in_situ(assembled: FRFData, connections: Sequence[Connection], options: Options | None = None, *,
+                     side_a: Sequence[int] = (), side_b: Sequence[int] = (),
+                     progress: Callable[[int, int], None] | None = None, **overrides: Any) -> Result:
     """Identify joints from the assembled structure's FRFs alone.
 
     Parameters
@@ -195,11 +197,12 @@ def identify_in_situ(assembled: FRFData, connections: Sequence[Connection], *, s
         FRFs of the assembled structure at the joint DOFs on both sides (and any others).
     connections
         The joints' connections (pairs, joint couplings; :mod:`frfid.engine.joints`).
+    options, **overrides
+        The engine's options (:class:`frfid.engine.options.Options`; ``common_lines`` does not apply: one file).
     side_a, side_b
         Further node numbers on each side (the joints' own nodes are assigned by the rule in :func:`sides`).
-    **kw
-        Options of :func:`frfid.engine.identify` (model, band, exclude, confidence, averages, noise, robust,
-        bootstrap, progress).
+    progress
+        Called as ``progress(lines_done, lines_total)``.
 
     Returns
     -------
@@ -218,10 +221,10 @@ def identify_in_situ(assembled: FRFData, connections: Sequence[Connection], *, s
                          assembled.source)
     side, notices = sides(connections, side_a, side_b, assembled.dofs)
     check_directions(connections, side, assembled.dofs)
-    kw.pop("common_lines", None)
+    opts = Options.build(Options.build(options, **overrides), common_lines=False)
     joint_nodes = {d.node for c in connections for d in c.dofs}
     ins = InSitu(side, joint_nodes)
-    result = identify(assembled, assembled, connections, identity=ins, **kw)
+    result = identify(assembled, assembled, connections, opts, identity=ins, progress=progress)
     used = result.per_line.used
     sc = result.diagnostics.get("screening_noise_scale") or {}
     s_frf = float(sc.get("frf_second_difference") or 0.0)  # the FRFs' own noise: a wrong model inflates the fit's

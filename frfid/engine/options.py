@@ -20,6 +20,9 @@ from frfid.errors import InputError
 
 FRACTIONAL = "fractional"
 """The fractional Zener model's name (``model=``, ``--model``)."""
+MODEL_NAMES = (*MODELS, FRACTIONAL)
+"""Every parameter model a run can fit: ``kd``, ``kdm``, ``hysteretic`` (:data:`frfid.engine.fit.MODELS`) and the
+fractional Zener model."""
 NOISE_MODELS = ("auto", "coherence", "floor", "relative")
 COVARIANCES = ("empirical", "model")
 TERMS = ("calibration", "calibration_connected", "calibration_free", "type_b")
