@@ -17,139 +17,56 @@ information and ``h_n`` its robust factor (:meth:`BandSet.true_values`).
 
 from __future__ import annotations
 
-import itertools
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 
-from frfid.engine.fit import FitResult, LineStats, Model, fit_part, lag1, model_c, residual_chi2
+from frfid.engine.bandspec import R10, Band, band_index, edge_bands, make_bands, parse_bands, standard_bands
+from frfid.engine.fit import (
+    FitResult,
+    LineStats,
+    Model,
+    ar1_inflation,
+    fit_part,
+    lag1,
+    model_c,
+    noise_scale2,
+    normalised,
+    residual_chi2,
+    residuals,
+)
 from frfid.engine.hac import empirical_covariance
+from frfid.engine.lines import Lines
 from frfid.engine.quantiles import chi2_isf, t_ppf
 from frfid.engine.result import Estimate, _num
+from frfid.engine.screen import MIN_LINES
+from frfid.engine.screened import screened_fit
+from frfid.engine.wholeband import Fitted
 from frfid.errors import InputError
 
-if TYPE_CHECKING:
-    from frfid.engine.core import Lines
+__all__ = ["R10", "Band", "BandEstimate", "BandSet", "band_index", "band_parameters", "edge_bands", "estimate_bands",
+           "fit_bands", "make_bands", "parse_bands", "piecewise_model", "standard_bands", "trend_check",
+           "trend_stage"]
 
 MIN_BAND_LINES = 5
 """Fewest usable lines a band estimate is made from (ISO 10846 asks for at least five narrow-band lines)."""
 MISFIT_PVALUE = 1e-3
 """A band whose residuals exceed the pooled noise with a tail probability below this …"""
-MISFIT_RATIO = 4.0
-"""… and by more than this factor in power (residuals twice the noise) is flagged as a misfit: a band value is an
-average, and a smooth change within the band (a viscous damper's Im k = ωd doubles across an octave) is what it
-averages, not a misfit."""
+MISFIT_SCALE = 2.0
+"""… and whose residual scale exceeds the pooled noise scale by more than this factor (4× in power) is flagged as
+a misfit: a band value is an average, and a smooth change within the band (a viscous damper's Im k = ωd doubles
+across an octave) is what it averages, not a misfit."""
 TREND_PVALUE = 1e-3
 """The frequency-trend warning needs band values this unlikely under a constant parameter (χ² test)."""
 TREND_MIN_SPREAD = 0.02
 """… and a band value that differs from the constant by at least this fraction beyond its own 95 % interval (a
 practical, not only statistical, difference: exact data differ in round-off only)."""
-R10 = (1.0, 1.25, 1.6, 2.0, 2.5, 3.15, 4.0, 5.0, 6.3, 8.0)
-"""ISO 266 / IEC 61260 preferred (nominal) third-octave centres within a decade."""
 
 
-# ---------------------------------------------------------------------------------------------------- bands
-@dataclass(frozen=True)
-class Band:
-    """One frequency band: edges and centres, Hz."""
-
-    lo: float
-    hi: float
-    centre: float
-    """Exact (geometric) centre, Hz."""
-    nominal: float
-    """Nominal centre for labels (ISO 266 preferred frequencies for octaves and third-octaves), Hz."""
-
-
-def standard_bands(kind: str, fmin: float, fmax: float) -> list[Band]:
-    """Base-10 octave or third-octave bands (IEC 61260-1) that overlap ``[fmin, fmax]`` Hz.
-
-    Exact centres ``1000 · 10^(x/10)`` Hz (every third ``x`` for octaves), edges at ``10^(±1/20)`` (±3/20 for
-    octaves) of the centre; nominal centres from the ISO 266 R10 series.
-    """
-    step = {"third-octave": 1, "octave": 3}[kind]
-    half = 10.0 ** (step / 20.0)
-    lo_x = math.floor(10.0 * math.log10(max(fmin, 1e-3) / 1000.0)) - step
-    hi_x = math.ceil(10.0 * math.log10(max(fmax, 1e-3) / 1000.0)) + step
-    out = []
-    for x in range(lo_x - lo_x % step, hi_x + 1, step):
-        fc = 1000.0 * 10.0 ** (x / 10.0)
-        lo, hi = fc / half, fc * half
-        if hi <= fmin or lo > fmax:
-            continue
-        nominal = R10[x % 10] * 10.0 ** (x // 10 + 3)
-        out.append(Band(lo, hi, fc, float(f"{nominal:.4g}")))
-    return out
-
-
-def edge_bands(edges: Sequence[float]) -> list[Band]:
-    """Bands between consecutive ``edges`` (Hz, strictly increasing, > 0); centres are geometric means."""
-    e = [float(x) for x in edges]
-    if len(e) < 2:
-        raise InputError("--bands: give at least two band edges (Hz)")
-    if not all(math.isfinite(x) and x > 0 for x in e):
-        raise InputError("--bands: band edges must be positive numbers of Hz")
-    if any(b <= a for a, b in itertools.pairwise(e)):
-        raise InputError("--bands: band edges must increase strictly")
-    return [Band(a, b, math.sqrt(a * b), float(f"{math.sqrt(a * b):.4g}")) for a, b in itertools.pairwise(e)]
-
-
-def parse_bands(spec: str) -> tuple[str, tuple[float, ...]]:
-    """``third-octave``, ``octave``, a comma list of edges in Hz, or a file of edges (commas, spaces or lines).
-
-    Returns
-    -------
-    kind, edges
-        ``("third-octave", ())``, ``("octave", ())`` or ``("edges", (e0, e1, ...))``.
-    """
-    text = spec.strip()
-    if text in ("third-octave", "octave"):
-        return text, ()
-    import os
-
-    if os.path.isfile(text):
-        try:
-            with open(text, encoding="utf-8") as fh:
-                body = "\n".join(ln.split("#", 1)[0] for ln in fh)
-        except (OSError, UnicodeDecodeError) as exc:
-            raise InputError(f"cannot read band edges: {exc}", text) from None
-        where = text
-    else:
-        body, where = text, None
-    try:
-        edges = tuple(float(t) for t in body.replace(",", " ").split())
-    except ValueError:
-        msg = "band edges must be numbers (Hz), separated by commas, spaces or lines"
-        raise InputError(msg if where else f"--bands {spec!r}: expected third-octave, octave, a comma list of "
-                         "edges in Hz or a file of edges", where) from None
-    try:
-        edge_bands(edges)
-    except InputError as exc:
-        raise InputError(str(exc), where) from None
-    return "edges", edges
-
-
-def make_bands(kind: str, edges: Sequence[float], freq: np.ndarray) -> list[Band]:
-    """The bands of a ``--bands`` spec over a frequency grid (Hz; only bands that hold a line)."""
-    bands = edge_bands(edges) if kind == "edges" else standard_bands(kind, float(freq.min()), float(freq.max()))
-    return [b for b in bands if np.any(_in_band(freq, b.lo, b.hi, b is bands[-1]))]
-
-
-def _in_band(f: np.ndarray, lo: float, hi: float, last: bool) -> np.ndarray:
-    return (f >= lo) & ((f <= hi) if last else (f < hi))
-
-
-def band_index(freq: np.ndarray, bands: Sequence[Band]) -> np.ndarray:
-    """Band of each line (``-1``: in none). A line on an edge belongs to the band above (the last band is closed)."""
-    idx = np.full(freq.shape, -1, dtype=np.intp)
-    for b, band in enumerate(bands):
-        idx[(idx < 0) & _in_band(freq, band.lo, band.hi, b == len(bands) - 1)] = b
-    return idx
-
-
+# ---------------------------------------------------------------------------------------------------- models
 def piecewise_model(bands_of: Callable[[np.ndarray], np.ndarray], nb: int, im_power: int = 0,
                     global_re: Callable[[np.ndarray], np.ndarray] | None = None) -> Model:
     """A model with one complex constant per band: ``Re c = k_b``, ``Im c = ω^p h_b`` (``p = im_power``).
@@ -287,33 +204,26 @@ class BandSet:
                      "connections": {k: [b.to_dict() for b in v] for k, v in self.estimates.items()}})
 
 
-def _est(value: float, var: float, tq: float) -> Estimate:
-    if not (np.isfinite(var) and np.isfinite(value)) or var < 0:
-        return Estimate(float(value), math.inf, (-math.inf, math.inf))
-    se = math.sqrt(var)
-    return Estimate(float(value), se, (value - tq * se, value + tq * se))
-
-
 def band_parameters(k: float, h: float, vk: float, vh: float, ckh: float, omega_c: float,
                     tq: float) -> dict[str, Estimate]:
     """Derived band parameters with first-order (delta-method) intervals from ``Re k``, ``Im k`` and their
     (co)variances (SI)."""
     mag = math.hypot(k, h)
-    out = {"stiffness": _est(k, vk, tq), "imag": _est(h, vh, tq)}
+    out = {"stiffness": Estimate.of(k, vk, tq), "imag": Estimate.of(h, vh, tq)}
     if k != 0:
         eta = h / k
-        out["loss_factor"] = _est(eta, (vh - 2 * eta * ckh + eta**2 * vk) / k**2, tq)
+        out["loss_factor"] = Estimate.of(eta, (vh - 2 * eta * ckh + eta**2 * vk) / k**2, tq)
     else:
-        out["loss_factor"] = _est(math.nan, math.inf, tq)
+        out["loss_factor"] = Estimate.of(math.nan, math.inf, tq)
     if mag > 0:
         vm = (k * k * vk + 2 * k * h * ckh + h * h * vh) / mag**2
-        out["magnitude"] = _est(mag, vm, tq)
+        out["magnitude"] = Estimate.of(mag, vm, tq)
         c = 20.0 / math.log(10.0)
-        out["level"] = _est(20.0 * math.log10(mag), c * c * vm / mag**2, tq)
+        out["level"] = Estimate.of(20.0 * math.log10(mag), c * c * vm / mag**2, tq)
     else:
-        out["magnitude"] = _est(0.0, math.inf, tq)
-        out["level"] = _est(-math.inf, math.inf, tq)
-    out["damping"] = _est(h / omega_c, vh / omega_c**2, tq)
+        out["magnitude"] = Estimate.of(0.0, math.inf, tq)
+        out["level"] = Estimate.of(-math.inf, math.inf, tq)
+    out["damping"] = Estimate.of(h / omega_c, vh / omega_c**2, tq)
     return out
 
 
@@ -326,7 +236,7 @@ def fit_bands(lines: Lines, cand: np.ndarray, bands: list[Band], kind: str, name
     Parameters
     ----------
     lines
-        The pass over the lines (:class:`frfid.engine.core.Lines`).
+        The pass over the lines (:class:`frfid.engine.lines.Lines`).
     cand
         Candidate lines over ``lines.ok`` (the user's band and exclusions applied).
     bands
@@ -352,9 +262,6 @@ def fit_bands(lines: Lines, cand: np.ndarray, bands: list[Band], kind: str, name
     -------
     bands, warnings
     """
-    from frfid.engine.core import screened_fit
-    from frfid.engine.screen import MIN_LINES
-
     ok = lines.ok
     nb = len(bands)
     idx_all = band_index(freq, bands)
@@ -397,52 +304,73 @@ def fit_bands(lines: Lines, cand: np.ndarray, bands: list[Band], kind: str, name
         n_used[:, e] = np.bincount(idx[sel], minlength=nb)
     n_par = 2 * wb.n_par  # the noise scale's degrees of freedom: the polynomials' coefficients removed
     dof = max(fit.n_eff - n_par, 1.0)
-    tq = float(t_ppf(0.5 + confidence / 2.0, dof))
-    # per-band misfit: the band's residual power about its smooth curve against the pooled noise
-    expected = np.sum(ls.w * ls.var, axis=1) / 2.0
-    q = wb.q
-    estimates: dict[str, list[BandEstimate]] = {}
-    for e, name in enumerate(names):
-        rows = []
-        for b, band in enumerate(bands):
-            nu_b = int(n_used[b, e])
-            if nu_b < MIN_BAND_LINES:
-                rows.append(BandEstimate(band, int(total[b]), nu_b, "too_few_lines",
-                                         f"{nu_b} usable line(s), fewer than {MIN_BAND_LINES}: not estimated",
-                                         partial=partial[b]))
-                continue
-            i = b * E + e
-            # the band's own variance: its effective lines less the polynomial's coefficients
-            nu_own = (min(fit.dof_re[i], fit.dof_im[i]) - float(wb.n_coef[b, e])
-                      if fit.dof_re is not None and fit.dof_im is not None else 0.0)
-            own = nu_own >= OWN_VARIANCE_DOF
-            src = fit if own else pooled
-            tq_b = float(t_ppf(0.5 + confidence / 2.0, nu_own)) if own else tq
-            params = band_parameters(float(fit.theta_re[b, e]), float(fit.theta_im[b, e]), float(src.cov_re[i, i]),
-                                     float(src.cov_im[i, i]), float(src.cov_x[i, i]), 2 * np.pi * band.centre, tq_b)
-            status, reason = "ok", ""
-            if scr.undetermined[e] or not np.isfinite(params["stiffness"].std_error) \
-                    or (params["stiffness"].std_error == 0 and fit.s_re > 0):
-                status, reason = "not_determined", "the lines in this band do not determine the connection"
-            else:
-                sel = (idx == b) & used_line
-                parts = (fit.s_re > 0) + (fit.s_im > 0)
-                ex = float(np.sum(fit.h[sel] * expected[sel])) * parts
-                kept = max(1.0 - float(wb.n_coef[b, e]) / nu_b, 1.0 / nu_b)  # the polynomial's share removed
-                ratio = float(np.sum(fit.h[sel] * q[sel])) / (ex * kept) if ex > 0 else 0.0
-                nu = max((nu_b / max(fit.inflation, 1.0) - float(wb.n_coef[b, e])) * parts, 1.0)
-                if ratio > MISFIT_RATIO and ratio > chi2_isf(MISFIT_PVALUE, nu) / nu:
-                    status = "misfit"
-                    reason = (f"residuals {math.sqrt(ratio):.3g}× the pooled noise: one constant does not describe "
-                              "this band (a resonance of the connection, or a sharp change with frequency); the "
-                              "interval may not be honest")
-            if params["stiffness"].std_error * tq_b > 0.5 * abs(params["stiffness"].value) and status == "ok":
-                reason = "weakly determined: the stiffness interval is wider than ±50 % of the estimate"
-            rows.append(BandEstimate(band, int(total[b]), nu_b, status, reason, params, partial[b]))
-        estimates[name] = rows
+    bf = _BandFit(fit, pooled, wb, scr.undetermined, idx, used_line, np.sum(ls.w * ls.var, axis=1) / 2.0,
+                  float(t_ppf(0.5 + confidence / 2.0, dof)), confidence, E)
+    estimates = {name: [bf.row(b, band, e, int(n_used[b, e]), int(total[b]), partial[b])
+                        for b, band in enumerate(bands)] for e, name in enumerate(names)}
     bs = BandSet(kind, bands, estimates, (fit.s_re, fit.s_im), float(fit.n_eff), float(dof), confidence,
                  ls, fit.h.copy(), idx, tuple(names), ok, lines.patterns.B)
     return bs, warnings
+
+
+@dataclass
+class _BandFit:
+    """The band fit's pieces one band's estimate is read from (:meth:`row`)."""
+
+    fit: FitResult
+    """With each band's own (residual-based) covariance where asked for."""
+    pooled: FitResult
+    """With the pooled noise scale's covariance (for bands too short for their own)."""
+    wb: WithinBand
+    undetermined: np.ndarray
+    idx: np.ndarray
+    used_line: np.ndarray
+    expected: np.ndarray
+    """Per line, the unit-scale expectation of its residual power."""
+    tq: float
+    confidence: float
+    n_conn: int
+
+    def row(self, b: int, band: Band, e: int, nu_b: int, total: int, partial: bool) -> BandEstimate:
+        """Band ``b``'s estimate of connection ``e`` (``nu_b`` its usable lines, ``total`` the grid's)."""
+        if nu_b < MIN_BAND_LINES:
+            return BandEstimate(band, total, nu_b, "too_few_lines",
+                                f"{nu_b} usable line(s), fewer than {MIN_BAND_LINES}: not estimated", partial=partial)
+        fit, i = self.fit, b * self.n_conn + e
+        # the band's own variance: its effective lines less the polynomial's coefficients
+        nu_own = (min(fit.dof_re[i], fit.dof_im[i]) - float(self.wb.n_coef[b, e])
+                  if fit.dof_re is not None and fit.dof_im is not None else 0.0)
+        own = nu_own >= OWN_VARIANCE_DOF
+        src = fit if own else self.pooled
+        tq_b = float(t_ppf(0.5 + self.confidence / 2.0, nu_own)) if own else self.tq
+        params = band_parameters(float(fit.theta_re[b, e]), float(fit.theta_im[b, e]), float(src.cov_re[i, i]),
+                                 float(src.cov_im[i, i]), float(src.cov_x[i, i]), 2 * np.pi * band.centre, tq_b)
+        status, reason = "ok", ""
+        if self.undetermined[e] or not np.isfinite(params["stiffness"].std_error) \
+                or (params["stiffness"].std_error == 0 and fit.s_re > 0):
+            status, reason = "not_determined", "the lines in this band do not determine the connection"
+        else:
+            ratio, nu = self.misfit(b, e, nu_b)
+            if ratio > MISFIT_SCALE**2 and ratio > chi2_isf(MISFIT_PVALUE, nu) / nu:
+                status = "misfit"
+                reason = (f"residuals {math.sqrt(ratio):.3g}× the pooled noise: one constant does not describe "
+                          "this band (a resonance of the connection, or a sharp change with frequency); the "
+                          "interval may not be honest")
+        if params["stiffness"].std_error * tq_b > 0.5 * abs(params["stiffness"].value) and status == "ok":
+            reason = "weakly determined: the stiffness interval is wider than ±50 % of the estimate"
+        return BandEstimate(band, total, nu_b, status, reason, params, partial)
+
+    def misfit(self, b: int, e: int, nu_b: int) -> tuple[float, float]:
+        """Band ``b``'s residual power about its smooth curve over the pooled noise's expectation (the
+        polynomial's share removed), and that ratio's degrees of freedom."""
+        fit, n_coef = self.fit, float(self.wb.n_coef[b, e])
+        sel = (self.idx == b) & self.used_line
+        parts = (fit.s_re > 0) + (fit.s_im > 0)
+        ex = float(np.sum(fit.h[sel] * self.expected[sel])) * parts
+        kept = max(1.0 - n_coef / nu_b, 1.0 / nu_b)  # the polynomial's share removed
+        ratio = float(np.sum(fit.h[sel] * self.wb.q[sel])) / (ex * kept) if ex > 0 else 0.0
+        nu = max((nu_b / max(fit.inflation, 1.0) - n_coef) * parts, 1.0)
+        return ratio, nu
 
 
 OWN_VARIANCE_DOF = 8.0
@@ -478,7 +406,7 @@ class WithinBand:
 
     @property
     def inflation(self) -> float:
-        return (1.0 + self.rho) / (1.0 - self.rho)
+        return ar1_inflation(self.rho)[1]
 
 
 def within_band_noise(ls: LineStats, B: np.ndarray, h: np.ndarray, idx: np.ndarray, line_index: np.ndarray,
@@ -528,35 +456,27 @@ def within_band_noise(ls: LineStats, B: np.ndarray, h: np.ndarray, idx: np.ndarr
     fr, fi = fit_part(ls, h, basis, "re"), fit_part(ls, h, basis, "im")
     c = model_c(basis, basis, fr.theta, fi.theta)
     chi_re, chi_im, expected = residual_chi2(ls, B, c)
-    s2 = []
-    for chi, part in ((chi_re, fr), (chi_im, fi)):
-        denom = float(np.sum(h * expected) - np.trace(part.Ninv @ part.M))
-        s2.append(max(float(np.sum(h * chi)) / denom, 0.0) if denom > 0 else 0.0)
+    s2 = [noise_scale2(chi_re, expected, h, fr), noise_scale2(chi_im, expected, h, fi)]
     q = np.zeros_like(chi_re)
     for chi, v in zip((chi_re, chi_im), s2, strict=True):
         if v > 0:
             q += chi / v
     n_par = int(np.sum(np.diagonal(fr.Ninv) > 0))
     live = h > 0
-    r = (ls.z - (c.real @ B.T + 1j * (c.imag @ B.T)))[live]
-    sw = np.sqrt(ls.w[live] * h[live, None])
-    parts = [v * sw / math.sqrt(s2p) for v, s2p in ((r.real, s2[0]), (r.imag, s2[1])) if s2p > 0]
+    resid = residuals(ls, B, c)
+    u = normalised(resid[live], ls.w[live] * h[live, None], math.sqrt(s2[0]), math.sqrt(s2[1]))
     rho = 0.0
-    if parts:
-        u = np.concatenate(parts, axis=1)
+    if u.shape[1]:
         n_comp = int(np.count_nonzero(u[:-1][np.diff(line_index[live]) == 1]))
-        p_tot = n_par * len(parts)
+        p_tot = n_par * ((s2[0] > 0) + (s2[1] > 0))
         rho = float(lag1(u, line_index[live])) + p_tot / max(n_comp - p_tot, 1)
-    resid = ls.z - (c.real @ B.T + 1j * (c.imag @ B.T))
-    return WithinBand(math.sqrt(s2[0]), math.sqrt(s2[1]), float(np.clip(rho, 0.0, 0.98)), n_par, q, n_coef,
+    return WithinBand(math.sqrt(s2[0]), math.sqrt(s2[1]), ar1_inflation(rho)[0], n_par, q, n_coef,
                       resid, basis, (fr.Ninv, fi.Ninv))
 
 
 def _rescaled(fit: FitResult, wb: WithinBand) -> FitResult:
     """``fit`` with its covariances, noise scales, correlation and effective line count for the within-band
     noise ``wb``."""
-    from dataclasses import replace
-
     gr = wb.s_re / fit.s_re if fit.s_re > 0 else 1.0
     gi = wb.s_im / fit.s_im if fit.s_im > 0 else 1.0
     infl = wb.inflation / fit.inflation if fit.inflation > 0 else 1.0
@@ -613,16 +533,11 @@ def trend_check(ls: LineStats, h: np.ndarray, model: Model, freq_ok: np.ndarray,
     c = model_c(phi, psi, fr.theta, fi.theta)
     chi_re, chi_im, expected = residual_chi2(ls, B, c)
     E = len(names)
-    scales = []
-    for chi, part in ((chi_re, fr), (chi_im, fi)):
-        denom = float(np.sum(hh * expected) - np.trace(part.Ninv @ part.M))
-        scales.append(max(float(np.sum(hh * chi)) / denom, 0.0) if denom > 0 else 0.0)
+    scales = [noise_scale2(chi_re, expected, hh, fr), noise_scale2(chi_im, expected, hh, fi)]
     live = hh > 0
-    r = (ls.z - (c.real @ B.T + 1j * (c.imag @ B.T)))[live]
-    sw = np.sqrt(ls.w[live] * hh[live, None])
-    parts = [x * sw / np.sqrt(s2) for x, s2 in ((r.real, scales[0]), (r.imag, scales[1])) if s2 > 0]
-    rho = float(np.clip(lag1(np.concatenate(parts, axis=1), line_index[live]), 0.0, 0.98)) if parts else 0.0
-    inflation = (1.0 + rho) / (1.0 - rho)
+    u = normalised(residuals(ls, B, c)[live], ls.w[live] * hh[live, None], math.sqrt(scales[0]),
+                   math.sqrt(scales[1]))
+    _, inflation = ar1_inflation(lag1(u, line_index[live]) if u.shape[1] else 0.0)
     diag: dict[str, Any] = {}
     warnings: list[str] = []
     labels = {"stiffness": "stiffness", "other": "loss stiffness (Im k)" if model.name == "hysteretic" else "damping"}
@@ -660,3 +575,34 @@ def trend_check(ls: LineStats, h: np.ndarray, model: Model, freq_ok: np.ndarray,
                                 f"χ² = {chi2:.3g} on {nu} dof against one constant)")
         diag[name] = row
     return diag, warnings
+
+
+def trend_stage(f: Fitted, diag: dict) -> list[str]:
+    """Does one constant describe the data? The band values of the whole-band fit against its constant
+    (:func:`trend_check`), into ``diag["frequency_trend"]``; its warnings."""
+    trend, warnings = trend_check(f.stats, f.fit.h, f.model, f.problem.frequency[f.ok], f.problem.patterns.B,
+                                  [c.name for c in f.problem.connections], f.ok)
+    diag["frequency_trend"] = trend
+    return warnings
+
+
+def estimate_bands(f: Fitted, spec: tuple[str, Sequence[float]] | None) -> tuple[BandSet | None, list[str]]:
+    """The per-band estimates ``spec`` asks for (None: none), with the whole-band fit's screening thresholds;
+    their warnings prefixed ``bands:``.
+
+    Raises
+    ------
+    InputError
+        No band of ``spec`` holds a line of the data used.
+    """
+    if spec is None:
+        return None, []
+    freq, ok, cand = f.problem.frequency, f.ok, f.cand
+    band_list = make_bands(spec[0], spec[1], freq[ok][cand])
+    if not band_list:
+        raise InputError(f"no band of --bands holds a frequency line of the data used "
+                         f"({freq[ok][cand].min():g}–{freq[ok][cand].max():g} Hz)", f.problem.source)
+    band_set, warnings = fit_bands(f.lines, cand, band_list, spec[0], [c.name for c in f.problem.connections],
+                                   f.options.confidence, f.options.robust, freq, f.screened.thresholds,
+                                   f.options.covariance)
+    return band_set, [f"bands: {w}" for w in warnings]

@@ -20,18 +20,21 @@ See docs/joints.md for the derivation and the rules for which DOF is on which si
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
 
 from frfid.dof import DOF
 from frfid.engine.connections import Connection, Patterns, build_patterns, restrict
-from frfid.engine.core import Identity, identify
+from frfid.engine.core import identify
+from frfid.engine.identity import Identity
 from frfid.engine.joints import UNMODELLED_CHI2
+from frfid.engine.leftout import LeftOut
 from frfid.engine.noise import second_difference_ratio
+from frfid.engine.options import Options
 from frfid.engine.result import Result
-from frfid.engine.stiffness import LineQuantities, _untouched_var, invert, propagate, second_order_ratio
+from frfid.engine.stiffness import LineQuantities, invert, propagate, second_order_ratio, untouched_variances
 from frfid.errors import InputError
 from frfid.frf import FRFData
 
@@ -50,8 +53,10 @@ class InSitu(Identity):
         self.side = side
         self.joint_nodes = joint_nodes
         self._masks: dict[int, tuple[np.ndarray, np.ndarray]] = {}
-        self.other: list[tuple[np.ndarray, np.ndarray]] = []
-        self.joint_extra: list[tuple[np.ndarray, np.ndarray]] = []
+        self.other = LeftOut()
+        """A–B entries away from the joint nodes (the in-situ condition: they must be noise)."""
+        self.joint_extra = LeftOut()
+        """Entries between the joint nodes that no joint pattern reaches (couplings the model lacks)."""
 
     def dof_sets(self, conn_dofs: list, check_dofs: list) -> tuple[list, list]:
         return conn_dofs, [d for d in check_dofs if d.node in self.side]
@@ -75,24 +80,9 @@ class InSitu(Identity):
         Z, bad, _ = invert(Hc)
         for mask, store in ((other, self.other), (joint, self.joint_extra)):
             if mask.any():
-                pw, vr = np.sum(np.abs(Z[:, mask]) ** 2, axis=1), _untouched_var(Z, Uc, mask).sum(axis=1)
-                pw[bad | q.singular], vr[bad | q.singular] = 0.0, 0.0
-                store.append((pw, vr))
+                store.add(np.sum(np.abs(Z[:, mask]) ** 2, axis=1), untouched_variances(Z, Uc, mask).sum(axis=1),
+                          bad | q.singular)
         return q
-
-    def statistic(self, store: list[tuple[np.ndarray, np.ndarray]], used: np.ndarray, tpow: float,
-                  s2: float) -> tuple[float, float] | None:
-        """Median over the used lines of an entry set's power over its predicted noise (× ``s2``), and its RMS
-        relative to the joint entries' (``tpow``: their median power per entry); None without such entries."""
-        if not store:
-            return None
-        pw = np.concatenate([a for a, _ in store])[used]
-        vr = np.concatenate([b for _, b in store])[used]
-        ok = vr > 0
-        if not ok.any():
-            return None
-        chi = float(np.median(pw[ok] / vr[ok])) / max(s2, 1e-300)
-        return chi, float(np.sqrt(np.median(pw) / tpow)) if tpow > 0 else float("inf")
 
 
 def insitu_line_quantities(H: np.ndarray, U: np.ndarray, patterns: Patterns, check: Patterns,
@@ -122,7 +112,7 @@ def insitu_line_quantities(H: np.ndarray, U: np.ndarray, patterns: Patterns, che
     touched_power = np.sum(np.abs(Z_all[:, ck, cl]) ** 2, axis=1)
     if check.untouched.any():
         uz = Z_all[:, check.untouched].copy()
-        uv = _untouched_var(Z_all, U, check.untouched)
+        uv = untouched_variances(Z_all, U, check.untouched)
     else:
         uz, uv = np.zeros((len(z), 0), complex), np.zeros((len(z), 0))
     singular = bad
@@ -196,8 +186,9 @@ def check_directions(connections: Sequence[Connection], side: dict[int, str], me
                              "measured at both joint nodes (the diagonal blocks of the inverse cannot stand in)")
 
 
-def identify_in_situ(assembled: FRFData, connections: Sequence[Connection], *, side_a: Sequence[int] = (),
-                     side_b: Sequence[int] = (), **kw: Any) -> Result:
+def identify_in_situ(assembled: FRFData, connections: Sequence[Connection], options: Options | None = None, *,
+                     side_a: Sequence[int] = (), side_b: Sequence[int] = (),
+                     progress: Callable[[int, int], None] | None = None, **overrides: Any) -> Result:
     """Identify joints from the assembled structure's FRFs alone.
 
     Parameters
@@ -206,11 +197,12 @@ def identify_in_situ(assembled: FRFData, connections: Sequence[Connection], *, s
         FRFs of the assembled structure at the joint DOFs on both sides (and any others).
     connections
         The joints' connections (pairs, joint couplings; :mod:`frfid.engine.joints`).
+    options, **overrides
+        The engine's options (:class:`frfid.engine.options.Options`; ``common_lines`` does not apply: one file).
     side_a, side_b
         Further node numbers on each side (the joints' own nodes are assigned by the rule in :func:`sides`).
-    **kw
-        Options of :func:`frfid.engine.identify` (model, band, exclude, confidence, averages, noise, robust,
-        bootstrap, progress).
+    progress
+        Called as ``progress(lines_done, lines_total)``.
 
     Returns
     -------
@@ -229,18 +221,18 @@ def identify_in_situ(assembled: FRFData, connections: Sequence[Connection], *, s
                          assembled.source)
     side, notices = sides(connections, side_a, side_b, assembled.dofs)
     check_directions(connections, side, assembled.dofs)
-    kw.pop("common_lines", None)
+    opts = Options.build(Options.build(options, **overrides), common_lines=False)
     joint_nodes = {d.node for c in connections for d in c.dofs}
     ins = InSitu(side, joint_nodes)
-    result = identify(assembled, assembled, connections, identity=ins, **kw)
+    result = identify(assembled, assembled, connections, opts, identity=ins, progress=progress)
     used = result.per_line.used
     sc = result.diagnostics.get("screening_noise_scale") or {}
     s_frf = float(sc.get("frf_second_difference") or 0.0)  # the FRFs' own noise: a wrong model inflates the fit's
     s2 = (s_frf if s_frf > 0 else result.noise_scale) ** 2
     T = int(result.diagnostics.get("touched_entries") or 1)
     tpow = _joint_power(result) / T
-    other = ins.statistic(ins.other, used, tpow, s2)
-    extra = ins.statistic(ins.joint_extra, used, tpow, s2)
+    other = ins.other.statistic(used, tpow, s2)
+    extra = ins.joint_extra.statistic(used, tpow, s2)
     if other is not None and other[0] > CONDITION_CHI2 and other[1] > CONDITION_RATIO:
         raise InputError(f"in-situ condition violated: entries of the FRF matrix's inverse between DOFs on the two "
                          f"sides away from the joint are {other[1]:.3g} of the joint entries' size and "
