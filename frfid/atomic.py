@@ -27,6 +27,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from frfid.errors import InputError
+from frfid.filekind import HEAD_BYTES, describe, frf_format
 
 STDOUT = "-"
 KINDS = ("json", "csv", "xml", "plot", "frf", "html")
@@ -125,7 +126,7 @@ def foreign(path: str | os.PathLike[str], kind: str) -> str | None:
         "xml": head.lstrip().startswith(b"<?xml") and b"<testsuites" in head,
         "plot": head.startswith((b"\x89PNG", b"%PDF")) or (head.lstrip().startswith((b"<?xml", b"<svg"))
                                                          and b"<svg" in head),
-        "frf": _frf_file(path),
+        "frf": frf_format(head[:HEAD_BYTES]) is not None,
         "html": (head.lstrip().lower().startswith(b"<!doctype html")
                  and b'<meta name="generator" content="frfid">' in head),
     }
@@ -142,31 +143,6 @@ def _csv_header(head: bytes) -> bool:
     return bool(re.fullmatch(rb'[A-Za-z_][^,"\n]*(,[A-Za-z_][^,"\n]*)+', first))
 
 
-def _frf_file(path: str | os.PathLike[str]) -> bool:
-    from frfid.io import sniff
-
-    try:
-        sniff(path)
-    except InputError:
-        return False
-    return True
-
-
-def describe(head: bytes, size: int) -> str:
-    """A few words on what a file holds, from its first bytes."""
-    kinds = [(b"\x89PNG", "a PNG image"), (b"%PDF", "a PDF document"), (b"\x89HDF", "an HDF5 file"),
-             (b"MATLAB", "a MATLAB file"), (b"PK\x03\x04", "a zip archive"), (b"\x7fELF", "a program"),
-             (b"#!", "a script"), (b"-----BEGIN", "a key or certificate")]
-    what = next((name for magic, name in kinds if head.startswith(magic)), None)
-    if what is None:
-        try:
-            head.decode("utf-8")
-            what = "text"
-        except UnicodeDecodeError as exc:
-            what = "text" if exc.start > len(head) - 4 else "binary data"
-        if what == "text" and head.lstrip().startswith(b"{"):
-            what = "JSON that is not an frfid report"
-    return f"{what} ({size} bytes)"
 
 
 # ---------------------------------------------------------------------------------------------------- writing

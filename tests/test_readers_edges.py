@@ -76,14 +76,14 @@ def test_a_file_larger_than_memory_allows_is_refused_before_reading(tmp_path, mo
     """A 6 GB sparse file beginning with '    -1' gave a MemoryError traceback: refused from its size."""
     from click.testing import CliRunner
 
-    import frfid.io
+    import frfid.resources
     from frfid.cli import main
 
     big = tmp_path / "big.uff"
     with big.open("wb") as fh:
         fh.write(b"    -1\n    58\n")
         fh.truncate(6 * 10**9)
-    monkeypatch.setattr(frfid.io, "available_memory", lambda: 2 * 10**9)
+    monkeypatch.setattr(frfid.resources, "available_memory", lambda: 2 * 10**9)
     res = CliRunner().invoke(main, ["info", str(big)], catch_exceptions=False)
     assert res.exit_code == 2
     assert res.stderr.strip() == (f"error: {big}: the file is 6.0 GB: reading it would need more memory than the "

@@ -40,9 +40,10 @@ from dataclasses import dataclass
 
 import h5py
 
+from frfid import resources
 from frfid.errors import InputError
+from frfid.filekind import HDF5_SIGNATURE as SIGNATURE
 
-SIGNATURE = b"\x89HDF\r\n\x1a\n"
 GCOL = b"GCOL"
 GCOL_MIN_SIZE = 4096
 """The library never writes a global heap collection smaller than this (``H5HG_MINSIZE``)."""
@@ -369,10 +370,8 @@ def _memory_cap() -> int:
     """What a chunked dataset may claim beyond :data:`MAX_INFLATION`: chunks never written hold the fill value
     and take no room in the file (a matrix measured on its diagonal only), so it is bounded by the memory frfid
     may use for one read instead (4 GiB when the available memory is unknown)."""
-    from frfid.io import MEMORY_SHARE, available_memory
-
-    avail = available_memory()
-    return int(avail * MEMORY_SHARE) if avail is not None else 1 << 32
+    limit = resources.read_limit()
+    return limit if limit is not None else 1 << 32
 
 
 def _check_vlen_strings(ds: h5py.Dataset, what: str, path: str | os.PathLike[str]) -> None:

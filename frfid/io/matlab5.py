@@ -21,6 +21,7 @@ from frfid.errors import InputError
 from frfid.frf import FRFData
 from frfid.io.hdf5 import NamedDatasetReader
 from frfid.io.matlab import MatlabNames
+from frfid.io.source import read_bytes
 
 
 class Matlab5Reader(MatlabNames, NamedDatasetReader):
@@ -94,8 +95,6 @@ def read_matlab5(
     except ImportError:
         raise InputError("MATLAB v5/v7 .mat files are read with scipy, which is not installed: install scipy or "
                          "save the file with '-v7.3'", source) from None
-    from frfid.io import read_bytes
-
     raw = read_bytes(source)
     try:
         variables = loadmat(io.BytesIO(raw), simplify_cells=True)

@@ -12,6 +12,7 @@ from frfid.dof import DOF
 from frfid.dofunits import dof_kind
 from frfid.errors import InputError
 from frfid.frf import GRID_RTOL, QUANTITIES, FRFData
+from frfid.io.source import read_bytes
 from frfid.io.uff.bridge import _block_bytes, _pyuff_parse, _PyuffFailure, _read_58
 from frfid.io.uff.codes import COHERENCE_TYPE, FRF_TYPE, FUNCTION_TYPES, function_type_name
 from frfid.io.uff.records import _Record, _record, _unit_system, _UnitSystem
@@ -211,8 +212,6 @@ def _averages_of(frfs: list[_Record], notices: list[str]) -> int | None:
 
 
 def _read_raw(path: str) -> bytes:
-    from frfid.io import read_bytes
-
     raw = read_bytes(path)
     if not raw or raw.isspace():  # isspace stops at the first other byte; strip() would copy the file
         raise InputError("file is empty", path)
