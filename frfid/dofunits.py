@@ -29,11 +29,10 @@ from collections.abc import Sequence
 import numpy as np
 
 from frfid.dof import DOF
-from frfid.units import QUANTITY_TIME_POWER, Units, parse_unit
+from frfid.units import QUANTITY_TIME_POWER, Units, parse_unit, response_unit
 
 KINDS: tuple[str, ...] = ("translation", "rotation", "scalar")
 """DOF kinds."""
-_TIME_SUFFIX = {0: "", 1: "/s", 2: "/s^2"}
 
 
 def dof_kind(dof: DOF) -> str:
@@ -61,7 +60,7 @@ def moment_unit(units: Units) -> str | None:
 def response_label(units: Units, kind: str, quantity: str) -> str | None:
     """Unit of the response at a DOF of ``kind`` for ``quantity`` (``in/s^2``; ``rad/s^2`` at a rotation)."""
     if kind == "rotation":
-        return angle_unit(units) + _TIME_SUFFIX[QUANTITY_TIME_POWER[quantity]]
+        return response_unit(angle_unit(units), quantity)
     return units.response
 
 
@@ -134,6 +133,21 @@ def factor_matrix(units: Units, responses: Sequence[DOF], references: Sequence[D
 def uniform(units: Units, responses: Sequence[DOF], references: Sequence[DOF]) -> bool:
     """True when every entry converts with ``units.to_si`` alone (no rotational DOF, or unknown units)."""
     return not units.known or not (has_rotations(responses) or has_rotations(references))
+
+
+def si_factors(units: Units, responses: Sequence[DOF], references: Sequence[DOF],
+               quantity: str) -> tuple[float | np.ndarray, list[str]]:
+    """The factor(s) file → SI of an FRF matrix: ``units.to_si`` when it serves every entry (:func:`uniform`),
+    else the per-entry ``(n_resp, n_ref)`` matrix of :func:`factor_matrix`.
+
+    Returns
+    -------
+    factors, problems
+        A float or the matrix, and the entry units that could not be resolved (always empty for a float).
+    """
+    if uniform(units, responses, references):
+        return units.to_si, []
+    return factor_matrix(units, responses, references, quantity)
 
 
 # ---------------------------------------------------------------------- parameters

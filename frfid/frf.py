@@ -350,3 +350,72 @@ def block_diagonal(datasets: Sequence[FRFData]) -> FRFData:
     return FRFData(first.frequency, values, responses, references, first.quantity, first.units, coh,
                    " + ".join(ds.source for ds in datasets), first.format, notices,
                    min((ds.averages for ds in datasets if ds.averages), default=None))
+
+
+# ---------------------------------------------------------------------- what every reader checks the same way
+QUANTITY_SYNONYMS: dict[str, str] = {"inertance": "accelerance", "compliance": "receptance",
+                                     "dynamic compliance": "receptance"}
+"""Other names for the quantities that mean exactly the same thing."""
+
+
+def check_quantity(quantity: str, source: str | None) -> str:
+    """``quantity`` when it is one of :data:`QUANTITIES` (exactly as spelt there), else :class:`InputError`."""
+    if quantity not in QUANTITIES:
+        raise InputError(f"unknown quantity {quantity!r} (expected one of {', '.join(QUANTITIES)})", source)
+    return quantity
+
+
+def normalize_quantity(text: str, path: str | None, where: str = "") -> str:
+    """``"receptance"``, ``"mobility"`` or ``"accelerance"`` from a name a file or a user gives.
+
+    Parameters
+    ----------
+    text
+        The name: case and runs of blanks do not matter, :data:`QUANTITY_SYNONYMS` are allowed.
+    path
+        The file concerned (for the message).
+    where
+        What gave the name, as the start of the message (e.g. ``"--quantity: "``).
+
+    Raises
+    ------
+    InputError
+        When the name is none of these.
+    """
+    q = " ".join(str(text).strip().lower().split())
+    q = QUANTITY_SYNONYMS.get(q, q)
+    if q not in QUANTITIES:
+        raise InputError(f"{where}unknown quantity {text!r} (expected receptance, mobility or accelerance)", path)
+    return q
+
+
+def checked_coherence(values: np.ndarray, source: str | None, where: str = "") -> np.ndarray:
+    """Coherence values (float64, NaN where absent) within [0, 1], round-off beyond clipped.
+
+    Parameters
+    ----------
+    values
+        Real coherence, any shape.
+    source
+        The file concerned (for the message).
+    where
+        Which record of the file, as the start of the message (e.g. ``"dataset 7: "``).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``values`` themselves when every finite one is in [0, 1]; else a copy with the values beyond the range
+        by at most :data:`COHERENCE_TOL` clipped to it (NaN kept).
+
+    Raises
+    ------
+    InputError
+        When a value lies further outside [0, 1]: not a coherence (the message gives the smallest and largest).
+    """
+    c = np.asarray(values, dtype=np.float64)
+    fin = c[~np.isnan(c)]
+    if fin.size and (fin.min() < -COHERENCE_TOL or fin.max() > 1.0 + COHERENCE_TOL):
+        raise InputError(f"{where}coherence outside [0, 1] ({fin.min():g} … {fin.max():g})", source)
+    if fin.size and (fin.min() < 0.0 or fin.max() > 1.0):
+        return np.where(np.isnan(c), c, np.clip(c, 0.0, 1.0))
+    return c

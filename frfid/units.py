@@ -66,6 +66,20 @@ DOF_EXCITATION_KIND: dict[str, str] = {"translation": "force", "rotation": "mome
 """A DOF's kind → the kind of the excitation applied at it."""
 QUANTITY_TIME_POWER: dict[str, int] = {"receptance": 0, "mobility": 1, "accelerance": 2}
 """How many times the response of each FRF quantity is differentiated in time."""
+TIME_SUFFIX: dict[int, str] = {0: "", 1: "/s", 2: "/s^2"}
+"""How a response unit is written differentiated in time that many times (``m``, ``m/s``, ``m/s^2``)."""
+
+
+def response_unit(base: str, quantity: str) -> str:
+    """The response unit of ``quantity`` built on a length or angle unit: ``response_unit("in", "mobility")``
+    is ``"in/s"``, ``response_unit("rad", "accelerance")`` is ``"rad/s^2"``."""
+    return base + TIME_SUFFIX[QUANTITY_TIME_POWER[quantity]]
+
+
+SI_RESPONSE: dict[str, str] = {q: response_unit("m", q) for q in QUANTITY_TIME_POWER}
+"""SI response unit of each quantity (``m``, ``m/s``, ``m/s^2``)."""
+FREQUENCY_UNITS_KNOWN = "Hz, kHz, MHz, 1/s, rad/s, RPM, CPM"
+"""The abscissa units :func:`frequency_factor` knows, as the readers' messages list them."""
 
 
 @dataclass(frozen=True)

@@ -72,31 +72,30 @@ def _read(path: str | os.PathLike[str], quantity: str | None, h5_frf: str | None
         from frfid.io.uff import read_uff
 
         return read_uff(path, quantity=quantity)
+    names = {"quantity": quantity, "frf": h5_frf, "freq": h5_freq, "dofs": h5_dofs}
     if kind == "matlab5":
         from frfid.io.matlab5 import read_matlab5
 
-        return read_matlab5(path, quantity=quantity, frf=h5_frf, freq=h5_freq, dofs=h5_dofs)
-    if kind == "matlab":
-        from frfid.io.matlab import read_matlab
-
-        return read_matlab(path, quantity=quantity, frf=h5_frf, freq=h5_freq, dofs=h5_dofs)
+        return read_matlab5(path, **names)
     from frfid.io.h5common import H5_ERRORS, flavour, open_hdf5
 
-    with open_hdf5(path) as f:
-        try:
-            matlab = flavour(f, path) == "matlab"
-        except H5_ERRORS:  # the reader reports the damage
-            matlab = False
-    if matlab:
-        from frfid.io.matlab import read_matlab
+    if kind == "hdf5":
+        with open_hdf5(path) as f:
+            try:
+                matlab = flavour(f, path) == "matlab"
+            except H5_ERRORS:  # the reader reports the damage
+                matlab = False
+        if not matlab:
+            from frfid.io.hdf5 import read_hdf5
 
-        data = read_matlab(path, quantity=quantity, frf=h5_frf, freq=h5_freq, dofs=h5_dofs)
+            return read_hdf5(path, **names)
+    from frfid.io.matlab import read_matlab
+
+    data = read_matlab(path, **names)
+    if kind == "hdf5":
         data.notices.insert(0, f"{os.fspath(path)}: variables carry MATLAB_class attributes: read as a MATLAB "
                                "v7.3 file (axes reversed)")
-        return data
-    from frfid.io.hdf5 import read_hdf5
-
-    return read_hdf5(path, quantity=quantity, frf=h5_frf, freq=h5_freq, dofs=h5_dofs)
+    return data
 
 
 def write(data: FRFData, path: str | os.PathLike[str], *, format: str | None = None) -> None:

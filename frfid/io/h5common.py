@@ -7,10 +7,10 @@ on top of the generic reader) both use these; the choice between them is made in
 
 from __future__ import annotations
 
+import contextlib
 import os
 import re
-from collections.abc import Sequence
-from pathlib import Path
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
 import h5py
@@ -18,6 +18,7 @@ import numpy as np
 
 from frfid.errors import InputError
 from frfid.io.h5guard import attribute, check_file, check_reach, object_name
+from frfid.io.source import existing_file
 
 FORMAT = "frfid-frf"
 """Value of the root attribute ``format`` that marks frfid's layout."""
@@ -32,11 +33,7 @@ SKIP_GROUPS = ("#refs#", "#subsystem#")
 def open_hdf5(path: str | os.PathLike[str]) -> h5py.File:
     """Open an HDF5 (or MATLAB v7.3) file read-only; a missing, unreadable or non-HDF5 file is an InputError,
     and so is a file that points outside itself (:func:`frfid.io.h5guard.check_reach`)."""
-    p = Path(path)
-    if not p.exists():
-        raise InputError("file not found", path)
-    if p.is_dir():
-        raise InputError("is a directory, not a file", path)
+    p = existing_file(path)
     check_file(p)  # damage the HDF5 library would hang or crash on
     try:
         f = h5py.File(p, "r", locking=False)
@@ -48,6 +45,18 @@ def open_hdf5(path: str | os.PathLike[str]) -> h5py.File:
         f.close()
         raise
     return f
+
+
+@contextlib.contextmanager
+def damage_reported(what: str, path: str | os.PathLike[str],
+                    describe: Callable[[BaseException], str] | None = None) -> Iterator[None]:
+    """Damage the HDF5 library finds deeper than the guarded calls (an ``OSError`` or ``RuntimeError`` from h5py)
+    becomes :class:`InputError` ``damaged {what} content: …`` naming the file; ``describe`` words the exception
+    (default :func:`reason`)."""
+    try:
+        yield
+    except (OSError, RuntimeError) as exc:
+        raise InputError(f"damaged {what} content: {(describe or reason)(exc)}", path) from None
 
 
 def reason(exc: BaseException) -> str:

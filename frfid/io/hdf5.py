@@ -26,19 +26,28 @@ from typing import Any, ClassVar
 import h5py
 import numpy as np
 
-from frfid.atomic import write_with
 from frfid.dof import DOF, parse_dof
-from frfid.dofunits import factor_matrix, has_rotations, moment_unit, uniform
+from frfid.dofunits import has_rotations, moment_unit, si_factors
 from frfid.errors import InputError
-from frfid.frf import QUANTITIES, FRFData
-from frfid.io.h5common import FORMAT, H5_ERRORS, flavour, open_hdf5
+from frfid.frf import FRFData, normalize_quantity
+from frfid.io.h5common import FORMAT, H5_ERRORS, damage_reported, flavour, open_hdf5
 from frfid.io.h5common import SKIP_GROUPS as _SKIP_GROUPS
 from frfid.io.h5common import as_text as _as_text
 from frfid.io.h5common import attr_text as _attr_text
 from frfid.io.h5common import reason as _reason
 from frfid.io.h5common import shape_text as _shape_text
 from frfid.io.h5guard import attribute, check_dataset, check_type, object_name
-from frfid.units import AmbiguousUnitError, Units, frequency_factor, make_units, split_frf_unit
+from frfid.io.output import commit, file_factors
+from frfid.units import (
+    FREQUENCY_UNITS_KNOWN,
+    SI_RESPONSE,
+    AmbiguousUnitError,
+    Units,
+    frequency_factor,
+    make_units,
+    parse_unit,
+    split_frf_unit,
+)
 
 FORMAT_VERSION = 1
 """The layout version this module writes and the highest it reads."""
@@ -51,12 +60,6 @@ DOF_NAMES: tuple[str, ...] = ("dofs", "DOFs", "dof")
 """Dataset names tried for one DOF list (responses = references) when none is given."""
 COHERENCE_NAMES: tuple[str, ...] = ("coherence", "Coherence", "coh")
 """Dataset names tried for an optional coherence array next to the FRFs."""
-
-SI_RESPONSE: dict[str, str] = {"receptance": "m", "mobility": "m/s", "accelerance": "m/s^2"}
-"""SI response unit of each quantity."""
-QUANTITY_SYNONYMS: dict[str, str] = {"inertance": "accelerance", "compliance": "receptance",
-                                     "dynamic compliance": "receptance"}
-"""Other names for the quantities that mean exactly the same thing."""
 
 _LIST_LIMIT = 20
 
@@ -79,19 +82,8 @@ def write_hdf5(data: FRFData, path: str | os.PathLike[str]) -> None:
         Output file (conventionally ``.h5``).
     """
     units = _units_for_file(data)
-    if uniform(units, data.responses, data.references):
-        frf = _to_file_units(data.values, units.to_si)
-    else:
-        factors, problems = factor_matrix(units, data.responses, data.references, data.quantity)
-        if problems:
-            raise InputError(f"cannot write entries in {', '.join(problems)}: the units of the rotational DOFs are "
-                             "not known", path)
-        frf = _to_file_units(data.values, factors)
-    image = _layout_image(data, units, frf)
-    try:
-        write_with(path, lambda tmp: tmp.write_bytes(image))
-    except OSError as exc:  # disk full, past ulimit -f, permission: the temporary file is already removed
-        raise InputError(f"cannot write: {exc.strerror or exc}", path) from None
+    image = _layout_image(data, units, _to_file_units(data.values, file_factors(data, units, path)))
+    commit(path, lambda tmp: tmp.write_bytes(image))
 
 
 def _units_for_file(data: FRFData) -> Units:
@@ -185,21 +177,18 @@ def read_hdf5(
     InputError
         For anything that makes the file unusable, naming the file and the dataset.
     """
-    with open_hdf5(path) as f:
-        try:
-            kind = flavour(f, path)
-            if kind == "frfid":
-                data = NamedDatasetReader(f, path).read_layout()
-                if any(o is not None for o in (frf, freq, dofs)):
-                    data.notices.append(f"{path}: frfid HDF5 layout: the dataset name options were not needed "
-                                        "and are ignored")
-                return _check_quantity(data, quantity)
-            if kind == "matlab":
-                raise InputError("variables carry MATLAB_class attributes: a MATLAB v7.3 file (axes reversed); read "
-                                 "it with frfid.io.read or frfid.io.matlab.read_matlab", path)
-            return NamedDatasetReader(f, path).read(quantity=quantity, frf=frf, freq=freq, dofs=dofs)
-        except (OSError, RuntimeError) as exc:  # damage found deeper than the guarded calls
-            raise InputError(f"damaged HDF5 content: {_reason(exc)}", path) from None
+    with open_hdf5(path) as f, damage_reported("HDF5", path):
+        kind = flavour(f, path)
+        if kind == "frfid":
+            data = NamedDatasetReader(f, path).read_layout()
+            if any(o is not None for o in (frf, freq, dofs)):
+                data.notices.append(f"{path}: frfid HDF5 layout: the dataset name options were not needed "
+                                    "and are ignored")
+            return _check_quantity(data, quantity)
+        if kind == "matlab":
+            raise InputError("variables carry MATLAB_class attributes: a MATLAB v7.3 file (axes reversed); read "
+                             "it with frfid.io.read or frfid.io.matlab.read_matlab", path)
+        return NamedDatasetReader(f, path).read(quantity=quantity, frf=frf, freq=freq, dofs=dofs)
 
 
 def _check_quantity(data: FRFData, quantity: str | None) -> FRFData:
@@ -209,18 +198,10 @@ def _check_quantity(data: FRFData, quantity: str | None) -> FRFData:
     return data
 
 
-def normalize_quantity(text: str, path: str | os.PathLike[str] | None, where: str = "") -> str:
-    """``"receptance"``, ``"mobility"`` or ``"accelerance"`` from a name (case-insensitive, synonyms allowed)."""
-    q = " ".join(str(text).strip().lower().split())
-    q = QUANTITY_SYNONYMS.get(q, q)
-    if q not in QUANTITIES:
-        raise InputError(f"{where}unknown quantity {text!r} (expected receptance, mobility or accelerance)", path)
-    return q
-
-
 def split_units(text: str) -> tuple[str, str]:
     """Split a combined unit such as ``"in/lbf"`` or ``"m/s^2/N"`` into response and force units
-    (:func:`frfid.units.split_frf_unit`; ValueError when it is not a response over a force or moment)."""
+    (:func:`frfid.units.split_frf_unit`; ValueError when it is not a response over a force or moment, and
+    :class:`~frfid.units.AmbiguousUnitError` for a label such as ``mn``)."""
     split = split_frf_unit(str(text))
     if split is None:
         raise ValueError(f"unit {text!r} is not a response unit over a force unit")
@@ -498,8 +479,8 @@ class NamedDatasetReader:
         except AmbiguousUnitError as exc:
             raise InputError(f"{self.label(ds)}: {exc}", self.path) from None
         if factor is None:
-            raise InputError(f"{self.label(ds)} has units {unit!r}, not a frequency unit frfid knows (Hz, kHz, MHz, "
-                             "1/s, rad/s, RPM, CPM)", self.path)
+            raise InputError(f"{self.label(ds)} has units {unit!r}, not a frequency unit frfid knows "
+                             f"({FREQUENCY_UNITS_KNOWN})", self.path)
         if factor != 1.0:
             self.notices.append(f"{self.path}: frequency {self.label(ds)} is in {unit.strip()}: converted to Hz")
         return factor
@@ -631,7 +612,7 @@ class NamedDatasetReader:
         if combined is not None and response is None and force is None:
             try:
                 response, force = split_units(combined)
-            except ValueError as exc:
+            except ValueError as exc:  # AmbiguousUnitError too
                 raise InputError(f"'units' of {self.label(frf_ds)}: {exc} (e.g. in/lbf, m/s^2/N)", self.path) from None
         si = SI_RESPONSE[quantity]
         if response is None and force is None:
@@ -641,15 +622,17 @@ class NamedDatasetReader:
             self.notices.append(f"{self.path}: only one unit given with {self.label(frf_ds)}: "
                                 f"{'response ' + si if response is None else 'force N'} assumed for the other")
         units = self.make_units(response or si, force or "N", quantity, f"units of {self.label(frf_ds)}")
-        if not units.known:
-            self.notices.append(f"{self.path}: units {response or si} / {force or 'N'} not recognised for "
-                                f"{quantity}: values used as they are, not converted to SI")
+        self.note_unknown(units, response or si, force or "N", quantity)
         return self.rotation_units(units, self.meta_text("angle_unit", frf_ds), self.meta_text("moment_unit", frf_ds))
+
+    def note_unknown(self, units: Units, response: str, force: str, quantity: str) -> None:
+        """A notice when the file's units are not recognised (the values are then used as they are)."""
+        if not units.known:
+            self.notices.append(f"{self.path}: units {response} / {force} not recognised for {quantity}: values used "
+                                "as they are, not converted to SI")
 
     def rotation_units(self, units: Units, angle: str | None, moment: str | None) -> Units:
         """``units`` with the file's angle and moment units (radian and force × length when not given)."""
-        from frfid.units import parse_unit
-
         for label, kind, name in ((angle, "angle", "angle_unit"), (moment, "moment", "moment_unit")):
             if label is None:
                 continue
@@ -729,13 +712,11 @@ class NamedDatasetReader:
               references: Sequence[DOF], quantity: str, coherence: np.ndarray | None,
               averages: int | None, fmt: str | None = None) -> FRFData:
         """FRFData in SI from file-unit values."""
-        factor: float | np.ndarray = units.to_si
-        if not uniform(units, responses, references):
-            factor, problems = factor_matrix(units, responses, references, quantity)
-            if problems:
-                raise InputError(f"the units of entries at rotational DOFs ({', '.join(problems)}) are not "
-                                 "recognised: give 'angle_unit' (e.g. rad, deg) and 'moment_unit' (e.g. N*m, "
-                                 "lbf*in) attributes", self.path)
+        factor, problems = si_factors(units, responses, references, quantity)
+        if problems:
+            raise InputError(f"the units of entries at rotational DOFs ({', '.join(problems)}) are not recognised: "
+                             "give 'angle_unit' (e.g. rad, deg) and 'moment_unit' (e.g. N*m, lbf*in) attributes",
+                             self.path)
         values = np.empty(file_values.shape, dtype=np.complex128)
         values.real = file_values.real * factor
         values.imag = file_values.imag * factor
@@ -778,9 +759,7 @@ class NamedDatasetReader:
         units = self.make_units(attrs["response_unit"] or "", attrs["force_unit"] or "", q, "root attribute units")
         units = self.rotation_units(units, _attr_text(self.f, "angle_unit", self.path),
                                     _attr_text(self.f, "moment_unit", self.path))
-        if not units.known:
-            self.notices.append(f"{self.path}: units {attrs['response_unit']} / {attrs['force_unit']} not "
-                                f"recognised for {q}: values used as they are, not converted to SI")
+        self.note_unknown(units, attrs["response_unit"] or "", attrs["force_unit"] or "", q)
         coh_obj = self.get("/coherence")
         coherence = None
         if isinstance(coh_obj, h5py.Dataset):

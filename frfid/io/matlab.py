@@ -27,7 +27,7 @@ import numpy as np
 
 from frfid.errors import InputError
 from frfid.frf import FRFData
-from frfid.io.h5common import H5_ERRORS, open_hdf5
+from frfid.io.h5common import H5_ERRORS, damage_reported, open_hdf5
 from frfid.io.h5common import reason as _reason
 from frfid.io.h5guard import attribute, object_name
 from frfid.io.hdf5 import NamedDatasetReader
@@ -70,11 +70,8 @@ def read_matlab(
     InputError
         For anything that makes the file unusable, naming the file and the variable.
     """
-    with open_hdf5(path) as f:
-        try:
-            return MatlabReader(f, path).read(quantity=quantity, frf=frf, freq=freq, dofs=dofs)
-        except (OSError, RuntimeError) as exc:
-            raise InputError(f"damaged MATLAB v7.3 content: {_reason(exc)}", path) from None
+    with open_hdf5(path) as f, damage_reported("MATLAB v7.3", path):
+        return MatlabReader(f, path).read(quantity=quantity, frf=frf, freq=freq, dofs=dofs)
 
 
 def matlab_class(obj: h5py.HLObject) -> str | None:

@@ -19,6 +19,7 @@ import numpy as np
 
 from frfid.errors import InputError
 from frfid.frf import FRFData
+from frfid.io.h5common import damage_reported
 from frfid.io.hdf5 import NamedDatasetReader
 from frfid.io.matlab import MatlabNames
 from frfid.io.source import read_bytes
@@ -106,7 +107,5 @@ def read_matlab5(
     with h5py.File(buffer, "w") as f:
         for name, value in variables.items():
             _put(f, str(name), value)
-        try:
+        with damage_reported("MATLAB v5", source, describe=str):
             return Matlab5Reader(f, source).read(quantity=quantity, frf=frf, freq=freq, dofs=dofs)
-        except (OSError, RuntimeError) as exc:
-            raise InputError(f"damaged MATLAB v5 content: {exc}", source) from None

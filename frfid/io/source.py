@@ -22,6 +22,9 @@ _STREAMS: dict[str, bytes] = {}
 """Non-seekable inputs (stdin as ``-``, pipes such as ``<(gunzip -c x.uff.gz)``, FIFOs), read once and kept, so
 that format detection and the reader see the same bytes."""
 
+NOT_FOUND = "file not found"
+IS_FOLDER = "is a directory, not a file"
+
 STREAM_HEAD = 4096
 """Bytes of a stream looked at before it is read whole: only what starts like a universal file is read on (an
 HDF5 or MATLAB stream is refused from its signature, ``/dev/zero`` from its first bytes)."""
@@ -91,13 +94,24 @@ def read_bytes(path: str | os.PathLike[str], limit: int | None = None) -> bytes:
                     raise _too_big(st.st_size, "the file is", path)
             return fh.read() if limit is None else fh.read(limit)
     except FileNotFoundError:
-        raise InputError("file not found", path) from None
+        raise InputError(NOT_FOUND, path) from None
     except IsADirectoryError:
-        raise InputError("is a directory, not a file", path) from None
+        raise InputError(IS_FOLDER, path) from None
     except MemoryError:
         raise InputError("not enough memory to read the file", path) from None
     except OSError as exc:
         raise InputError(f"cannot read: {exc.strerror}", path) from None
+
+
+def existing_file(path: str | os.PathLike[str]) -> Path:
+    """``path`` as a :class:`~pathlib.Path`, after checking it exists and is not a folder (a reader that opens the
+    file itself, such as HDF5's, words these two as :func:`read_bytes` does)."""
+    p = Path(path)
+    if not p.exists():
+        raise InputError(NOT_FOUND, path)
+    if p.is_dir():
+        raise InputError(IS_FOLDER, path)
+    return p
 
 
 def sniff(path: str | os.PathLike[str]) -> str:

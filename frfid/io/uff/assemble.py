@@ -11,13 +11,13 @@ import numpy as np
 from frfid.dof import DOF
 from frfid.dofunits import dof_kind
 from frfid.errors import InputError
-from frfid.frf import GRID_RTOL, QUANTITIES, FRFData
+from frfid.frf import GRID_RTOL, FRFData, check_quantity
 from frfid.io.source import read_bytes
 from frfid.io.uff.bridge import _block_bytes, _pyuff_parse, _PyuffFailure, _read_58
 from frfid.io.uff.codes import COHERENCE_TYPE, FRF_TYPE, FUNCTION_TYPES, function_type_name
 from frfid.io.uff.records import _Record, _record, _unit_system, _UnitSystem
 from frfid.io.uff.scan import _Block, _check_binary_header, _header58, _scan
-from frfid.units import FRFUnit, Units, make_units, parse_frf_unit, parse_unit
+from frfid.units import FRFUnit, Units, make_units, parse_frf_unit, parse_unit, response_unit
 
 
 def _describe_contents(blocks: list[_Block]) -> str:
@@ -141,8 +141,7 @@ def _units_from_rotational(units: list[FRFUnit], quantity: str) -> Units:
         if m is not None and m.kind == "moment":
             force, length = m.symbol_of("force"), m.symbol_of("length")
             if force and length:
-                suffix = {"receptance": "", "mobility": "/s", "accelerance": "/s^2"}[quantity]
-                return make_units(length + suffix, force, quantity)
+                return make_units(response_unit(length, quantity), force, quantity)
     return Units("m", "N", "m", 1.0, True)
 
 
@@ -170,25 +169,15 @@ def _assemble(frfs: list[_Record], cohs: list[_Record], path: str, notices: list
     references = tuple(dict.fromkeys(r.reference for r in frfs))
     rows = {d: i for i, d in enumerate(responses)}
     cols = {d: j for j, d in enumerate(references)}
-    index: dict[tuple[DOF, DOF], int] = {}
-    for r in frfs:
-        key = (r.response, r.reference)
-        if key in index:
-            raise InputError(f"dataset {r.number}: response/reference pair {r.pair} appears again (first in "
-                             f"dataset {index[key]}; negative directions count as positive)", path)
-        index[key] = r.number
+    index = _pair_numbers(frfs, path, "response/reference pair {pair} appears again (first in dataset {first}; "
+                                      "negative directions count as positive)")
     n = frfs[0].x.size
     values = np.full((n, len(responses), len(references)), np.nan, dtype=np.complex128)
     coherence = np.full(values.shape, np.nan) if cohs else None
-    seen: dict[tuple[DOF, DOF], int] = {}
+    _pair_numbers(cohs, path, "coherence for {pair} appears again (first in dataset {first})")
     orphans = []
     for c in cohs:
-        key = (c.response, c.reference)
-        if key in seen:
-            raise InputError(f"dataset {c.number}: coherence for {c.pair} appears again (first in dataset "
-                             f"{seen[key]})", path)
-        seen[key] = c.number
-        if key not in index:
+        if (c.response, c.reference) not in index:
             orphans.append(c)
             continue
         coherence[:, rows[c.response], cols[c.reference]] = c.values  # type: ignore[index]
@@ -198,6 +187,18 @@ def _assemble(frfs: list[_Record], cohs: list[_Record], path: str, notices: list
     if coherence is not None and np.isnan(coherence).all():
         coherence = None
     return values, responses, references, coherence
+
+
+def _pair_numbers(records: list[_Record], path: str, again: str) -> dict[tuple[DOF, DOF], int]:
+    """(response, reference) → dataset number of each record; a pair met twice is refused with ``again``
+    (formatted with the ``pair`` and the ``first`` dataset that holds it), naming the second dataset."""
+    index: dict[tuple[DOF, DOF], int] = {}
+    for r in records:
+        key = (r.response, r.reference)
+        if key in index:
+            raise InputError(f"dataset {r.number}: " + again.format(pair=r.pair, first=index[key]), path)
+        index[key] = r.number
+    return index
 
 
 def _averages_of(frfs: list[_Record], notices: list[str]) -> int | None:
@@ -244,8 +245,8 @@ def read_uff(path: str | os.PathLike[str], *, quantity: str | None = None) -> FR
         unknown quantity, or no FRF at all (saying what the file holds instead).
     """
     source = os.fspath(path)
-    if quantity is not None and quantity not in QUANTITIES:
-        raise InputError(f"unknown quantity {quantity!r} (expected one of {', '.join(QUANTITIES)})", source)
+    if quantity is not None:
+        check_quantity(quantity, source)
     raw = _read_raw(source)
     blocks = _scan(raw, source)
     notices: list[str] = []

@@ -30,7 +30,6 @@ SPEC_NAMES: dict[int, str] = {
     17: "time", 18: "frequency", 19: "rpm", 20: "order", 21: "pressure",
 }
 _RESPONSE_LABEL = {"receptance": "Displacement", "mobility": "Velocity", "accelerance": "Acceleration"}
-_TIME_SUFFIX = {"receptance": "", "mobility": "/s", "accelerance": "/s^2"}
 
 # Delimiters: pyuff's own rule (``    -1`` followed by a line end, the end of the file or 74 blanks, anywhere),
 # and a line-based rule that also catches non-standard ``-1`` lines pyuff would miss.

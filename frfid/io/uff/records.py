@@ -10,12 +10,11 @@ import numpy as np
 
 from frfid.dof import DOF
 from frfid.errors import InputError
-from frfid.frf import QUANTITIES
+from frfid.frf import QUANTITIES, checked_coherence
 from frfid.io.uff.codes import (
     _AVERAGES,
     _CANONICAL_FORCES,
     _CANONICAL_LENGTHS,
-    _TIME_SUFFIX,
     COHERENCE_TYPE,
     FORCE_SPECS,
     SPEC_NAMES,
@@ -24,6 +23,7 @@ from frfid.io.uff.codes import (
 from frfid.io.uff.scan import _Block, _Header58
 from frfid.units import (
     FORCE_TO_N,
+    FREQUENCY_UNITS_KNOWN,
     LENGTH_TO_M,
     AmbiguousUnitError,
     force_factor,
@@ -31,6 +31,7 @@ from frfid.units import (
     parse_frf_unit,
     parse_response_unit,
     parse_unit,
+    response_unit,
     split_frf_unit,
 )
 
@@ -98,9 +99,9 @@ def _system_units(dset: dict[str, Any], hdr: _Header58, system: _UnitSystem | No
     resp = force = None
     spec = int(dset.get("ordinate_spec_data_type", 0))
     if spec in SPEC_QUANTITY and 1 <= abs(hdr.rsp_dir) <= 3 and system.length:
-        resp = system.length + _TIME_SUFFIX[SPEC_QUANTITY[spec]]
+        resp = response_unit(system.length, SPEC_QUANTITY[spec])
     if spec in SPEC_QUANTITY and 4 <= abs(hdr.rsp_dir) <= 6:  # a rotation: the standard's unit is the radian
-        resp = "rad" + _TIME_SUFFIX[SPEC_QUANTITY[spec]]
+        resp = response_unit("rad", SPEC_QUANTITY[spec])
     if int(dset.get("orddenom_spec_data_type", 0)) in FORCE_SPECS and 1 <= abs(hdr.ref_dir) <= 3:
         force = system.force
     if int(dset.get("orddenom_spec_data_type", 0)) in FORCE_SPECS and 4 <= abs(hdr.ref_dir) <= 6 and \
@@ -158,7 +159,7 @@ def _check_abscissa(dset: dict[str, Any], number: int, path: str, hdr: _Header58
             raise InputError(f"dataset {number}: abscissa (record 8) {exc}", path) from None
         if factor is None:
             raise InputError(f"dataset {number}: abscissa unit {label!r} (record 8) is not a frequency unit frfid "
-                             "knows (Hz, kHz, MHz, 1/s, rad/s, RPM, CPM); it is not read as Hz", path)
+                             f"knows ({FREQUENCY_UNITS_KNOWN}); it is not read as Hz", path)
         if factor != 1.0:
             notices.append(f"dataset {number}: abscissa in {label} converted to Hz (× {factor:.10g})")
             x = x * factor
@@ -297,7 +298,4 @@ def _coherence_values(values: np.ndarray, number: int, path: str) -> np.ndarray:
         if np.any(values.imag != 0):
             raise InputError(f"dataset {number}: coherence with non-zero imaginary parts", path)
         values = values.real
-    values = np.asarray(values, dtype=np.float64)
-    if values.size and (values.min() < -1e-6 or values.max() > 1.0 + 1e-6):
-        raise InputError(f"dataset {number}: coherence outside [0, 1] ({values.min():g} … {values.max():g})", path)
-    return np.clip(values, 0.0, 1.0)
+    return checked_coherence(values, path, f"dataset {number}: ")

@@ -13,11 +13,11 @@ import numpy as np
 import pyuff
 
 from frfid import __version__
-from frfid.atomic import write_with
 from frfid.dof import DOF
-from frfid.dofunits import dof_kind, excitation_label, factor_matrix, response_label, uniform
+from frfid.dofunits import dof_kind, excitation_label, response_label
 from frfid.errors import InputError
 from frfid.frf import GRID_RTOL, FRFData
+from frfid.io.output import commit, file_factors
 from frfid.io.uff.bridge import _pyuff_message
 from frfid.io.uff.codes import (
     _CANONICAL_FORCES,
@@ -157,8 +157,7 @@ def _datasets(data: FRFData, binary: bool, path: str) -> list[tuple[str, dict[st
     even = _is_even(f)
     _check_grid_representable(f, even, binary, path)
     x = f[0] + np.arange(f.size) * ((f[-1] - f[0]) / (f.size - 1)) if even else f
-    factors = (np.full((len(data.responses), len(data.references)), data.units.to_si if data.units.known else 1.0)
-               if uniform(data.units, data.responses, data.references) else _factors(data, path))
+    factors = np.broadcast_to(file_factors(data, data.units, path), (len(data.responses), len(data.references)))
     out: list[tuple[str, dict[str, Any]]] = []
     header = _dataset_164(data.units)
     if header is not None:
@@ -190,14 +189,6 @@ def _datasets(data: FRFData, binary: bool, path: str) -> list[tuple[str, dict[st
     if not any(name.startswith("the FRF") for name, _ in out):
         raise InputError("no measured response/reference pair to write (all NaN)", path)
     return out
-
-
-def _factors(data: FRFData, path: str) -> np.ndarray:
-    factors, problems = factor_matrix(data.units, data.responses, data.references, data.quantity)
-    if problems:
-        raise InputError(f"cannot write entries in {', '.join(problems)}: the units of the rotational DOFs are not "
-                         "known", path)
-    return factors
 
 
 def _write_sets(datasets: list[tuple[str, dict[str, Any]]], target: Path, path: str) -> None:
@@ -249,7 +240,4 @@ def write_uff(data: FRFData, path: str | os.PathLike[str], *, binary: bool = Fal
     """
     target = os.fspath(path)
     datasets = _datasets(data, binary, target)
-    try:
-        write_with(target, lambda tmp: _write_sets(datasets, tmp, target))
-    except OSError as exc:  # disk full, past ulimit -f, permission: the temporary files are already removed
-        raise InputError(f"cannot write: {exc.strerror or exc}", target) from None
+    commit(target, lambda tmp: _write_sets(datasets, tmp, target))
