@@ -203,6 +203,11 @@ def write_with(path: str | os.PathLike[str], writer: Callable[[Path], None]) -> 
     write_all([(path, writer)])
 
 
+def cannot_write(exc: OSError, path: str | os.PathLike[str]) -> InputError:
+    """The error for an output that could not be written (disk full, permission, a closed pipe), naming it."""
+    return InputError(f"cannot write: {exc.strerror or exc}", path)
+
+
 def write_all(writers: Sequence[tuple[str | os.PathLike[str], Callable[[Path], None]]]) -> None:
     """Write several files as one step: every ``writer(tmp_path)`` runs first, then all are moved into place.
 
@@ -217,12 +222,12 @@ def write_all(writers: Sequence[tuple[str | os.PathLike[str], Callable[[Path], N
             try:
                 tmp_path = _stage(target)
             except OSError as exc:
-                raise InputError(f"cannot write: {exc.strerror or exc}", path) from None
+                raise cannot_write(exc, path) from None
             staged.append((tmp_path, target))
             try:
                 writer(tmp_path)
             except OSError as exc:
-                raise InputError(f"cannot write: {exc.strerror or exc}", path) from None
+                raise cannot_write(exc, path) from None
         # stdout and special files first: writing into them can fail half-way (a full device, a closed pipe),
         # a rename cannot; so a failure there leaves the regular targets untouched
         staged.sort(key=lambda st: not (str(st[1]) == STDOUT or is_special(st[1])))
@@ -232,7 +237,7 @@ def write_all(writers: Sequence[tuple[str | os.PathLike[str], Callable[[Path], N
             except BrokenPipeError:
                 raise
             except OSError as exc:
-                raise InputError(f"cannot write: {exc.strerror or exc}", target) from None
+                raise cannot_write(exc, target) from None
     except BaseException:
         for tmp_path, _ in staged:
             with contextlib.suppress(FileNotFoundError):

@@ -22,7 +22,7 @@ import numpy as np
 from frfid.dof import DOF, parse_dof
 from frfid.dofunits import factor_matrix, uniform
 from frfid.frf import FRFData
-from frfid.units import Units, make_units
+from frfid.units import SI_RESPONSE, Units, make_units
 
 
 @dataclass
@@ -339,8 +339,7 @@ def to_frfdata(frequency_hz: np.ndarray, H: np.ndarray, dofs: Sequence[str | DOF
     Entries at rotational DOFs are in the units' angle (rad) per force, length per moment (force × length), or
     angle per moment, and convert per entry (:mod:`frfid.dofunits`).
     """
-    units = units or make_units({"receptance": "m", "mobility": "m/s", "accelerance": "m/s^2"}[quantity], "N",
-                                quantity)
+    units = units or make_units(SI_RESPONSE[quantity], "N", quantity)
     w = 2 * np.pi * np.asarray(frequency_hz, dtype=float)[:, None, None]
     factor = {"receptance": 1.0, "mobility": 1j * w, "accelerance": -(w**2)}[quantity]
     dofs = tuple(parse_dof(d) for d in dofs)

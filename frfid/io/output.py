@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from frfid.atomic import write_with
+from frfid.atomic import cannot_write, write_with
 from frfid.dofunits import si_factors
 from frfid.errors import InputError
 from frfid.frf import FRFData
@@ -46,4 +46,4 @@ def commit(path: str | os.PathLike[str], writer: Callable[[Path], None]) -> None
     try:
         write_with(path, writer)
     except OSError as exc:
-        raise InputError(f"cannot write: {exc.strerror or exc}", path) from None
+        raise cannot_write(exc, path) from None
