@@ -19,8 +19,10 @@ import numpy as np
 
 from frfid.errors import InputError
 from frfid.frf import FRFData
+from frfid.io.h5common import damage_reported
 from frfid.io.hdf5 import NamedDatasetReader
 from frfid.io.matlab import MatlabNames
+from frfid.io.source import read_bytes
 
 
 class Matlab5Reader(MatlabNames, NamedDatasetReader):
@@ -94,8 +96,6 @@ def read_matlab5(
     except ImportError:
         raise InputError("MATLAB v5/v7 .mat files are read with scipy, which is not installed: install scipy or "
                          "save the file with '-v7.3'", source) from None
-    from frfid.io import read_bytes
-
     raw = read_bytes(source)
     try:
         variables = loadmat(io.BytesIO(raw), simplify_cells=True)
@@ -107,7 +107,5 @@ def read_matlab5(
     with h5py.File(buffer, "w") as f:
         for name, value in variables.items():
             _put(f, str(name), value)
-        try:
+        with damage_reported("MATLAB v5", source, describe=str):
             return Matlab5Reader(f, source).read(quantity=quantity, frf=frf, freq=freq, dofs=dofs)
-        except (OSError, RuntimeError) as exc:
-            raise InputError(f"damaged MATLAB v5 content: {exc}", source) from None
