@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from frfid.engine.connections import Connection, Patterns
-from frfid.engine.fit import MAX_BOOTSTRAP, FitResult, LineStats, Model, available_memory, bootstrap, bootstrap_limit
+from frfid.engine.fit import MAX_BOOTSTRAP, FitResult, LineStats, Model, bootstrap, bootstrap_limit, usable_memory
 from frfid.engine.hac import covariance_method
 from frfid.engine.result import ConnectionResult
 from frfid.engine.wholeband import Fitted
@@ -150,7 +150,7 @@ def check_bootstrap(replicates: int, n_lines: int, n_conn: int, n_basis: int) ->
     """Refuse a bootstrap larger than :func:`~frfid.engine.fit.bootstrap_limit` allows, before any work."""
     if replicates <= 0:
         return
-    memory = available_memory()
+    memory = usable_memory()
     limit, per = bootstrap_limit(n_lines, n_conn, n_basis, memory)
     if replicates > limit:
         why = (f"more than {MAX_BOOTSTRAP} change nothing in the report" if limit == MAX_BOOTSTRAP else

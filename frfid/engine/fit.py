@@ -14,7 +14,6 @@ first-order noise model whatever the weights, so lines whose smoothed weight mis
 from __future__ import annotations
 
 import math
-import os
 import weakref
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -22,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from frfid.engine.quantiles import chi2_isf, chi2_ppf
+from frfid.resources import available_memory
 
 HUBER_QUANTILE = 0.99
 """Lines whose normalised residual power exceeds this χ² quantile are down-weighted (Huber)."""
@@ -583,20 +583,10 @@ MAX_BOOTSTRAP = 100_000
 tenths of a percent of its width (2000 are usual); more only costs time."""
 
 
-def available_memory() -> int:
-    """Bytes of memory available to a new allocation (Linux ``MemAvailable``; else physical memory; 1 GiB if
-    neither can be read)."""
-    try:
-        with open("/proc/meminfo", encoding="ascii") as fh:
-            for line in fh:
-                if line.startswith("MemAvailable:"):
-                    return int(line.split()[1]) * 1024
-    except (OSError, ValueError, IndexError):
-        pass
-    try:
-        return int(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
-    except (OSError, ValueError, AttributeError):
-        return 1 << 30
+def usable_memory() -> int:
+    """Bytes of memory available (:func:`frfid.resources.available_memory`; 1 GiB when nothing says)."""
+    found = available_memory()
+    return (1 << 30) if found is None else found
 
 
 def bootstrap_limit(n_lines: int, n_conn: int, n_basis: int, memory: int | None = None) -> tuple[int, int]:
@@ -607,7 +597,7 @@ def bootstrap_limit(n_lines: int, n_conn: int, n_basis: int, memory: int | None 
     never more than :data:`MAX_BOOTSTRAP` are taken.
     """
     per = 8 * (n_lines + 2 * (4 * (n_basis * n_conn) ** 2 + 4 * n_basis * n_conn))
-    memory = available_memory() if memory is None else memory
+    memory = usable_memory() if memory is None else memory
     return int(min(MAX_BOOTSTRAP, memory // 2 // per)), per
 
 
