@@ -22,6 +22,17 @@ misfit, not noise; then the model-based covariance is kept. Each parameter's int
 the degrees of freedom of its own variance estimate (the effective number of lines that carry it, divided by
 its lag inflation), so a parameter carried by a few lines gets the wider quantile its noisier variance calls
 for.
+
+Notes
+-----
+The lag kernel is flat (every lag up to ``L`` at full weight) and the sum is made positive semi-definite by
+clipping negative eigenvalues. A Bartlett (Newey–West) kernel, positive semi-definite by construction, was measured
+against it on the shaker simulator (scripts/kernel_study.py, 100 runs of four cells, 20 parameters, seed 123):
+mean coverage of the 95 % intervals 0.947 with the flat kernel and 0.921 / 0.932 / 0.930 / 0.931 with Bartlett
+bandwidths ``L``, ``2L + 1``, ``4L + 3`` and Newey–West's ``4 (n/100)^(2/9)``; predicted over observed scatter
+1.00 against 0.92–0.96. Bartlett weights lag ``k`` by ``1 − k/(B+1)``, so the lag-1 correlation of
+Hann-windowed H1 (ρ₁ ≈ 0.4) is under-counted unless ``B`` is large, and a large ``B`` adds the noise of many
+empty lags. The clipping acted in 0 of 240 covariances there (it is a guard for short or pathological data).
 """
 
 from __future__ import annotations
