@@ -19,9 +19,9 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-import frfid.engine.hac as hac  # noqa: E402
-from frfid.engine import identify  # noqa: E402
-from tests.shaker_cases import LAB, NOISY, ShakerTest, grounded, joined  # noqa: E402
+import frfid.engine.hac as hac
+from frfid.engine import identify
+from tests.shaker_cases import LAB, NOISY, ShakerTest, grounded, joined
 
 FLAT = hac._meat
 CLIPPED = {"calls": 0, "clipped": 0}
