@@ -67,6 +67,21 @@ class FRFData:
         Things the reader or a conversion did that a user should know.
     averages
         Number of averages behind the FRF estimate, when the file says.
+    function_types
+        Counts of the UFF function types the reader found.
+    variance
+        Optional noise variance of each entry, ``E|δH_ij|²``, real ≥ 0, same shape as ``values`` and in the
+        same SI units squared (e.g. (m/N)², (rad/(N·m))²); NaN where not known. Entries are taken as
+        independent of one another: this is the diagonal of the covariance of ``vec(values)`` per line. Set by
+        transformations that know it (:func:`frfid.vpt.transform` propagates the measured channels' noise
+        into the virtual-point FRFs); readers leave it None.
+
+    Notes
+    -----
+    ``variance`` follows ``values`` through every operation here: :meth:`select_lines` takes the same lines,
+    :meth:`to_receptance` multiplies it by ``|factor|²`` (``1/ω²`` for mobility, ``1/ω⁴`` for accelerance),
+    :func:`block_diagonal` puts 0 in the cross terms between substructures (exact zeros have no noise) and NaN
+    for a dataset that carries none when another does.
     """
 
     frequency: np.ndarray
@@ -81,6 +96,7 @@ class FRFData:
     notices: list[str] = field(default_factory=list)
     averages: int | None = None
     function_types: dict[str, int] = field(default_factory=dict)
+    variance: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         self.frequency = np.asarray(self.frequency, dtype=np.float64)
@@ -133,6 +149,17 @@ class FRFData:
                 raise InputError(f"coherence outside [0, 1] ({fin.min():g} … {fin.max():g})", self.source)
             if fin.size and (fin.min() < 0.0 or fin.max() > 1.0):
                 self.coherence = np.where(np.isnan(c), c, np.clip(c, 0.0, 1.0))
+        if self.variance is not None:
+            self._check_variance()
+
+    def _check_variance(self) -> None:
+        var = np.asarray(self.variance, dtype=np.float64)
+        if var.shape != self.values.shape:
+            raise InputError(f"variance has shape {var.shape}, FRFs {self.values.shape}", self.source)
+        fin = var[~np.isnan(var)]
+        if np.isinf(fin).any() or (fin.size and fin.min() < 0.0):
+            raise InputError("variance values must be finite and ≥ 0 (NaN where not known)", self.source)
+        self.variance = var
 
     def _check_magnitudes(self, measured: np.ndarray) -> None:
         """Refuse FRF magnitudes no structure has: they come from corrupt data (e.g. byte-swapped doubles)."""
@@ -191,21 +218,24 @@ class FRFData:
             if data.n_lines == 0:
                 raise InputError("no line left after dropping 0 Hz", self.source)
         factor = receptance_factor(self.quantity, data.frequency)[:, None, None]
-        return replace(data, values=data.values * factor, quantity="receptance", notices=notices)
+        var = None if data.variance is None else data.variance * np.abs(factor) ** 2
+        return replace(data, values=data.values * factor, quantity="receptance", notices=notices, variance=var)
 
     def select_lines(self, mask_or_index: np.ndarray) -> FRFData:
         """A copy restricted to some frequency lines (boolean mask or index array)."""
         idx = np.asarray(mask_or_index)
         coh = None if self.coherence is None else self.coherence[idx]
+        var = None if self.variance is None else self.variance[idx]
         return replace(self, frequency=self.frequency[idx], values=self.values[idx], coherence=coh,
-                       notices=list(self.notices))
+                       notices=list(self.notices), variance=var)
 
     def select_band(self, fmin: float, fmax: float) -> FRFData:
         """A copy with the lines in ``[fmin, fmax]`` Hz."""
         return self.select_lines((self.frequency >= fmin) & (self.frequency <= fmax))
 
     # ------------------------------------------------------------------ matrices
-    def matrix(self, dofs: Sequence[DOF | str], *, coherence: bool = False) -> tuple[np.ndarray, list[str]]:
+    def matrix(self, dofs: Sequence[DOF | str], *, coherence: bool = False,
+               variance: bool = False) -> tuple[np.ndarray, list[str]]:
         """Square FRF matrix over ``dofs``, shape ``(n_lines, m, m)``.
 
         Where only one of H_ij and H_ji was measured, the other is filled by reciprocity and a notice is
@@ -217,6 +247,9 @@ class FRFData:
             The DOF set (rows and columns, in order).
         coherence
             Return the coherence matrix instead of the FRFs (NaN where the file has none).
+        variance
+            Return the entries' noise variances instead of the FRFs (NaN where not known); an entry filled by
+            reciprocity takes the variance of the entry it was filled from.
 
         Returns
         -------
@@ -227,12 +260,12 @@ class FRFData:
         InputError
             Naming the response/reference pairs that were measured neither way.
         """
-        src = self.values if not coherence else self.coherence
+        src = self.coherence if coherence else self.variance if variance else self.values
         if src is None:
             src = np.full(self.values.shape, np.nan)
         rows, cols, filled = self.matrix_index(dofs)
         notices = []
-        if filled and not coherence:
+        if filled and not coherence and not variance:
             notices.append(f"{self.source}: filled {', '.join(filled)} by reciprocity (H_ij = H_ji)")
         flat = rows * src.shape[2] + cols
         return np.take(src.reshape(src.shape[0], -1), flat, axis=1), notices  # C-contiguous, as the engine expects
@@ -339,14 +372,17 @@ def block_diagonal(datasets: Sequence[FRFData]) -> FRFData:
     values = np.zeros((n, len(responses), len(references)), dtype=np.complex128)
     any_coh = any(ds.coherence is not None for ds in datasets)
     coh = np.full(values.shape, np.nan) if any_coh else None
+    var = np.zeros(values.shape) if any(ds.variance is not None for ds in datasets) else None
     r0 = c0 = 0
     for ds in datasets:
         nr, nc = len(ds.responses), len(ds.references)
         values[:, r0:r0 + nr, c0:c0 + nc] = ds.values
         if coh is not None and ds.coherence is not None:
             coh[:, r0:r0 + nr, c0:c0 + nc] = ds.coherence
+        if var is not None:
+            var[:, r0:r0 + nr, c0:c0 + nc] = np.nan if ds.variance is None else ds.variance
         r0, c0 = r0 + nr, c0 + nc
     notices = [n_ for ds in datasets for n_ in ds.notices]
     return FRFData(first.frequency, values, responses, references, first.quantity, first.units, coh,
                    " + ".join(ds.source for ds in datasets), first.format, notices,
-                   min((ds.averages for ds in datasets if ds.averages), default=None))
+                   min((ds.averages for ds in datasets if ds.averages), default=None), variance=var)

@@ -1,0 +1,248 @@
+"""Consistency indicators of a virtual-point transformation, and the diagnosis of a channel that does not fit.
+
+Definitions (per virtual point and side, per frequency line; ``Y`` the measured FRFs of the side's channels —
+rows: its sensor channels and every impact measured with all of them; or, for the impact side, its impacts
+and every sensor channel measured with all of them — ``F = R T`` the projection on the interface modes,
+``E = Y − F Y`` the part the rigid modes do not explain, ``W`` the channel weights):
+
+- **overall consistency** ``ρ(ω) = 1 − Σ w |E|² / Σ w |Y|²``: the fraction of the measured response power the
+  rigid interface modes explain (1: perfectly rigid and consistent; scale-free, in [0, 1] for an orthogonal
+  projection);
+- **channel residual** ``ε_n(ω) = Σ_c |E_nc|² / Σ_c |Y_nc|²``: the fraction of channel ``n``'s own response the
+  modes leave unexplained (its *channel consistency* is ``1 − ε_n``);
+- **condition numbers** of the transformations (``R`` scaled by the characteristic length,
+  :mod:`frfid.vpt.modes`) and ``cond(H_vp)(ω)`` of each virtual point's own block, rotations scaled the same way;
+- with the measured noise known, **χ²** per channel: ``Σ_c |E_nc|² / Σ_c E|E_nc|²`` with
+  ``E|E_nc|² = Σ_m |(I − F)_nm|² V_mc`` — about 1 when the residual is noise, far above 1 when it is systematic
+  (non-rigid interface motion or a geometry error).
+
+**Diagnosis.** A wrong position, a reversed or rotated sensor or a mislabelled direction makes one channel (or the
+three channels of one sensor) disagree with the others. Each alternative explanation is *fitted*, refitting the
+rigid modes with it: the channel's sign flipped (no free parameter); its direction and gain free (3 parameters:
+a rotated, mislabelled or mis-scaled channel); its sensor's position free (3 parameters, shared by the channels at
+that node). The alternative that lowers the side's residual power most — the simplest one when several do
+about as well (within :data:`TIE_FACTOR`) — is named, with what it found (the sign, the direction and angle, the
+offset in mm), when it removes at least :data:`EXPLAIN_FRACTION` of the residual and the residual is material
+(:data:`MATERIAL`). Then the correction is applied and the search repeated (:data:`MAX_FINDINGS`).
+
+Notes
+-----
+The thresholds are fractions of the residual itself, not levels tuned to one test. Measurement noise is spread
+over all channels: refitting with 3 more parameters removes about ``3 / N`` of its power (``N`` the real
+numbers fitted, thousands), never 75 %. Non-rigid interface motion is shared by all channels: moving one
+channel removes a fraction of the order of ``1 / n`` of it. Only an error concentrated in one channel or one
+sensor is removed almost entirely by the right alternative (measured on the simulated bench: a reversed
+channel or a sensor 10 mm off, > 99.9 % on exact data). :data:`MATERIAL` (a relative residual power of 1e-4,
+a 1 % RMS error) keeps the diagnosis quiet where nothing that matters is wrong.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from frfid.vpt.modes import VP_DIRECTIONS, weighted_inverse
+
+EXPLAIN_FRACTION = 0.75
+"""An alternative is named when it removes at least this fraction of the side's residual power."""
+TIE_FACTOR = 2.0
+"""Alternatives whose residual is within this factor of the best count as equally good (the simplest wins)."""
+MATERIAL = 1e-4
+"""Mean relative residual power (over lines) below which no channel is named (1 % RMS of the response)."""
+OUTLIER_FACTOR = 10.0
+"""A channel whose median residual exceeds this multiple of the others' median is named as inconsistent even
+when no single alternative explains it."""
+MAX_FINDINGS = 3
+"""Most channels named per virtual point and side."""
+DIAGNOSIS_LINES = 400
+"""Lines (evenly spread) the diagnosis refits on."""
+ITERATIONS = 40
+"""Alternating least-squares passes for the direction and position alternatives."""
+AXIS_MATCH_DEG = 5.0
+"""A fitted direction within this angle of another axis of the sensor (or a global axis) is named as that axis."""
+
+
+@dataclass
+class Finding:
+    """A channel that does not fit, and what explains it.
+
+    Attributes
+    ----------
+    channel
+        The channel (DOF name; for a position, the sensor's channels).
+    problem
+        ``"reversed"``, ``"direction"``, ``"position"`` or ``"inconsistent"``.
+    detail
+        One sentence for the user.
+    before, after
+        The side's mean relative residual power before and after the correction.
+    value
+        What was fitted: the direction vector (and gain), or the position offset in m.
+    """
+
+    vp: int
+    kind: str
+    channel: str
+    problem: str
+    detail: str
+    before: float
+    after: float
+    value: list[float] = field(default_factory=list)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"vp": self.vp, "kind": self.kind, "channel": self.channel, "problem": self.problem,
+                "detail": self.detail, "residual_before": self.before, "residual_after": self.after,
+                "value": self.value}
+
+
+@dataclass
+class SideConsistency:
+    """Indicators of one virtual point's sensor or impact side (see the module docstring)."""
+
+    vp: int
+    kind: str
+    channels: list[str]
+    overall: np.ndarray
+    residual: np.ndarray
+    condition: float
+    directions: tuple[str, ...]
+    chi2: np.ndarray | None = None
+    findings: list[Finding] = field(default_factory=list)
+
+    def to_dict(self) -> dict[str, Any]:
+        med = np.nanmedian(self.residual, axis=0) if self.residual.size else np.zeros(0)
+        out: dict[str, Any] = {
+            "vp": self.vp, "kind": self.kind, "directions": list(self.directions), "condition": self.condition,
+            "overall_median": _f(np.nanmedian(self.overall)), "overall_min": _f(np.nanmin(self.overall)),
+            "channels": {c: {"residual_median": _f(m), "consistency_median": _f(1.0 - m)}
+                         for c, m in zip(self.channels, med, strict=True)},
+            "findings": [f.to_dict() for f in self.findings]}
+        if self.chi2 is not None:
+            chi = np.nanmedian(self.chi2, axis=0)
+            for c, x in zip(self.channels, chi, strict=True):
+                out["channels"][c]["chi2_median"] = _f(x)
+        return out
+
+
+def _f(x: Any) -> float | None:
+    x = float(x)
+    return x if np.isfinite(x) else None
+
+
+@dataclass
+class Consistency:
+    """All indicators of a transformation: per side, ``cond(H_vp)`` per virtual point and line, and findings."""
+
+    frequency: np.ndarray
+    sensors: dict[int, SideConsistency]
+    impacts: dict[int, SideConsistency]
+    cond_vp: dict[int, np.ndarray]
+    length: dict[int, float]
+
+    @property
+    def findings(self) -> list[Finding]:
+        return [f for side in (*self.sensors.values(), *self.impacts.values()) for f in side.findings]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"sensors": {str(k): v.to_dict() for k, v in self.sensors.items()},
+                "impacts": {str(k): v.to_dict() for k, v in self.impacts.items()},
+                "cond_vp": {str(k): {"median": _f(np.nanmedian(c)), "max": _f(np.nanmax(c)),
+                                     "scaling_length_m": self.length[k]} for k, c in self.cond_vp.items()},
+                "findings": [f.to_dict() for f in self.findings]}
+
+
+# ---------------------------------------------------------------------- indicators
+def side_data(H: np.ndarray, side: Any, other_index: int) -> tuple[np.ndarray, np.ndarray]:
+    """``Y`` ``(n_lines, n, c)`` of a side (its channels first) and the indices of the other-axis channels used
+    (those measured with all of the side's channels)."""
+    if side.kind == "sensor":
+        sub = H[0, side.index, :]
+        cols = np.flatnonzero(~np.isnan(sub).any(axis=0))
+        return H[:, side.index][:, :, cols], cols
+    sub = H[0, :, side.index]
+    rows = np.flatnonzero(~np.isnan(sub).any(axis=0))
+    return np.swapaxes(H[:, rows][:, :, side.index], 1, 2), rows
+
+
+def indicators(Y: np.ndarray, R: np.ndarray, w: np.ndarray, V: np.ndarray | None = None
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """Overall consistency ``(n_lines,)``, channel residuals ``(n_lines, n)`` and χ² ``(n_lines, n)`` (None
+    without ``V``) of ``Y`` ``(n_lines, n, c)`` against the modes ``R`` ``(n, k)`` with weights ``w``."""
+    T = weighted_inverse(R, w)
+    P = np.eye(R.shape[0]) - R @ T
+    E = np.matmul(P, Y)
+    e2, y2 = np.abs(E) ** 2, np.abs(Y) ** 2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        overall = 1.0 - np.einsum("n,lnc->l", w, e2) / np.einsum("n,lnc->l", w, y2)
+        resid = e2.sum(axis=2) / y2.sum(axis=2)
+        chi2 = None
+        if V is not None:
+            expect = np.matmul(P**2, V).sum(axis=2)
+            chi2 = e2.sum(axis=2) / expect
+    return overall, resid, chi2
+
+
+def scaled_cond(block: np.ndarray, directions: tuple[str, ...], length: float) -> np.ndarray:
+    """``cond`` per line of a square VP block, rotations and moments scaled by ``length`` (see module doc)."""
+    d = np.array([length if x.startswith("R") else 1.0 for x in directions])
+    B = block * d[None, :, None] * d[None, None, :]
+    out = np.full(B.shape[0], np.nan)
+    ok = np.isfinite(B).all(axis=(1, 2))
+    if ok.any():
+        s = np.linalg.svd(B[ok], compute_uv=False)
+        with np.errstate(divide="ignore"):
+            out[ok] = s[:, 0] / s[:, -1]
+    return out
+
+
+def evaluate(result: Any, variance: np.ndarray | None = None) -> Consistency:
+    """The indicators and diagnosis of a :class:`~frfid.vpt.transform.VPTResult`.
+
+    Parameters
+    ----------
+    result
+        The transformation.
+    variance
+        Noise variance of the measured entries (default the measured data's own ``variance``), for χ².
+    """
+    data = result.measured
+    H = data.values
+    V = variance if variance is not None else data.variance
+    sides: dict[str, dict[int, SideConsistency]] = {"sensor": {}, "impact": {}}
+    for side in (*result.sensors, *result.impacts):
+        Y, other = side_data(H, side, 0)
+        Vs = None
+        if V is not None:
+            Vs = V[:, side.index][:, :, other] if side.kind == "sensor" else np.swapaxes(
+                V[:, other][:, :, side.index], 1, 2)
+        names = [c.name for c in side.channels]
+        if Y.shape[2] == 0:
+            n = len(names)
+            sc = SideConsistency(side.vp.node, side.kind, names, np.full(H.shape[0], np.nan),
+                                 np.full((H.shape[0], n), np.nan), side.rank.condition, side.directions)
+        else:
+            overall, resid, chi2 = indicators(Y, side.R, side.weights, Vs)
+            sc = SideConsistency(side.vp.node, side.kind, names, overall, resid, side.rank.condition,
+                                 side.directions, chi2)
+            from frfid.vpt.diagnose import diagnose
+
+            sc.findings = diagnose(side, Y, resid)
+        sides[side.kind][side.vp.node] = sc
+    cond: dict[int, np.ndarray] = {}
+    length: dict[int, float] = {}
+    out = result.data
+    for sa in result.sensors:
+        for sb in result.impacts:
+            if sa.vp.node != sb.vp.node or sa.directions != sb.directions:
+                continue
+            rows = [out.responses.index(d) for d in sa.dofs]
+            cols = [out.references.index(d) for d in sb.dofs]
+            L = sa.rank.length
+            cond[sa.vp.node] = scaled_cond(out.values[:, rows][:, :, cols], sa.directions, L)
+            length[sa.vp.node] = L
+    return Consistency(data.frequency, sides["sensor"], sides["impact"], cond, length)
+
+
+__all__ = ["VP_DIRECTIONS", "Consistency", "Finding", "SideConsistency", "evaluate", "indicators", "side_data"]
