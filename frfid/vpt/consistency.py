@@ -29,7 +29,7 @@ Notes
 -----
 The thresholds are fractions of the residual itself, not levels tuned to one test. Measurement noise is spread
 over all channels: refitting with 3 more parameters removes about ``3 / N`` of its power (``N`` the real
-numbers fitted, thousands), never 75 %. Non-rigid interface motion is shared by all channels: moving one
+numbers fitted, thousands), never 90 %. Non-rigid interface motion is shared by all channels: moving one
 channel removes a fraction of the order of ``1 / n`` of it. Only an error concentrated in one channel or one
 sensor is removed almost entirely by the right alternative (measured on the simulated bench: a reversed
 channel or a sensor 10 mm off, > 99.9 % on exact data). :data:`MATERIAL` (a relative residual power of 1e-4,
@@ -45,7 +45,7 @@ import numpy as np
 
 from frfid.vpt.modes import VP_DIRECTIONS, weighted_inverse
 
-EXPLAIN_FRACTION = 0.75
+EXPLAIN_FRACTION = 0.9
 """An alternative is named when it removes at least this fraction of the side's residual power."""
 TIE_FACTOR = 2.0
 """Alternatives whose residual is within this factor of the best count as equally good (the simplest wins)."""

@@ -79,9 +79,8 @@ def _point_motion(q: np.ndarray, r: np.ndarray) -> np.ndarray:
 
 def _real_lstsq(B: np.ndarray, y: np.ndarray, g: np.ndarray) -> np.ndarray:
     """Real ``x`` minimising ``Σ_l g_l Σ |y − B x|²`` for complex ``B`` ``(l, m, p)``, ``y`` ``(l, m)``."""
-    gl = g[:, None, None]
-    A = np.sum(gl * np.real(np.conj(B)[..., :, None] * B[..., None, :]), axis=(0, 1))
-    b = np.sum(g[:, None, None] * np.real(np.conj(B) * y[..., None]), axis=(0, 1))
+    A = np.einsum("l,lmp,lmq->pq", g, np.conj(B), B).real
+    b = np.einsum("l,lmp,lm->p", g, np.conj(B), y).real
     return np.linalg.lstsq(A, b, rcond=1e-10)[0]
 
 

@@ -207,8 +207,10 @@ class Geometry:
                              "virtual point", data_source)
         node = self.nodes.get(dof.node)
         if node is None:
-            raise InputError(f"{kind} {dof.name} has no geometry: node {dof.node} is not in {self.source}",
-                             data_source)
+            listed = sorted(d.name for k, d in self.channels if k == kind and d.node == dof.node)
+            hint = f" (it lists {', '.join(listed)} at that node)" if listed else ""
+            raise InputError(f"{kind} {dof.name} has no geometry: neither a {kind} row nor node {dof.node} in "
+                             f"{self.source}{hint}", data_source)
         return Channel(dof.positive(), node.position, self.direction(node, dof.direction), kind, None,
                        node.where)
 
