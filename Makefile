@@ -10,6 +10,9 @@ $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
 	$(BIN)/python -m pip install -q -e '.[dev,plot]'
+	# pyFBS (MIT), a test oracle for the virtual-point transformation: without its dependencies, which pull in
+	# PyQt5, VTK, pyvista, ansys-dpf, cvxpy and numba (hundreds of MB); its VPT needs only numpy, scipy, pandas
+	$(BIN)/python -m pip install -q --no-deps 'pyfbs==1.0.7'
 	touch $(STAMP)
 
 # Byte-compile frfid as pip does for a regular install (an editable install under PYTHONDONTWRITEBYTECODE=1

@@ -114,7 +114,7 @@ class SideConsistency:
     def to_dict(self) -> dict[str, Any]:
         med = np.nanmedian(self.residual, axis=0) if self.residual.size else np.zeros(0)
         out: dict[str, Any] = {
-            "vp": self.vp, "kind": self.kind, "directions": list(self.directions), "condition": self.condition,
+            "vp": self.vp, "kind": self.kind, "directions": list(self.directions), "condition": _f(self.condition),
             "overall_median": _f(np.nanmedian(self.overall)), "overall_min": _f(np.nanmin(self.overall)),
             "channels": {c: {"residual_median": _f(m), "consistency_median": _f(1.0 - m)}
                          for c, m in zip(self.channels, med, strict=True)},

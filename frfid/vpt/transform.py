@@ -136,7 +136,8 @@ class VPTResult:
         def side(s: SideTransform) -> dict[str, Any]:
             return {"vp": s.vp.node, "channels": [c.name for c in s.channels], "directions": list(s.directions),
                     "missing": list(s.rank.missing), "reason": s.reason or None,
-                    "condition": s.rank.condition, "length_m": s.rank.length}
+                    "condition": s.rank.condition if np.isfinite(s.rank.condition) else None,
+                    "length_m": s.rank.length}
         return {"sensors": [side(s) for s in self.sensors], "impacts": [side(s) for s in self.impacts],
                 "notices": list(self.notices)}
 
