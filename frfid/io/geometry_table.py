@@ -206,3 +206,23 @@ def read_geometry_toml(path: str | os.PathLike[str]) -> Geometry:
                 rec.setdefault("direction", "XYZ")
             add_record(geo, rec, f"[[{section}]] {k}", src, unit)
     return geo
+
+
+def table_csv(geometry: Geometry, sensors: list[DOF], impacts: list[DOF], unit: str = "m",
+              source: str | None = None) -> str:
+    """A CSV channel table of ``geometry``'s channels for these FRF DOFs (one row per channel, directions as
+    vectors) and its virtual points, positions in ``unit``."""
+    f = _factor(unit, "table", source or geometry.source)
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(["kind", "node", "direction", "x", "y", "z", "dx", "dy", "dz", "vp", "radius", "members", "unit"])
+    for vp in geometry.virtual_points:
+        members = " ".join(str(n) for n in sorted(vp.members)) if vp.members is not None else ""
+        w.writerow(["vp", vp.node, "", *(f"{x / f:.12g}" for x in vp.position), "", "", "", "",
+                    "" if vp.radius is None else f"{vp.radius / f:.12g}", members, unit])
+    for kind, dofs in (("sensor", sensors), ("impact", impacts)):
+        for d in dofs:
+            ch = geometry.channel(d, kind, source)
+            w.writerow([kind, d.node, d.direction, *(f"{x / f:.12g}" for x in ch.position),
+                        *(f"{x:.15g}" for x in ch.direction), "" if ch.vp is None else ch.vp, "", "", unit])
+    return buf.getvalue()

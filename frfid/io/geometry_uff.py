@@ -172,3 +172,24 @@ def read_geometry_uff(path: str | os.PathLike[str], length_unit: str | None = No
                                  "define (no dataset 2420 or 18 with it)", path)
         geo.nodes[n] = Node(n, geo.systems[def_cs].to_global(xyz), disp_cs, where)
     return geo
+
+
+def uff_geometry_sets(geometry: Geometry, nodes: list[int] | None = None) -> list[dict[str, Any]]:
+    """pyuff dataset dictionaries (2420 with every non-global coordinate system, then 2411) for ``nodes``
+    (default all), coordinates in metres (pair them with a dataset 164 in SI, as frfid's UFF writer puts)."""
+    import pyuff
+
+    wanted = sorted(geometry.nodes) if nodes is None else list(nodes)
+    labels = sorted({geometry.nodes[n].disp_cs for n in wanted} - {0})
+    sets = []
+    if labels:
+        cs = [geometry.systems[k] for k in labels]
+        sets.append(pyuff.prepare_2420(Part_UID=1, Part_Name="frfid", CS_sys_labels=labels,
+                                       CS_types=[0] * len(cs), CS_colors=[8] * len(cs),
+                                       CS_names=[c.name or f"CS{c.label}" for c in cs],
+                                       CS_matrices=[np.vstack([c.axes, c.origin]) for c in cs]))
+    pts = np.array([geometry.nodes[n].position for n in wanted])
+    sets.append(pyuff.prepare_2411(node_nums=np.array(wanted), def_cs=np.zeros(len(wanted), int),
+                                   disp_cs=np.array([geometry.nodes[n].disp_cs for n in wanted]),
+                                   color=np.full(len(wanted), 8), x=pts[:, 0], y=pts[:, 1], z=pts[:, 2]))
+    return sets
