@@ -73,7 +73,7 @@ class FRFData:
         Optional noise variance of each entry, ``E|δH_ij|²``, real ≥ 0, same shape as ``values`` and in the
         same SI units squared (e.g. (m/N)², (rad/(N·m))²); NaN where not known. Entries are taken as
         independent of one another: this is the diagonal of the covariance of ``vec(values)`` per line. Set by
-        transformations that know it (:func:`frfid.vpt.transform` propagates the measured channels' noise
+        transformations that know it (:func:`frfid.vpt.transformation` propagates the measured channels' noise
         into the virtual-point FRFs); readers leave it None.
 
     Notes

@@ -17,7 +17,7 @@ from frfid.frf import FRFData
 from frfid.simulate3d import bushing_bench
 from frfid.vpt import transform, transform_states
 from frfid.vpt.geometry import Channel, Geometry, VirtualPoint
-from frfid.vpt.transform import apply
+from frfid.vpt.transformation import apply
 
 F = np.linspace(20.0, 800.0, 40)
 """Lines, Hz (few: the FE solve of the bench is the slow part)."""

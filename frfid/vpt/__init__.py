@@ -9,23 +9,33 @@
     vp.consistency.to_dict()                 # sensor / impact consistency, conditioning, named bad channels
 
 The method is in ``docs/virtual-points.md``; modules: :mod:`~frfid.vpt.geometry` (data model),
-:mod:`~frfid.vpt.modes` (interface modes, rank), :mod:`~frfid.vpt.transform`, :mod:`~frfid.vpt.consistency`,
+:mod:`~frfid.vpt.modes` (interface modes, rank), :mod:`~frfid.vpt.transformation`, :mod:`~frfid.vpt.consistency`,
 :mod:`~frfid.vpt.diagnose`, :mod:`~frfid.vpt.noise`, :mod:`~frfid.vpt.command` (the ``frfid vpt`` command).
+
+Names are loaded on first use, so that ``from frfid.vpt.command import vpt_command`` (the CLI) imports click
+only.
 """
 
 from __future__ import annotations
 
+import importlib
 from typing import Any
 
-from frfid.vpt.geometry import Channel, CoordinateSystem, Geometry, Node, VirtualPoint
-from frfid.vpt.transform import VPTResult, transform, transform_states
+_NAMES = {
+    "Channel": "frfid.vpt.geometry", "CoordinateSystem": "frfid.vpt.geometry", "Geometry": "frfid.vpt.geometry",
+    "Node": "frfid.vpt.geometry", "VirtualPoint": "frfid.vpt.geometry", "VPTResult": "frfid.vpt.transformation",
+    "transform": "frfid.vpt.transformation", "transform_states": "frfid.vpt.transformation",
+    "read_geometry": "frfid.io.geometry",
+}
 
-__all__ = ["Channel", "CoordinateSystem", "Geometry", "Node", "VPTResult", "VirtualPoint", "read_geometry",
-           "transform", "transform_states"]
+__all__ = sorted(_NAMES)
 
 
-def read_geometry(*paths: Any, **kw: Any) -> Geometry:
-    """Read and merge geometry files (:func:`frfid.io.geometry.read_geometry`)."""
-    from frfid.io.geometry import read_geometry as _read
+def __getattr__(name: str) -> Any:
+    if name in _NAMES:
+        return getattr(importlib.import_module(_NAMES[name]), name)
+    raise AttributeError(f"module 'frfid.vpt' has no attribute {name!r}")
 
-    return _read(*paths, **kw)
+
+def __dir__() -> list[str]:
+    return __all__

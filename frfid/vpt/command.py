@@ -97,7 +97,7 @@ def run_vpt(measured: Sequence[str | os.PathLike[str]], geometry: Sequence[str |
     from frfid.io import read
     from frfid.io.geometry import read_geometry
     from frfid.vpt.noise import measured_variance, parse_noise
-    from frfid.vpt.transform import transform
+    from frfid.vpt.transformation import transform
 
     geo = read_geometry(*geometry, length_unit=length_unit)
     points = [parse_vp(t, length_unit) for t in vps] or None

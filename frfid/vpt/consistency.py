@@ -198,7 +198,7 @@ def scaled_cond(block: np.ndarray, directions: tuple[str, ...], length: float) -
 
 
 def evaluate(result: Any, variance: np.ndarray | None = None) -> Consistency:
-    """The indicators and diagnosis of a :class:`~frfid.vpt.transform.VPTResult`.
+    """The indicators and diagnosis of a :class:`~frfid.vpt.transformation.VPTResult`.
 
     Parameters
     ----------

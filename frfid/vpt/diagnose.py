@@ -223,7 +223,7 @@ def _lines(Y: np.ndarray) -> np.ndarray:
 
 def diagnose(side: Any, Y: np.ndarray, resid: np.ndarray,
              progress: Callable[[str], None] | None = None) -> list[Finding]:
-    """Findings for one side of a virtual point (:class:`~frfid.vpt.transform.SideTransform`), from its ``Y``
+    """Findings for one side of a virtual point (:class:`~frfid.vpt.transformation.SideTransform`), from its ``Y``
     ``(n_lines, n, c)`` and channel residuals ``(n_lines, n)``."""
     sel = _lines(Y)
     n = Y.shape[1]

@@ -11,7 +11,7 @@ noise models, evaluated on the rectangular channel matrix in the quantity the fi
 
 The transformation is linear, ``vec H_vp = (T_f ⊗ T_u) vec H``, so
 ``cov(vec H_vp) = (T_f ⊗ T_u) diag(vec V) (T_f ⊗ T_u)ᵀ`` (``T`` real). Its diagonal is
-``Var(H_vp) = (T_u ∘ T_u) V (T_f ∘ T_f)ᵀ`` (``∘`` element-wise), which :func:`frfid.vpt.transform.apply`
+``Var(H_vp) = (T_u ∘ T_u) V (T_f ∘ T_f)ᵀ`` (``∘`` element-wise), which :func:`frfid.vpt.transformation.apply`
 computes for every line at once and stores as the output's ``FRFData.variance``; :func:`block_covariance` gives
 the full covariance of one block per line (entries of a virtual point's block are correlated: they share
 channels).
