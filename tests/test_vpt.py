@@ -307,3 +307,61 @@ def test_vp_variance_reaches_output(bench, measured) -> None:
     r = transform(d, bench.geometry(), variance=V, consistency=False)
     assert r.data.variance is not None and r.data.variance.shape == r.data.values.shape
     assert np.isfinite(r.data.variance).all() and (r.data.variance > 0).all()
+
+
+def _edit(data: FRFData, fn) -> FRFData:
+    v = data.values.copy()
+    fn(v, data)
+    return FRFData(data.frequency, v, data.responses, data.references)
+
+
+def _swap(v, d):
+    i, j = d.responses.index(DOF(101, "X")), d.responses.index(DOF(101, "Y"))
+    v[:, [i, j]] = v[:, [j, i]]
+
+
+def _gain(v, d):
+    v[:, d.responses.index(DOF(101, "Z"))] *= 1.2
+
+
+def _impact(v, d):
+    v[:, :, d.references.index(DOF(113, "Y"))] *= -1
+
+
+@pytest.mark.parametrize(("edit", "problem", "channel", "text"), [
+    (_swap, "swapped", "101X+, 101Y+", "are swapped"),
+    (_gain, "direction", "101Z+", "reads 1.2 ×"),
+    (_impact, "reversed", "113Y+", "impact 113Y+ is reversed"),
+])
+def test_other_channel_errors_named(bench, measured, edit, problem, channel, text) -> None:
+    r = transform(_edit(measured["free_a"], edit), bench.geometry())
+    f = r.consistency.findings
+    assert len(f) == 1 and f[0].problem == problem and f[0].channel == channel and text in f[0].detail
+    assert f[0].after < 1e-8 * f[0].before
+
+
+def test_rotated_sensor_named_with_its_rotation(bench) -> None:
+    """Sensor 103 actually mounted turned 20° about Z while the geometry says it is aligned."""
+    from dataclasses import replace
+
+    from frfid.simulate3d import rotation
+
+    sensors = [replace(s, true_axes=s.axes @ rotation((0, 0, 1), 20.0).T) if s.node == 103 else s
+               for s in bench.sensors]
+    b = replace(bench, sensors=sensors)
+    r = transform(b.measure(F, ["free_a"])["free_a"], bench.geometry())
+    f = r.consistency.findings
+    assert len(f) == 1 and f[0].problem == "orientation" and f[0].channel.startswith("103X+")
+    assert np.allclose(f[0].value, np.radians(20.0) * np.array([0, 0, 1]), atol=1e-4)
+
+
+def test_zero_weight_keeps_a_bad_channel_out_but_checked(bench, measured) -> None:
+    """A reversed channel given weight 0: the VP FRFs are exact again (it is out of the fit), and the
+    consistency still names it."""
+    bad = _edit(measured["free_a"], lambda v, d: v.__setitem__((slice(None), d.responses.index(DOF(102, "Y"))),
+                                                                 -v[:, d.responses.index(DOF(102, "Y"))]))
+    r = transform(bad, bench.geometry(), sensor_weights={"102Y+": 0.0})
+    assert rel_err(r.data.values, bench.vp_receptance(F, "free_a").values) < EXACT_RTOL
+    assert r.consistency.findings and r.consistency.findings[0].channel == "102Y+"
+    with pytest.raises(InputError, match="not a sensor channel"):
+        transform(bad, bench.geometry(), sensor_weights={"999X+": 1.0})

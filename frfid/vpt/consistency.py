@@ -19,11 +19,13 @@ and every sensor channel measured with all of them — ``F = R T`` the projectio
 **Diagnosis.** A wrong position, a reversed or rotated sensor or a mislabelled direction makes one channel (or the
 three channels of one sensor) disagree with the others. Each alternative explanation is *fitted*, refitting the
 rigid modes with it: the channel's sign flipped (no free parameter); its direction and gain free (3 parameters:
-a rotated, mislabelled or mis-scaled channel); its sensor's position free (3 parameters, shared by the channels at
-that node). The alternative that lowers the side's residual power most — the simplest one when several do
-about as well (within :data:`TIE_FACTOR`) — is named, with what it found (the sign, the direction and angle, the
-offset in mm), when it removes at least :data:`EXPLAIN_FRACTION` of the residual and the residual is material
-(:data:`MATERIAL`). Then the correction is applied and the search repeated (:data:`MAX_FINDINGS`).
+a rotated, mislabelled or mis-scaled channel); two channels of one sensor swapped (none); its sensor's position
+free (3 parameters, shared by the channels at that node); its sensor turned by a free rotation (3 parameters).
+The alternative that lowers the side's residual power most — the simplest one when several do about as well
+(within :data:`TIE_FACTOR`, or leaving less than ``EXACT_SHARE`` of the residual) — is named, with what it found
+(the sign, the direction and angle, the offset in mm, the rotation), when it removes at least
+:data:`EXPLAIN_FRACTION` of the residual and the residual is material (:data:`MATERIAL`). Then the correction is
+applied and the search repeated (:data:`MAX_FINDINGS`).
 
 Notes
 -----
@@ -58,7 +60,7 @@ MAX_FINDINGS = 3
 """Most channels named per virtual point and side."""
 DIAGNOSIS_LINES = 400
 """Lines (evenly spread) the diagnosis refits on."""
-ITERATIONS = 40
+ITERATIONS = 100
 """Alternating least-squares passes for the direction and position alternatives."""
 AXIS_MATCH_DEG = 5.0
 """A fitted direction within this angle of another axis of the sensor (or a global axis) is named as that axis."""

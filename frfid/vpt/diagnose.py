@@ -10,7 +10,8 @@ reversed       the channel's direction is ``−e``                        0
 swapped        two channels of one sensor exchange their directions     0
 direction      the channel reads along a free vector ``d`` (gain too)   3 per channel
 position       the sensor sits at ``r + Δ``                             3 per sensor
-orientation    every channel of the sensor reads along its own ``d``    3 per channel
+orientation    the sensor is turned: its axes are ``Q e`` (``Q`` a      3 per sensor
+               rotation)
 =============  ======================================================  ===================
 
 Each is fitted jointly with the rigid modes (the free parameters and ``q`` alternately, by linear least squares,
@@ -41,7 +42,10 @@ from frfid.vpt.consistency import (
 )
 from frfid.vpt.modes import mode_rows, weighted_inverse
 
-_PARAMS = {"reversed": 0, "swapped": 0, "direction": 3, "position": 3, "orientation": 9}
+_PARAMS = {"reversed": 0, "swapped": 0, "direction": 3, "position": 3, "orientation": 3}
+EXACT_SHARE = 1e-6
+"""Alternatives leaving less than this share of the residual count as exact (and so as equally good: the simplest
+wins), whatever the best one's round-off."""
 
 
 @dataclass
@@ -121,6 +125,39 @@ def _fit_position(m: _Model, chans: list[int]) -> tuple[float, np.ndarray]:
     return m.fit(pos=pos)[0], delta
 
 
+def _rotation(v: np.ndarray) -> np.ndarray:
+    """Rotation matrix of the rotation vector ``v`` (rad)."""
+    from frfid.simulate3d import rotation
+
+    t = float(np.linalg.norm(v))
+    return np.eye(3) if t == 0 else rotation(v / t, np.degrees(t))
+
+
+def _fit_rotation(m: _Model, chans: list[int]) -> tuple[float, np.ndarray]:
+    """Alternate: ``q`` from the rigid fit, then a rotation ``Q`` of the sensor's stated axes (linearised about
+    the current ``Q``: ``d_s ← d_s + δ × d_s``); returns the residual and the rotation vector of ``Q`` (rad)."""
+    dirs = m.dirs.copy()
+    Q = np.eye(3)
+    S = np.inf
+    for _ in range(ITERATIONS):
+        S_new, q, _ = m.fit(dirs=dirs)
+        Bs, ys = [], []
+        for i in chans:
+            v = _point_motion(q, m.pos[i])
+            Bs.append(np.cross(dirs[i], v))  # δ · (d × v) = (δ × d) · v
+            ys.append(m.Y[:, i, :] - v @ dirs[i])
+        delta = _real_lstsq(np.concatenate(Bs, axis=1), np.concatenate(ys, axis=1), m.g)
+        Q = _rotation(delta) @ Q
+        dirs[chans] = m.dirs[chans] @ Q.T
+        if abs(S - S_new) <= 1e-6 * S_new:
+            break
+        S = S_new
+    angle = np.arccos(np.clip((np.trace(Q) - 1) / 2, -1.0, 1.0))
+    axis = np.array([Q[2, 1] - Q[1, 2], Q[0, 2] - Q[2, 0], Q[1, 0] - Q[0, 1]])
+    n = np.linalg.norm(axis)
+    return m.fit(dirs=dirs)[0], (axis / n * angle if n > 0 else np.zeros(3))
+
+
 def _candidates(m: _Model, names: list[str], nodes: list[int]) -> list[tuple[float, str, list[int], Any]]:
     """Every alternative's residual: ``(S, problem, channels, fitted value)``."""
     out: list[tuple[float, str, list[int], Any]] = []
@@ -142,8 +179,8 @@ def _candidates(m: _Model, names: list[str], nodes: list[int]) -> list[tuple[flo
                 d = m.dirs.copy()
                 d[[a, b]] = d[[b, a]]
                 out.append((m.fit(dirs=d)[0], "swapped", [a, b], None))
-            S, dirs = _fit_directions(m, members)
-            out.append((S, "orientation", members, dirs[members]))
+            S, rotvec = _fit_rotation(m, members)
+            out.append((S, "orientation", members, rotvec))
     return out
 
 
@@ -192,10 +229,11 @@ def _finding(vp: int, kind: str, problem: str, chans: list[int], value: Any, m: 
         text = f"{what} is{least} {dist:.3g} mm from its stated position (offset {_vec(value, 1e3, 'mm')})"
         val = [float(x) for x in value]
     else:
-        angs = [_angle(value[k], m.dirs[i]) for k, i in enumerate(chans)]
-        text = (f"sensor at node {nodes[chans[0]]} ({label}) is oriented differently from its stated axes "
-                f"(channels off by {', '.join(f'{a:.1f}°' for a in angs)})")
-        val = [float(x) for x in np.ravel(value)]
+        ang = float(np.degrees(np.linalg.norm(value)))
+        axis = value / np.linalg.norm(value) if ang > 0 else np.zeros(3)
+        text = (f"sensor at node {nodes[chans[0]]} ({label}) is turned {ang:.3g}° about {_vec(axis)} from its "
+                "stated axes")
+        val = [float(x) for x in value]
     return Finding(vp, kind, label, problem, text + tail, before, after, val)
 
 
@@ -210,7 +248,7 @@ def _apply(m: _Model, problem: str, chans: list[int], value: Any) -> None:
     elif problem == "position":
         m.pos[chans] = m.pos[chans] + value
     else:
-        m.dirs[chans] = value
+        m.dirs[chans] = m.dirs[chans] @ _rotation(value).T
 
 
 def _lines(Y: np.ndarray) -> np.ndarray:
@@ -245,7 +283,7 @@ def diagnose(side: Any, Y: np.ndarray, resid: np.ndarray,
         best = min(c[0] for c in cands)
         if best > (1.0 - EXPLAIN_FRACTION) * S0:
             break
-        good = [c for c in cands if c[0] <= TIE_FACTOR * max(best, 1e-300) or c[0] == best]
+        good = [c for c in cands if c[0] <= max(TIE_FACTOR * best, EXACT_SHARE * S0)]
         S, problem, chans, value = min(good, key=lambda c: (_PARAMS[c[1]] * len(c[2]), c[0]))
         found.append(_finding(side.vp.node, side.kind, problem, chans, value, m, names, nodes, S0, S))
         _apply(m, problem, chans, value)
