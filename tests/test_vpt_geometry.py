@@ -227,3 +227,20 @@ def test_vpt_command_bad_geometry_exit_2(tmp_path, case) -> None:
     assert r.exit_code == 2
     assert f"{meas}: sensor 101X+ has no geometry" in r.stderr
     assert "Traceback" not in r.stderr and not out.exists()
+
+
+def test_find_geometry_none_or_the_nodes(tmp_path) -> None:
+    from frfid.io.geometry import find_geometry
+
+    assert find_geometry("sample_data/joined_conn.uff") is None      # FRFs only
+    assert find_geometry("sample_data/paper_conn.h5") is None        # HDF5 without /geometry
+    g = find_geometry("sample_data/bushing_conn.uff")                 # FRFs with 2411/2420 in front
+    assert g is not None and len(g.nodes) == 18 and 1102 in g.systems
+
+
+def test_uff_damaged_node_record_named(tmp_path) -> None:
+    p = tmp_path / "bad.uff"
+    p.write_text("    -1\n  2411\n         7         0         0         8\n   1.0e+00   x.0e+00\n    -1\n")
+    with pytest.raises(InputError, match=r"dataset 1 \(2411\) could not be read") as exc:
+        read_geometry(p)
+    assert exc.value.path == str(p)

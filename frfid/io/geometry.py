@@ -55,3 +55,27 @@ def read_geometry(*paths: str | os.PathLike[str], length_unit: str | None = None
     for p in paths[1:]:
         geo = geo.merge(read_one(p, length_unit))
     return geo
+
+
+def find_geometry(path: str | os.PathLike[str]) -> Geometry | None:
+    """The geometry a file carries (a UFF with node datasets, an HDF5 file with ``/geometry``), or None when it
+    holds none — for ``frfid info``, which describes FRF files that may or may not carry geometry. Damaged
+    geometry is still an :class:`InputError`."""
+    from frfid.io import HDF5_SIGNATURE, read_bytes
+
+    head = read_bytes(path, 1024)
+    if head.startswith(HDF5_SIGNATURE):
+        from frfid.io.h5common import open_hdf5
+
+        with open_hdf5(path) as f:
+            if "geometry" not in f:
+                return None
+    elif head.lstrip(b" \t\r\n").startswith(b"-1"):
+        from frfid.io.geometry_uff import _sets
+
+        types, _ = _sets(path)
+        if not {15, 2411} & set(types):
+            return None
+    else:
+        return None
+    return read_one(path)

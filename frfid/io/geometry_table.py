@@ -163,7 +163,10 @@ def read_geometry_csv(path: str | os.PathLike[str], text: str | None = None) -> 
     lines = [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
     if not lines:
         raise InputError("the channel table is empty", path)
-    dialect = csv.Sniffer().sniff(lines[0], delimiters=",;\t") if lines else csv.excel
+    try:
+        dialect: Any = csv.Sniffer().sniff(lines[0], delimiters=",;\t")
+    except csv.Error:  # one column, or no delimiter the sniffer can tell: plain commas
+        dialect = csv.excel
     reader = csv.DictReader(io.StringIO("\n".join(lines)), dialect=dialect)
     fields = [str(h or "").strip().lower() for h in (reader.fieldnames or [])]
     for need in ("kind", "node"):
