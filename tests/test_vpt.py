@@ -365,3 +365,40 @@ def test_zero_weight_keeps_a_bad_channel_out_but_checked(bench, measured) -> Non
     assert r.consistency.findings and r.consistency.findings[0].channel == "102Y+"
     with pytest.raises(InputError, match="not a sensor channel"):
         transform(bad, bench.geometry(), sensor_weights={"999X+": 1.0})
+
+
+def test_block_covariance_matches_monte_carlo(bench, measured) -> None:
+    """Off-diagonal covariances of one VP block (entries share channels, so they correlate): the full covariance
+    of :func:`frfid.vpt.noise.block_covariance` against 4,000 noisy transforms, within 0.05 of the product of
+    the two entries' standard deviations (the sample correlation's sd is 1/√4000 = 0.016)."""
+    from frfid.vpt.noise import block_covariance
+
+    r = transform(measured["free_a"], bench.geometry(), consistency=False)
+    H0 = measured["free_a"].values[5]
+    V0 = (0.02 * np.abs(H0)) ** 2
+    rng = np.random.default_rng(11)
+    n = 4000
+    noise = (rng.standard_normal((n, *H0.shape)) + 1j * rng.standard_normal((n, *H0.shape))) * np.sqrt(V0 / 2)
+    out, _ = apply(H0[None] + noise, r.sensors, r.impacts, None, "mc", [])
+    d = (out - out.mean(axis=0)).reshape(n, -1)
+    sample = (d.T @ d.conj()) / n
+    C = block_covariance(r.sensors[0].T, r.impacts[0].T, V0[None])[0].reshape(36, 36)
+    sd = np.sqrt(np.diag(C))
+    assert np.max(np.abs(sample - C) / np.outer(sd, sd)) < 0.05
+    assert np.max(np.abs(C) / np.outer(sd, sd) - np.eye(36)) > 0.3  # the correlations are real, not negligible
+
+
+def test_floor_variance_on_a_rectangular_matrix() -> None:
+    """Noise ``a|H|² + b`` on smooth 3 × 5 FRFs over 2,000 lines: the floor model's per-entry fit gives back the
+    variance to within 30 % (median over lines and entries of the ratio)."""
+    from frfid.vpt.noise import floor_variance
+
+    f = np.linspace(10.0, 1000.0, 2000)
+    rng = np.random.default_rng(2)
+    H = (rng.uniform(0.5, 2.0, (1, 3, 5)) / (1 + 1j * f[:, None, None] / rng.uniform(50, 500, (1, 3, 5)))) * 1e-6
+    a, b = 0.02**2, (2e-9) ** 2
+    V = a * np.abs(H) ** 2 + b
+    noisy = H + (rng.standard_normal(H.shape) + 1j * rng.standard_normal(H.shape)) * np.sqrt(V / 2)
+    est = floor_variance(FRFData(f, noisy, [f"{k}X+" for k in range(1, 4)], [f"{k}Z+" for k in range(11, 16)]))
+    assert est.shape == H.shape
+    assert abs(np.median(est / V) - 1) < 0.3
