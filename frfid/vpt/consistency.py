@@ -160,12 +160,14 @@ def side_data(H: np.ndarray, side: Any, other_index: int) -> tuple[np.ndarray, n
     """``Y`` ``(n_lines, n, c)`` of a side (its channels first) and the indices of the other-axis channels used
     (those measured with all of the side's channels)."""
     if side.kind == "sensor":
-        sub = H[0, side.index, :]
+        sub = H[0][side.index, :]
         cols = np.flatnonzero(~np.isnan(sub).any(axis=0))
-        return H[:, side.index][:, :, cols], cols
-    sub = H[0, :, side.index]
-    rows = np.flatnonzero(~np.isnan(sub).any(axis=0))
-    return np.swapaxes(H[:, rows][:, :, side.index], 1, 2), rows
+        ix = np.ix_(side.index, cols)
+        return H[:, ix[0], ix[1]], cols
+    sub = H[0][:, side.index]
+    rows = np.flatnonzero(~np.isnan(sub).any(axis=1))
+    ix = np.ix_(rows, side.index)
+    return np.swapaxes(H[:, ix[0], ix[1]], 1, 2), rows
 
 
 def indicators(Y: np.ndarray, R: np.ndarray, w: np.ndarray, V: np.ndarray | None = None
@@ -175,7 +177,7 @@ def indicators(Y: np.ndarray, R: np.ndarray, w: np.ndarray, V: np.ndarray | None
     T = weighted_inverse(R, w)
     P = np.eye(R.shape[0]) - R @ T
     E = np.matmul(P, Y)
-    e2, y2 = np.abs(E) ** 2, np.abs(Y) ** 2
+    e2, y2 = E.real**2 + E.imag**2, Y.real**2 + Y.imag**2
     with np.errstate(divide="ignore", invalid="ignore"):
         overall = 1.0 - np.einsum("n,lnc->l", w, e2) / np.einsum("n,lnc->l", w, y2)
         resid = e2.sum(axis=2) / y2.sum(axis=2)
@@ -187,15 +189,18 @@ def indicators(Y: np.ndarray, R: np.ndarray, w: np.ndarray, V: np.ndarray | None
 
 
 def scaled_cond(block: np.ndarray, directions: tuple[str, ...], length: float) -> np.ndarray:
-    """``cond`` per line of a square VP block, rotations and moments scaled by ``length`` (see module doc)."""
+    """``cond`` per line of a square VP block, rotations and moments scaled by ``length`` (see module doc), from
+    the eigenvalues of ``BᴴB`` (σ²): accurate to about ``cond² × 1e-16`` relative, ample for a diagnostic up to
+    cond ~ 1e6; beyond that it is reported as very large (inf when ``BᴴB`` is numerically singular)."""
     d = np.array([length if x.startswith("R") else 1.0 for x in directions])
     B = block * d[None, :, None] * d[None, None, :]
     out = np.full(B.shape[0], np.nan)
     ok = np.isfinite(B).all(axis=(1, 2))
     if ok.any():
-        s = np.linalg.svd(B[ok], compute_uv=False)
-        with np.errstate(divide="ignore"):
-            out[ok] = s[:, 0] / s[:, -1]
+        Bk = B[ok]
+        lam = np.linalg.eigvalsh(np.matmul(np.conj(np.swapaxes(Bk, 1, 2)), Bk))  # σ² (faster than a batched SVD)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            out[ok] = np.sqrt(lam[:, -1] / np.maximum(lam[:, 0], 0.0))
     return out
 
 
