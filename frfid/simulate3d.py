@@ -29,6 +29,7 @@ import numpy as np
 from frfid.dof import DOF
 from frfid.frf import FRFData
 from frfid.vpt.geometry import Channel, CoordinateSystem, Geometry, Node, VirtualPoint
+from frfid.vpt.modes import rotation, skew
 
 DIRS = ("X", "Y", "Z", "RX", "RY", "RZ")
 
@@ -92,12 +93,6 @@ def element_matrices(p1: np.ndarray, p2: np.ndarray, s: Section) -> tuple[np.nda
     m[np.ix_(wy, wy)] = flip @ _plane_mass(mass, L) @ flip
     T = np.kron(np.eye(4), lam)
     return T.T @ k @ T, T.T @ m @ T
-
-
-def skew(r: np.ndarray) -> np.ndarray:
-    """``[r]×``: ``skew(r) @ v == r × v``."""
-    x, y, z = r
-    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
 
 
 @dataclass
@@ -197,14 +192,6 @@ class Frame:
         for k, (node, v) in enumerate(picks):
             S[k, 6 * idx[node]:6 * idx[node] + 6] = v
         return S
-
-
-def rotation(axis: Sequence[float], degrees: float) -> np.ndarray:
-    """Rotation matrix about ``axis`` by ``degrees`` (Rodrigues)."""
-    a = np.asarray(axis, float)
-    a = a / np.linalg.norm(a)
-    t = np.radians(degrees)
-    return np.cos(t) * np.eye(3) + np.sin(t) * skew(a) + (1 - np.cos(t)) * np.outer(a, a)
 
 
 @dataclass

@@ -268,7 +268,7 @@ def test_variance_propagation_matches_monte_carlo(bench, measured) -> None:
 
 def test_chi2_reads_one_for_pure_noise(bench, measured) -> None:
     """With the true noise variance given, the rigid-fit residual's χ² is about 1 per channel (rigid block)."""
-    from frfid.vpt.consistency import evaluate
+    from frfid.vpt.evaluate import evaluate
 
     d = measured["free_a"]
     rng = np.random.default_rng(3)

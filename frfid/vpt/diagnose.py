@@ -40,7 +40,7 @@ from frfid.vpt.consistency import (
     TIE_FACTOR,
     Finding,
 )
-from frfid.vpt.modes import mode_rows, weighted_inverse
+from frfid.vpt.modes import mode_rows, rotation, weighted_inverse
 
 _PARAMS = {"reversed": 0, "swapped": 0, "direction": 3, "position": 3, "orientation": 3}
 EXACT_SHARE = 1e-6
@@ -127,8 +127,6 @@ def _fit_position(m: _Model, chans: list[int]) -> tuple[float, np.ndarray]:
 
 def _rotation(v: np.ndarray) -> np.ndarray:
     """Rotation matrix of the rotation vector ``v`` (rad)."""
-    from frfid.simulate3d import rotation
-
     t = float(np.linalg.norm(v))
     return np.eye(3) if t == 0 else rotation(v / t, np.degrees(t))
 

@@ -41,6 +41,20 @@ POOR_CONDITION = 100.0
 """Scaled condition number of ``R`` above which a notice warns that the channels amplify noise strongly."""
 
 
+def skew(r: np.ndarray) -> np.ndarray:
+    """``[r]×``: ``skew(r) @ v == r × v``."""
+    x, y, z = r
+    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+
+
+def rotation(axis: Sequence[float], degrees: float) -> np.ndarray:
+    """Rotation matrix about ``axis`` by ``degrees`` (Rodrigues)."""
+    a = np.asarray(axis, float)
+    a = a / np.linalg.norm(a)
+    t = np.radians(degrees)
+    return np.cos(t) * np.eye(3) + np.sin(t) * skew(a) + (1 - np.cos(t)) * np.outer(a, a)
+
+
 def mode_rows(positions: np.ndarray, directions: np.ndarray) -> np.ndarray:
     """``R``: one row ``[eᵀ, (r × e)ᵀ]`` per channel, shape ``(n, 6)``.
 

@@ -274,7 +274,7 @@ def transform(data: FRFData, geometry: Geometry, virtual_points: Sequence[Virtua
         Noise variance of each measured entry, same shape as ``data.values`` (SI squared; default
         ``data.variance``); propagated into the output's ``variance``.
     consistency
-        Also compute the consistency indicators (:func:`frfid.vpt.consistency.evaluate`).
+        Also compute the consistency indicators (:func:`frfid.vpt.evaluate.evaluate`).
 
     Returns
     -------
@@ -319,7 +319,7 @@ def transform(data: FRFData, geometry: Geometry, virtual_points: Sequence[Virtua
                   variance=var)
     result = VPTResult(out, data, sensors, impacts, notices)
     if consistency:
-        from frfid.vpt.consistency import evaluate
+        from frfid.vpt.evaluate import evaluate
 
         result.consistency = evaluate(result)
     return result
