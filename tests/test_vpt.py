@@ -402,3 +402,30 @@ def test_floor_variance_on_a_rectangular_matrix() -> None:
     est = floor_variance(FRFData(f, noisy, [f"{k}X+" for k in range(1, 4)], [f"{k}Z+" for k in range(11, 16)]))
     assert est.shape == H.shape
     assert abs(np.median(est / V) - 1) < 0.3
+
+
+def test_joint_chain_with_the_robust_step_is_right_or_not_determined(bench, measured) -> None:
+    """On exact data over 40 coarse lines the robust step and the screening leave some coupling entries without a
+    single informative line (the X–RY coupling, 2 kN/rad, among them). Such an entry is not determined (no
+    interval) — never an estimate of 0 with a zero-width interval."""
+    import math
+
+    from frfid.engine import identify
+
+    dirs = ("X", "Y", "Z", "RX", "RY", "RZ")
+    conn, fa, fb = (r.data for r in transform_states(
+        [measured["assembled"], measured["free_a"], measured["free_b"]], bench.geometry(), consistency=False))
+    conns = _joint_connections(conn, [fa, fb], "full")
+    res = identify(conn, [fa, fb], conns)
+    undetermined = 0
+    for c in conns:
+        i = dirs.index(c.dofs[0].direction)
+        j = i if c.kind == "pair" else dirs.index(c.dofs[1].direction)
+        for name, M in (("stiffness", bench.K), ("damping", bench.C)):
+            est = res[c.name][name]
+            if not math.isfinite(est.std_error):
+                undetermined += 1
+                continue
+            scale = abs(M[i, j]) if M[i, j] else abs(M[i, i] * M[j, j]) ** 0.5
+            assert abs(est.value - M[i, j]) < 1e-6 * scale, (c.name, name, est, M[i, j])
+    assert undetermined > 0  # the case this guards: some entries lose every line here

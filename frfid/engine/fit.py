@@ -242,8 +242,9 @@ def _solve_spd(N: np.ndarray) -> tuple[np.ndarray, bool, np.ndarray]:
     as undetermined (the caller reports it with no interval instead of the minimum-norm value, which is a tight
     wrong number, e.g. k = 0).
 
-    Parameters without any information (a zero row: a connection left out of the fit) get zero rows and columns
-    and do not count as ill-posed.
+    Parameters without any information (a zero row: a connection left out of the fit, or one whose every line
+    the screening and the robust step removed) get zero rows and columns; they are returned as undetermined (an
+    estimate of 0 from no data is not a result) but do not count as ill-posed.
 
     Returns
     -------
@@ -253,7 +254,7 @@ def _solve_spd(N: np.ndarray) -> tuple[np.ndarray, bool, np.ndarray]:
     """
     live = np.diagonal(N) > 0
     out = np.zeros_like(N)
-    undetermined = np.zeros(N.shape[0], dtype=bool)
+    undetermined = ~live
     sub = N[np.ix_(live, live)]
     if sub.size == 0:
         return out, True, undetermined

@@ -40,6 +40,10 @@ def estimate_parameters(f: Fitted) -> tuple[list[ConnectionResult], list[str]]:
             cr.warnings = [f"not determined: on every line the FRFs at {names(cr.connection.dofs)} are too noisy "
                            f"for their inverse (relative error of the inverse > {ENTRY_NONLINEARITY_MAX:g}); the "
                            "value shown is biased and has no interval"]
+    info = (fit.h[:, None] * f.stats.diag_F).sum(axis=0)  # (E,): what the used lines tell of each connection
+    for e in np.nonzero((info <= 0) & ~undetermined)[0]:
+        results[e].warnings = ["not determined: no line of the fit informs it (the lines that did were left out "
+                               "as sensitive, as outliers or as too noisy for first-order propagation); no interval"]
     warnings = []
     if not fit.well_posed:
         warnings.append(f"the {mdl.name} model's parameters are not all determined by these lines (normal matrix "
