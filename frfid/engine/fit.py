@@ -101,12 +101,15 @@ class LineStats:
         F = w @ (Be * Bf)
         wz = w * z
         y = wz.real @ B + 1j * (wz.imag @ B)
-        Q = ((w * w * var) @ (Be * Bf)).astype(np.complex128)
-        if len(cov_pairs):
-            t, u = cov_pairs[:, 0], cov_pairs[:, 1]
-            X = w[:, t] * w[:, u] * cov
-            K1, K2 = Be[t] * Bf[u], Be[u] * Bf[t]
-            Q += _cmatmul(X, K1) + _cmatmul(X.conj(), K2)
+        if len(cov_pairs) * len(pairs) > DENSE_Q_WORK:
+            Q = _q_dense(w, var, cov, B, cov_pairs, groups, pairs)
+        else:
+            Q = ((w * w * var) @ (Be * Bf)).astype(np.complex128)
+            if len(cov_pairs):
+                t, u = cov_pairs[:, 0], cov_pairs[:, 1]
+                X = w[:, t] * w[:, u] * cov
+                K1, K2 = Be[t] * Bf[u], Be[u] * Bf[t]
+                Q += _cmatmul(X, K1) + _cmatmul(X.conj(), K2)
         return cls(omega, z, w, var, F, y, Q, pairs, groups)
 
     @property
@@ -129,6 +132,55 @@ class LineStats:
         pos = {(int(e), int(f)): i for i, (e, f) in enumerate(self.pairs)}
         ix = np.array([[pos[(e, f)] for f in g] for e in g], dtype=np.intp)
         return X[:, ix]
+
+
+DENSE_Q_WORK = 20_000
+"""Entry-pair covariances × connection pairs above which :meth:`LineStats.build` forms each line's ``Bᵀ W C W B``
+as a product of dense per-line matrices (:func:`_q_dense`) instead of one sum per entry pair and connection pair
+(a full 6 × 6 joint: 3,003 entry pairs × 441 connection pairs)."""
+DENSE_Q_LINES = 256
+"""Lines per block of :func:`_q_dense` (its per-line covariance matrices stay a few tens of MB)."""
+
+
+def _q_dense(w: np.ndarray, var: np.ndarray, cov: np.ndarray, B: np.ndarray, cov_pairs: np.ndarray,
+             groups: tuple[tuple[int, ...], ...], pairs: np.ndarray) -> np.ndarray:
+    """``Q = Bᵀ W C W B`` at ``pairs`` per line, ``C`` each line's Hermitian covariance of the touched entries
+    (``var`` on its diagonal, ``cov`` at ``cov_pairs`` and their conjugates below), group by group and in blocks of
+    lines."""
+    n = w.shape[0]
+    Q = np.zeros((n, len(pairs)), dtype=np.complex128)
+    pos = {(int(e), int(f)): i for i, (e, f) in enumerate(pairs)}
+    for g in groups:
+        gi = list(g)
+        ent = np.nonzero((np.abs(B[:, gi]) > 0).any(axis=1))[0]
+        k = ent.size
+        local = np.full(B.shape[0], -1, dtype=np.intp)
+        local[ent] = np.arange(k)
+        inside = np.nonzero((local[cov_pairs[:, 0]] >= 0) & (local[cov_pairs[:, 1]] >= 0))[0] if len(cov_pairs) \
+            else np.zeros(0, np.intp)
+        ti, ui = local[cov_pairs[inside, 0]], local[cov_pairs[inside, 1]]
+        # each of the k × k positions of C takes a column of [var | cov | conj(cov) | 0]
+        src_of = np.full((k, k), k + 2 * inside.size, dtype=np.intp)
+        src_of[np.arange(k), np.arange(k)] = np.arange(k)
+        src_of[ti, ui] = k + np.arange(inside.size)
+        src_of[ui, ti] = k + inside.size + np.arange(inside.size)
+        Bg = B[np.ix_(ent, gi)]
+        cols = np.array([[pos[(e, f)] for f in gi] for e in gi], dtype=np.intp).reshape(-1)
+        for lo in range(0, n, DENSE_Q_LINES):
+            sl = slice(lo, min(n, lo + DENSE_Q_LINES))
+            L = sl.stop - lo
+            cv = cov[sl][:, inside]
+            zero = np.zeros((L, 1))
+            we = w[sl][:, ent]
+            ww = (we[:, :, None] * we[:, None, :]).reshape(L * k, k)
+            parts = []
+            for src in (np.concatenate([var[sl][:, ent], cv.real, cv.real, zero], axis=1),
+                        np.concatenate([np.zeros((L, k)), cv.imag, -cv.imag, zero], axis=1)):
+                Cw = np.take(src, src_of.reshape(-1), axis=1).reshape(L * k, k) * ww  # W C W, real or imaginary part
+                X = (Cw @ Bg).reshape(L, k, -1)  # W C W B: one product over all lines
+                parts.append((np.swapaxes(X, 1, 2).reshape(-1, k) @ Bg).reshape(L, len(gi), len(gi)))  # its Bᵀ, ᵀ
+            Q[sl, cols] = np.swapaxes(parts[0] + 1j * parts[1], 1, 2).reshape(L, -1)
+    return Q
 
 
 def _cmatmul(X: np.ndarray, K: np.ndarray) -> np.ndarray:

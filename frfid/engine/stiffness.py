@@ -134,6 +134,8 @@ def propagate(Z: np.ndarray, U: np.ndarray, quads: np.ndarray) -> np.ndarray:
     out = np.zeros((n, len(quads)), dtype=np.complex128)
     if len(quads) == 0:
         return out
+    if len(quads) > DENSE_QUADS_PER_DOF * Z.shape[1]:
+        return _propagate_dense(Z, U, quads)
     Ud = np.diagonal(U, axis1=1, axis2=2)
     U0 = U.copy()
     U0[:, np.arange(U.shape[1]), np.arange(U.shape[1])] = 0.0
@@ -151,6 +153,32 @@ def propagate(Z: np.ndarray, U: np.ndarray, quads: np.ndarray) -> np.ndarray:
         t3 = np.sum(Ud[:, None, :] * a * b * (a2 * b2).conj(), axis=-1)
         out[:, rest] = t1 + t2 + t3
     return out
+
+
+DENSE_QUADS_PER_DOF = 16
+"""More covariances than this many per DOF (a full multi-DOF joint: every pair of its 78 entries at 12 DOFs) are
+formed as one product per line over the matrix's independent entries (:func:`_propagate_dense`), not entry pair by
+entry pair: the same sums, in batched matrix products instead of large elementwise temporaries (a full 6 × 6 joint
+at 1,600 lines: 50 s → s)."""
+
+
+def _propagate_dense(Z: np.ndarray, U: np.ndarray, quads: np.ndarray) -> np.ndarray:
+    """:func:`propagate` through the sensitivities of the entries to the independent entries of ``δH``.
+
+    ``δZ_kl = −Σ_{i≤j} G_kl,ij δH_ij`` with ``G_kl,ij = Z_ki Z_jl + Z_kj Z_il`` (``i < j``) and ``Z_ki Z_il``
+    (``i = j``), so the covariance of the entries needed is ``G diag(U_ij) Gᴴ`` — a batched matrix product.
+    """
+    m = Z.shape[1]
+    iu, ju = np.triu_indices(m)
+    ends = np.concatenate([quads[:, :2], quads[:, 2:]])
+    entries, inverse = np.unique(ends, axis=0, return_inverse=True)
+    inverse = inverse.reshape(-1)
+    q = len(quads)
+    a, b = Z[:, entries[:, 0], :], Z[:, entries[:, 1], :]  # (n, K, m): rows k and l of Z for each entry needed
+    G = a[:, :, iu] * b[:, :, ju] + a[:, :, ju] * b[:, :, iu]
+    G[:, :, iu == ju] *= 0.5
+    C = np.matmul(G * U[:, iu, ju][:, None, :], np.conj(np.swapaxes(G, 1, 2)))  # (n, K, K)
+    return C[:, inverse[:q], inverse[q:]]
 
 
 def untouched_variances(Z: np.ndarray, U: np.ndarray, mask: np.ndarray) -> np.ndarray:
