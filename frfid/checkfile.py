@@ -30,6 +30,7 @@ from pathlib import Path
 from typing import Any
 
 from frfid.checks import Expectation, make_expectation
+from frfid.engine.options import NOISE_MODELS
 from frfid.errors import InputError
 from frfid.pipeline import MODELS, IdentifyOptions
 
@@ -299,8 +300,8 @@ def _options(table: dict[str, Any], base: IdentifyOptions, text: str, line: int,
                 raise bad('"si" or "file"')
             changes[key] = value
         elif key == "noise":
-            if value not in ("auto", "coherence", "floor", "relative"):
-                raise bad('"auto", "coherence", "floor" or "relative"')
+            if value not in NOISE_MODELS:
+                raise bad(", ".join(f'"{m}"' for m in NOISE_MODELS[:-1]) + f' or "{NOISE_MODELS[-1]}"')
             changes[key] = value
         elif key == "covariance":
             if value not in ("empirical", "model"):

@@ -16,6 +16,7 @@ import click
 
 from frfid import __version__
 from frfid.errors import InputError
+from frfid.vpt.command import vpt_command
 
 EXIT_OK, EXIT_CHECKS, EXIT_INPUT = 0, 1, 2
 H5_DOFS_HELP = "DOF-name dataset(s) in HDF5/MATLAB files: one list, or RESP,REF."
@@ -137,6 +138,15 @@ def identify_options(fn: Callable[..., Any]) -> Callable[..., Any]:
         click.option("--side-a", metavar="NODES", help="In-situ: nodes on side A (e.g. 1,2,3,21), to check the "
                                                        "in-situ condition with their DOFs."),
         click.option("--side-b", metavar="NODES", help="In-situ: nodes on side B (e.g. 101,102)."),
+        click.option("--geometry", "geometry", multiple=True, metavar="FILE",
+                     help="Channels measured around the joints: geometry (UFF 2411/2420/15, HDF5, CSV or TOML "
+                          "channel table; repeatable) to turn each state into virtual-point FRFs first. See "
+                          "docs/virtual-points.md."),
+        click.option("--vp", "vp", multiple=True, metavar="NODE:X,Y,Z[:r=R][:nodes=LIST]",
+                     help="A virtual point (position in m, or --length-unit; its channels by radius or node list); "
+                          "repeatable. Default: the geometry's (with neither --geometry: the files' own)."),
+        click.option("--length-unit", metavar="UNIT", help="Unit of coordinates a geometry file does not state "
+                                                           "and of --vp positions (default m)."),
         click.option("--band", metavar="FMIN:FMAX", help="Use only lines in this band (Hz)."),
         click.option("--exclude", multiple=True, metavar="FMIN:FMAX", help="Leave out this band (Hz); repeatable."),
         click.option("--model", type=click.Choice(["kd", "kdm", "hysteretic", "fractional"]), default="kd",
@@ -147,9 +157,11 @@ def identify_options(fn: Callable[..., Any]) -> Callable[..., Any]:
         click.option("--averages", type=click.IntRange(1), help="Number of averages behind the FRFs, for the "
                                                                 "coherence noise model; overrides what the files "
                                                                 "say (the report's notices say so)."),
-        click.option("--noise", type=click.Choice(["auto", "coherence", "floor", "relative"]), default="auto",
-                     show_default=True, help="Noise model: from coherence when both files carry it, else floor "
-                                             "(relative + additive, estimated from the FRFs); relative: ∝ |H|."),
+        click.option("--noise", type=click.Choice(["auto", "variance", "coherence", "floor", "relative"]),
+                     default="auto", show_default=True,
+                     help="Noise model: the variances the data carry (virtual points) when both states do, else "
+                          "from coherence when both files carry it, else floor (relative + additive, estimated "
+                          "from the FRFs); relative: ∝ |H|."),
         click.option("--covariance", type=click.Choice(["empirical", "model"]), default="empirical",
                      show_default=True, help="Intervals from the fit's own residuals (correlated neighbouring "
                                              "lines and per-connection noise taken as found), or from the noise "
@@ -210,7 +222,7 @@ def options_from(kw: dict[str, Any]) -> Any:
         "expect": lambda v: tuple(parse_expectation(t) for t in v),
         "max_rel_ci": lambda v: tuple(parse_max_rel_ci(t) for t in v),
         "in_situ": bool,
-        "ground": tuple, "pair": tuple, "joint": tuple,
+        "ground": tuple, "pair": tuple, "joint": tuple, "geometry": tuple, "vp": tuple,
     }
     values: dict[str, Any] = {}
     try:
@@ -273,20 +285,31 @@ def reader_options(fn: Callable[..., Any]) -> Callable[..., Any]:
 @click.argument("file", type=click.Path(dir_okay=False))
 @click.option("--json", "as_json", is_flag=True, help="Print a JSON description instead of a table.")
 @reader_options
+@click.option("--geometry", "geometry", multiple=True, metavar="FILE",
+              help="Geometry of the file's channels (default: the geometry the file itself holds, if any): the "
+                   "virtual points' consistency is reported.")
+@click.option("--vp", "vp", multiple=True, metavar="NODE:X,Y,Z[:r=R][:nodes=LIST]", help="A virtual point.")
+@click.option("--length-unit", metavar="UNIT", help="Unit of coordinates a geometry file does not state.")
 def info(file: str, as_json: bool, quantity: str | None, h5_frf: str | None, h5_freq: str | None,
-         h5_dofs: str | None) -> None:
-    """Describe an FRF file: format, DOFs, quantity, units, lines, frequency range, coherence.
+         h5_dofs: str | None, geometry: tuple[str, ...] = (), vp: tuple[str, ...] = (),
+         length_unit: str | None = None) -> None:
+    """Describe an FRF file: format, DOFs, quantity, units, lines, frequency range, coherence; its geometry and
+    virtual points' consistency when it has channel geometry.
 
     \b
     Example:
       frfid info sample_data/paper_conn.uff
       frfid info --json measurement.h5 | jq .dofs
+      frfid info sample_data/bushing_free_a.uff --geometry sample_data/bushing_channels.csv
     """
-    from frfid.describe import describe
+    from frfid.describe import describe, describe_geometry
     from frfid.io import read
 
     data = read(file, quantity=quantity, h5_frf=h5_frf, h5_freq=h5_freq, h5_dofs=h5_dofs)
     desc = describe(data)
+    geo = describe_geometry(data, file, list(geometry), list(vp), length_unit)
+    if geo["geometry"] is not None:
+        desc.update(geo)
     if as_json:
         import json
 
@@ -583,3 +606,7 @@ def check(checkfile: str, junit_path: str | None, json_path: str | None, html_pa
                    tuple(inputs), force=force)
     status = run_checks(checkfile, jobs=jobs, junit_path=junit_path, json_path=json_path, html_path=html_path)
     sys.exit(status)
+
+
+# ---------------------------------------------------------------------------------------------------- vpt
+main.add_command(vpt_command)  # frfid/vpt/command.py: measured channels + geometry -> virtual-point FRFs

@@ -65,3 +65,48 @@ def _dof_units(data: FRFData) -> list[dict[str, Any]]:
                     "response": (response_label(u, kind, data.quantity) if known else None) or "unknown",
                     "excitation": (excitation_label(u, kind) if known else None) or "unknown"})
     return out
+
+
+def describe_geometry(data: FRFData, path: str, geometry: list[str], vps: list[str],
+                      length_unit: str | None = None) -> dict[str, Any]:
+    """The geometry ``frfid info`` finds (in the file itself, or in the ``geometry`` files) and, when it defines
+    virtual points the file's channels reach, their consistency (:mod:`frfid.vpt`).
+
+    Returns
+    -------
+    ``{"geometry": summary or None, "virtual_points": {"summary", "consistency"} or None}``
+    """
+    from frfid.io.geometry import find_geometry, read_geometry
+    from frfid.vpt.command import parse_vp
+    from frfid.vpt.transformation import transform
+
+    geo = read_geometry(*geometry, length_unit=length_unit) if geometry else find_geometry(path)
+    if geo is None:
+        return {"geometry": None, "virtual_points": None}
+    points = [parse_vp(t, length_unit) for t in vps] or None
+    out: dict[str, Any] = {"geometry": geo.summary(), "virtual_points": None}
+    if points or geo.virtual_points:
+        r = transform(data, geo, points)
+        out["virtual_points"] = {"transformation": r.summary(), "consistency": r.consistency.to_dict()}
+    return out
+
+
+def geometry_lines(desc: dict[str, Any]) -> list[tuple[str, str]]:
+    """``(label, text)`` rows of :func:`describe_geometry`'s output for the terminal."""
+    g, vp = desc.get("geometry"), desc.get("virtual_points")
+    if g is None:
+        return []
+    rows = [("geometry", f"{g['nodes']} nodes, {g['coordinate_systems']} coordinate systems, "
+                         f"{len(g['virtual_points'])} virtual point(s) ({g['source']})")]
+    if vp is None:
+        return rows
+    c = vp["consistency"]
+    for kind in ("sensors", "impacts"):
+        for node, side in c[kind].items():
+            sysr = side["systematic_residual"]
+            rows.append((f"VP {node} {kind}", f"{' '.join(side['directions'])}; consistency median "
+                         f"{side['overall_median']:.6f}; systematic residual {100 * (sysr['share'] or 0):.2g} % "
+                         f"(z = {sysr['z'] or 0:.2g}){'' if sysr['rigid'] else ': NOT RIGID'}"))
+    for f in c["findings"]:
+        rows.append(("channel", f["detail"]))
+    return rows

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -65,6 +65,12 @@ class IdentifyOptions(Options):
     side_a, side_b
         In-situ: node numbers on each side of the joints (beyond the joint nodes themselves, which the joint
         assigns); their DOFs check the in-situ condition.
+    geometry, vp, length_unit
+        Virtual points (:mod:`frfid.vpt`): geometry files (UFF 2411/2420/15, HDF5, CSV or TOML channel tables)
+        and ``NODE:X,Y,Z[:r=R][:nodes=LIST]`` points; with either, every state's measured channels are turned
+        into virtual-point FRFs first (the geometry defaults to the measured files themselves), their noise
+        (``noise``: of the channels) propagated. ``length_unit``: of coordinates a file does not state and of
+        ``vp`` positions (default m).
     """
 
     ground: tuple[str, ...] = ()
@@ -82,6 +88,9 @@ class IdentifyOptions(Options):
     in_situ: bool = False
     side_a: tuple[int, ...] = ()
     side_b: tuple[int, ...] = ()
+    geometry: tuple[str, ...] = ()
+    vp: tuple[str, ...] = ()
+    length_unit: str | None = None
 
     def settings(self) -> dict[str, Any]:
         """The settings section of the report (what a re-run needs to give the same numbers)."""
@@ -105,6 +114,8 @@ class IdentifyOptions(Options):
             "joint_matrix": self.joint_matrix,
             "in_situ": self.in_situ,
             **({"side_a": list(self.side_a), "side_b": list(self.side_b)} if self.in_situ else {}),
+            **({"geometry": list(self.geometry), "virtual_points": list(self.vp), "length_unit": self.length_unit}
+               if self.geometry or self.vp else {}),
         }
 
 
@@ -286,8 +297,18 @@ def identify_files(connected: str | os.PathLike[str], free: Sequence[str | os.Pa
     conn_data = read_state(connected, options)
     free_data = [read_state(p, options) for p in free]
     input_notices = check_inputs(conn_data, free_data, options) if free_data else []
-    conns, joints = _connections(options, conn_data, free_data)
+    vp = None
     engine = options.engine()
+    if options.geometry or options.vp:  # measured around the interface: to the virtual points first
+        from frfid.vpt.stage import to_virtual_points
+
+        states, vp = to_virtual_points([conn_data, *free_data], [connected, *free], options.geometry, options.vp,
+                                       length_unit=options.length_unit, noise=options.noise,
+                                       averages=options.averages)
+        conn_data, free_data = states[0], states[1:]
+        engine = replace(engine, noise="variance")  # the channels' noise, propagated
+        input_notices += vp.notices
+    conns, joints = _connections(options, conn_data, free_data)
     if options.in_situ:
         from frfid.engine.insitu import identify_in_situ
 
@@ -300,6 +321,8 @@ def identify_files(connected: str | os.PathLike[str], free: Sequence[str | os.Pa
         result = identify(conn_data, free_data, conns, engine, progress=progress, identity=checker)
         if checker is not None:
             checker.warn(result)
+    if vp is not None:
+        result.warnings += vp.judge(result)
     input_notices += averages_notices(options.averages, [conn_data, *free_data], result.noise_model)
     units, unit_notice = ReportUnits.choose(options.units, conn_data.units)
     if not conn_data.units.known:  # check_inputs made sure every file has the same unrecognised units
@@ -311,6 +334,8 @@ def identify_files(connected: str | os.PathLike[str], free: Sequence[str | os.Pa
     from frfid.quality import assess
 
     report["quality"] = {"connected": assess(conn_data), "free": [assess(d) for d in free_data]}
+    if vp is not None:
+        report["virtual_points"] = vp.report()
     if joints:
         from frfid.engine.joints import joint_reports
 

@@ -136,6 +136,11 @@ def matrix_summary(data: FRFData) -> dict[str, Any]:
     rows = {d: i for i, d in enumerate(data.responses)}
     cols = {d: j for j, d in enumerate(data.references)}
     measured = data.measured
+    if not set(rows) & set(cols):  # sensor channels × impacts elsewhere: no square matrix to complete
+        n = int(measured.sum())
+        return {"complete": bool(measured.all()), "rectangular": True, "size": int(measured.size), "measured": n,
+                "filled_by_reciprocity": [], "missing": [f"{r.name}/{c.name}" for r in data.responses
+                                                         for c in data.references if not measured[rows[r], cols[c]]]}
     filled, missing = [], []
     direct = 0
 
@@ -305,16 +310,22 @@ def summary_lines(q: dict[str, Any], limit: int | None = None) -> list[tuple[str
     if note:
         rows.append(("noise floor", note))
     m = q["matrix"]
-    if m["complete"] and not m["filled_by_reciprocity"]:
+    if m.get("rectangular"):
+        rows.append(("matrix", f"rectangular (responses and references at different DOFs, e.g. sensor channels "
+                               f"× impacts): {m['measured']} of {m['size']} pairs measured; a square matrix for "
+                               "identification needs virtual points (--geometry)"
+                               + (f", missing {_some(m['missing'])}" if m["missing"] else "")))
+    elif m["complete"] and not m["filled_by_reciprocity"]:
         text = f"complete: all {m['size']} pair{'s' if m['size'] > 1 else ''} measured"
     elif m["complete"]:
         text = (f"complete with reciprocity: {m['measured']} of {m['size']} pairs measured, "
-                f"{', '.join(m['filled_by_reciprocity'])} filled by H_ij = H_ji")
+                f"{_some(m['filled_by_reciprocity'])} filled by H_ij = H_ji")
     else:
-        text = f"incomplete: {m['measured']} of {m['size']} pairs measured, missing {', '.join(m['missing'])}"
+        text = f"incomplete: {m['measured']} of {m['size']} pairs measured, missing {_some(m['missing'])}"
         if m["filled_by_reciprocity"]:
-            text += f"; {', '.join(m['filled_by_reciprocity'])} filled by reciprocity"
-    rows.append(("matrix", text))
+            text += f"; {_some(m['filled_by_reciprocity'])} filled by reciprocity"
+    if not m.get("rectangular"):
+        rows.append(("matrix", text))
     res = q["resolution"]
     if res["step_hz"] is None:
         rows.append(("resolution", "too few lines to judge"))
@@ -333,3 +344,14 @@ def summary_lines(q: dict[str, Any], limit: int | None = None) -> list[tuple[str
 def _pct(x: float) -> str:
     p = 100.0 * x
     return f"{p:.2g} %" if p < 10 else f"{p:.0f} %"
+
+
+LIST_MAX = 12
+"""Most names a summary line lists (the JSON has them all)."""
+
+
+def _some(names: list[str]) -> str:
+    """Up to :data:`LIST_MAX` names, and how many more."""
+    if len(names) <= LIST_MAX:
+        return ", ".join(names)
+    return f"{', '.join(names[:LIST_MAX])} and {len(names) - LIST_MAX} more"

@@ -42,6 +42,10 @@ def print_info(desc: dict[str, Any]) -> None:
         from frfid.quality import summary_lines
 
         rows.extend(summary_lines(desc["quality"], limit=INFO_QUALITY_ROWS))
+    if desc.get("geometry"):
+        from frfid.describe import geometry_lines
+
+        rows.extend(geometry_lines(desc))
     from frfid.display import printable
 
     rows = [(k, printable(v)) for k, v in rows]  # labels and names from the file: no raw escape sequences

@@ -1,4 +1,4 @@
-"""Inputs of an identification: options checked, states aligned on common lines, the DOF sets chosen."""
+"""Inputs of an identification: the states aligned on common lines, the DOF sets chosen."""
 
 from __future__ import annotations
 
@@ -9,7 +9,6 @@ import numpy as np
 
 from frfid.dof import DOF
 from frfid.engine.connections import Connection
-from frfid.engine.fit import MODELS
 from frfid.errors import InputError
 from frfid.frf import FRFData, block_diagonal, check_same_grid, common_lines
 
@@ -31,27 +30,30 @@ class State:
     def dofs(self) -> list[DOF]:
         return list(self._home)
 
-    def load(self, sel: slice | np.ndarray, dofs: Sequence[DOF],
-             coherence: bool) -> tuple[np.ndarray, np.ndarray | None, list[str]]:
-        """Receptance (and coherence) matrices over ``dofs`` for some of the aligned lines."""
+    def load(self, sel: slice | np.ndarray, dofs: Sequence[DOF], coherence: bool,
+             variance: bool = False) -> tuple[np.ndarray, np.ndarray | None, list[str]]:
+        """Receptance matrices over ``dofs`` for some of the aligned lines, with the coherence or (``variance``)
+        the entries' noise variances ((m/N)²) beside them (None when neither is asked for)."""
         ds, lines = self.datasets[0], self.index[0][sel]
         if len(self.datasets) == 1 and ds.quantity == "receptance" and lines.size:
             # lines of a receptance dataset as they are: nothing to convert, and a subset of data checked on
             # reading cannot fail FRFData's checks, so gather the matrix without building a dataset per chunk
             rows, cols, filled = self._index(ds, dofs)
             notices = [f"{ds.source}: filled {', '.join(filled)} by reciprocity (H_ij = H_ji)"] if filled else []
-            H = np.take(ds.values[lines].reshape(lines.size, -1), rows * ds.values.shape[2] + cols, axis=1)
-            coh = None
-            if coherence:
-                src = ds.coherence[lines] if ds.coherence is not None else np.full((lines.size, *ds.values.shape[1:]),
-                                                                                 np.nan)
-                coh = np.take(src.reshape(lines.size, -1), rows * ds.values.shape[2] + cols, axis=1)
-            return H, coh, notices
+            flat = rows * ds.values.shape[2] + cols
+            H = np.take(ds.values[lines].reshape(lines.size, -1), flat, axis=1)
+            aux = None
+            extra = ds.variance if variance else ds.coherence if coherence else None
+            if coherence or variance:
+                src = extra[lines] if extra is not None else np.full((lines.size, *ds.values.shape[1:]), np.nan)
+                aux = np.take(src.reshape(lines.size, -1), flat, axis=1)
+            return H, aux, notices
         parts = [ds.select_lines(ix[sel]).to_receptance() for ds, ix in zip(self.datasets, self.index, strict=True)]
         data = block_diagonal(parts) if len(parts) > 1 else parts[0]
         H, notices = data.matrix(dofs)
-        coh = data.matrix(dofs, coherence=True)[0] if coherence else None
-        return H, coh, notices
+        aux = data.matrix(dofs, coherence=coherence and not variance, variance=variance)[0] \
+            if (coherence or variance) else None
+        return H, aux, notices
 
     def _index(self, ds: FRFData, dofs: Sequence[DOF]) -> tuple[np.ndarray, np.ndarray, list[str]]:
         """:meth:`FRFData.matrix_index` of a dataset over ``dofs``, worked out once per DOF set."""
@@ -85,16 +87,24 @@ class State:
 
     def has_coherence(self, dofs: Sequence[DOF]) -> bool:
         """Every dataset carries coherence for every directly measured pair over ``dofs``."""
+        return self._carries("coherence", dofs)
+
+    def has_variance(self, dofs: Sequence[DOF]) -> bool:
+        """Every dataset carries noise variances (``FRFData.variance``) for every directly measured pair over
+        ``dofs`` (a virtual-point transformation propagates them)."""
+        return self._carries("variance", dofs)
+
+    def _carries(self, what: str, dofs: Sequence[DOF]) -> bool:
         for k, ds in enumerate(self.datasets):
-            if ds.coherence is None:
+            arr = getattr(ds, what)
+            if arr is None:
                 return False
             rows = {d: i for i, d in enumerate(ds.responses)}
             cols = {d: j for j, d in enumerate(ds.references)}
             for a in dofs:
                 for b in dofs:
                     i, j = rows.get(a), cols.get(b)
-                    if i is not None and j is not None and self._measured[k][i, j] and \
-                            np.isnan(ds.coherence[:, i, j]).all():
+                    if i is not None and j is not None and self._measured[k][i, j] and np.isnan(arr[:, i, j]).all():
                         return False
         return True
 
@@ -167,22 +177,6 @@ def dof_sets(conn: State, free: State, connections: list[Connection]) -> tuple[l
         if all(s.either(d, x) for s in (conn, free) for x in [*full, d]):
             full.append(d)
     return dofs, full
-
-
-def check_options(model: str, noise: str, confidence: float, bootstrap_n: int,
-                   band: tuple[float, float] | None, exclude: Sequence[tuple[float, float]]) -> None:
-    if model not in MODELS and model != "fractional":
-        raise InputError(f"unknown model {model!r} (expected one of {', '.join(MODELS)}, fractional)")
-    if noise not in ("auto", "coherence", "floor", "relative"):
-        raise InputError(f"unknown noise model {noise!r} (expected auto, coherence, floor or relative)")
-    if not 0.0 < confidence < 1.0:
-        raise InputError(f"confidence must lie between 0 and 1, got {confidence:g}")
-    if bootstrap_n < 0:
-        raise InputError(f"bootstrap must be 0 (off) or a number of replicates, got {bootstrap_n}")
-    for name, b in [("band", band)] * (band is not None) + [("exclude band", e) for e in exclude]:
-        lo, hi = (float(v) for v in b)  # type: ignore[union-attr]
-        if not (np.isfinite(lo) and np.isfinite(hi)) or lo >= hi:
-            raise InputError(f"{name} {lo:g}–{hi:g} Hz is empty: give a lower and a higher frequency")
 
 
 def names(dofs: Sequence[DOF]) -> str:

@@ -105,7 +105,7 @@ def fit_warnings(f: Fitted, results: list[ConnectionResult]) -> list[str]:
                         "model does not describe the data (a connection missing or misplaced, or another model "
                         "needed); the intervals are widened by it but may not be honest")
     lo_s, hi_s = sorted((fit.s_re, fit.s_im))
-    non_circular = f.noise.name != "coherence" and s_bar**2 > NON_CIRCULAR_S2
+    non_circular = not f.noise.absolute and s_bar**2 > NON_CIRCULAR_S2
     if non_circular and lo_s < PART_RATIO_MIN * hi_s:  # bias ≥ 0.01 %
         warnings.append(f"the FRF noise is far from circular (one of the real and imaginary residual scales is "
                         f"{100 * lo_s / hi_s:.0f} % of the other; magnitude-only errors?): its second-order bias, "

@@ -5,7 +5,9 @@ matrix has independent upper-triangle entries with variances ``U_ij`` (per line,
 
 - relative model: ``E|δH_ij|² = ε² |H_ij|²`` with ``ε`` unknown (``U`` is computed for ``ε = 1``; the scale is
   estimated from the fit residuals);
-- coherence model: ``E|δH_ij|² = (1 − γ_ij²) / (γ_ij² n_avg) |H_ij|²`` (Bendat & Piersol).
+- coherence model: ``E|δH_ij|² = (1 − γ_ij²) / (γ_ij² n_avg) |H_ij|²`` (Bendat & Piersol);
+- carried variances: ``E|δH_ij|² = V_ij`` as the data say (:func:`carried_variances`; a virtual-point
+  transformation propagates its channels' noise into them).
 
 An off-diagonal entry measured both ways averages two independent estimates (``U = (s_ij + s_ji)/4``); one filled
 by reciprocity is a single estimate (``U = s_ij``).
@@ -61,6 +63,23 @@ def entry_variances(H: np.ndarray, alpha: np.ndarray, coherence: np.ndarray | No
         g = np.clip(np.nan_to_num(coherence, nan=1.0), COHERENCE_MIN, 1.0)
         s *= np.maximum((1.0 - g) / (g * n_avg), RELATIVE_FLOOR)
     return alpha * (s + np.swapaxes(s, -1, -2))
+
+
+def carried_variances(V: np.ndarray, alpha: np.ndarray) -> np.ndarray:
+    """Variances ``U`` of the symmetrised FRF matrix from the entries' own noise variances ``V`` (the data's
+    ``FRFData.variance``, (m/N)², an entry filled by reciprocity carrying its source's): ``U = α (V + Vᵀ)`` as
+    for the other models (:func:`symmetrisation_factor`). Entries between separately measured substructures
+    (exact zeros) and unknown ones (NaN) get 0.
+
+    Parameters
+    ----------
+    V
+        ``(n, m, m)`` variances.
+    alpha
+        From :func:`symmetrisation_factor`, ``(m, m)``.
+    """
+    V = np.nan_to_num(np.asarray(V, dtype=float), nan=0.0)
+    return alpha * (V + np.swapaxes(V, 1, 2))
 
 
 def loo_smooth(v: np.ndarray, half_width: int = 2) -> np.ndarray:

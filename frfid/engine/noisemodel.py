@@ -22,7 +22,7 @@ class NoiseChoice:
     Attributes
     ----------
     name
-        ``"coherence"``, ``"floor"`` or ``"relative"``.
+        ``"variance"``, ``"coherence"``, ``"floor"`` or ``"relative"``.
     floor_coefs
         Per state, the floor model's coefficients (:func:`frfid.engine.noisefloor.floor_coefficients`); None
         for the other models.
@@ -45,25 +45,45 @@ class NoiseChoice:
     def coherence(self) -> bool:
         return self.name == "coherence"
 
+    @property
+    def variance(self) -> bool:
+        """The entries' own variances, carried by the data (``FRFData.variance``)."""
+        return self.name == "variance"
+
+    @property
+    def absolute(self) -> bool:
+        """The model predicts the noise's size, not only its shape (coherence, carried variances): the fit's
+        noise scale is then ≈ 1 when the prediction is right, not a relative noise level ε."""
+        return self.name in ("coherence", "variance")
+
 
 def choose_noise(problem: Problem, options: Options) -> NoiseChoice:
     """The noise model ``options.noise`` asks for, given what the files carry.
 
-    ``auto`` takes the coherence model when both states carry coherence for every FRF used, else the floor
-    model; the floor model falls back to the relative one when the FRFs change shape between neighbouring lines
-    on too many lines for their noise floor to be estimated (said in a notice).
+    ``auto`` takes the variances the data carry (``FRFData.variance``: a virtual-point transformation propagates
+    the measured channels' noise) when both states carry them for every FRF used, else the coherence model when
+    both states carry coherence for every FRF used, else the floor model; the floor model falls back to the
+    relative one when the FRFs change shape between neighbouring lines on too many lines for their noise floor to
+    be estimated (said in a notice).
 
     Raises
     ------
     InputError
-        ``coherence`` asked for and a state lacks it for some FRF used.
+        ``variance`` or ``coherence`` asked for and a state lacks it for some FRF used.
     """
     conn, fr, dofs = problem.conn, problem.fr, problem.check_dofs
+    var_ok = conn.has_variance(dofs) and fr.has_variance(dofs)
+    if options.noise == "variance" and not var_ok:
+        which = [s.source for s in (conn, fr) if not s.has_variance(dofs)]
+        raise InputError(f"noise model 'variance' needs the noise variance of every FRF used (a virtual-point "
+                         f"transformation gives it); {', '.join(which)} has none for some of them")
     coh_ok = conn.has_coherence(dofs) and fr.has_coherence(dofs)
     if options.noise == "coherence" and not coh_ok:
         which = [s.source for s in (conn, fr) if not s.has_coherence(dofs)]
         raise InputError(f"noise model 'coherence' needs coherence for every FRF used; {', '.join(which)} "
                          "has none for some of them")
+    if options.noise == "variance" or (options.noise == "auto" and var_ok):
+        return NoiseChoice("variance")
     name = "coherence" if (options.noise == "coherence" or (options.noise == "auto" and coh_ok)) else \
         ("relative" if options.noise == "relative" else "floor")
     out = NoiseChoice(name)

@@ -23,7 +23,7 @@ FRACTIONAL = "fractional"
 MODEL_NAMES = (*MODELS, FRACTIONAL)
 """Every parameter model a run can fit: ``kd``, ``kdm``, ``hysteretic`` (:data:`frfid.engine.fit.MODELS`) and the
 fractional Zener model."""
-NOISE_MODELS = ("auto", "coherence", "floor", "relative")
+NOISE_MODELS = ("auto", "variance", "coherence", "floor", "relative")
 COVARIANCES = ("empirical", "model")
 TERMS = ("calibration", "calibration_connected", "calibration_free", "type_b")
 """Declarable relative standard uncertainties (fractions, e.g. 0.01 for 1 %); :mod:`frfid.engine.budget`."""
@@ -49,9 +49,11 @@ class Options:
         Number of averages behind the FRFs (coherence noise model); overrides the files. Default None: as the
         files say (10 when they do not).
     noise
-        ``"auto"`` (default: coherence when both states carry it, else ``"floor"``), ``"coherence"``,
-        ``"floor"`` (relative noise plus an additive floor per entry, both estimated from the FRFs' line-to-line
-        roughness: how H1 estimates behave; :mod:`frfid.engine.noisefloor`) or ``"relative"`` (∝ |H|).
+        ``"auto"`` (default: the variances the data carry when both states do — a virtual-point transformation
+        propagates them —, else coherence when both states carry it, else ``"floor"``), ``"variance"``,
+        ``"coherence"``, ``"floor"`` (relative noise plus an additive floor per entry, both estimated from the
+        FRFs' line-to-line roughness: how H1 estimates behave; :mod:`frfid.engine.noisefloor`) or ``"relative"``
+        (∝ |H|).
     robust
         Huber-reweighted fit and rejection of outlier lines (default True).
     bootstrap
@@ -127,7 +129,7 @@ class Options:
         if self.model not in MODELS and self.model != FRACTIONAL:
             raise InputError(f"unknown model {self.model!r} (expected one of {', '.join(MODELS)}, fractional)")
         if self.noise not in NOISE_MODELS:
-            raise InputError(f"unknown noise model {self.noise!r} (expected auto, coherence, floor or relative)")
+            raise InputError(f"unknown noise model {self.noise!r} (expected {', '.join(NOISE_MODELS)})")
         if not 0.0 < self.confidence < 1.0:
             raise InputError(f"confidence must lie between 0 and 1, got {self.confidence:g}")
         if self.bootstrap < 0:

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from frfid.engine.noise import entry_variances, symmetrisation_factor
+from frfid.engine.noise import carried_variances, entry_variances, symmetrisation_factor
 from frfid.engine.noisefloor import floor_chunk
 from frfid.engine.noisemodel import NoiseChoice
 from frfid.engine.prepare import Problem
@@ -83,6 +83,10 @@ def scan(problem: Problem, noise: NoiseChoice, progress: Callable[[int, int], No
         if floor is not None:  # relative + additive floor + leakage, per entry (engine/noisefloor.py)
             Hc, Uc, nc = floor_chunk(conn, sl, check_dofs, alpha_c, *floor["connected"])
             Hf, Uf, nf = floor_chunk(fr, sl, check_dofs, alpha_f, *floor["free"])
+        elif noise.variance:  # the variances the data carry (e.g. propagated through a virtual-point transformation)
+            Hc, vc, nc = conn.load(sl, check_dofs, False, variance=True)
+            Hf, vf, nf = fr.load(sl, check_dofs, False, variance=True)
+            Uc, Uf = carried_variances(vc, alpha_c), carried_variances(vf, alpha_f)
         else:
             Hc, cc, nc = conn.load(sl, check_dofs, noise.coherence)
             Hf, cf, nf = fr.load(sl, check_dofs, noise.coherence)

@@ -82,7 +82,10 @@ def write_hdf5(data: FRFData, path: str | os.PathLike[str]) -> None:
         Output file (conventionally ``.h5``).
     """
     units = _units_for_file(data)
-    image = _layout_image(data, units, _to_file_units(data.values, file_factors(data, units, path)))
+    to_si = file_factors(data, units, path)
+    if data.variance is not None:  # written in the file's units squared, as the FRFs in the file's units
+        data = replace(data, variance=data.variance / np.asarray(to_si) ** 2, notices=list(data.notices))
+    image = _layout_image(data, units, _to_file_units(data.values, to_si))
     commit(path, lambda tmp: tmp.write_bytes(image))
 
 
@@ -140,6 +143,8 @@ def _write_layout(target: Path | io.BytesIO, data: FRFData, units: Units, frf: n
                              track_times=False)
         if data.coherence is not None:
             f.create_dataset("coherence", data=data.coherence, dtype=np.float64, track_times=False)
+        if data.variance is not None:  # the entries' noise variances (virtual points), in file units squared
+            f.create_dataset("variance", data=data.variance, dtype=np.float64, track_times=False)
 
 
 # ---------------------------------------------------------------------- reading
@@ -768,9 +773,26 @@ class NamedDatasetReader:
                 raise InputError(f"{self.label(coh_obj)} must be real with the shape of 'frf' "
                                  f"{_shape_text(values.shape)}; it is {coherence.dtype} "
                                  f"{_shape_text(coherence.shape)}", self.path)
+        variance = self.variance_layout(values.shape)
         averages = self.averages_attr()
         values, responses, references = self.fold_signs(values, responses, references)
-        return self.build(f, values, units, responses, references, q, coherence, averages, "frfid-hdf5")
+        data = self.build(f, values, units, responses, references, q, coherence, averages, "frfid-hdf5")
+        if variance is not None:
+            factor, _ = si_factors(units, data.responses, data.references, q)
+            data = replace(data, variance=variance * np.asarray(factor) ** 2, notices=list(data.notices))
+        return data
+
+    def variance_layout(self, shape: tuple[int, ...]) -> np.ndarray | None:
+        """The optional ``/variance`` dataset: the entries' noise variances, real ≥ 0 (NaN: unknown), in the
+        file's units squared, shaped like ``frf``."""
+        obj = self.get("/variance")
+        if not isinstance(obj, h5py.Dataset):
+            return None
+        var = self.numbers(obj)
+        if np.iscomplexobj(var) or var.shape != shape:
+            raise InputError(f"{self.label(obj)} must be real with the shape of 'frf' {_shape_text(shape)}; it is "
+                             f"{var.dtype} {_shape_text(var.shape)}", self.path)
+        return np.asarray(var, dtype=np.float64)
 
     def averages_attr(self) -> int | None:
         value = self.attr(self.f, "averages")

@@ -62,6 +62,19 @@ DIAGNOSIS_LINES = 400
 """Lines (evenly spread) the diagnosis refits on."""
 ITERATIONS = 100
 """Alternating least-squares passes for the direction and position alternatives."""
+SMOOTH_LAGS = (4, 5, 6, 7, 8)
+"""Lags (lines) over which the rigid-mode residual's correlation measures its systematic share
+(:func:`systematic_share`): beyond the reach of the analysis windows' spectral kernels (Hann: 3 lines; the
+5-term flat-tops: 5 lines), so that measurement noise, even windowed, is uncorrelated there, while a residual
+from a geometry error or an elastic interface — a fixed mix of the interface's smooth motion — is not."""
+SYSTEMATIC_Z = 5.0
+"""A side's residual is systematic (not noise) when its correlation over :data:`SMOOTH_LAGS` is this many
+standard errors above 0 (one-sided p ≈ 3e-7 for noise: quiet on correct set-ups over thousands of lines) …"""
+SYSTEMATIC_BIAS = 0.5
+"""… and large enough to matter: a systematic error of share ``φ`` of the residual, present on every one of ``N``
+lines while the noise averages down, biases an estimate by about ``√(φ N)`` of its standard error; beyond this
+(a bias of half a standard error lowers a 95 % interval's coverage to about 92 %) the interface is not rigid
+for the purpose."""
 AXIS_MATCH_DEG = 5.0
 """A fitted direction within this angle of another axis of the sensor (or a global axis) is named as that axis."""
 
@@ -112,6 +125,23 @@ class SideConsistency:
     directions: tuple[str, ...]
     chi2: np.ndarray | None = None
     findings: list[Finding] = field(default_factory=list)
+    systematic: float = 0.0
+    """Share of the rigid-mode residual's power that is systematic (smooth over lines), :func:`systematic_share`."""
+    systematic_z: float = 0.0
+    """That share in standard errors of its value for pure noise."""
+
+    @property
+    def bias_share(self) -> float:
+        """The bias the systematic residual would cause, in standard errors of an estimate from all the lines:
+        ``√(φ N)`` (:data:`SYSTEMATIC_BIAS`)."""
+        return float(np.sqrt(max(self.systematic, 0.0) * np.count_nonzero(np.isfinite(self.overall))))
+
+    @property
+    def rigid(self) -> bool:
+        """False when the residual the rigid modes leave is systematic beyond doubt (:data:`SYSTEMATIC_Z`) and
+        large enough to bias estimates (:data:`SYSTEMATIC_BIAS`): geometry errors or interface flexibility,
+        which bias the virtual-point FRFs and averaging does not remove."""
+        return not (self.systematic_z > SYSTEMATIC_Z and self.bias_share > SYSTEMATIC_BIAS)
 
     def to_dict(self) -> dict[str, Any]:
         med = np.nanmedian(self.residual, axis=0) if self.residual.size else np.zeros(0)
@@ -120,7 +150,10 @@ class SideConsistency:
             "overall_median": _f(np.nanmedian(self.overall)), "overall_min": _f(np.nanmin(self.overall)),
             "channels": {c: {"residual_median": _f(m), "consistency_median": _f(1.0 - m)}
                          for c, m in zip(self.channels, med, strict=True)},
-            "findings": [f.to_dict() for f in self.findings]}
+            "findings": [f.to_dict() for f in self.findings],
+            "systematic_residual": {"share": _f(self.systematic), "z": _f(self.systematic_z),
+                                    "bias_in_standard_errors": _f(self.bias_share), "limit_z": SYSTEMATIC_Z,
+                                    "limit_bias": SYSTEMATIC_BIAS, "rigid": self.rigid}}
         if self.chi2 is not None:
             chi = np.nanmedian(self.chi2, axis=0)
             for c, x in zip(self.channels, chi, strict=True):
@@ -171,9 +204,10 @@ def side_data(H: np.ndarray, side: Any, other_index: int) -> tuple[np.ndarray, n
 
 
 def indicators(Y: np.ndarray, R: np.ndarray, w: np.ndarray, V: np.ndarray | None = None
-               ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-    """Overall consistency ``(n_lines,)``, channel residuals ``(n_lines, n)`` and χ² ``(n_lines, n)`` (None
-    without ``V``) of ``Y`` ``(n_lines, n, c)`` against the modes ``R`` ``(n, k)`` with weights ``w``."""
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, tuple[float, float]]:
+    """Overall consistency ``(n_lines,)``, channel residuals ``(n_lines, n)``, χ² ``(n_lines, n)`` (None
+    without ``V``) and the residual's systematic share with its z (:func:`systematic_share`) of ``Y``
+    ``(n_lines, n, c)`` against the modes ``R`` ``(n, k)`` with weights ``w``."""
     T = weighted_inverse(R, w)
     P = np.eye(R.shape[0]) - R @ T
     E = np.matmul(P, Y)
@@ -183,9 +217,48 @@ def indicators(Y: np.ndarray, R: np.ndarray, w: np.ndarray, V: np.ndarray | None
         resid = e2.sum(axis=2) / y2.sum(axis=2)
         chi2 = None
         if V is not None:
-            expect = np.matmul(P**2, V).sum(axis=2)
-            chi2 = e2.sum(axis=2) / expect
-    return overall, resid, chi2
+            expect = np.matmul(P**2, V)
+            chi2 = e2.sum(axis=2) / expect.sum(axis=2)
+            scale = np.sqrt(expect)
+        else:
+            scale = np.sqrt(np.nanmean(y2, axis=(1, 2)))[:, None, None] * np.ones(E.shape[1:])
+    dof = max(2 * (R.shape[0] - np.linalg.matrix_rank(R)) * Y.shape[2], 1)
+    return overall, resid, chi2, systematic_share(E, scale, dof)
+
+
+def systematic_share(E: np.ndarray, scale: np.ndarray, dof_per_line: int) -> tuple[float, float]:
+    """The share of a residual ``E`` ``(n_lines, n, c)`` that is smooth over lines, and its z.
+
+    Each component is normalised by ``scale`` (its predicted noise, or the line's response level); the
+    correlation of the real and imaginary parts between lines :data:`SMOOTH_LAGS` apart, pooled over components
+    and averaged over the lags, estimates the systematic share ``φ`` of the residual power (noise: 0; a residual
+    that changes slowly with frequency: ≈ 1, since for ``E = s + e`` with smooth ``s`` and white ``e`` the
+    correlation is ``|s|² / (|s|² + |e|²)``). Its standard error for pure noise is
+    ``1 / √(Σ_lags pairs · dof_per_line)`` (``dof_per_line`` independent real components per line: the residual
+    of ``n`` channels fitted by ``k`` modes has ``n − k`` per other-axis channel).
+
+    Returns
+    -------
+    share, z
+        ``φ`` (0 when there are too few lines) and ``φ`` over its standard error.
+    """
+    with np.errstate(divide="ignore", invalid="ignore"):
+        U = E / scale
+    u = np.concatenate([U.real.reshape(len(U), -1), U.imag.reshape(len(U), -1)], axis=1)
+    u = np.where(np.isfinite(u), u, 0.0)
+    rhos, pairs = [], 0
+    for k in SMOOTH_LAGS:
+        if len(u) <= k + 2:
+            break
+        a, b = u[:-k], u[k:]
+        den = 0.5 * float(np.sum(a * a) + np.sum(b * b))
+        if den > 0:
+            rhos.append(float(np.sum(a * b)) / den)
+            pairs += len(a)
+    if not rhos:
+        return 0.0, 0.0
+    share = float(np.mean(rhos))
+    return share, share * float(np.sqrt(pairs * dof_per_line))  # the lags' estimates are nearly independent
 
 
 def scaled_cond(block: np.ndarray, directions: tuple[str, ...], length: float) -> np.ndarray:

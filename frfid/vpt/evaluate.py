@@ -38,9 +38,9 @@ def evaluate(result: Any, variance: np.ndarray | None = None) -> Consistency:
             sc = SideConsistency(side.vp.node, side.kind, names, np.full(H.shape[0], np.nan),
                                  np.full((H.shape[0], n), np.nan), side.rank.condition, side.directions)
         else:
-            overall, resid, chi2 = indicators(Y, side.R, side.weights, Vs)
+            overall, resid, chi2, (share, z) = indicators(Y, side.R, side.weights, Vs)
             sc = SideConsistency(side.vp.node, side.kind, names, overall, resid, side.rank.condition,
-                                 side.directions, chi2)
+                                 side.directions, chi2, systematic=share, systematic_z=z)
             sc.findings = diagnose(side, Y, resid)
         sides[side.kind][side.vp.node] = sc
     cond: dict[int, np.ndarray] = {}
