@@ -32,7 +32,7 @@ mean coverage of the 95 % intervals 0.947 with the flat kernel and 0.921 / 0.932
 bandwidths ``L``, ``2L + 1``, ``4L + 3`` and Newey–West's ``4 (n/100)^(2/9)``; predicted over observed scatter
 1.00 against 0.92–0.96. Bartlett weights lag ``k`` by ``1 − k/(B+1)``, so the lag-1 correlation of
 Hann-windowed H1 (ρ₁ ≈ 0.4) is under-counted unless ``B`` is large, and a large ``B`` adds the noise of many
-empty lags. The clipping acted in 0 of 240 covariances there (it is a guard for short or pathological data).
+empty lags. The clipping acted in 0 of 4,000 covariances there (it is a guard for short or pathological data).
 """
 
 from __future__ import annotations
