@@ -175,6 +175,10 @@ def identify_options(fn: Callable[..., Any]) -> Callable[..., Any]:
         click.option("--common-lines", is_flag=True, help="Use only the lines both states share when their "
                                                           "frequency grids differ."),
         click.option("--no-robust", is_flag=True, help="Skip the robust (Huber) step against outlier lines."),
+        click.option("--inverse", default="exact", show_default=True, metavar="exact|tsvd:REL|tikhonov:REL",
+                     help="Invert the states exactly, or regularised (singular values below REL × the largest "
+                          "truncated or damped): a diagnostic for ill-conditioned matrices; the report says how far "
+                          "the estimates moved from the exact inverse's."),
         click.option("--bootstrap", type=click.IntRange(0), default=0, metavar="N",
                      help="Also run a block bootstrap with N replicates as a check on the intervals."),
         click.option("--h5-frf", metavar="NAME", help="FRF dataset in HDF5/MATLAB files."),

@@ -284,7 +284,6 @@ def identify_files(connected: str | os.PathLike[str], free: Sequence[str | os.Pa
     InputError
         Bad files, options or data.
     """
-    from frfid.engine import identify
     from frfid.report import build_report
 
     options = options or IdentifyOptions()
@@ -309,18 +308,12 @@ def identify_files(connected: str | os.PathLike[str], free: Sequence[str | os.Pa
         engine = replace(engine, noise="variance")  # the channels' noise, propagated
         input_notices += vp.notices
     conns, joints = _connections(options, conn_data, free_data)
-    if options.in_situ:
-        from frfid.engine.insitu import identify_in_situ
+    result = _run_engine(conn_data, free_data, conns, joints, engine, options, progress)
+    if engine.inverse != "exact":  # a regularised inverse: what it costs, against the exact one
+        from frfid.engine.regularised import compare
 
-        result = identify_in_situ(conn_data, conns or [], engine, side_a=options.side_a, side_b=options.side_b,
-                                  progress=progress)
-    else:
-        from frfid.engine.joints import coupling_check
-
-        checker = coupling_check(joints)
-        result = identify(conn_data, free_data, conns, engine, progress=progress, identity=checker)
-        if checker is not None:
-            checker.warn(result)
+        exact = _run_engine(conn_data, free_data, conns, joints, replace(engine, inverse="exact"), options, None)
+        result.warnings += compare(result, exact, engine.inverse)
     if vp is not None:
         result.warnings += vp.judge(result)
     input_notices += averages_notices(options.averages, [conn_data, *free_data], result.noise_model)
@@ -349,6 +342,25 @@ def identify_files(connected: str | os.PathLike[str], free: Sequence[str | os.Pa
             report["checks"]["items"] += _clean(evaluate_curve(report, curve))
         report["checks"]["passed"] = all(i["passed"] for i in report["checks"]["items"])
     return Run(report, result, units)
+
+
+def _run_engine(conn_data: FRFData, free_data: Sequence[FRFData], conns: list[Any] | None, joints: list[Any],
+                engine: Options, options: IdentifyOptions, progress: Callable[[int, int], None] | None) -> Result:
+    """The engine on the states: in situ, or the standard identity with the joints' coupling check."""
+    from frfid.engine import identify
+
+    if options.in_situ:
+        from frfid.engine.insitu import identify_in_situ
+
+        return identify_in_situ(conn_data, conns or [], engine, side_a=options.side_a, side_b=options.side_b,
+                                progress=progress)
+    from frfid.engine.joints import coupling_check
+
+    checker = coupling_check(joints)
+    result = identify(conn_data, free_data, conns, engine, progress=progress, identity=checker)
+    if checker is not None:
+        checker.warn(result)
+    return result
 
 
 def _connections(options: IdentifyOptions, conn_data: FRFData, free_data: Sequence[FRFData]

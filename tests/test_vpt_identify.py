@@ -104,3 +104,26 @@ def test_geometry_errors_are_systematic_and_mark_the_joint(measured_rigid) -> No
         side = r.consistency.sensors[100]
         assert not side.rigid and side.systematic > 0.05, (pos, side.systematic, side.systematic_z)
         assert r.consistency.impacts[100].rigid  # the impacts' geometry is right
+
+
+def test_regularised_inverse_is_compared_with_the_exact_one() -> None:
+    """`--inverse`: exact by default; a truncated SVD that drops nothing changes nothing (shift ≈ 0); one that
+    drops the joint's rotational singular values moves the estimates, and the report says by how much."""
+    from frfid.engine.stiffness import Inverse
+
+    with pytest.raises(ValueError, match="tsvd:REL"):
+        Inverse.parse("tsvd:2")
+    files = [S / f for f in ("bushing_conn.uff", "bushing_free_a.uff", "bushing_free_b.uff")]
+    geo = (str(S / "bushing_channels.csv"),)
+    base = IdentifyOptions(joint=("100:200",), geometry=geo)
+    exact = identify_files(files[0], files[1:], base).result
+    tiny = identify_files(files[0], files[1:], replace(base, inverse="tsvd:1e-14")).result
+    assert tiny.diagnostics["inverse"]["largest_shift_in_standard_errors"] < 1e-6
+    assert tiny["100X+:200X+"]["stiffness"].value == pytest.approx(exact["100X+:200X+"]["stiffness"].value,
+                                                                   rel=1e-9)
+    strong = identify_files(files[0], files[1:], replace(base, inverse="tsvd:1e-3")).result
+    d = strong.diagnostics["inverse"]
+    assert d["method"] == "tsvd:1e-3" and d["largest_shift_in_standard_errors"] > 3
+    assert any("regularised inverse" in w for w in strong.warnings)
+    row = d["versus_exact"]["100X+:200X+"]["stiffness"]
+    assert row["value_exact"] == pytest.approx(exact["100X+:200X+"]["stiffness"].value, rel=1e-12)

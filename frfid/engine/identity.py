@@ -13,7 +13,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from frfid.engine.connections import Connection, Patterns, build_patterns
-from frfid.engine.stiffness import LineQuantities, line_quantities
+from frfid.engine.stiffness import EXACT, Inverse, LineQuantities, line_quantities
 
 
 class Identity:
@@ -32,9 +32,9 @@ class Identity:
         return build_patterns(conns, dofs)
 
     def lines(self, Hc: np.ndarray, Hf: np.ndarray, Uc: np.ndarray, Uf: np.ndarray, patterns: Patterns,
-              check: Patterns, est: np.ndarray) -> LineQuantities:
+              check: Patterns, est: np.ndarray, inverse: Inverse = EXACT) -> LineQuantities:
         """Per-line quantities of one chunk (:func:`frfid.engine.stiffness.line_quantities`)."""
-        return line_quantities(Hc, Hf, Uc, Uf, patterns, check, est)
+        return line_quantities(Hc, Hf, Uc, Uf, patterns, check, est, inverse)
 
 
 STANDARD = Identity()

@@ -34,7 +34,15 @@ from frfid.engine.leftout import LeftOut
 from frfid.engine.noise import second_difference_ratio
 from frfid.engine.options import Options
 from frfid.engine.result import Result
-from frfid.engine.stiffness import LineQuantities, invert, propagate, second_order_ratio, untouched_variances
+from frfid.engine.stiffness import (
+    EXACT,
+    Inverse,
+    LineQuantities,
+    invert,
+    propagate,
+    second_order_ratio,
+    untouched_variances,
+)
 from frfid.errors import InputError
 from frfid.frf import FRFData
 
@@ -74,10 +82,10 @@ class InSitu(Identity):
         return p
 
     def lines(self, Hc: np.ndarray, Hf: np.ndarray, Uc: np.ndarray, Uf: np.ndarray, patterns: Patterns,
-              check: Patterns, est: np.ndarray) -> LineQuantities:
-        q = insitu_line_quantities(Hc, Uc, patterns, check, est)
+              check: Patterns, est: np.ndarray, inverse: Inverse = EXACT) -> LineQuantities:
+        q = insitu_line_quantities(Hc, Uc, patterns, check, est, inverse)
         other, joint = self._masks[id(check)]
-        Z, bad, _ = invert(Hc)
+        Z, bad, _ = invert(Hc, inverse)
         for mask, store in ((other, self.other), (joint, self.joint_extra)):
             if mask.any():
                 store.add(np.sum(np.abs(Z[:, mask]) ** 2, axis=1), untouched_variances(Z, Uc, mask).sum(axis=1),
@@ -86,17 +94,17 @@ class InSitu(Identity):
 
 
 def insitu_line_quantities(H: np.ndarray, U: np.ndarray, patterns: Patterns, check: Patterns,
-                           est: np.ndarray) -> LineQuantities:
+                           est: np.ndarray, inverse: Inverse = EXACT) -> LineQuantities:
     """Touched entries of ``H⁻¹`` (joint entries of the A–B block) and their noise propagated through the one
     inverse, for a chunk of lines (the in-situ counterpart of :func:`frfid.engine.stiffness.line_quantities`)."""
     whole = len(est) == H.shape[1]
-    Z_all, bad_all, cond_all = invert(H)
+    Z_all, bad_all, cond_all = invert(H, inverse)
     if whole:
         Z, He, Ue, bad, cond = Z_all, H, U, bad_all, cond_all
     else:
         ix = np.ix_(est, est)
         He, Ue = H[:, ix[0], ix[1]], U[:, ix[0], ix[1]]
-        Z, bad, cond = invert(He)
+        Z, bad, cond = invert(He, inverse)
     tk, tl = patterns.touched[:, 0], patterns.touched[:, 1]
     z = Z[:, tk, tl].copy()
     pq = patterns.cov_pairs

@@ -26,7 +26,7 @@ from frfid.dof import DIRECTIONS, DOF
 from frfid.engine.connections import Connection
 from frfid.engine.identity import Identity
 from frfid.engine.leftout import LeftOut
-from frfid.engine.stiffness import invert, untouched_variances
+from frfid.engine.stiffness import EXACT, invert, untouched_variances
 from frfid.errors import InputError
 
 MATRICES: tuple[str, ...] = ("diagonal", "full")
@@ -274,12 +274,12 @@ def coupling_check(joints: Sequence[Joint]) -> Any:
             self.masks[id(p)] = p.untouched & inside[:, None] & inside[None, :]
             return p
 
-        def lines(self, Hc, Hf, Uc, Uf, patterns, check, est):  # type: ignore[no-untyped-def]
-            q = super().lines(Hc, Hf, Uc, Uf, patterns, check, est)
+        def lines(self, Hc, Hf, Uc, Uf, patterns, check, est, inverse=EXACT):  # type: ignore[no-untyped-def]
+            q = super().lines(Hc, Hf, Uc, Uf, patterns, check, est, inverse)
             mask = self.masks[id(check)]
             if mask.any():
-                Zc, bc, _ = invert(Hc)
-                Zf, bf, _ = invert(Hf)
+                Zc, bc, _ = invert(Hc, inverse)
+                Zf, bf, _ = invert(Hf, inverse)
                 self.left_out.add(np.sum(np.abs(Zc[:, mask] - Zf[:, mask]) ** 2, axis=1),
                                   (untouched_variances(Zc, Uc, mask) + untouched_variances(Zf, Uf, mask)).sum(axis=1),
                                   bc | bf | q.singular)

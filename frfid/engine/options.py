@@ -16,6 +16,7 @@ import numpy as np
 
 from frfid.engine.bandspec import parse_bands
 from frfid.engine.fit import MODELS
+from frfid.engine.stiffness import Inverse
 from frfid.errors import InputError
 
 FRACTIONAL = "fractional"
@@ -80,6 +81,11 @@ class Options:
     covariance
         ``"empirical"`` (default: intervals from the fit's own residuals, :mod:`frfid.engine.hac`) or
         ``"model"`` (the noise model's sandwich with one noise scale and an AR(1) inflation).
+    inverse
+        ``"exact"`` (default) or a regularised inverse of the states, ``"tsvd:REL"`` (singular values below
+        ``REL`` times the largest dropped) or ``"tikhonov:REL"`` — a diagnostic for ill-conditioned matrices: the
+        run also fits with the exact inverse and reports how far the estimates moved
+        (``diagnostics.inverse``), a bias the intervals do not include.
     """
 
     model: str = "kd"
@@ -99,6 +105,7 @@ class Options:
     type_b: float = 0.0
     bands: str | tuple[str, tuple[float, ...]] | None = None
     covariance: str = "empirical"
+    inverse: str = "exact"
 
     @classmethod
     def build(cls, options: Options | None = None, **overrides: Any) -> Options:
@@ -141,6 +148,10 @@ class Options:
         declared_terms(self.uncertainty)
         if self.covariance not in COVARIANCES:
             raise ValueError(f"unknown covariance {self.covariance!r} (model or empirical)")
+        try:
+            Inverse.parse(self.inverse)
+        except ValueError as exc:
+            raise InputError(str(exc)) from None
 
     def band_spec(self) -> tuple[str, tuple[float, ...]] | None:
         """``bands`` parsed (:func:`frfid.engine.bandspec.parse_bands`), or None."""

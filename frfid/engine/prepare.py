@@ -12,6 +12,7 @@ from frfid.engine.connections import Connection, Patterns
 from frfid.engine.identity import Identity
 from frfid.engine.inputs import State, align, dof_sets, names
 from frfid.engine.options import Options
+from frfid.engine.stiffness import EXACT, Inverse
 from frfid.errors import InputError
 from frfid.frf import FRFData
 
@@ -54,6 +55,8 @@ class Problem:
     identity: Identity
     frequency: np.ndarray
     notices: list[str]
+    inverse: Inverse = EXACT
+    """How the states are inverted (:class:`frfid.engine.stiffness.Inverse`)."""
 
     @property
     def omega(self) -> np.ndarray:
@@ -92,7 +95,8 @@ def prepare(connected: FRFData, frees: Sequence[FRFData], connections: Sequence[
     conn_dofs, check_dofs = identity.dof_sets(*dof_sets(conn, fr, conns))
     dofs = check_dofs if options.extra_dofs else conn_dofs
     return Problem(connected, list(frees), conn, fr, conns, dofs, check_dofs, identity.patterns(conns, dofs),
-                   identity.patterns(conns, check_dofs), identity, connected.frequency[conn.index[0]], notices)
+                   identity.patterns(conns, check_dofs), identity, connected.frequency[conn.index[0]], notices,
+                   Inverse.parse(options.inverse))
 
 
 def _refuse_duplicates(conns: Sequence[Connection]) -> None:

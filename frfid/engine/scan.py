@@ -94,7 +94,7 @@ def scan(problem: Problem, noise: NoiseChoice, progress: Callable[[int, int], No
             Uf = entry_variances(Hf, alpha_f, cf, noise.averages["free"])
         if start == 0:
             out.notices += nc + nf
-        q = problem.identity.lines(_sym(Hc), _sym(Hf), Uc, Uf, patterns, check, est)
+        q = problem.identity.lines(_sym(Hc), _sym(Hf), Uc, Uf, patterns, check, est, problem.inverse)
         out.z[sl], out.var[sl], out.cov[sl], out.singular[sl], out.cond[sl] = q.z, q.var, q.cov, q.singular, q.cond
         out.nonlin[sl], out.entry_nl[sl], out.curv[sl] = q.nonlinearity, q.entry_nonlinearity, q.curvature
         out.curv_k = max(out.curv_k, q.curvature_entries)  # 0 from a chunk too short for second differences

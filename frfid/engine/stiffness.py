@@ -72,14 +72,57 @@ class LineQuantities:
     sensitivity of the uncertainty budget)."""
 
 
-def invert(H: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+@dataclass(frozen=True)
+class Inverse:
+    """How the states' FRF matrices are inverted: ``"exact"``; ``"tsvd"``, singular values below ``rel`` times
+    the largest dropped; ``"tikhonov"``, ``s / (s² + (rel s_max)²)`` in place of ``1 / s``. The regularised ones
+    are a diagnostic for ill-conditioned lines: they trade variance for a bias the intervals do not include."""
+
+    kind: str = "exact"
+    rel: float = 0.0
+
+    @classmethod
+    def parse(cls, text: str) -> Inverse:
+        """``exact``, ``tsvd:REL`` or ``tikhonov:REL`` (``REL`` in (0, 1)); ``ValueError`` otherwise."""
+        kind, _, arg = str(text).strip().lower().partition(":")
+        if kind == "exact" and not arg:
+            return cls()
+        if kind in ("tsvd", "tikhonov"):
+            try:
+                rel = float(arg)
+            except ValueError:
+                rel = float("nan")
+            if 0.0 < rel < 1.0:
+                return cls(kind, rel)
+        raise ValueError(f"inverse {text!r}: expected exact, tsvd:REL or tikhonov:REL with 0 < REL < 1 "
+                         "(e.g. tsvd:1e-6)")
+
+    @property
+    def name(self) -> str:
+        return "exact" if self.kind == "exact" else f"{self.kind}:{self.rel:g}"
+
+
+EXACT = Inverse()
+
+
+def invert(H: np.ndarray, inverse: Inverse = EXACT) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Batched inverse of a stack of square matrices, with singular lines detected instead of raised.
+
+    Parameters
+    ----------
+    H
+        ``(n, m, m)`` matrices.
+    inverse
+        The exact inverse (default) or a regularised one (:class:`Inverse`; condition numbers are then the
+        exact ones, from the singular values).
 
     Returns
     -------
     Z, bad, cond
         Inverses (0 on bad lines), bad-line mask, Frobenius condition numbers (inf on bad lines).
     """
+    if inverse.kind != "exact":
+        return _regularised(H, inverse)
     n, m, _ = H.shape
     bad = ~np.isfinite(H).all(axis=(1, 2))
     work = H.copy() if bad.any() else H
@@ -98,6 +141,31 @@ def invert(H: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     with np.errstate(over="ignore", invalid="ignore"):
         cond = np.linalg.norm(H.reshape(n, -1), axis=1) * np.linalg.norm(Z.reshape(n, -1), axis=1)
     bad |= ~np.isfinite(cond) | (cond > SINGULAR_COND) | ~np.isfinite(Z).all(axis=(1, 2))
+    Z[bad] = 0.0
+    cond[bad] = np.inf
+    return Z, bad, cond
+
+
+def _regularised(H: np.ndarray, inverse: Inverse) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`invert` by the batched SVD with truncated or Tikhonov-damped singular values."""
+    bad = ~np.isfinite(H).all(axis=(1, 2))
+    work = np.where(bad[:, None, None], np.eye(H.shape[1]), H)
+    U, sv, Vh = np.linalg.svd(work)
+    top = sv[:, :1]
+    floor = inverse.rel * top
+    with np.errstate(divide="ignore", invalid="ignore"):
+        f = np.where(sv > floor, 1.0 / sv, 0.0) if inverse.kind == "tsvd" else sv / (sv**2 + floor**2)
+        cond = np.sqrt(np.sum(sv**2, axis=1) * np.sum(1.0 / sv**2, axis=1))  # Frobenius, of H itself
+        # what the regularised inverse itself amplifies, judged like an exact inverse (SINGULAR_COND)
+        effective = top[:, 0] * np.max(f, axis=1)
+    Z = np.matmul(np.conj(np.swapaxes(Vh, 1, 2)) * f[:, None, :], np.conj(np.swapaxes(U, 1, 2)))
+    bad |= ~(sv[:, 0] > 0) | ~np.isfinite(Z).all(axis=(1, 2)) | ~(effective <= SINGULAR_COND)
+    if inverse.kind == "tsvd":  # where nothing is truncated, the exact inverse itself (to the last bit)
+        whole = (sv > floor).all(axis=1) & ~bad
+        if whole.any():
+            Ze, be, ce = invert(H[whole])
+            Z[whole], cond[whole] = Ze, ce
+            bad[np.nonzero(whole)[0][be]] = True
     Z[bad] = 0.0
     cond[bad] = np.inf
     return Z, bad, cond
@@ -195,7 +263,7 @@ def untouched_variances(Z: np.ndarray, U: np.ndarray, mask: np.ndarray) -> np.nd
 
 
 def line_quantities(Hc: np.ndarray, Hf: np.ndarray, Uc: np.ndarray, Uf: np.ndarray, patterns: Patterns,
-                    check: Patterns, est: np.ndarray) -> LineQuantities:
+                    check: Patterns, est: np.ndarray, inverse: Inverse = EXACT) -> LineQuantities:
     """Touched entries of ``Zc`` and their propagated noise for one chunk of lines.
 
     Parameters
@@ -211,18 +279,20 @@ def line_quantities(Hc: np.ndarray, Hf: np.ndarray, Uc: np.ndarray, Uf: np.ndarr
         The connections' patterns over the check DOF set (untouched entries there test the topology).
     est
         Indices of the estimation DOFs within the check set.
+    inverse
+        How the states are inverted (:class:`Inverse`).
     """
     whole = len(est) == Hc.shape[1]
-    Zc_all, bad_c_all, cond_c = invert(Hc)
-    Zf_all, bad_f_all, cond_f = invert(Hf)
+    Zc_all, bad_c_all, cond_c = invert(Hc, inverse)
+    Zf_all, bad_f_all, cond_f = invert(Hf, inverse)
     if whole:
         Zc, Zf, Uc_e, Uf_e, Hc_e, Hf_e = Zc_all, Zf_all, Uc, Uf, Hc, Hf
         singular = bad_c_all | bad_f_all
     else:
         ix = np.ix_(est, est)
         Hc_e, Hf_e, Uc_e, Uf_e = Hc[:, ix[0], ix[1]], Hf[:, ix[0], ix[1]], Uc[:, ix[0], ix[1]], Uf[:, ix[0], ix[1]]
-        Zc, bad_c, cond_c = invert(Hc_e)
-        Zf, bad_f, cond_f = invert(Hf_e)
+        Zc, bad_c, cond_c = invert(Hc_e, inverse)
+        Zf, bad_f, cond_f = invert(Hf_e, inverse)
         singular = bad_c | bad_f
     tk, tl = patterns.touched[:, 0], patterns.touched[:, 1]
     z_conn = Zc[:, tk, tl]

@@ -220,10 +220,24 @@ def indicators(Y: np.ndarray, R: np.ndarray, w: np.ndarray, V: np.ndarray | None
             expect = np.matmul(P**2, V)
             chi2 = e2.sum(axis=2) / expect.sum(axis=2)
             scale = np.sqrt(expect)
-        else:
-            scale = np.sqrt(np.nanmean(y2, axis=(1, 2)))[:, None, None] * np.ones(E.shape[1:])
+        else:  # each component's own residual level over its neighbouring lines
+            scale = np.sqrt(_local_mean(e2, LOCAL_LINES))
     dof = max(2 * (R.shape[0] - np.linalg.matrix_rank(R)) * Y.shape[2], 1)
     return overall, resid, chi2, systematic_share(E, scale, dof)
+
+
+LOCAL_LINES = 8
+"""Without the measured noise, each residual component is normalised by its own mean power over this many lines
+on either side (a smooth level: it keeps a smooth residual smooth and gives noise unit variance)."""
+
+
+def _local_mean(x: np.ndarray, half: int) -> np.ndarray:
+    """Mean of ``x`` over lines ``n − half … n + half`` (fewer at the ends), along axis 0."""
+    c = np.concatenate([np.zeros((1, *x.shape[1:])), np.cumsum(np.nan_to_num(x), axis=0)])
+    n = x.shape[0]
+    lo = np.clip(np.arange(n) - half, 0, n)
+    hi = np.clip(np.arange(n) + half + 1, 0, n)
+    return (c[hi] - c[lo]) / (hi - lo).reshape(-1, *([1] * (x.ndim - 1)))
 
 
 def systematic_share(E: np.ndarray, scale: np.ndarray, dof_per_line: int) -> tuple[float, float]:

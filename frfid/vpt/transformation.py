@@ -321,7 +321,7 @@ def transform(data: FRFData, geometry: Geometry, virtual_points: Sequence[Virtua
     if consistency:
         from frfid.vpt.evaluate import evaluate
 
-        result.consistency = evaluate(result)
+        result.consistency = evaluate(result, None if var_in is None else np.asarray(var_in, float))
     return result
 
 
