@@ -11,7 +11,9 @@ Usage (from the repository root; about an hour on one free core at the defaults)
     .venv/bin/python scripts/vpt_coverage.py [datasets] [lines] [matrix]
 
 Prints per K and C entry: the coverage of its 95 % interval over the datasets whose joint frfid does not mark
-unreliable, how many it marked, and (predicted se) / (observed sd). docs/virtual-points.md quotes the output.
+unreliable, how many it kept, and the spread of (error / standard error) — 1 when the intervals are right (the
+standard errors differ between datasets: the screening keeps different lines). docs/virtual-points.md quotes the
+output.
 """
 
 from __future__ import annotations
@@ -92,12 +94,12 @@ def cell(label: str, datasets: int, lines: int, matrix: str, position: float, or
             t["err"].append(est.value - true)
             t["se"].append(est.std_error)
     print(f"\n{label} ({datasets} datasets, {lines} lines, {matrix} joint)")
-    print(f"{'entry':34s} {'parameter':10s} {'coverage':>9s} {'unflagged':>9s} {'se/sd':>6s}")
+    print(f"{'entry':34s} {'parameter':10s} {'coverage':>9s} {'unflagged':>9s} {'sd(err/se)':>10s}")
     for (name, p), t in tallies.items():
         n = len(t["covered"])
         cov = f"{np.mean(t['covered']):.3f}" if n else "—"
-        ratio = f"{np.sqrt(np.mean(np.square(t['se']))) / np.std(t['err']):.2f}" if n > 2 else "—"
-        print(f"{name:34s} {p:10s} {cov:>9s} {n:>4d}/{datasets:<4d} {ratio:>6s}")
+        spread = f"{np.std(np.array(t['err']) / np.array(t['se'])):.2f}" if n > 2 else "—"
+        print(f"{name:34s} {p:10s} {cov:>9s} {n:>4d}/{datasets:<4d} {spread:>10s}")
 
 
 def main() -> None:

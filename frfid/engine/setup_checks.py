@@ -309,6 +309,9 @@ holds another quantity than its label says. Measured: correctly labelled data 0 
 reverse, 0.21–0.25 on the same data."""
 PHASE_MIN_LINES = 20
 """Fewest lines of a driving point for the phase test."""
+PHASE_SIGN_PVALUE = 0.05
+"""A state's phase sign counts only when its split of mostly-imaginary lines has a two-sided probability below
+this for a fair coin (6 of 6 lines on one side: 0.03)."""
 
 
 @dataclass(frozen=True)
@@ -322,7 +325,7 @@ class DrivingPhase:
     """Share of its lines whose receptance is mostly imaginary with the minority sign."""
     sign: int
     """Sign of Im H on the majority side over all driving points (−1 for e^{iωt}, +1 for a conjugated file;
-    0: no driving point or too few lines)."""
+    0: no driving point, too few lines, or no clear majority)."""
 
 
 def driving_point_phase(data: FRFData) -> DrivingPhase:
@@ -355,7 +358,13 @@ def driving_point_phase(data: FRFData) -> DrivingPhase:
         wrong = min(pos, neg) / x.size
         if wrong >= worst:
             worst, worst_dof = wrong, r.name
-    sign = 0 if pos_all == neg_all else (1 if pos_all > neg_all else -1)
+    # the majority's sign only when it is clear: the minority no larger than a wrong label leaves, and a split that
+    # lopsided unlikely by chance (a lightly damped or noisy state has few mostly-imaginary lines, and noise can tip
+    # a near-even count: virtual-point FRFs of free-free substructures gave splits like 9 : 8)
+    total, minority = pos_all + neg_all, min(pos_all, neg_all)
+    lopsided = min(1.0, 2.0 * _fair_coin_tail(minority, total))
+    clear = minority <= PHASE_WRONG_MAX * total and lopsided < PHASE_SIGN_PVALUE
+    sign = (1 if pos_all > neg_all else -1) if clear else 0
     return DrivingPhase(data.source, worst_dof, worst, sign)
 
 
@@ -377,3 +386,13 @@ def quantity_reasons(states: Sequence[FRFData]) -> list[str]:
                    "others lag): one file is conjugated (another time convention) or holds another quantity than "
                    "its label says (receptance read as accelerance or the reverse)")
     return out
+
+
+def _fair_coin_tail(k: int, n: int) -> float:
+    """``P(X ≤ k)`` for ``X ~ Binomial(n, 1/2)`` (1 for ``n = 0``), summed in logs (no overflow at any ``n``)."""
+    if n <= 0:
+        return 1.0
+    logs = [math.lgamma(n + 1) - math.lgamma(j + 1) - math.lgamma(n - j + 1) - n * math.log(2.0)
+            for j in range(k + 1)]
+    top = max(logs)
+    return min(1.0, math.exp(top) * sum(math.exp(x - top) for x in logs))

@@ -217,18 +217,17 @@ def indicators(Y: np.ndarray, R: np.ndarray, w: np.ndarray, V: np.ndarray | None
         resid = e2.sum(axis=2) / y2.sum(axis=2)
         chi2 = None
         if V is not None:
-            expect = np.matmul(P**2, V)
-            chi2 = e2.sum(axis=2) / expect.sum(axis=2)
-            scale = np.sqrt(expect)
-        else:  # each component's own residual level over its neighbouring lines
-            scale = np.sqrt(_local_mean(e2, LOCAL_LINES))
+            chi2 = e2.sum(axis=2) / np.matmul(P**2, V).sum(axis=2)
+        # each component normalised by its own residual level over its neighbouring lines, not by the noise model:
+        # a model off in shape (a floor it lacks) would weight a few components heavily and make z over-dispersed
+        scale = np.sqrt(_local_mean(e2, LOCAL_LINES))
     dof = max(2 * (R.shape[0] - np.linalg.matrix_rank(R)) * Y.shape[2], 1)
     return overall, resid, chi2, systematic_share(E, scale, dof)
 
 
 LOCAL_LINES = 8
-"""Without the measured noise, each residual component is normalised by its own mean power over this many lines
-on either side (a smooth level: it keeps a smooth residual smooth and gives noise unit variance)."""
+"""Each residual component is normalised by its own mean power over this many lines on either side (a smooth
+level: it keeps a smooth residual smooth and gives noise unit variance, whatever the noise model says)."""
 
 
 def _local_mean(x: np.ndarray, half: int) -> np.ndarray:
@@ -243,7 +242,7 @@ def _local_mean(x: np.ndarray, half: int) -> np.ndarray:
 def systematic_share(E: np.ndarray, scale: np.ndarray, dof_per_line: int) -> tuple[float, float]:
     """The share of a residual ``E`` ``(n_lines, n, c)`` that is smooth over lines, and its z.
 
-    Each component is normalised by ``scale`` (its predicted noise, or the line's response level); the
+    Each component is normalised by ``scale`` (its own smoothed residual level, :data:`LOCAL_LINES`); the
     correlation of the real and imaginary parts between lines :data:`SMOOTH_LAGS` apart, pooled over components
     and averaged over the lags, estimates the systematic share ``φ`` of the residual power (noise: 0; a residual
     that changes slowly with frequency: ≈ 1, since for ``E = s + e`` with smooth ``s`` and white ``e`` the
