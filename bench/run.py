@@ -16,6 +16,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from dataclasses import replace
 from pathlib import Path
 
 if not any(os.environ.get(v) for v in ("OPENBLAS_NUM_THREADS", "GOTO_NUM_THREADS", "OMP_NUM_THREADS",
@@ -175,6 +176,38 @@ def bench_joint(rows: list, n_lines: int = 6400) -> None:
                      best(run, full), 4 * best(run, quarter), "≈ 1"))
 
 
+def bench_vpt(rows: list, n_lines: int = 6400) -> None:
+    """Virtual points as `frfid identify --geometry` runs them: 2 virtual points, 9 sensor channels and 9 impacts
+    each (18 × 18 channels assembled), ``n_lines`` lines: the transformation of the three states (channel noise
+    estimated and propagated, consistency and diagnosis) as a share of the whole inline run, transformation plus
+    the identification of the diagonal 6-DOF joint on its result (target: ≤ 0.2)."""
+    from frfid.engine import identify
+    from frfid.engine.joints import JointSpec, resolve_joints
+    from frfid.simulate import add_noise
+    from frfid.simulate3d import bushing_bench
+    from frfid.vpt.stage import channel_variance
+    from frfid.vpt.transformation import transform
+
+    bench = bushing_bench()
+    f = np.linspace(5.0, 800.0, n_lines)
+    rng = np.random.default_rng(4)
+    measured = [replace(d, values=add_noise(d.values, 0.01, rng), notices=[]) for d in bench.measure(f).values()]
+    geo = bench.geometry()
+
+    def to_vp() -> list:
+        return [transform(d, geo, variance=channel_variance(d, "auto", None)[1]).data for d in measured]
+
+    t_vpt = _best(to_vp, 2)
+    conn, fa, fb = to_vp()
+    joints = resolve_joints([JointSpec.parse_joint("100:200")], [set(conn.dofs), set(fa.dofs) | set(fb.dofs)],
+                            "diagonal")
+    conns = [c for j in joints for c in j.connections]
+    t_id = _best(lambda: identify(conn, [fa, fb], conns), 2)
+    rows.append((f"virtual points, 2 VPs × 9 channels × 9 impacts × {n_lines} lines: transformation of 3 states / "
+                 "the whole inline run (transformation + identify of the 6-DOF diagonal joint)", t_vpt,
+                 t_vpt + t_id, "<= 0.2"))
+
+
 def bench_startup(rows: list) -> None:
     t_np = wall([PY, "-c", "import numpy"], repeat=5)
     for args in (["--version"], ["--help"]):
@@ -259,6 +292,7 @@ def main() -> None:
         bench_engine(rows)
         bench_bands(tmp, rows)
         bench_joint(rows)
+        bench_vpt(rows)
         bench_startup(rows)
         bench_batch(tmp, rows)
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "

@@ -256,18 +256,18 @@ def systematic_share(E: np.ndarray, scale: np.ndarray, dof_per_line: int) -> tup
         ``φ`` (0 when there are too few lines) and ``φ`` over its standard error.
     """
     with np.errstate(divide="ignore", invalid="ignore"):
-        U = E / scale
-    u = np.concatenate([U.real.reshape(len(U), -1), U.imag.reshape(len(U), -1)], axis=1)
-    u = np.where(np.isfinite(u), u, 0.0)
+        U = np.ascontiguousarray(E / scale, dtype=np.complex128)
+    u = U.view(np.float64).reshape(len(U), -1)  # real and imaginary parts side by side, no copy
+    u[~np.isfinite(u)] = 0.0
+    power = np.einsum("ij,ij->i", u, u)  # per line
     rhos, pairs = [], 0
     for k in SMOOTH_LAGS:
         if len(u) <= k + 2:
             break
-        a, b = u[:-k], u[k:]
-        den = 0.5 * float(np.sum(a * a) + np.sum(b * b))
+        den = 0.5 * float(power[:-k].sum() + power[k:].sum())
         if den > 0:
-            rhos.append(float(np.sum(a * b)) / den)
-            pairs += len(a)
+            rhos.append(float(np.einsum("ij,ij->", u[:-k], u[k:])) / den)
+            pairs += len(u) - k
     if not rhos:
         return 0.0, 0.0
     share = float(np.mean(rhos))
