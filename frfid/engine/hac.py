@@ -90,7 +90,13 @@ def residual_lags(u: np.ndarray, idx: np.ndarray, max_lag: int = MAX_LAG) -> int
 
 
 def _leverage(ls: LineStats, h: np.ndarray, basis: np.ndarray, Ninv: np.ndarray) -> np.ndarray:
-    """Per-line leverage ``trace(N⁻¹ N_t)`` of one part (``N_t`` the line's share of the normal matrix)."""
+    """Per line and connection, the line's leverage on that connection's parameters: the sum over them of the
+    diagonal of ``N_t N⁻¹`` (``N_t`` the line's share of the normal matrix), ``(n, E)``.
+
+    Per connection, not the trace over every parameter: the residuals a fit leaves are smaller than the errors by
+    the line's leverage *in each parameter's direction*, and a line that informs twenty connections a little each
+    has a small leverage on every one of them, not twenty times it (HC2 with the trace over-corrected a full 6×6
+    joint's intervals about twofold on 90 lines)."""
     E, nb = ls.n_conn, basis.shape[1]
     Nr = Ninv.reshape(nb, E, nb, E)
     P = Nr[:, ls.pairs[:, 1], :, ls.pairs[:, 0]]  # (G, nb, nb): N⁻¹[(b, f), (a, e)] for each pair (e, f)
@@ -100,17 +106,22 @@ def _leverage(ls: LineStats, h: np.ndarray, basis: np.ndarray, Ninv: np.ndarray)
         ix, val = sparse
         coef = h[:, None, None] * val[:, :, None] * val[:, None, :]  # (n, k, k)
         Pt = P[:, ix[:, None, :], ix[:, :, None]]  # (G, n, k, k): [g, t, i, j] = P[g, ix[t, j], ix[t, i]]
-        return np.einsum("tij,tg,gtij->t", coef, ls.F, Pt)
-    coef = h[:, None, None] * basis[:, :, None] * basis[:, None, :]  # (n, nb, nb)
-    return np.einsum("tab,tg,gba->t", coef, ls.F, P)
+        X = np.einsum("tij,tg,gtij->tg", coef, ls.F, Pt)
+    else:
+        coef = h[:, None, None] * basis[:, :, None] * basis[:, None, :]  # (n, nb, nb)
+        X = np.einsum("tab,tg,gba->tg", coef, ls.F, P)
+    out = np.zeros((h.size, E))
+    np.add.at(out.T, ls.pairs[:, 0], X.T)  # each pair's term to its first connection's leverage
+    return out
 
 
 def _scores(ls: LineStats, B: np.ndarray, h: np.ndarray, basis: np.ndarray, resid: np.ndarray,
             lev: np.ndarray) -> np.ndarray:
-    """Per-line scores ``g_t`` of one part, ``(n, nb·E)`` (parameter index ``a·E + e``), HC2-corrected."""
+    """Per-line scores ``g_t`` of one part, ``(n, nb·E)`` (parameter index ``a·E + e``), HC2-corrected by each
+    connection's leverage ``lev`` ``(n, E)``."""
     y = (ls.w * resid) @ B  # (n, E)
-    g = (h[:, None, None] * basis[:, :, None] * y[:, None, :]).reshape(h.size, -1)
-    return g / np.sqrt(1.0 - np.clip(lev, 0.0, LEVERAGE_CAP))[:, None]
+    y = y / np.sqrt(1.0 - np.clip(lev, 0.0, LEVERAGE_CAP))
+    return (h[:, None, None] * basis[:, :, None] * y[:, None, :]).reshape(h.size, -1)
 
 
 def _meat(ga: np.ndarray, gb: np.ndarray, idx: np.ndarray, lags: int) -> np.ndarray:
