@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -65,6 +65,12 @@ class IdentifyOptions(Options):
     side_a, side_b
         In-situ: node numbers on each side of the joints (beyond the joint nodes themselves, which the joint
         assigns); their DOFs check the in-situ condition.
+    geometry, vp, length_unit
+        Virtual points (:mod:`frfid.vpt`): geometry files (UFF 2411/2420/15, HDF5, CSV or TOML channel tables)
+        and ``NODE:X,Y,Z[:r=R][:nodes=LIST]`` points; with either, every state's measured channels are turned
+        into virtual-point FRFs first (the geometry defaults to the measured files themselves), their noise
+        (``noise``: of the channels) propagated. ``length_unit``: of coordinates a file does not state and of
+        ``vp`` positions (default m).
     """
 
     ground: tuple[str, ...] = ()
@@ -82,6 +88,9 @@ class IdentifyOptions(Options):
     in_situ: bool = False
     side_a: tuple[int, ...] = ()
     side_b: tuple[int, ...] = ()
+    geometry: tuple[str, ...] = ()
+    vp: tuple[str, ...] = ()
+    length_unit: str | None = None
 
     def settings(self) -> dict[str, Any]:
         """The settings section of the report (what a re-run needs to give the same numbers)."""
@@ -105,6 +114,8 @@ class IdentifyOptions(Options):
             "joint_matrix": self.joint_matrix,
             "in_situ": self.in_situ,
             **({"side_a": list(self.side_a), "side_b": list(self.side_b)} if self.in_situ else {}),
+            **({"geometry": list(self.geometry), "virtual_points": list(self.vp), "length_unit": self.length_unit}
+               if self.geometry or self.vp else {}),
         }
 
 
@@ -273,7 +284,6 @@ def identify_files(connected: str | os.PathLike[str], free: Sequence[str | os.Pa
     InputError
         Bad files, options or data.
     """
-    from frfid.engine import identify
     from frfid.report import build_report
 
     options = options or IdentifyOptions()
@@ -286,20 +296,26 @@ def identify_files(connected: str | os.PathLike[str], free: Sequence[str | os.Pa
     conn_data = read_state(connected, options)
     free_data = [read_state(p, options) for p in free]
     input_notices = check_inputs(conn_data, free_data, options) if free_data else []
-    conns, joints = _connections(options, conn_data, free_data)
+    vp = None
     engine = options.engine()
-    if options.in_situ:
-        from frfid.engine.insitu import identify_in_situ
+    if options.geometry or options.vp:  # measured around the interface: to the virtual points first
+        from frfid.vpt.stage import to_virtual_points
 
-        result = identify_in_situ(conn_data, conns or [], engine, side_a=options.side_a, side_b=options.side_b,
-                                  progress=progress)
-    else:
-        from frfid.engine.joints import coupling_check
+        states, vp = to_virtual_points([conn_data, *free_data], [connected, *free], options.geometry, options.vp,
+                                       length_unit=options.length_unit, noise=options.noise,
+                                       averages=options.averages)
+        conn_data, free_data = states[0], states[1:]
+        engine = replace(engine, noise="variance")  # the channels' noise, propagated
+        input_notices += vp.notices
+    conns, joints = _connections(options, conn_data, free_data)
+    result = _run_engine(conn_data, free_data, conns, joints, engine, options, progress)
+    if engine.inverse != "exact":  # a regularised inverse: what it costs, against the exact one
+        from frfid.engine.regularised import compare
 
-        checker = coupling_check(joints)
-        result = identify(conn_data, free_data, conns, engine, progress=progress, identity=checker)
-        if checker is not None:
-            checker.warn(result)
+        exact = _run_engine(conn_data, free_data, conns, joints, replace(engine, inverse="exact"), options, None)
+        result.warnings += compare(result, exact, engine.inverse)
+    if vp is not None:
+        result.warnings += vp.judge(result)
     input_notices += averages_notices(options.averages, [conn_data, *free_data], result.noise_model)
     units, unit_notice = ReportUnits.choose(options.units, conn_data.units)
     if not conn_data.units.known:  # check_inputs made sure every file has the same unrecognised units
@@ -311,6 +327,8 @@ def identify_files(connected: str | os.PathLike[str], free: Sequence[str | os.Pa
     from frfid.quality import assess
 
     report["quality"] = {"connected": assess(conn_data), "free": [assess(d) for d in free_data]}
+    if vp is not None:
+        report["virtual_points"] = vp.report()
     if joints:
         from frfid.engine.joints import joint_reports
 
@@ -324,6 +342,25 @@ def identify_files(connected: str | os.PathLike[str], free: Sequence[str | os.Pa
             report["checks"]["items"] += _clean(evaluate_curve(report, curve))
         report["checks"]["passed"] = all(i["passed"] for i in report["checks"]["items"])
     return Run(report, result, units)
+
+
+def _run_engine(conn_data: FRFData, free_data: Sequence[FRFData], conns: list[Any] | None, joints: list[Any],
+                engine: Options, options: IdentifyOptions, progress: Callable[[int, int], None] | None) -> Result:
+    """The engine on the states: in situ, or the standard identity with the joints' coupling check."""
+    from frfid.engine import identify
+
+    if options.in_situ:
+        from frfid.engine.insitu import identify_in_situ
+
+        return identify_in_situ(conn_data, conns or [], engine, side_a=options.side_a, side_b=options.side_b,
+                                progress=progress)
+    from frfid.engine.joints import coupling_check
+
+    checker = coupling_check(joints)
+    result = identify(conn_data, free_data, conns, engine, progress=progress, identity=checker)
+    if checker is not None:
+        checker.warn(result)
+    return result
 
 
 def _connections(options: IdentifyOptions, conn_data: FRFData, free_data: Sequence[FRFData]

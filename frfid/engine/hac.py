@@ -22,6 +22,17 @@ misfit, not noise; then the model-based covariance is kept. Each parameter's int
 the degrees of freedom of its own variance estimate (the effective number of lines that carry it, divided by
 its lag inflation), so a parameter carried by a few lines gets the wider quantile its noisier variance calls
 for.
+
+Notes
+-----
+The lag kernel is flat (every lag up to ``L`` at full weight) and the sum is made positive semi-definite by
+clipping negative eigenvalues. A Bartlett (Newey–West) kernel, positive semi-definite by construction, was measured
+against it on the shaker simulator (scripts/kernel_study.py, 100 runs of four cells, 20 parameters, seed 123):
+mean coverage of the 95 % intervals 0.947 with the flat kernel and 0.921 / 0.932 / 0.930 / 0.931 with Bartlett
+bandwidths ``L``, ``2L + 1``, ``4L + 3`` and Newey–West's ``4 (n/100)^(2/9)``; predicted over observed scatter
+1.00 against 0.92–0.96. Bartlett weights lag ``k`` by ``1 − k/(B+1)``, so the lag-1 correlation of
+Hann-windowed H1 (ρ₁ ≈ 0.4) is under-counted unless ``B`` is large, and a large ``B`` adds the noise of many
+empty lags. The clipping acted in 0 of 4,000 covariances there (it is a guard for short or pathological data).
 """
 
 from __future__ import annotations
@@ -79,7 +90,13 @@ def residual_lags(u: np.ndarray, idx: np.ndarray, max_lag: int = MAX_LAG) -> int
 
 
 def _leverage(ls: LineStats, h: np.ndarray, basis: np.ndarray, Ninv: np.ndarray) -> np.ndarray:
-    """Per-line leverage ``trace(N⁻¹ N_t)`` of one part (``N_t`` the line's share of the normal matrix)."""
+    """Per line and connection, the line's leverage on that connection's parameters: the sum over them of the
+    diagonal of ``N_t N⁻¹`` (``N_t`` the line's share of the normal matrix), ``(n, E)``.
+
+    Per connection, not the trace over every parameter: the residuals a fit leaves are smaller than the errors by
+    the line's leverage *in each parameter's direction*, and a line that informs twenty connections a little each
+    has a small leverage on every one of them, not twenty times it (HC2 with the trace over-corrected a full 6×6
+    joint's intervals about twofold on 90 lines)."""
     E, nb = ls.n_conn, basis.shape[1]
     Nr = Ninv.reshape(nb, E, nb, E)
     P = Nr[:, ls.pairs[:, 1], :, ls.pairs[:, 0]]  # (G, nb, nb): N⁻¹[(b, f), (a, e)] for each pair (e, f)
@@ -89,17 +106,22 @@ def _leverage(ls: LineStats, h: np.ndarray, basis: np.ndarray, Ninv: np.ndarray)
         ix, val = sparse
         coef = h[:, None, None] * val[:, :, None] * val[:, None, :]  # (n, k, k)
         Pt = P[:, ix[:, None, :], ix[:, :, None]]  # (G, n, k, k): [g, t, i, j] = P[g, ix[t, j], ix[t, i]]
-        return np.einsum("tij,tg,gtij->t", coef, ls.F, Pt)
-    coef = h[:, None, None] * basis[:, :, None] * basis[:, None, :]  # (n, nb, nb)
-    return np.einsum("tab,tg,gba->t", coef, ls.F, P)
+        X = np.einsum("tij,tg,gtij->tg", coef, ls.F, Pt)
+    else:
+        coef = h[:, None, None] * basis[:, :, None] * basis[:, None, :]  # (n, nb, nb)
+        X = np.einsum("tab,tg,gba->tg", coef, ls.F, P)
+    out = np.zeros((h.size, E))
+    np.add.at(out.T, ls.pairs[:, 0], X.T)  # each pair's term to its first connection's leverage
+    return out
 
 
 def _scores(ls: LineStats, B: np.ndarray, h: np.ndarray, basis: np.ndarray, resid: np.ndarray,
             lev: np.ndarray) -> np.ndarray:
-    """Per-line scores ``g_t`` of one part, ``(n, nb·E)`` (parameter index ``a·E + e``), HC2-corrected."""
+    """Per-line scores ``g_t`` of one part, ``(n, nb·E)`` (parameter index ``a·E + e``), HC2-corrected by each
+    connection's leverage ``lev`` ``(n, E)``."""
     y = (ls.w * resid) @ B  # (n, E)
-    g = (h[:, None, None] * basis[:, :, None] * y[:, None, :]).reshape(h.size, -1)
-    return g / np.sqrt(1.0 - np.clip(lev, 0.0, LEVERAGE_CAP))[:, None]
+    y = y / np.sqrt(1.0 - np.clip(lev, 0.0, LEVERAGE_CAP))
+    return (h[:, None, None] * basis[:, :, None] * y[:, None, :]).reshape(h.size, -1)
 
 
 def _meat(ga: np.ndarray, gb: np.ndarray, idx: np.ndarray, lags: int) -> np.ndarray:

@@ -16,6 +16,7 @@ import numpy as np
 
 from frfid.engine.bandspec import parse_bands
 from frfid.engine.fit import MODELS
+from frfid.engine.stiffness import Inverse
 from frfid.errors import InputError
 
 FRACTIONAL = "fractional"
@@ -23,7 +24,7 @@ FRACTIONAL = "fractional"
 MODEL_NAMES = (*MODELS, FRACTIONAL)
 """Every parameter model a run can fit: ``kd``, ``kdm``, ``hysteretic`` (:data:`frfid.engine.fit.MODELS`) and the
 fractional Zener model."""
-NOISE_MODELS = ("auto", "coherence", "floor", "relative")
+NOISE_MODELS = ("auto", "variance", "coherence", "floor", "relative")
 COVARIANCES = ("empirical", "model")
 TERMS = ("calibration", "calibration_connected", "calibration_free", "type_b")
 """Declarable relative standard uncertainties (fractions, e.g. 0.01 for 1 %); :mod:`frfid.engine.budget`."""
@@ -49,9 +50,11 @@ class Options:
         Number of averages behind the FRFs (coherence noise model); overrides the files. Default None: as the
         files say (10 when they do not).
     noise
-        ``"auto"`` (default: coherence when both states carry it, else ``"floor"``), ``"coherence"``,
-        ``"floor"`` (relative noise plus an additive floor per entry, both estimated from the FRFs' line-to-line
-        roughness: how H1 estimates behave; :mod:`frfid.engine.noisefloor`) or ``"relative"`` (∝ |H|).
+        ``"auto"`` (default: the variances the data carry when both states do — a virtual-point transformation
+        propagates them —, else coherence when both states carry it, else ``"floor"``), ``"variance"``,
+        ``"coherence"``, ``"floor"`` (relative noise plus an additive floor per entry, both estimated from the
+        FRFs' line-to-line roughness: how H1 estimates behave; :mod:`frfid.engine.noisefloor`) or ``"relative"``
+        (∝ |H|).
     robust
         Huber-reweighted fit and rejection of outlier lines (default True).
     bootstrap
@@ -78,6 +81,11 @@ class Options:
     covariance
         ``"empirical"`` (default: intervals from the fit's own residuals, :mod:`frfid.engine.hac`) or
         ``"model"`` (the noise model's sandwich with one noise scale and an AR(1) inflation).
+    inverse
+        ``"exact"`` (default) or a regularised inverse of the states, ``"tsvd:REL"`` (singular values below
+        ``REL`` times the largest dropped) or ``"tikhonov:REL"`` — a diagnostic for ill-conditioned matrices: the
+        run also fits with the exact inverse and reports how far the estimates moved
+        (``diagnostics.inverse``), a bias the intervals do not include.
     """
 
     model: str = "kd"
@@ -97,6 +105,7 @@ class Options:
     type_b: float = 0.0
     bands: str | tuple[str, tuple[float, ...]] | None = None
     covariance: str = "empirical"
+    inverse: str = "exact"
 
     @classmethod
     def build(cls, options: Options | None = None, **overrides: Any) -> Options:
@@ -127,7 +136,7 @@ class Options:
         if self.model not in MODELS and self.model != FRACTIONAL:
             raise InputError(f"unknown model {self.model!r} (expected one of {', '.join(MODELS)}, fractional)")
         if self.noise not in NOISE_MODELS:
-            raise InputError(f"unknown noise model {self.noise!r} (expected auto, coherence, floor or relative)")
+            raise InputError(f"unknown noise model {self.noise!r} (expected {', '.join(NOISE_MODELS)})")
         if not 0.0 < self.confidence < 1.0:
             raise InputError(f"confidence must lie between 0 and 1, got {self.confidence:g}")
         if self.bootstrap < 0:
@@ -139,6 +148,10 @@ class Options:
         declared_terms(self.uncertainty)
         if self.covariance not in COVARIANCES:
             raise ValueError(f"unknown covariance {self.covariance!r} (model or empirical)")
+        try:
+            Inverse.parse(self.inverse)
+        except ValueError as exc:
+            raise InputError(str(exc)) from None
 
     def band_spec(self) -> tuple[str, tuple[float, ...]] | None:
         """``bands`` parsed (:func:`frfid.engine.bandspec.parse_bands`), or None."""
