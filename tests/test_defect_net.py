@@ -1,0 +1,238 @@
+"""A net under the engine: one test per class of plausible defect that the rest of the fast suite let through.
+
+Each test asserts against a truth computed here, independently of the implementation (a weighted least-squares
+HAC covariance written out in numpy, Student-t quantiles from scipy, finite differences of the estimate, the
+exact matrices of a synthetic joint, SI unit factors from the unit constants), or against a decision the
+implementation documents, on a case built to sit just either side of its threshold. docs/testing.md lists which
+defect each test catches and how that was shown (the defect injected by hand, the test failing, reverted).
+
+Only public entry points are used: :func:`frfid.engine.identify` and the public functions of the engine's stage
+modules (``hac``, ``fit``, ``setup_checks``, ``budget``, ``joints``), never private names of ``frfid.engine.core``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from frfid.engine import Connection, identify
+from frfid.engine.fit import MODELS, LineStats, robust_fit
+from frfid.engine.hac import empirical_covariance
+from tests.conftest import TRUTH, two_mounts
+
+GROUNDS = [Connection.ground(d) for d in TRUTH]
+
+
+# ---------------------------------------------------------------------------------------------- HAC covariance
+def _ma_noise(rng: np.random.Generator, n: int, kernel: tuple[float, ...]) -> np.ndarray:
+    """Unit-variance moving-average noise over ``n`` lines (correlated over ``len(kernel) − 1`` lags)."""
+    k = np.asarray(kernel, float) / np.sqrt(np.sum(np.square(kernel)))
+    e = rng.standard_normal(n + k.size - 1)
+    return np.convolve(e, k, mode="valid")
+
+
+def _hac_by_hand(x: np.ndarray, y: np.ndarray, w: np.ndarray, var: np.ndarray,
+                 lags: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Weighted least squares of ``y`` on the columns of ``x`` (weights ``w``), with the HC2 + HAC sandwich.
+
+    Returns ``theta``, the covariance, the scores (for the cross covariance), ``N⁻¹`` and the degrees of freedom
+    (effective lines ``(Σc)²/Σc²`` over the model contributions ``c_t = (x_t N⁻¹)² w_t² var_t / 2``, divided by
+    the lag inflation of the score variance).
+    """
+    N = (x * w[:, None]).T @ x
+    Ni = np.linalg.inv(N)
+    theta = Ni @ ((x * w[:, None]).T @ y)
+    r = y - x @ theta
+    lev = w * np.einsum("ti,ij,tj->t", x, Ni, x)
+    g = x * (w * r / np.sqrt(1.0 - np.minimum(lev, 0.9)))[:, None]
+    M0 = g.T @ g
+    M = M0.copy()
+    for k in range(1, lags + 1):
+        M += g[:-k].T @ g[k:] + g[k:].T @ g[:-k]
+    cov = Ni @ M @ Ni
+    c = (x @ Ni) ** 2 * (w**2 * var / 2.0)[:, None]
+    dof = c.sum(axis=0) ** 2 / np.sum(c**2, axis=0) / np.maximum(np.diagonal(M) / np.diagonal(M0), 1.0)
+    return theta, cov, g, Ni, dof
+
+
+def test_residual_covariance_is_the_hc2_hac_sandwich_of_a_small_regression() -> None:
+    """One grounded connection on 60 lines, errors correlated over two lines (MA(2)), weights spread over two
+    decades and two lines that carry much of the information (leverage up to the 0.9 cap): the residual-based
+    covariance, its lag count and its degrees of freedom are those of the HC2 + HAC sandwich written out by hand.
+    Catches a covariance without the leverage correction, one summed at lag 0 only, and degrees of freedom not
+    divided by the lag inflation."""
+    n = 60
+    rng = np.random.default_rng(5)
+    omega = 2 * np.pi * np.linspace(10.0, 300.0, n)
+    w = np.exp(rng.normal(0.0, 1.0, n))
+    w[[7, 41]] *= [60.0, 3000.0]  # line 41 alone nearly determines the stiffness: leverage above the cap
+    var = 1.0 / w
+    k_true, d_true = 2e5, 40.0
+    sd = np.sqrt(var / 2.0)
+    z = k_true + 1j * omega * d_true + sd * (_ma_noise(rng, n, (1, 1, 1)) + 1j * _ma_noise(rng, n, (1, 1, 1)))
+    B = np.ones((1, 1))
+    ls = LineStats.build(omega, z[:, None], w[:, None], var[:, None], np.zeros((n, 0), complex), B,
+                         np.zeros((0, 2), dtype=np.intp), ((0,),))
+    line = np.arange(n)
+    fit = robust_fit(ls, B, MODELS["kd"], np.ones(n, bool), line, robust=False)
+    emp = empirical_covariance(ls, B, MODELS["kd"], fit, line)
+    assert emp.lags == 2  # the true correlation length of MA(2) errors
+    lev_re = w / w.sum()
+    assert lev_re.max() > 0.9  # the cap is reached (and the test depends on it)
+    t_re, cov_re, g_re, ni_re, dof_re = _hac_by_hand(np.ones((n, 1)), z.real, w, var, 2)
+    t_im, cov_im, g_im, ni_im, dof_im = _hac_by_hand(omega[:, None], z.imag, w, var, 2)
+    np.testing.assert_allclose(emp.theta_re.ravel(), t_re, rtol=1e-12)
+    np.testing.assert_allclose(emp.theta_im.ravel(), t_im, rtol=1e-12)
+    np.testing.assert_allclose(emp.cov_re, cov_re, rtol=1e-6)
+    np.testing.assert_allclose(emp.cov_im, cov_im, rtol=1e-6)
+    Mx = g_re.T @ g_im
+    for k in (1, 2):
+        Mx += g_re[:-k].T @ g_im[k:] + g_re[k:].T @ g_im[:-k]
+    np.testing.assert_allclose(emp.cov_x, ni_re @ Mx @ ni_im, rtol=1e-6)
+    np.testing.assert_allclose(emp.dof_re, dof_re, rtol=1e-6)
+    np.testing.assert_allclose(emp.dof_im, dof_im, rtol=1e-6)
+
+
+def test_intervals_use_student_t_on_each_parameters_own_degrees_of_freedom() -> None:
+    """Half-width = t_{ν}((1 + p)/2) · se with ν the parameter's own degrees of freedom (scipy's quantile), at
+    two confidence levels: a one-sided quantile (t at p) or the normal quantile would be off by 10–20 %."""
+    conn, free = two_mounts(noise=0.01, seed=3, n_lines=200)
+    for p in (0.95, 0.90):
+        res = identify(conn, free, GROUNDS, confidence=p)
+        seen = 0
+        for c in res.connections:
+            for name, est in c.parameters.items():
+                assert est.dof is not None and 3 < est.dof < 400, (c.name, name, est.dof)
+                half = 0.5 * (est.ci[1] - est.ci[0])
+                assert half == pytest.approx(stats.t.ppf(0.5 + p / 2, est.dof) * est.std_error, rel=1e-7)
+                assert est.value == pytest.approx(0.5 * (est.ci[0] + est.ci[1]), rel=1e-12)
+                seen += 1
+        assert seen == 4
+
+
+# ---------------------------------------------------------------------------------------------- budget
+def test_budget_coverage_factor_is_the_two_sided_student_t_quantile() -> None:
+    """The total interval's coverage factor is t_{ν_eff}((1 + p)/2), ν_eff by Welch–Satterthwaite from the
+    parameter's own degrees of freedom (scipy's quantile; a one-sided t_{ν}(p) is 16 % short at p = 0.95)."""
+    conn, free = two_mounts(noise=0.005, seed=1, n_lines=200)
+    for p in (0.95, 0.80):
+        res = identify(conn, free, GROUNDS, confidence=p, uncertainty={"calibration": 0.004, "type_b": 0.002})
+        for c in res.connections:
+            for name, est in c.parameters.items():
+                b = c.budget[name]
+                u = math.sqrt(est.std_error**2 + (0.004 * est.value) ** 2 + (0.002 * est.value) ** 2)
+                nu = est.dof * (u / est.std_error) ** 4
+                k = stats.t.ppf(0.5 + p / 2, nu)
+                assert b["coverage_factor"] == pytest.approx(k, rel=1e-7), (c.name, name)
+                assert b["ci"] == pytest.approx([est.value - k * u, est.value + k * u], rel=1e-9)
+
+
+def _scaled(data, factor: float):
+    return replace(data, values=data.values * factor)
+
+
+def test_per_state_calibration_sensitivities_are_the_derivatives_of_the_estimate() -> None:
+    """Exact FRFs: a calibration error ``a`` of one state changes each estimate by ``a · ∂θ/∂a``; the budget's
+    connected-state and free-state terms are ``u · |∂θ/∂a|`` with the derivative of that state, here taken by
+    central finite differences of the whole identification (a weighted fit of exact data: the weights' change
+    is second order; no robust step, whose weights a perturbation of exact data would move). The two states'
+    derivatives differ by the connection itself (``−H_c⁻¹`` against ``H_f⁻¹ = H_c⁻¹ − Zc``), so swapping them
+    is caught."""
+    conn, free = two_mounts(noise=0.0, n_lines=200)
+    kw = {"noise": "relative", "robust": False}
+    u = 0.01
+    res = identify(conn, free, GROUNDS, uncertainty={"calibration_connected": u, "calibration_free": u}, **kw)
+    h = 1e-6
+
+    def estimates(c_factor: float, f_factor: float) -> dict[tuple[str, str], float]:
+        r = identify(_scaled(conn, c_factor), _scaled(free, f_factor), GROUNDS, **kw)
+        return {(c.name, p): e.value for c in r.connections for p, e in c.parameters.items()}
+
+    plus_c, minus_c = estimates(1 + h, 1.0), estimates(1 - h, 1.0)
+    plus_f, minus_f = estimates(1.0, 1 + h), estimates(1.0, 1 - h)
+    differ = 0
+    for c in res.connections:
+        for p in c.parameters:
+            d_conn = (plus_c[(c.name, p)] - minus_c[(c.name, p)]) / (2 * h)
+            d_free = (plus_f[(c.name, p)] - minus_f[(c.name, p)]) / (2 * h)
+            comp = c.budget[p]["components"]
+            assert comp["calibration_connected"] == pytest.approx(u * abs(d_conn), rel=1e-4), (c.name, p)
+            assert comp["calibration_free"] == pytest.approx(u * abs(d_free), rel=1e-4), (c.name, p)
+            differ += abs(abs(d_conn) - abs(d_free)) > 0.05 * max(abs(d_conn), abs(d_free))
+    assert differ >= 2  # the test can tell the two states apart
+
+
+# ---------------------------------------------------------------------------------------------- set-up checks
+def test_misfit_thresholds_decide_just_either_side() -> None:
+    """The documented limits: a connection's residuals 5× the FRFs' own noise, or a lag-1 residual correlation
+    of 0.8, mark its interval unreliable. 10 % either side of each limit decides the other way (a threshold
+    doubled, halved or moved by one unit is caught)."""
+    from frfid.engine.setup_checks import Misfit, misfit_reasons
+
+    assert misfit_reasons(Misfit(0.0, 5.5, 200)) and not misfit_reasons(Misfit(0.0, 4.5, 200))
+    assert misfit_reasons(Misfit(0.88, None, 200)) and not misfit_reasons(Misfit(0.72, None, 200))
+    assert not misfit_reasons(Misfit(-0.95, 0.2, 200))  # anti-correlated, small residuals: nothing systematic
+    assert len(misfit_reasons(Misfit(0.9, 30.0, 200))) == 2
+
+
+def _untouched(mean: float, spread: float, n: int = 100):
+    """Untouched-entry test on ``n`` lines of unit predicted variance whose values are ``mean ± spread``
+    (alternating): the median normalised power is ``(mean ± spread)²`` over ln 2, the z-score ``mean · √n``."""
+    from frfid.dof import parse_dof
+    from frfid.engine.setup_checks import untouched_entries
+
+    z = (mean + spread * (-1.0) ** np.arange(n))[:, None].astype(complex)
+    dofs = [parse_dof("1Z+"), parse_dof("2Z+")]
+    mask = np.array([[False, True], [False, False]])
+    rows, suspects = untouched_entries(z, np.ones((n, 1)), mask, dofs, np.ones(n, bool), 1.0)
+    return rows[0], suspects
+
+
+def test_untouched_entry_thresholds_decide_just_either_side() -> None:
+    """An untouched entry is a missing connection when its median normalised power exceeds 10 (≈ 1 for noise)
+    and its mean is more than 5 standard errors from 0; each limit 10 % either side, the other far beyond."""
+    ln2 = math.log(2.0)
+    row, hit = _untouched(math.sqrt(11.0 * ln2), 0.0)  # median ratio 11, z ≈ 28
+    assert row["median_power_ratio"] == pytest.approx(11.0, rel=1e-9) and len(hit) == 1
+    row, hit = _untouched(math.sqrt(9.0 * ln2), 0.0)
+    assert row["median_power_ratio"] == pytest.approx(9.0, rel=1e-9) and hit == []
+    row, hit = _untouched(0.55, 10.0)  # power ≈ 100/ln 2 per line, mean 5.5 standard errors from 0
+    assert row["z"] == pytest.approx(5.5, rel=1e-9) and row["median_power_ratio"] > 100 and len(hit) == 1
+    row, hit = _untouched(0.45, 10.0)
+    assert row["z"] == pytest.approx(4.5, rel=1e-9) and hit == []
+    # with correlated lines the mean's standard error widens by the variance inflation (z = 5.5 / √1.5)
+    from frfid.dof import parse_dof
+    from frfid.engine.setup_checks import untouched_entries
+
+    z = (0.55 + 10.0 * (-1.0) ** np.arange(100))[:, None].astype(complex)
+    rows, hit = untouched_entries(z, np.ones((100, 1)), np.array([[False, True], [False, False]]),
+                                  [parse_dof("1Z+"), parse_dof("2Z+")], np.ones(100, bool), 1.0, inflation=1.5)
+    assert rows[0]["z"] == pytest.approx(5.5 / math.sqrt(1.5), rel=1e-9) and hit == []
+
+
+def test_swap_threshold_decides_just_either_side() -> None:
+    """States look swapped when every stiffness and damping is more than 3 standard errors below 0."""
+    from frfid.engine.setup_checks import swapped
+
+    def one(z: float) -> list[dict[str, tuple[float, float]]]:
+        return [{"stiffness": (-z * 2.0, 2.0), "damping": (-z * 0.5, 0.5)}, {"stiffness": (-10.0, 1.0)}]
+
+    assert swapped(one(3.3)) and not swapped(one(2.7))
+    assert not swapped([{"stiffness": (-10.0, 1.0), "damping": (1.0, 0.1)}])  # one positive: not swapped
+    assert not swapped([{"stiffness": (-10.0, math.inf)}]) and not swapped([])
+
+
+def test_band_consistency_limit_is_the_chi2_quantile() -> None:
+    """The band-consistency test compares its χ² with the χ²(blocks − 1) point of tail probability 1e-4."""
+    conn, free = two_mounts(noise=0.01, seed=2, n_lines=200)
+    res = identify(conn, free, GROUNDS)
+    for name in TRUTH:
+        bc = res.diagnostics["connection_misfit"][name]["band_consistency"]
+        assert set(bc) == {"stiffness", "damping"}
+        for v in bc.values():
+            assert v["limit"] == pytest.approx(stats.chi2.isf(1e-4, 3), rel=1e-9)
+            assert 0 <= v["chi2"] < v["limit"]
