@@ -236,3 +236,123 @@ def test_band_consistency_limit_is_the_chi2_quantile() -> None:
         for v in bc.values():
             assert v["limit"] == pytest.approx(stats.chi2.isf(1e-4, 3), rel=1e-9)
             assert 0 <= v["chi2"] < v["limit"]
+
+
+# ---------------------------------------------------------------------------------------------- joints
+def test_every_coupling_of_a_joint_sits_at_its_two_directions() -> None:
+    """For 2 to 6 directions, the connection that holds ``K_ij`` acts on directions ``i`` and ``j`` of both
+    nodes (a grounded joint: of its node), for ``K_ij`` and ``K_ji`` alike; a diagonal joint has none."""
+    from frfid.dof import DOF
+    from frfid.engine.joints import ORDER, Joint, JointSpec
+
+    for n in range(2, 7):
+        dirs = ORDER[:n]
+        for spec in (JointSpec.parse_joint("4:9"), JointSpec.parse_ground(f"4:{','.join(dirs)}")):
+            jt = Joint(spec, dirs, "full", tuple(spec.connections(dirs, "full")))
+            assert len(jt.connections) == n + n * (n - 1) // 2
+            held = set()
+            for i in range(n):
+                for j in range(n):
+                    c = jt.entry(i, j)
+                    want = [DOF(4, dirs[i]), DOF(4, dirs[j])]
+                    if i == j:
+                        want = want[:1] if spec.b is None else [DOF(4, dirs[i]), DOF(9, dirs[i])]
+                    elif spec.b is not None:
+                        lo, hi = sorted((i, j))
+                        want = [DOF(4, dirs[lo]), DOF(4, dirs[hi]), DOF(9, dirs[lo]), DOF(9, dirs[hi])]
+                    else:
+                        want = sorted(want, key=lambda d: ORDER.index(d.direction))
+                    assert list(c.dofs) == want, (n, i, j, c.name)
+                    held.add(c.name)
+            assert len(held) == len(jt.connections)  # every connection holds one entry
+            diag = Joint(spec, dirs, "diagonal", tuple(spec.connections(dirs, "diagonal")))
+            assert diag.entry(0, 1) is None and diag.entry(n - 1, n - 1) == jt.entry(n - 1, n - 1)
+
+
+DIRS3 = ("X", "Z", "RY")
+K3 = np.array([[3e5, 4e4, 3e3], [4e4, 2e5, -5e3], [3e3, -5e3, 2e3]])
+"""A 3-direction joint's stiffness: N/m between X and Z, N/rad to RY, N·m/rad for RY."""
+C3 = np.array([[30.0, 4.0, 0.3], [4.0, 20.0, -0.6], [0.3, -0.6, 0.5]])
+
+
+def _three_direction_joint(noise: float, seed: int = 0):
+    """Two rigid-ish bodies (nodes 1 and 2, directions X, Z, RY, each with its own mass, stiffness to ground
+    and damping, coupled within the node) joined by the joint ``K3 + jω C3``: the connected state is
+    ``(Z_a ⊕ Z_b + J)⁻¹``, each free state ``Z_a⁻¹`` and ``Z_b⁻¹``."""
+    from frfid.simulate import add_noise, to_frfdata
+
+    f = np.linspace(5.0, 400.0, 240)
+    w = 2 * np.pi * f[:, None, None]
+    Ka = np.array([[8e5, 1e5, 2e3], [1e5, 5e5, 1e3], [2e3, 1e3, 4e3]])
+    Ma = np.diag([2.0, 1.5, 2e-3])
+    Kb, Mb = 1.3 * Ka[::-1, ::-1], np.diag([1.0, 2.5, 1e-3])
+    Za, Zb = (K - w**2 * M + 1j * w * 2e-4 * K for K, M in ((Ka, Ma), (Kb, Mb)))
+    J = K3 + 1j * w * C3
+    Z = np.zeros((f.size, 6, 6), complex)
+    Z[:, :3, :3], Z[:, 3:, 3:] = Za + J, Zb + J
+    Z[:, :3, 3:] = Z[:, 3:, :3] = -J
+    rng = np.random.default_rng(seed)
+    Hs = [np.linalg.inv(Z), np.linalg.inv(Za), np.linalg.inv(Zb)]
+    if noise:
+        Hs = [add_noise(H, noise, rng) for H in Hs]
+    a, b = [f"1{d}+" for d in DIRS3], [f"2{d}+" for d in DIRS3]
+    return (to_frfdata(f, Hs[0], a + b, source="conn"), to_frfdata(f, Hs[1], a, source="a"),
+            to_frfdata(f, Hs[2], b, source="b"))
+
+
+def _joint_report(noise: float, units: str):
+    from frfid.engine.joints import Joint, JointSpec, joint_reports
+    from frfid.report import ReportUnits
+    from frfid.units import make_units
+
+    spec = JointSpec.parse_joint("1:2")
+    jt = Joint(spec, DIRS3, "full", tuple(spec.connections(DIRS3, "full")))
+    conn, fa, fb = _three_direction_joint(noise)
+    res = identify(conn, [fa, fb], list(jt.connections))
+    ru = ReportUnits() if units == "si" else ReportUnits.choose("file", make_units("in", "lbf", "receptance"))[0]
+    return jt, res, joint_reports([jt], res, ru)[0]
+
+
+def test_a_three_direction_joints_couplings_land_in_their_matrix_entries() -> None:
+    """Exact FRFs of a joint over X, Z and RY with every coupling: the reported K and C are the truth, entry by
+    entry, in SI and in inch-pound units (each entry in its own unit: lbf/in, lbf/rad, lbf·in/rad)."""
+    from frfid.units import INCH, LBF
+
+    per_in, per_rad, in_per_rad = LBF / INCH, LBF, LBF * INCH  # SI per report unit
+    f = np.array([[per_in, per_in, per_rad], [per_in, per_in, per_rad], [per_rad, per_rad, in_per_rad]])
+    label = {per_in: "lbf/in", per_rad: "lbf/rad", in_per_rad: "lbf·in/rad"}
+    for units, factor in (("si", np.ones((3, 3))), ("file", f)):
+        _, _, rep = _joint_report(0.0, units)
+        assert rep["directions"] == list(DIRS3) and rep["matrix"] == "full"
+        np.testing.assert_allclose(rep["matrices"]["stiffness"]["value"], K3 / factor, rtol=1e-6)
+        np.testing.assert_allclose(rep["matrices"]["damping"]["value"], C3 / factor, rtol=1e-6)
+        if units == "file":
+            assert rep["matrices"]["stiffness"]["unit"] == [[label[x] for x in row] for row in f]
+        for e in rep["entries"]:
+            i, j = DIRS3.index(e["row"]), DIRS3.index(e["col"])
+            assert e["stiffness"]["value"] == pytest.approx(K3[i, j] / factor[i, j], rel=1e-6), e["connection"]
+
+
+def test_a_joints_covariance_is_converted_entry_by_entry() -> None:
+    """1 % noise: the joint's covariance in inch-pound units is the SI covariance divided by the product of the
+    two parameters' unit factors (from the unit constants), its diagonal the entries' squared standard errors."""
+    from frfid.units import INCH, LBF
+
+    jt, res, rep = _joint_report(0.01, "file")
+    si = res.covariance
+    pos = {n: i for i, n in enumerate(si["parameters"])}
+    names = rep["covariance"]["parameters"]
+    assert len(names) == 12 and set(names) <= set(pos)
+    kind = {c.name: c.entry_kind for c in jt.connections}
+    factor = {"translation": LBF / INCH, "coupling": LBF, "rotation": LBF * INCH}
+    f = np.array([factor[kind[n.rsplit(".", 1)[0]]] for n in names])
+    idx = [pos[n] for n in names]
+    want = np.asarray(si["matrix"])[np.ix_(idx, idx)] / np.outer(f, f)
+    got = np.array(rep["covariance"]["matrix"])
+    np.testing.assert_allclose(got, want, rtol=1e-12)
+    assert np.count_nonzero(np.abs(want - np.diag(np.diag(want))) > 1e-3 * np.sqrt(np.outer(*[np.diag(want)] * 2)))
+    se = {f"{e['connection']}.{p}": e[p]["std_error"] for e in rep["entries"] for p in ("stiffness", "damping")}
+    for i, n in enumerate(names):
+        assert math.sqrt(got[i, i]) == pytest.approx(se[n], rel=1e-9)
+        c, p = n.rsplit(".", 1)
+        assert se[n] == pytest.approx(res[c][p].std_error / factor[kind[c]], rel=1e-12)
