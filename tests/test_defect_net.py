@@ -356,3 +356,176 @@ def test_a_joints_covariance_is_converted_entry_by_entry() -> None:
         assert math.sqrt(got[i, i]) == pytest.approx(se[n], rel=1e-9)
         c, p = n.rsplit(".", 1)
         assert se[n] == pytest.approx(res[c][p].std_error / factor[kind[c]], rel=1e-12)
+
+
+# ---------------------------------------------------------------------------------------------- bands, fractional
+def _two_draws(shape: tuple[int, ...], seed: int, extra: int = 0) -> list[np.ndarray]:
+    rng = np.random.default_rng(seed)
+    size = (shape[0] + extra, *shape[1:])
+    return [(rng.standard_normal(size) + 1j * rng.standard_normal(size)) / np.sqrt(2) for _ in range(2)]
+
+
+def test_a_bands_interval_follows_the_noise_in_that_band() -> None:
+    """The same noise draws at 0.5 % relative noise everywhere, then at 1.5 % above 250 Hz: each band value is a
+    weighted average of its own lines only, so its standard error must triple in the bands above 250 Hz and stay
+    in the bands below (measured: 1.000 and 3.00). A band variance pooled over all bands scales every band
+    alike (2.64 here), which is wrong for both."""
+    from frfid.simulate import kelvin_voigt, to_frfdata
+    from tests.bands_cases import grounded_mount
+
+    case = grounded_mount(kelvin_voigt(3e5, 60.0), "kv", n_lines=700)
+    f = case.frequency
+    draws = _two_draws(case.H_conn.shape, 4)
+    runs = {}
+    for hi in (0.005, 0.015):
+        lev = np.where(f > 250.0, hi, 0.005)[:, None, None]
+        conn = to_frfdata(f, case.H_conn * (1 + lev * draws[0]), case.dofs, source="c")
+        free = to_frfdata(f, case.H_free[0] * (1 + lev * draws[1]), case.dofs, source="f")
+        res = identify(conn, free, [case.connection], bands=("octave", ()), noise="relative", robust=False)
+        runs[hi] = res.bands.estimates[case.connection.name]
+    low = high = 0
+    for a, b in zip(runs[0.005], runs[0.015], strict=True):
+        assert a.status == b.status, a.band
+        if a.status != "ok":
+            continue
+        for p in ("stiffness", "imag"):
+            ratio = b.parameters[p].std_error / a.parameters[p].std_error
+            if a.band.hi < 250.0 and a.lines_used >= 16:
+                assert ratio == pytest.approx(1.0, abs=0.05), (a.band.nominal, p, ratio)
+                low += 1
+            elif a.band.lo > 250.0:
+                assert ratio == pytest.approx(3.0, rel=0.05), (a.band.nominal, p, ratio)
+                high += 1
+    assert low >= 6 and high >= 4
+
+
+def test_fractional_intervals_widen_for_noise_correlated_between_lines() -> None:
+    """The same draws as white noise and as a moving average over two lines (lag-1 correlation ½, the same
+    variance): the Zener parameters' variances grow by the long-run variance factor 1 + 2ρ₁ = 2 (the fit's
+    AR(1) inflation, (1 + ρ)/(1 − ρ) = 3 at ρ = ½, errs high: measured 2.6–2.8); without the inflation they
+    would stay (ratio ≈ 1)."""
+    from frfid.simulate import to_frfdata
+    from tests.bands_cases import ZENER, grounded_mount, zener
+
+    case = grounded_mount(zener(), "z", n_lines=400)
+    f = case.frequency
+    draws = _two_draws(case.H_conn.shape, 6, extra=1)
+    se = {}
+    for kind in ("white", "ma1"):
+        def noise(e: np.ndarray, kind: str = kind) -> np.ndarray:
+            return e[1:] if kind == "white" else (e[1:] + e[:-1]) / np.sqrt(2)
+
+        conn = to_frfdata(f, case.H_conn * (1 + 0.01 * noise(draws[0])), case.dofs, source="c")
+        free = to_frfdata(f, case.H_free[0] * (1 + 0.01 * noise(draws[1])), case.dofs, source="f")
+        res = identify(conn, free, [case.connection], model="fractional", noise="relative")
+        se[kind] = {k: v.std_error for k, v in res.connections[0].parameters.items()}
+        for k, v in ZENER.items():
+            est = res.connections[0].parameters[k]
+            assert abs(est.value - v) < 4 * est.std_error, (kind, k, est)
+    for k in ZENER:
+        assert 1.6 < (se["ma1"][k] / se["white"][k]) ** 2 < 3.5, (k, se)
+
+
+# ---------------------------------------------------------------------------------------------- text from files
+EVIL = '<script>alert("x")</script><img src=x onerror=y>&amp; "q" \'a\''
+"""Text a file name, a label or a message could carry: tags, an entity and quotes."""
+
+
+class _Page:
+    """Every start tag of an HTML page, and its text (entities decoded)."""
+
+    def __init__(self, text: str) -> None:
+        from html.parser import HTMLParser
+
+        self.tags: list[str] = []
+        self.text: list[str] = []
+        page = self
+
+        class P(HTMLParser):
+            def handle_starttag(self, tag: str, attrs: list) -> None:
+                page.tags.append(tag)
+
+            def handle_data(self, data: str) -> None:
+                page.text.append(data)
+
+        P(convert_charrefs=True).feed(text)
+
+
+def _hostile_report() -> dict:
+    est = {"value": 1.0e5, "ci": [0.9e5, 1.1e5], "std_error": 5e3}
+    path = f"/data/{EVIL}.uff"
+    return {"schema": "frfid.report/2", "frfid_version": EVIL, "settings": {"model": EVIL, "confidence": 0.95},
+            "inputs": {"connected": {"path": path, "sha256": EVIL, "format": EVIL, "quantity": EVIL,
+                                     "units": {"response": EVIL, "force": EVIL}, "lines": 1, "dofs": [EVIL]},
+                       "free": [{"path": path}]},
+            "units": {"stiffness": "N/m", "damping": "N s/m"}, "lines": {"used": 1, "total": 1, "excluded": {}},
+            "warnings": [f"warning {EVIL}"], "notices": [f"notice {EVIL}"],
+            "checks": {"passed": False, "items": [{"connection": EVIL, "parameter": EVIL, "check": EVIL,
+                                                   "expected": EVIL, "value": EVIL, "passed": False,
+                                                   "message": EVIL}]},
+            "connections": [{"name": EVIL, "type": EVIL, "dofs": [EVIL], "stiffness": est, "damping": est,
+                             "warnings": [f"connection {EVIL}"], "bands": [{"note": EVIL}]}]}
+
+
+def test_the_html_reports_escape_every_text_from_a_file() -> None:
+    """A report and a check page whose every text field carries tags and an entity: the page has no tag but its
+    own, and shows each text exactly as it was (the entity as typed, not decoded)."""
+    from frfid.htmlreport import render_check, render_report
+
+    own = {"html", "head", "meta", "title", "style", "body", "h1", "h2", "h3", "h4", "p", "table", "thead",
+           "tbody", "tr", "th", "td", "ul", "li", "span", "figure", "figcaption"}
+    pages = [render_report(_hostile_report(), None, f"note {EVIL}"),
+             render_check(f"{EVIL}.toml", [{"name": EVIL, "report": _hostile_report(), "error": None},
+                                            {"name": "b", "report": None, "error": f"error {EVIL}"}],
+                          [[EVIL, EVIL, EVIL, EVIL, EVIL, f"FAIL {EVIL}"]], False, EVIL)]
+    for text in pages:
+        page = _Page(text)
+        assert set(page.tags) <= own, set(page.tags) - own
+        body = "".join(page.text)
+        assert body.count(EVIL) >= 10, body.count(EVIL)
+    report_text = "".join(_Page(pages[0]).text)
+    for shown in (f"warning {EVIL}", f"notice {EVIL}", f"connection {EVIL}", f"note {EVIL}", f"/data/{EVIL}.uff"):
+        assert shown in report_text, shown
+    check_text = "".join(_Page(pages[1]).text)
+    assert f"error {EVIL}" in check_text and f"FAIL {EVIL}" in check_text and f"{EVIL}.toml" in check_text
+
+
+def test_printable_writes_every_unsafe_character_as_an_escape() -> None:
+    """Control characters, DEL, C1, line and paragraph separators, bidirectional overrides and the raw bytes of a
+    non-UTF-8 file name become visible escapes; ordinary text, non-ASCII letters included, is unchanged."""
+    from frfid.display import path_text, printable, utf8_safe
+
+    assert printable("Öffnung µm 3Z+ a b") == "Öffnung µm 3Z+ a b"
+    assert printable("a\x1b[31mb\x07\x00") == "a\\x1b[31mb\\x07\\x00"
+    assert printable("t\tn\nr\r") == "t\\tn\\nr\\r"
+    assert printable("\x7f\x85\x9f\x1f") == "\\x7f\\x85\\x9f\\x1f"
+    assert printable("\u2028\u2029\u202a\u202e\u2066\u2069") == "\\u2028\\u2029\\u202a\\u202e\\u2066\\u2069"
+    assert printable("\u202f\u2065\u206a\xa0") == "\u202f\u2065\u206a\xa0"  # neighbours of the ranges: kept
+    name = b"caf\xe9\xff.uff".decode("utf-8", "surrogateescape")
+    assert printable(name) == "caf\\xe9\\xff.uff" and path_text(name) == "caf\\xe9\\xff.uff"
+    assert path_text(b"a\xe9.uff") == "a\\xe9.uff" and path_text("plain/é.uff") == "plain/é.uff"
+    assert utf8_safe(f'{{"path": "{name}"}}') == '{"path": "caf\\\\xe9\\\\xff.uff"}'
+    assert printable(12) == "12"
+
+
+def test_hdf5_external_storage_in_one_file_or_several_is_refused(tmp_path, monkeypatch) -> None:
+    """Raw storage in one external file is refused as surely as in two (the message counts the others)."""
+    import h5py
+
+    from frfid.errors import InputError
+    from frfid.io import read
+
+    monkeypatch.chdir(tmp_path)
+    n = 60 * 4 * 16
+    for name in ("one.bin", "two.bin"):
+        (tmp_path / name).write_bytes(np.zeros(n // 2, np.uint8).tobytes() * 2)
+    for ext, more in (([("one.bin", 0, n)], ""), ([("one.bin", 0, n // 2), ("two.bin", 0, n // 2)], " and 1 more")):
+        path = tmp_path / f"x{len(ext)}.h5"
+        with h5py.File(path, "w") as f:
+            f.attrs["quantity"] = "receptance"
+            f["freq"] = np.arange(1, 61) * 5.0
+            f["dofs"] = np.array([b"1Z+", b"2Z+"])
+            f.create_dataset("frf", shape=(60, 2, 2), dtype="c16", external=ext)
+        with pytest.raises(InputError, match="stores its values in the external file 'one.bin'") as exc:
+            read(path)
+        assert (more in str(exc.value)) and (more or "more" not in str(exc.value))
