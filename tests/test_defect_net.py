@@ -526,6 +526,6 @@ def test_hdf5_external_storage_in_one_file_or_several_is_refused(tmp_path, monke
             f["freq"] = np.arange(1, 61) * 5.0
             f["dofs"] = np.array([b"1Z+", b"2Z+"])
             f.create_dataset("frf", shape=(60, 2, 2), dtype="c16", external=ext)
-        with pytest.raises(InputError, match="stores its values in the external file 'one.bin'") as exc:
+        with pytest.raises(InputError, match=r"stores its values in the external file 'one\.bin'") as exc:
             read(path)
         assert (more in str(exc.value)) and (more or "more" not in str(exc.value))
