@@ -222,8 +222,15 @@ def test_batch_into_head_exits_141_quietly(work: Path, jobs: str) -> None:
     assert _not_messages(err) == ""  # quiet: only the datasets' own warnings and notices
 
 
+def _default_sigint() -> None:
+    """In the child, before it starts Python: SIGINT back to its default action. A shell without job control
+    (``make test &`` from a script, ``nohup``) starts background jobs with SIGINT ignored, the child would inherit
+    that, and frfid rightly leaves an ignored SIGINT ignored: the test would wait for an exit that never comes."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def test_ctrl_c_exits_130(work: Path) -> None:
-    proc = frfid_process("batch", _manifest(work, 4000), cwd=work)
+    proc = frfid_process("batch", _manifest(work, 4000), cwd=work, preexec_fn=_default_sigint)
     wait_for_line(proc.stdout)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=WAIT)
