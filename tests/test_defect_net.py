@@ -528,4 +528,4 @@ def test_hdf5_external_storage_in_one_file_or_several_is_refused(tmp_path, monke
             f.create_dataset("frf", shape=(60, 2, 2), dtype="c16", external=ext)
         with pytest.raises(InputError, match=r"stores its values in the external file 'one\.bin'") as exc:
             read(path)
-        assert (more in str(exc.value)) and (more or "more" not in str(exc.value))
+        assert str(exc.value).count(" more") == (1 if more else 0) and more in str(exc.value)

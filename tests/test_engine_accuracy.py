@@ -101,7 +101,10 @@ def test_paper_modal_series_exact_within_0_5_percent() -> None:
     # the series is truncated: per-line k is not 1000 everywhere (median ≈ 998), and the engine says so
     assert np.median(res.per_line.stiffness[:, 0]) / LBF_PER_IN == pytest.approx(998.0, abs=0.5)
     assert res.diagnostics["residual_autocorrelation"] > 0.9
-    assert k.ci[0] <= 1000.0 * LBF_PER_IN <= k.ci[1] or rel(k.value / LBF_PER_IN, 1000) < 3 * k.std_error / k.value
+    # the truncation's misfit widens the interval to about ±0.016 % (measured: 999.81–1000.14 lbf/in), which holds
+    # the truth; its half-width is that of the misfit, not of round-off
+    assert k.contains(1000.0 * LBF_PER_IN)
+    assert 1e-5 < k.std_error / k.value < 1e-3
 
 
 def test_paper_with_magnitude_noise_within_1_5_percent_and_plain_mean_fails() -> None:

@@ -85,7 +85,7 @@ def test_cli_fractional_report_and_table(files: dict[str, Path], tmp_path: Path)
     rep = json.loads(rep_p.read_text())
     c = rep["connections"][0]
     assert rep["settings"]["model"] == "fractional" and rep["units"]["tau"] == "s"
-    assert c["k0"]["ci"][0] < ZENER["k0"] < c["k0"]["ci"][1] or abs(c["k0"]["value"] / ZENER["k0"] - 1) < 0.1
+    assert c["k0"]["ci"][0] < ZENER["k0"] < c["k0"]["ci"][1] and abs(c["k0"]["value"] / ZENER["k0"] - 1) < 0.1
     assert "bands" not in c  # not asked for
     rows = list(csv.DictReader(io.StringIO(tab_p.read_text())))
     f = np.array([float(r["frequency_hz"]) for r in rows])

@@ -57,8 +57,9 @@ def check_truth(result, case, tol: float) -> None:
         for name, true in (("stiffness", k), ("damping", d)):
             est = cr[name]
             assert abs(est.value - true) <= tol * abs(true), (cr.name, name, est.value, true)
-            # the interval holds the truth, or (exact data) the error is round-off
-            assert est.contains(true) or abs(est.value - true) <= 1e-11 * abs(true), (cr.name, name, est.ci, true)
+            # exact data: the standard error is round-off too (measured ≤ 1e-13 of the value); a disjunction
+            # "interval holds the truth or the error is round-off" accepted any interval
+            assert est.std_error <= 1e-9 * abs(true), (cr.name, name, est.std_error, true)
 
 
 # ---------------------------------------------------------------------- units per DOF

@@ -40,7 +40,7 @@ def test_library_example_runs(monkeypatch: pytest.MonkeyPatch, capsys: pytest.Ca
     exec(compile(code, "README.md", "exec"), ns)  # the README's own example
     k = ns["k"]
     assert k.value == pytest.approx(3.0e5, rel=0.01)  # sample_data/README.md: k = 3e5 N/m
-    assert k.ci[0] < 3.0e5 < k.ci[1] or abs(k.value - 3.0e5) < 3 * k.std_error
+    assert k.contains(3.0e5) and 0 < k.std_error < 0.01 * 3.0e5
     assert os.path.isfile(ROOT / "sample_data" / "joined_conn.uff")
 
 
