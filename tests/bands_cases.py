@@ -91,10 +91,11 @@ def band_coverage(case: MountCase, runs: int, level: float, coherence: bool, see
 
     Returns
     -------
-    ``{"k": (n_bands,), "imag": (n_bands,), "count": (n_bands,), "trend": float, "centre": (n_bands,)}``
+    ``{"k": (n_bands,), "imag": (n_bands,), "count": (n_bands,), "trend": float, "centre": (n_bands,)}``, and
+    ``"k_half"``, ``"imag_half"``: the coverage of the intervals shrunk to half their width (honest: ≈ 67 %).
     """
     rng = np.random.default_rng(seed)
-    hit_k = hit_i = count = None
+    hit_k = hit_i = count = half_k = half_i = None
     trend = 0
     centres = None
     for _ in range(runs):
@@ -105,7 +106,7 @@ def band_coverage(case: MountCase, runs: int, level: float, coherence: bool, see
         truth = bs.true_values([case.law])[:, 0]
         rows = bs.estimates[case.connection.name]
         if hit_k is None:
-            hit_k, hit_i, count = (np.zeros(len(rows)) for _ in range(3))
+            hit_k, hit_i, count, half_k, half_i = (np.zeros(len(rows)) for _ in range(5))
             centres = np.array([b.band.nominal for b in rows])
         for b, be in enumerate(rows):
             if be.status == "too_few_lines" or be.status == "not_determined":
@@ -113,9 +114,16 @@ def band_coverage(case: MountCase, runs: int, level: float, coherence: bool, see
             count[b] += 1
             hit_k[b] += be.parameters["stiffness"].contains(truth[b].real)
             hit_i[b] += be.parameters["imag"].contains(truth[b].imag)
+            half_k[b] += _half(be.parameters["stiffness"], truth[b].real)
+            half_i[b] += _half(be.parameters["imag"], truth[b].imag)
     with np.errstate(invalid="ignore"):
         return {"k": hit_k / count, "imag": hit_i / count, "count": count, "trend": trend / runs,
-                "centre": centres}
+                "centre": centres, "k_half": half_k / count, "imag_half": half_i / count}
+
+
+def _half(est, x: float) -> bool:
+    """Does the interval of ``est``, shrunk to half its width about its centre, hold ``x``?"""
+    return bool(abs(x - 0.5 * (est.ci[0] + est.ci[1])) <= 0.25 * (est.ci[1] - est.ci[0]))
 
 
 def trend_rate(case: MountCase, runs: int, level: float, coherence: bool, seed: int = 0) -> float:
@@ -159,16 +167,18 @@ def main(runs: int) -> None:
 
 def fractional_coverage(case: MountCase, truth: dict[str, float], runs: int, level: float, coherence: bool,
                         seed: int = 0) -> dict[str, float]:
-    """Share of ``runs`` noisy datasets whose fractional-model interval holds each true parameter, and (key
-    ``"misfit"``) the share flagged as not described by the model."""
+    """Share of ``runs`` noisy datasets whose fractional-model interval holds each true parameter, the same for
+    the intervals shrunk to half their width (keys ``"half:k0"``, …; honest: ≈ 67 %), and (key ``"misfit"``) the
+    share flagged as not described by the model."""
     rng = np.random.default_rng(seed)
-    hits = dict.fromkeys([*truth, "misfit"], 0)
+    hits = dict.fromkeys([*truth, *(f"half:{k}" for k in truth), "misfit"], 0)
     for _ in range(runs):
         conn, free = case.draw(rng, level, coherence)
         res = identify(conn, free, [case.connection], model="fractional")
         p = res.connections[0].parameters
         for key, value in truth.items():
             hits[key] += p[key].contains(value)
+            hits[f"half:{key}"] += _half(p[key], value)
         hits["misfit"] += any("fractional model does not describe" in w for w in res.warnings)
     return {k: v / runs for k, v in hits.items()}
 

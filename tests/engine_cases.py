@@ -68,8 +68,9 @@ class Case:
         frees = [noisy(H, d, f"{self.name}_free{i}") for i, (d, H) in enumerate(self.free_parts)]
         return conn, frees
 
-    def errors(self, result) -> dict[str, dict[str, tuple[float, float, bool]]]:
-        """Per connection and parameter: (relative error, relative std error, interval covers the truth)."""
+    def errors(self, result) -> dict[str, dict[str, tuple[float, float, bool, bool]]]:
+        """Per connection and parameter: (relative error, relative std error, interval covers the truth, the
+        interval shrunk to half its width about its centre covers it)."""
         out = {}
         for cr in result.connections:
             row = {}
@@ -78,7 +79,8 @@ class Case:
                 scale = self.to_si if p in ("stiffness", "damping") else 1.0
                 t = true * scale
                 ref = abs(t) if t != 0 else 1.0
-                row[p] = ((est.value - t) / ref, est.std_error / ref, est.contains(t))
+                centre, half = 0.5 * (est.ci[0] + est.ci[1]), 0.5 * (est.ci[1] - est.ci[0])
+                row[p] = ((est.value - t) / ref, est.std_error / ref, est.contains(t), abs(t - centre) <= 0.5 * half)
             out[cr.connection.name] = row
         return out
 
@@ -157,6 +159,15 @@ class MCStats:
     coverage: float
     max_abs: float
     undetermined: float = 0.0
+    half_coverage: float = float("nan")
+    """Coverage of the intervals shrunk to half their width (honest 95 % intervals: ≈ 67 %)."""
+    n: int = 0
+    """Datasets with an interval (the coverage's denominator)."""
+
+    @property
+    def cells(self) -> tuple[tuple[float, int], tuple[float, int]]:
+        """``(coverage, n)`` of the intervals and of the half-width ones (:mod:`tests.coverage_checks`)."""
+        return (self.coverage, self.n), (self.half_coverage, self.n)
 
     def __str__(self) -> str:
         und = f" undetermined {self.undetermined:.3f}" if self.undetermined else ""
@@ -170,7 +181,7 @@ def monte_carlo(case: Case, level: float, runs: int, seed: int = 1, kind: str = 
     """Identify ``runs`` noisy datasets; relative errors and interval coverage per connection and parameter."""
     rng = np.random.default_rng(seed)
     run = run or identify
-    rows: dict[tuple[str, str], list[tuple[float, float, bool]]] = {}
+    rows: dict[tuple[str, str], list[tuple[float, float, bool, bool]]] = {}
     for _ in range(runs):
         conn, frees = case.draw(level, rng, kind, coherence)
         res = run(conn, frees, case.connections, **{**case.kwargs, **kw})
@@ -179,12 +190,12 @@ def monte_carlo(case: Case, level: float, runs: int, seed: int = 1, kind: str = 
                 rows.setdefault((c, p), []).append(v)
     out: dict[str, dict[str, MCStats]] = {}
     for (c, p), v in rows.items():
-        a = np.array([(e, s, k) for e, s, k in v], dtype=float)
+        a = np.array(v, dtype=float)
         det = np.isfinite(a[:, 1])
-        d = a[det] if det.any() else np.full((1, 3), np.nan)
+        d = a[det] if det.any() else np.full((1, 4), np.nan)
         out.setdefault(c, {})[p] = MCStats(float(d[:, 0].mean()), float(d[:, 0].std()), float(d[:, 1].mean()),
                                            float(d[:, 2].mean()), float(np.abs(d[:, 0]).max()),
-                                           float(1.0 - det.mean()))
+                                           float(1.0 - det.mean()), float(d[:, 3].mean()), int(det.sum()))
     return out
 
 

@@ -99,6 +99,8 @@ class Tally:
     se: list[float] = field(default_factory=list)
     covered: list[bool] = field(default_factory=list)
     undetermined: int = 0
+    half: list[bool] = field(default_factory=list)
+    """Does the interval shrunk to half its width about its centre hold the truth (honest: ≈ 67 %)?"""
 
     @property
     def n(self) -> int:
@@ -151,6 +153,7 @@ def monte_carlo(case: ShakerCase, test: ShakerTest, runs: int, seed: int = 0, **
                 t.err.append((est.value - true) / true)
                 t.se.append(est.std_error / true)
                 t.covered.append(est.contains(true))
+                t.half.append(abs(true - 0.5 * (est.ci[0] + est.ci[1])) <= 0.25 * (est.ci[1] - est.ci[0]))
     return ShakerRun(tallies, warned, runs, seen, models)
 
 

@@ -97,12 +97,16 @@ def test_band_with_too_few_lines_is_reported_not_estimated(zener_case) -> None:
 
 def test_band_intervals_cover_the_true_band_values(zener_case) -> None:
     """A small Monte Carlo (the big one is tests/validation/test_bands_coverage.py, make validate)."""
+    from tests.coverage_checks import interval_failures
+
     r = band_coverage(zener_case, 40, 0.02, False, seed=11)
-    live = r["count"] >= 30
-    assert live.sum() >= 12
-    pooled = np.concatenate([r["k"][live], r["imag"][live]])
-    assert 0.92 <= pooled.mean() <= 0.98
-    assert pooled.min() >= 0.75
+    live = np.nonzero(r["count"] >= 30)[0]
+    assert live.size >= 12
+    full = {f"{r['centre'][b]:g} Hz {key}": (r[key][b], int(r["count"][b])) for key in ("k", "imag") for b in live}
+    half = {f"{r['centre'][b]:g} Hz {key}": (r[f"{key}_half"][b], int(r["count"][b])) for key in ("k", "imag")
+            for b in live}
+    failures = interval_failures(full, half)
+    assert not failures, "; ".join(failures)
 
 
 def test_wide_band_intervals_match_the_scatter(zener_case) -> None:

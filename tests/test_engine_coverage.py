@@ -10,13 +10,20 @@ import numpy as np
 import pytest
 
 import frfid.engine.core as core
+from frfid.engine.noise import loo_smooth
+from tests.coverage_checks import coverage_failures, interval_failures
 from tests.engine_cases import joined, monte_carlo, one_spring, paper, three_springs
 
 
-def _check(stats: dict, lo: float, hi: float = 1.0) -> None:
+def _check(stats: dict) -> None:
+    """Coverage of the intervals and of the half-width intervals in their two-sided binomial ranges (family-wise
+    over every parameter: :mod:`tests.coverage_checks`), no bias, and predicted se about the observed scatter."""
+    full = {f"{c} {p}": st.cells[0] for c, ps in stats.items() for p, st in ps.items()}
+    half = {f"{c} {p}": st.cells[1] for c, ps in stats.items() for p, st in ps.items()}
+    failures = interval_failures(full, half)
+    assert not failures, "; ".join(failures)
     for conn, params in stats.items():
         for p, st in params.items():
-            assert lo <= st.coverage <= hi, f"{conn} {p}: coverage {st.coverage:.3f} outside [{lo}, {hi}] ({st})"
             assert abs(st.bias) < 0.5 * st.sd, f"{conn} {p}: bias {st.bias:+.4f} vs sd {st.sd:.4f}"
             assert 0.8 < st.mean_se / st.sd < 1.25, f"{conn} {p}: predicted se {st.mean_se:.4f} vs sd {st.sd:.4f}"
 
@@ -24,12 +31,12 @@ def _check(stats: dict, lo: float, hi: float = 1.0) -> None:
 def test_coverage_2_percent_noise_200_datasets() -> None:
     # measured: k 0.945, d 0.950 (bias < 0.1 sd, predicted se / sd 1.0–1.1); the relative model on relative noise
     # (the default without coherence, the floor model, on the same data: tests/test_noise_floor.py)
-    _check(monte_carlo(one_spring(400), 0.02, 200, seed=1, noise="relative"), 0.92, 0.98)
+    _check(monte_carlo(one_spring(400), 0.02, 200, seed=1, noise="relative"))
 
 
 def test_coverage_5_percent_noise_200_datasets() -> None:
     # measured: k 0.965, d 0.960
-    _check(monte_carlo(one_spring(400), 0.05, 200, seed=2), 0.90)
+    _check(monte_carlo(one_spring(400), 0.05, 200, seed=2))
 
 
 def test_weights_from_the_noisy_line_itself_are_over_confident(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -46,28 +53,27 @@ def test_weights_from_the_noisy_line_itself_are_over_confident(monkeypatch: pyte
     naive = monte_carlo(case, 0.05, 120, seed=3)["1Z+"]["stiffness"]
     assert naive.coverage < 0.80
     assert naive.bias < -1.0 * naive.sd
-    assert smoothed.coverage >= 0.92
+    assert not coverage_failures({"smoothed": (smoothed.coverage, smoothed.n)})
     assert abs(smoothed.bias) < 0.25 * smoothed.sd
 
 
 # ---------------------------------------------------------------------- slow: the larger cases
 @pytest.mark.slow
-@pytest.mark.parametrize("level,lo,hi", [(0.02, 0.92, 0.98), (0.05, 0.90, 1.0)])
-def test_coverage_three_springs(level: float, lo: float, hi: float) -> None:
-    _check(monte_carlo(three_springs(), level, 200, seed=10), lo, hi)
+@pytest.mark.parametrize("level", [0.02, 0.05])
+def test_coverage_three_springs(level: float) -> None:
+    _check(monte_carlo(three_springs(), level, 200, seed=10))
 
 
 @pytest.mark.slow
 def test_coverage_two_beams_joined() -> None:
-    _check(monte_carlo(joined(), 0.02, 200, seed=11), 0.92, 0.98)
+    _check(monte_carlo(joined(), 0.02, 200, seed=11))
 
 
 @pytest.mark.slow
 def test_coverage_coherence_with_noise_floor() -> None:
     # 11Z+'s damping interval is ~10 % wide here under both covariances (se / sd 1.11 residual-based, 1.10
-    # model-based): 199 and 197 of 200 covered. The upper bound allows that (0.995); the se / sd bound of _check
-    # (< 1.25) still catches intervals that are too wide. Lowest cell: 19Z+ k, 0.905 (model-based 0.930).
-    _check(monte_carlo(three_springs(), 0.01, 200, seed=12, coherence=(0.05, 20)), 0.90, 0.995)
+    # model-based): 199 and 197 of 200 covered. Lowest cell: 19Z+ k, 0.905 (model-based 0.930).
+    _check(monte_carlo(three_springs(), 0.01, 200, seed=12, coherence=(0.05, 20)))
 
 
 @pytest.mark.slow
@@ -97,7 +103,7 @@ def test_weighting_candidates_monte_carlo() -> None:
     rng = np.random.default_rng(1)
 
     def loo(v: np.ndarray) -> np.ndarray:
-        return core.loo_smooth(v, 2)
+        return loo_smooth(v, 2)
 
     def fit(z: np.ndarray, wt: np.ndarray, v: np.ndarray) -> tuple[float, float, float]:
         k = np.sum(wt * z.real) / np.sum(wt)
@@ -125,4 +131,4 @@ def test_weighting_candidates_monte_carlo() -> None:
         a = np.array(r)
         cover[m] = np.mean(np.abs(a[:, 0] - k0) < 1.96 * np.sqrt(a[:, 1]))
     assert cover["naive"] < 0.85 < cover["predicted"] < cover["smoothed"]
-    assert cover["smoothed"] >= 0.93 and cover["both"] >= 0.93
+    assert not coverage_failures({m: (cover[m], 400) for m in ("smoothed", "both")})

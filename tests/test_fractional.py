@@ -16,6 +16,7 @@ from frfid.engine import identify
 from frfid.engine.fractional import zener as zener_law
 from frfid.io import write
 from tests.bands_cases import ZENER, ZENER_SOFT, fractional_coverage, grounded_mount, pair_mount, zener
+from tests.coverage_checks import interval_failures
 
 
 @pytest.mark.parametrize("truth", [ZENER, ZENER_SOFT])
@@ -44,8 +45,8 @@ def test_fractional_intervals_cover() -> None:
     """A small Monte Carlo (the big one: tests/validation/test_bands_coverage.py, make validate)."""
     cov = fractional_coverage(grounded_mount(zener(), "z", n_lines=400), ZENER, 30, 0.02, False, seed=3)
     assert cov.pop("misfit") <= 0.1  # the law is right: (almost) never flagged
-    assert min(cov.values()) >= 0.8
-    assert 0.9 <= float(np.mean(list(cov.values()))) <= 1.0
+    failures = interval_failures({k: (cov[k], 30) for k in ZENER}, {k: (cov[f"half:{k}"], 30) for k in ZENER})
+    assert not failures, "; ".join(failures)
 
 
 def test_misfit_flagged_when_the_law_is_not_zener() -> None:

@@ -8,6 +8,7 @@ import pytest
 
 from frfid.engine import identify
 from frfid.engine.hac import residual_lags
+from tests.coverage_checks import hits, interval_failures
 from tests.shaker_cases import LAB, ShakerTest, grounded, joined, monte_carlo
 
 
@@ -57,9 +58,11 @@ def _calibrated(run) -> None:
 def test_pair_connections_keep_their_coverage() -> None:
     run = monte_carlo(joined(), ShakerTest(response_noise=LAB, coherence=False), 40, seed=22)
     _calibrated(run)
-    for (c, p), t in run.tallies.items():
+    for t in run.tallies.values():
         assert t.undetermined == 0
-        assert t.coverage >= 0.85, (c, p, t)
+    failures = interval_failures({f"{c} {p}": hits(t.covered) for (c, p), t in run.tallies.items()},
+                                 {f"{c} {p}": hits(t.half) for (c, p), t in run.tallies.items()})
+    assert not failures, "; ".join(failures)
 
 
 def test_exact_data_and_the_model_option() -> None:

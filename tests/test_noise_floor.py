@@ -15,6 +15,7 @@ import pytest
 from frfid.engine import identify
 from frfid.engine.noisefloor import fit_entries, sensor_power, triple_centres
 from frfid.shaker import ShakerTest
+from tests.coverage_checks import hits, interval_failures
 from tests.shaker_cases import LAB, NOISY, ShakerRun, grounded, joined, monte_carlo
 
 
@@ -114,8 +115,9 @@ def test_on_purely_relative_noise_the_floor_model_stays_calibrated() -> None:
     from tests.engine_cases import one_spring
 
     st = mc_engine(one_spring(400), 0.02, 200, seed=1)["1Z+"]
+    failures = interval_failures({p: st[p].cells[0] for p in st}, {p: st[p].cells[1] for p in st})
+    assert not failures, "; ".join(failures)
     for p in ("stiffness", "damping"):
-        assert 0.92 <= st[p].coverage <= 0.995, st[p]
         assert 0.8 < st[p].mean_se / st[p].sd < 1.25, st[p]
         assert abs(st[p].bias) < 0.3 * st[p].sd
 
@@ -123,6 +125,14 @@ def test_on_purely_relative_noise_the_floor_model_stays_calibrated() -> None:
 def _pooled(run: ShakerRun) -> tuple[float, int]:
     cov = [c for t in run.tallies.values() for c in t.covered]
     return (float(np.mean(cov)) if cov else float("nan")), sum(t.undetermined for t in run.tallies.values())
+
+
+def _interval_failures(run: ShakerRun) -> list[str]:
+    """Every parameter's coverage, and its half-width intervals', in the two-sided binomial ranges
+    (:mod:`tests.coverage_checks`)."""
+    full = {f"{c} {p}": hits(t.covered) for (c, p), t in run.tallies.items()}
+    half = {f"{c} {p}": hits(t.half) for (c, p), t in run.tallies.items()}
+    return interval_failures(full, half)
 
 
 def test_without_coherence_the_stiff_spring_is_determined_and_covered() -> None:
@@ -133,9 +143,9 @@ def test_without_coherence_the_stiff_spring_is_determined_and_covered() -> None:
     run = monte_carlo(case, test, 30, seed=7)
     assert run.noise_models == {"floor"}
     cover, undetermined = _pooled(run)
-    assert undetermined == 0
-    assert 0.90 <= cover <= 1.0, cover  # measured 0.978 (pooled over the 6 parameters)
-    assert run.tallies[("19Z+", "stiffness")].coverage >= 0.85
+    assert undetermined == 0  # measured coverage 0.978 (pooled over the 6 parameters)
+    failures = _interval_failures(run)
+    assert not failures, "; ".join(failures)
     rel = monte_carlo(case, test, 5, seed=7, noise="relative")
     assert _pooled(rel)[1] >= 20  # of 30 parameter results
 
@@ -144,8 +154,9 @@ def test_without_coherence_pair_connections_are_covered() -> None:
     case = joined()
     run = monte_carlo(case, ShakerTest(response_noise=LAB, coherence=False), 30, seed=8)
     cover, undetermined = _pooled(run)
-    assert undetermined == 0 and run.warned <= 2
-    assert 0.90 <= cover <= 0.99, cover  # measured 0.967
+    assert undetermined == 0 and run.warned <= 2  # measured coverage 0.967
+    failures = _interval_failures(run)
+    assert not failures, "; ".join(failures)
     for (c, p), t in run.tallies.items():
         e = np.array(t.err)
         assert abs(e.mean()) < 0.8 * e.std(), f"{c} {p}"  # H1's own biases are small, not 0 (docs/method.md §8)
@@ -164,10 +175,11 @@ SLOW_CASES = [(grounded, LAB, False), (grounded, NOISY, False), (joined, LAB, Fa
 def test_shaker_coverage_150_realisations(case, level: float, coherence: bool) -> None:
     run = monte_carlo(case(), ShakerTest(response_noise=level, coherence=coherence), 150, seed=1)
     assert run.noise_models == ({"coherence"} if coherence else {"floor"})
+    failures = _interval_failures(run)
+    assert not failures, "; ".join(failures)
     for (c, p), t in run.tallies.items():
         print(f"{c} {p}: {t}")
         assert t.undetermined == 0, f"{c} {p}"
-        assert 0.90 <= t.coverage <= 0.98, f"{c} {p}: {t}"
         e = np.array(t.err)
         ratio = np.sqrt(np.mean(np.square(t.se))) / e.std()
         # residual-based covariance: 0.91–1.08 over the cells of docs/noise.md (the model-based one reached 1.84)
