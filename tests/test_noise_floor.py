@@ -142,7 +142,7 @@ def test_without_coherence_the_stiff_spring_is_determined_and_covered() -> None:
     test = ShakerTest(response_noise=NOISY, coherence=False)
     run = monte_carlo(case, test, 30, seed=7)
     assert run.noise_models == {"floor"}
-    cover, undetermined = _pooled(run)
+    _, undetermined = _pooled(run)
     assert undetermined == 0  # measured coverage 0.978 (pooled over the 6 parameters)
     failures = _interval_failures(run)
     assert not failures, "; ".join(failures)
@@ -153,7 +153,7 @@ def test_without_coherence_the_stiff_spring_is_determined_and_covered() -> None:
 def test_without_coherence_pair_connections_are_covered() -> None:
     case = joined()
     run = monte_carlo(case, ShakerTest(response_noise=LAB, coherence=False), 30, seed=8)
-    cover, undetermined = _pooled(run)
+    _, undetermined = _pooled(run)
     assert undetermined == 0 and run.warned <= 2  # measured coverage 0.967
     failures = _interval_failures(run)
     assert not failures, "; ".join(failures)
