@@ -341,12 +341,14 @@ def test_in_situ_refuses_grounded_connections() -> None:
 
 
 # ---------------------------------------------------------------------- coverage at 2 % noise
-def coverage(n: int, f: np.ndarray) -> dict[str, float]:
+def coverage(n: int, f: np.ndarray) -> tuple[dict[str, tuple[float, int]], dict[str, tuple[float, int]]]:
     """Pooled 95 % interval coverage of every joint entry (k and d of k_z, k_θ, k_zθ) per method over ``n``
-    datasets with 2 % complex noise on every FRF of every state."""
+    datasets with 2 % complex noise on every FRF of every state, and that of the intervals shrunk to half their
+    width: ``{method: (coverage, intervals)}`` each."""
     case = two_beam_joint()
     diag_case = two_beam_joint(k_ztheta=0.0, d_ztheta=0.0)
     hits: dict[str, list[bool]] = {"diagonal": [], "full": [], "in-situ": []}
+    half: dict[str, list[bool]] = {m: [] for m in hits}
     for seed in range(n):
         for method, c in (("diagonal", diag_case), ("full", case), ("in-situ", case)):
             conn, fa, fb = states(c, 0.02, seed=10_000 + seed, f=f)
@@ -358,23 +360,30 @@ def coverage(n: int, f: np.ndarray) -> dict[str, float]:
                 if matrix == "diagonal" and row != col:
                     continue
                 cr = r[ENTRY[(row, col)]]
-                hits[method] += [cr["stiffness"].contains(k), cr["damping"].contains(d)]
-    return {m: float(np.mean(v)) for m, v in hits.items()}
+                for est, true in ((cr["stiffness"], k), (cr["damping"], d)):
+                    hits[method].append(est.contains(true))
+                    half[method].append(abs(true - 0.5 * (est.ci[0] + est.ci[1])) <= 0.25 * (est.ci[1] - est.ci[0]))
+    return ({m: (float(np.mean(v)), len(v)) for m, v in hits.items()},
+            {m: (float(np.mean(v)), len(v)) for m, v in half.items()})
 
 
 def test_coverage_small() -> None:
-    """A quick version in the normal suite: 12 datasets × (4 or 6) parameters per method."""
-    cov = coverage(12, np.arange(1, 151) * (400.0 / 150))
-    for method, c in cov.items():
-        assert 0.85 <= c <= 1.0, (method, c)
+    """A quick version in the normal suite: 12 datasets × (4 or 6) parameters per method, pooled (the intervals
+    of one dataset taken as independent), in the two-sided binomial ranges at both widths."""
+    from tests.coverage_checks import interval_failures
+
+    failures = interval_failures(*coverage(12, np.arange(1, 151) * (400.0 / 150)))
+    assert not failures, "; ".join(failures)
 
 
 @pytest.mark.slow
 def test_coverage_200() -> None:
-    """The issue's floor: 92–98 % pooled coverage over 200 datasets for each method."""
-    cov = coverage(200, F)
-    for method, c in cov.items():
-        assert 0.92 <= c <= 0.98, (method, c)
+    """Pooled coverage over 200 datasets for each method, two-sided binomial at both widths (the issue's floor was
+    92–98 %)."""
+    from tests.coverage_checks import interval_failures
+
+    failures = interval_failures(*coverage(200, F))
+    assert not failures, "; ".join(failures)
 
 
 # ---------------------------------------------------------------------- sample data

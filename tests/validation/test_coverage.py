@@ -1,10 +1,11 @@
 """Are the 95 % intervals calibrated? Monte Carlo over many noisy datasets of known truth.
 
 Fast (``make test``): 200 datasets of smaller versions of the grounded and lap-joint cases at 2 % noise, accepted
-when the coverage lies in the binomial range a true 95 % coverage leaves with probability 0.2 % at most
-(0.895–0.99 for 200 datasets); the same machinery must reject intervals 40 % too narrow; and 100 datasets with
-the coherence noise model. Slow (``make validate``): the full cases, 400 datasets, at 2 % (92–98 %) and 5 %
-(≥ 90 %) complex noise and with the coherence noise model (1 % relative plus a noise floor).
+when every parameter's coverage, and its half-width intervals', lies in the two-sided binomial range a true 95 %
+leaves with probability 0.2 % at most over the run's parameters together (tests/coverage_checks.py); the same
+machinery must reject intervals 40 % too narrow; and 100 datasets with the coherence noise model. Slow (``make
+validate``): the full cases, 400 datasets, at 2 % and 5 % complex noise and with the coherence noise model (1 %
+relative plus a noise floor), with the same two-sided ranges.
 """
 
 from __future__ import annotations
@@ -17,11 +18,17 @@ import pytest
 from tests.validation import montecarlo as mc
 
 
-def _check(run: mc.MCRun, lo: float, hi: float = 1.0) -> None:
+def _check(run: mc.MCRun) -> None:
+    """Every parameter's coverage, and that of its intervals shrunk to half their width, in the two-sided binomial
+    ranges of a true 95 % (family-wise over the run's parameters: tests/coverage_checks.py)."""
+    from tests.coverage_checks import interval_failures
+
+    failures = interval_failures({f"{pr.connection} {pr.parameter}": (pr.coverage(), pr.n) for pr in run},
+                                 {f"{pr.connection} {pr.parameter}": (pr.coverage(0.5), pr.n) for pr in run})
+    assert not failures, f"{run.scenario.name} {run.noise.label}: " + "; ".join(failures)
     for pr in run:
         tag = f"{run.scenario.name} {run.noise.label} {pr.connection} {pr.parameter}"
         assert pr.undetermined == 0, f"{tag}: undetermined in {pr.undetermined} runs"
-        assert lo <= pr.coverage() <= hi, f"{tag}: coverage {pr.coverage():.3f} outside [{lo:.3f}, {hi:.3f}]"
         # the width is right, not just the hit rate: predicted std error against the observed scatter
         assert 0.8 < pr.mean_se / pr.sd < 1.25, f"{tag}: predicted se {pr.mean_se:.2e} vs sd {pr.sd:.2e}"
         assert abs(pr.bias) < 0.3 * pr.sd, f"{tag}: bias {pr.bias:+.2e} vs sd {pr.sd:.2e}"
@@ -58,8 +65,8 @@ def test_coverage_2_percent_200_datasets(scenario, n_lines: int) -> None:
     sc = scenario(n_lines)
     sc = dataclasses.replace(sc, options={**sc.options, "noise": "relative"})
     run = mc.run(sc, mc.Noise("complex", 0.02), 200, seed=1)
-    lo, hi = mc.coverage_bounds(run.n)
-    _check(run, lo, hi)
+    lo, _ = mc.coverage_bounds(run.n)
+    _check(run)
     # the test has teeth: intervals 40 % too narrow (true coverage ≈ 75 %) fall below the range
     for pr in run:
         assert pr.coverage(0.6) < lo
@@ -69,18 +76,17 @@ def test_coverage_coherence_noise_model_100_datasets() -> None:
     # measured: coverage 92–95 %, predicted se / sd 0.87–1.03 over the 8 parameters
     run = mc.run(mc.grounded(), mc.COHERENCE, 100, seed=5)
     assert run.scenario.identify(mc.COHERENCE, np.random.default_rng(0)).noise_model == "coherence"
-    lo, hi = mc.coverage_bounds(run.n)
-    _check(run, lo, hi)
+    _check(run)
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("scenario", [mc.grounded, mc.lap_joint], ids=["grounded", "lap_joint"])
-@pytest.mark.parametrize("level,lo,hi", [(0.02, 0.92, 0.98), (0.05, 0.90, 1.0)], ids=["2%", "5%"])
-def test_coverage_400_datasets(scenario, level: float, lo: float, hi: float) -> None:
+@pytest.mark.parametrize("level", [0.02, 0.05], ids=["2%", "5%"])
+def test_coverage_400_datasets(scenario, level: float) -> None:
     sc = dataclasses.replace(scenario(), options={"noise": "relative"})  # the relative model on relative noise
     run = mc.run(sc, mc.Noise("complex", level), 400, seed=int(1000 * level))
     print("\n" + mc.coverage_table([run]))
-    _check(run, lo, hi)
+    _check(run)
 
 
 @pytest.mark.slow
@@ -90,4 +96,4 @@ def test_coverage_coherence_noise_model_400_datasets() -> None:
     run = mc.run(mc.grounded(), mc.COHERENCE, 400, seed=3)
     print("\n" + mc.coverage_table([run]))
     assert run.scenario.identify(mc.COHERENCE, np.random.default_rng(0)).noise_model == "coherence"
-    _check(run, 0.92, 0.98)
+    _check(run)

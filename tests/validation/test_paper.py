@@ -168,8 +168,12 @@ def test_fig7_200_datasets() -> None:
     200, coverage 90.5 %, predicted se / observed sd 1.7)."""
     (soft, _), (stiff, run) = pp.fig7(1e3, 200, seed=73), pp.fig7(1e6, 200, seed=74)
     assert stiff.mean_se > 8 * soft.mean_se
+    from tests.coverage_checks import interval_failures
+
+    failures = interval_failures({"1e3": (soft.coverage(), soft.n), "1e6": (stiff.coverage(), stiff.n)},
+                                 {"1e3": (soft.coverage(0.5), soft.n), "1e6": (stiff.coverage(0.5), stiff.n)})
+    assert not failures, "; ".join(failures)
     for pr in (soft, stiff):
-        assert pr.coverage() >= 0.90
         assert abs(pr.bias) < 0.3 * pr.sd
     assert soft.mean_se / soft.sd == pytest.approx(1.0, abs=0.2)
     assert run.collapsed == 0
