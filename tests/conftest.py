@@ -29,6 +29,17 @@ def two_mounts(noise: float = 0.01, seed: int = 7, n_lines: int = 400):
     return out
 
 
+SLOW_TIMEOUT = 3600
+"""Seconds a ``slow`` test may take before it fails as hung (the fast tests' limit is ``timeout`` in
+pyproject.toml)."""
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    for item in items:
+        if item.get_closest_marker("slow") is not None and item.get_closest_marker("timeout") is None:
+            item.add_marker(pytest.mark.timeout(SLOW_TIMEOUT))
+
+
 @pytest.fixture(scope="session")
 def mounts_files(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     """The two-mount case written as frfid HDF5 and UFF58 files."""
