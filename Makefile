@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: install demo test lint sample-data validate bench fuzz clean
+.PHONY: install demo test lint sample-data validate bench fuzz mutate clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -49,7 +49,7 @@ sample-data: install
 	$(BIN)/python scripts/make_sample_data.py sample_data
 
 clean:
-	rm -rf $(VENV) .pytest_cache .ruff_cache .hypothesis fuzz/findings
+	rm -rf $(VENV) .pytest_cache .ruff_cache .hypothesis fuzz/findings mutants
 
 bench: install
 	$(BIN)/python bench/run.py
@@ -61,6 +61,14 @@ fuzz: install
 	$(BIN)/python -c "import atheris" 2>/dev/null || $(BIN)/python -m pip install -q atheris \
 		|| echo "atheris could not be installed: using the random-mutation loop"
 	$(BIN)/python fuzz/fuzz_readers.py --seconds $(FUZZ_SECONDS)
+
+MUTATE_SAMPLE ?= 100
+MUTATE_SEED ?= 1
+# Mutation testing (docs/testing.md): a seeded sample of MUTATE_SAMPLE mutants of frfid/engine, the HDF5 guard and
+# the escaping of text from files, stratified by file, each against the tests that call the mutated function;
+# kill rate with its 95 % interval and the surviving mutants in mutants/report.md
+mutate: install
+	MUTATE_SAMPLE=$(MUTATE_SAMPLE) MUTATE_SEED=$(MUTATE_SEED) nice -n 10 $(BIN)/python scripts/mutate.py
 
 validate: install
 	$(BIN)/python -m pytest -q -n 2 -m slow
