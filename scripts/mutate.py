@@ -14,7 +14,8 @@ Scope: ``frfid/engine/``, ``frfid/io/h5guard.py`` and ``frfid/display.py`` whole
 (``escape(``, ``printable(``). Mutants listed in ``tests/mutation_equivalent.txt`` (one per line: mutant name, then
 the reason it has no observable effect) are left out and counted apart.
 
-Usage: ``python scripts/mutate.py [--sample N] [--seed S] [--jobs J] [--report PATH]``.
+Usage: ``python scripts/mutate.py [--sample N] [--seed S] [--jobs J] [--report PATH] [--only MUTANT ...]``
+(``--only``: run the named mutants, e.g. a report's survivors once a test was written for them).
 """
 
 from __future__ import annotations
@@ -216,6 +217,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=int(os.environ.get("MUTATE_SEED", "1")))
     ap.add_argument("--jobs", type=int, default=int(os.environ.get("MUTATE_JOBS", "2")))
     ap.add_argument("--report", type=Path, default=ROOT / "mutants" / "report.md")
+    ap.add_argument("--only", nargs="+", default=None, metavar="MUTANT",
+                    help="run these mutants (e.g. the survivors of a report) instead of a sample")
     args = ap.parse_args(argv)
     t0 = time.monotonic()
     mutants, durations = _prepare(args.jobs)
@@ -226,7 +229,7 @@ def main(argv: list[str] | None = None) -> int:
     scope = [m for m in mutants if _in_scope(m)]
     equivalent_in_scope = [m for m in scope if m.name in excluded]
     pool = [m for m in scope if m.name not in excluded]
-    sample = _sample(pool, args.sample, args.seed)
+    sample = _sample(pool, args.sample, args.seed) if args.only is None else [m for m in pool if m.name in args.only]
     for m in sample:
         if not m.diff:
             _locate(m)
