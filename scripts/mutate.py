@@ -139,6 +139,7 @@ def _sample(mutants: list[Mutant], n: int, seed: int) -> list[Mutant]:
         pool = by_file[path]
         k = min(len(pool), max(1, round(n * len(pool) / total)))
         out += rng.sample(pool, k)
+    rng.shuffle(out)  # files interleaved: a run stopped early is still a random sample of the scope
     return out
 
 
@@ -188,7 +189,8 @@ def _report(done: list[Mutant], scope: int, excluded: dict[str, str], n_equivale
     killed = sum(m.status == "killed" for m in judged)
     lo, hi = _interval(killed, len(judged)) if judged else (0.0, 1.0)
     out = ["# make mutate", "",
-           f"{len(done)} mutants sampled (seed {seed}, stratified by file) of {scope} in scope; "
+           f"{len(done)} mutants run of a sample (seed {seed}, stratified by file, in random order) of {scope} in "
+           "scope; "
            f"{n_equivalent_in_scope} listed as equivalent left out; {seconds / 60:.1f} min.", "",
            f"**Kill rate {killed}/{len(judged)} = {100 * killed / max(len(judged), 1):.1f} % "
            f"(95 % interval {100 * lo:.1f}–{100 * hi:.1f} %)**; a mutant no test calls counts as survived.", "",
@@ -236,13 +238,14 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{len(mutants)} mutants generated, {len(scope)} in scope ({len(equivalent_in_scope)} equivalent), "
           f"running {len(sample)}", flush=True)
     done: list[Mutant] = []
+    args.report.parent.mkdir(parents=True, exist_ok=True)
     with ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool_ex:
         for i, m in enumerate(pool_ex.map(lambda x: _run(x, durations), sample), 1):
             done.append(m)
             print(f"[{i}/{len(sample)}] {m.status:9s} {m.seconds:6.1f} s  {m.path}:{m.line}  {m.name}", flush=True)
-    text = _report(done, len(scope), excluded, len(equivalent_in_scope), args.seed, time.monotonic() - t0)
-    args.report.parent.mkdir(parents=True, exist_ok=True)
-    args.report.write_text(text, encoding="utf-8")
+            # the report so far after every mutant: a run stopped early still says what it measured
+            text = _report(done, len(scope), excluded, len(equivalent_in_scope), args.seed, time.monotonic() - t0)
+            args.report.write_text(text, encoding="utf-8")
     print(text)
     return 0
 
