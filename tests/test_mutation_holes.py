@@ -52,5 +52,5 @@ def test_a_band_estimate_as_json() -> None:
 
 def test_a_band_set_without_its_fit_cannot_give_true_values() -> None:
     bs = BandSet("octave", [], {}, (math.nan, math.nan), 0.0, 0.0, 0.95)
-    with pytest.raises(ValueError, match="^no fit state kept$"):
+    with pytest.raises(ValueError, match=r"^no fit state kept$"):
         bs.true_values([lambda w: np.ones_like(w)])
