@@ -526,6 +526,9 @@ def test_hdf5_external_storage_in_one_file_or_several_is_refused(tmp_path, monke
             f["freq"] = np.arange(1, 61) * 5.0
             f["dofs"] = np.array([b"1Z+", b"2Z+"])
             f.create_dataset("frf", shape=(60, 2, 2), dtype="c16", external=ext)
-        with pytest.raises(InputError, match=r"stores its values in the external file 'one\.bin'") as exc:
+        with pytest.raises(InputError) as exc:
             read(path)
-        assert str(exc.value).count(" more") == (1 if more else 0) and more in str(exc.value)
+        size = n if len(ext) == 1 else n // 2
+        assert exc.value.message == (f"dataset '/frf' stores its values in the external file 'one.bin' (byte 0, "
+                                     f"{size} bytes){more}{' file(s)' if more else ''}: frfid reads only the file "
+                                     "it is given (store the data in the file itself)")
