@@ -21,7 +21,7 @@ from frfid.simulate import Beam, Structure, to_frfdata
 from frfid.units import FORCE_TO_N, G0, LENGTH_TO_M, make_units
 
 IN_PER_LBF = LENGTH_TO_M["in"] / FORCE_TO_N["lbf"]  # m/N in one in/lbf
-DOCS = Path(__file__).resolve().parents[1] / "docs" / "hdf5-layout.md"
+DOCS = Path(__file__).resolve().parents[1] / "docs" / "file-formats.md"
 
 
 # ---------------------------------------------------------------------- fixtures
