@@ -62,6 +62,8 @@ fuzz: install
 		|| echo "atheris could not be installed: using the random-mutation loop"
 	$(BIN)/python fuzz/fuzz_readers.py --seconds $(FUZZ_SECONDS)
 
+# The slow tests (asserted floors and coverage ranges), then every published number of README.md and docs/
+# recomputed and compared with the text (scripts/validate.py --check: exit 1 names each number that moved).
 validate: install
 	$(BIN)/python -m pytest -q -n 2 -m slow
-	$(BIN)/python scripts/validate.py --figures docs/figures
+	$(BIN)/python scripts/validate.py --check --figures docs/figures

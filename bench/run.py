@@ -172,7 +172,7 @@ def bench_joint(rows: list, n_lines: int = 6400) -> None:
                                                                             side_b=case.side_b))):
         run(quarter)  # warm
         rows.append((f"12-DOF joint {name}, {n_lines} lines / 4 × {n_lines // 4} lines (linear in lines)",
-                     best(run, full), 4 * best(run, quarter), "≈ 1"))
+                     best(run, full), 4 * best(run, quarter), "<= 1.2"))
 
 
 def bench_startup(rows: list) -> None:
@@ -205,7 +205,89 @@ def bench_batch(tmp: Path, rows: list, n: int = 200) -> None:
             raise RuntimeError("batch run failed")
         best = min(best, time.perf_counter() - t)
     rows.append((f"batch: --jobs 2 / two independent --jobs 1 runs of {n // 2} side by side (parallel limit)",
-                 t2, best, "~1"))
+                 t2, best, "<= 1.1"))
+
+
+STAGES = [
+    ("frfid.engine.stiffness", "invert", "the two matrix inverses per line and their condition numbers (what the "
+     "batched np.linalg.inv script does)"),
+    ("frfid.engine.stiffness", "line_quantities", "first-order noise propagation through both inverses: every touched "
+     "entry's variance and covariance, the linearity screens"),
+    ("frfid.engine.noisefloor", "floor_coefficients", "the noise-floor pre-pass: a relative part and an additive floor "
+     "per entry and state, from the FRFs' roughness"),
+    ("frfid.engine.noisefloor", "floor_chunk", "each line's floor-model variances and leakage term"),
+    ("frfid.engine.screen", "drop_nonlinear_entries", "the entry screening and its threshold ladder (refits while "
+     "the estimate moves)"),
+    ("frfid.engine.screen", "sensitive_lines", "the sensitive-line screen"),
+    ("frfid.engine.fit", "robust_fit", "the weighted least-squares fits, Huber-reweighted, with outlier rejection"),
+    ("frfid.engine.hac", "empirical_covariance", "the residual-based covariance over correlated lags: the intervals"),
+    ("frfid.engine.bands", "trend_check", "the frequency-trend check (one fit per third-octave band)"),
+    ("frfid.engine.core", "_setup_checks", "the checks on the fit: misfit, band consistency, untouched entries"),
+    ("frfid.engine.setup_checks", "quantity_reasons", "the driving-point phase check"),
+    ("frfid.engine.fit", "per_line_estimates", "the per-line k(ω), d(ω) and their standard deviations"),
+]
+"""(module, function, what it does): the stages of ``frfid.identify`` timed by :func:`engine_stages`."""
+
+
+def engine_stages(repeat: int = 5) -> tuple[float, list[tuple[str, str, float]], float]:
+    """Where ``frfid.identify``'s time goes on the engine bench case (6 DOF x 6400 lines): wall time of each of
+    :data:`STAGES`, exclusive of the stages it calls, median over ``repeat`` runs.
+
+    Returns (median total seconds, [(function, what, median seconds)], the batched np.linalg.inv + median
+    script's best time). A stage function that no longer exists raises: the list names the engine's functions."""
+    import importlib
+
+    from frfid.engine import identify
+
+    conn, free = beam_pair(6, 6400)
+    stack: list[list[float]] = []
+    spent: dict[str, float] = {}
+
+    def timed(name, fn):
+        def wrapper(*a, **k):
+            t0 = time.perf_counter()
+            stack.append([0.0])
+            try:
+                return fn(*a, **k)
+            finally:
+                dt = time.perf_counter() - t0
+                inner = stack.pop()[0]
+                spent[name] = spent.get(name, 0.0) + dt - inner
+                if stack:
+                    stack[-1][0] += dt
+        return wrapper
+
+    originals = []
+    for mod, fn_name, _ in STAGES:
+        fn = getattr(importlib.import_module(mod), fn_name)  # AttributeError: the engine changed; update STAGES
+        w = timed(fn_name, fn)
+        for name, m in list(sys.modules.items()):
+            if name.startswith("frfid") and m is not None and getattr(m, fn_name, None) is fn:
+                originals.append((m, fn_name, fn))
+                setattr(m, fn_name, w)
+    try:
+        identify(conn, [free])
+        totals, runs = [], []
+        for _ in range(repeat):
+            spent.clear()
+            t0 = time.perf_counter()
+            identify(conn, [free])
+            totals.append(time.perf_counter() - t0)
+            runs.append(dict(spent))
+    finally:
+        for m, fn_name, fn in originals:
+            setattr(m, fn_name, fn)
+    Hc, _ = conn.matrix(conn.dofs)
+    Hf, _ = free.matrix(free.dofs)
+    w = 2 * np.pi * conn.frequency
+
+    def batched() -> None:
+        Zc = np.linalg.inv(Hc) - np.linalg.inv(Hf)
+        np.median(Zc.real.diagonal(axis1=1, axis2=2), axis=0)
+        np.median(Zc.imag.diagonal(axis1=1, axis2=2) / w[:, None], axis=0)
+
+    stages = [(fn_name, what, statistics.median(r.get(fn_name, 0.0) for r in runs)) for _, fn_name, what in STAGES]
+    return statistics.median(totals), stages, _best(batched)
 
 
 SCALING_CHILD = r"""

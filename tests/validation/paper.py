@@ -147,7 +147,8 @@ FIG6_COLUMNS = ("plain mean of k(ω)", "median of k(ω)", "weighted by 1/(|Zc|²
 
 def fig6(reps: int, seed: int) -> np.ndarray:
     """Per repetition of the paper's ±10 % magnitude noise: plain mean, median and weighted mean of k(ω), frfid's
-    estimate (lbf/in), its standard error, whether its interval covers 1000, whether the result warns."""
+    estimate (lbf/in), its standard error, whether its interval covers 1000, whether the result warns, whether
+    the stiffness interval is marked unreliable."""
     sc = mc.paper_series()
     rng = np.random.default_rng(seed)
     rows = []
@@ -157,22 +158,8 @@ def fig6(reps: int, seed: int) -> np.ndarray:
         avg = LineAverages.of(conn, frees[0], sc.to_si)
         est = res["1Z+"]["stiffness"]
         rows.append((avg.plain_mean, avg.median, avg.weighted, est.value / sc.to_si, est.std_error / sc.to_si,
-                     est.contains(K * sc.to_si), bool(res.warnings)))
+                     est.contains(K * sc.to_si), bool(res.warnings), "stiffness" in res["1Z+"].unreliable))
     return np.array(rows, dtype=float)
-
-
-def fig6_table(a: np.ndarray) -> str:
-    """Markdown: the per-line averages and frfid's estimate, next to an independent reference run of the averages."""
-    method = {"plain mean of k(ω)": "1106 ± 485", "median of k(ω)": "999.0 ± 5.9",
-              "weighted by 1/(|Zc|² + |Zf|²)": "997.6 ± 2.1", "frfid": "—"}
-    lines = [f"| estimator of k (true 1000 lbf/in), {a.shape[0]} repetitions | mean ± std [lbf/in] | "
-             "max \\|error\\| [%] | independent reference run |", "|---|---|---|---|"]
-    for j, name in enumerate(FIG6_COLUMNS):
-        col = a[:, j]
-        cell = name.replace("|", "\\|")
-        lines.append(f"| {cell} | {col.mean():.1f} ± {col.std(ddof=1):.1f} | {100 * np.abs(col / K - 1).max():.2f} | "
-                     f"{method[name]} |")
-    return "\n".join(lines)
 
 
 # ---------------------------------------------------------------------- Fig. 7

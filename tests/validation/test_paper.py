@@ -111,19 +111,14 @@ def noncircular_bias_is_flagged(a: np.ndarray) -> bool:
 
 @pytest.mark.slow
 def test_fig6_table_200_repetitions() -> None:
-    """An independent reference run of the averages: plain mean 1106 ± 485, median 999.0 ± 5.9, weighted
-    997.6 ± 2.1 lbf/in.
-
-    Measured (seed 6): plain mean 1061 ± 482, median 999.3 ± 5.9, weighted 997.5 ± 2.2, frfid 1003.4 ± 2.2
-    lbf/in (max |error| 0.83 %); frfid's 95 % interval covers 1000 in 62 % of the repetitions, every result
-    warning that magnitude-only noise has a second-order bias not in the intervals.
-    """
+    """The per-line averages against frfid's fit (docs/validation.md prints the numbers: block paper-fig6, seed 6,
+    mean and std of each estimator; frfid's interval covers 1000 in ~60 % of the repetitions, every result warning
+    that magnitude-only noise has a second-order bias not in the intervals)."""
     a = pp.fig6(200, seed=6)
-    print("\n" + pp.fig6_table(a))
     mean, sd = a.mean(axis=0), a.std(axis=0, ddof=1)
     assert abs(mean[0] / K - 1) > 0.02 and sd[0] > 200  # plain mean: useless
-    assert abs(mean[1] / K - 1) < 0.003 and 3 < sd[1] < 10  # median: reference 999.0 ± 5.9
-    assert abs(mean[2] / K - 1) < 0.005 and sd[2] < 3.5  # weighted: reference 997.6 ± 2.1
+    assert abs(mean[1] / K - 1) < 0.003 and 3 < sd[1] < 10  # median: measured mean 999.3, std 5.9
+    assert abs(mean[2] / K - 1) < 0.005 and sd[2] < 3.5  # weighted: measured mean 997.5, std 2.2
     assert abs(mean[3] / K - 1) < 0.006 and sd[3] < 3.5  # frfid
     assert np.abs(a[:, 3] / K - 1).max() < 0.015
     assert sd[3] < 0.5 * sd[1]
