@@ -896,3 +896,37 @@ def weights() -> Text:
         t.line(f"| {label} | {{}} | {{}} | {{}} |", mcn(st.bias, "+.2f", se_mean(st.sd, n), 100),
                mcn(st.bias / st.sd, "+.1f", 1 / math.sqrt(n)), pct(st.coverage, 1, se_coverage(st.coverage, n)))
     return t
+
+
+# ====================================================================== docs/checks.md
+@block("false-alarms", 2, "false alarms of the checks on correct set-ups: 100 realisations each")
+def false_alarms() -> Text:
+    from tests.test_setup_checks import FALSE_ALARM_CASES
+    from tests.test_setup_checks import false_alarms as count
+
+    n = 100
+    t = Text()
+    t.line(f"| correct set-up, {n} noisy realisations | runs with any set-up warning, unreliable interval or "
+           "undetermined value |")
+    t.line("|---|---|")
+    for case, what in FALSE_ALARM_CASES.items():
+        k = len(count(case, n))
+        t.line(f"| {what} | {{}} of {n} |", mcn(k, "d", math.sqrt(k) + 1))
+    return t
+
+
+@block("budget", 1, "the uncertainty budget's total interval against calibration errors: 100 realisations")
+def budget() -> Text:
+    from tests.test_budget import _coverage
+
+    n = 200  # intervals: 100 realisations x 2 connections
+    shared = _coverage({"calibration": 0.01}, lambda e: 1.0 + 0.01 * e, lambda e: 1.0 + 0.01 * e)
+    conn = _coverage({"calibration_connected": 0.005}, lambda e: 1.0 + 0.005 * e, lambda e: 1.0)
+    t = Text()
+    t.f("Measured on two grounded springs, 0.5 % noise, 100 realisations with stratified calibration errors (both "
+        "springs: 200 intervals): with a shared calibration error of standard deviation 1 %, the statistical 95 % "
+        "interval of k covered the truth in {} % of the cases and the total interval in {} %; with an error of 0.5 % "
+        "in the connected state only, {} % and {} % — conservative, because such an error is frequency dependent "
+        "(−a H_conn⁻¹), so part of it already shows in the residuals and widens the statistical term.\n",
+        *(pct(x, 1, se_coverage(x, n)) for x in (*shared, *conn)))
+    return t

@@ -41,34 +41,9 @@ def _report(res) -> dict:
 
 
 # ------------------------------------------------------------------------------------------ false alarms
-def test_false_alarms_grounded_relative_noise() -> None:
-    rng = np.random.default_rng(11)
-    hits = []
-    for i in range(100):
-        conn, free = two_mounts(noise=0.01, seed=int(rng.integers(1 << 31)), n_lines=200)
-        res = identify(conn, free, GROUNDS)
-        if _alarms(res):
-            hits.append((i, _alarms(res)))
-    print("false alarms:", len(hits), hits[:3])
-    assert len(hits) <= 5, hits
-
-
-def test_false_alarms_grounded_coherence_noise() -> None:
-    case = three_springs(400)
-    rng = np.random.default_rng(12)
-    hits = []
-    for i in range(100):
-        conn, frees = case.draw(0.01, rng, coherence=(0.01, 20))
-        res = identify(conn, frees, case.connections)
-        if _alarms(res):
-            hits.append((i, _alarms(res)))
-    print("false alarms:", len(hits), hits[:3])
-    assert len(hits) <= 5, hits
-
-
-def test_false_alarms_with_noise_correlated_between_lines() -> None:
+def _correlated_noise_draws(rng: np.random.Generator):
     """H1 estimates from windowed frames: noise correlated between neighbouring lines (lag 1 ≈ +0.4) and an
-    additive floor beside the relative part. Correlated residuals must not read as systematic misfit."""
+    additive floor beside the relative part."""
     from frfid.simulate import Structure, steel_bar, to_frfdata
 
     s = Structure([steel_bar(n_elements=10)])
@@ -79,7 +54,6 @@ def test_false_alarms_with_noise_correlated_between_lines() -> None:
     Hc, Hf = s.receptance(f, dofs), s.without_connections().receptance(f, dofs)
     floor = 0.003 * float(np.median(np.abs(Hf)))
     kern = np.array([0.33, 1.0, 0.33]) / np.sqrt(1.0 + 2 * 0.33**2)
-    rng = np.random.default_rng(14)
 
     def correlated(shape: tuple) -> np.ndarray:
         w = (rng.standard_normal((shape[0] + 2, *shape[1:])) + 1j * rng.standard_normal((shape[0] + 2, *shape[1:])))
@@ -88,30 +62,53 @@ def test_false_alarms_with_noise_correlated_between_lines() -> None:
     def noisy(H: np.ndarray) -> np.ndarray:
         return H + 0.005 * np.abs(H) * correlated(H.shape) + floor * correlated(H.shape)
 
-    hits = []
-    for i in range(100):
-        res = identify(to_frfdata(f, noisy(Hc), dofs), to_frfdata(f, noisy(Hf), dofs), GROUNDS)
-        if _alarms(res):
-            hits.append((i, _alarms(res)))
-    print("false alarms:", len(hits), hits[:3])
-    assert len(hits) <= 5, hits
+    while True:
+        yield to_frfdata(f, noisy(Hc), dofs), [to_frfdata(f, noisy(Hf), dofs)], GROUNDS
 
 
-def test_false_alarms_pair_found_from_the_data() -> None:
-    """Several free files and no connection given: the pair is found (and nothing else) in ≥ 95 % of runs."""
-    case = joined(400)
-    rng = np.random.default_rng(13)
+FALSE_ALARM_CASES = {
+    "relative": "two grounded springs, 1 % relative noise, the default noise model",
+    "coherence": "three grounded springs from 2e5 to 5e7 N/m, 1 % noise plus a floor, coherence model",
+    "correlated": "two grounded springs, noise correlated between neighbouring lines plus a floor",
+    "pair-found": "a pair between two substructures, no connection given: found from the data",
+}
+"""The correct set-ups of :func:`false_alarms`."""
+
+
+def false_alarms(case: str, runs: int = 100) -> list[tuple[int, list[str]]]:
+    """Runs of a correct set-up that raise any set-up warning, unreliable interval or undetermined value (and, for
+    ``pair-found``, any other connection than the pair): ``[(run, what it said)]``."""
+    if case == "relative":
+        rng = np.random.default_rng(11)
+        draws = ((*two_mounts(noise=0.01, seed=int(rng.integers(1 << 31)), n_lines=200), GROUNDS)
+                 for _ in range(runs))
+    elif case == "coherence":
+        sc, rng = three_springs(400), np.random.default_rng(12)
+        draws = ((*sc.draw(0.01, rng, coherence=(0.01, 20)), sc.connections) for _ in range(runs))
+    elif case == "correlated":
+        gen = _correlated_noise_draws(np.random.default_rng(14))
+        draws = (next(gen) for _ in range(runs))
+    else:
+        sc, rng = joined(400), np.random.default_rng(13)
+        draws = ((*sc.draw(0.02, rng), None) for _ in range(runs))
     hits = []
-    for i in range(100):
-        conn, frees = case.draw(0.02, rng)
-        res = identify(conn, frees)  # no connection given
-        names = [c.name for c in res.connections]
-        bad = _alarms(res) + ([f"found {names}"] if names != [PAIR] else [])
+    for i, (conn, free, conns) in enumerate(draws):
+        res = identify(conn, free, conns)
+        bad = _alarms(res)
+        if case == "pair-found":
+            names = [c.name for c in res.connections]
+            bad += [f"found {names}"] if names != [PAIR] else []
+            assert any(w.startswith("no connection was given: found from the data") and f"--pair {PAIR}" in w
+                       for w in res.warnings)
         if bad:
             hits.append((i, bad))
-        assert any(w.startswith("no connection was given: found from the data") and f"--pair {PAIR}" in w
-                   for w in res.warnings)
-    print("false alarms:", len(hits), hits[:3])
+    return hits
+
+
+@pytest.mark.parametrize("case", list(FALSE_ALARM_CASES))
+def test_false_alarms(case: str) -> None:
+    """At most 5 of 100 runs of a correct set-up say anything is wrong (docs/checks.md prints the counts)."""
+    hits = false_alarms(case)
     assert len(hits) <= 5, hits
 
 
