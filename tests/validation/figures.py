@@ -1,6 +1,7 @@
-"""The README's validation figures, drawn by frfid itself: each dataset is written with :func:`frfid.io.write`
-(frfid HDF5, full precision), identified with :func:`frfid.pipeline.identify_files` in the files' units (lbf/in)
-and plotted with :func:`frfid.plot.plot_run` — the same path as ``frfid identify … --units file --plot``."""
+"""The validation figures of docs/validation.md, drawn by frfid itself: each dataset is written with
+:func:`frfid.io.write` (frfid HDF5, full precision), identified with :func:`frfid.pipeline.identify_files` in the
+files' units (lbf/in) and plotted with :func:`frfid.plot.plot_run` — the same path as
+``frfid identify … --units file --plot``."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The README's validation figures come out of frfid's own pipeline and plot, small enough for a README."""
+"""The validation figures of docs/validation.md come out of frfid's own pipeline and plot, small enough for a page."""
 
 from __future__ import annotations
 
