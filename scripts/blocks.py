@@ -367,15 +367,14 @@ def wrap(text: str, width: int = WIDTH) -> str:
             out.append(line)
             continue
         indent = re.match(r"\s*(?:[-*] )?", line).group(0)
-        words, cur = line[len(indent):].split(" "), indent
+        words, cur = re.findall(r"(?:± )?\S+", line[len(indent):]), indent  # "± 0.16" stays on one line
         lead = " " * len(indent)
-        for i, w in enumerate(words):
+        for w in words:
             if cur.strip() and len(cur) + 1 + len(w) > width and not risky.match(w):
                 out.append(cur)
                 cur = lead + w
             else:
                 cur = f"{cur} {w}" if cur.strip() else cur + w
-            del i
         out.append(cur)
     return "\n".join(out)
 
