@@ -816,7 +816,12 @@ def bench_stages() -> Text:
 
     load = _load()
     total, stages, script = br.engine_stages()
+    inv = dict((fn, sec) for fn, _, sec in stages)["invert"]
     t = Text()
+    t.f("On this case the batched script takes {} s and `frfid.identify` {} s, {}× as long; the two inverses per "
+        "line that the script computes are {} % of frfid's time. Stage by stage:\n", num(script, ".3f", MACHINE),
+        num(total, ".3f", MACHINE), num(total / script, ".0f", MACHINE), num(100 * inv / total, ".0f", MACHINE))
+    t.line()
     t.line("| stage (function) | what it does | time (s) | share |")
     t.line("|---|---|---:|---:|")
     for fn, what, sec in stages:
@@ -854,6 +859,7 @@ def naive_estimators() -> Text:
         rows["median"].append(np.median((zc - zf).real, axis=0) / k_true - 1)
         res = identify(conn, frees, case.connections)
         rows["frfid"].append(np.array([cr["stiffness"].value for cr in res.connections]) / k_true - 1)
+    shaker = _naive_shaker()
     n = len(NAIVE_SEEDS)
     label = {"median": "median of the diagonal of Zc over the lines (the `make bench` script)",
              "weighted": "mean of the diagonal weighted by 1 / (\\|Zc\\|² + \\|Zf\\|²) from the same data",
@@ -868,7 +874,41 @@ def naive_estimators() -> Text:
         t.line(f"| {label[key]} | {{}} / {{}} / {{}} | {{}} |",
                *(mcn(e[:, j].mean(), "+.1f", se_mean(sd[j], n), 100) for j in range(3)),
                mcn(np.abs(e).max(), ".1f", se_max(float(sd.max())), 100))
+    t.line()
+    t.line(f"| the same on shaker tests (H1, Hann frames, no coherence), {len(shaker['frfid'])} tests | mean error "
+           "on 2e5 / 1e6 / 5e7 N/m [%] | largest \\|error\\| [%] |")
+    t.line("|---|---|---|")
+    for key, errs in shaker.items():
+        e = np.array(errs)
+        m = e.shape[0]
+        sd = e.std(axis=0, ddof=1)
+        t.line(f"| {label[key]} | {{}} / {{}} / {{}} | {{}} |",
+               *(mcn(e[:, j].mean(), "+.1f", se_mean(sd[j], m), 100) for j in range(3)),
+               mcn(np.abs(e).max(), ".1f", se_max(float(sd.max())), 100))
     return t
+
+
+def _naive_shaker(runs: int = 20) -> dict:
+    """The estimators of :func:`naive_estimators` on the grounded shaker case at the noisier level."""
+    from frfid.engine import identify
+    from frfid.shaker import ShakerTest
+    from tests import shaker_cases as sc
+
+    case = sc.grounded()
+    test = ShakerTest(response_noise=sc.NOISY, coherence=False)
+    k_true = np.array([case.truth[c.name]["stiffness"] for c in case.connections])
+    rng = np.random.default_rng(5)
+    rows: dict = {"median": [], "weighted": [], "frfid": []}
+    for _ in range(runs):
+        conn, frees = case.draw(test, rng)
+        sym = [0.5 * (v + np.swapaxes(v, 1, 2)) for v in (x.to_receptance().values for x in (conn, frees[0]))]
+        zc, zf = (np.diagonal(np.linalg.inv(h), axis1=1, axis2=2) for h in sym)
+        w = 1.0 / (np.abs(zc) ** 2 + np.abs(zf) ** 2)
+        rows["weighted"].append(np.sum(w * (zc - zf).real, axis=0) / np.sum(w, axis=0) / k_true - 1)
+        rows["median"].append(np.median((zc - zf).real, axis=0) / k_true - 1)
+        res = identify(conn, frees, case.connections)
+        rows["frfid"].append(np.array([cr["stiffness"].value for cr in res.connections]) / k_true - 1)
+    return rows
 
 
 @block("weights", 1, "weights from the line itself against weights from its neighbours: one spring, 200 datasets")
