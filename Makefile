@@ -66,4 +66,4 @@ fuzz: install
 # recomputed and compared with the text (scripts/validate.py --check: exit 1 names each number that moved).
 validate: install
 	$(BIN)/python -m pytest -q -n 2 -m slow
-	$(BIN)/python scripts/validate.py --check --figures docs/figures
+	$(BIN)/python scripts/validate.py --check --jobs 2 --figures docs/figures

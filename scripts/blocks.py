@@ -336,8 +336,11 @@ class Block:
     name: str
     make: Callable[[], Text]
     minutes: float
-    """Rough cost on one core of this project's 2-core development machine."""
+    """Rough cost on one idle core of this project's 2-core development machine."""
     what: str
+    group: str = ""
+    """Blocks of one group share their Monte Carlo runs and are computed in one process; ``"timing"`` blocks run
+    alone, after the others."""
 
     @property
     def command(self) -> str:

@@ -26,13 +26,16 @@ from scripts.blocks import EXACT, MACHINE, Block, MonteCarlo, Num, Relative, Tex
 REGISTRY: dict[str, Block] = {}
 
 
-def block(name: str, minutes: float, what: str) -> Callable[[Callable[[], Text]], Callable[[], Text]]:
-    """Register ``fn`` as the block ``name`` (``minutes``: its rough cost on one core)."""
+def block(name: str, minutes: float, what: str, group: str | None = None
+          ) -> Callable[[Callable[[], Text]], Callable[[], Text]]:
+    """Register ``fn`` as the block ``name``. ``minutes``: its rough cost on one idle core; ``group``: blocks that
+    share a Monte Carlo run are computed in one process (default: the block alone); ``"timing"`` blocks are
+    computed last, alone on the machine."""
 
     def deco(fn: Callable[[], Text]) -> Callable[[], Text]:
         if name in REGISTRY:
             raise ValueError(f"block {name!r} registered twice")
-        REGISTRY[name] = Block(name, fn, minutes, what)
+        REGISTRY[name] = Block(name, fn, minutes, what, group or name)
         return fn
 
     return deco
@@ -80,7 +83,7 @@ def _fig4():
     return pp.fig4()
 
 
-@block("paper-fig4", 0.2, "the paper's Fig. 4: exact FRFs")
+@block("paper-fig4", 0.1, "the paper's Fig. 4: exact FRFs")
 def paper_fig4() -> Text:
     from tests.validation import montecarlo as mc
     from tests.validation import paper as pp
@@ -103,7 +106,7 @@ def paper_fig4() -> Text:
     return t
 
 
-@block("paper-fig5", 0.2, "the paper's Fig. 5: 1 % error in one resonance")
+@block("paper-fig5", 0.1, "the paper's Fig. 5: 1 % error in one resonance")
 def paper_fig5() -> Text:
     from tests.validation import paper as pp
 
@@ -319,7 +322,7 @@ def _span(values: list[tuple[float, float]], fmt: str, scale: float = 1.0) -> li
     return [mcn(lo[0], fmt, lo[1], scale), mcn(hi[0], fmt, hi[1], scale)]
 
 
-@block("coverage", 8, "coverage of the 95 % intervals: 400 datasets per case")
+@block("coverage", 9, "coverage of the 95 % intervals: 400 datasets per case", "coverage")
 def coverage() -> Text:
     from tests.validation import montecarlo as mc
 
@@ -362,7 +365,8 @@ def coverage() -> Text:
 MODEL_COVERAGE_RUNS = 200
 
 
-@block("coverage-model", 6, "coverage with the model-based covariance, for comparison: 200 datasets per case")
+@block("coverage-model", 6, "coverage with the model-based covariance, for comparison: 200 datasets per case",
+       "coverage")
 def coverage_model() -> Text:
     t = Text()
     cells = []
@@ -464,7 +468,7 @@ def _tally(t) -> dict:
             "bias": (float(e.mean()), se_mean(sd, n)), "bias_sd": (float(e.mean()) / sd, 1 / math.sqrt(n))}
 
 
-@block("shaker", 12, "simulated shaker tests: 150 per cell, the three noise models")
+@block("shaker", 14, "simulated shaker tests: 150 per cell, the three noise models", "shaker")
 def shaker() -> Text:
     from tests import shaker_cases as sc
 
@@ -485,7 +489,8 @@ def shaker() -> Text:
     return t
 
 
-@block("shaker-reading", 3, "what the shaker table shows, and the model-based covariance on the same tests")
+@block("shaker-reading", 4, "what the shaker table shows, and the model-based covariance on the same tests",
+       "shaker")
 def shaker_reading() -> Text:
     from tests import shaker_cases as sc
 
@@ -599,7 +604,7 @@ def _joints() -> dict:
     return out
 
 
-@block("joints-coverage", 12, "joints: coverage of the 95 % intervals over 200 datasets, per method and entry")
+@block("joints-coverage", 8, "joints: coverage of the 95 % intervals over 200 datasets, per method and entry")
 def joints_coverage() -> Text:
     res = _joints()
     t = Text()
@@ -770,7 +775,7 @@ def _bench_rows() -> tuple[list, float]:
     return rows, max(load, _load())
 
 
-@block("bench", 6, "make bench's comparisons: frfid against what a user would otherwise run")
+@block("bench", 6, "make bench's comparisons: frfid against what a user would otherwise run", "timing")
 def bench() -> Text:
     rows, load = _bench_rows()
     judged = _idle(load)
@@ -793,7 +798,7 @@ SCALING_GRID = ((2, 1000), (2, 10000), (6, 1000), (6, 10000), (24, 1000), (24, 1
 MEMORY_TARGET = 1.5
 
 
-@block("bench-scaling", 2, "engine time and peak memory against DOFs and lines")
+@block("bench-scaling", 2, "engine time and peak memory against DOFs and lines", "timing")
 def bench_scaling() -> Text:
     from bench import run as br
 
@@ -810,7 +815,7 @@ def bench_scaling() -> Text:
     return t
 
 
-@block("bench-stages", 1, "where the engine's time goes, stage by stage, on the engine bench case")
+@block("bench-stages", 1, "where the engine's time goes, stage by stage, on the engine bench case", "timing")
 def bench_stages() -> Text:
     from bench import run as br
 
@@ -911,7 +916,7 @@ def _naive_shaker(runs: int = 20) -> dict:
     return rows
 
 
-@block("weights", 1, "weights from the line itself against weights from its neighbours: one spring, 200 datasets")
+@block("weights", 2, "weights from the line itself against weights from its neighbours: one spring, 200 datasets")
 def weights() -> Text:
     import frfid.engine.core as core
     from tests.engine_cases import monte_carlo, one_spring

@@ -4,8 +4,9 @@ validation figures.
 Usage::
 
     .venv/bin/python scripts/validate.py --list                     # every block, its cost and where it stands
-    .venv/bin/python scripts/validate.py --block fig6               # print one block as the docs show it
+    .venv/bin/python scripts/validate.py --block paper-fig6         # print one block as the docs show it
     .venv/bin/python scripts/validate.py --check                    # recompute every block; fail if a number moved
+    .venv/bin/python scripts/validate.py --check -j 2               # the same on two cores (timings still alone)
     .venv/bin/python scripts/validate.py --check accuracy coverage  # only these
     .venv/bin/python scripts/validate.py --write paper-fig6         # rewrite these blocks in place
     .venv/bin/python scripts/validate.py --figures docs/figures     # redraw the validation figures
@@ -57,18 +58,56 @@ class Maker:
                 self.store = pickle.load(fh)
 
     def __call__(self, b: blocks.Block) -> blocks.Text:
-        if b.name in self.store:
-            return self.store[b.name]
-        t = time.perf_counter()
-        out = b.make()
-        print(f"  {b.name}: {time.perf_counter() - t:.0f} s", file=sys.stderr, flush=True)
-        self.store[b.name] = out
+        if b.name not in self.store:
+            self.put(_compute([b.name])[b.name], b.name)
+        return self.store[b.name]
+
+    def put(self, text: blocks.Text, name: str) -> None:
+        self.store[name] = text
         if self.path is not None:
             tmp = self.path.with_name(self.path.name + ".tmp")
             with tmp.open("wb") as fh:
                 pickle.dump(self.store, fh)
             tmp.replace(self.path)
-        return out
+
+    def precompute(self, names: list[str], jobs: int) -> None:
+        """Compute the blocks ``names`` not yet known: each group (blocks sharing a Monte Carlo run) in one
+        process, ``jobs`` processes at a time, the longest first; the timing blocks last, alone."""
+        groups: dict[str, list[str]] = {}
+        for n in names:
+            if n not in self.store:
+                groups.setdefault(REGISTRY[n].group, []).append(n)
+        timing = groups.pop("timing", [])
+        todo = sorted(groups.values(), key=lambda g: -sum(REGISTRY[n].minutes for n in g))
+        if jobs > 1 and len(todo) > 1:
+            from concurrent.futures import ProcessPoolExecutor, as_completed
+
+            with ProcessPoolExecutor(jobs) as pool:
+                for fut in as_completed([pool.submit(_compute, g) for g in todo]):
+                    for n, text in fut.result().items():
+                        self.put(text, n)
+        else:
+            for g in todo:
+                for n, text in _compute(g).items():
+                    self.put(text, n)
+        for n in timing:
+            self.put(_compute([n])[n], n)
+
+
+def _compute(names: list[str]) -> dict[str, blocks.Text]:
+    """The blocks ``names``, computed in this process (a group shares its Monte Carlo runs), each timed."""
+    out = {}
+    for n in names:
+        t = time.perf_counter()
+        out[n] = REGISTRY[n].make()
+        print(f"  {n}: {time.perf_counter() - t:.0f} s", file=sys.stderr, flush=True)
+    return out
+
+
+def _wanted(found: dict, names: list[str] | None) -> list[str]:
+    """The registered blocks the documents show (or those named)."""
+    shown = [f.name for _, fs in found.values() for f in fs]
+    return [n for n in REGISTRY if n in shown and (names is None or n in names)]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -80,6 +119,8 @@ def main(argv: list[str] | None = None) -> int:
     g.add_argument("--write", nargs="*", metavar="NAME", help="recompute every block (or these) and rewrite them")
     ap.add_argument("--figures", metavar="DIR", help="also draw the validation figures (PNG) into DIR")
     ap.add_argument("--cache", metavar="FILE", help="keep computed blocks in FILE and reuse them (while editing)")
+    ap.add_argument("-j", "--jobs", type=int, default=1, metavar="N",
+                    help="compute the blocks in N processes (the timing blocks still run alone, last)")
     args = ap.parse_args(argv)
     found = blocks.scan(blocks.documents(ROOT))
     make = Maker(args.cache)
@@ -99,6 +140,7 @@ def main(argv: list[str] | None = None) -> int:
                   flush=True)
     elif args.check is not None:
         t0 = time.perf_counter()
+        make.precompute(_wanted(found, _names(args.check)), args.jobs)
         notes: list[str] = []
         failures = blocks.check(found, REGISTRY, _names(args.check), make, notes)
         for msg in failures:
@@ -110,6 +152,7 @@ def main(argv: list[str] | None = None) -> int:
               + ("every number holds" if not failures else f"{len(failures)} problem(s)"), file=sys.stderr)
         status = 1 if failures else 0
     elif args.write is not None:
+        make.precompute(_wanted(found, _names(args.write)), args.jobs)
         changed = blocks.write(found, REGISTRY, _names(args.write), make)
         for p in changed:
             print(f"rewrote {p.relative_to(ROOT)}")
