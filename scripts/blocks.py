@@ -366,18 +366,18 @@ def wrap(text: str, width: int = WIDTH) -> str:
     risky = re.compile(r"(\d+[.)]|[-+*#>]|\|)\Z")
     out = []
     for line in text.split("\n"):
-        if len(line) <= width or line.lstrip().startswith(("|", "<", "#", "```", "    ")):
+        if len(line) <= width or line.lstrip().startswith(("|", "<", "#", "```", "    ", "*Printed by")):
             out.append(line)
             continue
         indent = re.match(r"\s*(?:[-*] )?", line).group(0)
         words, cur = re.findall(r"(?:± )?\S+", line[len(indent):]), indent  # "± 0.16" stays on one line
         lead = " " * len(indent)
-        for w in words:
-            if cur.strip() and len(cur) + 1 + len(w) > width and not risky.match(w):
+        for i, w in enumerate(words):
+            if i and len(cur) + 1 + len(w) > width and not risky.match(w):
                 out.append(cur)
                 cur = lead + w
             else:
-                cur = f"{cur} {w}" if cur.strip() else cur + w
+                cur = f"{cur} {w}" if i else cur + w
         out.append(cur)
     return "\n".join(out)
 

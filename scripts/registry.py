@@ -530,8 +530,8 @@ def shaker_reading() -> Text:
         "grounded bar give the soft springs (3Z+, 11Z+) intervals {}–{}× the observed scatter (coverage {}–{} %; "
         "11Z+ k: se / sd {} at lab noise, {} at the noisier level, {} and {} with coherence).\n",
         *_span([x[2]["ratio"] for x in soft], ".2f"), *_span([x[2]["cov"] for x in soft], ".0f", 100),
-        mcn(*k11[(sc.LAB, False)], ".2f"), mcn(*k11[(sc.NOISY, False)], ".2f"), mcn(*k11[(sc.LAB, True)], ".2f"),
-        mcn(*k11[(sc.NOISY, True)], ".2f"))
+        *(mcn(k11[key][0], ".2f", k11[key][1]) for key in ((sc.LAB, False), (sc.NOISY, False), (sc.LAB, True),
+                                                          (sc.NOISY, True))))
     warned = {}
     for _case, _level, coh, noise, r in cells:
         key = "relative" if noise == "relative" else ("coherence" if coh else "floor")
@@ -545,7 +545,7 @@ def shaker_reading() -> Text:
     b = _tally(lab.tallies[("11Z+", "stiffness")])
     t.f("- **Bias**: H1's systematic errors show as a small bias, e.g. {} % ({} sd) on the 1e6 N/m spring at lab "
         "noise: force-channel noise makes H1 low and k high by about its power ratio, and leakage adds to it.\n",
-        mcn(b["bias"][0], "+.3f", b["bias"][1], 100), mcn(*b["bias_sd"], "+.2f"))
+        mcn(b["bias"][0], "+.3f", b["bias"][1], 100), mcn(b["bias_sd"][0], "+.2f", b["bias_sd"][1]))
     return t
 
 
