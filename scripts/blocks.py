@@ -189,7 +189,15 @@ def verdict(ratio: float, target: str, judged: bool = True) -> Verdict:
     return Verdict("met" if ok else "not met", judged)
 
 
-Part = str | Num | Verdict
+@dataclass(frozen=True)
+class Free:
+    """Words that describe the run rather than its result (the machine, its load): printed, never compared. A
+    free part stays on one line."""
+
+    text: str
+
+
+Part = str | Num | Verdict | Free
 
 
 @dataclass
@@ -206,7 +214,7 @@ class Text:
                 self.parts.append(p)
         return self
 
-    def f(self, template: str, *nums: Num | Verdict) -> Text:
+    def f(self, template: str, *nums: Num | Verdict | Free) -> Text:
         """Append ``template`` with each ``{}`` replaced by the next number."""
         pieces = template.split("{}")
         if len(pieces) != len(nums) + 1:
@@ -218,7 +226,7 @@ class Text:
                 self.parts.append(n)
         return self
 
-    def line(self, template: str = "", *nums: Num | Verdict) -> Text:
+    def line(self, template: str = "", *nums: Num | Verdict | Free) -> Text:
         return self.f(template + "\n", *nums)
 
     def render(self) -> str:
@@ -236,6 +244,8 @@ class Text:
                 out.append(NUMBER)
             elif isinstance(p, Verdict):
                 out.append("(" + "|".join(re.escape(w) for w in sorted(VERDICTS, key=len, reverse=True)) + ")")
+            elif isinstance(p, Free):
+                out.append(r"([^\n]*?)")
             else:
                 out.append(r"\s+".join(re.escape(w) for w in re.split(r"\s+", p)))
         return re.compile(r"\s*" + "".join(out) + r"\s*\Z")
@@ -316,6 +326,8 @@ def compare(published: str, new: Text, notes: list[str] | None = None) -> list[s
     out = []
     nums = [(i, p) for i, p in enumerate(new.parts) if not isinstance(p, str)]
     for (i, n), old in zip(nums, m.groups(), strict=True):
+        if isinstance(n, Free):
+            continue
         if isinstance(n, Verdict):
             if old != n.word:
                 msg = f"{_context(new.parts, i)} [{old}]: verdict published {old!r}, now {n.word!r}"

@@ -21,7 +21,19 @@ if str(ROOT) not in sys.path:
 
 import numpy as np  # noqa: E402
 
-from scripts.blocks import EXACT, MACHINE, Block, MonteCarlo, Num, Relative, Text, Verdict, num, verdict  # noqa: E402
+from scripts.blocks import (  # noqa: E402
+    EXACT,
+    MACHINE,
+    Block,
+    Free,
+    MonteCarlo,
+    Num,
+    Relative,
+    Text,
+    Verdict,
+    num,
+    verdict,
+)
 
 REGISTRY: dict[str, Block] = {}
 
@@ -780,17 +792,14 @@ def bench() -> Text:
     rows, load = _bench_rows()
     judged = _idle(load)
     t = Text()
-    t.line(f"Machine: {_machine(load)}.")
+    busy = "" if judged else " — busy: the verdicts of this run are not judged, the batch rows least of all"
+    t.line("Machine: {}.", Free(_machine(load) + busy))
     t.line()
     t.line("| comparison | A (s) | B (s) | A/B | target | verdict |")
     t.line("|---|---:|---:|---:|---|---|")
     for name, a, b, target in rows:
         t.line(f"| {name} | {{}} | {{}} | {{}} | {target} | {{}} |", num(a, ".3f", MACHINE), num(b, ".3f", MACHINE),
                num(a / b, ".2f", MACHINE), verdict(a / b, target, judged))
-    if not judged:
-        t.line()
-        t.line("The machine was busy (its load average at least half its cores): these ratios, above all the batch "
-               "rows', read worse than on an idle machine, and `make validate` does not judge their verdicts.")
     return t
 
 
@@ -838,8 +847,9 @@ def bench_stages() -> Text:
     t.line("| batched `np.linalg.inv` + median script | two inverses over all lines, a median of the diagonal | {} | "
            "{} % |", num(script, ".3f", MACHINE), num(100 * script / total, ".0f", MACHINE))
     t.line()
-    t.line(f"Median of 5 runs, each stage's time exclusive of the stages it calls (`bench/run.py::engine_stages`); "
-           f"{_machine(load)}.")
+    t.line("Median of 5 runs, each stage's time exclusive of the stages it calls (`bench/run.py::engine_stages`).")
+    t.line()
+    t.line("Machine: {}.", Free(_machine(load)))
     return t
 
 

@@ -100,6 +100,12 @@ def test_verdicts_are_text_but_not_judged_on_a_busy_machine(tmp_path: Path) -> N
     assert len(notes) == 1 and "busy" in notes[0]
 
 
+def test_free_words_are_not_compared() -> None:
+    t = bl.Text().line("Machine: {}.", bl.Free("x86_64, 2 cores; load average 6.6"))
+    assert bl.compare("Machine: arm64, 8 cores; load average 0.1.\n", t) == []
+    assert bl.compare("Computer: arm64.\n", t)
+
+
 def test_write_rewrites_the_block_in_place(tmp_path: Path) -> None:
     p = _doc(tmp_path, "stale\n")
     reg = _registry(lambda: _coverage_text(0.95))
