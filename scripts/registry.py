@@ -677,7 +677,7 @@ def bands_coverage() -> Text:
     t.line("|---|---|---|---|---|---|")
     tot_out = tot_n = 0
     tot_chance = 0.0
-    means, lowest = [], (2.0, "")
+    means, lowest = [], (2.0, "", (0.0, 1.0))
     for label, noise, r in _bands():
         live = r["count"] >= 0.9 * BAND_RUNS
         k, im, n = r["k"][live], r["imag"][live], r["count"][live]
@@ -693,16 +693,19 @@ def bands_coverage() -> Text:
         for key, x in (("Re k", k), ("Im k", im)):
             j = int(np.argmin(x))
             if x[j] < lowest[0]:
-                lowest = (float(x[j]), f"{key} at {r['centre'][live][j]:g} Hz, {label.lower()}, {noise}")
+                a = 0.002 / cov.size  # the family-wise range of calibration_failures, make validate's test
+                lo_hi = (binom.ppf(a / 2, n[j], 0.95) / n[j], binom.isf(a / 2, n[j], 0.95) / n[j])
+                lowest = (float(x[j]), f"{key} at {r['centre'][live][j]:g} Hz, {label.lower()}, {noise}", lo_hi)
         trend = r["trend"]
         t.line(f"| {label} | {noise} | {{}}–{{}} ({{}}) | {{}}–{{}} ({{}}) | {{}} of {cov.size} ({{}}) | {{}} % |",
                *cells, mcn(outside, "d", math.sqrt(chance) + 1), mcn(chance, ".1f", 0.1),
                pct(trend, 1, se_coverage(trend, BAND_RUNS)))
     t.line()
     t.f(f"In all, {{}} of the {tot_n} band values lie outside 92–98 %, against {{}} that a true 95 % leaves there by "
-        "chance; the row means are {}–{}. The lowest value, {} (" + lowest[1] + "), is within the family-wise range "
-        "`make validate` allows (below).\n", mcn(tot_out, "d", math.sqrt(tot_chance) + 1), mcn(tot_chance, ".1f", 0.3),
-        *_span(means, ".3f"), mcn(lowest[0], ".3f", se_coverage(0.95, BAND_RUNS)))
+        "chance; the row means are {}–{}. The lowest value, {} (" + lowest[1] + "), lies in the family-wise range of "
+        "its row, {}–{}, that `make validate` applies (below).\n", mcn(tot_out, "d", math.sqrt(tot_chance) + 1),
+        mcn(tot_chance, ".1f", 0.3), *_span(means, ".3f"), mcn(lowest[0], ".3f", se_coverage(0.95, BAND_RUNS)),
+        ex(lowest[2][0], ".3f"), ex(lowest[2][1], ".3f"))
     return t
 
 
