@@ -814,16 +814,20 @@ MEMORY_TARGET = 1.5
 def bench_scaling() -> Text:
     from bench import run as br
 
+    load = _load()
     t = Text()
     t.line("| DOFs | lines | engine time (s) | time per 1k lines (ms) | input arrays (MB) | peak memory / inputs | "
-           f"target ≤ {MEMORY_TARGET:g} at 24 DOFs |")
+           f"target ≤ {MEMORY_TARGET:g} at 24 DOFs, many lines |")
     t.line("|---:|---:|---:|---:|---:|---:|---|")
     for m, n in SCALING_GRID:
         (_, _, sec, inputs, extra), = br.bench_scaling([n], [m])
         peak = (inputs + extra) / inputs
+        judged = (m, n) == SCALING_GRID[-1]
         t.line(f"| {m} | {n} | {{}} | {{}} | {{}} | {{}} | {{}} |", num(sec, ".3f", MACHINE),
                num(1e3 * sec / (n / 1000), ".2f", MACHINE), ex(inputs / 1e6, ".1f"), num(peak, ".2f", Relative(0.05)),
-               verdict(peak, f"<= {MEMORY_TARGET:g}") if m == 24 else Verdict("informs"))
+               verdict(peak, f"<= {MEMORY_TARGET:g}") if judged else Verdict("informs"))
+    t.line()
+    t.line("Machine: {}.", Free(_machine(load)))
     return t
 
 
