@@ -191,8 +191,8 @@ def verdict(ratio: float, target: str, judged: bool = True) -> Verdict:
 
 @dataclass(frozen=True)
 class Free:
-    """Words that describe the run rather than its result (the machine, its load): printed, never compared. A
-    free part stays on one line."""
+    """Words that describe the run rather than its result (the machine, its load, a cost estimate): printed, never
+    compared."""
 
     text: str
 
@@ -245,7 +245,7 @@ class Text:
             elif isinstance(p, Verdict):
                 out.append("(" + "|".join(re.escape(w) for w in sorted(VERDICTS, key=len, reverse=True)) + ")")
             elif isinstance(p, Free):
-                out.append(r"([^\n]*?)")
+                out.append(r"([\s\S]*?)")
             else:
                 out.append(r"\s+".join(re.escape(w) for w in re.split(r"\s+", p)))
         return re.compile(r"\s*" + "".join(out) + r"\s*\Z")
@@ -358,9 +358,10 @@ class Block:
     def command(self) -> str:
         return f".venv/bin/python scripts/validate.py --block {self.name}"
 
-    def footer(self) -> str:
+    def footer(self) -> Text:
+        """The command that prints the block, and its rough cost (free words: a new estimate is no new result)."""
         cost = "seconds" if self.minutes < 1 else f"≈ {self.minutes:g} min"
-        return f"\n*Printed by `{self.command}` ({cost}); checked by `make validate`.*\n"
+        return Text().f(f"\n*Printed by `{self.command}` ({{}}); checked by `make validate`.*\n", Free(cost))
 
     def render(self, text: Text) -> Text:
         """The block as it stands in a document: the text, then the command that prints it."""
