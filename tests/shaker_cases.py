@@ -1,6 +1,7 @@
 """Shaker-test cases (:mod:`frfid.shaker`) with a known truth, and a Monte Carlo runner over them.
 
-Run as a script for the table of docs/noise.md: ``.venv/bin/python tests/shaker_cases.py [runs]``.
+Run as a script for the table of docs/noise.md (which ``scripts/validate.py --block shaker`` prints and checks):
+``.venv/bin/python tests/shaker_cases.py [runs]``.
 """
 
 from __future__ import annotations
