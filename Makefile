@@ -73,6 +73,8 @@ MUTATE_SEED ?= 1
 mutate: install
 	MUTATE_SAMPLE=$(MUTATE_SAMPLE) MUTATE_SEED=$(MUTATE_SEED) nice -n 10 $(BIN)/python scripts/mutate.py
 
+# The slow tests (asserted floors and coverage ranges), then every published number of README.md and docs/
+# recomputed and compared with the text (scripts/validate.py --check: exit 1 names each number that moved).
 validate: install
 	$(BIN)/python -m pytest -q -n 2 -m slow
-	$(BIN)/python scripts/validate.py --figures docs/figures
+	$(BIN)/python scripts/validate.py --check --jobs 2 --figures docs/figures
