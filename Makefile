@@ -41,6 +41,12 @@ demo: install
 	@echo "# A joint between two bars over Z and RY, with their coupling (file in in/lbf,"
 	@echo "# rad, lbf.in): k_z = 1e5 N/m, k_theta = 2e3 N.m/rad, k_z,theta = 5e3 N/rad"
 	$(BIN)/frfid identify sample_data/rotjoint_conn.uff sample_data/rotjoint_free_a.uff sample_data/rotjoint_free_b.uff --joint 21:101 --joint-matrix full --format table
+	@echo
+	@echo "# A 6-DOF bushing between two frames, measured as labs do: 3 tri-axial sensors and 9 impacts around"
+	@echo "# each interface block, no rotation measured; virtual points from the channels' geometry"
+	@echo "# (truth: k_x, k_y, k_z = 200, 300, 500 kN/m; k_rx, k_ry, k_rz = 300, 400, 250 N.m/rad; k_x,ry = 2 kN/rad)"
+	$(BIN)/frfid info sample_data/bushing_free_a.uff --geometry sample_data/bushing_channels.csv
+	$(BIN)/frfid identify sample_data/bushing_conn.uff sample_data/bushing_free_a.uff sample_data/bushing_free_b.uff --geometry sample_data/bushing_channels.csv --joint 100:200 --joint-matrix full --format table
 
 test: install
 	$(BIN)/python -m pytest -q -n 2

@@ -255,7 +255,7 @@ STAGES = [
     ("frfid.engine.fit", "robust_fit", "the weighted least-squares fits, Huber-reweighted, with outlier rejection"),
     ("frfid.engine.hac", "empirical_covariance", "the residual-based covariance over correlated lags: the intervals"),
     ("frfid.engine.bands", "trend_check", "the frequency-trend check (one fit per third-octave band)"),
-    ("frfid.engine.core", "_setup_checks", "the checks on the fit: misfit, band consistency, untouched entries"),
+    ("frfid.engine.judge", "setup_checks", "the checks on the fit: misfit, band consistency, untouched entries"),
     ("frfid.engine.setup_checks", "quantity_reasons", "the driving-point phase check"),
     ("frfid.engine.fit", "per_line_estimates", "the per-line k(ω), d(ω) and their standard deviations"),
 ]

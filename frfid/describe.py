@@ -96,8 +96,8 @@ def geometry_lines(desc: dict[str, Any]) -> list[tuple[str, str]]:
     g, vp = desc.get("geometry"), desc.get("virtual_points")
     if g is None:
         return []
-    rows = [("geometry", f"{g['nodes']} nodes, {g['coordinate_systems']} coordinate systems, "
-                         f"{len(g['virtual_points'])} virtual point(s) ({g['source']})")]
+    rows = [("geometry", f"{g['nodes']} nodes, {g['explicit_channels']} channels, {g['coordinate_systems']} "
+                         f"coordinate systems, {len(g['virtual_points'])} virtual point(s) ({g['source']})")]
     if vp is None:
         return rows
     c = vp["consistency"]

@@ -935,19 +935,19 @@ def _naive_shaker(runs: int = 20) -> dict:
 
 @block("weights", 2, "weights from the line itself against weights from its neighbours: one spring, 200 datasets")
 def weights() -> Text:
-    import frfid.engine.core as core
+    import frfid.engine.lines as lines_stage
     from tests.engine_cases import monte_carlo, one_spring
 
     n = 200
     case = one_spring(1600)
     stats = {}
-    old = core.WEIGHTING
+    old = lines_stage.WEIGHTING
     try:
         for mode in ("naive", "smoothed"):
-            core.WEIGHTING = mode  # the engine's switch (frfid/engine/core.py::WEIGHTING)
+            lines_stage.WEIGHTING = mode  # the engine's switch (frfid/engine/lines.py::WEIGHTING)
             stats[mode] = monte_carlo(case, 0.05, n, seed=3)["1Z+"]["stiffness"]
     finally:
-        core.WEIGHTING = old
+        lines_stage.WEIGHTING = old
     t = Text()
     t.line(f"| weights of a line, one grounded spring, 5 % complex noise, 1600 lines, {n} datasets | bias of k [%] | "
            "bias / sd | coverage of the 95 % interval [%] |")

@@ -1,6 +1,6 @@
 """HDF5 FRF files: frfid's own layout (read and write) and generic HDF5 files with named datasets (read).
 
-frfid layout (``docs/hdf5-layout.md``): root attributes ``format = "frfid-frf"``, ``format_version = 1``,
+frfid layout (``docs/file-formats.md``): root attributes ``format = "frfid-frf"``, ``format_version = 1``,
 ``quantity``, ``response_unit``, ``force_unit`` (optional ``averages``); datasets ``frequency`` (Hz, ``[n]``),
 ``frf`` (complex, file units, ``[n, n_resp, n_ref]``, NaN where unmeasured), ``responses`` / ``references``
 (UTF-8 DOF names) and optional ``coherence``.

@@ -308,13 +308,21 @@ def _system_for(block: _Block, systems: list[_UnitSystem]) -> _UnitSystem | None
     return before[-1] if before else (systems[0] if systems else None)
 
 
+GEOMETRY_TYPES = (15, 18, 2411, 2420)
+"""UFF datasets that hold geometry (nodes, coordinate systems): read by :mod:`frfid.io.geometry_uff`."""
+
+
 def _note_ignored(blocks: list[_Block], function_types: Counter[str], frfs: list[_Record],
                   notices: list[str]) -> None:
     skip = {function_type_name(FRF_TYPE), function_type_name(COHERENCE_TYPE)}
     for name, count in sorted(function_types.items()):
         if name not in skip:
             notices.append(f"ignored {count} dataset(s) 58 of function type {name}")
-    others = Counter(b.type for b in blocks if b.type not in (58, 164))
+    geometry = Counter(b.type for b in blocks if b.type in GEOMETRY_TYPES)
+    others = Counter(b.type for b in blocks if b.type not in (58, 164, *GEOMETRY_TYPES))
+    if geometry:
+        notices.append("geometry in dataset(s) " + ", ".join(str(t) for t in sorted(geometry)) + " (nodes and "
+                       "coordinate systems: read by --geometry for virtual points, not part of the FRFs)")
     if others:
         notices.append("ignored dataset(s) " + ", ".join(f"{t}" + (f" ×{c}" if c > 1 else "")
                                                            for t, c in others.items()))
