@@ -69,12 +69,41 @@ def _table(args: list[str], columns: str) -> str:
     return r.stdout
 
 
+def _cells(args: list[str]) -> dict[str, str]:
+    """Each estimate of the JSON report as the table must print it: kN/m and N s/m, two decimals.
+
+    The report is read back, not hard-coded, so the test follows the estimates when the method
+    moves them; the estimates themselves are checked against the simulator's truth here too.
+    """
+    import json
+
+    from click.testing import CliRunner
+
+    from frfid.cli import main
+
+    r = CliRunner().invoke(main, ["identify", *args, "--format", "json"])
+    assert r.exit_code == 0, r.output
+    cells = {}
+    # sample_data/README.md: 3Z+ k = 2e5 N/m, d = 40 N s/m; 19Z+ k = 5e5 N/m, d = 80 N s/m
+    truth = {"3Z+": (2e5, 40.0), "19Z+": (5e5, 80.0)}
+    for c in json.loads(r.stdout)["connections"]:
+        if c["name"] not in truth:
+            continue  # 9Z+, 15Z+: DOFs without a mount, their estimates straddle zero
+        for name, scale, true in (("stiffness", 1e3, truth[c["name"]][0]), ("damping", 1.0, truth[c["name"]][1])):
+            e = c[name]
+            assert e["value"] == pytest.approx(true, rel=0.03)
+            half = (e["ci"][1] - e["ci"][0]) / 2
+            cells[f"{c['name']} {name}"] = f"{e['value'] / scale:.2f} ± {half / scale:.2f}"
+    return cells
+
+
 @pytest.mark.parametrize("columns", ["0", "20", "40", "80", "200"])
 def test_numbers_are_never_cut(columns: str) -> None:
     out = _table(MOUNTS, columns)
     assert "…" not in out
-    # sample_data/README.md: 3Z+ k = 2e5 N/m, d = 40 N s/m; 19Z+ k = 5e5 N/m, d = 80 N s/m
-    for cell in ("199.89 ± 0.32", "39.37 ± 0.60", "499.41 ± 0.77", "80.98 ± 0.86"):
+    cells = _cells(MOUNTS)
+    assert len(cells) == 4
+    for cell in cells.values():
         assert cell in out
     assert ("kN/m" in out) and ("e+0" not in out)
 
@@ -93,8 +122,9 @@ def test_table_rows_fit_80_columns_without_wrapping(extra: list[str]) -> None:
 
 def test_narrow_terminal_gets_one_value_per_line() -> None:
     out = _table(MOUNTS, "20")
-    assert "  stiffness   199.89 ± 0.32 kN/m" in out.splitlines()
-    assert "  damping     39.37 ± 0.60 N s/m" in out.splitlines()
+    cells = _cells(MOUNTS)
+    assert f"  stiffness   {cells['3Z+ stiffness']} kN/m" in out.splitlines()
+    assert f"  damping     {cells['3Z+ damping']} N s/m" in out.splitlines()
 
 
 def test_plot_titles_round_like_the_table(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -116,8 +146,9 @@ def test_plot_titles_round_like_the_table(monkeypatch: pytest.MonkeyPatch) -> No
 
     monkeypatch.setattr(plt.Figure, "savefig", grab)
     plot.plot_run(run, io.BytesIO(), fmt="png")
-    assert titles == ["3Z+: stiffness = 199.82 ± 0.26 kN/m", "3Z+: damping = 39.31 ± 0.61 N s/m",
-                      "19Z+: stiffness = 499.82 ± 0.54 kN/m", "19Z+: damping = 80.93 ± 0.77 N s/m"]
+    cells = _cells([*MOUNTS, "--ground", "3Z+", "--ground", "19Z+"])
+    assert titles == [f"{c}: {q} = {cells[f'{c} {q}']} {u}"
+                      for c in ("3Z+", "19Z+") for q, u in (("stiffness", "kN/m"), ("damping", "N s/m"))]
 
 
 def test_dimensionless_columns_show_no_unit() -> None:
