@@ -139,7 +139,38 @@ def geometry_errors() -> None:
         print(f"±1 mm, ±2°, seed {seed}: stiffness error {', '.join(out)}")
 
 
+def systematic() -> None:
+    """The systematic-residual indicator: its null distribution on a rigid block (15 noise draws) and one
+    realisation each with geometry errors and an elastic block (400 lines, 1 % complex noise)."""
+    from dataclasses import replace
+
+    f = np.linspace(5.0, 800.0, 400)
+    rng = np.random.default_rng(3)
+
+    def noisy(d):
+        n = 0.01 * np.abs(d.values) * (rng.standard_normal(d.values.shape)
+                                       + 1j * rng.standard_normal(d.values.shape)) / np.sqrt(2)
+        return replace(d, values=d.values + n, notices=[])
+
+    base = bushing_bench()
+    m = base.measure(f, ["free_a"])["free_a"]
+    zs = []
+    for _ in range(15):
+        c = transform(noisy(m), base.geometry()).consistency
+        zs += [side.systematic_z for side in (*c.sensors.values(), *c.impacts.values())]
+    print(f"systematic residual, rigid block, 15 draws: z mean {np.mean(zs):+.2f}, sd {np.std(zs):.2f}, "
+          f"max {np.max(zs):.2f}")
+    for label, bench in (("±1 mm, ±2°", base.perturbed(seed=1, position=1e-3, orientation=2.0)),
+                         ("±0.25 mm, ±0.5°", base.perturbed(seed=2, position=2.5e-4, orientation=0.5)),
+                         ("elastic block", bushing_bench("elastic"))):
+        r = transform(noisy(bench.measure(f, ["free_a"])["free_a"]), base.geometry())
+        for kind, side in (("sensors", r.consistency.sensors[100]), ("impacts", r.consistency.impacts[100])):
+            print(f"systematic residual, {label}, {kind}: share {side.systematic:.3f}, z {side.systematic_z:.3g}, "
+                  f"bias ~{side.bias_share:.2g} se, rigid {side.rigid}")
+
+
 if __name__ == "__main__":
+    systematic()
     geometry_errors()
     exact()
     pyfbs()
