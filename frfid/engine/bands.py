@@ -206,8 +206,9 @@ class BandSet:
 
 def band_parameters(k: float, h: float, vk: float, vh: float, ckh: float, omega_c: float,
                     tq: float) -> dict[str, Estimate]:
-    """Derived band parameters with first-order (delta-method) intervals from ``Re k``, ``Im k`` and their
-    (co)variances (SI)."""
+    """Derived band parameters from ``Re k``, ``Im k`` and their (co)variances (SI): first-order (delta-method)
+    intervals, except for ``|k|`` and ``L_k``, whose interval comes from ``log |k|`` (``|k| · e^{±t r}``,
+    ``r`` the relative standard error): it stays positive however wide, and ``L_k``'s is its image in dB."""
     mag = math.hypot(k, h)
     out = {"stiffness": Estimate.of(k, vk, tq), "imag": Estimate.of(h, vh, tq)}
     if k != 0:
@@ -217,14 +218,29 @@ def band_parameters(k: float, h: float, vk: float, vh: float, ckh: float, omega_
         out["loss_factor"] = Estimate.of(math.nan, math.inf, tq)
     if mag > 0:
         vm = (k * k * vk + 2 * k * h * ckh + h * h * vh) / mag**2
-        out["magnitude"] = Estimate.of(mag, vm, tq)
+        m = Estimate.of(mag, vm, tq)
         c = 20.0 / math.log(10.0)
-        out["level"] = Estimate.of(20.0 * math.log10(mag), c * c * vm / mag**2, tq)
+        level = Estimate.of(20.0 * math.log10(mag), c * c * vm / mag**2, tq)
+        if math.isfinite(m.std_error):
+            r = tq * m.std_error / mag
+            m = Estimate(mag, m.std_error, (mag * math.exp(-r), mag * math.exp(r)), m.dof)
+        out["magnitude"], out["level"] = m, level
     else:
         out["magnitude"] = Estimate.of(0.0, math.inf, tq)
         out["level"] = Estimate.of(-math.inf, math.inf, tq)
     out["damping"] = Estimate.of(h / omega_c, vh / omega_c**2, tq)
     return out
+
+
+def undetermined_reason(params: dict[str, Estimate]) -> str:
+    """Why a band's estimate says nothing (empty when it does): its Re k interval half-width beyond the band's
+    |k| — the interval then runs from about 0 to twice the value, or past it."""
+    k, mag = params["stiffness"], params["magnitude"]
+    half = (k.ci[1] - k.ci[0]) / 2
+    if math.isfinite(half) and half > mag.value:
+        return (f"the Re k interval (±{half:.3g} N/m) exceeds the band's |k| ({mag.value:.3g} N/m): the lines in "
+                "this band do not determine the connection")
+    return ""
 
 
 # ---------------------------------------------------------------------------------------------------- the fit
@@ -349,6 +365,8 @@ class _BandFit:
         if self.undetermined[e] or not np.isfinite(params["stiffness"].std_error) \
                 or (params["stiffness"].std_error == 0 and fit.s_re > 0):
             status, reason = "not_determined", "the lines in this band do not determine the connection"
+        elif why := undetermined_reason(params):
+            status, reason = "not_determined", why
         else:
             ratio, nu = self.misfit(b, e, nu_b)
             if ratio > MISFIT_SCALE**2 and ratio > chi2_isf(MISFIT_PVALUE, nu) / nu:
@@ -565,7 +583,9 @@ def trend_check(ls: LineStats, h: np.ndarray, model: Model, freq_ok: np.ndarray,
             row["stiffness" if key == "stiffness" else ("loss_stiffness" if im_power == 0 else "damping")] = {
                 "chi2": chi2, "dof": nu, "chi2_limit": limit, "spread": spread}
             if chi2 > limit and spread >= TREND_MIN_SPREAD:
-                lo, hi = float(np.min(t)), float(np.max(t))
+                known = np.abs(t) > tq * np.sqrt(v)  # band values their interval does not reach 0 from
+                quoted = t[known] if known.any() else t
+                lo, hi = float(np.min(quoted)), float(np.max(quoted))
                 what = labels[key]
                 if key == "stiffness":
                     detail = f"third-octave band values {lo:.4g}–{hi:.4g} N/m"

@@ -45,7 +45,7 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 from frfid.engine.bands import estimate_bands, trend_stage
-from frfid.engine.budget import apply_budget, needs_states
+from frfid.engine.budget import apply_budget
 from frfid.engine.connections import Connection
 from frfid.engine.diagnostics import check_bootstrap, diagnose, run_bootstrap
 from frfid.engine.discover import discover
@@ -58,7 +58,7 @@ from frfid.engine.noisemodel import choose_noise
 from frfid.engine.options import FRACTIONAL, Options
 from frfid.engine.parameters import estimate_parameters, parameter_covariance
 from frfid.engine.perline import per_line
-from frfid.engine.prepare import prepare
+from frfid.engine.prepare import prepare, refuse_one_state
 from frfid.engine.result import REASONS, Result
 from frfid.engine.scan import scan
 from frfid.engine.select import select_lines
@@ -108,6 +108,8 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
     frees = [free] if isinstance(free, FRFData) else list(free)
     if not frees:
         raise InputError("no free-state data given")
+    if connections is None:  # the default connections: every DOF in one state only is named, never dropped
+        refuse_one_state(connected, frees)
     if connections is None and len(frees) > 1:  # substructures: find the connections, never ground them all
         found, msgs = discover(connected, frees, lambda cs: identify(connected, frees, cs, opts, progress=progress))
         found.warnings[:0] = msgs
@@ -115,7 +117,7 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
     run = opts.for_fit()
     problem = prepare(connected, frees, connections, run, identity or STANDARD)
     noise = choose_noise(problem, run)
-    sc = scan(problem, noise, progress, keep_conn=needs_states(run.uncertainty))
+    sc = scan(problem, noise, progress, keep_conn=True)  # H_c⁻¹ for the budget and the scale-factor check
     reason = select_lines(problem, sc.singular, run)
     mdl = MODELS[run.model]
     if run.bootstrap > 0:
@@ -124,8 +126,8 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
     f = fit_whole_band(problem, noise, sc, weigh(problem.omega, sc, problem.patterns), reason, run)
     results, param_warnings = estimate_parameters(f)
     diag = diagnose(f)
-    warnings = [*noise.warnings, *f.warnings, *param_warnings, *judge(f, results, diag),
-                *run_bootstrap(f, results, diag)]
+    judged, diagnosis = judge(f, results, diag)
+    warnings = [*noise.warnings, *f.warnings, *param_warnings, *judged, *run_bootstrap(f, results, diag)]
     apply_budget(f, results, diag)
     warnings += trend_stage(f, diag)
     band_set, band_warnings = estimate_bands(f, run.band_spec())
@@ -135,9 +137,14 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
                     model=run.model, confidence=float(run.confidence), noise_model=noise.name,
                     noise_scale=f.s_bar, n_eff=float(f.fit.n_eff), dofs=tuple(problem.dofs), diagnostics=diag,
                     warnings=warnings + band_warnings, notices=[*problem.notices, *noise.notices, *sc.notices],
-                    bands=band_set, covariance=parameter_covariance(problem.connections, mdl, f.fit))
+                    bands=band_set, covariance=parameter_covariance(problem.connections, mdl, f.fit),
+                    ignored_dofs=dict(problem.ignored), diagnosis=diagnosis)
     if opts.model == FRACTIONAL:
         result = fit_fractional(result, run.confidence)
-        if opts.bands is None:
+        if result.diagnostics["fractional"]["misfit"]:  # the band values stand in for it (stiffness table)
+            result.notices.append("the fractional model does not describe the data: the per-band values are "
+                                  "reported beside it, and a stiffness table is made from them")
+        elif opts.bands is None:
             result.bands = None
+    result.fold()
     return result

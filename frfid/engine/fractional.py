@@ -52,6 +52,9 @@ CONSTANT_FIT_WARNINGS = ("depends on frequency; see --bands or --model fractiona
 RESIDUAL_POWER_MAX = 1.25
 """The fit is flagged when its residual power exceeds the per-band fit's by this factor (with the exact law the
 ratio is ≈ 1 or below: the band fit's residuals also carry the variation within each band) …"""
+TAU_DECADES_OUT = 1e4
+"""τ is kept within this factor beyond the data's band (``1/ω``): further out the model is a constant or a
+Kelvin–Voigt law in the band, τ is not determined, and ``(iωτ)^α`` underflows (a parameter on its bound)."""
 MISFIT_RHO = 0.3
 """… or when its residuals' adjacent-line correlation exceeds the band fit's by this much (a smooth misfit)."""
 
@@ -143,22 +146,28 @@ def fit_fractional(result: Result, confidence: float) -> Result:
     cov = _sandwich(data, x, s2re, s2im, inflation)
     dof = max(n_eff - n_par, 1.0)
     tq = float(t_ppf(0.5 + confidence / 2.0, dof))
-    conns = [_connection(cr, x[4 * e:4 * e + 4], np.diagonal(cov)[4 * e:4 * e + 4], tq)
+    log_tau = _log_tau_bounds(data.omega)
+    conns = [_connection(cr, x[4 * e:4 * e + 4], np.diagonal(cov)[4 * e:4 * e + 4], tq, log_tau)
              for e, cr in enumerate(result.connections)]
     s_re, s_im = bs.noise_scale
     ratio = 0.5 * (s2re / s_re**2 + s2im / s_im**2) if s_re > 0 and s_im > 0 else 1.0
     infl_b = int(np.sum(data.h_all > 0)) / bs.n_eff if bs.n_eff > 0 else 1.0
     rho_b = (infl_b - 1.0) / (infl_b + 1.0)
     warnings = list(result.warnings)
-    if ratio > RESIDUAL_POWER_MAX or rho > rho_b + MISFIT_RHO:
-        warnings.append(f"the fractional model does not describe the data: its residuals are {math.sqrt(ratio):.3g}× "
-                        f"those of the per-band fit, adjacent-line correlation {rho:.2f} against {rho_b:.2f} (look "
-                        "at the band values; the intervals are widened by it but may not be honest)")
+    misfit = bool(ratio > RESIDUAL_POWER_MAX or rho > rho_b + MISFIT_RHO)
+    if misfit:
+        why = (f"the fractional model does not describe the data: its residuals are {math.sqrt(ratio):.3g}× those "
+               f"of the per-band fit, adjacent-line correlation {rho:.2f} against {rho_b:.2f} (look at the band "
+               "values; the intervals are widened by it but may not be honest)")
+        warnings.append(why)
+        for cr in conns:
+            cr.add_reason(why)
     # the constant (hysteretic) whole-band fit's verdicts on its own misfit do not concern this model
     warnings = [w for w in warnings if not any(t in w for t in CONSTANT_FIT_WARNINGS)]
     om = data.omega
     diag = {**result.diagnostics,
             "fractional": {"noise_scale": [math.sqrt(s2re), math.sqrt(s2im)], "residual_ratio_to_bands": ratio,
+                           "misfit": misfit,
                            "rho": rho, "n_eff": n_eff, "dof": dof, "lines": int(data.use.sum()),
                            "frequency_range_hz": [float(om.min() / (2 * np.pi)), float(om.max() / (2 * np.pi))],
                            "optimizer": {"cost": float(best.cost), "nfev": int(best.nfev), "status": int(best.status)},
@@ -243,8 +252,9 @@ def _optimise(data: _Data, bs: BandSet) -> Any:
         return np.concatenate(out)
 
     x0 = [_starts(om, cz[:, e], h * data.ls.diag_F[data.use][:, e], bs, name) for e, name in enumerate(data.names)]
-    lo = np.tile([0.0, 0.0, -np.inf, ALPHA_MIN], E)
-    hi = np.tile([np.inf, np.inf, np.inf, 1.0], E)
+    lt_lo, lt_hi = _log_tau_bounds(om)
+    lo = np.tile([0.0, 0.0, lt_lo, ALPHA_MIN], E)
+    hi = np.tile([np.inf, np.inf, lt_hi, 1.0], E)
     best = None
     for trial in range(3):
         x_start = np.concatenate([x0[e][min(trial, len(x0[e]) - 1)] for e in range(E)])
@@ -298,18 +308,28 @@ def _sandwich(data: _Data, x: np.ndarray, s2re: float, s2im: float, inflation: f
         return np.full((n_par, n_par), np.inf)
 
 
-def _connection(cr: ConnectionResult, p: np.ndarray, v: np.ndarray, tq: float) -> ConnectionResult:
-    """One connection's fractional parameters (``p = [k0, k∞, log τ, α]``, ``v`` their variances)."""
+def _log_tau_bounds(omega: np.ndarray) -> tuple[float, float]:
+    """The fit's bounds on ``log τ`` (:data:`TAU_DECADES_OUT` beyond the band of ``omega``, rad/s)."""
+    return math.log(1.0 / (TAU_DECADES_OUT * float(omega.max()))), math.log(TAU_DECADES_OUT / float(omega.min()))
+
+
+def _connection(cr: ConnectionResult, p: np.ndarray, v: np.ndarray, tq: float,
+                log_tau: tuple[float, float] = (-math.inf, math.inf)) -> ConnectionResult:
+    """One connection's fractional parameters (``p = [k0, k∞, log τ, α]``, ``v`` their variances; ``log_tau``
+    the fit's bounds on ``log τ``)."""
     k0, ki, lt, a = p
     params = {"k0": Estimate.of(k0, v[0], tq), "k_inf": Estimate.of(ki, v[1], tq),
               "tau": _log_est(math.exp(lt), v[2], tq), "alpha": Estimate.of(a, v[3], tq)}
     warn = []
-    if a >= 1.0 - 1e-9 or a <= ALPHA_MIN * 1.001 or k0 <= 1e-9 * abs(ki) or ki <= 1e-9 * abs(k0):
-        warn.append("a parameter of the fractional model sits on its bound: the interval is not reliable")
     for key, est in params.items():
         if not math.isfinite(est.std_error) or est.std_error * tq > 0.5 * abs(est.value):
             warn.append(f"{key} is weakly determined: its interval is wider than ±50% of the estimate")
-    return ConnectionResult(cr.connection, params, warn)
+    out = ConnectionResult(cr.connection, params, warn)
+    on_tau = not log_tau[0] + 1e-6 < lt < log_tau[1] - 1e-6
+    if a >= 1.0 - 1e-9 or a <= ALPHA_MIN * 1.001 or k0 <= 1e-9 * abs(ki) or ki <= 1e-9 * abs(k0) or on_tau:
+        out.add_reason("a parameter of the fractional model sits on its bound (its interval assumes it does not): "
+                       "the data may fit another model better (--bands shows the band values)")
+    return out
 
 
 def _log_est(value: float, var_log: float, tq: float) -> Estimate:
@@ -318,6 +338,8 @@ def _log_est(value: float, var_log: float, tq: float) -> Estimate:
     if not (math.isfinite(var_log) and var_log >= 0):
         return Estimate(float(value), math.inf, (0.0, math.inf))
     sl = math.sqrt(var_log)
+    if tq * sl > 700.0:  # beyond exp's range: the interval says nothing
+        return Estimate(float(value), math.inf, (0.0, math.inf))
     return Estimate(float(value), float(value) * sl, (value * math.exp(-tq * sl), value * math.exp(tq * sl)))
 
 

@@ -23,6 +23,10 @@ class Identity:
     everything else of :func:`frfid.engine.identify` (weights, screening, the fit, intervals, diagnostics).
     """
 
+    two_states: bool = True
+    """The per-line quantities are the difference of two measured states' inverses (the set-up checks of a pair of
+    states — swapped, a scale factor between them, the same measurement twice — apply)."""
+
     def dof_sets(self, conn_dofs: list, check_dofs: list) -> tuple[list, list]:
         """The estimation and check DOF sets, from the connection DOFs and every complete DOF."""
         return conn_dofs, check_dofs

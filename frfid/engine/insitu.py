@@ -49,6 +49,8 @@ CONDITION_RATIO = 1e-3
 class InSitu(Identity):
     """The in-situ identity: joint entries from the off-diagonal block of ``H⁻¹`` over the sides' DOFs."""
 
+    two_states = False  # one assembled measurement: no pair of states to swap or scale
+
     def __init__(self, side: dict[int, str], joint_nodes: set[int]) -> None:
         self.side = side
         self.joint_nodes = joint_nodes

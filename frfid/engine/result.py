@@ -113,6 +113,14 @@ class ConnectionResult:
     budget: dict[str, dict[str, Any]] = field(default_factory=dict)
     """Per parameter, the uncertainty budget (statistical and declared type-B terms combined) when terms were
     declared; see :func:`frfid.engine.budget.combine`."""
+    parameter_reasons: dict[str, list[str]] = field(default_factory=dict)
+    """Per parameter, the ``reasons`` that concern it."""
+    bounded: dict[str, str] = field(default_factory=dict)
+    """Reasons a systematic bound can stand for, and the bound's kind (``"spread"``: the spread of estimates from
+    parts of the band; ``"bias"``: a bias bound); :func:`frfid.engine.judge.systematic_bounds`."""
+    systematic: dict[str, dict[str, Any]] = field(default_factory=dict)
+    """Per parameter, the bound on the systematic error behind its reasons (SI): ``bound``, ``components`` and the
+    reasons it ``covers``; a decision widens the interval by it (:func:`frfid.checks.decision_interval`)."""
 
     @property
     def name(self) -> str:
@@ -123,13 +131,19 @@ class ConnectionResult:
         """False when a check found a reason the interval understates the error (see ``reasons``)."""
         return not self.reasons
 
-    def add_reason(self, reason: str, parameters: list[str] | None = None) -> None:
-        """Mark the intervals of ``parameters`` (default: every parameter) unreliable, saying why."""
+    def add_reason(self, reason: str, parameters: list[str] | None = None, bound: str | None = None) -> None:
+        """Mark the intervals of ``parameters`` (default: every parameter) unreliable, saying why; ``bound`` names
+        the kind of systematic bound that can stand for this reason (None: none can)."""
         if reason not in self.reasons:
             self.reasons.append(reason)
+        if bound is not None:
+            self.bounded.setdefault(reason, bound)
         for p in parameters if parameters is not None else list(self.parameters):
             if p not in self.unreliable:
                 self.unreliable.append(p)
+            mine = self.parameter_reasons.setdefault(p, [])
+            if reason not in mine:
+                mine.append(reason)
 
     def __getitem__(self, key: str) -> Estimate:
         return self.parameters[key]
@@ -137,17 +151,59 @@ class ConnectionResult:
     def to_dict(self) -> dict[str, Any]:
         return _num({"name": self.connection.name, "kind": self.connection.kind,
                      "dofs": [d.name for d in self.connection.dofs],
-                     "parameters": {k: {**v.to_dict(), "unit": _units_of(self.connection)[k],
+                     "parameters": {k: {**v.to_dict(), "unit": units_of(self.connection)[k],
                                         "interval_reliable": k not in self.unreliable,
-                                        **({"total": self.budget[k]} if k in self.budget else {})}
+                                        "reasons": list(self.parameter_reasons.get(k, [])),
+                                        **({"total": self.budget[k]} if k in self.budget else {}),
+                                        **({"systematic": self.systematic[k]} if k in self.systematic else {})}
                                     for k, v in self.parameters.items()},
                      "interval_reliable": self.interval_reliable, "reasons": list(self.reasons),
                      "warnings": list(self.warnings)})
 
 
-def _units_of(connection: Connection) -> dict[str, str]:
+def units_of(connection: Connection) -> dict[str, str]:
     """SI unit of each parameter of a connection: N/m, N·m/rad or N/rad (and the damping, mass analogues)."""
     return {**PARAMETER_UNITS, **SI_PARAMETER_UNITS[connection.entry_kind]}  # fractional model: k0, k_inf, tau, alpha
+
+
+@dataclass
+class Diagnosis:
+    """One cause that explains what the set-up checks found, said first (:func:`frfid.engine.judge.diagnose`).
+
+    Attributes
+    ----------
+    cause
+        ``"states_swapped"``, ``"scale_factor"``, ``"coupling_missing"`` or ``"rotations_unmeasured"``.
+    headline
+        The cause in one sentence, with its numbers.
+    action
+        What to do about it.
+    evidence
+        The statistics behind it.
+    blocking
+        The result cannot be used as it is: a run fails unless forced (swapped states).
+    folds
+        Markers of the messages it explains (each message containing one is folded under it).
+    explains
+        The run-wide warnings it explains, moved here from ``Result.warnings``.
+    """
+
+    cause: str
+    headline: str
+    action: str
+    evidence: dict[str, Any] = field(default_factory=dict)
+    blocking: bool = False
+    folds: tuple[str, ...] = ()
+    explains: list[str] = field(default_factory=list)
+
+    def explained(self, text: str) -> bool:
+        """True when ``text`` is a symptom of this cause."""
+        return any(m in text for m in self.folds)
+
+    def to_dict(self) -> dict[str, Any]:
+        return _num({"cause": self.cause, "headline": self.headline, "action": self.action,
+                     "evidence": self.evidence, "blocking": self.blocking, "folds": list(self.folds),
+                     "explains": list(self.explains)})
 
 
 @dataclass
@@ -238,6 +294,20 @@ class Result:
     bands: Any = None
     covariance: dict[str, Any] | None = None
     """Covariance of the linear parameters, SI: ``{"parameters": ["CONN.stiffness", …], "matrix": (P, P)}``."""
+    ignored_dofs: dict[str, str] = field(default_factory=dict)
+    """Every DOF of the files the run does not use, and why (``{dof name: reason}``)."""
+    diagnosis: Diagnosis | None = None
+    """The one cause the set-up checks found that explains their findings (None: none)."""
+
+    def fold(self) -> None:
+        """Move the run-wide warnings the diagnosis explains into it (they stay in the report, under it)."""
+        d = self.diagnosis
+        if d is None:
+            return
+        keep = []
+        for w in self.warnings:
+            (d.explains if d.explained(w) else keep).append(w)
+        self.warnings = keep
 
     def __getitem__(self, name: str) -> ConnectionResult:
         """The result of the connection named ``name`` (e.g. ``"11Z+"`` or ``"21Z+:101Z+"``)."""
@@ -271,6 +341,8 @@ class Result:
             "diagnostics": self.diagnostics,
             "warnings": list(self.warnings),
             "notices": list(self.notices),
+            "dofs_ignored": dict(self.ignored_dofs),
+            "diagnosis": self.diagnosis.to_dict() if self.diagnosis else None,
         }
         if per_line:
             out["per_line"] = self.per_line.to_dict()

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from frfid.dof import DOF
+from frfid.dofunits import SI_PARAMETER_UNITS, entry_kind
 from frfid.engine.fit import FitResult, LineStats, Model, fit_part, lag1, model_c, normalised, residuals
 from frfid.engine.quantiles import chi2_isf
 from frfid.frf import FRFData, receptance_factor
@@ -109,33 +110,41 @@ def connection_misfit(ls: LineStats, B: np.ndarray, mdl: Model, fit: FitResult, 
     return out
 
 
-def band_consistency(ls: LineStats, mdl: Model, fit: FitResult,
-                     blocks: int = BAND_BLOCKS) -> list[dict[str, tuple[float, float]]]:
-    """Do the parameters estimated from different parts of the band agree within their standard errors?
+@dataclass(frozen=True)
+class Blocks:
+    """The estimates of each parameter from contiguous blocks of the used lines (:func:`block_estimates`):
+    per parameter name (the model's real-part names, then ``damping`` or ``h``) ``(blocks, E)`` values and
+    variances (``inf`` where a block does not determine it)."""
 
-    The used lines are split into ``blocks`` contiguous blocks of equal count; each block is fitted with the
-    same weights and noise scale, and per parameter the homogeneity statistic
-    ``χ² = Σ_b (θ_b − θ̄)² / v_b`` (``θ̄`` the inverse-variance mean, ``v_b`` the block's sandwich variance,
-    widened for correlated lines like the full fit's) is compared with ``χ²`` on ``blocks − 1`` degrees of
-    freedom. A constant parameter plus noise passes; smooth errors that differ over frequency (leakage near
-    resonances, H1 bias where the force is weak, a distortion of one state, the wrong model or quantity, a
-    frequency-dependent joint) make the blocks disagree although the full fit's residuals look like noise.
+    values: dict[str, np.ndarray]
+    variances: dict[str, np.ndarray]
 
-    Returns
-    -------
-    Per connection ``{parameter: (chi2, limit)}`` (``limit`` the χ² point of tail probability
-    :data:`BAND_PVALUE`) for the real-part parameters and the imaginary one
-    (``damping``, or ``h`` for the hysteretic model); empty when there are too few lines.
-    """
-    E = ls.n_conn
+    def spread(self, name: str, e: int, value: float) -> float | None:
+        """The largest distance of a determined block estimate of ``name`` (connection ``e``) from ``value``
+        (None: fewer than two blocks determine it)."""
+        if name not in self.values:
+            return None
+        t, v = self.values[name][:, e], self.variances[name][:, e]
+        live = np.isfinite(v) & (v > 0) & np.isfinite(t)
+        if live.sum() < 2:
+            return None
+        return float(np.max(np.abs(t[live] - value)))
+
+
+def block_estimates(ls: LineStats, mdl: Model, fit: FitResult, blocks: int = BAND_BLOCKS) -> Blocks | None:
+    """Each parameter estimated from ``blocks`` contiguous blocks of equal count of the used lines, with the
+    final fit's weights and noise scale (the block's sandwich variance, widened for correlated lines like the
+    full fit's). None when there are too few used lines (:data:`BAND_MIN_LINES` per block)."""
     used = np.nonzero(fit.h > 0)[0]
-    out: list[dict[str, tuple[float, float]]] = [{} for _ in range(E)]
     if used.size < blocks * BAND_MIN_LINES or blocks < 2:
-        return out
+        return None
     phi, psi = mdl.re_basis(ls.omega), mdl.im_basis(ls.omega)
     edges = np.linspace(0, used.size, blocks + 1).astype(int)
-    parts = [(phi, fit.s_re**2, list(mdl.re_names), "re"), (psi, fit.s_im**2, [mdl.im_names[0]], "im")]
-    for basis, s2, names_, part in parts:
+    E = ls.n_conn
+    values: dict[str, np.ndarray] = {}
+    variances: dict[str, np.ndarray] = {}
+    for basis, s2, names_, part in ((phi, fit.s_re**2, list(mdl.re_names), "re"),
+                                    (psi, fit.s_im**2, [mdl.im_names[0]], "im")):
         if s2 <= 0:
             continue
         th, var = [], []
@@ -150,17 +159,49 @@ def band_consistency(ls: LineStats, mdl: Model, fit: FitResult,
             v[pf.undetermined.reshape(-1)] = np.inf
             var.append(v)
         T, V = np.array(th), np.array(var)
+        for a, name in enumerate(names_):
+            values[name] = T[:, a * E:(a + 1) * E]
+            variances[name] = V[:, a * E:(a + 1) * E]
+    if "h" in values and "stiffness" in values:  # the loss factor η = h / k of each block (first order)
+        k, h = values["stiffness"], values["h"]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            eta = np.where(k != 0, h / k, np.nan)
+            veta = np.where(k != 0, (variances["h"] + eta**2 * variances["stiffness"]) / k**2, np.inf)
+        values["loss_factor"], variances["loss_factor"] = eta, np.where(np.isfinite(veta), veta, np.inf)
+    return Blocks(values, variances)
+
+
+def band_consistency(blocks: Blocks | None, n_conn: int) -> list[dict[str, tuple[float, float]]]:
+    """Do the parameters estimated from different parts of the band agree within their standard errors?
+
+    The used lines are split into contiguous blocks of equal count (:func:`block_estimates`); per parameter the
+    homogeneity statistic ``χ² = Σ_b (θ_b − θ̄)² / v_b`` (``θ̄`` the inverse-variance mean, ``v_b`` the block's
+    sandwich variance) is compared with ``χ²`` on ``blocks − 1`` degrees of freedom. A constant parameter plus
+    noise passes; smooth errors that differ over frequency (leakage near resonances, H1 bias where the force is
+    weak, a distortion of one state, the wrong model or quantity, a frequency-dependent joint) make the blocks
+    disagree although the full fit's residuals look like noise.
+
+    Returns
+    -------
+    Per connection ``{parameter: (chi2, limit)}`` (``limit`` the χ² point of tail probability
+    :data:`BAND_PVALUE`) for the real-part parameters and the imaginary one
+    (``damping``, or ``h`` for the hysteretic model); empty when there are too few lines.
+    """
+    out: list[dict[str, tuple[float, float]]] = [{} for _ in range(n_conn)]
+    if blocks is None:
+        return out
+    for name, T in blocks.values.items():
+        if name == "loss_factor":
+            continue
+        V = blocks.variances[name]
         with np.errstate(divide="ignore", invalid="ignore"):
             iv = np.where(np.isfinite(V) & (V > 0), 1.0 / V, 0.0)
             live = (iv > 0).sum(axis=0)
             mean = np.sum(T * iv, axis=0) / np.where(iv.sum(axis=0) > 0, iv.sum(axis=0), 1.0)
             chi2 = np.sum((T - mean) ** 2 * iv, axis=0)
-        for a, name in enumerate(names_):
-            for e in range(E):
-                i = a * E + e
-                if live[i] >= 2:
-                    dof = int(live[i]) - 1
-                    out[e][name] = (float(chi2[i]), float(chi2_isf(BAND_PVALUE, dof)))
+        for e in range(n_conn):
+            if live[e] >= 2:
+                out[e][name] = (float(chi2[e]), float(chi2_isf(BAND_PVALUE, int(live[e]) - 1)))
     return out
 
 
@@ -199,6 +240,11 @@ class Suspect:
     z: float
 
     @property
+    def unit(self) -> str:
+        """SI unit of the entry: N/m, N·m/rad or N/rad (its DOFs' kinds)."""
+        return SI_PARAMETER_UNITS[entry_kind(*self.dofs)]["stiffness"]
+
+    @property
     def hint(self) -> str:
         a, b = self.dofs
         if a == b:
@@ -208,7 +254,8 @@ class Suspect:
     @property
     def message(self) -> str:
         a, b = self.dofs
-        return (f"Zc({a.name},{b.name}) is {self.value.real:.2e} N/m, far above its noise ({self.median_ratio:.3g}× "
+        return (f"Zc({a.name},{b.name}) is {self.value.real:.2e} {self.unit}, far above its noise "
+                f"({self.median_ratio:.3g}× "
                 f"the predicted noise power on a typical line): {self.hint}")
 
     def to_dict(self) -> dict:
@@ -280,23 +327,29 @@ def untouched_entries(uz: np.ndarray, uv: np.ndarray, untouched: np.ndarray, dof
 
 
 def swapped(params: Sequence[dict[str, tuple[float, float]]]) -> bool:
-    """True when every connection's stiffness and damping (or loss factor's ``h``) is significantly negative.
+    """True when the connections' stiffness is significantly negative somewhere and no stiffness or damping is
+    significantly positive anywhere (:data:`SWAP_Z` standard errors): the states look swapped.
+
+    Connections the data do not determine (a DOF grounded by default where nothing is connected: k ≈ 0) carry
+    no evidence either way; swapping makes every determined one negative.
 
     Parameters
     ----------
     params
         Per connection ``{name: (value, std_error)}`` of its stiffness and damping-like parameters.
     """
-    if not params:
-        return False
+    negative = False
     for p in params:
-        vals = [p[k] for k in ("stiffness", "damping") if k in p]
-        if not vals:
-            return False
-        for v, se in vals:
-            if not (math.isfinite(se) and v < -SWAP_Z * se and v < 0):
+        for key in ("stiffness", "damping"):
+            if key not in p:
+                continue
+            v, se = p[key]
+            if not math.isfinite(se):
+                continue
+            if v > SWAP_Z * se:
                 return False
-    return True
+            negative |= key == "stiffness" and v < -SWAP_Z * se
+    return negative
 
 
 PHASE_SHARE = 0.8
@@ -377,3 +430,129 @@ def quantity_reasons(states: Sequence[FRFData]) -> list[str]:
                    "others lag): one file is conjugated (another time convention) or holds another quantity than "
                    "its label says (receptance read as accelerance or the reverse)")
     return out
+
+
+COMMON_FACTORS: tuple[tuple[float, str], ...] = (
+    (9.80665, "g against m/s²"), (1000.0, "mm against m, or kN against N"), (25.4, "mm against in"),
+    (39.3700787, "in against m"), (4.4482216, "lbf against N"), (386.0886, "in/s² against g"),
+    (175.126835, "lbf/in against N/m"), (100.0, "cm against m"), (10.0, "cm against mm"), (2.54, "cm against in"),
+    (12.0, "in against ft"), (3.2808399, "ft against m"), (1e6, "µm against m"), (-1.0, "a flipped sign"),
+)
+"""Unit factors a relative scale between the states is compared with (and their inverses): a file labelled in
+one unit that holds numbers in another."""
+SCALE_MATCH = 0.02
+"""A factor within this relative distance of a common unit factor is named as that factor."""
+SCALE_EXPLAINED = 0.9
+"""A scale factor between the states is diagnosed when it removes at least this share of the residual power …"""
+SCALE_MIN_CHANGE = 0.05
+"""… differs from 1 by at least this much (relative) …"""
+SCALE_Z = 10.0
+"""… and is this many standard errors from 1 (residual-based, uncorrelated lines: the threshold is set high). A
+correct set-up's residuals are noise, of which one more regressor removes little: measured over 100 runs each of
+two grounded springs (relative noise, 200 lines) and three (coherence noise, 400 lines), at most 2.1 % of the
+power and 4.5 standard errors; a 9.81× factor removes 99.998 % at z ≈ 10⁴. The yardstick of the FRFs' own noise
+is not used (on coarse grids it errs high by up to 3×)."""
+
+
+@dataclass(frozen=True)
+class ScaleTest:
+    """Does one real factor between the states explain the misfit? (:func:`scale_factor`)
+
+    Attributes
+    ----------
+    factor
+        ``α``: the connected state's FRFs are ``α`` times what the free state and the connections imply
+        (``α·H_c⁻¹ − H_f⁻¹`` is the connections' dynamic stiffness).
+    z
+        ``|1 − α|`` over its standard error.
+    explained
+        Share of the fit's residual power the factor removes.
+    ratio_before, ratio_after
+        Residual scale over the FRFs' own noise, without and with the factor (None when the noise is unknown).
+    named
+        The common unit factor it matches (:data:`COMMON_FACTORS`), e.g. ``"1/9.80665 (g against m/s²)"``, or "".
+    """
+
+    factor: float
+    z: float
+    explained: float
+    ratio_before: float | None
+    ratio_after: float | None
+    named: str
+
+    @property
+    def diagnosed(self) -> bool:
+        return bool(self.explained >= SCALE_EXPLAINED and self.z >= SCALE_Z
+                    and abs(self.factor - 1.0) >= SCALE_MIN_CHANGE * max(1.0, abs(self.factor)))
+
+    def to_dict(self) -> dict:
+        return {"factor": self.factor, "z": self.z, "explained": self.explained, "ratio_before": self.ratio_before,
+                "ratio_after": self.ratio_after, "named": self.named, "diagnosed": self.diagnosed}
+
+
+def name_factor(alpha: float) -> str:
+    """``alpha`` as a common unit factor (``"1/9.80665 (g against m/s²)"``), or "" when it is none."""
+    for f, what in COMMON_FACTORS:
+        for value, text in ((f, f"{f:g}"), (1.0 / f, f"1/{f:g}")):
+            if value > 0 and alpha > 0 and abs(math.log(alpha / value)) < SCALE_MATCH:
+                return f"{text} ({what})"
+            if value < 0 and alpha < 0 and abs(math.log(alpha / value)) < SCALE_MATCH:
+                return f"−1 ({what})"
+    return ""
+
+
+def scale_factor(ls: LineStats, z_conn: np.ndarray, h: np.ndarray, B: np.ndarray, mdl: Model,
+                 s_noise: float) -> ScaleTest | None:
+    """The real factor ``α`` between the states that best explains the data, and how much it explains.
+
+    With the connected state's FRFs ``α`` times too large or small (a file in g labelled m/s², in mm labelled m,
+    a wrong sensitivity), the identity gives ``Zc = H_c⁻¹ − H_f⁻¹ = K + (1 − α) H_c⁻¹``: the connections'
+    stiffness plus a share of the connected state's own dynamic stiffness, which no connection model describes.
+    The fit is repeated with ``β H_c⁻¹`` as one more regressor, shared by every entry and line (``β = 1 − α``,
+    real): by the projection theorem ``β̂ = ⟨r_A, r_z⟩ / ⟨r_A, r_A⟩`` with ``r_z`` the fit's residuals and ``r_A``
+    those of the same fit to ``H_c⁻¹``, under the fit's weights and robust factors.
+
+    Parameters
+    ----------
+    ls
+        Line statistics of the lines to use (weights before the screening's entry drops).
+    z_conn
+        Touched entries of ``H_c⁻¹`` on the same lines, complex ``(n, T)``.
+    h
+        Line factors (0: line not used), ``(n,)``.
+    B
+        Pattern matrix ``(T, E)``.
+    mdl
+        Parameter model.
+    s_noise
+        The FRFs' own noise scale (0: unknown).
+    """
+    if not (h > 0).any() or not np.isfinite(z_conn).all():
+        return None
+    phi, psi = mdl.re_basis(ls.omega), mdl.im_basis(ls.omega)
+
+    def resid(stats: LineStats) -> np.ndarray:
+        fr, fi = fit_part(stats, h, phi, "re", with_m=False), fit_part(stats, h, psi, "im", with_m=False)
+        return residuals(stats, B, model_c(phi, psi, fr.theta, fi.theta))
+
+    wa = ls.w * z_conn
+    alt = LineStats(ls.omega, z_conn, ls.w, ls.var, ls.F, wa.real @ B + 1j * (wa.imag @ B), ls.Q, ls.pairs,
+                    ls.groups)
+    rz, ra = resid(ls), resid(alt)
+    wh = ls.w * h[:, None]
+    s_zz = float(np.sum(wh * np.abs(rz) ** 2))
+    s_aa = float(np.sum(wh * np.abs(ra) ** 2))
+    s_az = float(np.sum(wh * (ra.conj() * rz).real))
+    if not (s_aa > 0 and s_zz > 0):
+        return None
+    beta = s_az / s_aa
+    rss1 = max(s_zz - s_az**2 / s_aa, 0.0)
+    n = int(np.count_nonzero(wh)) * 2
+    p = (len(mdl.re_names) + len(mdl.im_names)) * B.shape[1] + 1
+    se = math.sqrt(rss1 / max(n - p, 1) / s_aa)
+    expected = float(np.sum(wh * ls.var)) * s_noise**2
+    before = math.sqrt(s_zz / expected) if expected > 0 else None
+    after = math.sqrt(rss1 / expected) if expected > 0 else None
+    alpha = 1.0 - beta
+    z = abs(beta) / se if se > 0 else math.inf
+    return ScaleTest(alpha, z, 1.0 - rss1 / s_zz, before, after, name_factor(alpha))

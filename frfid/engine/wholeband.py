@@ -94,6 +94,24 @@ class Fitted:
         return float(t_ppf(0.5 + self.options.confidence / 2.0, self.dof_t))
 
 
+SAME_RTOL = 1e-9
+"""Connected and free states whose inverses agree to this (relative to the connected state's) on every line used
+hold the same measurement there."""
+
+
+def refuse_identical(problem: Problem, sc: Scan, used: np.ndarray) -> None:
+    """An :class:`InputError` when ``Zc`` is zero to :data:`SAME_RTOL` on every line used: the free state repeats
+    the connected one there (it may differ at 0 Hz, at singular lines or outside the band), and a fit would
+    report k = d = 0 with a zero-width interval."""
+    if sc.zc is None or not problem.identity.two_states:
+        return
+    z, a = np.abs(sc.z[used]), np.abs(sc.zc[used])
+    if a.size and np.all(z <= SAME_RTOL * np.maximum(a.max(axis=0, keepdims=True), np.finfo(float).tiny)):
+        raise InputError(f"holds the same FRFs as the connected state ({problem.source}) on every line used (they "
+                         "differ only at lines the fit leaves out: 0 Hz, singular lines, outside --band): the free "
+                         "state must be measured without the connections", problem.fr.source)
+
+
 def fit_whole_band(problem: Problem, noise: NoiseChoice, sc: Scan, lines: Lines, reason: np.ndarray,
                    options: Options) -> Fitted:
     """The screened robust fit of the candidate lines (``reason == ""``) and its covariance.
@@ -125,4 +143,5 @@ def fit_whole_band(problem: Problem, noise: NoiseChoice, sc: Scan, lines: Lines,
     used[ok] = fit.h > 0
     if used.sum() < MIN_LINES:
         raise InputError(f"only {int(used.sum())} usable line(s): too few for an estimate", problem.source)
+    refuse_identical(problem, sc, used)
     return Fitted(problem, noise, sc, lines, options, mdl, scr, fit, reason, cand, used, warnings)
