@@ -15,6 +15,7 @@ Example::
     [dataset.expect]
     "11Z+.k" = [9.5e5, 1.05e6]     # [CONN.]PARAM = [lo, hi], report units
     "d" = [0.0, 100.0]
+    "21Z+:101Z+.k" = { range = [950, 1050], unit = "kN/m" }   # or [950, 1050, "kN/m"]
 
 Paths are relative to the check file. Unknown keys, missing files and malformed ranges are errors naming the key
 and its line.
@@ -35,9 +36,9 @@ from frfid.pipeline import MODELS, IdentifyOptions
 
 OPTION_KEYS = {"ground", "pair", "band", "exclude", "model", "confidence", "averages", "quantity", "units",
                "h5_frf", "h5_freq", "h5_dofs", "common_lines", "robust", "bootstrap", "noise", "covariance",
-               "max_rel_ci", "calibration", "type_b", "bands", "joint", "joint_matrix"}
+               "max_rel_ci", "calibration", "type_b", "bands", "joint", "joint_matrix", "decision_rule"}
 DATASET_KEYS = OPTION_KEYS | {"name", "connected", "free", "expect", "master_curve"}
-MASTER_KEYS = {"file", "connection", "range", "tolerance", "tolerance_db", "eta_tolerance"}
+MASTER_KEYS = {"file", "connection", "range", "tolerance", "tolerance_db", "eta_tolerance", "max_rel_ci", "unit"}
 
 
 @dataclass(frozen=True)
@@ -198,7 +199,7 @@ def _master_curves(value: Any, p: Path, text: str, line: int, where: str, proble
         if "file" not in t:
             raise InputError(f"line {kline}: {where}: master_curve has no 'file'", p)
         settings: dict[str, Any] = {}
-        for key in ("tolerance", "tolerance_db", "eta_tolerance"):
+        for key in ("tolerance", "tolerance_db", "eta_tolerance", "max_rel_ci"):
             if key in t:
                 v = t[key]
                 if not isinstance(v, int | float) or isinstance(v, bool) or not v > 0:
@@ -212,6 +213,16 @@ def _master_curves(value: Any, p: Path, text: str, line: int, where: str, proble
                 raise InputError(f"line {_line_of(text, 'connection', line)}: {where}: master_curve connection "
                                  "must be a connection name", p)
             settings["connection"] = t["connection"]
+        if "unit" in t:
+            from frfid.checks import _unit_si
+
+            try:
+                if not isinstance(t["unit"], str):
+                    raise ValueError(f"master_curve unit must be a unit name such as \"kN/m\", got {t['unit']!r}")
+                _unit_si(t["unit"], "unit")
+            except ValueError as exc:
+                raise InputError(f"line {_line_of(text, 'unit', line)}: {where}: {exc}", p) from None
+            settings["unit"] = t["unit"]
         path = _path(t["file"], p, text, "file", line, where, problems)
         if problems:
             continue
@@ -232,11 +243,23 @@ def _path(value: Any, check_file: Path, text: str, key: str, line: int, where: s
 
 
 def _expectation(key: str, rng: Any, p: Path, line: int, where: str) -> Expectation:
+    """``[lo, hi]``, ``[lo, hi, "unit"]`` or ``{ range = [lo, hi], unit = "kN/m" }``."""
+    unit = None
+    if isinstance(rng, dict):
+        extra = set(rng) - {"range", "unit"}
+        if extra or "range" not in rng:
+            raise InputError(f"line {line}: {where}: expectation {key!r} as a table takes range = [lo, hi] and "
+                             f"optionally unit = \"kN/m\", got {rng!r}", p)
+        unit, rng = rng.get("unit"), rng["range"]
+    elif isinstance(rng, list) and len(rng) == 3 and isinstance(rng[2], str):
+        unit, rng = rng[2], rng[:2]
     if (not isinstance(rng, list) or len(rng) != 2
-            or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in rng)):
-        raise InputError(f"line {line}: {where}: expectation {key!r} must be [lo, hi] numbers, got {rng!r}", p)
+            or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in rng)
+            or (unit is not None and not isinstance(unit, str))):
+        raise InputError(f"line {line}: {where}: expectation {key!r} must be [lo, hi] numbers (optionally with a "
+                         f"unit: [lo, hi, \"kN/m\"]), got {rng!r}", p)
     try:
-        return make_expectation(key, float(rng[0]), float(rng[1]))
+        return make_expectation(key, float(rng[0]), float(rng[1]), unit)
     except ValueError as exc:
         raise InputError(f"line {line}: {where}: {exc}", p) from None
 
@@ -272,6 +295,12 @@ def _options(table: dict[str, Any], base: IdentifyOptions, text: str, line: int,
         elif key == "joint_matrix":
             if value not in ("diagonal", "full"):
                 raise bad('"diagonal" or "full"')
+            changes[key] = value
+        elif key == "decision_rule":
+            from frfid.checks import DECISION_RULES
+
+            if value not in DECISION_RULES:
+                raise bad(" or ".join(f'"{r}"' for r in DECISION_RULES))
             changes[key] = value
         elif key in ("ground", "pair", "joint"):
             vals = [value] if isinstance(value, str) else value

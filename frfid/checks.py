@@ -1,12 +1,31 @@
-"""Checks (expectations): ``[CONN.]PARAM=LO:HI`` ranges and a maximum relative interval width.
+"""Checks (expectations): ``[CONN.]PARAM=LO:HI`` ranges and a maximum relative interval width, decided by one
+decision rule.
 
-Checks are evaluated on a report (values in report units), so a lab states its ranges in the units it reads.
+Checks are evaluated on a report (values in report units), so a lab states its ranges in the units it reads; a
+range may name its unit (``k=200kN/m:300kN/m``) and is then converted to the report's.
+
+Decision rule (after ISO 14253-1 and the guard bands of JCGM 106; docs/checks.md): a check item is decided on a
+parameter's *decision interval* (:func:`decision_interval`): its statistical interval, or the total interval of a
+declared budget, widened on both sides by a systematic bound where a set-up check found systematic error it could
+bound (:mod:`frfid.engine.judge`). With the ``guarded`` rule (default) an item
+
+- **passes** when conformance is shown: the whole decision interval lies inside the range;
+- **fails** when non-conformance is shown: the whole decision interval lies outside it;
+- is **inconclusive** otherwise (the interval straddles a limit), or **unreliable** when only the systematic bound
+  keeps it from a decision, or when a check found the interval untrustworthy for a reason no bound covers
+  (a connection missing beside it, swapped states, a mislabelled quantity);
+- is **not determined** when the parameter has no interval.
+
+Every verdict but ``pass`` fails the gate. The ``simple`` rule (a lab that documents simple acceptance) decides
+on the value alone: inside passes, outside fails (a parameter without interval, or with an unbounded unreliable
+one, still gets ``not determined`` / ``unreliable``).
 """
 
 from __future__ import annotations
 
 import math
 import re
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -21,8 +40,19 @@ PARAMETERS: dict[str, str] = {
 }
 """Short and long parameter names accepted in expectations."""
 
+DECISION_RULES = ("guarded", "simple")
+"""``guarded``: decide on the decision interval (conformance or non-conformance shown, else inconclusive);
+``simple``: decide on the value alone."""
+
+VERDICTS = ("pass", "fail", "inconclusive", "unreliable", "not determined")
+"""Verdicts of a check item; every one but ``"pass"`` fails the run (exit 1, a JUnit failure)."""
+
+UNIT_HINT_DECADES = (3, 6)
+"""A unitless range whose numbers sit this many decades (within a factor 2) from the estimate gets a hint that
+it may be in another unit (N/mm or kN/m against a report in N/m)."""
+
 _NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
-_RANGE = re.compile(rf"^\s*(?P<lo>{_NUMBER})?\s*:\s*(?P<hi>{_NUMBER})?\s*$")
+_BOUND = re.compile(rf"^\s*(?P<num>{_NUMBER})?\s*(?P<unit>[^\s:].*?)?\s*$")
 
 
 @dataclass(frozen=True)
@@ -34,51 +64,98 @@ class Expectation:
     parameter
         Report parameter key (``"stiffness"``, ``"damping"``, ``"mass"``, ``"loss_factor"``).
     low, high
-        Bounds in report units (``-inf`` / ``inf`` when open).
+        Bounds in ``unit`` (``-inf`` / ``inf`` when open).
     connection
         Connection name, or None for every connection.
+    unit
+        The bounds' unit (e.g. ``"kN/m"``); None: the report's unit of the parameter.
     """
 
     parameter: str
     low: float
     high: float
     connection: str | None = None
+    unit: str | None = None
 
     @property
     def label(self) -> str:
         return f"{self.connection + '.' if self.connection else ''}{self.parameter}"
 
 
-def parse_range(text: str) -> tuple[float, float]:
-    """Parse ``LO:HI`` (either side may be empty) into floats; ValueError if malformed."""
-    m = _RANGE.match(text)
-    if not m or (m.group("lo") is None and m.group("hi") is None):
+def _bound(text: str, whole: str) -> tuple[float | None, str | None]:
+    """One side of a range: a number, optionally followed by its unit (``200kN/m``, ``2e5``); empty: open."""
+    m = _BOUND.match(text)
+    if not text.strip():
+        return None, None
+    if not m or m.group("num") is None:
+        raise ValueError(f"range {whole!r} is not LO:HI (e.g. 9.5e5:1.05e6 or 950kN/m:1050kN/m)")
+    unit = (m.group("unit") or "").strip() or None
+    if unit is not None:
+        _unit_si(unit, whole)
+    return float(m.group("num")), unit
+
+
+def _unit_si(unit: str, where: str) -> Any:
+    """The parsed unit (:func:`frfid.units.parse_unit`); ValueError when it is not a unit frfid knows."""
+    from frfid.units import AmbiguousUnitError, parse_unit
+
+    try:
+        m = parse_unit(unit)
+    except AmbiguousUnitError as exc:
+        raise ValueError(f"{where!r}: {exc}") from None
+    if m is None:
+        raise ValueError(f"{where!r}: unit {unit!r} is not recognised (e.g. N/m, kN/m, N/mm, lbf/in, N s/m, kg)")
+    return m
+
+
+def parse_range_with_unit(text: str) -> tuple[float, float, str | None]:
+    """Parse ``LO:HI`` where either side may be empty and each may carry a unit (``200kN/m:300kN/m``; a unit on
+    one side only applies to both); ValueError if malformed or the two units differ."""
+    if text.count(":") != 1:
+        raise ValueError(f"range {text!r} is not LO:HI (e.g. 9.5e5:1.05e6 or 950kN/m:1050kN/m)")
+    lo_text, hi_text = text.split(":")
+    lo, lo_unit = _bound(lo_text, text)
+    hi, hi_unit = _bound(hi_text, text)
+    if lo is None and hi is None:
         raise ValueError(f"range {text!r} is not LO:HI (e.g. 9.5e5:1.05e6)")
-    lo = float(m.group("lo")) if m.group("lo") is not None else -math.inf
-    hi = float(m.group("hi")) if m.group("hi") is not None else math.inf
-    if lo > hi:
+    if lo_unit and hi_unit and _unit_si(lo_unit, text) != _unit_si(hi_unit, text):
+        raise ValueError(f"range {text!r}: its two bounds are in different units ({lo_unit}, {hi_unit})")
+    low = lo if lo is not None else -math.inf
+    high = hi if hi is not None else math.inf
+    if low > high:
         raise ValueError(f"range {text!r} has LO > HI")
-    return lo, hi
+    return low, high, lo_unit or hi_unit
 
 
-def make_expectation(key: str, low: float, high: float) -> Expectation:
-    """Build from ``[CONN.]PARAM`` and bounds; ValueError on an unknown parameter."""
+def parse_range(text: str) -> tuple[float, float]:
+    """Parse ``LO:HI`` (either side may be empty) into floats, no unit; ValueError if malformed."""
+    low, high, unit = parse_range_with_unit(text)
+    if unit is not None:
+        raise ValueError(f"range {text!r}: a unit is not allowed here")
+    return low, high
+
+
+def make_expectation(key: str, low: float, high: float, unit: str | None = None) -> Expectation:
+    """Build from ``[CONN.]PARAM`` and bounds (in ``unit``, default the report's); ValueError on an unknown
+    parameter or unit."""
     conn, _, param = key.strip().rpartition(".")
     name = PARAMETERS.get(param.strip().lower())
     if name is None:
         raise ValueError(f"unknown parameter {param!r} in {key!r} (use k, d, m or eta)")
     if not low <= high:
         raise ValueError(f"range for {key!r} has LO > HI")
-    return Expectation(name, low, high, conn.strip() or None)
+    if unit is not None:
+        _unit_si(unit, key)
+    return Expectation(name, low, high, conn.strip() or None, unit)
 
 
 def parse_expectation(text: str) -> Expectation:
-    """Parse ``[CONN.]PARAM=LO:HI``, e.g. ``11Z+.k=9.5e5:1.05e6`` or ``d=0:100``."""
+    """Parse ``[CONN.]PARAM=LO:HI``, e.g. ``11Z+.k=9.5e5:1.05e6``, ``d=0:100`` or ``k=200kN/m:300kN/m``."""
     key, sep, rng = text.partition("=")
     if not sep:
         raise ValueError(f"expectation {text!r} is not [CONN.]PARAM=LO:HI")
-    lo, hi = parse_range(rng)
-    return make_expectation(key, lo, hi)
+    lo, hi, unit = parse_range_with_unit(rng)
+    return make_expectation(key, lo, hi, unit)
 
 
 _ESTIMATED = ("stiffness", "damping", "mass", "loss_factor", "k0", "k_inf", "tau", "alpha")
@@ -98,10 +175,172 @@ def parse_max_rel_ci(text: str) -> Expectation:
     return make_expectation(key, 0.0, frac)
 
 
-VERDICTS = ("pass", "fail", "not determined", "unreliable")
-"""Verdicts of a check item; every one but ``"pass"`` fails the run (exit 1, a JUnit failure)."""
+def check_rule(rule: str) -> str:
+    """``rule`` if it is one of :data:`DECISION_RULES`, else an :class:`InputError`."""
+    if rule not in DECISION_RULES:
+        raise InputError(f"unknown decision rule {rule!r} (use {' or '.join(DECISION_RULES)})")
+    return rule
 
 
+# ---------------------------------------------------------------------------------------------------- decisions
+@dataclass(frozen=True)
+class DecisionInterval:
+    """A parameter's intervals as a decision reads them, in report units.
+
+    Attributes
+    ----------
+    value
+        The estimate (None when there is none).
+    statistical
+        The statistical (type A) interval; None when the parameter is not determined.
+    total
+        The total interval of a declared uncertainty budget (statistical and type-B terms), or None.
+    systematic
+        A bound on the systematic error a set-up check found and could bound (0: none); the decision interval is
+        the total (else statistical) interval widened by it on both sides.
+    unbounded
+        Why the interval cannot be trusted, for reasons no bound covers (empty: none).
+    sources
+        What the systematic bound is made of (``{component: bound}``).
+    """
+
+    value: float | None
+    statistical: tuple[float, float] | None
+    total: tuple[float, float] | None = None
+    systematic: float = 0.0
+    unbounded: tuple[str, ...] = ()
+    sources: tuple[tuple[str, float], ...] = ()
+
+    @property
+    def determined(self) -> bool:
+        return self.value is not None and self.statistical is not None
+
+    @property
+    def basis(self) -> str:
+        """``"total"`` or ``"statistical"``: the interval the bound widens."""
+        return "total" if self.total is not None else "statistical"
+
+    @property
+    def base(self) -> tuple[float, float]:
+        """The total interval when declared, else the statistical one."""
+        iv = self.total if self.total is not None else self.statistical
+        return iv if iv is not None else (-math.inf, math.inf)
+
+    @property
+    def interval(self) -> tuple[float, float]:
+        """The decision interval: :attr:`base` widened by :attr:`systematic` on both sides."""
+        lo, hi = self.base
+        return lo - self.systematic, hi + self.systematic
+
+    def to_dict(self, rule: str) -> dict[str, Any]:
+        return {"rule": rule, "interval": list(self.interval) if self.determined else None,
+                "statistical": list(self.statistical) if self.statistical else None,
+                "total": list(self.total) if self.total else None, "basis": self.basis,
+                "systematic_bound": self.systematic, "systematic_sources": dict(self.sources),
+                "unbounded_reasons": list(self.unbounded)}
+
+
+def _pair(ci: Any) -> tuple[float, float] | None:
+    if not ci or ci[0] is None or ci[1] is None:
+        return None
+    lo, hi = float(ci[0]), float(ci[1])
+    return (lo, hi) if math.isfinite(lo) and math.isfinite(hi) else None
+
+
+def decision_interval(est: dict[str, Any] | None, connection: dict[str, Any] | None = None,
+                      param: str = "", extra_reasons: Sequence[str] = ()) -> DecisionInterval:
+    """The one place a check reads a parameter's intervals (a report's ``connections[].<parameter>`` or a band
+    row's estimate): statistical ``ci``, the budget's ``total.ci`` when declared, the ``systematic`` bound a
+    set-up check attached, and the reasons its interval is unreliable that no bound covers.
+
+    Parameters
+    ----------
+    est
+        The parameter's report entry (``value``, ``ci``, ``std_error``; optional ``total``, ``systematic``,
+        ``reasons``, ``interval_reliable``).
+    connection
+        Its connection's report entry (for reports without per-parameter ``reasons``: the connection's reasons
+        that concern ``param``).
+    param
+        The parameter's key.
+    extra_reasons
+        Further unbounded reasons (a band's misfit status).
+
+    Notes
+    -----
+    Terms that belong in the interval (declared type-B terms, systematic terms of the FRF estimator) flow in
+    through ``total``; a bound on a systematic misfit through ``systematic.bound`` (:mod:`frfid.engine.judge`).
+    """
+    est = est or {}
+    value = est.get("value")
+    stat = _pair(est.get("ci")) if est.get("std_error") is not None else None
+    total = _pair((est.get("total") or {}).get("ci"))
+    sysd = est.get("systematic") or {}
+    bound = float(sysd.get("bound") or 0.0)
+    covers = set(sysd.get("covers", []))
+    reasons = _reasons(est, connection or {}, param)
+    unbounded = tuple([r for r in reasons if r not in covers] + list(extra_reasons))
+    sources = tuple((k, float(v)) for k, v in (sysd.get("components") or {}).items())
+    return DecisionInterval(value, stat, total, bound if math.isfinite(bound) else math.inf, unbounded, sources)
+
+
+def _reasons(est: dict[str, Any], c: dict[str, Any], param: str) -> list[str]:
+    """Why the interval of ``param`` is unreliable (empty when it is not)."""
+    if "reasons" in est:
+        return list(est["reasons"])
+    if est.get("interval_reliable", c.get("interval_reliable", True)):
+        return []
+    reasons = [r for r in c.get("reasons", []) if not r.startswith("systematic misfit of ") or f" {param}:" in r]
+    return reasons or list(c.get("reasons") or ["a check found the interval unreliable"])
+
+
+def decide_range(di: DecisionInterval, low: float, high: float, rule: str = "guarded") -> tuple[str, str]:
+    """Verdict (:data:`VERDICTS`) of ``low ≤ parameter ≤ high`` and the reason in words (without the value)."""
+    if not di.determined:
+        return "not determined", "it is not determined by the data (no interval): conformance cannot be shown"
+    v = float(di.value)  # type: ignore[arg-type]
+    if di.unbounded:
+        return "unreliable", f"its interval cannot be trusted: {'; '.join(di.unbounded)}"
+    if rule == "simple":
+        return ("pass", "the value is inside (simple acceptance)") if low <= v <= high else \
+            ("fail", "the value is outside (simple acceptance)")
+    lo, hi = di.interval
+    b_lo, b_hi = di.base
+    with_bound = f"{di.basis} interval widened by the systematic bound" if di.systematic > 0 else \
+        f"{di.basis} interval"
+    if low <= lo and hi <= high:
+        return "pass", f"its {with_bound} lies inside: conformance shown"
+    if hi < low or lo > high:
+        return "fail", f"its {with_bound} lies outside: non-conformance shown"
+    if di.systematic > 0 and ((low <= b_lo and b_hi <= high) or b_hi < low or b_lo > high):
+        return "unreliable", ("the decision depends on the systematic error a set-up check found: its "
+                              f"{di.basis} interval alone would decide, but widened by the bound it reaches "
+                              "across a limit")
+    return "inconclusive", f"its {with_bound} reaches across a limit: neither conformance nor non-conformance shown"
+
+
+def decide_width(di: DecisionInterval, limit: float, rule: str = "guarded") -> tuple[str, str, float]:
+    """Verdict of ``half-width / |value| ≤ limit``, the reason, and the relative half-width judged (the
+    systematic bound included with the guarded rule)."""
+    if not di.determined or not di.value:
+        return "not determined", "it is not determined by the data: it has no interval", math.inf
+    v = abs(float(di.value))  # type: ignore[arg-type]
+    lo, hi = di.base
+    rel = (hi - lo) / 2 / v
+    rel_sys = rel + di.systematic / v
+    if di.unbounded:
+        return "unreliable", f"its interval cannot be trusted: {'; '.join(di.unbounded)}", rel
+    if rule == "simple" or di.systematic == 0:
+        return ("pass" if rel <= limit else "fail"), "", rel
+    if rel_sys <= limit:
+        return "pass", f"with the systematic bound {rel_sys:.3g}", rel_sys
+    if rel > limit:
+        return "fail", "", rel
+    return "unreliable", (f"the decision depends on the systematic error a set-up check found: with its bound the "
+                          f"half-width is {rel_sys:.3g} of the value"), rel_sys
+
+
+# ---------------------------------------------------------------------------------------------------- evaluation
 def _same_connection(wanted: str, name: str) -> bool:
     if wanted == name:
         return True
@@ -126,86 +365,148 @@ def _targets(report: dict[str, Any], exp: Expectation, option: str) -> list[dict
     return targets
 
 
-def _unreliable(c: dict[str, Any], param: str) -> str | None:
-    """Why the interval of ``param`` of connection ``c`` is unreliable (None when it is not)."""
-    est = c.get(param) or {}
-    if est.get("interval_reliable", c.get("interval_reliable", True)):
-        return None
-    reasons = [r for r in c.get("reasons", []) if not r.startswith("systematic misfit of ") or f" {param}:" in r]
-    return "; ".join(reasons or c.get("reasons") or ["a check found the interval unreliable"])
+def unit_of(report: dict[str, Any], c: dict[str, Any], param: str) -> str:
+    """The report unit of ``param`` of connection ``c`` (``"1"`` for dimensionless)."""
+    return (c.get("units") or {}).get(param) or (report.get("units") or {}).get(param) or "1"
 
 
-def evaluate(report: dict[str, Any], expectations: list[Expectation],
-             max_rel_ci: list[Expectation] = ()) -> dict[str, Any]:  # type: ignore[assignment]
-    """Evaluate expectations on a report; returns the report's ``checks`` section.
-
-    Returns
-    -------
-    ``{"passed": bool, "items": [...]}``: one item per (expectation, connection) and per connection for
-    relative-interval limit, each with ``passed``, a ``verdict`` (:data:`VERDICTS`) and a ``message`` saying why.
-    A parameter the data do not determine (no interval) gets ``"not determined"``; a connection whose interval a
-    check found unreliable (``interval_reliable`` false: systematic misfit, a missing connection beside it,
-    swapped states) gets ``"unreliable"`` even when its value lies in range; both fail. ``max_rel_ci`` limits
-    have ``high`` = the largest allowed interval half-width / |value| and ``parameter`` ``"*"`` for every
-    parameter; they judge the total interval (statistical and declared type-B terms) when a budget was declared.
+def to_report_units(exp: Expectation, report_unit: str) -> tuple[float, float]:
+    """The expectation's bounds in the report's unit of its parameter.
 
     Raises
     ------
     InputError
-        An expectation names no connection of the run, or a parameter the model does not have (a bad
-        invocation, not a failed expectation).
+        The expectation's unit is not of the parameter's kind (``kN`` for a stiffness), or the report's unit is
+        not one frfid can convert to (a file's unrecognised units).
     """
+    if exp.unit is None:
+        return exp.low, exp.high
+    from frfid.units import parse_unit
+
+    mine = _unit_si(exp.unit, exp.label)
+    theirs = parse_unit(report_unit) if report_unit not in ("1", "") else parse_unit("1")
+    if theirs is None:
+        raise InputError(f"--expect {exp.label}: the report's unit {report_unit!r} is not one a range in "
+                         f"{exp.unit} can be converted to")
+    if mine.dims != theirs.dims:
+        raise InputError(f"--expect {exp.label}: {exp.unit} is not a unit of {exp.parameter} (reported in "
+                         f"{report_unit})")
+    f = mine.si / theirs.si
+    return exp.low * f, exp.high * f
+
+
+def unit_hint(value: float | None, low: float, high: float, unit: str) -> str:
+    """A hint when a unitless range's numbers sit about 10³ or 10⁶ times from the estimate ("" otherwise)."""
+    ends = [abs(x) for x in (low, high) if math.isfinite(x) and x != 0]
+    if value is None or not value or not ends:
+        return ""
+    mid = math.sqrt(ends[0] * ends[-1]) if len(ends) == 2 else ends[0]
+    r = math.log10(mid / abs(value))
+    for dec in UNIT_HINT_DECADES:
+        if abs(abs(r) - dec) < math.log10(2):
+            way = "larger" if r > 0 else "smaller"
+            return (f" (the range's numbers are about 10^{dec} times {way} than the estimate: a range in another "
+                    f"unit than the report's {unit}? give it, e.g. k=200kN/m:300kN/m)")
+    return ""
+
+
+def shown(value: float | None, interval: tuple[float, float] | None, unit: str) -> tuple[str, Any]:
+    """``value ± half-width unit`` with the table's rounding (:mod:`frfid.numfmt`), or ``value [lo, hi] unit``
+    for an interval not centred on the value; and the display scale."""
+    from frfid.numfmt import choose_scale, format_column, value_and_half
+
+    if value is None or not math.isfinite(value):
+        return "none", choose_scale(unit, [])
+    half = None if interval is None else (interval[1] - interval[0]) / 2
+    scale = choose_scale(unit, [value, half])
+    if interval is not None and half and abs((interval[0] + interval[1]) / 2 - value) > 0.01 * half:
+        v, _ = value_and_half(value / scale.factor, half / scale.factor)
+        return f"{v} {range_text(interval[0], interval[1], scale)}", scale
+    shown_unit, cells = format_column(unit, [(value, half)])
+    return f"{' '.join(cells[0].split())} {shown_unit}".rstrip(), scale
+
+
+def range_text(low: float, high: float, scale: Any) -> str:
+    """``[lo, hi] unit`` in a display scale (:class:`frfid.numfmt.Scale`)."""
+    def one(x: float) -> str:
+        return "−∞" if x == -math.inf else "∞" if x == math.inf else f"{x / scale.factor:.6g}"
+
+    return f"[{one(low)}, {one(high)}] {scale.unit}".rstrip()
+
+
+def range_item(c: dict[str, Any], param: str, di: DecisionInterval, low: float, high: float, unit: str,
+               rule: str, check: str = "range", hint: str = "") -> dict[str, Any]:
+    """A check item ``low ≤ param ≤ high`` (report units) decided by :func:`decide_range`."""
+    verdict, why = decide_range(di, low, high, rule)
+    iv = di.interval if di.determined and rule == "guarded" else (di.base if di.determined else None)
+    text, scale = shown(di.value, iv, unit)
+    where = range_text(low, high, scale)
+    label = "value ± decision half-width" if rule == "guarded" and di.determined else "value"
+    msg = f"{param} = {text} ({label}) against {where}: {why}"
+    if verdict in ("fail", "inconclusive") and hint:
+        msg += hint
+    return {"check": check, "connection": c["name"], "parameter": param, "expected": [_num(low), _num(high)],
+            "value": di.value, "unit": unit, "passed": verdict == "pass", "verdict": verdict, "message": msg,
+            "decision": di.to_dict(rule)}
+
+
+def evaluate(report: dict[str, Any], expectations: Sequence[Expectation],
+             max_rel_ci: Sequence[Expectation] = (), rule: str = "guarded") -> dict[str, Any]:
+    """Evaluate expectations on a report; returns the report's ``checks`` section.
+
+    Returns
+    -------
+    ``{"passed": bool, "decision_rule": rule, "items": [...]}``: one item per (expectation, connection) and per
+    connection for a relative-interval limit, each with ``passed``, a ``verdict`` (:data:`VERDICTS`), a
+    ``message`` saying why and ``decision`` (the intervals decided on: statistical, total, systematic bound).
+    ``max_rel_ci`` limits have ``high`` = the largest allowed interval half-width / |value| and ``parameter``
+    ``"*"`` for every parameter; they judge the total interval when a budget was declared.
+
+    Raises
+    ------
+    InputError
+        An expectation names no connection of the run, or a parameter the model does not have, or a unit not of
+        its parameter's kind (a bad invocation, not a failed expectation).
+    """
+    check_rule(rule)
     items: list[dict[str, Any]] = []
     for exp in expectations:
         for c in _targets(report, exp, "--expect"):
-            est = c[exp.parameter]
-            v = est["value"]
-            base = {"check": "range", "connection": c["name"], "parameter": exp.parameter,
-                    "expected": [_num(exp.low), _num(exp.high)], "value": v}
-            inside = v is not None and exp.low <= v <= exp.high
-            where = f"[{_fmt(exp.low)}, {_fmt(exp.high)}]"
-            if est.get("std_error") is None:
-                verdict, msg = "not determined", (f"{exp.parameter} is not determined by the data (value "
-                                                  f"{_fmt(v)} has no interval): the range cannot be confirmed")
-            elif not inside:
-                verdict, msg = "fail", f"{exp.parameter} = {_fmt(v)} is outside {where}"
-            elif (why := _unreliable(c, exp.parameter)) is not None:
-                verdict, msg = "unreliable", f"{exp.parameter} = {_fmt(v)} is within {where}, but {why}"
-            else:
-                verdict, msg = "pass", f"{exp.parameter} = {_fmt(v)} is within {where}"
-            items.append({**base, "passed": verdict == "pass", "verdict": verdict, "message": msg})
+            unit = unit_of(report, c, exp.parameter)
+            low, high = to_report_units(exp, unit)
+            di = decision_interval(c[exp.parameter], c, exp.parameter)
+            hint = "" if exp.unit else unit_hint(di.value, low, high, unit)
+            items.append(range_item(c, exp.parameter, di, low, high, unit, rule, hint=hint))
     for lim in max_rel_ci:
         if lim.high == math.inf:  # 'inf': no limit (switches off a limit given in a check file's [defaults])
             continue
         for c in _targets(report, lim, "--max-rel-ci"):
             params = [lim.parameter] if lim.parameter != "*" else [p for p in _ESTIMATED if p in c]
             for param in params:
-                est = c[param]
-                total = est.get("total")
-                ci = total["ci"] if total else est["ci"]
-                kind = "total" if total else "statistical"
-                v, (lo, hi) = est["value"], ci
-                rel = (hi - lo) / 2 / abs(v) if v and lo is not None and hi is not None else math.inf
-                base = {"check": "max_rel_ci", "connection": c["name"], "parameter": param,
-                        "expected": [0.0, lim.high], "value": _num(rel), "interval": kind}
-                if est.get("std_error") is None:
-                    verdict, msg = "not determined", f"{param} is not determined by the data: it has no interval"
-                elif rel > lim.high:
-                    verdict, msg = "fail", (f"{param} {kind} interval half-width is {rel:.3g} of the value (over "
-                                            f"{lim.high:g})")
-                elif (why := _unreliable(c, param)) is not None:
-                    verdict, msg = "unreliable", (f"{param} {kind} interval half-width is {rel:.3g} of the value "
-                                                  f"(within {lim.high:g}), but {why}")
-                else:
-                    verdict, msg = "pass", (f"{param} {kind} interval half-width is {rel:.3g} of the value (within "
-                                            f"{lim.high:g})")
-                items.append({**base, "passed": verdict == "pass", "verdict": verdict, "message": msg})
-    return {"passed": all(i["passed"] for i in items), "items": items}
+                di = decision_interval(c[param], c, param)
+                items.append(width_item(c["name"], param, di, lim.high, rule))
+    return {"passed": all(i["passed"] for i in items), "decision_rule": rule, "items": items}
+
+
+def width_item(name: str, param: str, di: DecisionInterval, limit: float, rule: str,
+               check: str = "max_rel_ci") -> dict[str, Any]:
+    """A check item ``half-width / |value| ≤ limit`` decided by :func:`decide_width`."""
+    verdict, why, rel = decide_width(di, limit, rule)
+    kind = di.basis
+    if verdict == "not determined":
+        msg = f"{param} is not determined by the data: it has no interval"
+    elif verdict == "unreliable" and di.unbounded:
+        msg = f"{param}: {why}"
+    else:
+        rel_plain = (di.base[1] - di.base[0]) / 2 / abs(di.value)  # type: ignore[arg-type]
+        word = "within" if rel_plain <= limit else "over"
+        msg = f"{param} {kind} interval half-width is {rel_plain:.3g} of the value ({word} {limit:g})"
+        if why:
+            msg += f"; {why}"
+    return {"check": check, "connection": name, "parameter": param, "expected": [0.0, limit], "value": _num(rel),
+            "interval": kind, "passed": verdict == "pass", "verdict": verdict, "message": msg,
+            "decision": di.to_dict(rule)}
 
 
 def _num(x: float) -> float | None:
     return None if not math.isfinite(x) else x
-
-
-def _fmt(x: float | None) -> str:
-    return "none" if x is None else f"{x:.6g}"

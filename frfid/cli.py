@@ -180,12 +180,21 @@ def identify_options(fn: Callable[..., Any]) -> Callable[..., Any]:
                      help="Other declared relative standard uncertainty (rig, installation), on every parameter."),
         click.option("--expect", multiple=True, metavar="[CONN.]PARAM=LO:HI",
                      help="Check: PARAM (k, d, m, eta) of CONN (default every connection) must lie in "
-                          "[LO, HI], report units; repeatable. Unmet, not determined or an unreliable interval: "
-                          "exit 1; naming no connection of the run: exit 2."),
+                          "[LO, HI], report units unless the bounds name theirs (k=200kN/m:300kN/m); repeatable. "
+                          "Not shown inside, not determined or an unreliable interval: exit 1; naming no "
+                          "connection of the run: exit 2."),
         click.option("--max-rel-ci", multiple=True, metavar="[[CONN.]PARAM=]FRAC",
                      help="Check: interval half-width / |value| at most FRAC (every parameter, or the one "
                           "named; the total interval when a budget is declared; 'inf': no limit); repeatable. "
                           "Unmet: exit 1."),
+        click.option("--decision-rule", type=click.Choice(["guarded", "simple"]), default="guarded",
+                     show_default=True, help="How --expect and --max-rel-ci decide: guarded = pass only when the "
+                                             "interval (with any systematic bound) lies inside the range, fail "
+                                             "when outside, else INCONCLUSIVE (exit 1); simple = the value "
+                                             "alone."),
+        click.option("--force", is_flag=True, help="Go on where frfid would refuse: identify states that look "
+                                                   "swapped (exit 0), replace an existing target even if it does "
+                                                   "not look like a previous frfid output."),
         click.option("--bands", metavar="third-octave|octave|EDGES",
                      help="Also estimate k, η, |k| and L_k per band: third-octave, octave, a comma list of band "
                           "edges in Hz, or a file of edges."),
@@ -365,10 +374,9 @@ def _check_outputs(targets: list[tuple[str, str | None, str]], inputs: tuple[str
                                       "otherwise; json = the report.")
 @click.option("-q", "--quiet", is_flag=True, help="Print nothing on stdout (files and exit code only; warnings and "
                                                   "notices still go to stderr).")
-@click.option("--force", is_flag=True, help=FORCE_HELP)
 def identify(connected: str, free: tuple[str, ...], output: str | None, csv_path: str | None,
              summary_csv: str | None, plot_path: str | None, html_path: str | None, out_format: str, quiet: bool,
-             force: bool, bands_csv: str | None = None, stiffness_table: str | None = None, plot_log: bool = False,
+             bands_csv: str | None = None, stiffness_table: str | None = None, plot_log: bool = False,
              **kw: Any) -> None:
     """Identify connection stiffness and damping from a CONNECTED and one or more FREE state files.
 
@@ -391,7 +399,8 @@ def identify(connected: str, free: tuple[str, ...], output: str | None, csv_path
         raise click.BadParameter("needs --bands (which bands to estimate)", param_hint="--bands-csv")
     _check_outputs([("-o", output, "json"), ("--csv", csv_path, "csv"), ("--summary-csv", summary_csv, "csv"),
                     ("--bands-csv", bands_csv, "csv"), ("--stiffness-table", stiffness_table, "csv"),
-                    ("--plot", plot_path, "plot"), ("--html", html_path, "html")], (connected, *free), force=force)
+                    ("--plot", plot_path, "plot"), ("--html", html_path, "html")], (connected, *free),
+                   force=options.force)
     if plot_path:
         from frfid.plot import require_matplotlib
 
@@ -406,9 +415,9 @@ def identify(connected: str, free: tuple[str, ...], output: str | None, csv_path
 
     to_stdout = "-" in (output, csv_path, summary_csv, plot_path, html_path, bands_csv, stiffness_table)
     if not quiet and not to_stdout:
-        print_report(run.report, out_format)
-        if run.result.bands is not None and out_format != "json":
+        if run.result.bands is not None and out_format != "json":  # the band values lead: they answer the trend
             print_bands(run.report, out_format)
+        print_report(run.report, out_format)
     print_messages(run.report, "json" if to_stdout else out_format, quiet or to_stdout)
     sys.exit(EXIT_OK if run.passed else EXIT_CHECKS)
 

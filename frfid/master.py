@@ -6,10 +6,11 @@ A master curve is a CSV file with a header row and the columns ``f`` (Hz), ``k``
 band's exact centre, linearly in log f and log k (η linearly in log f); bands whose centre lies outside the curve
 or the check's band range are not checked.
 
-Verdict per band and parameter: a band **fails** when its whole interval lies outside the tolerance band (it is
-outside tolerance by more than its interval), or when it has no estimate (too few lines, not determined) or a
-misfit — with that reason; otherwise it passes (an estimate outside tolerance whose interval still reaches the
-tolerance band passes, with a note).
+Verdict per band and parameter: the decision rule of every frfid check (:mod:`frfid.checks`): with the guarded
+rule a band **passes** when its whole interval lies inside the tolerance band, **fails** when it lies wholly
+outside, and is **inconclusive** otherwise (an estimate outside tolerance whose interval still reaches the
+tolerance band never passes); a band without estimate (too few lines, not determined) is **not determined**, a
+misfit band **unreliable**. ``max_rel_ci`` adds a per-band limit on the interval's relative half-width.
 """
 
 from __future__ import annotations
@@ -48,6 +49,10 @@ class MasterCurve:
         Band range: only bands with centres in ``[lo, hi]`` Hz are checked.
     connection
         The connection checked (None: every connection).
+    max_rel_ci
+        Per-band limit on the interval's relative half-width (None: none), for k (or |k|) and η alike.
+    unit
+        The unit of the curve's k or |k| column (None: the report's stiffness unit).
     """
 
     source: str
@@ -62,6 +67,8 @@ class MasterCurve:
     eta_tolerance: float | None = None
     f_range: tuple[float, float] = (0.0, math.inf)
     connection: str | None = None
+    max_rel_ci: float | None = None
+    unit: str | None = None
 
 
 def load_curve(path: str | Path, **settings: Any) -> MasterCurve:
@@ -123,24 +130,29 @@ def _interp_log(f: float, xs: tuple[float, ...], ys: tuple[float, ...], log_y: b
     return math.exp(v) if log_y else v
 
 
-def evaluate_curve(report: dict[str, Any], curve: MasterCurve) -> list[dict[str, Any]]:
-    """Check items (as in ``report["checks"]["items"]``): one per connection, band and parameter.
+def evaluate_curve(report: dict[str, Any], curve: MasterCurve, rule: str = "guarded") -> list[dict[str, Any]]:
+    """Check items (as in ``report["checks"]["items"]``): one per connection, band and parameter (and one more per
+    band and parameter with ``max_rel_ci``), decided by :func:`frfid.checks.decide_range` under ``rule``.
 
     Each item: ``connection``, ``parameter`` (e.g. ``"stiffness @ 125 Hz"``), ``check = "master_curve"``,
     ``band`` (nominal centre, Hz), ``expected`` (the tolerance band ``[lo, hi]``), ``master`` (the curve's
-    value), ``value`` and ``ci`` (the band estimate), ``passed`` and ``message``.
+    value), ``value`` and ``ci`` (the band estimate), ``passed``, ``verdict``, ``message`` and ``decision``.
     """
+    from frfid.checks import decision_interval, range_item, width_item
+
     items: list[dict[str, Any]] = []
     conns = [c for c in report["connections"] if curve.connection in (None, c["name"])]
     if curve.connection is not None and not conns:
         return [{"connection": curve.connection, "parameter": "master curve", "check": "master_curve",
-                 "expected": [None, None], "value": None, "passed": False,
+                 "expected": [None, None], "value": None, "passed": False, "verdict": "fail",
                  "message": f"no connection {curve.connection!r} in the report"}]
     f_lo, f_hi = curve.frequency[0], curve.frequency[-1]
-    params = [(curve.kind, curve.stiffness, curve.k_tol, curve.tolerance)]
+    k_factor = _unit_factor(report, curve)
+    params = [(curve.kind, tuple(v * k_factor for v in curve.stiffness), curve.k_tol, curve.tolerance)]
     if curve.eta:
         params.append(("loss_factor", curve.eta, curve.eta_tol,
                        curve.eta_tolerance if curve.eta_tolerance is not None else curve.tolerance))
+    units = (report.get("bands") or {}).get("units") or {}
     for c in conns:
         for b in c.get("bands", []):
             fc = b["f_centre"]
@@ -148,43 +160,51 @@ def evaluate_curve(report: dict[str, Any], curve: MasterCurve) -> list[dict[str,
                 continue
             for key, ys, tols, tol in params:
                 master = _interp_log(fc, curve.frequency, ys, log_y=key != "loss_factor" or min(ys) > 0)
-                if tols:
-                    tol_here = _interp_log(fc, curve.frequency, tols, log_y=False)
-                else:
-                    tol_here = tol
+                tol_here = _interp_log(fc, curve.frequency, tols, log_y=False) if tols else tol
                 if key != "loss_factor" and curve.tolerance_db is not None and not tols:
                     lo, hi = master * 10 ** (-curve.tolerance_db / 20), master * 10 ** (curve.tolerance_db / 20)
-                    what = f"±{curve.tolerance_db:g} dB"
+                    what = f"{master:.5g} ±{curve.tolerance_db:g} dB"
                 else:
                     t = tol_here if tol_here is not None else 0.0
                     lo, hi = master * (1 - t), master * (1 + t)
-                    what = f"±{100 * t:g} %"
-                item: dict[str, Any] = {"connection": c["name"], "parameter": f"{key} @ {b['f_nominal']:g} Hz",
-                                        "check": "master_curve", "band": b["f_nominal"], "expected": [lo, hi],
-                                        "master": master, "value": None, "ci": None}
+                    what = f"{master:.5g} ±{100 * t:g} %"
                 est = b.get(key)
-                if b["status"] in ("too_few_lines", "not_determined") or est is None or est["value"] is None:
-                    item.update(passed=False, message=f"band {b['f_nominal']:g} Hz not determined: {b['reason']}")
-                elif b["status"] == "misfit":
-                    item.update(value=est["value"], ci=est["ci"], passed=False,
-                                message=f"band {b['f_nominal']:g} Hz: {b['reason']}")
+                label = f"{key} @ {b['f_nominal']:g} Hz"
+                extra = [f"band {b['f_nominal']:g} Hz: {b['reason']}"] if b["status"] == "misfit" else []
+                di = decision_interval(est if b["status"] not in ("too_few_lines", "not_determined") else None,
+                                       None, key, extra)
+                unit = units.get(key, "1")
+                item = range_item(c, label, di, lo, hi, unit, rule, check="master_curve")
+                if not di.determined:
+                    item["message"] = (f"band {b['f_nominal']:g} Hz not determined: {b['reason']}"
+                                       f"{'' if b['reason'] else ' (no estimate)'}")
                 else:
-                    v, (clo, chi) = est["value"], est["ci"]
-                    clo = -math.inf if clo is None else clo
-                    chi = math.inf if chi is None else chi
-                    item.update(value=v, ci=[clo, chi])
-                    if chi < lo or clo > hi:
-                        item.update(passed=False, message=f"{v:.5g} [{clo:.5g}, {chi:.5g}] is outside the master "
-                                                          f"curve {master:.5g} {what} = [{lo:.5g}, {hi:.5g}] by "
-                                                          "more than its interval")
-                    elif not lo <= v <= hi:
-                        item.update(passed=True, message=f"{v:.5g} is outside {master:.5g} {what}, but its "
-                                                         f"interval [{clo:.5g}, {chi:.5g}] reaches the tolerance")
-                    else:
-                        item.update(passed=True, message=f"{v:.5g} within {master:.5g} {what}")
+                    item["message"] += f" (master curve {what})"
+                item.update(band=b["f_nominal"], master=master, ci=(est or {}).get("ci"))
                 items.append(item)
+                if curve.max_rel_ci is not None:
+                    wi = width_item(c["name"], label, di, curve.max_rel_ci, rule)
+                    wi["band"] = b["f_nominal"]
+                    items.append(wi)
     if not items:
         items.append({"connection": curve.connection or "", "parameter": "master curve", "check": "master_curve",
-                      "expected": [None, None], "value": None, "passed": False,
+                      "expected": [None, None], "value": None, "passed": False, "verdict": "fail",
                       "message": "no band lies in both the master curve and the band range"})
     return items
+
+
+def _unit_factor(report: dict[str, Any], curve: MasterCurve) -> float:
+    """Factor from the curve's k unit to the report's band stiffness unit (1 without a ``unit``).
+
+    Raises
+    ------
+    InputError
+        The curve's unit is not a stiffness, or the report's unit cannot be converted to.
+    """
+    if curve.unit is None:
+        return 1.0
+    from frfid.checks import Expectation, to_report_units
+
+    unit = ((report.get("bands") or {}).get("units") or {}).get("stiffness") or report["units"]["stiffness"]
+    lo, _ = to_report_units(Expectation("stiffness", 1.0, 1.0, curve.connection, curve.unit), unit)
+    return lo

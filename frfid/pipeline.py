@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from frfid.checks import Expectation, evaluate
+from frfid.checks import Expectation, check_rule, evaluate
 from frfid.engine.options import MODEL_NAMES, Options
 from frfid.errors import InputError
 from frfid.report import ReportUnits
@@ -65,6 +65,12 @@ class IdentifyOptions(Options):
     side_a, side_b
         In-situ: node numbers on each side of the joints (beyond the joint nodes themselves, which the joint
         assigns); their DOFs check the in-situ condition.
+    decision_rule
+        How checks decide (:data:`frfid.checks.DECISION_RULES`): ``"guarded"`` (default: pass when the decision
+        interval lies inside the range, fail when outside, else inconclusive) or ``"simple"`` (the value alone).
+    force
+        Go on where frfid would refuse: states whose every significant stiffness and damping is negative (swapped
+        files) are identified and the run exits 0; the CLI also replaces outputs that do not look like frfid's.
     """
 
     ground: tuple[str, ...] = ()
@@ -82,6 +88,8 @@ class IdentifyOptions(Options):
     in_situ: bool = False
     side_a: tuple[int, ...] = ()
     side_b: tuple[int, ...] = ()
+    decision_rule: str = "guarded"
+    force: bool = False
 
     def settings(self) -> dict[str, Any]:
         """The settings section of the report (what a re-run needs to give the same numbers)."""
@@ -104,6 +112,7 @@ class IdentifyOptions(Options):
             "joints_requested": list(self.joint),
             "joint_matrix": self.joint_matrix,
             "in_situ": self.in_situ,
+            "decision_rule": self.decision_rule,
             **({"side_a": list(self.side_a), "side_b": list(self.side_b)} if self.in_situ else {}),
         }
 
@@ -283,6 +292,7 @@ def identify_files(connected: str | os.PathLike[str], free: Sequence[str | os.Pa
         raise InputError("no free-state file given")
     if options.model not in MODELS:
         raise InputError(f"unknown model {options.model!r} (use {', '.join(MODELS)})")
+    check_rule(options.decision_rule)
     conn_data = read_state(connected, options)
     free_data = [read_state(p, options) for p in free]
     input_notices = check_inputs(conn_data, free_data, options) if free_data else []
@@ -300,6 +310,7 @@ def identify_files(connected: str | os.PathLike[str], free: Sequence[str | os.Pa
         result = identify(conn_data, free_data, conns, engine, progress=progress, identity=checker)
         if checker is not None:
             checker.warn(result)
+            result.fold()
     input_notices += averages_notices(options.averages, [conn_data, *free_data], result.noise_model)
     units, unit_notice = ReportUnits.choose(options.units, conn_data.units)
     if not conn_data.units.known:  # check_inputs made sure every file has the same unrecognised units
@@ -315,14 +326,22 @@ def identify_files(connected: str | os.PathLike[str], free: Sequence[str | os.Pa
         from frfid.engine.joints import joint_reports
 
         report["joints"] = joint_reports(joints, result, units)
-    report["checks"] = evaluate(report, list(options.expect), list(options.max_rel_ci))
+    from frfid.report import _clean
+
+    report["checks"] = _clean(evaluate(report, list(options.expect), list(options.max_rel_ci),
+                                       options.decision_rule))
     if options.master_curves:
         from frfid.master import evaluate_curve
-        from frfid.report import _clean
 
         for curve in options.master_curves:
-            report["checks"]["items"] += _clean(evaluate_curve(report, curve))
-        report["checks"]["passed"] = all(i["passed"] for i in report["checks"]["items"])
+            report["checks"]["items"] += _clean(evaluate_curve(report, curve, options.decision_rule))
+    diagnosis = report.get("diagnosis")
+    if diagnosis and diagnosis["blocking"] and not options.force:  # the result cannot be used as it is
+        report["checks"]["items"].insert(0, {
+            "check": "setup", "connection": "", "parameter": diagnosis["cause"], "expected": [None, None],
+            "value": None, "passed": False, "verdict": "fail",
+            "message": f"{diagnosis['headline']}: {diagnosis['action']}"})
+    report["checks"]["passed"] = all(i["passed"] for i in report["checks"]["items"])
     return Run(report, result, units)
 
 
