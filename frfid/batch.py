@@ -139,13 +139,17 @@ def json_line(report: dict[str, Any]) -> str:
 
 
 def identify_entry_line(work: tuple[Entry, Any]) -> tuple[str, int, list[tuple[str, str]]]:
-    """:func:`identify_entry` with the report serialised where it was made, and its warnings and notices (a
-    worker sends back one string and a short list, not a nested dict to unpickle or parse, so the parent process
-    only writes)."""
-    from frfid.terminal import messages
+    """:func:`identify_entry` with the report serialised where it was made, and its messages for stderr: why it
+    failed (the error, or each failed check) first, then its warnings and notices (a worker sends back one string
+    and a short list, not a nested dict to unpickle or parse, so the parent process only writes)."""
+    from frfid.terminal import item_label, messages
 
     report, status = identify_entry(work)
-    return json_line(report), status, (messages(report) if status != EXIT_INPUT else [])
+    if status == EXIT_INPUT:
+        return json_line(report), status, [("error", report["error"])]
+    failed = [("check failed", f"{item_label(i)}: {i.get('verdict', 'fail').upper()} {i['message']}")
+              for i in report["checks"]["items"] if not i["passed"]]
+    return json_line(report), status, [*failed, *messages(report)]
 
 
 def _worker_init() -> None:

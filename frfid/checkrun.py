@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import sys
 from typing import Any
 
@@ -51,50 +52,50 @@ def run_checks(checkfile: str, *, jobs: int = 1, junit_path: str | None = None, 
         page = render_check(checkfile, outcomes, verdict_rows(outcomes), status == EXIT_OK, __version__)
         writers.append((html_path, atomic.text_writer(page)))
     atomic.write_all(writers)  # all or none; '-' is stdout, and then the verdict table is not printed
-    if atomic.STDOUT not in (junit_path, json_path, html_path):
-        print_verdicts(outcomes)
+    print_verdicts(outcomes, show=atomic.STDOUT not in (junit_path, json_path, html_path))
     return status
 
 
-def _fmt(x: float | None) -> str:
-    return "—" if x is None else f"{x:.5g}"
-
-
 def verdict_rows(outcomes: list[dict[str, Any]]) -> list[tuple[str, ...]]:
-    """Rows ``(dataset, connection, parameter, value ± interval, range, verdict)``."""
+    """Rows ``(dataset, connection, parameter, value [interval], range, verdict)``; values and ranges with the
+    results table's rounding (:mod:`frfid.numfmt`), the interval the one decided on."""
+    from frfid.checks import range_text, shown
+
     rows = []
     for out in outcomes:
         if out["error"]:
             rows.append((out["name"], "", "", "", "", f"ERROR {out['error']}"))
             continue
         rep = out["report"]
-        conns = {c["name"]: c for c in rep["connections"]}
         if not rep["checks"]["items"]:
             rows.append((out["name"], "", "", "", "", "ran (no expectations)"))
         for item in rep["checks"]["items"]:
-            c = conns.get(item["connection"] or "", {})
-            est = c.get(item["parameter"])
-            unit = c.get("units", {}).get(item["parameter"]) or rep["units"].get(item["parameter"], "")
-            if item["check"] == "range" and est:
-                lo, hi = est["ci"]
-                value = f"{_fmt(est['value'])} [{_fmt(lo)}, {_fmt(hi)}] {unit}"
-                rng = f"[{_fmt(item['expected'][0])}, {_fmt(item['expected'][1])}]"
-            elif item["check"] == "master_curve":
-                ci = item.get("ci") or [None, None]
-                value = "—" if item["value"] is None else f"{_fmt(item['value'])} [{_fmt(ci[0])}, {_fmt(ci[1])}]"
-                rng = f"[{_fmt(item['expected'][0])}, {_fmt(item['expected'][1])}]"
+            dec = item.get("decision") or {}
+            lo, hi = (item.get("expected") or [None, None])[:2]
+            lo = -math.inf if lo is None else lo
+            hi = math.inf if hi is None else hi
+            if item["check"] in ("range", "master_curve") and "unit" in item:
+                iv = dec.get("interval") if dec.get("rule", "guarded") == "guarded" else dec.get("statistical")
+                value, scale = shown(item.get("value"), tuple(iv) if iv else None, item["unit"])
+                rng = range_text(lo, hi, scale)
             elif item["check"] == "max_rel_ci":
                 value = f"rel. half-width {_fmt(item['value'])}"
                 rng = f"<= {_fmt(item['expected'][1])}"
             else:
-                value, rng = "—", f"[{_fmt(item['expected'][0])}, {_fmt(item['expected'][1])}]"
+                value, rng = "—", "—"
+            verdict = item.get("verdict", "pass" if item["passed"] else "fail")
             rows.append((out["name"], item["connection"] or "", item["parameter"], value, rng,
-                         "PASS" if item["passed"] else f"{_VERDICT_LABEL.get(item.get('verdict'), 'FAIL')} "
-                                                       f"{item['message']}"))
+                         "PASS" if item["passed"] else f"{VERDICT_LABEL.get(verdict, 'FAIL')} {item['message']}"))
     return rows
 
 
-_VERDICT_LABEL = {"fail": "FAIL", "not determined": "NOT DETERMINED", "unreliable": "UNRELIABLE"}
+def _fmt(x: float | None) -> str:
+    return "—" if x is None else f"{x:.5g}"
+
+
+VERDICT_LABEL = {"pass": "PASS", "fail": "FAIL", "inconclusive": "INCONCLUSIVE", "not determined": "NOT DETERMINED",
+                 "unreliable": "UNRELIABLE"}
+"""How each verdict (:data:`frfid.checks.VERDICTS`) is shown."""
 
 
 def summary_line(outcomes: list[dict[str, Any]]) -> str:
@@ -103,37 +104,45 @@ def summary_line(outcomes: list[dict[str, Any]]) -> str:
     passed = sum(1 for i in items if i["passed"])
     failed = len(items) - passed
     errors = sum(1 for o in outcomes if o["error"])
-    extra = {v: sum(1 for i in items if i.get("verdict") == v) for v in ("not determined", "unreliable")}
+    extra = {v: sum(1 for i in items if i.get("verdict") == v)
+             for v in ("inconclusive", "not determined", "unreliable")}
     detail = ", ".join(f"{n} {v}" for v, n in extra.items() if n)
     return (f"{passed} passed, {failed} failed{f' ({detail})' if detail else ''}, {errors} error"
             f"{'' if errors == 1 else 's'} ({len(outcomes)} dataset{'' if len(outcomes) == 1 else 's'})")
 
 
-def message_lines(outcomes: list[dict[str, Any]]) -> list[str]:
-    """Each dataset's warnings and notices (each distinct message once per dataset), prefixed by its name."""
+def message_lines(outcomes: list[dict[str, Any]]) -> list[tuple[str, str]]:
+    """Each dataset's warnings and notices (each distinct message once per dataset, its diagnosis first) as
+    ``(kind, "dataset: text")``."""
     from frfid.terminal import messages
 
     out = []
     for o in outcomes:
         if o["error"]:
             continue
-        out += [f"{kind}: {o['name']}: {text}" for kind, text in messages(o["report"])]
+        out += [(kind, f"{o['name']}: {text}") for kind, text in messages(o["report"])]
     return out
 
 
-def print_verdicts(outcomes: list[dict[str, Any]]) -> None:
-    """A rich table on a terminal, tab-separated lines otherwise."""
+def print_verdicts(outcomes: list[dict[str, Any]], show: bool = True) -> None:
+    """The verdicts on stdout (a rich table on a terminal, tab-separated lines otherwise) and the summary line;
+    the datasets' warnings and notices on stderr, as ``identify`` prints them (under the table instead when
+    stdout and stderr are the same terminal). ``show=False``: only the messages (a target went to stdout)."""
     from frfid.display import printable
+    from frfid.terminal import MessageSink
 
+    notes = [(kind, printable(text)) for kind, text in message_lines(outcomes)]
+    under_table = show and sys.stdout.isatty() and sys.stderr.isatty()
+    if not under_table:
+        MessageSink().emit_messages(notes)
+    if not show:
+        return
     rows = [tuple(printable(x) for x in r) for r in verdict_rows(outcomes)]  # names from files: no raw escapes
     header = ("dataset", "connection", "parameter", "value [interval]", "range", "verdict")
-    notes = [printable(n) for n in message_lines(outcomes)]
     if not sys.stdout.isatty():
         print("\t".join(header))
         for r in rows:
             print("\t".join(r))
-        for n in notes:
-            print(n)
         print(summary_line(outcomes))
         return
     from rich.console import Console
@@ -145,10 +154,11 @@ def print_verdicts(outcomes: list[dict[str, Any]]) -> None:
         table.add_column(h)
     for r in rows:
         style = "green" if r[-1] == "PASS" else "bold red" if r[-1].startswith(
-            ("FAIL", "ERROR", "NOT DETERMINED", "UNRELIABLE")) else None
+            ("FAIL", "ERROR", "NOT DETERMINED", "UNRELIABLE", "INCONCLUSIVE")) else None
         table.add_row(*(escape(x) for x in r), style=style)
     console = Console()
     console.print(table)
-    for n in notes:
-        console.print(escape(n), style="yellow" if n.startswith("warning") else "dim", highlight=False)
+    if under_table:
+        for kind, n in notes:
+            console.print(escape(f"{kind}: {n}"), style="yellow" if kind == "warning" else "dim", highlight=False)
     console.print(summary_line(outcomes), style="bold", highlight=False)

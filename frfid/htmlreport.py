@@ -148,16 +148,20 @@ def _checks(report: dict[str, Any]) -> str:
     items = report.get("checks", {}).get("items", [])
     if not items:
         return ""
+    from frfid.checkrun import VERDICT_LABEL
+
     rows = []
     for it in items:
         ok = it["passed"]
+        label = VERDICT_LABEL.get(it.get("verdict", "pass" if ok else "fail"), "FAIL")
         rows.append([_cell(it.get("connection") or "every"), _cell(it.get("parameter")), _cell(it.get("check")),
                      _cell(it.get("expected")), _cell(it.get("value")),
-                     f'<td class="{"pass" if ok else "fail"}">{"PASS" if ok else "FAIL"}</td>',
-                     _cell(it.get("message"))])
+                     f'<td class="{"pass" if ok else "fail"}">{label}</td>', _cell(it.get("message"))])
     passed = report["checks"].get("passed")
+    rule = report["checks"].get("decision_rule")
     verdict = (f'<p class="verdict {"pass" if passed else "fail"}">'
-               f'{"every expectation met" if passed else "an expectation is not met"}</p>')
+               f'{"every expectation met" if passed else "an expectation is not met"}</p>'
+               + (f"<p>Decision rule: {escape(rule)} (docs/checks.md).</p>" if rule else ""))
     return "<h2>Checks</h2>" + verdict + table(["connection", "parameter", "check", "expected", "value",
                                                "verdict", "message"], rows, raw=True)
 
@@ -275,8 +279,22 @@ def _page(title: str, subtitle: str, body: str) -> str:
 
 def report_sections(report: dict[str, Any], svg: str | None = None, plot_note: str | None = None) -> str:
     """The body sections of one identification (without the page around them)."""
-    return "".join([_results(report), _checks(report), _warnings(report), _bands(report), _inputs(report),
+    bands = _bands(report)
+    lead = [bands, _results(report)] if bands else [_results(report)]  # band values answer the constant's trend
+    return "".join([_diagnosis(report), *lead, _checks(report), _warnings(report), _inputs(report),
                     _settings(report), _quality(report), _plot(svg, plot_note)])
+
+
+def _diagnosis(report: dict[str, Any]) -> str:
+    """The one cause the set-up checks found, first on the page (nothing when there is none)."""
+    d = report.get("diagnosis")
+    if not d:
+        return ""
+    explains = d.get("explains") or []
+    listed = ('<p>The run-wide warnings it explains:</p><ul class="warnings">'
+              + "".join(f'<li class="warn">{escape(w)}</li>' for w in explains) + "</ul>") if explains else ""
+    return (f'<h2>Diagnosis</h2><p class="verdict fail">{escape(d["headline"])}</p><p>{escape(d["action"])}.</p>'
+            + listed)
 
 
 def render_report(report: dict[str, Any], svg: str | None = None, plot_note: str | None = None) -> str:
@@ -317,7 +335,8 @@ def render_check(check_file: str, outcomes: Sequence[dict[str, Any]], verdicts: 
     rows = []
     for r in verdicts:
         v = r[-1]
-        cls = "pass" if v == "PASS" else "fail" if v.startswith(("FAIL", "ERROR")) else ""
+        cls = "pass" if v == "PASS" else "fail" if v.startswith(("FAIL", "ERROR", "INCONCLUSIVE", "UNRELIABLE",
+                                                                 "NOT DETERMINED")) else ""
         rows.append([*(_cell(x) for x in r[:-1]), f'<td class="{cls}">{escape(v)}</td>'])
     body = [f'<p class="verdict {"pass" if passed else "fail"}">'
             f'{"every expectation met" if passed else "not every expectation met"}</p>',

@@ -9,16 +9,17 @@ from collections.abc import Sequence
 from typing import Any
 
 from frfid.display import printable
-from frfid.terminal import messages
+from frfid.terminal import item_label, messages
 
-FAILURE_TYPES = {"fail": "ExpectationFailed", "not determined": "NotDetermined", "unreliable": "UnreliableInterval"}
+FAILURE_TYPES = {"fail": "ExpectationFailed", "inconclusive": "Inconclusive", "not determined": "NotDetermined",
+                 "unreliable": "UnreliableInterval"}
 """JUnit failure ``type`` of each failing verdict (:data:`frfid.checks.VERDICTS`)."""
 
 
-def _system_out(case: ET.Element, text: str) -> None:
-    """The dataset's warnings and notices, where CI systems show a test's output."""
-    if text:
-        ET.SubElement(case, "system-out").text = _x(text)
+def _system_out(case: ET.Element, lines: Sequence[str]) -> None:
+    """The dataset's warnings and notices, one per line (real newlines), where CI systems show a test's output."""
+    if lines:
+        ET.SubElement(case, "system-out").text = "\n".join(_x(t) for t in lines)
 
 
 _NOT_XML = re.compile("[\ud800-\udfff\ufffe\uffff]")
@@ -30,7 +31,7 @@ def _x(text: object) -> str:
 
 
 def junit_xml(outcomes: Sequence[dict[str, Any]], suite: str = "frfid check") -> str:
-    """Build a JUnit XML document.
+    """Build a JUnit XML document: one ``testsuite`` per dataset, one ``testcase`` per check item.
 
     Parameters
     ----------
@@ -38,43 +39,50 @@ def junit_xml(outcomes: Sequence[dict[str, Any]], suite: str = "frfid check") ->
         Per dataset: ``{"name": str, "report": dict | None, "error": str | None}`` where ``report`` is an
         identify report whose ``checks.items`` hold the evaluated expectations.
     suite
-        Test suite name.
+        Name of the document (``testsuites``).
 
     Returns
     -------
-    XML text (UTF-8 declaration, newline-terminated) with consistent ``tests``/``failures``/``errors`` counts.
+    XML text (UTF-8 declaration, newline-terminated) with consistent ``tests``/``failures``/``errors`` counts on
+    every suite and on the document. A dataset's warnings and notices are its suite's ``system-out``, one per
+    line, each once (not repeated on every case); a failing case's message says why it failed.
     """
-    cases: list[ET.Element] = []
-    failures = errors = 0
+    suites: list[ET.Element] = []
+    total = {"tests": 0, "failures": 0, "errors": 0}
     for out in outcomes:
         name = _x(out["name"])
+        cases: list[ET.Element] = []
+        failures = errors = 0
+        notes: list[str] = []
         if out.get("error"):
             case = ET.Element("testcase", classname=f"frfid.{name}", name="identify", time="0")
             err = ET.SubElement(case, "error", message=_x(out["error"]), type="InputError")
             err.text = _x(out["error"])
             errors += 1
             cases.append(case)
-            continue
-        items = out["report"]["checks"]["items"]
-        notes = "\n".join(f"{kind}: {text}" for kind, text in messages(out["report"]))
-        if not items:
-            case = ET.Element("testcase", classname=f"frfid.{name}", name="identify", time="0")
-            _system_out(case, notes)
-            cases.append(case)
-            continue
-        for item in items:
-            case = ET.Element("testcase", classname=f"frfid.{name}",
-                              name=_x(f"{item['connection']}.{item['parameter']} {item['check']}"), time="0")
-            if not item["passed"]:
-                kind = FAILURE_TYPES.get(item.get("verdict", "fail"), "ExpectationFailed")
-                fail = ET.SubElement(case, "failure", message=_x(item["message"]), type=kind)
-                fail.text = _x(item["message"])
-                failures += 1
-            _system_out(case, notes)
-            cases.append(case)
-    counts = {"tests": str(len(cases)), "failures": str(failures), "errors": str(errors), "skipped": "0"}
-    root = ET.Element("testsuites", name=_x(suite), **counts, time="0")
-    ts = ET.SubElement(root, "testsuite", name=_x(suite), **counts, time="0")
-    ts.extend(cases)
+        else:
+            items = out["report"]["checks"]["items"]
+            notes = list(dict.fromkeys(f"{kind}: {text}" for kind, text in messages(out["report"])))
+            if not items:
+                cases.append(ET.Element("testcase", classname=f"frfid.{name}", name="identify", time="0"))
+            for item in items:
+                case = ET.Element("testcase", classname=f"frfid.{name}",
+                                  name=_x(f"{item_label(item)} {item['check']}"), time="0")
+                if not item["passed"]:
+                    kind = FAILURE_TYPES.get(item.get("verdict", "fail"), "ExpectationFailed")
+                    fail = ET.SubElement(case, "failure", message=_x(item["message"]), type=kind)
+                    fail.text = _x(item["message"])
+                    failures += 1
+                cases.append(case)
+        counts = {"tests": str(len(cases)), "failures": str(failures), "errors": str(errors), "skipped": "0"}
+        ts = ET.Element("testsuite", name=name, **counts, time="0")
+        ts.extend(cases)
+        _system_out(ts, notes)
+        suites.append(ts)
+        total["tests"] += len(cases)
+        total["failures"] += failures
+        total["errors"] += errors
+    root = ET.Element("testsuites", name=_x(suite), **{k: str(v) for k, v in total.items()}, skipped="0", time="0")
+    root.extend(suites)
     ET.indent(root)
     return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"

@@ -30,7 +30,11 @@ INTERVAL_KINDS = {
     "total.ci": "present when type-B terms were declared (settings.uncertainty_budget): the statistical and the "
                 "declared terms combined (GUM; Welch-Satterthwaite effective dof, Student-t coverage factor); "
                 "total.components lists each standard uncertainty",
-    "interval_reliable": "false when a check found the interval understates the error (connection reasons)",
+    "interval_reliable": "false when a check found the interval understates the error (connection reasons; "
+                         "the parameter's own in its reasons)",
+    "systematic.bound": "present where a set-up check found systematic error it could bound from the data: a bound "
+                        "on that error (the spread of the estimates from four parts of the band, a bias bound); "
+                        "checks decide on the interval widened by it on both sides (docs/checks.md)",
 }
 """What each interval of a parameter in the report is (the report's ``intervals`` section)."""
 
@@ -152,8 +156,14 @@ def build_report(result: Result, inputs: dict[str, Any], settings: dict[str, Any
             if est.dof is not None and math.isfinite(est.std_error):
                 c[key]["dof"] = est.dof
             c[key]["interval_reliable"] = key not in cr.unreliable
+            c[key]["reasons"] = list(cr.parameter_reasons.get(key, []))
             if key in cr.budget:
                 c[key]["total"] = _scaled_budget(cr.budget[key], f)
+            if key in cr.systematic:
+                sysd = cr.systematic[key]
+                c[key]["systematic"] = {"bound": sysd["bound"] / f,
+                                        "components": {k: v / f for k, v in sysd["components"].items()},
+                                        "covers": list(sysd["covers"])}
         c["units"] = {key: per[key][0] for key in cr.parameters}
         c["interval_reliable"] = cr.interval_reliable
         c["reasons"] = list(cr.reasons)
@@ -174,8 +184,10 @@ def build_report(result: Result, inputs: dict[str, Any], settings: dict[str, Any
         "noise": {"model": result.noise_model, "scale": result.noise_scale, "n_eff": result.n_eff},
         "intervals": INTERVAL_KINDS,
         "diagnostics": full.get("diagnostics", {}),
+        "diagnosis": full.get("diagnosis"),
         "warnings": list(result.warnings),
         "notices": list(dict.fromkeys([*(notices or []), *result.notices])),  # each distinct notice once
+        "dofs_ignored": dict(result.ignored_dofs),
         "checks": {"passed": True, "items": []},
     }
     if result.bands is not None:
@@ -264,8 +276,10 @@ def _g(x: float) -> str:
 
 
 PER_LINE_COLUMNS = ("frequency [Hz]", "connection", "stiffness [{stiffness}]", "damping [{damping}]",
-                    "stiffness_std [{stiffness}]", "damping_std [{damping}]", "weight [1]", "used", "excluded")
-"""Per-line CSV header; ``{stiffness}`` and ``{damping}`` are the report units (e.g. ``N/m``, ``lbf s/in``)."""
+                    "stiffness_std [{stiffness}]", "damping_std [{damping}]", "weight [1]", "used", "excluded",
+                    "connection_reliable")
+"""Per-line CSV header; ``{stiffness}`` and ``{damping}`` are the report units (e.g. ``N/m``, ``lbf s/in``);
+``connection_reliable`` is ``no`` on every row of a connection whose interval a set-up check marked unreliable."""
 
 
 def per_line_csv(result: Result, units: ReportUnits) -> str:
@@ -277,7 +291,8 @@ def per_line_csv(result: Result, units: ReportUnits) -> str:
     in N/rad), the value columns carry no unit and two last columns,
     ``stiffness_unit`` and ``damping_unit``, give each row's. An empty cell where a per-line value is undefined
     (singular line). ``excluded`` says why a line was left out of the fit (``band``, ``exclude``, ``singular``,
-    ``sensitive``, ``outlier``), empty for a used line.
+    ``sensitive``, ``outlier``), empty for a used line. ``connection_reliable``: ``yes``, or ``no`` when a set-up
+    check marked the connection's interval unreliable (the report's ``reasons`` say why).
     """
     import csv
 
@@ -298,6 +313,7 @@ def per_line_csv(result: Result, units: ReportUnits) -> str:
         k_unit, d_unit = labels[0] if labels else (units.stiffness, units.damping)
         w.writerow([c.format(stiffness=k_unit, damping=d_unit) for c in PER_LINE_COLUMNS])
     names = [cr.connection.name for cr in result.connections]
+    reliable = ["yes" if cr.interval_reliable else "no" for cr in result.connections]
     freq = pl.frequency.tolist()
     used = pl.used.tolist()
     reasons = [str(r) for r in pl.reason]
@@ -309,16 +325,18 @@ def per_line_csv(result: Result, units: ReportUnits) -> str:
             k, d, ks, ds = ("", "", "", "") if singular[i] else (_g(cols[0][i][j]), _g(cols[1][i][j]),
                                                                  _g(cols[2][i][j]), _g(cols[3][i][j]))
             w.writerow([f"{fr:.10g}", name, k, d, ks, ds, _g(cols[4][i][j]), int(bool(used[i])),
-                        "" if used[i] else reasons[i], *(labels[j] if mixed else ())])
+                        "" if used[i] else reasons[i], reliable[j], *(labels[j] if mixed else ())])
     return out.getvalue()
 
 
 SUMMARY_COLUMNS = ("dataset", "connection", "type", "dofs", "parameter", "value", "ci_low", "ci_high", "std_error",
                    "unit", "lines_used", "lines_total", "warnings", "interval_reliable", "reasons", "total_ci_low",
-                   "total_ci_high", "total_std_uncertainty")
+                   "total_ci_high", "total_std_uncertainty", "run_warnings")
 """``ci_low``/``ci_high``/``std_error``: the statistical (type A) interval; ``total_*``: the interval of the
 uncertainty budget (statistical and declared type-B terms), empty when no budget was declared;
-``interval_reliable``: ``no`` when a check found the interval understates the error (``reasons`` says why)."""
+``interval_reliable``: ``no`` when a check found the interval understates the error (``reasons`` says why, for
+that parameter); ``warnings``: the connection's warnings that concern the parameter; ``run_warnings``: the run's
+own warnings (its diagnosis first), on the dataset's first row only."""
 
 
 PARAMETER_WORDS = {"stiffness": ("stiffness",), "damping": ("damping",), "mass": ("mass",),
@@ -339,8 +357,8 @@ def summary_rows(report: dict[str, Any], dataset: str | None = None) -> list[lis
     """Rows of the summary table (one per connection and parameter), as strings.
 
     ``dataset`` defaults to the connected file's path. Each row's ``warnings`` are the connection's warnings
-    that concern that parameter (see :func:`warnings_for`) followed by the run's own warnings (which concern
-    every estimate), joined by `` | ``.
+    that concern that parameter (see :func:`warnings_for`), joined by `` | ``; the run's own warnings (which
+    concern every estimate; the diagnosis first) are the last column of the first row only, not repeated.
     """
     if dataset is None:
         dataset = str(report.get("inputs", {}).get("connected", {}).get("path", ""))
@@ -351,14 +369,21 @@ def summary_rows(report: dict[str, Any], dataset: str | None = None) -> list[lis
             if key not in c:
                 continue
             est = c[key]
-            warns = [*warnings_for(c, key), *report.get("warnings", [])]
+            run = run_warnings(report) if not rows else []
             rows.append([dataset, c["name"], c["type"], " ".join(c["dofs"]), key, _gj(est["value"]),
                          _gj(est["ci"][0]), _gj(est["ci"][1]), _gj(est["std_error"]),
                          c.get("units", {}).get(key, units[key]),
-                         str(report["lines"]["used"]), str(report["lines"]["total"]), " | ".join(warns),
-                         "yes" if est.get("interval_reliable", True) else "no", " | ".join(c.get("reasons", [])),
-                         *_total_cells(est.get("total"))])
+                         str(report["lines"]["used"]), str(report["lines"]["total"]), " | ".join(warnings_for(c, key)),
+                         "yes" if est.get("interval_reliable", True) else "no",
+                         " | ".join(est.get("reasons", c.get("reasons", []))), *_total_cells(est.get("total")),
+                         " | ".join(run)])
     return rows
+
+
+def run_warnings(report: dict[str, Any]) -> list[str]:
+    """The run's own warnings, its diagnosis (when there is one) first."""
+    d = report.get("diagnosis")
+    return [*([f"DIAGNOSIS: {d['headline']}"] if d else []), *report.get("warnings", [])]
 
 
 def summary_csv(report: dict[str, Any], dataset: str | None = None) -> str:
@@ -386,11 +411,20 @@ def _csv_name(name: str) -> str:
     return f'"{name}"' if ("," in name or '"' in name) else name
 
 
-TABLE_COLUMNS = ("frequency_hz", "connection", "source", "storage_stiffness", "loss_stiffness", "magnitude",
-                 "loss_factor", "storage_stiffness_ci_low", "storage_stiffness_ci_high", "loss_factor_ci_low",
-                 "loss_factor_ci_high")
+TABLE_COLUMNS = ("frequency_hz", "connection", "source", "status", "storage_stiffness", "loss_stiffness",
+                 "magnitude", "loss_factor", "storage_stiffness_ci_low", "storage_stiffness_ci_high",
+                 "loss_factor_ci_low", "loss_factor_ci_high")
 TABLE_POINTS_PER_OCTAVE = 12
 """Frequency resolution of a fitted model's stiffness table (log-spaced points per octave)."""
+
+
+def table_source(result: Result) -> str:
+    """Where :func:`stiffness_table` takes its curves from: ``"fractional"``, ``"bands"`` or ``"constant"``
+    (a fractional fit frfid calls a misfit gives way to the band values when they are there)."""
+    if result.model == "fractional":
+        misfit = bool(result.diagnostics.get("fractional", {}).get("misfit"))
+        return "bands" if misfit and result.bands is not None else "fractional"
+    return "bands" if result.bands is not None else "constant"
 
 
 def stiffness_table(result: Result, units: ReportUnits) -> str:
@@ -398,14 +432,17 @@ def stiffness_table(result: Result, units: ReportUnits) -> str:
 
     One row per frequency and connection, columns :data:`TABLE_COLUMNS`: storage stiffness ``Re k`` and loss
     stiffness ``Im k`` and ``|k|`` in report stiffness units, loss factor ``η = Im k / Re k``, and their
-    interval bounds (empty where not available). The source, in order of preference: the fractional model
-    (``--model fractional``) on a log grid of :data:`TABLE_POINTS_PER_OCTAVE` points per octave over the lines
-    used; the per-band values at the bands' exact centres (``--bands``; bands estimated, not misfit); else the
-    constant model on the same log grid.
+    interval bounds (empty where not available). The source (:func:`table_source`), in order of preference: the
+    fractional model (``--model fractional``) on a log grid of :data:`TABLE_POINTS_PER_OCTAVE` points per octave
+    over the lines used — unless frfid finds it does not describe the data, and then the band values; the
+    per-band values at the bands' exact centres (``--bands``; bands estimated, not misfit); else the constant
+    model on the same log grid. ``status`` says what the checks found: ``ok``, or ``unreliable`` for a
+    connection whose interval a set-up check (or a fractional parameter on its bound) marked unreliable.
     """
     import numpy as np
 
-    if result.model == "fractional":
+    source = table_source(result)
+    if source == "fractional":
         fmin, fmax = result.diagnostics["fractional"]["frequency_range_hz"]
     else:
         f_used = result.per_line.frequency[result.per_line.used]
@@ -416,14 +453,17 @@ def stiffness_table(result: Result, units: ReportUnits) -> str:
     fac = units.factor
     rows: list[list[str]] = []
 
-    def emit(f: float, name: str, source: str, k: complex, ci_k: tuple[float, float] | None,
+    def emit(f: float, name: str, source: str, status: str, k: complex, ci_k: tuple[float, float] | None,
              ci_eta: tuple[float, float] | None) -> None:
         eta = k.imag / k.real if k.real != 0 else math.nan
-        rows.append([_g(f), _csv_name(name), source, _g(k.real / fac), _g(k.imag / fac), _g(abs(k) / fac), _g(eta),
-                     *((_g(ci_k[0] / fac), _g(ci_k[1] / fac)) if ci_k else ("", "")),
+        rows.append([_g(f), _csv_name(name), source, status, _g(k.real / fac), _g(k.imag / fac), _g(abs(k) / fac),
+                     _g(eta), *((_g(ci_k[0] / fac), _g(ci_k[1] / fac)) if ci_k else ("", "")),
                      *((_g(ci_eta[0]), _g(ci_eta[1])) if ci_eta else ("", ""))])
 
-    if result.model == "fractional":
+    def status(cr: Any) -> str:
+        return "ok" if cr.interval_reliable else "unreliable"
+
+    if source == "fractional":
         from frfid.engine.fractional import curve
         from frfid.engine.quantiles import t_ppf
 
@@ -436,16 +476,16 @@ def stiffness_table(result: Result, units: ReportUnits) -> str:
                                     cov if np.isfinite(cov).all() else None)
             for i, f in enumerate(grid):
                 eta = k[i].imag / k[i].real
-                emit(float(f), cr.name, "fractional", complex(k[i]),
+                emit(float(f), cr.name, "fractional", status(cr), complex(k[i]),
                      None if se_k is None else (k[i].real - tq * se_k[i], k[i].real + tq * se_k[i]),
                      None if se_eta is None else (eta - tq * se_eta[i], eta + tq * se_eta[i]))
-    elif result.bands is not None:
+    elif source == "bands":
         for cr in result.connections:
             for be in result.bands.estimates[cr.name]:
                 if be.status not in ("ok",):
                     continue
                 p = be.parameters
-                emit(be.band.centre, cr.name, f"band {be.band.nominal:g} Hz",
+                emit(be.band.centre, cr.name, f"band {be.band.nominal:g} Hz", "ok",
                      complex(p["stiffness"].value, p["imag"].value), p["stiffness"].ci, p["loss_factor"].ci)
     else:
         for cr in result.connections:
@@ -455,7 +495,7 @@ def stiffness_table(result: Result, units: ReportUnits) -> str:
                 re = k0 - om**2 * p["mass"].value if "mass" in p else k0
                 im = p["loss_factor"].value * k0 if "loss_factor" in p else om * p["damping"].value
                 ci_k = p["stiffness"].ci if "mass" not in p else None
-                emit(float(f), cr.name, result.model, complex(re, im), ci_k,
+                emit(float(f), cr.name, result.model, status(cr), complex(re, im), ci_k,
                      p["loss_factor"].ci if "loss_factor" in p else None)
     out = io.StringIO()
     out.write(",".join(TABLE_COLUMNS) + "\n")

@@ -92,11 +92,16 @@ def _print_plain(report: dict[str, Any]) -> None:
     for item in report["checks"]["items"]:
         if not item["passed"]:
             verdict = item.get("verdict", "fail")
-            print(f"check failed{'' if verdict == 'fail' else f' ({verdict})'}: {item['connection']}."
-                  f"{item['parameter']}: {item['message']}")
+            print(f"check failed{'' if verdict == 'fail' else f' ({verdict})'}: {item_label(item)}: "
+                  f"{item['message']}")
 
 
 PARAMETERS = ("stiffness", "damping", "mass", "loss_factor", "k0", "k_inf", "tau", "alpha")
+
+
+def item_label(item: dict[str, Any]) -> str:
+    """``CONN.PARAM`` of a check item (the parameter alone for a run-wide item such as the set-up check)."""
+    return f"{item['connection']}.{item['parameter']}" if item.get("connection") else str(item["parameter"])
 
 
 def result_columns(report: dict[str, Any]) -> tuple[list[str], list[tuple[str, str, list[str]]]]:
@@ -197,7 +202,7 @@ def _messages(report: dict[str, Any]) -> list[tuple[str, str]]:
         out.append((f"⚠ {text}", "yellow") if kind == "warning" else (f"notice: {text}", "dim"))
     for item in report["checks"]["items"]:
         label = "PASS" if item["passed"] else str(item.get("verdict", "fail")).upper()
-        out.append((f"{label} {item['connection']}.{item['parameter']}: {item['message']}",
+        out.append((f"{label} {item_label(item)}: {item['message']}",
                     "green" if item["passed"] else "bold red"))
     return out
 
@@ -233,26 +238,61 @@ def _print_vertical(report: dict[str, Any], title: str, names: list[str],
 
 
 
+BAND_ANSWERED = ("depends on frequency; see --bands", "the fit's residuals are", "adjacent lines' residuals are "
+                 "strongly correlated", "systematic misfit", "the model does not describe the data")
+"""Markers of the constant model's trend and misfit messages that per-band estimates answer (folded into one line
+when the report has them)."""
+
+
 def messages(report: dict[str, Any]) -> list[tuple[str, str]]:
     """The report's warnings and notices as ``(kind, text)``, each distinct message once, most serious first.
 
     Kinds: ``"warning"`` (report-level and per-connection warnings, and why a connection's interval is
-    unreliable) and ``"notice"`` (readers, unit choices, the engine's remarks).
+    unreliable) and ``"notice"`` (readers, unit choices, the engine's remarks). A diagnosis (one cause that
+    explains the checks' findings) comes first, as ``DIAGNOSIS: …``, and the messages it explains are folded into
+    one line after it; with per-band estimates, the constant model's trend and misfit messages the bands answer
+    are folded into one line too. The report keeps every message.
     """
-    out: list[tuple[str, str]] = []
+    raw: list[tuple[str, str]] = []
     for c in report.get("connections", []):
         for r in c.get("reasons", []):
-            out.append(("warning", f"{c['name']}: interval not reliable: {r}"))
+            raw.append(("warning", f"{c['name']}: interval not reliable: {r}"))
     for w in report.get("warnings", []):
-        out.append(("warning", w))
+        raw.append(("warning", w))
     for c in report.get("connections", []):
         for w in c.get("warnings", []):
-            out.append(("warning", f"{c['name']}: {w}"))
-    for n in report.get("notices", []):
-        out.append(("notice", n))
+            raw.append(("warning", f"{c['name']}: {w}"))
+    d = report.get("diagnosis")
+    markers = [*(d.get("folds") or []), d["headline"]] if d else []
+    bands = any(c.get("bands") for c in report.get("connections", []))
+    head: list[tuple[str, str]] = []
+    kept: list[tuple[str, str]] = []
+    by_diag, by_bands = list(d.get("explains") or []) if d else [], []
+    for kind, text in raw:
+        if markers and any(m in text for m in markers):
+            by_diag.append(text)
+        elif bands and any(m in text for m in BAND_ANSWERED):
+            by_bands.append(text)
+        else:
+            kept.append((kind, text))
+    if d:
+        head.append(("warning", f"DIAGNOSIS: {d['headline']}; {d['action']}"))
+        n = len(dict.fromkeys(by_diag))
+        if n:
+            head.append(("warning", f"({n} further warning{'s' if n > 1 else ''} this explains: in the report)"))
+    if by_bands:
+        n = len(dict.fromkeys(by_bands))
+        kept.insert(0, ("warning", f"the whole-band (constant) model does not describe every connection — its "
+                                   f"values depend on frequency or misfit; the band values answer it ({n} "
+                                   f"warning{'s' if n > 1 else ''} folded: in the report)"))
+    out = [*head, *kept, *(("notice", n) for n in report.get("notices", []))]
     from frfid.display import printable
 
     return list(dict.fromkeys((kind, printable(text)) for kind, text in out))  # text from files: no raw escapes
+
+
+ONCE_PER_ITEM = ("error", "check failed")
+"""Message kinds a sink prints for every dataset that has them (never folded into an earlier dataset's)."""
 
 
 class MessageSink:
@@ -270,6 +310,9 @@ class MessageSink:
         """Print ``(kind, text)`` messages (from :func:`messages`) not printed before."""
         stream = self.stream or sys.stderr
         for kind, text in msgs:
+            if kind in ONCE_PER_ITEM:  # why this item failed: said for every item
+                stream.write(f"{kind}: {where + ': ' if where else ''}{text}\n")
+                continue
             if (kind, text) in self.seen:
                 continue
             self.seen.add((kind, text))
