@@ -68,7 +68,7 @@ def test_not_determined_and_unreliable_fail() -> None:
     assert [i["verdict"] for i in got["items"]] == ["unreliable", "unreliable"] and not got["passed"]
     assert all("ρ = 0.98" in i["message"] for i in got["items"])
     got = evaluate(r, [parse_expectation("2Z+.k=0:1")])
-    assert got["items"][0]["verdict"] == "fail"  # outside the range: a plain failure
+    assert got["items"][0]["verdict"] == "unreliable"  # outside, but an untrustworthy interval shows nothing
     r["connections"][1]["stiffness"]["total"] = {"ci": [0.0, 1000.0]}
     got = evaluate(_report(), [], [parse_max_rel_ci("2Z+.k=0.5")])
     assert got["passed"]  # 100/500 statistical

@@ -41,7 +41,7 @@ def test_identify_report_contract(mounts_files: dict[str, Path], tmp_path: Path)
         assert c["damping"]["value"] == pytest.approx(d, rel=0.15)
         lo, hi = c["stiffness"]["ci"]
         assert lo < c["stiffness"]["value"] < hi and c["stiffness"]["std_error"] > 0
-    assert rep["checks"] == {"passed": True, "items": []}
+    assert rep["checks"] == {"passed": True, "decision_rule": "guarded", "items": []}
     # stdout is not a terminal here: plain tab-separated lines
     rows = [ln.split("\t") for ln in stdout.strip().splitlines()]
     assert rows[0][:5] == ["connection", "type", "dofs", "parameter", "value"]
@@ -65,7 +65,8 @@ def test_per_line_and_summary_csv(mounts_files: dict[str, Path], tmp_path: Path)
     assert code == 0 and stdout == ""
     rows = list(csv.DictReader(io.StringIO((tmp_path / "l.csv").read_text())))
     assert list(rows[0]) == ["frequency [Hz]", "connection", "stiffness [N/m]", "damping [N s/m]",
-                             "stiffness_std [N/m]", "damping_std [N s/m]", "weight [1]", "used", "excluded"]
+                             "stiffness_std [N/m]", "damping_std [N s/m]", "weight [1]", "used", "excluded",
+                             "connection_reliable"]
     assert len(rows) == 400 * 2
     import numpy as np
 
@@ -232,11 +233,13 @@ def test_check_command(mounts_files: dict[str, Path], tmp_path: Path) -> None:
     code, out, _ = run("check", toml, "--junit", junit, "--json", tmp_path / "c.json")
     assert code == 2  # one dataset invalid; the others still ran
     root = ET.parse(junit).getroot()
-    suite = root.find("testsuite")
-    cases = suite.findall("testcase")
-    assert int(suite.get("tests")) == len(cases) == 2 + 3 + 1
-    assert int(suite.get("failures")) == len([c for c in cases if c.find("failure") is not None]) == 1
-    assert int(suite.get("errors")) == len([c for c in cases if c.find("error") is not None]) == 1
+    suites = root.findall("testsuite")  # one per dataset
+    assert [s.get("name") for s in suites] == ["good", "drifted", "broken"]
+    cases = root.findall(".//testcase")
+    assert int(root.get("tests")) == len(cases) == 2 + 3 + 1
+    assert [int(s.get("tests")) for s in suites] == [2, 3, 1]
+    assert int(root.get("failures")) == len([c for c in cases if c.find("failure") is not None]) == 1
+    assert int(root.get("errors")) == len([c for c in cases if c.find("error") is not None]) == 1
     assert "gone.h5" in cases[-1].find("error").get("message")
     assert "FAIL" in out and "ERROR" in out
     full = json.loads((tmp_path / "c.json").read_text())

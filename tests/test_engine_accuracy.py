@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from frfid.engine import Connection, identify
+from frfid.errors import InputError
 from frfid.frf import FRFData
 from frfid.simulate import Structure, add_noise, to_frfdata
 from frfid.units import make_units
@@ -284,9 +285,12 @@ def test_connected_measured_at_more_dofs_than_free() -> None:
     f = conn.frequency
     d = ["3Z+", "11Z+", "19Z+"]
     free = to_frfdata(f, s.receptance(f, d), d, source="free3")
-    res = identify(conn, free)  # default connections: the DOFs both states share
+    with pytest.raises(InputError, match=r"7Z\+, 15Z\+ are measured in the connected state only"):
+        identify(conn, free)  # default connections: grounding the shared DOFs would drop two silently
+    res = identify(conn, free, [Connection.ground(x) for x in d])  # named: the others are listed as not used
     assert [c.name for c in res.connections] == ["3Z+", "11Z+", "19Z+"]
     assert rel(res["3Z+"]["stiffness"].value, 2e5) < 1e-3
+    assert set(res.ignored_dofs) == {"7Z+", "15Z+"}
 
 
 def test_extra_dofs_option_over_determines() -> None:

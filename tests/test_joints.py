@@ -437,5 +437,8 @@ def test_diagonal_joint_warns_about_coupling_it_leaves_out(tmp_path: Path, noise
         code, out, err = run("identify", tmp_path / "conn.h5", tmp_path / "fa.h5", tmp_path / "fb.h5", "--joint",
                              "21:101", "--format", "json")
         assert code == 0, err
-        warned = any("--joint-matrix full" in w for w in json.loads(out)["warnings"])
+        rep = json.loads(out)
+        diagnosis = rep["diagnosis"] or {}
+        warned = any("--joint-matrix full" in w for w in [*rep["warnings"], *diagnosis.get("explains", [])])
+        assert (diagnosis.get("cause") == "coupling_missing") == coupled  # said first, as the cause
         assert warned == coupled, (noise, coupled)

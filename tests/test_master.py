@@ -64,7 +64,7 @@ def test_example_check_file_passes_with_one_case_per_band_and_parameter(tmp_path
     cases = ET.parse(junit).getroot().findall(".//testcase")
     names = [c.get("name") for c in cases]
     bands = {n.split("@")[1].split(" Hz")[0].strip() for n in names}
-    assert len(bands) >= 18 and len(names) == 2 * len(bands)  # k and η per band
+    assert len(bands) >= 15 and len(names) == 2 * len(bands)  # k and η per band, 10–315 Hz
     assert any("stiffness @ 100 Hz" in n for n in names) and any("loss_factor @ 100 Hz" in n for n in names)
 
 
@@ -76,7 +76,8 @@ def test_out_of_tolerance_band_fails(tmp_path: Path) -> None:
     assert code == 1
     root = ET.parse(junit).getroot()
     fails = root.findall(".//failure")
-    assert fails and any("by more than its interval" in f.get("message") for f in fails)
+    assert fails and any("non-conformance shown" in f.get("message") for f in fails)
+    assert {f.get("type") for f in fails} <= {"ExpectationFailed", "Inconclusive"}
     stiff = [c for c in root.findall(".//testcase") if c.get("name").startswith("3Z+.stiffness")]
     assert stiff and all(c.find("failure") is not None for c in stiff)
 
@@ -87,7 +88,7 @@ def test_db_tolerance_on_magnitude_passes_and_not_determined_fails(tmp_path: Pat
     code, out, _ = run("check", p)
     assert code == 1  # the 5–8 Hz bands have fewer than five lines: not determined, and say why
     lines = [ln.split("\t") for ln in out.strip().splitlines()[1:]]
-    failed = [ln for ln in lines if ln[-1].startswith("FAIL")]
+    failed = [ln for ln in lines if ln[-1].startswith("NOT DETERMINED")]
     assert failed and all("not determined" in ln[-1] and "fewer than 5" in ln[-1] for ln in failed)
     assert all(float(ln[2].split("@")[1].split()[0]) < 10 for ln in failed)
     assert sum(ln[-1] == "PASS" for ln in lines) >= 36
@@ -112,18 +113,51 @@ def test_bad_master_curve_files(tmp_path: Path) -> None:
     assert code == 2 and "unknown key 'smoothing'" in err
 
 
-def test_evaluate_curve_interval_rule() -> None:
-    """Outside tolerance but with an interval reaching it: pass (with a note); wholly outside: fail."""
-    def band(v: float, lo: float, hi: float) -> dict:
-        return {"f_centre": 100.0, "f_nominal": 100.0, "status": "ok", "reason": "",
-                "stiffness": {"value": v, "ci": [lo, hi]}}
+def _band(v: float, lo: float, hi: float, status: str = "ok", key: str = "stiffness") -> dict:
+    return {"f_centre": 100.0, "f_nominal": 100.0, "status": status, "reason": "", key: {"value": v, "ci": [lo, hi],
+                                                                                        "std_error": (hi - lo) / 4}}
 
+
+def test_evaluate_curve_decision_rule() -> None:
+    """A band value outside tolerance whose interval reaches it is INCONCLUSIVE, never PASS; wholly outside:
+    FAIL; wholly inside: PASS; the simple rule decides on the value."""
     from frfid.master import MasterCurve
 
-    mc = MasterCurve("m", (10.0, 1000.0), (1e5, 1e5), "stiffness", tolerance=0.1)
-    rep = {"connections": [{"name": "a", "bands": [band(1.12e5, 1.08e5, 1.16e5)]}]}
-    (item,) = evaluate_curve(rep, mc)
-    assert item["passed"] and "reaches the tolerance" in item["message"]
-    rep = {"connections": [{"name": "a", "bands": [band(1.2e5, 1.15e5, 1.25e5)]}]}
-    (item,) = evaluate_curve(rep, mc)
-    assert not item["passed"] and item["expected"] == pytest.approx([0.9e5, 1.1e5])
+    mc = MasterCurve("m", (10.0, 1000.0), (1e5, 1e5), "stiffness", tolerance=0.1)  # tolerance [0.9e5, 1.1e5]
+    cases = [((1.12e5, 1.08e5, 1.16e5), "inconclusive"), ((1.2e5, 1.15e5, 1.25e5), "fail"),
+             ((1.05e5, 1.01e5, 1.09e5), "pass"), ((1.08e5, 1.05e5, 1.11e5), "inconclusive")]
+    for (v, lo, hi), want in cases:
+        (item,) = evaluate_curve({"connections": [{"name": "a", "bands": [_band(v, lo, hi)]}]}, mc)
+        assert item["verdict"] == want and item["passed"] == (want == "pass"), (v, item["message"])
+        assert item["expected"] == pytest.approx([0.9e5, 1.1e5])
+        assert item["decision"]["interval"] == pytest.approx([lo, hi])
+    (item,) = evaluate_curve({"connections": [{"name": "a", "bands": [_band(1.08e5, 1.05e5, 1.11e5)]}]}, mc,
+                             "simple")
+    assert item["verdict"] == "pass"
+    # the issue's cases: Re k 3.399e5 against [3.036e5, 3.355e5]; eta 0.335 +- 0.55 against [0.128, 0.173]
+    mk = MasterCurve("m", (10.0, 1000.0), (3.1955e5, 3.1955e5), "stiffness", tolerance=0.05)
+    (item,) = evaluate_curve({"connections": [{"name": "a", "bands": [_band(3.399e5, 3.30e5, 3.50e5)]}]}, mk)
+    assert item["verdict"] == "inconclusive"
+    me = MasterCurve("m", (10.0, 1000.0), (3.1955e5, 3.1955e5), "stiffness", eta=(0.1505, 0.1505), tolerance=0.05,
+                     eta_tolerance=0.15)
+    band = {**_band(3.2e5, 3.19e5, 3.21e5), "loss_factor": {"value": 0.335, "ci": [-0.215, 0.885],
+                                                             "std_error": 0.27}}
+    k_item, eta_item = evaluate_curve({"connections": [{"name": "a", "bands": [band]}]}, me)
+    assert k_item["verdict"] == "pass" and eta_item["verdict"] == "inconclusive"
+    (item,) = evaluate_curve({"connections": [{"name": "a", "bands": [_band(1.05e5, 1.01e5, 1.09e5, "misfit")]}]},
+                             mc)
+    assert item["verdict"] == "unreliable"
+
+
+def test_master_curve_per_band_max_rel_ci_and_unit() -> None:
+    from frfid.master import MasterCurve
+
+    rep = {"connections": [{"name": "a", "bands": [_band(1.05e5, 1.01e5, 1.09e5)]}],
+           "bands": {"units": {"stiffness": "N/m"}}, "units": {"stiffness": "N/m"}}
+    mc = MasterCurve("m", (10.0, 1000.0), (100.0, 100.0), "stiffness", tolerance=0.1, max_rel_ci=0.03,
+                     unit="kN/m")  # the curve in kN/m: 100 kN/m
+    k_item, width = evaluate_curve(rep, mc)
+    assert k_item["verdict"] == "pass" and k_item["master"] == pytest.approx(1e5)
+    assert width["check"] == "max_rel_ci" and width["verdict"] == "fail"  # ±4e3/1.05e5 = 3.8 % > 3 %
+    mc = MasterCurve("m", (10.0, 1000.0), (100.0, 100.0), "stiffness", tolerance=0.1, max_rel_ci=0.05, unit="kN/m")
+    assert [i["verdict"] for i in evaluate_curve(rep, mc)] == ["pass", "pass"]

@@ -23,19 +23,19 @@ def test_warnings_on_stderr_in_every_format_and_quiet(mounts_files: dict[str, Pa
     swapped = [mounts_files["free_h5"], mounts_files["conn_h5"]]  # free given as connected
     for fmt in ("plain", "json", "table"):
         code, out, err = run("identify", *swapped, "--format", fmt)
-        assert code == 0, err
-        assert err.count("connected and free swapped?") == 1 + 2  # the report's warning and each connection's
-        assert "warning: 3Z+: interval not reliable:" in err
+        assert code == 1, err  # swapped states fail the run (unless --force)
+        assert err.count("look swapped") == 1 and err.startswith("warning: DIAGNOSIS: ")  # first, once
+        assert "further warnings this explains" in err  # each connection's symptom folded into one line
     code, out, err = run("identify", *swapped, "-q")
-    assert out == "" and "swapped?" in err  # -q silences stdout only
+    assert out == "" and "look swapped" in err  # -q silences stdout only
     code, out, err = run("identify", *swapped, "--format", "table")
-    assert "3Z+ ✗" in out and "interval not reliable" in out and "swapped?" in out
+    assert "3Z+ ✗" in out and "DIAGNOSIS" in out and "look swapped" in out
 
 
 def test_gates_fail_on_unreliable_and_expect_naming_no_connection_is_exit_2(mounts_files: dict[str, Path]) -> None:
     swapped = [mounts_files["free_h5"], mounts_files["conn_h5"]]
     code, out, err = run("identify", *swapped, "--expect", "k=-1e9:1e9", "--format", "plain")
-    assert code == 1 and "check failed (unreliable): 3Z+.stiffness" in out and "swapped?" in out
+    assert code == 1 and "check failed (unreliable): 3Z+.stiffness" in out and "look swapped" in out
     code, out, err = run("identify", mounts_files["conn_h5"], mounts_files["free_h5"], "--expect", "2Z+.k=1:2")
     assert code == 2 and out == "" and "no connection named '2Z+'" in err and "3Z+, 9Z+" in err
     code, _, err = run("identify", mounts_files["conn_h5"], mounts_files["free_h5"], "--expect", "m=0:1")
@@ -75,14 +75,16 @@ def test_check_summary_warnings_and_junit_system_out(mounts_files: dict[str, Pat
     code, out, _ = run("check", toml, "--junit", junit, "--json", tmp_path / "c.json")
     assert code == 2
     lines = out.strip().splitlines()
-    assert lines[-1] == "1 passed, 2 failed (2 unreliable), 1 error (3 datasets)"
-    assert any(ln.startswith("warning: swapped: ") and "swapped?" in ln for ln in lines)
+    assert lines[-1] == "1 passed, 3 failed (2 unreliable), 1 error (3 datasets)"  # the set-up item fails too
+    assert any(ln.startswith("swapped\t\tstates_swapped\t") and "look swapped" in ln for ln in lines)
     assert sum("UNRELIABLE" in ln for ln in lines if ln.count("\t") == 5) == 2
-    cases = ET.parse(junit).getroot().find("testsuite").findall("testcase")
+    root = ET.parse(junit).getroot()
+    cases = root.findall(".//testcase")
     fails = [c.find("failure") for c in cases if c.find("failure") is not None]
-    assert len(fails) == 2 and {f.get("type") for f in fails} == {"UnreliableInterval"}
-    outs = [c.find("system-out").text for c in cases if c.find("system-out") is not None]
-    assert any("swapped?" in t for t in outs)
+    assert len(fails) == 3 and [f.get("type") for f in fails] == ["ExpectationFailed", "UnreliableInterval",
+                                                                  "UnreliableInterval"]
+    outs = [s.find("system-out").text for s in root.findall("testsuite") if s.find("system-out") is not None]
+    assert any("look swapped" in t for t in outs)
     full = json.loads((tmp_path / "c.json").read_text())
     good = full["datasets"][0]["report"]["connections"][0]["stiffness"]
     assert good["total"]["components"]["calibration"] == pytest.approx(0.01 * good["value"], rel=1e-9)
@@ -145,6 +147,7 @@ def test_batch_prints_each_distinct_warning_once(mounts_files: dict[str, Path], 
     manifest = tmp_path / "m.txt"
     manifest.write_text(line * 2)
     code, out, err = run("batch", manifest)
-    assert code == 0 and len(out.strip().splitlines()) == 2
-    assert err.count("warning: manifest line 1: every stiffness and damping is negative") == 1
-    assert "manifest line 2" not in err  # the same messages again: not repeated
+    assert code == 1 and len(out.strip().splitlines()) == 2  # swapped states fail each line's set-up check
+    assert err.count("warning: manifest line 1: DIAGNOSIS: the connected and free states look swapped") == 1
+    assert "warning: manifest line 2" not in err  # the same warnings again: not repeated
+    assert err.count("check failed: manifest line 2: ") == err.count("check failed: manifest line 1: ") == 1

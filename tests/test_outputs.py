@@ -318,7 +318,7 @@ def test_junit_with_control_characters_in_names_is_valid_xml(work: Path) -> None
 def test_max_rel_ci_inf_is_no_limit(work: Path) -> None:
     good = [work / "good.uff", work / "good_free.uff"]
     rep = json.loads(run_cli("identify", *good, "--max-rel-ci", "inf", "--format", "json").stdout)
-    assert rep["checks"] == {"passed": True, "items": []}
+    assert rep["checks"] == {"passed": True, "decision_rule": "guarded", "items": []}
     out = run_cli("identify", *good, "--max-rel-ci", "nan")
     assert out.code == 2 and "must be > 0" in out.stderr
     # a check file switches a default limit off for one dataset; the other keeps it (and fails it)
@@ -329,7 +329,7 @@ def test_max_rel_ci_inf_is_no_limit(work: Path) -> None:
     checked = run_cli("check", work / "lab.toml", "--json", work / "c.json")
     assert checked.code == 1
     by_name = {d["name"]: d for d in json.loads((work / "c.json").read_text())["datasets"]}
-    assert by_name["off"]["report"]["checks"] == {"passed": True, "items": []}
+    assert by_name["off"]["report"]["checks"] == {"passed": True, "decision_rule": "guarded", "items": []}
     assert not by_name["on"]["report"]["checks"]["passed"]
     m = _manifest(work, 2)
     batch = run_cli("batch", m, "--max-rel-ci", "inf")

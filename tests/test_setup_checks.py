@@ -24,9 +24,14 @@ PAIR = "11Z+:101Z+"
 SETUP_WORDS = ("missing or misplaced", "swapped", "does not describe", "not determined")
 
 
+DIAGNOSES = ("states_swapped", "scale_factor", "coupling_missing", "rotations_unmeasured")
+
+
 def _alarms(res) -> list[str]:
-    """Everything a correct set-up must not say: unreliable intervals, set-up warnings, undetermined values."""
-    out = [f"{c.name}: {r}" for c in res.connections for r in c.reasons]
+    """Everything a correct set-up must not say: unreliable intervals, set-up warnings, undetermined values, a
+    diagnosis."""
+    out = [f"diagnosis: {res.diagnosis.cause}"] if res.diagnosis is not None else []
+    out += [f"{c.name}: {r}" for c in res.connections for r in c.reasons]
     out += [w for w in res.warnings if any(s in w for s in SETUP_WORDS)]
     out += [f"{c.name}: {k} not determined" for c in res.connections for k, v in c.parameters.items()
             if not np.isfinite(v.std_error)]
@@ -40,6 +45,14 @@ def _report(res) -> dict:
     return build_report(res, {}, IdentifyOptions().settings(), ReportUnits())
 
 
+def _each_diagnosis_rare(hits: list, runs: int = 100) -> None:
+    """Each diagnosis (:data:`DIAGNOSES`) in at most 2 % of the runs of a correct set-up."""
+    for cause in DIAGNOSES:
+        n = sum(any(a == f"diagnosis: {cause}" for a in alarms) for _, alarms in hits)
+        print(f"diagnosis {cause}: {n} of {runs}")
+        assert n <= 0.02 * runs, (cause, hits)
+
+
 # ------------------------------------------------------------------------------------------ false alarms
 def test_false_alarms_grounded_relative_noise() -> None:
     rng = np.random.default_rng(11)
@@ -51,6 +64,7 @@ def test_false_alarms_grounded_relative_noise() -> None:
             hits.append((i, _alarms(res)))
     print("false alarms:", len(hits), hits[:3])
     assert len(hits) <= 5, hits
+    _each_diagnosis_rare(hits)
 
 
 def test_false_alarms_grounded_coherence_noise() -> None:
@@ -64,6 +78,7 @@ def test_false_alarms_grounded_coherence_noise() -> None:
             hits.append((i, _alarms(res)))
     print("false alarms:", len(hits), hits[:3])
     assert len(hits) <= 5, hits
+    _each_diagnosis_rare(hits)
 
 
 def test_false_alarms_with_noise_correlated_between_lines() -> None:
@@ -95,6 +110,7 @@ def test_false_alarms_with_noise_correlated_between_lines() -> None:
             hits.append((i, _alarms(res)))
     print("false alarms:", len(hits), hits[:3])
     assert len(hits) <= 5, hits
+    _each_diagnosis_rare(hits)
 
 
 def test_false_alarms_pair_found_from_the_data() -> None:
@@ -113,6 +129,7 @@ def test_false_alarms_pair_found_from_the_data() -> None:
                    for w in res.warnings)
     print("false alarms:", len(hits), hits[:3])
     assert len(hits) <= 5, hits
+    _each_diagnosis_rare(hits)
 
 
 # ------------------------------------------------------------------------------------------ forgotten --pair
@@ -187,7 +204,8 @@ def test_normal_matrix_scaling_and_undetermined_parameters() -> None:
 def test_swapped_files_are_flagged_and_fail_gates() -> None:
     conn, free = two_mounts(noise=0.01, seed=3, n_lines=200)
     res = identify(free, conn, GROUNDS)
-    assert any("connected and free swapped?" in w for w in res.warnings)
+    assert res.diagnosis is not None and res.diagnosis.cause == "states_swapped" and res.diagnosis.blocking
+    assert "look swapped" in res.diagnosis.headline and "N/m" in res.diagnosis.headline
     assert all(not c.interval_reliable for c in res.connections)
     got = evaluate(_report(res), [parse_expectation("k=-1e9:1e9")])
     assert not got["passed"] and {i["verdict"] for i in got["items"]} == {"unreliable"}
@@ -268,8 +286,15 @@ def test_smooth_distortion_marks_the_interval_unreliable() -> None:
     for c in res.connections:
         assert not c.interval_reliable and "stiffness" in c.unreliable
         assert any(r.startswith("systematic misfit of stiffness") for r in c.reasons)
+    # the spread of the blocks' estimates bounds the systematic error: the true value lies within the decision
+    # interval, a wide range passes on it, and a range the bound straddles is not decided
+    for c in res.connections:
+        k, bound = c.parameters["stiffness"], c.systematic["stiffness"]["bound"]
+        assert k.ci[0] - bound <= TRUTH[c.name][0] <= k.ci[1] + bound
     got = evaluate(_report(res), [parse_expectation("k=1e5:1e6")], [parse_max_rel_ci("k=0.5")])
-    assert {i["verdict"] for i in got["items"]} == {"unreliable"}
+    assert {i["verdict"] for i in got["items"]} == {"pass"}
+    tight = [parse_expectation(f"{n}.k={k * 0.9995}:{k * 1.0005}") for n, (k, _) in TRUTH.items()]
+    assert {i["verdict"] for i in evaluate(_report(res), tight)["items"]} <= {"unreliable", "inconclusive"}
     clean = identify(conn, free, GROUNDS)
     assert all(c.interval_reliable for c in clean.connections)
     assert evaluate(_report(clean), [parse_expectation("k=1e5:1e6")])["passed"]
