@@ -161,3 +161,28 @@ def test_master_curve_per_band_max_rel_ci_and_unit() -> None:
     assert width["check"] == "max_rel_ci" and width["verdict"] == "fail"  # ±4e3/1.05e5 = 3.8 % > 3 %
     mc = MasterCurve("m", (10.0, 1000.0), (100.0, 100.0), "stiffness", tolerance=0.1, max_rel_ci=0.05, unit="kN/m")
     assert [i["verdict"] for i in evaluate_curve(rep, mc)] == ["pass", "pass"]
+
+
+def test_no_band_outside_its_tolerance_passes_on_the_mount_data(tmp_path: Path) -> None:
+    """The real third-octave estimates of the mount sample against its master curve with tight tolerances: every
+    band value outside the tolerance band is INCONCLUSIVE or FAIL, never PASS, and inconclusive exactly when its
+    interval reaches across a limit."""
+    from frfid.pipeline import IdentifyOptions, identify_files
+
+    run_ = identify_files(ROOT / "sample_data" / "mount_conn.uff", [ROOT / "sample_data" / "mount_free.uff"],
+                          IdentifyOptions(ground=("3Z+", "19Z+"), bands="third-octave"))
+    curve = load_curve(ROOT / "examples" / "mount-master.csv", tolerance=0.02, eta_tolerance=0.05,
+                       connection="3Z+", f_range=(10.0, 800.0))
+    items = evaluate_curve(run_.report, curve)
+    outside = [i for i in items if i["value"] is not None and not i["expected"][0] <= i["value"] <= i["expected"][1]]
+    assert outside, "tolerances this tight leave some band values outside"
+    for i in items:
+        lo, hi = i["decision"]["interval"] or (None, None)
+        if lo is None:
+            continue
+        inside = i["expected"][0] <= lo and hi <= i["expected"][1]
+        beyond = hi < i["expected"][0] or lo > i["expected"][1]
+        want = "pass" if inside else "fail" if beyond else "inconclusive"
+        assert i["verdict"] == want, i["message"]
+    assert all(i["verdict"] in ("inconclusive", "fail") for i in outside)
+    assert {i["verdict"] for i in items} >= {"pass", "inconclusive"}

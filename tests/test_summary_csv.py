@@ -29,7 +29,7 @@ def test_each_row_gets_the_warnings_that_concern_it(tmp_path: Path) -> None:
     assert rows[("3Z+", "stiffness")]["warnings"] == "" and rows[("19Z+", "damping")]["warnings"] == ""
 
 
-def test_connection_and_run_warnings_reach_every_row() -> None:
+def test_connection_warnings_on_their_rows_and_run_warnings_once() -> None:
     est = {"value": 1.0, "ci": [0.5, 1.5], "std_error": 0.25}
     report = {"inputs": {"connected": {"path": "lab/conn.uff"}}, "units": {"stiffness": "N/m", "damping": "N s/m"},
               "lines": {"used": 9, "total": 10}, "warnings": ["the fit's residuals are 3× the noise"],
@@ -37,7 +37,10 @@ def test_connection_and_run_warnings_reach_every_row() -> None:
                                "warnings": ["stiffness estimate is not positive", "near a rigid-body mode"]}]}
     rows = list(csv.DictReader(io.StringIO(summary_csv(report))))
     assert [r["dataset"] for r in rows] == ["lab/conn.uff"] * 2
-    assert rows[0]["warnings"] == ("stiffness estimate is not positive | near a rigid-body mode | "
-                                   "the fit's residuals are 3× the noise")
-    assert rows[1]["warnings"] == "near a rigid-body mode | the fit's residuals are 3× the noise"
+    assert rows[0]["warnings"] == "stiffness estimate is not positive | near a rigid-body mode"
+    assert rows[1]["warnings"] == "near a rigid-body mode"
+    assert [r["run_warnings"] for r in rows] == ["the fit's residuals are 3× the noise", ""]  # once, not per row
+    report["diagnosis"] = {"headline": "the states look swapped"}
+    assert next(csv.DictReader(io.StringIO(summary_csv(report))))["run_warnings"].startswith(
+        "DIAGNOSIS: the states look swapped | ")
     assert next(csv.DictReader(io.StringIO(summary_csv(report, "set 7"))))["dataset"] == "set 7"
