@@ -214,12 +214,12 @@ def _master_curves(value: Any, p: Path, text: str, line: int, where: str, proble
                                  "must be a connection name", p)
             settings["connection"] = t["connection"]
         if "unit" in t:
-            from frfid.checks import _unit_si
+            from frfid.checks import unit_measure
 
             try:
                 if not isinstance(t["unit"], str):
                     raise ValueError(f"master_curve unit must be a unit name such as \"kN/m\", got {t['unit']!r}")
-                _unit_si(t["unit"], "unit")
+                unit_measure(t["unit"], "unit")
             except ValueError as exc:
                 raise InputError(f"line {_line_of(text, 'unit', line)}: {where}: {exc}", p) from None
             settings["unit"] = t["unit"]

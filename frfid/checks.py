@@ -91,12 +91,13 @@ def _bound(text: str, whole: str) -> tuple[float | None, str | None]:
         raise ValueError(f"range {whole!r} is not LO:HI (e.g. 9.5e5:1.05e6 or 950kN/m:1050kN/m)")
     unit = (m.group("unit") or "").strip() or None
     if unit is not None:
-        _unit_si(unit, whole)
+        unit_measure(unit, whole)
     return float(m.group("num")), unit
 
 
-def _unit_si(unit: str, where: str) -> Any:
-    """The parsed unit (:func:`frfid.units.parse_unit`); ValueError when it is not a unit frfid knows."""
+def unit_measure(unit: str, where: str) -> Any:
+    """``unit`` parsed (:func:`frfid.units.parse_unit`, a :class:`frfid.units.Measure`); ValueError naming
+    ``where`` when it is not a unit frfid knows."""
     from frfid.units import AmbiguousUnitError, parse_unit
 
     try:
@@ -118,8 +119,12 @@ def parse_range_with_unit(text: str) -> tuple[float, float, str | None]:
     hi, hi_unit = _bound(hi_text, text)
     if lo is None and hi is None:
         raise ValueError(f"range {text!r} is not LO:HI (e.g. 9.5e5:1.05e6)")
-    if lo_unit and hi_unit and _unit_si(lo_unit, text) != _unit_si(hi_unit, text):
-        raise ValueError(f"range {text!r}: its two bounds are in different units ({lo_unit}, {hi_unit})")
+    a, b = (unit_measure(u, text) if u else None for u in (lo_unit, hi_unit))
+    if a is not None and b is not None:
+        if a.dims != b.dims:
+            raise ValueError(f"range {text!r}: its two bounds are not of one kind ({lo_unit}, {hi_unit})")
+        if hi is not None:
+            hi = hi * b.si / a.si  # both in the first bound's unit
     low = lo if lo is not None else -math.inf
     high = hi if hi is not None else math.inf
     if low > high:
@@ -145,7 +150,7 @@ def make_expectation(key: str, low: float, high: float, unit: str | None = None)
     if not low <= high:
         raise ValueError(f"range for {key!r} has LO > HI")
     if unit is not None:
-        _unit_si(unit, key)
+        unit_measure(unit, key)
     return Expectation(name, low, high, conn.strip() or None, unit)
 
 
@@ -383,7 +388,7 @@ def to_report_units(exp: Expectation, report_unit: str) -> tuple[float, float]:
         return exp.low, exp.high
     from frfid.units import parse_unit
 
-    mine = _unit_si(exp.unit, exp.label)
+    mine = unit_measure(exp.unit, exp.label)
     theirs = parse_unit(report_unit) if report_unit not in ("1", "") else parse_unit("1")
     if theirs is None:
         raise InputError(f"--expect {exp.label}: the report's unit {report_unit!r} is not one a range in "

@@ -122,6 +122,8 @@ def test_ranges_with_units_and_the_unit_hint() -> None:
     assert parse_range_with_unit("200kN/m:300kN/m") == (200.0, 300.0, "kN/m")
     assert parse_range_with_unit("200e3:300e3") == (2e5, 3e5, None)
     assert parse_range_with_unit("200:300 kN/m") == (200.0, 300.0, "kN/m")
+    lo, hi, unit = parse_range_with_unit("200kN/m:0.3MN/m")  # each bound in its own unit: both in the first's
+    assert (lo, unit) == (200.0, "kN/m") and hi == pytest.approx(300.0)
     for bad in ("200kN/m:300N", "200 furlongs:300", "k:"):
         with pytest.raises(ValueError):
             parse_range_with_unit(bad)
