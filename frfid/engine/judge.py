@@ -2,8 +2,14 @@
 written by the check that knows why (:mod:`frfid.engine.setup_checks` holds the statistics and thresholds).
 
 Order matters for the report: per connection, systematic misfit, band consistency, a missing connection beside
-it, swapped states, a wrong quantity, then the magnitude-only bias; run-wide, missing connections, swapped
-states, a wrong quantity, the model's misfit, non-circular noise, correlated residuals, few usable lines.
+it, a wrong quantity, the magnitude-only bias, then the diagnosis; run-wide, missing connections, a wrong
+quantity, the model's misfit, non-circular noise, correlated residuals, few usable lines.
+
+Then, where the data allow, a bound on the systematic error behind each bounded reason
+(:func:`systematic_bounds`: decisions widen the interval by it, :func:`frfid.checks.decision_interval`), and the
+one cause that explains what the checks found (:func:`diagnose`: states swapped, a scale factor between them, a
+diagonal joint missing its coupling, a joint's rotations not measured), reported first with the warnings it
+explains folded under it.
 """
 
 from __future__ import annotations
