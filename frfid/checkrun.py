@@ -75,7 +75,8 @@ def verdict_rows(outcomes: list[dict[str, Any]]) -> list[tuple[str, ...]]:
             lo = -math.inf if lo is None else lo
             hi = math.inf if hi is None else hi
             if item["check"] in ("range", "master_curve") and "unit" in item:
-                iv = dec.get("interval") if dec.get("rule", "guarded") == "guarded" else dec.get("statistical")
+                iv = dec.get("interval") if dec.get("rule", "guarded") == "guarded" else \
+                    (dec.get("total") or dec.get("statistical"))
                 value, scale = shown(item.get("value"), tuple(iv) if iv else None, item["unit"])
                 rng = range_text(lo, hi, scale)
             elif item["check"] == "max_rel_ci":
