@@ -15,6 +15,7 @@ import numpy as np
 from frfid.dof import DOF, parse_dof
 from frfid.errors import InputError
 from frfid.units import SI_RECEPTANCE, Units
+from frfid.windows import WINDOW_NAMES, canonical
 
 Quantity = Literal["receptance", "mobility", "accelerance"]
 QUANTITIES: tuple[str, ...] = ("receptance", "mobility", "accelerance")
@@ -67,6 +68,15 @@ class FRFData:
         Things the reader or a conversion did that a user should know.
     averages
         Number of averages behind the FRF estimate, when the file says.
+    window
+        Analysis window of the FRF estimate when the file says (``"hann"``, ``"flattop"``, ``"rect"`` — none, or a
+        leakage-free excitation —, ``"exponential"``); None: not stated (:mod:`frfid.windows`).
+    window_tau
+        Time constant of an exponential window, s (``w(t) = e^{−t/τ}``).
+    records
+        Repeated measurements of the same pairs (repeated runs or impacts): every record's FRFs in SI units and the
+        same quantity, ``(R, n_lines, n_resp, n_ref)``, NaN where ``values`` is; ``values`` holds their mean. None:
+        one measurement.
     """
 
     frequency: np.ndarray
@@ -81,6 +91,9 @@ class FRFData:
     notices: list[str] = field(default_factory=list)
     averages: int | None = None
     function_types: dict[str, int] = field(default_factory=dict)
+    window: str | None = None
+    window_tau: float | None = None
+    records: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         self.frequency = np.asarray(self.frequency, dtype=np.float64)
@@ -133,6 +146,39 @@ class FRFData:
                 raise InputError(f"coherence outside [0, 1] ({fin.min():g} … {fin.max():g})", self.source)
             if fin.size and (fin.min() < 0.0 or fin.max() > 1.0):
                 self.coherence = np.where(np.isnan(c), c, np.clip(c, 0.0, 1.0))
+        self._check_window()
+        if self.records is not None:
+            self._check_records(nan)
+
+    def _check_window(self) -> None:
+        """A window frfid knows, and an exponential window's time constant (positive, finite, seconds)."""
+        if self.window is None:
+            return
+        self.window = canonical(self.window)
+        if self.window not in WINDOW_NAMES:
+            raise InputError(f"unknown analysis window {self.window!r} (expected one of {', '.join(WINDOW_NAMES)})",
+                             self.source)
+        if self.window == "exponential":
+            tau = self.window_tau
+            if tau is None or not (np.isfinite(tau) and tau > 0):
+                raise InputError("an exponential window needs its time constant (a positive number of seconds)",
+                                 self.source)
+
+    def _check_records(self, nan: np.ndarray) -> None:
+        """Repeated records: one more axis than ``values``, the same pairs measured, finite, at least two."""
+        r = np.asarray(self.records, dtype=np.complex128)
+        if r.ndim != 4 or r.shape[1:] != self.values.shape or r.shape[0] < 2:
+            want = ", ".join(map(str, self.values.shape))
+            raise InputError(f"repeated records have shape {r.shape}, expected (runs >= 2, {want})", self.source)
+        if (np.isnan(r) != nan[None]).any() or (~np.isfinite(r[:, ~nan])).any():
+            raise InputError("repeated records are not finite on every measured pair, or measure other pairs",
+                             self.source)
+        self.records = r
+
+    @property
+    def n_records(self) -> int:
+        """Number of repeated measurements behind ``values`` (1 without ``records``)."""
+        return 1 if self.records is None else int(self.records.shape[0])
 
     def _check_magnitudes(self, measured: np.ndarray) -> None:
         """Refuse FRF magnitudes no structure has: they come from corrupt data (e.g. byte-swapped doubles)."""
@@ -191,14 +237,16 @@ class FRFData:
             if data.n_lines == 0:
                 raise InputError("no line left after dropping 0 Hz", self.source)
         factor = receptance_factor(self.quantity, data.frequency)[:, None, None]
-        return replace(data, values=data.values * factor, quantity="receptance", notices=notices)
+        recs = None if data.records is None else data.records * factor[None]
+        return replace(data, values=data.values * factor, quantity="receptance", notices=notices, records=recs)
 
     def select_lines(self, mask_or_index: np.ndarray) -> FRFData:
         """A copy restricted to some frequency lines (boolean mask or index array)."""
         idx = np.asarray(mask_or_index)
         coh = None if self.coherence is None else self.coherence[idx]
+        recs = None if self.records is None else self.records[:, idx]
         return replace(self, frequency=self.frequency[idx], values=self.values[idx], coherence=coh,
-                       notices=list(self.notices))
+                       notices=list(self.notices), records=recs)
 
     def select_band(self, fmin: float, fmax: float) -> FRFData:
         """A copy with the lines in ``[fmin, fmax]`` Hz."""
@@ -347,9 +395,21 @@ def block_diagonal(datasets: Sequence[FRFData]) -> FRFData:
             coh[:, r0:r0 + nr, c0:c0 + nc] = ds.coherence
         r0, c0 = r0 + nr, c0 + nc
     notices = [n_ for ds in datasets for n_ in ds.notices]
+    runs = {ds.n_records for ds in datasets}
+    records = None
+    if len(runs) == 1 and first.records is not None:  # every substructure repeated as often: join the records
+        records = np.zeros((first.n_records, *values.shape), dtype=np.complex128)
+        r0 = c0 = 0
+        for ds in datasets:
+            nr, nc = len(ds.responses), len(ds.references)
+            records[:, :, r0:r0 + nr, c0:c0 + nc] = ds.records
+            r0, c0 = r0 + nr, c0 + nc
+    windows = {(ds.window, ds.window_tau) for ds in datasets}
+    window, tau = windows.pop() if len(windows) == 1 else (None, None)
     return FRFData(first.frequency, values, responses, references, first.quantity, first.units, coh,
                    " + ".join(ds.source for ds in datasets), first.format, notices,
-                   min((ds.averages for ds in datasets if ds.averages), default=None))
+                   min((ds.averages for ds in datasets if ds.averages), default=None), window=window,
+                   window_tau=tau, records=records)
 
 
 # ---------------------------------------------------------------------- what every reader checks the same way

@@ -320,10 +320,15 @@ def noise_with_coherence(H: np.ndarray, level: float, floor: float, averages: in
     ``(1 − γ²) / (γ² n_avg) |Ĥ|²`` gives back ``σ²`` (from measured data, ``(1 − γ̂²)/γ̂² |Ĥ|²`` estimates the
     noise-to-input spectral ratio whatever ``|H|``; computing ``γ²`` from the exact ``H`` instead would make
     floor-dominated lines look far noisier than they are).
+
+    The relative part is what noise on the force channel gives an H1 estimate: a random error of relative variance
+    ``ε / n_avg`` with ``ε = n_avg level²`` the force noise-to-signal power ratio, which H1 never has without its
+    bias — the estimate is low by ``1 + ε`` (:mod:`frfid.engine.h1bias`). The returned FRF carries that bias, as an
+    analyser's would.
     """
     var = level**2 * np.abs(H) ** 2 + floor**2
     n = (rng.standard_normal(H.shape) + 1j * rng.standard_normal(H.shape)) * np.sqrt(var / 2.0)
-    Hn = H + n
+    Hn = H / (1.0 + averages * level**2) + n
     p = np.abs(Hn) ** 2
     coh = p / np.maximum(p + averages * var, 1e-300)
     return Hn, coh
@@ -331,13 +336,15 @@ def noise_with_coherence(H: np.ndarray, level: float, floor: float, averages: in
 
 def to_frfdata(frequency_hz: np.ndarray, H: np.ndarray, dofs: Sequence[str | DOF], *, quantity: str = "receptance",
                units: Units | None = None, coherence: np.ndarray | None = None, source: str = "<simulated>",
-               averages: int | None = None) -> FRFData:
+               averages: int | None = None, window: str | None = "rect") -> FRFData:
     """Wrap a simulated receptance matrix (in ``units``, default SI) as :class:`FRFData` of a quantity.
 
     ``H`` is receptance in file units; it is converted to SI and to ``quantity`` (mobility jωH, accelerance
     −ω²H); ``units`` names the file units for that quantity (e.g. ``make_units("in", "lbf", "receptance")``).
     Entries at rotational DOFs are in the units' angle (rad) per force, length per moment (force × length), or
-    angle per moment, and convert per entry (:mod:`frfid.dofunits`).
+    angle per moment, and convert per entry (:mod:`frfid.dofunits`). ``window``: the analysis window behind
+    the FRFs (``FRFData.window``); simulated transfer functions have none (``"rect"``: nothing smoothed them),
+    an estimate from simulated frames has its own (:mod:`frfid.shaker`), None leaves it unknown.
     """
     units = units or make_units(SI_RESPONSE[quantity], "N", quantity)
     w = 2 * np.pi * np.asarray(frequency_hz, dtype=float)[:, None, None]
@@ -349,4 +356,4 @@ def to_frfdata(frequency_hz: np.ndarray, H: np.ndarray, dofs: Sequence[str | DOF
         if problems:
             raise ValueError(f"units of rotational entries not known: {', '.join(problems)}")
     return FRFData(np.asarray(frequency_hz, float), H * factor * to_si, dofs, dofs, quantity, units,
-                   coherence, source, "memory", [], averages)
+                   coherence, source, "memory", [], averages, window=window)

@@ -14,7 +14,7 @@ import numpy as np
 
 from frfid.engine import Connection, identify
 from frfid.frf import FRFData
-from frfid.shaker import ShakerTest, extended_grid
+from frfid.shaker import ShakerTest
 from frfid.simulate import Structure, steel_bar
 
 LAB = 0.03
@@ -37,22 +37,31 @@ class ShakerCase:
     options: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        fe = extended_grid(self.frequency)
-        self._exact = ([self.connected.receptance(fe, self.dofs)] +
-                       [s.receptance(fe, d) for s, d in self.free_parts])
+        self._exact: dict[tuple, list[np.ndarray]] = {}
         self._floors: dict[tuple[str, float], float] = {}
 
-    def draw(self, test: ShakerTest, rng: np.random.Generator) -> tuple[FRFData, list[FRFData]]:
-        """One shaker test of both states (the same sensors: the same absolute noise floor)."""
+    def exact(self, test: ShakerTest) -> list[np.ndarray]:
+        """Exact receptances of the connected state and each free part on the test's grid (computed once)."""
+        key = (test.excitation, test.pad, test.averages if test.excitation == "random" else 0)
+        if key not in self._exact:
+            f = self.frequency
+            self._exact[key] = ([test.exact(self.connected, f, self.dofs)] +
+                                [test.exact(s, f, d) for s, d in self.free_parts])
+        return self._exact[key]
+
+    def draw(self, test: ShakerTest, rng: np.random.Generator, repeats: int = 1) -> tuple[FRFData, list[FRFData]]:
+        """One shaker test of both states (the same sensors: the same absolute noise floor); ``repeats`` runs of
+        each state kept as its records."""
         key = (test.quantity, test.response_noise)
         if key not in self._floors:
             self._floors[key] = test.floor_for([s for s, _ in self.free_parts], [d for _, d in self.free_parts],
                                                self.frequency)
         floor = self._floors[key]
         f = self.frequency
-        conn = test.measure_receptance(self._exact[0], f, self.dofs, rng, floor, f"{self.name}_conn")
-        frees = [test.measure_receptance(H, f, d, rng, floor, f"{self.name}_free{i}")
-                 for i, (H, (_, d)) in enumerate(zip(self._exact[1:], self.free_parts, strict=True))]
+        exact = self.exact(test)
+        conn = test.measure_receptance(exact[0], f, self.dofs, rng, floor, f"{self.name}_conn", repeats)
+        frees = [test.measure_receptance(H, f, d, rng, floor, f"{self.name}_free{i}", repeats)
+                 for i, (H, (_, d)) in enumerate(zip(exact[1:], self.free_parts, strict=True))]
         return conn, frees
 
 
