@@ -30,12 +30,13 @@ from pathlib import Path
 from typing import Any
 
 from frfid.checks import Expectation, make_expectation
+from frfid.engine.options import parse_force_noise, parse_window
 from frfid.errors import InputError
 from frfid.pipeline import MODELS, IdentifyOptions
 
 OPTION_KEYS = {"ground", "pair", "band", "exclude", "model", "confidence", "averages", "quantity", "units",
                "h5_frf", "h5_freq", "h5_dofs", "common_lines", "robust", "bootstrap", "noise", "covariance",
-               "max_rel_ci", "calibration", "type_b", "bands", "joint", "joint_matrix"}
+               "max_rel_ci", "calibration", "type_b", "bands", "joint", "joint_matrix", "force_noise", "window"}
 DATASET_KEYS = OPTION_KEYS | {"name", "connected", "free", "expect", "master_curve"}
 MASTER_KEYS = {"file", "connection", "range", "tolerance", "tolerance_db", "eta_tolerance"}
 
@@ -299,8 +300,8 @@ def _options(table: dict[str, Any], base: IdentifyOptions, text: str, line: int,
                 raise bad('"si" or "file"')
             changes[key] = value
         elif key == "noise":
-            if value not in ("auto", "coherence", "floor", "relative"):
-                raise bad('"auto", "coherence", "floor" or "relative"')
+            if value not in ("auto", "repeats", "coherence", "floor", "relative"):
+                raise bad('"auto", "repeats", "coherence", "floor" or "relative"')
             changes[key] = value
         elif key == "covariance":
             if value not in ("empirical", "model"):
@@ -313,6 +314,21 @@ def _options(table: dict[str, Any], base: IdentifyOptions, text: str, line: int,
         elif key in ("h5_frf", "h5_freq", "h5_dofs"):
             if not isinstance(value, str):
                 raise bad("a dataset name")
+            changes[key] = value
+        elif key == "force_noise":  # a power ratio (0.001) or a level in dB ("-30dB")
+            if isinstance(value, bool) or not isinstance(value, (int, float, str)):
+                raise bad('a power ratio such as 0.001, or a level such as "-30dB"')
+            try:
+                changes[key] = parse_force_noise(value)
+            except InputError:
+                raise bad('a power ratio in [0, 1) such as 0.001, or a level such as "-30dB"') from None
+        elif key == "window":
+            if not isinstance(value, str):
+                raise bad('a window name: "hann", "flattop", "rect", "none" or "exponential:TAU"')
+            try:
+                parse_window(value)
+            except InputError:
+                raise bad('"hann", "flattop", "rect", "none" or "exponential:TAU" (TAU in s)') from None
             changes[key] = value
         elif key == "calibration":
             # a number (same sensors in both states), or per state: {shared = .., connected = .., free = ..}

@@ -147,9 +147,17 @@ def identify_options(fn: Callable[..., Any]) -> Callable[..., Any]:
         click.option("--averages", type=click.IntRange(1), help="Number of averages behind the FRFs, for the "
                                                                 "coherence noise model; overrides what the files "
                                                                 "say (the report's notices say so)."),
-        click.option("--noise", type=click.Choice(["auto", "coherence", "floor", "relative"]), default="auto",
-                     show_default=True, help="Noise model: from coherence when both files carry it, else floor "
-                                             "(relative + additive, estimated from the FRFs); relative: ∝ |H|."),
+        click.option("--noise", type=click.Choice(["auto", "repeats", "coherence", "floor", "relative"]),
+                     default="auto", show_default=True,
+                     help="Noise model: from the scatter of repeated runs when both states have them, else from "
+                          "coherence when both files carry it, else floor (relative + additive, estimated from "
+                          "the FRFs); relative: ∝ |H|."),
+        click.option("--repeat", multiple=True, metavar="FILE",
+                     help="Another run of the connected state's measurement (same DOFs and lines); repeatable. "
+                          "The runs' mean is used, their scatter gives the noise."),
+        click.option("--repeat-free", multiple=True, metavar="FILE",
+                     help="Another run of a free-state measurement (matched to the free file with its DOFs); "
+                          "repeatable."),
         click.option("--covariance", type=click.Choice(["empirical", "model"]), default="empirical",
                      show_default=True, help="Intervals from the fit's own residuals (correlated neighbouring "
                                              "lines and per-connection noise taken as found), or from the noise "
@@ -178,6 +186,14 @@ def identify_options(fn: Callable[..., Any]) -> Callable[..., Any]:
                      help="Further calibration uncertainty of the free state alone."),
         click.option("--type-b", type=click.FloatRange(0, 1, max_open=True), default=0.0, metavar="REL",
                      help="Other declared relative standard uncertainty (rig, installation), on every parameter."),
+        click.option("--force-noise", metavar="RATIO|DB",
+                     help="The force channel's noise-to-signal power ratio (0.001, or -30dB): every FRF is "
+                          "corrected for the H1 bias it causes. Default: estimated from the coherence where the "
+                          "files carry it; 0: no correction. See docs/noise.md."),
+        click.option("--window", metavar="hann|flattop|rect|none|exponential:TAU",
+                     help="Analysis window behind the FRFs where the files do not say (TAU in s): its smoothing "
+                          "of the FRFs is undone. Default: as the files say; unknown: a Hann window's smoothing "
+                          "is carried as an uncertainty."),
         click.option("--expect", multiple=True, metavar="[CONN.]PARAM=LO:HI",
                      help="Check: PARAM (k, d, m, eta) of CONN (default every connection) must lie in "
                           "[LO, HI], report units; repeatable. Unmet, not determined or an unreliable interval: "
@@ -210,7 +226,9 @@ def options_from(kw: dict[str, Any]) -> Any:
         "expect": lambda v: tuple(parse_expectation(t) for t in v),
         "max_rel_ci": lambda v: tuple(parse_max_rel_ci(t) for t in v),
         "in_situ": bool,
-        "ground": tuple, "pair": tuple, "joint": tuple,
+        "ground": tuple, "pair": tuple, "joint": tuple, "repeat": tuple, "repeat_free": tuple,
+        "force_noise": lambda v: None if v is None else _force_noise(v),
+        "window": lambda v: None if v is None else _window(v),
     }
     values: dict[str, Any] = {}
     try:
@@ -222,6 +240,27 @@ def options_from(kw: dict[str, Any]) -> Any:
     except ValueError as exc:
         raise click.BadParameter(str(exc)) from None
     return IdentifyOptions(**values)
+
+
+def _force_noise(text: str) -> float:
+    from frfid.engine.options import parse_force_noise
+    from frfid.errors import InputError
+
+    try:
+        return parse_force_noise(text)
+    except InputError as exc:
+        raise click.BadParameter(str(exc), param_hint="--force-noise") from None
+
+
+def _window(text: str) -> str:
+    from frfid.engine.options import parse_window
+    from frfid.errors import InputError
+
+    try:
+        parse_window(text)
+    except InputError as exc:
+        raise click.BadParameter(str(exc), param_hint="--window") from None
+    return text
 
 
 def _nodes(text: str | None, what: str) -> tuple[int, ...]:

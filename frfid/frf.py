@@ -479,3 +479,35 @@ def checked_coherence(values: np.ndarray, source: str | None, where: str = "") -
     if fin.size and (fin.min() < 0.0 or fin.max() > 1.0):
         return np.where(np.isnan(c), c, np.clip(c, 0.0, 1.0))
     return c
+
+
+def with_repeats(base: FRFData, others: Sequence[FRFData]) -> FRFData:
+    """``base`` with further runs of the same measurement joined as its records (``FRFData.records``): the FRFs
+    become the runs' mean. Every run must hold the same pairs on the same lines, in the same quantity.
+
+    Raises
+    ------
+    InputError
+        A run with other DOFs, pairs, lines or quantity than ``base`` (naming that run's file).
+    """
+    runs = [base.records[r] for r in range(base.n_records)] if base.records is not None else [base.values]
+    for o in others:
+        if o.quantity != base.quantity:
+            raise InputError(f"a repeated run holds {o.quantity}, {base.source} {base.quantity}", o.source)
+        check_same_grid(o, base)
+        if set(o.responses) != set(base.responses) or set(o.references) != set(base.references):
+            raise InputError(f"a repeated run must measure the DOFs of {base.source} "
+                             f"({', '.join(d.name for d in base.dofs)})", o.source)
+        rows = [o.responses.index(d) for d in base.responses]
+        cols = [o.references.index(d) for d in base.references]
+        recs = o.records if o.records is not None else o.values[None]
+        for r in recs:
+            v = r[:, rows][:, :, cols]
+            if not np.array_equal(np.isnan(v), np.isnan(base.values)):
+                raise InputError(f"a repeated run must measure the same response/reference pairs as {base.source}",
+                                 o.source)
+            runs.append(v)
+    records = np.stack(runs)
+    notices = [*base.notices, f"{base.source}: {records.shape[0]} runs of the measurement: their mean is used, their "
+                              "scatter gives the noise"]
+    return replace(base, values=records.mean(axis=0), records=records, notices=notices)

@@ -65,6 +65,10 @@ class IdentifyOptions(Options):
     side_a, side_b
         In-situ: node numbers on each side of the joints (beyond the joint nodes themselves, which the joint
         assigns); their DOFs check the in-situ condition.
+    repeat, repeat_free
+        Files of further runs of the connected state's measurement and of the free state's (each matched to the
+        free file with its DOFs): the runs' mean is identified, their scatter is the noise
+        (:func:`frfid.frf.with_repeats`).
     """
 
     ground: tuple[str, ...] = ()
@@ -82,6 +86,8 @@ class IdentifyOptions(Options):
     in_situ: bool = False
     side_a: tuple[int, ...] = ()
     side_b: tuple[int, ...] = ()
+    repeat: tuple[str, ...] = ()
+    repeat_free: tuple[str, ...] = ()
 
     def settings(self) -> dict[str, Any]:
         """The settings section of the report (what a re-run needs to give the same numbers)."""
@@ -100,10 +106,14 @@ class IdentifyOptions(Options):
             "noise_requested": self.noise,
             "covariance": self.covariance,
             "uncertainty_budget": self.uncertainty or None,
+            "force_noise": self.force_noise,
+            "window": self.window,
             "bands": self.bands,
             "joints_requested": list(self.joint),
             "joint_matrix": self.joint_matrix,
             "in_situ": self.in_situ,
+            **({"repeat": list(self.repeat), "repeat_free": list(self.repeat_free)}
+               if self.repeat or self.repeat_free else {}),
             **({"side_a": list(self.side_a), "side_b": list(self.side_b)} if self.in_situ else {}),
         }
 
@@ -285,6 +295,7 @@ def identify_files(connected: str | os.PathLike[str], free: Sequence[str | os.Pa
         raise InputError(f"unknown model {options.model!r} (use {', '.join(MODELS)})")
     conn_data = read_state(connected, options)
     free_data = [read_state(p, options) for p in free]
+    conn_data, free_data = _with_repeats(conn_data, free_data, options)
     input_notices = check_inputs(conn_data, free_data, options) if free_data else []
     conns, joints = _connections(options, conn_data, free_data)
     engine = options.engine()
@@ -324,6 +335,26 @@ def identify_files(connected: str | os.PathLike[str], free: Sequence[str | os.Pa
             report["checks"]["items"] += _clean(evaluate_curve(report, curve))
         report["checks"]["passed"] = all(i["passed"] for i in report["checks"]["items"])
     return Run(report, result, units)
+
+
+def _with_repeats(conn: FRFData, frees: list[FRFData], options: IdentifyOptions) -> tuple[FRFData, list[FRFData]]:
+    """The states with the ``repeat`` / ``repeat_free`` files' runs joined to them (each free repeat to the free
+    file whose DOFs it holds)."""
+    from frfid.frf import with_repeats
+
+    if options.repeat:
+        conn = with_repeats(conn, [read_state(p, options) for p in options.repeat])
+    if options.repeat_free:
+        runs: list[list[FRFData]] = [[] for _ in frees]
+        for p in options.repeat_free:
+            rep = read_state(p, options)
+            match = [i for i, d in enumerate(frees) if set(d.dofs) == set(rep.dofs)]
+            if len(match) != 1:
+                raise InputError("--repeat-free: the file's DOFs match " + ("none" if not match else "several") +
+                                 " of the free files", rep.source)
+            runs[match[0]].append(rep)
+        frees = [with_repeats(d, r) if r else d for d, r in zip(frees, runs, strict=True)]
+    return conn, frees
 
 
 def _connections(options: IdentifyOptions, conn_data: FRFData, free_data: Sequence[FRFData]

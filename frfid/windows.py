@@ -25,6 +25,8 @@ import math
 
 import numpy as np
 
+from frfid.errors import InputError
+
 COSINE_SUMS: dict[str, tuple[float, ...]] = {
     "rect": (1.0,),
     "hann": (0.5, 0.5),
@@ -73,3 +75,28 @@ def samples(name: str, n: int) -> np.ndarray:
     a = COSINE_SUMS[canonical(name)]
     t = np.arange(n) / n
     return sum((-1) ** j * a[j] * np.cos(2.0 * np.pi * j * t) for j in range(len(a)))
+
+
+def parse_window(text: str) -> tuple[str, float | None]:
+    """``"hann"``, ``"flattop"``, ``"rect"``/``"none"`` or ``"exponential:τ"`` (τ in s) as ``(name, τ)``.
+
+    Raises
+    ------
+    InputError
+        Another name, or an exponential window without a positive time constant.
+    """
+    name, _, arg = str(text).partition(":")
+    name = canonical(name)
+    if name not in WINDOW_NAMES:
+        raise InputError(f"unknown window {text!r} (expected hann, flattop, rect, none or exponential:TAU)")
+    if name != "exponential":
+        if arg:
+            raise InputError(f"window {name} takes no parameter (got {text!r})")
+        return name, None
+    try:
+        tau = float(arg)
+    except ValueError:
+        tau = math.nan
+    if not (math.isfinite(tau) and tau > 0):
+        raise InputError(f"an exponential window needs its time constant in s, e.g. exponential:0.25 (got {text!r})")
+    return name, tau

@@ -488,7 +488,8 @@ def _rescaled(fit: FitResult, wb: WithinBand) -> FitResult:
 
 # ---------------------------------------------------------------------------------------------------- trend
 def trend_check(ls: LineStats, h: np.ndarray, model: Model, freq_ok: np.ndarray, B: np.ndarray,
-                names: Sequence[str], line_index: np.ndarray) -> tuple[dict[str, Any], list[str]]:
+                names: Sequence[str], line_index: np.ndarray,
+                systematic: Sequence[np.ndarray] = ()) -> tuple[dict[str, Any], list[str]]:
     """Do third-octave band values of a constant model's parameters agree with the one constant?
 
     The whole-band fit's lines and weights (robust factors ``h``) are kept; each third-octave band gets its own
@@ -498,6 +499,9 @@ def trend_check(ls: LineStats, h: np.ndarray, model: Model, freq_ok: np.ndarray,
     correlates), ``χ² = Σ_b (θ_b − θ̄)² / var_b`` over bands with ≥ :data:`MIN_BAND_LINES` lines is tested against
     ``χ²_{B−1}`` (θ̄ the inverse-variance mean). A warning needs both ``p < TREND_PVALUE`` and a band value
     that differs from θ̄ by at least :data:`TREND_MIN_SPREAD` (relative) beyond its 95 % interval.
+    ``systematic``: changes of the touched entries (complex ``(n, T)``, one standard uncertainty each) of
+    estimated systematic terms (a window's smoothing carried, :mod:`frfid.engine.leakage`); each band value's
+    variance holds the square of its change (a smooth bias moves the bands apart without any noise).
 
     Returns
     -------
@@ -544,6 +548,11 @@ def trend_check(ls: LineStats, h: np.ndarray, model: Model, freq_ok: np.ndarray,
     # the band values' variances, once per part (only the diagonal is used)
     var_all = {id(part): s2 * inflation * np.einsum("ij,jk,ik->i", part.Ninv, part.M, part.Ninv)
                for part, s2 in ((fr, scales[0]), (fi, scales[1]))}
+    for dz in systematic:  # each band value's change by the systematic term, squared
+        wz = ls.w * dz
+        alt = replace(ls, z=dz, y=wz.real @ B + 1j * (wz.imag @ B))
+        var_all[id(fr)] = var_all[id(fr)] + fit_part(alt, hh, phi, "re", with_m=False).theta.reshape(-1) ** 2
+        var_all[id(fi)] = var_all[id(fi)] + fit_part(alt, hh, psi, "im", with_m=False).theta.reshape(-1) ** 2
     for e, name in enumerate(names):
         row: dict[str, Any] = {}
         for key, part in (("stiffness", fr), ("other", fi)):
@@ -580,8 +589,10 @@ def trend_check(ls: LineStats, h: np.ndarray, model: Model, freq_ok: np.ndarray,
 def trend_stage(f: Fitted, diag: dict) -> list[str]:
     """Does one constant describe the data? The band values of the whole-band fit against its constant
     (:func:`trend_check`), into ``diag["frequency_trend"]``; its warnings."""
+    zb = f.scan.zbias
     trend, warnings = trend_check(f.stats, f.fit.h, f.model, f.problem.frequency[f.ok], f.problem.patterns.B,
-                                  [c.name for c in f.problem.connections], f.ok)
+                                  [c.name for c in f.problem.connections], f.ok,
+                                  () if zb is None else (zb[f.ok],))
     diag["frequency_trend"] = trend
     return warnings
 

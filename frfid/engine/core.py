@@ -14,7 +14,7 @@ entries by weighted least squares with first-order propagated noise. The stages,
 :mod:`~.perline`              per-line estimates
 :mod:`~.diagnostics`          the diagnostics summary; the bootstrap (an extension)
 :mod:`~.judge`                set-up checks and the fit's misfit and bias warnings
-:mod:`~.budget`               declared type-B terms combined with the statistical one (an extension)
+:mod:`~.budget`               estimated and declared type-B terms combined with the statistical one
 :mod:`~.bands`                the frequency-trend check and per-band estimates (extensions)
 :mod:`~.fractional`           the fractional Zener model on the band fit (an extension)
 ==========================  =====================================================================================
@@ -51,8 +51,10 @@ from frfid.engine.diagnostics import check_bootstrap, diagnose, run_bootstrap
 from frfid.engine.discover import discover
 from frfid.engine.fit import MODELS
 from frfid.engine.fractional import fit_fractional
+from frfid.engine.h1bias import estimate_h1_bias, h1_terms
 from frfid.engine.identity import STANDARD, Identity
 from frfid.engine.judge import judge
+from frfid.engine.leakage import exponential_map, leakage_terms, plan_leakage, screen_leakage
 from frfid.engine.lines import weigh
 from frfid.engine.noisemodel import choose_noise
 from frfid.engine.options import FRACTIONAL, Options
@@ -114,19 +116,23 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
         return found
     run = opts.for_fit()
     problem = prepare(connected, frees, connections, run, identity or STANDARD)
+    problem, h1 = estimate_h1_bias(problem, run)
+    problem, leak = plan_leakage(problem, run)
     noise = choose_noise(problem, run)
-    sc = scan(problem, noise, progress, keep_conn=needs_states(run.uncertainty))
-    reason = select_lines(problem, sc.singular, run)
+    sc = scan(problem, noise, progress, keep_conn=needs_states(run.uncertainty) or h1.uncertain, leak=leak)
+    reason = screen_leakage(select_lines(problem, sc.singular, run), sc.leak_ratio)
     mdl = MODELS[run.model]
     if run.bootstrap > 0:
         check_bootstrap(run.bootstrap, int((reason == "").sum()), len(problem.connections),
                         max(len(mdl.re_names), len(mdl.im_names)))
     f = fit_whole_band(problem, noise, sc, weigh(problem.omega, sc, problem.patterns), reason, run)
-    results, param_warnings = estimate_parameters(f)
+    f_out, exp_warnings = exponential_map(f, leak)  # the parameters of s = iω (an exponential window's shift undone)
+    results, param_warnings = estimate_parameters(f_out)
     diag = diagnose(f)
-    warnings = [*noise.warnings, *f.warnings, *param_warnings, *judge(f, results, diag),
+    warnings = [*noise.warnings, *f.warnings, *exp_warnings, *param_warnings, *judge(f, results, diag),
                 *run_bootstrap(f, results, diag)]
-    apply_budget(f, results, diag)
+    diag["h1_bias"], diag["leakage"] = h1.diagnostics(), leak.diagnostics()
+    apply_budget(f_out, results, diag, [*h1_terms(f, h1), *leakage_terms(f)])
     warnings += trend_stage(f, diag)
     band_set, band_warnings = estimate_bands(f, run.band_spec())
     result = Result(connections=results, per_line=per_line(f),
@@ -134,8 +140,9 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
                            "excluded": {r: int((f.reason == r).sum()) for r in REASONS}},
                     model=run.model, confidence=float(run.confidence), noise_model=noise.name,
                     noise_scale=f.s_bar, n_eff=float(f.fit.n_eff), dofs=tuple(problem.dofs), diagnostics=diag,
-                    warnings=warnings + band_warnings, notices=[*problem.notices, *noise.notices, *sc.notices],
-                    bands=band_set, covariance=parameter_covariance(problem.connections, mdl, f.fit))
+                    warnings=warnings + band_warnings,
+                    notices=[*problem.notices, *h1.notices, *leak.notices, *noise.notices, *sc.notices],
+                    bands=band_set, covariance=parameter_covariance(problem.connections, mdl, f_out.fit))
     if opts.model == FRACTIONAL:
         result = fit_fractional(result, run.confidence)
         if opts.bands is None:

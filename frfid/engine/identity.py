@@ -13,7 +13,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from frfid.engine.connections import Connection, Patterns, build_patterns
-from frfid.engine.stiffness import LineQuantities, line_quantities
+from frfid.engine.stiffness import LineQuantities, invert, line_quantities
 
 
 class Identity:
@@ -35,6 +35,22 @@ class Identity:
               check: Patterns, est: np.ndarray) -> LineQuantities:
         """Per-line quantities of one chunk (:func:`frfid.engine.stiffness.line_quantities`)."""
         return line_quantities(Hc, Hf, Uc, Uf, patterns, check, est)
+
+
+    def bias(self, Hc: np.ndarray, Hf: np.ndarray, bc: np.ndarray, bf: np.ndarray, patterns: Patterns,
+             est: np.ndarray) -> np.ndarray:
+        """First-order change of the touched entries when the (symmetrised) FRF matrices ``Hc``, ``Hf`` over the
+        check DOFs change by ``bc``, ``bf``: ``δ(H⁻¹) = −H⁻¹ δH H⁻¹`` in each state, complex ``(n, T)``."""
+        ix = np.ix_(est, est)
+        tk, tl = patterns.touched[:, 0], patterns.touched[:, 1]
+        out = np.zeros((Hc.shape[0], tk.size), complex)
+        for H, b, sign in ((Hc, bc, -1.0), (Hf, bf, 1.0)):
+            Z, bad, _ = invert(H[:, ix[0], ix[1]])
+            dZ = -np.matmul(np.matmul(Z, b[:, ix[0], ix[1]]), Z)
+            d = sign * dZ[:, tk, tl]
+            d[bad] = 0.0
+            out += d
+        return out
 
 
 STANDARD = Identity()

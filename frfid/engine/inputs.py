@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -21,6 +21,12 @@ class State:
     datasets: list[FRFData]
     index: list[np.ndarray]  # line indices into each dataset, aligned
     source: str
+    gains: list[np.ndarray | None] | None = None
+    """Per dataset, a factor on each line and reference column, ``(n_lines, n_ref)`` (the H1 force-noise
+    correction, :mod:`frfid.engine.h1bias`), or None."""
+    smoothing: list[float] | None = None
+    """Per dataset, the coefficient ``s`` of the window's smoothing undone on loading, ``G ← G − s Δ²G``
+    (:mod:`frfid.engine.leakage`), or None."""
 
     def __post_init__(self) -> None:
         self._measured = [ds.measured for ds in self.datasets]  # one scan of each dataset
@@ -33,25 +39,81 @@ class State:
 
     def load(self, sel: slice | np.ndarray, dofs: Sequence[DOF],
              coherence: bool) -> tuple[np.ndarray, np.ndarray | None, list[str]]:
-        """Receptance (and coherence) matrices over ``dofs`` for some of the aligned lines."""
+        """Receptance (and coherence) matrices over ``dofs`` for some of the aligned lines, with the state's
+        corrections (:attr:`gains`, :attr:`smoothing`) applied."""
+        return self._matrices(sel, dofs, coherence, self._raw)
+
+    def smoothing_bias(self, sel: slice | np.ndarray, dofs: Sequence[DOF], coefs: Sequence[float]) -> np.ndarray:
+        """``coefs[k] Δ²G`` of each dataset ``k`` on some aligned lines, as receptance matrices over ``dofs``: the
+        change a window's smoothing ``coefs[k]`` made to the FRFs (:mod:`frfid.engine.leakage`)."""
+        def values(k: int, lines: np.ndarray) -> np.ndarray:
+            return coefs[k] * self._second_difference(k, lines) if coefs[k] else \
+                np.zeros((lines.size, *self.datasets[k].values.shape[1:]), complex)
+
+        return self._matrices(sel, dofs, False, values)[0]
+
+    def _matrices(self, sel: slice | np.ndarray, dofs: Sequence[DOF], coherence: bool,
+                  values) -> tuple[np.ndarray, np.ndarray | None, list[str]]:
         ds, lines = self.datasets[0], self.index[0][sel]
         if len(self.datasets) == 1 and ds.quantity == "receptance" and lines.size:
             # lines of a receptance dataset as they are: nothing to convert, and a subset of data checked on
             # reading cannot fail FRFData's checks, so gather the matrix without building a dataset per chunk
             rows, cols, filled = self._index(ds, dofs)
             notices = [f"{ds.source}: filled {', '.join(filled)} by reciprocity (H_ij = H_ji)"] if filled else []
-            H = np.take(ds.values[lines].reshape(lines.size, -1), rows * ds.values.shape[2] + cols, axis=1)
+            H = np.take(values(0, lines).reshape(lines.size, -1), rows * ds.values.shape[2] + cols, axis=1)
             coh = None
             if coherence:
                 src = ds.coherence[lines] if ds.coherence is not None else np.full((lines.size, *ds.values.shape[1:]),
                                                                                  np.nan)
                 coh = np.take(src.reshape(lines.size, -1), rows * ds.values.shape[2] + cols, axis=1)
             return H, coh, notices
-        parts = [ds.select_lines(ix[sel]).to_receptance() for ds, ix in zip(self.datasets, self.index, strict=True)]
+        parts = [replace(ds.select_lines(ix[sel]), values=values(k, ix[sel]), records=None).to_receptance()
+                 for k, (ds, ix) in enumerate(zip(self.datasets, self.index, strict=True))]
         data = block_diagonal(parts) if len(parts) > 1 else parts[0]
         H, notices = data.matrix(dofs)
         coh = data.matrix(dofs, coherence=True)[0] if coherence else None
         return H, coh, notices
+
+    def load_variance(self, sel: slice | np.ndarray, dofs: Sequence[DOF]) -> np.ndarray:
+        """The variance of the mean of repeated records, ``Σ_r |G_r − Ḡ|² / (R (R − 1))``, in receptance², as
+        matrices over ``dofs`` on some aligned lines (the records corrected as the FRFs are); 0 for a dataset
+        without records."""
+        def root(k: int, lines: np.ndarray) -> np.ndarray:  # sqrt of the variance: converts as a value would
+            ds = self.datasets[k]
+            if ds.records is None:
+                return np.zeros((lines.size, *ds.values.shape[1:]), complex)
+            recs = np.stack([self._raw(k, lines, ds.records[r]) for r in range(ds.n_records)])
+            dev = recs - recs.mean(axis=0)
+            R = ds.n_records
+            return np.sqrt(np.sum(np.abs(dev) ** 2, axis=0) / (R * (R - 1))).astype(complex)
+
+        return np.abs(self._matrices(sel, dofs, False, root)[0]) ** 2
+
+    @property
+    def runs(self) -> int:
+        """Fewest repeated records of any dataset (1: a dataset without records)."""
+        return min(ds.n_records for ds in self.datasets)
+
+    def _raw(self, k: int, lines: np.ndarray, values: np.ndarray | None = None) -> np.ndarray:
+        """Dataset ``k``'s values (or ``values``, one of its records) on its lines ``lines`` (file quantity),
+        smoothing undone and gains applied."""
+        V = self.datasets[k].values if values is None else values
+        out = V[lines]
+        s = self.smoothing[k] if self.smoothing is not None else 0.0
+        if s:
+            out = out - s * self._second_difference(k, lines, V)
+        gain = None if self.gains is None else self.gains[k]
+        if gain is not None:
+            out = out * gain[lines][:, None, :]
+        return out
+
+    def _second_difference(self, k: int, lines: np.ndarray, values: np.ndarray | None = None) -> np.ndarray:
+        V = self.datasets[k].values if values is None else values
+        n = V.shape[0]
+        if n < 3:
+            return np.zeros((lines.size, *V.shape[1:]), dtype=V.dtype)
+        c = np.clip(lines, 1, n - 2)
+        return V[c + 1] - 2.0 * V[c] + V[c - 1]
 
     def _index(self, ds: FRFData, dofs: Sequence[DOF]) -> tuple[np.ndarray, np.ndarray, list[str]]:
         """:meth:`FRFData.matrix_index` of a dataset over ``dofs``, worked out once per DOF set."""
@@ -173,8 +235,8 @@ def check_options(model: str, noise: str, confidence: float, bootstrap_n: int,
                    band: tuple[float, float] | None, exclude: Sequence[tuple[float, float]]) -> None:
     if model not in MODELS and model != "fractional":
         raise InputError(f"unknown model {model!r} (expected one of {', '.join(MODELS)}, fractional)")
-    if noise not in ("auto", "coherence", "floor", "relative"):
-        raise InputError(f"unknown noise model {noise!r} (expected auto, coherence, floor or relative)")
+    if noise not in ("auto", "repeats", "coherence", "floor", "relative"):
+        raise InputError(f"unknown noise model {noise!r} (expected auto, repeats, coherence, floor or relative)")
     if not 0.0 < confidence < 1.0:
         raise InputError(f"confidence must lie between 0 and 1, got {confidence:g}")
     if bootstrap_n < 0:

@@ -85,6 +85,17 @@ class InSitu(Identity):
         return q
 
 
+    def bias(self, Hc: np.ndarray, Hf: np.ndarray, bc: np.ndarray, bf: np.ndarray, patterns: Patterns,
+             est: np.ndarray) -> np.ndarray:
+        """The in-situ entries are those of the assembled state's own inverse: ``δ(H⁻¹) = −H⁻¹ δH H⁻¹``."""
+        ix = np.ix_(est, est)
+        Z, bad, _ = invert(Hc[:, ix[0], ix[1]])
+        dZ = -np.matmul(np.matmul(Z, bc[:, ix[0], ix[1]]), Z)
+        out = dZ[:, patterns.touched[:, 0], patterns.touched[:, 1]]
+        out[bad] = 0.0
+        return out
+
+
 def insitu_line_quantities(H: np.ndarray, U: np.ndarray, patterns: Patterns, check: Patterns,
                            est: np.ndarray) -> LineQuantities:
     """Touched entries of ``H⁻¹`` (joint entries of the A–B block) and their noise propagated through the one

@@ -125,3 +125,11 @@ def second_difference_ratio(H: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, i
     ex = u[2:] + 4.0 * u[1:-1] + u[:-2]
     out[1:-1] = np.mean(d2 / ex, axis=1)
     return out, int(noisy.sum())
+
+
+def repeat_variances(H: np.ndarray, V: np.ndarray, alpha: np.ndarray) -> np.ndarray:
+    """Variances ``U`` of the symmetrised FRF matrix under the repeats model: the measured variance of the mean of
+    the repeated records, ``V`` (m/N)² ``(n, m, m)``, symmetrised like the others (:func:`entry_variances`),
+    never below :data:`RELATIVE_FLOOR` of ``|H|²``."""
+    s = np.maximum(V, RELATIVE_FLOOR * np.abs(H) ** 2)
+    return alpha * (s + np.swapaxes(s, -1, -2))

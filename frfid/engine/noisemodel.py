@@ -22,14 +22,15 @@ class NoiseChoice:
     Attributes
     ----------
     name
-        ``"coherence"``, ``"floor"`` or ``"relative"``.
+        ``"repeats"``, ``"coherence"``, ``"floor"`` or ``"relative"``.
     floor_coefs
         Per state, the floor model's coefficients (:func:`frfid.engine.noisefloor.floor_coefficients`); None
         for the other models.
     circularity
         The floor model's out-of-phase share of the FRFs' line-to-line scatter (1 for the other models).
     averages
-        Number of averages per state (``"connected"``, ``"free"``) for the coherence model (1 otherwise).
+        Number of averages per state (``"connected"``, ``"free"``) for the coherence model, of repeated runs for
+        the repeats model (1 otherwise).
     notices, warnings
         What the choice tells the user.
     """
@@ -45,13 +46,18 @@ class NoiseChoice:
     def coherence(self) -> bool:
         return self.name == "coherence"
 
+    @property
+    def repeats(self) -> bool:
+        return self.name == "repeats"
+
 
 def choose_noise(problem: Problem, options: Options) -> NoiseChoice:
     """The noise model ``options.noise`` asks for, given what the files carry.
 
-    ``auto`` takes the coherence model when both states carry coherence for every FRF used, else the floor
-    model; the floor model falls back to the relative one when the FRFs change shape between neighbouring lines
-    on too many lines for their noise floor to be estimated (said in a notice).
+    ``auto`` takes the repeats model when both states hold repeated records (their scatter is the most direct
+    evidence of the noise), else the coherence model when both states carry coherence for every FRF used, else
+    the floor model; the floor model falls back to the relative one when the FRFs change shape between
+    neighbouring lines on too many lines for their noise floor to be estimated (said in a notice).
 
     Raises
     ------
@@ -60,13 +66,28 @@ def choose_noise(problem: Problem, options: Options) -> NoiseChoice:
     """
     conn, fr, dofs = problem.conn, problem.fr, problem.check_dofs
     coh_ok = conn.has_coherence(dofs) and fr.has_coherence(dofs)
+    runs = {"connected": conn.runs, "free": fr.runs}
+    if options.noise == "repeats" and min(runs.values()) < 2:
+        which = [s.source for s in (conn, fr) if s.runs < 2]
+        raise InputError(f"noise model 'repeats' needs repeated records of both states; {', '.join(which)} has "
+                         "none (several runs in one file, or --repeat / --repeat-free)")
+    if options.noise in ("auto", "repeats") and min(runs.values()) >= 2:
+        out = NoiseChoice("repeats")
+        out.averages = {k: float(v) for k, v in runs.items()}
+        out.notices.append(f"noise from the scatter of the repeated runs ({runs['connected']} of the connected, "
+                           f"{runs['free']} of the free state): {2 * (min(runs.values()) - 1)} degrees of freedom "
+                           "per line and entry")
+        return out
+    notices = []
+    if options.noise == "auto" and max(runs.values()) >= 2:
+        notices.append("repeated runs of one state only: the noise model does not use them (repeat both states)")
     if options.noise == "coherence" and not coh_ok:
         which = [s.source for s in (conn, fr) if not s.has_coherence(dofs)]
         raise InputError(f"noise model 'coherence' needs coherence for every FRF used; {', '.join(which)} "
                          "has none for some of them")
     name = "coherence" if (options.noise == "coherence" or (options.noise == "auto" and coh_ok)) else \
         ("relative" if options.noise == "relative" else "floor")
-    out = NoiseChoice(name)
+    out = NoiseChoice(name, notices=notices)
     if name == "floor":
         out.floor_coefs, out.circularity = floor_coefficients({"connected": conn, "free": fr}, dofs)
         if out.floor_coefs is None:

@@ -17,13 +17,14 @@ import numpy as np
 from frfid.engine.bandspec import parse_bands
 from frfid.engine.fit import MODELS
 from frfid.errors import InputError
+from frfid.windows import parse_window
 
 FRACTIONAL = "fractional"
 """The fractional Zener model's name (``model=``, ``--model``)."""
 MODEL_NAMES = (*MODELS, FRACTIONAL)
 """Every parameter model a run can fit: ``kd``, ``kdm``, ``hysteretic`` (:data:`frfid.engine.fit.MODELS`) and the
 fractional Zener model."""
-NOISE_MODELS = ("auto", "coherence", "floor", "relative")
+NOISE_MODELS = ("auto", "repeats", "coherence", "floor", "relative")
 COVARIANCES = ("empirical", "model")
 TERMS = ("calibration", "calibration_connected", "calibration_free", "type_b")
 """Declarable relative standard uncertainties (fractions, e.g. 0.01 for 1 %); :mod:`frfid.engine.budget`."""
@@ -49,7 +50,8 @@ class Options:
         Number of averages behind the FRFs (coherence noise model); overrides the files. Default None: as the
         files say (10 when they do not).
     noise
-        ``"auto"`` (default: coherence when both states carry it, else ``"floor"``), ``"coherence"``,
+        ``"auto"`` (default: repeats when both states hold repeated records, else coherence when both states
+        carry it, else ``"floor"``), ``"repeats"`` (the scatter of repeated records), ``"coherence"``,
         ``"floor"`` (relative noise plus an additive floor per entry, both estimated from the FRFs' line-to-line
         roughness: how H1 estimates behave; :mod:`frfid.engine.noisefloor`) or ``"relative"`` (∝ |H|).
     robust
@@ -78,6 +80,14 @@ class Options:
     covariance
         ``"empirical"`` (default: intervals from the fit's own residuals, :mod:`frfid.engine.hac`) or
         ``"model"`` (the noise model's sandwich with one noise scale and an AR(1) inflation).
+    force_noise
+        The force channel's noise-to-signal power ratio ``S_nn / S_ff`` (0.001: noise 30 dB below the force),
+        declared: every FRF is corrected for the H1 bias it causes (× (1 + ratio)). None (default): estimated
+        from the coherence where the files carry it (:mod:`frfid.engine.h1bias`); 0: no correction.
+    window
+        The analysis window behind the FRFs where the files do not say: ``"hann"``, ``"flattop"``, ``"rect"``
+        (or ``"none"``: no window, or a leakage-free excitation), ``"exponential:τ"`` (τ in s); None (default):
+        as the files say, unknown otherwise (:mod:`frfid.engine.leakage`).
     """
 
     model: str = "kd"
@@ -97,6 +107,8 @@ class Options:
     type_b: float = 0.0
     bands: str | tuple[str, tuple[float, ...]] | None = None
     covariance: str = "empirical"
+    force_noise: float | None = None
+    window: str | None = None
 
     @classmethod
     def build(cls, options: Options | None = None, **overrides: Any) -> Options:
@@ -127,7 +139,8 @@ class Options:
         if self.model not in MODELS and self.model != FRACTIONAL:
             raise InputError(f"unknown model {self.model!r} (expected one of {', '.join(MODELS)}, fractional)")
         if self.noise not in NOISE_MODELS:
-            raise InputError(f"unknown noise model {self.noise!r} (expected auto, coherence, floor or relative)")
+            raise InputError(f"unknown noise model {self.noise!r} (expected auto, repeats, coherence, floor or "
+                             "relative)")
         if not 0.0 < self.confidence < 1.0:
             raise InputError(f"confidence must lie between 0 and 1, got {self.confidence:g}")
         if self.bootstrap < 0:
@@ -137,6 +150,12 @@ class Options:
             if not (np.isfinite(lo) and np.isfinite(hi)) or lo >= hi:
                 raise InputError(f"{name} {lo:g}–{hi:g} Hz is empty: give a lower and a higher frequency")
         declared_terms(self.uncertainty)
+        if self.force_noise is not None and not (math.isfinite(float(self.force_noise)) and
+                                                 0.0 <= float(self.force_noise) < 1.0):
+            raise InputError(f"force noise must be a power ratio in [0, 1) (0.001 for noise 30 dB below the force), "
+                             f"got {self.force_noise:g}")
+        if self.window is not None:
+            parse_window(self.window)
         if self.covariance not in COVARIANCES:
             raise ValueError(f"unknown covariance {self.covariance!r} (model or empirical)")
 
@@ -167,3 +186,24 @@ def declared_terms(terms: Mapping[str, float] | None) -> dict[str, float]:
         if v > 0:
             out[k] = v
     return out
+
+
+def parse_force_noise(value: str | float) -> float:
+    """A force noise-to-signal power ratio from ``0.001`` or ``"-30dB"`` (noise 30 dB below the force).
+
+    Raises
+    ------
+    InputError
+        Not a number, or not a ratio in [0, 1).
+    """
+    text = str(value).strip()
+    try:
+        if text.lower().endswith("db"):
+            ratio = 10.0 ** (float(text[:-2]) / 10.0)
+        else:
+            ratio = float(text)
+    except ValueError:
+        raise InputError(f"force noise {value!r} is neither a power ratio (0.001) nor a level in dB (-30dB)") from None
+    if not (math.isfinite(ratio) and 0.0 <= ratio < 1.0):
+        raise InputError(f"force noise must be a power ratio in [0, 1) or a negative level in dB, got {value!r}")
+    return ratio

@@ -16,7 +16,7 @@ PARAMETER_UNITS: dict[str, str] = {"stiffness": "N/m", "damping": "N s/m", "mass
                                    "k0": "N/m", "k_inf": "N/m", "tau": "s", "alpha": "1"}
 """SI unit of each parameter name."""
 
-REASONS: tuple[str, ...] = ("band", "exclude", "singular", "sensitive", "outlier")
+REASONS: tuple[str, ...] = ("band", "exclude", "singular", "leakage", "sensitive", "outlier")
 """Codes for lines left out of the fit (``""`` means used)."""
 
 
@@ -113,6 +113,11 @@ class ConnectionResult:
     budget: dict[str, dict[str, Any]] = field(default_factory=dict)
     """Per parameter, the uncertainty budget (statistical and declared type-B terms combined) when terms were
     declared; see :func:`frfid.engine.budget.combine`."""
+    statistical: dict[str, Estimate] = field(default_factory=dict)
+    """Per parameter whose headline interval holds estimated systematic terms (:mod:`frfid.engine.budget`), the
+    statistical (type A) estimate alone; a parameter not listed has a purely statistical headline."""
+    systematic: dict[str, dict[str, Any]] = field(default_factory=dict)
+    """Per such parameter, ``{"components": {term: standard uncertainty}, "shares": {term: share of u²}}``."""
 
     @property
     def name(self) -> str:
@@ -139,6 +144,8 @@ class ConnectionResult:
                      "dofs": [d.name for d in self.connection.dofs],
                      "parameters": {k: {**v.to_dict(), "unit": _units_of(self.connection)[k],
                                         "interval_reliable": k not in self.unreliable,
+                                        "statistical": self.statistical.get(k, v).to_dict(),
+                                        **({"systematic": self.systematic[k]} if k in self.systematic else {}),
                                         **({"total": self.budget[k]} if k in self.budget else {})}
                                     for k, v in self.parameters.items()},
                      "interval_reliable": self.interval_reliable, "reasons": list(self.reasons),
@@ -169,8 +176,8 @@ class PerLine:
     used
         ``(n,)`` bool.
     reason
-        ``(n,)`` str: ``""`` used, else one of ``"band"``, ``"exclude"``, ``"singular"``, ``"sensitive"``,
-        ``"outlier"``.
+        ``(n,)`` str: ``""`` used, else one of ``"band"``, ``"exclude"``, ``"singular"``, ``"leakage"`` (a
+        resonance narrower than the window's smoothing can be undone for), ``"sensitive"``, ``"outlier"``.
     """
 
     frequency: np.ndarray

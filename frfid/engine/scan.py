@@ -8,7 +8,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from frfid.engine.noise import entry_variances, symmetrisation_factor
+from frfid.engine.leakage import Leakage, chunk_bias, chunk_ratio
+from frfid.engine.noise import entry_variances, repeat_variances, symmetrisation_factor
 from frfid.engine.noisefloor import floor_chunk
 from frfid.engine.noisemodel import NoiseChoice
 from frfid.engine.prepare import Problem
@@ -45,10 +46,16 @@ class Scan:
     zc: np.ndarray | None
     """Touched entries of the connected state's own inverse (for the per-state calibration terms), or None."""
     notices: list[str]
+    zbias: np.ndarray | None = None
+    """Change of the touched entries by the window smoothing carried for files that do not state their window
+    (:func:`frfid.engine.leakage.chunk_bias`), complex ``(n, T)``, or None."""
+    leak_ratio: np.ndarray | None = None
+    """Per line, the size of the smoothing correction against the FRFs (:func:`frfid.engine.leakage.chunk_ratio`),
+    or None when nothing is corrected."""
 
 
 def scan(problem: Problem, noise: NoiseChoice, progress: Callable[[int, int], None] | None,
-         keep_conn: bool = False) -> Scan:
+         keep_conn: bool = False, leak: Leakage | None = None) -> Scan:
     """Load, convert, invert and propagate chunk by chunk (no loop over single lines).
 
     Parameters
@@ -61,6 +68,9 @@ def scan(problem: Problem, noise: NoiseChoice, progress: Callable[[int, int], No
         Called as ``progress(lines_done, lines_total)``.
     keep_conn
         Keep the connected state's inverse on the touched entries (:attr:`Scan.zc`).
+    leak
+        The window treatment (:mod:`frfid.engine.leakage`): the carried smoothing's change of ``Zc``
+        (:attr:`Scan.zbias`) and the size of the corrections (:attr:`Scan.leak_ratio`) are formed chunk by chunk.
     """
     conn, fr, check_dofs = problem.conn, problem.fr, problem.check_dofs
     patterns, check = problem.patterns, problem.check
@@ -77,12 +87,21 @@ def scan(problem: Problem, noise: NoiseChoice, progress: Callable[[int, int], No
                np.zeros(n), np.zeros(n), np.zeros((n, T)), np.full(n, np.nan), 0, np.zeros(n), np.zeros(n),
                np.zeros(n), np.zeros((n, nu), np.complex64), np.zeros((n, nu), np.float32),  # a test statistic only
                np.zeros((n, T), complex) if keep_conn else None, [])
+    if leak is not None and leak.carry:
+        out.zbias = np.zeros((n, T), complex)
+    if leak is not None and leak.corrected:
+        out.leak_ratio = np.zeros(n)
     floor = noise.floor_coefs
     for start in range(0, n, chunk):
         sl = slice(start, min(n, start + chunk))
         if floor is not None:  # relative + additive floor + leakage, per entry (engine/noisefloor.py)
             Hc, Uc, nc = floor_chunk(conn, sl, check_dofs, alpha_c, *floor["connected"])
             Hf, Uf, nf = floor_chunk(fr, sl, check_dofs, alpha_f, *floor["free"])
+        elif noise.repeats:  # the scatter of repeated records, per entry and line
+            Hc, _, nc = conn.load(sl, check_dofs, False)
+            Hf, _, nf = fr.load(sl, check_dofs, False)
+            Uc = repeat_variances(Hc, conn.load_variance(sl, check_dofs), alpha_c)
+            Uf = repeat_variances(Hf, fr.load_variance(sl, check_dofs), alpha_f)
         else:
             Hc, cc, nc = conn.load(sl, check_dofs, noise.coherence)
             Hf, cf, nf = fr.load(sl, check_dofs, noise.coherence)
@@ -90,7 +109,12 @@ def scan(problem: Problem, noise: NoiseChoice, progress: Callable[[int, int], No
             Uf = entry_variances(Hf, alpha_f, cf, noise.averages["free"])
         if start == 0:
             out.notices += nc + nf
-        q = problem.identity.lines(_sym(Hc), _sym(Hf), Uc, Uf, patterns, check, est)
+        Hcs, Hfs = _sym(Hc), _sym(Hf)
+        q = problem.identity.lines(Hcs, Hfs, Uc, Uf, patterns, check, est)
+        if out.zbias is not None:
+            out.zbias[sl] = chunk_bias(problem, leak, sl, Hcs, Hfs, est)  # type: ignore[arg-type]
+        if out.leak_ratio is not None:
+            out.leak_ratio[sl] = chunk_ratio(problem, sl, Hc, Hf)
         out.z[sl], out.var[sl], out.cov[sl], out.singular[sl], out.cond[sl] = q.z, q.var, q.cov, q.singular, q.cond
         out.nonlin[sl], out.entry_nl[sl], out.curv[sl] = q.nonlinearity, q.entry_nonlinearity, q.curvature
         out.curv_k = max(out.curv_k, q.curvature_entries)  # 0 from a chunk too short for second differences

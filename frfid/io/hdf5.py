@@ -48,6 +48,7 @@ from frfid.units import (
     parse_unit,
     split_frf_unit,
 )
+from frfid.windows import parse_window
 
 FORMAT_VERSION = 1
 """The layout version this module writes and the highest it reads."""
@@ -132,6 +133,8 @@ def _write_layout(target: Path | io.BytesIO, data: FRFData, units: Units, frf: n
             f.attrs["moment_unit"] = moment_unit(units) or "N*m"
         if data.averages is not None:
             f.attrs["averages"] = np.int64(data.averages)
+        if data.window is not None:
+            f.attrs["window"] = data.window if data.window_tau is None else f"{data.window}:{data.window_tau!r}"
         freq = f.create_dataset("frequency", data=data.frequency, dtype=np.float64, track_times=False)
         freq.attrs["units"] = "Hz"
         f.create_dataset("frf", data=frf, dtype=np.complex128, track_times=False)
@@ -684,7 +687,19 @@ class NamedDatasetReader:
         units = self.units(frf_ds, q)
         coherence = self.coherence(frf_ds, raw.shape, to_lines)
         values, responses, references = self.fold_signs(values, responses, references)
-        return self.build(f, values, units, responses, references, q, coherence, self.averages(frf_ds))
+        window = self.window(self.meta_text("window", frf_ds), "'window' given with " + self.label(frf_ds))
+        return replace(self.build(f, values, units, responses, references, q, coherence, self.averages(frf_ds)),
+                       window=window[0], window_tau=window[1])
+
+    def window(self, text: str | None, where: str) -> tuple[str | None, float | None]:
+        """The analysis window an attribute names (``hann``, ``flattop``, ``rect``, ``none``,
+        ``exponential:TAU``; :mod:`frfid.windows`), or ``(None, None)``."""
+        if text is None:
+            return None, None
+        try:
+            return parse_window(text)
+        except InputError as exc:
+            raise InputError(f"{where}: {exc}", self.path) from None
 
     def finite_or_nan(self, values: np.ndarray, ds: h5py.Dataset) -> np.ndarray:
         """``values``, unless some are infinite (NaN marks an unmeasured pair and is fine)."""
@@ -770,7 +785,9 @@ class NamedDatasetReader:
                                  f"{_shape_text(coherence.shape)}", self.path)
         averages = self.averages_attr()
         values, responses, references = self.fold_signs(values, responses, references)
-        return self.build(f, values, units, responses, references, q, coherence, averages, "frfid-hdf5")
+        window = self.window(_attr_text(self.f, "window", self.path), "root attribute 'window'")
+        return replace(self.build(f, values, units, responses, references, q, coherence, averages, "frfid-hdf5"),
+                       window=window[0], window_tau=window[1])
 
     def averages_attr(self) -> int | None:
         value = self.attr(self.f, "averages")

@@ -15,7 +15,7 @@ from frfid.frf import GRID_RTOL, FRFData, check_quantity
 from frfid.io.source import read_bytes
 from frfid.io.uff.bridge import _block_bytes, _pyuff_parse, _PyuffFailure, _read_58
 from frfid.io.uff.codes import COHERENCE_TYPE, FRF_TYPE, FUNCTION_TYPES, function_type_name
-from frfid.io.uff.records import _Record, _record, _unit_system, _UnitSystem
+from frfid.io.uff.records import _Record, _record, _unit_system, _UnitSystem, _window
 from frfid.io.uff.scan import _Block, _check_binary_header, _header58, _scan
 from frfid.units import FRFUnit, Units, make_units, parse_frf_unit, parse_unit, response_unit
 
@@ -256,7 +256,11 @@ def read_uff(path: str | os.PathLike[str], *, quantity: str | None = None) -> FR
     frfs: list[_Record] = []
     cohs: list[_Record] = []
     function_types: Counter[str] = Counter()
+    qualifiers: dict | None = None  # the dataset 1858 in force (it qualifies the 58s after it)
     for b in blocks:
+        if b.type == 1858:
+            qualifiers = _qualifiers(raw, b, notices)
+            continue
         if b.type != 58:
             continue
         function_types[function_type_name(b.func_type)] += 1
@@ -267,17 +271,39 @@ def read_uff(path: str | os.PathLike[str], *, quantity: str | None = None) -> FR
             _check_binary_header(b, source)
         dset = _read_58(raw, b, source, notices)
         rec = _record(dset, b, hdr, source, _system_for(b, systems), notices)
+        rec.window, rec.window_tau = _window(hdr.id_lines, qualifiers, b.number, notices)
+        if qualifiers is not None and int(qualifiers.get("measurement_run", 0) or 0) > 0:
+            rec.run = int(qualifiers["measurement_run"])
         (frfs if b.func_type == FRF_TYPE else cohs).append(rec)
     for r in sorted(frfs[1:] + cohs, key=lambda r: r.number):
         _check_grid(r, frfs[0], source)
     _note_ignored(blocks, function_types, frfs, notices)
     q = _resolve_quantity(frfs, quantity, source, notices)
     units, factors = _resolve_units(frfs, q, notices, source)
-    values, responses, references, coherence = _assemble(frfs, cohs, source, notices)
+    runs = _runs(frfs, source)
+    first = [frfs[i] for i in runs[0]] if runs else frfs
+    values, responses, references, coherence = _assemble(first, _first_of_runs(cohs), source, notices)
     rows = {d: i for i, d in enumerate(responses)}
     cols = {d: j for j, d in enumerate(references)}
-    for r, factor in zip(frfs, factors, strict=True):
-        values[:, rows[r.response], cols[r.reference]] = r.values * (r.sign * factor)
+    records = None
+    if runs:  # repeated runs of every pair: each run's FRFs kept, their mean as the FRFs
+        records = np.full((len(runs), *values.shape), np.nan, dtype=np.complex128)
+        for k, run in enumerate(runs):
+            for i in run:
+                r = frfs[i]
+                records[k, :, rows[r.response], cols[r.reference]] = r.values * (r.sign * factors[i])
+        if np.array_equal(records[1:], np.broadcast_to(records[:1], records[1:].shape), equal_nan=True):
+            again = frfs[runs[1][0]]
+            raise InputError(f"dataset {again.number}: response/reference pair {again.pair} appears again with the "
+                             f"same values, as every pair does (first in dataset {frfs[runs[0][0]].number}): the "
+                             "records were written twice, not measured again", source)
+        values = records.mean(axis=0)
+        notices.append(f"{len(runs)} repeated runs of every response/reference pair: their mean is used, their "
+                       "scatter gives the noise")
+    else:
+        for r, factor in zip(frfs, factors, strict=True):
+            values[:, rows[r.response], cols[r.reference]] = r.values * (r.sign * factor)
+    window, tau = _window_of(frfs, notices)
     binary = {r.binary for r in frfs}
     if len(binary) > 1:
         notices.append("the file mixes ASCII 58 and binary 58b records")
@@ -285,7 +311,67 @@ def read_uff(path: str | os.PathLike[str], *, quantity: str | None = None) -> FR
         notices.append("node 0 with direction 0 (scalar, unnamed point) in record 6: DOF named 0S")
     return FRFData(frfs[0].x, values, responses, references, q, units, coherence, source,
                    "uff58b" if True in binary else "uff58", notices, _averages_of(frfs, notices),
-                   dict(function_types))
+                   dict(function_types), window=window, window_tau=tau, records=records)
+
+
+def _qualifiers(raw: bytes, block: _Block, notices: list[str]) -> dict | None:
+    """A dataset 1858 (the qualifiers of the datasets 58 after it: window, measurement run), or None when it
+    cannot be read (a notice says so)."""
+    try:
+        return _pyuff_parse(block, _block_bytes(raw, block))
+    except _PyuffFailure as failure:
+        notices.append(f"dataset {block.number} (1858, qualifiers) could not be read and was ignored: {failure}")
+        return None
+
+
+def _window_of(frfs: list[_Record], notices: list[str]) -> tuple[str | None, float | None]:
+    """The window every FRF record states, or None (with a notice when records disagree)."""
+    found = {(r.window, r.window_tau) for r in frfs}
+    if len(found) == 1:
+        return found.pop()
+    named = sorted({w for w, _ in found if w})
+    notices.append(f"the records state different analysis windows ({', '.join(named) or 'some none'}): the window "
+                   "is taken as unknown")
+    return None, None
+
+
+def _runs(frfs: list[_Record], path: str) -> list[list[int]]:
+    """Indices of the FRF records of each repeated run when every pair appears the same number of times (twice or
+    more) — grouped by dataset 1858's run number where every record has one, else by order of appearance —;
+    ``[]`` when every pair appears once. A pair met more often than others is refused."""
+    count = Counter((r.response, r.reference) for r in frfs)
+    if max(count.values()) == 1:
+        return []
+    if len(set(count.values())) != 1:
+        pair, n = max(count.items(), key=lambda kv: kv[1])
+        first = next(r for r in frfs if (r.response, r.reference) == pair)
+        again = [r for r in frfs if (r.response, r.reference) == pair][1]
+        raise InputError(f"dataset {again.number}: response/reference pair {first.pair} appears again (first in "
+                         f"dataset {first.number}; {n} times, other pairs fewer: not a set of repeated runs; "
+                         "negative directions count as positive)", path)
+    if all(r.run is not None for r in frfs):
+        keys = sorted({r.run for r in frfs})
+        runs = [[i for i, r in enumerate(frfs) if r.run == k] for k in keys]
+        if all(len(run) == len(count) for run in runs):
+            return runs
+    seen: Counter = Counter()
+    by_order: dict[int, list[int]] = {}
+    for i, r in enumerate(frfs):
+        k = seen[(r.response, r.reference)]
+        seen[(r.response, r.reference)] += 1
+        by_order.setdefault(k, []).append(i)
+    return [by_order[k] for k in sorted(by_order)]
+
+
+def _first_of_runs(cohs: list[_Record]) -> list[_Record]:
+    """The coherence records of the first run (a repeated file repeats them too)."""
+    seen: set = set()
+    out = []
+    for c in cohs:
+        if (c.response, c.reference) not in seen:
+            seen.add((c.response, c.reference))
+            out.append(c)
+    return out
 
 
 def _unit_systems(raw: bytes, blocks: list[_Block], notices: list[str]) -> list[_UnitSystem]:

@@ -39,6 +39,11 @@ _FIRST_LINE_DELIM = re.compile(rb"[ \t]*(-1)[ \t]*(?=\r|\n|\Z)")
 _D_EXPONENT = re.compile(rb"(?<=[0-9.])[dD](?=[+-]?[0-9])")
 _AVERAGES = (re.compile(r"\b(?:averages?|avgs?|n_?avg|navg|number of averages)\s*[:=]?\s*(\d+)", re.IGNORECASE),
              re.compile(r"\b(\d+)\s+averages\b", re.IGNORECASE))
+_WINDOW = re.compile(r"\bwindow\s*[:=]\s*([A-Za-z][\w-]*(?::[0-9.eE+-]+)?)", re.IGNORECASE)
+"""An analysis window stated in an ID line (frfid writes ``window: hann`` in ID line 5)."""
+WINDOW_1858 = {1: "hann", 2: "hann", 3: "flattop", 4: "exponential", 5: "rect", 6: "exponential"}
+"""Dataset 1858's window types (record 2, field 2): Hanning narrow and broad, flat top, exponential, impact (a
+force window on a transient: no smoothing), impact and exponential. 0 is "no window or unknown"."""
 _CONTROL = re.compile(r"[\x00-\x1f\x7f]")
 _NONE_LABELS = frozenset({"", "none", "null", "n/a", "-", "unknown"})
 

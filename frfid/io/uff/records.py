@@ -15,10 +15,12 @@ from frfid.io.uff.codes import (
     _AVERAGES,
     _CANONICAL_FORCES,
     _CANONICAL_LENGTHS,
+    _WINDOW,
     COHERENCE_TYPE,
     FORCE_SPECS,
     SPEC_NAMES,
     SPEC_QUANTITY,
+    WINDOW_1858,
 )
 from frfid.io.uff.scan import _Block, _Header58
 from frfid.units import (
@@ -34,6 +36,7 @@ from frfid.units import (
     response_unit,
     split_frf_unit,
 )
+from frfid.windows import parse_window
 
 
 def split_frf_unit_label(label: str) -> tuple[str, str] | None:
@@ -128,6 +131,10 @@ class _Record:
     force_unit: str | None = None
     averages: int | None = None
     scalar_node0: bool = False
+    window: str | None = None
+    window_tau: float | None = None
+    run: int | None = None
+    """Measurement run number (dataset 1858), when a file says."""
 
     @property
     def pair(self) -> str:
@@ -216,6 +223,30 @@ def _averages(id_lines: list[str]) -> int | None:
             if m and int(m.group(1)) > 0:
                 return int(m.group(1))
     return None
+
+
+def _window(id_lines: list[str], qualifiers: dict[str, Any] | None, number: int,
+            notices: list[str]) -> tuple[str | None, float | None]:
+    """The analysis window of a record: dataset 1858's window type when one qualifies it, else an ID line's
+    ``window: NAME`` (:data:`frfid.io.uff.codes._WINDOW`); ``(None, None)`` when neither says."""
+    if qualifiers is not None:
+        code = int(qualifiers.get("window_type", 0) or 0)
+        name = WINDOW_1858.get(code)
+        if name is not None and name != "exponential":
+            return name, None
+    for line in id_lines:
+        m = _WINDOW.search(line)
+        if m:
+            try:
+                return parse_window(m.group(1))
+            except InputError:
+                notices.append(f"dataset {number}: window {m.group(1)!r} in an ID line is not one frfid knows "
+                               "(hann, flattop, rect, exponential:TAU): taken as unknown")
+                return None, None
+    if qualifiers is not None and WINDOW_1858.get(int(qualifiers.get("window_type", 0) or 0)) == "exponential":
+        notices.append(f"dataset {number}: exponential window (dataset 1858) without a time constant frfid can "
+                       "read: taken as unknown; give --window exponential:TAU")
+    return None, None
 
 
 def _record(dset: dict[str, Any], block: _Block, hdr: _Header58, path: str, system: _UnitSystem | None,

@@ -94,7 +94,14 @@ def _id_lines(data: FRFData, what: str, rsp: DOF, ref: DOF) -> dict[str, str]:
             "id2": _text_field(f"frfid {__version__} from {data.source}", 80),
             "id3": _date_line(),
             "id4": f"averages: {data.averages}" if data.averages else "NONE",
-            "id5": "NONE"}
+            "id5": _window_line(data)}
+
+
+def _window_line(data: FRFData) -> str:
+    """ID line 5: the analysis window when the data state one (``window: hann``, ``window: exponential:0.25``)."""
+    if data.window is None:
+        return "NONE"
+    return f"window: {data.window}" + (f":{data.window_tau!r}" if data.window_tau is not None else "")
 
 
 def _unit_labels(units: Units) -> tuple[str, str]:
