@@ -126,6 +126,10 @@ def _results(report: dict[str, Any]) -> str:
     out = [f"<h2>Results ({escape(level)} % intervals, ± half-width)</h2>", table(header, rows, raw=True)]
     excluded = ", ".join(f"{v} {k}" for k, v in lines.get("excluded", {}).items() if v) or "none"
     out.append(f"<p>Lines used: {lines['used']} of {lines['total']}; excluded: {escape(excluded)}.</p>")
+    from frfid.terminal import frf_check_line, systematic_lines
+
+    for text in [*systematic_lines(report), *filter(None, [frf_check_line(report)])]:
+        out.append(f"<p>{escape(text)}</p>")
     own = {(c["name"], p): " | ".join(warnings_for(c, p)) for c in conns for p in c if isinstance(c[p], dict)}
     full = [[r[1], r[4], r[5], r[6], r[7], r[8], r[9], r[13], own.get((r[1], r[4]), "")]
             for r in summary_rows(report)]  # each row its own warnings; the run's are listed once, below

@@ -68,7 +68,8 @@ def plot_run(run: Any, path: str | os.PathLike[str], fmt: str = "png", *,
     if frequency_range is not None:
         shown = (f >= frequency_range[0]) & (f <= frequency_range[1])
     n = len(res.connections)
-    fig, axes = plt.subplots(n, 2, figsize=(11, 3.2 * n + 0.7), squeeze=False, sharex=True,
+    extra = _frf_rows(res, 2)
+    fig, axes = plt.subplots(n + extra, 2, figsize=(11, 3.2 * (n + extra) + 0.7), squeeze=False, sharex=True,
                              layout="constrained")
     mappable = None
     legend: dict[str, Any] = {}
@@ -137,6 +138,7 @@ def plot_run(run: Any, path: str | os.PathLike[str], fmt: str = "png", *,
             ax.set_ylabel(f"{label} [{unit}]")
             ax.set_title(title, fontsize=9)
             ax.grid(alpha=0.3)
+    _frf_overlay(axes[n:].ravel(), res, legend, frequency_range)
     for ax in axes[-1]:
         ax.set_xlabel("frequency [Hz]")
     if log_x:
@@ -153,6 +155,43 @@ def plot_run(run: Any, path: str | os.PathLike[str], fmt: str = "png", *,
     fig.suptitle(f"{res.lines['used']}/{res.lines['total']} lines used; excluded: {excluded}", fontsize=9)
     fig.savefig(path, format=fmt, dpi=110)
     plt.close(fig)
+
+
+def _frf_rows(res: Any, per_row: int) -> int:
+    """Rows of the FRF-level check's overlay (one panel per driving point kept, ``per_row`` to a row)."""
+    check = getattr(res, "frf_check", None)
+    k = len(check.measured) if check is not None else 0
+    return -(-k // per_row)
+
+
+def _frf_overlay(axes: Any, res: Any, legend: dict[str, Any], frequency_range: tuple[float, float] | None) -> None:
+    """The FRF-level check (:mod:`frfid.engine.frfcheck`): per driving point, |H| of the measured connected
+    state, of its prediction from the free state coupled with the identified connections, and of the free
+    state (receptance, m/N), on the lines the check read."""
+    import numpy as np
+
+    check = getattr(res, "frf_check", None)
+    panels = list(check.measured) if check is not None else []
+    entries = {(e["response"], e["reference"]): e for e in (check.entries if check is not None else [])}
+    for ax, name in zip(axes, panels + [None] * (len(axes) - len(panels)), strict=True):
+        if name is None:
+            ax.set_visible(False)
+            continue
+        f = check.frequency
+        for key, arr, style in (("measured, connected", check.measured[name], {"color": "C0", "lw": 1.0}),
+                                ("predicted: free + identified connections", check.predicted[name],
+                                 {"color": "C3", "lw": 1.0, "ls": "--"}),
+                                ("measured, free", check.free[name], {"color": "0.55", "lw": 0.8})):
+            (legend[key],) = ax.plot(f, np.abs(arr), **style)
+        ax.set_yscale("log")
+        e = entries.get((name, name))
+        extra = (f": relative error {100 * e['relative_error']:.2g} %, FRAC {e['frac']:.4f}, "
+                 f"{e['noise_ratio']:.2g}× noise") if e else ""
+        ax.set_title(f"FRF check {name}/{name}{extra}", fontsize=9)
+        ax.set_ylabel("|H| [m/N]")
+        ax.grid(alpha=0.3, which="both")
+        if frequency_range is not None:
+            ax.set_xlim(*frequency_range)
 
 
 def _weighted_quantiles(y: Any, w: Any, qs: tuple[float, ...]) -> list[float]:
@@ -233,7 +272,9 @@ def plot_bands(run: Any, path: str | os.PathLike[str], fmt: str = "png", *, log_
     else:
         used = pl.used
     n = len(res.connections)
-    fig, axes = plt.subplots(n, 3, figsize=(14, 3.3 * n + 0.8), squeeze=False, sharex=True, layout="constrained")
+    extra = _frf_rows(res, 3)
+    fig, axes = plt.subplots(n + extra, 3, figsize=(14, 3.3 * (n + extra) + 0.8), squeeze=False, sharex=True,
+                             layout="constrained")
     level = f"{res.confidence * 100:g}%"
     legend: dict[str, Any] = {}
     for j, cr in enumerate(res.connections):
@@ -291,6 +332,10 @@ def plot_bands(run: Any, path: str | os.PathLike[str], fmt: str = "png", *, log_
             ax.grid(alpha=0.3, which="both")
             if log_x:
                 ax.set_xscale("log")
+    _frf_overlay(axes[n:].ravel(), res, legend, None)
+    if log_x:
+        for ax in axes[n:].ravel():
+            ax.set_xscale("log")
     for ax in axes[-1]:
         ax.set_xlabel("frequency [Hz]")
     if legend:

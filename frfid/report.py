@@ -25,8 +25,12 @@ SCHEMA = "frfid.report/2"
 fractional model's parameters and ``diagnostics.frequency_trend``; nothing of 1 changed meaning."""
 
 INTERVAL_KINDS = {
-    "ci": "statistical (type A): from the scatter of the fit, at the report's confidence level; std_error is its "
-          "standard error, dof the degrees of freedom of its Student-t quantile",
+    "ci": "the headline interval, at the report's confidence level: statistical (type A, from the scatter of the "
+          "fit) and every systematic term frfid estimates itself (the H1 force-noise correction's uncertainty, a "
+          "window's smoothing carried when the files do not state the window) combined (GUM); std_error is its "
+          "standard uncertainty, dof the effective degrees of freedom of its Student-t quantile",
+    "statistical.ci": "the statistical (type A) interval alone; systematic.components and systematic.shares list "
+                      "each term's standard uncertainty and share of the variance when there are any",
     "total.ci": "present when type-B terms were declared (settings.uncertainty_budget): the statistical and the "
                 "declared terms combined (GUM; Welch-Satterthwaite effective dof, Student-t coverage factor); "
                 "total.components lists each standard uncertainty",
@@ -152,6 +156,13 @@ def build_report(result: Result, inputs: dict[str, Any], settings: dict[str, Any
             if est.dof is not None and math.isfinite(est.std_error):
                 c[key]["dof"] = est.dof
             c[key]["interval_reliable"] = key not in cr.unreliable
+            st = cr.statistical.get(key, est)
+            c[key]["statistical"] = {"ci": [st.ci[0] / f, st.ci[1] / f], "std_error": st.std_error / f,
+                                     **({"dof": st.dof} if st.dof is not None and math.isfinite(st.std_error) else {})}
+            if key in cr.systematic:
+                sy = cr.systematic[key]
+                c[key]["systematic"] = {"components": {k: v / f for k, v in sy["components"].items()},
+                                        "shares": dict(sy["shares"])}
             if key in cr.budget:
                 c[key]["total"] = _scaled_budget(cr.budget[key], f)
         c["units"] = {key: per[key][0] for key in cr.parameters}

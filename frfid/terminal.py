@@ -191,7 +191,11 @@ def _excluded_text(lines: dict[str, Any]) -> str:
 
 def _messages(report: dict[str, Any]) -> list[tuple[str, str]]:
     """Totals, bootstrap lines, warnings, notices and check verdicts as (text, rich style), in printed order."""
-    out = [(t, "dim") for t in total_lines(report)]
+    out = [(t, "dim") for t in systematic_lines(report)]
+    check = frf_check_line(report)
+    if check:
+        out.append((check, "dim"))
+    out += [(t, "dim") for t in total_lines(report)]
     out += [(t, "dim") for t in bootstrap_lines(report)]
     for kind, text in messages(report):
         out.append((f"⚠ {text}", "yellow") if kind == "warning" else (f"notice: {text}", "dim"))
@@ -200,6 +204,42 @@ def _messages(report: dict[str, Any]) -> list[tuple[str, str]]:
         out.append((f"{label} {item['connection']}.{item['parameter']}: {item['message']}",
                     "green" if item["passed"] else "bold red"))
     return out
+
+
+SYSTEMATIC_SHARE = 0.05
+"""Estimated systematic terms are named under the table when together they make this share of a variance."""
+
+
+def systematic_lines(report: dict[str, Any]) -> list[str]:
+    """One line per parameter whose interval owes at least :data:`SYSTEMATIC_SHARE` of its variance to estimated
+    systematic terms: each term's share, and the statistical interval alone."""
+    out = []
+    for c in report["connections"]:
+        for p in PARAMETERS:
+            est = c.get(p) or {}
+            sy = est.get("systematic")
+            if not sy or 1.0 - sy["shares"].get("statistical", 1.0) < SYSTEMATIC_SHARE:
+                continue
+            terms = ", ".join(f"{k.replace('_', ' ')} {100 * v:.0f} %" for k, v in sy["shares"].items()
+                              if k != "statistical" and v >= 0.005)
+            st = est["statistical"]
+            half = (st["ci"][1] - st["ci"][0]) / 2 if None not in st["ci"] else None
+            unit = "" if report["units"][p] == "1" else report["units"][p]
+            out.append(f"{c['name']} {p.replace('_', ' ')}: interval holds systematic terms ({terms} of its "
+                       f"variance); statistical alone ± {_fmt(half) if half is not None else '—'} {unit}".rstrip())
+    return out
+
+
+def frf_check_line(report: dict[str, Any]) -> str | None:
+    """The FRF-level check in one line (:mod:`frfid.engine.frfcheck`), or None when it did not run."""
+    check = (report.get("diagnostics") or {}).get("frf_check") or {}
+    worst = check.get("worst")
+    if not worst:
+        return None
+    verdict = "within the noise" if check.get("passed") else "NOT within the noise"
+    return (f"FRF check: free state + identified connections reproduce the measured connected FRFs {verdict} "
+            f"(worst {worst['response']}/{worst['reference']}: {100 * worst['relative_error']:.2g} % error, "
+            f"FRAC {worst['frac']:.4f}, {worst['noise_ratio']:.2g}× the noise)")
 
 
 def total_lines(report: dict[str, Any]) -> list[str]:

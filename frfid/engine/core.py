@@ -14,6 +14,7 @@ entries by weighted least squares with first-order propagated noise. The stages,
 :mod:`~.perline`              per-line estimates
 :mod:`~.diagnostics`          the diagnostics summary; the bootstrap (an extension)
 :mod:`~.judge`                set-up checks and the fit's misfit and bias warnings
+:mod:`~.frfcheck`             the connected FRFs predicted from the free state and the fit, against the measured
 :mod:`~.budget`               estimated and declared type-B terms combined with the statistical one
 :mod:`~.bands`                the frequency-trend check and per-band estimates (extensions)
 :mod:`~.fractional`           the fractional Zener model on the band fit (an extension)
@@ -51,6 +52,7 @@ from frfid.engine.diagnostics import check_bootstrap, diagnose, run_bootstrap
 from frfid.engine.discover import discover
 from frfid.engine.fit import MODELS
 from frfid.engine.fractional import fit_fractional
+from frfid.engine.frfcheck import frf_check
 from frfid.engine.h1bias import estimate_h1_bias, h1_terms
 from frfid.engine.identity import STANDARD, Identity
 from frfid.engine.judge import judge
@@ -133,6 +135,9 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
                 *run_bootstrap(f, results, diag)]
     diag["h1_bias"], diag["leakage"] = h1.diagnostics(), leak.diagnostics()
     apply_budget(f_out, results, diag, [*h1_terms(f, h1), *leakage_terms(f)])
+    frf, frf_warnings = frf_check(f)
+    diag["frf_check"] = frf.diagnostics()
+    warnings += frf_warnings
     warnings += trend_stage(f, diag)
     band_set, band_warnings = estimate_bands(f, run.band_spec())
     result = Result(connections=results, per_line=per_line(f),
@@ -142,7 +147,8 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
                     noise_scale=f.s_bar, n_eff=float(f.fit.n_eff), dofs=tuple(problem.dofs), diagnostics=diag,
                     warnings=warnings + band_warnings,
                     notices=[*problem.notices, *h1.notices, *leak.notices, *noise.notices, *sc.notices],
-                    bands=band_set, covariance=parameter_covariance(problem.connections, mdl, f_out.fit))
+                    bands=band_set, covariance=parameter_covariance(problem.connections, mdl, f_out.fit),
+                    frf_check=frf)
     if opts.model == FRACTIONAL:
         result = fit_fractional(result, run.confidence)
         if opts.bands is None:

@@ -245,6 +245,9 @@ class Result:
     bands: Any = None
     covariance: dict[str, Any] | None = None
     """Covariance of the linear parameters, SI: ``{"parameters": ["CONN.stiffness", …], "matrix": (P, P)}``."""
+    frf_check: Any = None
+    """The FRF-level check (:class:`frfid.engine.frfcheck.FRFCheck`, with the driving points' FRFs for the overlay
+    plot); its numbers are in ``diagnostics["frf_check"]``."""
 
     def __getitem__(self, name: str) -> ConnectionResult:
         """The result of the connection named ``name`` (e.g. ``"11Z+"`` or ``"21Z+:101Z+"``)."""

@@ -1,0 +1,153 @@
+"""Stage: the identified connections checked against the measured FRFs themselves (an FBS plausibility check).
+
+Coupling the free state with the identified connections predicts the connected state,
+
+    H_pred(ω) = (H_free(ω)⁻¹ + Zc_fit(ω))⁻¹
+
+over every DOF both states measure completely (the check set: a connection missing at a DOF beside the
+identified ones shows there). Per entry of the upper triangle, over the lines the fit used (at most
+:data:`MAX_LINES`, evenly spread), frfid reports
+
+- ``relative_error``: ``sqrt(Σ |H_conn − H_pred|² / Σ |H_conn|²)``;
+- ``frac``: the frequency-response assurance criterion ``|Σ H_conn* H_pred|² / (Σ |H_conn|² Σ |H_pred|²)``;
+- ``noise_ratio``: the median over lines of ``|H_conn − H_pred|² / E|…|²`` divided by ``ln 2`` — about 1 when
+  the difference is the measurements' noise (``|r|²/E|r|²`` of circular Gaussian noise is a unit exponential,
+  median ``ln 2``). ``E|r|²`` is the noise model's (scaled by the fit's noise scale) of the measured connected
+  entry plus that of the free state propagated through the coupling, ``δH_pred = T δH_free Tᵀ`` with
+  ``T = H_pred H_free⁻¹`` (first order; the fitted parameters' own scatter, over hundreds of lines, is left out).
+  The median keeps the few lines near resonances where a smooth error leaves the noise (a window's residual
+  smoothing) from deciding it.
+
+A warning says when an entry's difference exceeds what the noise explains (``noise_ratio`` above
+:data:`NOISE_RATIO`) *and* matters (``relative_error`` above :data:`RELATIVE_ERROR`): a connection missing or at
+the wrong DOF, a wrong parameter model (the connection's stiffness depends on frequency), states that do not
+belong together. The arrays of the driving points are kept for the overlay plot (:mod:`frfid.plot`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from frfid.engine.fit import model_c
+from frfid.engine.noise import entry_variances, repeat_variances, symmetrisation_factor
+from frfid.engine.noisefloor import entry_variances_floor, sensor_power
+from frfid.engine.stiffness import invert
+from frfid.engine.wholeband import Fitted
+
+MAX_LINES = 2048
+"""Most lines the check reads (evenly spread over the used ones)."""
+NOISE_RATIO = 4.0
+"""An entry's median normalised difference power above this is beyond noise (its rms twice the noise)."""
+RELATIVE_ERROR = 0.01
+"""… and its relative error above this matters (1 % of the entry's power)."""
+PLOT_ENTRIES = 4
+"""Driving points kept for the overlay plot."""
+
+
+@dataclass
+class FRFCheck:
+    """The check's numbers per entry and, for the plot, the driving points' FRFs on the lines read."""
+
+    dofs: list[str]
+    entries: list[dict[str, Any]]
+    frequency: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    measured: dict[str, np.ndarray] = field(default_factory=dict)
+    predicted: dict[str, np.ndarray] = field(default_factory=dict)
+    free: dict[str, np.ndarray] = field(default_factory=dict)
+
+    @property
+    def worst(self) -> dict[str, Any] | None:
+        live = [e for e in self.entries if math.isfinite(e["noise_ratio"])]
+        return max(live, key=lambda e: (e["noise_ratio"] > NOISE_RATIO, e["relative_error"]), default=None)
+
+    @property
+    def failed(self) -> list[dict[str, Any]]:
+        return [e for e in self.entries if e["noise_ratio"] > NOISE_RATIO and e["relative_error"] > RELATIVE_ERROR]
+
+    def diagnostics(self) -> dict[str, Any]:
+        """``diagnostics.frf_check``."""
+        return {"dofs": self.dofs, "lines": int(self.frequency.size), "passed": not self.failed,
+                "limits": {"noise_ratio": NOISE_RATIO, "relative_error": RELATIVE_ERROR},
+                "worst": self.worst, "entries": self.entries}
+
+
+def frf_check(f: Fitted) -> tuple[FRFCheck, list[str]]:
+    """The check (see the module notes) and its warning, if any."""
+    p = f.problem
+    dofs = p.check_dofs
+    rows = np.nonzero(f.used[f.ok])[0]
+    if rows.size > MAX_LINES:
+        rows = rows[np.unique(np.linspace(0, rows.size - 1, MAX_LINES).round().astype(np.intp))]
+    lines = f.ok[rows]  # aligned line positions
+    names = [d.name for d in dofs]
+    if lines.size == 0:
+        return FRFCheck(names, []), []
+    Hc, Uc = _state(f, p.conn, lines, "connected")
+    Hf, Uf = _state(f, p.fr, lines, "free")
+    w = p.omega[lines]
+    mdl, fit = f.model, f.fit
+    c = model_c(mdl.re_basis(w), mdl.im_basis(w), fit.theta_re, fit.theta_im)  # (n, E)
+    m = len(dofs)
+    Zt = c.real @ p.check.B.T + 1j * (c.imag @ p.check.B.T)  # (n, T')
+    Z = np.zeros((lines.size, m, m), complex)
+    tk, tl = p.check.touched[:, 0], p.check.touched[:, 1]
+    Z[:, tk, tl] = Zt
+    Z[:, tl, tk] = Zt
+    Zf, bad_f, _ = invert(Hf)
+    Hp, bad_p, _ = invert(Zf + Z)
+    T = np.matmul(Hp, Zf)
+    P = np.abs(T) ** 2
+    s2 = f.s_bar**2 if f.s_bar > 0 else 1.0
+    var = s2 * (Uc + np.matmul(np.matmul(P, Uf), np.swapaxes(P, 1, 2)))
+    good = ~(bad_f | bad_p)
+    r = Hc - Hp
+    out = FRFCheck(names, [], p.frequency[lines][good])
+    iu = np.triu_indices(m)
+    for i, j in zip(*iu, strict=True):
+        hc, hp, v, rr = Hc[good, i, j], Hp[good, i, j], var[good, i, j], r[good, i, j]
+        pc, pp = float(np.sum(np.abs(hc) ** 2)), float(np.sum(np.abs(hp) ** 2))
+        if pc == 0 or pp == 0:  # an entry exactly 0 (between separately measured substructures)
+            continue
+        floor = (1e-9 * np.abs(hc)) ** 2  # round-off: exact data
+        ratio = np.abs(rr) ** 2 / np.maximum(v, floor)
+        out.entries.append({"response": names[i], "reference": names[j],
+                            "relative_error": math.sqrt(float(np.sum(np.abs(rr) ** 2)) / pc),
+                            "frac": float(np.abs(np.sum(hc.conj() * hp)) ** 2 / (pc * pp)),
+                            "noise_ratio": float(np.median(ratio) / math.log(2.0))})
+    for d in p.dofs[:PLOT_ENTRIES]:
+        a = names.index(d.name)
+        out.measured[d.name], out.predicted[d.name] = Hc[good, a, a], Hp[good, a, a]
+        out.free[d.name] = Hf[good, a, a]
+    warnings = []
+    bad = out.failed
+    if bad:
+        worst = max(bad, key=lambda e: e["relative_error"])
+        warnings.append(f"the identified connections do not reproduce the measured connected FRFs: "
+                        f"{worst['response']}/{worst['reference']} differs from the coupled prediction by "
+                        f"{100 * worst['relative_error']:.3g} % (FRAC {worst['frac']:.4f}), "
+                        f"{worst['noise_ratio']:.3g}× the noise"
+                        + (f", {len(bad) - 1} more entr{'y' if len(bad) == 2 else 'ies'} likewise" if len(bad) > 1
+                           else "") + ": a connection missing or misplaced, or a parameter model that does not "
+                        "describe it? (diagnostics.frf_check)")
+    return out, warnings
+
+
+def _state(f: Fitted, state, lines: np.ndarray, key: str) -> tuple[np.ndarray, np.ndarray]:
+    """A state's symmetrised FRF matrices over the check DOFs on ``lines`` and their unit-scale variances under
+    the run's noise model (the floor model without its leakage term, which needs neighbouring lines)."""
+    dofs = f.problem.check_dofs
+    noise = f.noise
+    alpha = symmetrisation_factor(state.direct_mask(dofs))
+    H, coh, _ = state.load(lines, dofs, noise.coherence)
+    if noise.repeats:
+        U = repeat_variances(H, state.load_variance(lines, dofs), alpha)
+    elif noise.floor_coefs is not None:
+        a, b, _ = noise.floor_coefs[key]
+        U = entry_variances_floor(H, alpha, a, b, sensor_power(state, lines))
+    else:
+        U = entry_variances(H, alpha, coh, noise.averages[key])
+    return 0.5 * (H + np.swapaxes(H, 1, 2)), U
