@@ -8,6 +8,7 @@ from __future__ import annotations
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -77,6 +78,52 @@ def pair_mount(law: Callable[[np.ndarray], np.ndarray], name: str, n_lines: int 
     return MountCase(name, f, a_dofs + b_dofs, s.receptance(f, a_dofs + b_dofs),
                      [Structure([a]).receptance(f, a_dofs), Structure([b]).receptance(f, b_dofs)],
                      [a_dofs, b_dofs], Connection.pair("11Z+", "101Z+"), law)
+
+
+@dataclass
+class ShakerMount:
+    """A mount case measured by the shaker simulator (:mod:`frfid.shaker`: H1 from Hann-windowed frames,
+    additive sensor noise, force noise, coherence estimated from the frames): ``level`` of :meth:`draw` is the
+    response noise (:attr:`frfid.shaker.ShakerTest.response_noise`: 0.03 lab, 0.1 noisy)."""
+
+    name: str
+    case: Any
+    connection: Connection
+    law: Callable[[np.ndarray], np.ndarray]
+    test: Any = None
+
+    @property
+    def frequency(self) -> np.ndarray:
+        return self.case.frequency
+
+    def draw(self, rng: np.random.Generator, level: float, coherence: bool) -> tuple[FRFData, list[FRFData]]:
+        from dataclasses import replace as _replace
+
+        from frfid.shaker import ShakerTest
+
+        test = _replace(self.test or ShakerTest(), response_noise=level, coherence=coherence)
+        return self.case.draw(test, rng)
+
+
+def shaker_mount(law: Callable[[np.ndarray], np.ndarray], name: str, pair: bool = False, n_lines: int = 700,
+                 test: Any = None) -> ShakerMount:
+    """:func:`grounded_mount` (or :func:`pair_mount`) measured by shaker tests (:class:`ShakerMount`)."""
+    from tests.shaker_cases import ShakerCase
+
+    f = np.linspace(10.0, 1000.0, n_lines)
+    if pair:
+        a, b = steel_bar(1, 0.6, 10), steel_bar(101, 0.8, 10)
+        a_dofs, b_dofs = ["6Z+", "11Z+"], ["101Z+", "106Z+"]
+        s = Structure([a, b]).pair("11Z+", "101Z+", law)
+        conn = Connection.pair("11Z+", "101Z+")
+        case = ShakerCase(name, s, [(Structure([a]), a_dofs), (Structure([b]), b_dofs)], a_dofs + b_dofs, f,
+                          [conn], {})
+    else:
+        s = Structure([steel_bar(n_elements=20)]).ground("3Z+", law)
+        dofs = ["3Z+", "9Z+", "15Z+"]
+        conn = Connection.ground("3Z+")
+        case = ShakerCase(name, s, [(s.without_connections(), dofs)], dofs, f, [conn], {})
+    return ShakerMount(name, case, conn, law, test)
 
 
 def zener(**kw: float) -> Callable[[np.ndarray], np.ndarray]:

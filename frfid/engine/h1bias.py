@@ -39,7 +39,9 @@ corrected on every column and taken as known.
 coherence is the ordinary one; with several simultaneous references it is a multiple coherence and this does not
 apply), sensor noise white over a band, frames independent (``N`` from the file or ``averages``; 10 assumed
 otherwise), and a force spectrum without deep notches (a shaker's force drop-out at the structure's resonances
-concentrates ``ε`` where the fit cannot follow it). Without coherence nothing is estimated: declare the ratio.
+concentrates ``ε`` where the fit cannot follow it). Without coherence, repeated runs give the same quantity from
+their scatter when the number of averages is known (``1/γ² − 1 = N E|G_r − G|²/|G|²``, ``2(R − 1)`` degrees of
+freedom per value); without either nothing is estimated: declare the ratio.
 """
 
 from __future__ import annotations
@@ -91,7 +93,8 @@ class ColumnBias:
     reference
         The reference DOF's name.
     method
-        ``"coherence"`` (estimated and corrected), ``"declared"`` or ``"none"`` (no coherence for this column).
+        ``"coherence"`` (estimated from the coherence and corrected), ``"repeats"`` (from the scatter of repeated
+        runs, without coherence), ``"declared"`` or ``"none"`` (neither: nothing corrected).
     ratio
         ``ε`` at :attr:`f_ref` (power ratio ``S_nn/S_ff``).
     slope
@@ -118,7 +121,7 @@ class ColumnBias:
     def at(self, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The correction ``ε(f)`` (never below 0) and its standard uncertainty at lines ``f`` (Hz)."""
         f = np.asarray(f, dtype=float)
-        if self.method not in ("coherence", "declared"):
+        if self.method not in ("coherence", "repeats", "declared"):
             return np.zeros_like(f), np.zeros_like(f)
         x = np.log(f / self.f_ref)
         g = np.exp(self.slope * x)
@@ -167,7 +170,7 @@ class H1Bias:
 
     @property
     def corrected(self) -> bool:
-        return any(c.method in ("coherence", "declared") and c.ratio > 0
+        return any(c.method in ("coherence", "repeats", "declared") and c.ratio > 0
                    for cols in self.columns.values() for ds in cols for c in ds)
 
     def diagnostics(self) -> dict[str, Any]:
@@ -221,11 +224,18 @@ def estimate_h1_bias(problem: Problem, options: Options) -> tuple[Problem, H1Bia
             if declared is not None:
                 est = [ColumnBias(r.name, "declared", float(declared), 0.0, float(np.sqrt(f[0] * f[-1])))
                        for r in ds.references]
-            elif ds.coherence is None:
-                est = [ColumnBias(r.name, "none") for r in ds.references]
-            else:
+            elif ds.coherence is not None:
                 nu = float((options.averages or ds.averages or DEFAULT_AVERAGES) - 1)
-                est = [_column(ds, idx, j, max(nu, 1.0), _band_mask(f, options)) for j in range(len(ds.references))]
+                q = _from_coherence(ds.coherence[idx])
+                est = [_column(ds, idx, j, q[:, :, j], max(nu, 1.0), _band_mask(f, options), "coherence")
+                       for j in range(len(ds.references))]
+            elif ds.records is not None and (options.averages or ds.averages):
+                q = _from_repeats(ds, idx, int(options.averages or ds.averages))
+                nu = 2.0 * (ds.n_records - 1)
+                est = [_column(ds, idx, j, q[:, :, j], nu, _band_mask(f, options), "repeats")
+                       for j in range(len(ds.references))]
+            else:
+                est = [ColumnBias(r.name, "none") for r in ds.references]
             gain = np.ones((ds.n_lines, len(ds.references)))
             for j, c in enumerate(est):
                 eps, u = c.at(f)
@@ -271,17 +281,35 @@ def leakage_coherence_loss(G: np.ndarray, window: str | None) -> np.ndarray:
         return np.nan_to_num(np.maximum(S / np.abs(M) ** 2 - 1.0, 0.0), nan=np.inf, posinf=np.inf)
 
 
-def _column(ds, idx: np.ndarray, j: int, nu: float, keep_lines: np.ndarray) -> ColumnBias:
-    """The estimate for reference column ``j`` of dataset ``ds`` on its aligned lines ``idx``."""
+def _from_coherence(coh: np.ndarray) -> np.ndarray:
+    """``1/γ² − 1`` (``= ε + μ + εμ``: linear in ``1/|G|²``, unlike ``1 − γ²``)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return (1.0 - coh) / coh
+
+
+def _from_repeats(ds, idx: np.ndarray, n_avg: int) -> np.ndarray:
+    """The same from the scatter of repeated runs: an H1 estimate from ``N`` frames has the relative variance
+    ``(1 − γ²) / (γ² N)``, so ``1/γ² − 1 = N E|G_r − G|² / |G|²`` with the runs' sample variance (``2(R − 1)``
+    degrees of freedom)."""
+    recs = ds.records[:, idx]
+    R = recs.shape[0]
+    var = np.sum(np.abs(recs - recs.mean(axis=0)) ** 2, axis=0) / (R - 1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return n_avg * var / np.abs(ds.values[idx]) ** 2
+
+
+def _column(ds, idx: np.ndarray, j: int, q_all: np.ndarray, nu: float, keep_lines: np.ndarray,
+            method: str) -> ColumnBias:
+    """The estimate for reference column ``j`` of dataset ``ds`` on its aligned lines ``idx`` from ``1/γ² − 1``
+    of its entries, ``q_all`` ``(n, n_resp)`` (ν degrees of freedom per value)."""
     name = ds.references[j].name
-    coh = ds.coherence[idx, :, j]
-    live = np.isfinite(coh).all(axis=0) & ~np.isnan(ds.values[idx[:1], :, j]).any(axis=0)
+    live = np.isfinite(q_all).all(axis=0) & ~np.isnan(ds.values[idx[:1], :, j]).any(axis=0)
     f = ds.frequency[idx]
     if not live.any():
         return ColumnBias(name, "none")
     G = ds.values[idx][:, live, j]
+    q = q_all[:, live]
     with np.errstate(divide="ignore", invalid="ignore"):
-        q = (1.0 - coh[:, live]) / coh[:, live]  # 1/γ² − 1 = ε + μ + εμ: linear in 1/|G|², unlike 1 − γ²
         v = 1.0 / np.abs(G) ** 2
     lam = leakage_coherence_loss(G, ds.window)
     fin = np.isfinite(v)
@@ -297,7 +325,7 @@ def _column(ds, idx: np.ndarray, j: int, nu: float, keep_lines: np.ndarray) -> C
             obs.append((float(f[s][0]), float(f[s][-1]), e, se))
     if not obs:
         return ColumnBias(name, "none")
-    return _power_law(name, obs)
+    return replace(_power_law(name, obs), method=method)
 
 
 def _bands(f: np.ndarray) -> list[np.ndarray]:

@@ -400,7 +400,7 @@ def _note_ignored(blocks: list[_Block], function_types: Counter[str], frfs: list
     for name, count in sorted(function_types.items()):
         if name not in skip:
             notices.append(f"ignored {count} dataset(s) 58 of function type {name}")
-    others = Counter(b.type for b in blocks if b.type not in (58, 164))
+    others = Counter(b.type for b in blocks if b.type not in (58, 164, 1858))
     if others:
         notices.append("ignored dataset(s) " + ", ".join(f"{t}" + (f" ×{c}" if c > 1 else "")
                                                            for t, c in others.items()))

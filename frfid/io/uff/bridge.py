@@ -66,13 +66,15 @@ def _pyuff_parsers() -> dict[int, Callable[..., Any]]:
     try:  # what pyuff.UFF.read_sets calls on each dataset's bytes (pyuff 2.x)
         from pyuff.datasets.dataset_58 import _extract58
         from pyuff.datasets.dataset_164 import _extract164
+        from pyuff.datasets.dataset_1858 import _extract1858
     except ImportError:
-        return {58: _via_pyuff_file, 164: lambda data: _via_pyuff_file(data.encode("utf-8"))}
-    return {58: _extract58, 164: _extract164}
+        return {58: _via_pyuff_file, 164: lambda data: _via_pyuff_file(data.encode("utf-8")),
+                1858: lambda data: _via_pyuff_file(data.encode("utf-8"))}
+    return {58: _extract58, 164: _extract164, 1858: _extract1858}
 
 
 _EXTRACTORS = _pyuff_parsers()
-"""Dataset type → pyuff's parser of one dataset's bytes (58: bytes, 164: text). frfid delimits the datasets
+"""Dataset type → pyuff's parser of one dataset's bytes (58: bytes, 164 and 1858: text). frfid delimits the datasets
 itself (:func:`_scan`, with pyuff's delimiter rule), so pyuff does not scan the file a second time."""
 
 
