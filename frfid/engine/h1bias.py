@@ -392,7 +392,11 @@ def _joint_fit(q: np.ndarray, v: np.ndarray, lam: np.ndarray, use: np.ndarray, n
 def _power_law(name: str, obs: list[tuple[float, float, float, float]]) -> ColumnBias:
     """``ε(f) = ε_ref (f / f_ref)^β`` fitted to the bands' values by weighted least squares, ``β`` on a grid with
     a prior of standard deviation :data:`SLOPE_PRIOR` about 0 (white: the slope is what the data add), the
-    standard errors scaled by the bands' disagreement (Birge ratio) when it exceeds 1."""
+    standard errors scaled by the bands' disagreement (Birge ratio) when it exceeds 1. A band whose value lies more
+    than two standard errors below 0 (``ε`` cannot) is something else (the FRFs' own curvature shared between
+    entries) and is left out."""
+    kept = [o for o in obs if o[2] + 2.0 * o[3] >= 0.0]
+    obs = kept or obs
     fc = np.array([math.sqrt(a * b) for a, b, _, _ in obs])
     e = np.array([x for _, _, x, _ in obs])
     s = np.array([x for _, _, _, x in obs])
