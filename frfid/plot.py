@@ -246,7 +246,7 @@ def svg_text(run: Any) -> str:
     with matplotlib.rc_context({"svg.hashsalt": "frfid", "svg.fonttype": "path"}):
         plot_run(run, out, fmt="svg")
     return out.getvalue().decode("utf-8")
-BAND_STATUS_COLOURS = {"ok": "C0", "misfit": "C1"}
+BAND_STATUS_COLOURS = {"ok": "C0", "misfit": "C1", "weakly_determined": "C7"}
 
 
 def plot_bands(run: Any, path: str | os.PathLike[str], fmt: str = "png", *, log_x: bool = False) -> None:

@@ -453,7 +453,7 @@ def stiffness_table(result: Result, units: ReportUnits) -> str:
     elif result.bands is not None:
         for cr in result.connections:
             for be in result.bands.estimates[cr.name]:
-                if be.status not in ("ok",):
+                if be.status not in ("ok", "weakly_determined"):
                     continue
                 p = be.parameters
                 emit(be.band.centre, cr.name, f"band {be.band.nominal:g} Hz",

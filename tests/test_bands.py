@@ -56,8 +56,9 @@ def test_zener_mount_band_values_follow_the_curve(zener_case) -> None:
     res = identify(conn, free, [zener_case.connection], bands=("third-octave", ()))
     rows = res.bands.estimates["3Z+"]
     truth = res.bands.true_values([zener_case.law])[:, 0]
-    ok = [(be, t) for be, t in zip(rows, truth, strict=True) if be.status == "ok"]
+    ok = [(be, t) for be, t in zip(rows, truth, strict=True) if be.status in ("ok", "weakly_determined")]
     assert len(ok) >= 12
+    assert sum(be.status == "ok" for be, _ in ok) >= 8
     # the band values rise with frequency as the law does, each within a few intervals of its true value
     ks = np.array([be.parameters["stiffness"].value for be, _ in ok])
     assert ks[-1] > 1.4 * ks[0]
@@ -76,7 +77,7 @@ def test_true_band_value_is_the_fits_weighted_average(zener_case) -> None:
     res = identify(conn, free, [zener_case.connection], bands=("octave", ()))
     truth = res.bands.true_values([zener_case.law])[:, 0]
     for be, t in zip(res.bands.estimates["3Z+"], truth, strict=True):
-        if be.status == "ok":  # exact data: the estimate is its target to round-off
+        if be.status in ("ok", "weakly_determined"):  # exact data: the estimate is its target to round-off
             assert be.parameters["stiffness"].value == pytest.approx(t.real, rel=1e-6)
             assert be.parameters["imag"].value == pytest.approx(t.imag, rel=1e-5)
             f = np.linspace(be.band.lo, be.band.hi, 50)
@@ -116,7 +117,8 @@ def test_wide_band_intervals_match_the_scatter(zener_case) -> None:
         bs = identify(conn, free, [zener_case.connection], bands=("edges", (10.0, 100.0, 1000.0))).bands
         truth = bs.true_values([zener_case.law])[:, 0]
         rows = bs.estimates["3Z+"]
-        assert [b.status for b in rows] == ["ok", "ok"]  # a smooth change inside a band is not a misfit
+        assert "misfit" not in [b.status for b in rows]  # a smooth change inside a band is not a misfit
+        assert rows[1].status == "ok"  # (the first holds the bar's rigid-body resonances: weakly determined)
         err.append([b.parameters[k].value - getattr(t, part) for b, t in zip(rows, truth, strict=True)
                     for k, part in (("stiffness", "real"), ("imag", "imag"))])
         se.append([b.parameters[k].std_error for b in rows for k in ("stiffness", "imag")])
@@ -130,7 +132,7 @@ def test_pair_mount_bands() -> None:
     res = identify(conn, free, [case.connection], bands=("octave", ()))
     truth = res.bands.true_values([case.law])[:, 0]
     ok = [(be, t) for be, t in zip(res.bands.estimates[case.connection.name], truth, strict=True)
-          if be.status == "ok"]
+          if be.status in ("ok", "weakly_determined")]
     assert len(ok) >= 4
     for be, t in ok:
         k = be.parameters["stiffness"]
@@ -176,7 +178,7 @@ def test_cli_bands_outputs(mount_files: dict[str, Path], tmp_path: Path) -> None
     rep = json.loads(rep_p.read_text())
     bands = rep["connections"][0]["bands"]
     assert rep["bands"]["kind"] == "third-octave" and rep["bands"]["units"]["level"] == "dB re 1 N/m"
-    ok = [b for b in bands if b["status"] == "ok"]
+    ok = [b for b in bands if b["status"] in ("ok", "weakly_determined")]
     assert len(ok) >= 12 and all(b["lines_used"] >= 5 for b in ok)
     assert ok[-1]["magnitude"]["value"] > 1.4 * ok[0]["magnitude"]["value"]
     rows = list(csv.DictReader(io.StringIO(csv_p.read_text())))
@@ -241,7 +243,8 @@ def test_cli_band_plot(mount_files: dict[str, Path], tmp_path: Path) -> None:
     finally:
         plt.Figure.savefig = real
     axes = captured["axes"]
-    assert len(axes) == 3 and all(ax.get_xscale() == "log" for ax in axes)
+    assert len(axes) == 6 and all(ax.get_xscale() == "log" for ax in axes)  # 3 band panels, the FRF check's row
+    assert axes[3].get_title().startswith("FRF check 3Z+/3Z+")
     n_ok = sum(1 for b in r.result.bands.estimates["3Z+"] if b.parameters)
     assert len(axes[0].patches) == n_ok and axes[1].get_ylabel().startswith("L_k")
 

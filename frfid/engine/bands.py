@@ -104,7 +104,9 @@ class BandEstimate:
     lines_total, lines_used
         Lines of the grid in the band; lines the estimate rests on.
     status
-        ``"ok"``, ``"too_few_lines"``, ``"not_determined"`` or ``"misfit"``.
+        ``"ok"``, ``"weakly_determined"`` (estimated on thin evidence: most lines left out, a variance resting on
+        the pooled noise scale, or a wide interval; the reason says which), ``"too_few_lines"``,
+        ``"not_determined"`` or ``"misfit"``.
     reason
         Why the status is not ``"ok"`` (empty otherwise).
     parameters
@@ -306,7 +308,8 @@ def fit_bands(lines: Lines, cand: np.ndarray, bands: list[Band], kind: str, name
     dof = max(fit.n_eff - n_par, 1.0)
     bf = _BandFit(fit, pooled, wb, scr.undetermined, idx, used_line, np.sum(ls.w * ls.var, axis=1) / 2.0,
                   float(t_ppf(0.5 + confidence / 2.0, dof)), confidence, E)
-    estimates = {name: [bf.row(b, band, e, int(n_used[b, e]), int(total[b]), partial[b])
+    cand_count = np.bincount(idx[in_band], minlength=nb)
+    estimates = {name: [bf.row(b, band, e, int(n_used[b, e]), int(total[b]), partial[b], int(cand_count[b]))
                         for b, band in enumerate(bands)] for e, name in enumerate(names)}
     bs = BandSet(kind, bands, estimates, (fit.s_re, fit.s_im), float(fit.n_eff), float(dof), confidence,
                  ls, fit.h.copy(), idx, tuple(names), ok, lines.patterns.B)
@@ -331,8 +334,10 @@ class _BandFit:
     confidence: float
     n_conn: int
 
-    def row(self, b: int, band: Band, e: int, nu_b: int, total: int, partial: bool) -> BandEstimate:
-        """Band ``b``'s estimate of connection ``e`` (``nu_b`` its usable lines, ``total`` the grid's)."""
+    def row(self, b: int, band: Band, e: int, nu_b: int, total: int, partial: bool,
+            candidates: int | None = None) -> BandEstimate:
+        """Band ``b``'s estimate of connection ``e`` (``nu_b`` its usable lines, ``total`` the grid's,
+        ``candidates`` those the user's band and exclusions left)."""
         if nu_b < MIN_BAND_LINES:
             return BandEstimate(band, total, nu_b, "too_few_lines",
                                 f"{nu_b} usable line(s), fewer than {MIN_BAND_LINES}: not estimated", partial=partial)
@@ -356,9 +361,27 @@ class _BandFit:
                 reason = (f"residuals {math.sqrt(ratio):.3g}× the pooled noise: one constant does not describe "
                           "this band (a resonance of the connection, or a sharp change with frequency); the "
                           "interval may not be honest")
-        if params["stiffness"].std_error * tq_b > 0.5 * abs(params["stiffness"].value) and status == "ok":
-            reason = "weakly determined: the stiffness interval is wider than ±50 % of the estimate"
+        if status == "ok":
+            status, reason = self.thin(params, tq_b, own, nu_own, nu_b, candidates)
         return BandEstimate(band, total, nu_b, status, reason, params, partial)
+
+    @staticmethod
+    def thin(params: dict[str, Estimate], tq: float, own: bool, nu_own: float, nu_b: int,
+             candidates: int | None) -> tuple[str, str]:
+        """``("weakly_determined", why)`` when the band's evidence is thin — most of its lines left out as sensitive
+        (resonances of the structure: the lines that remain need not represent it), its variance resting on the
+        noise scale pooled over all bands (too few effective lines of its own), or an interval wider than ±50 %
+        of the stiffness —, else ``("ok", "")``."""
+        why = []
+        if candidates and nu_b < THIN_SHARE * candidates:
+            why.append(f"{candidates - nu_b} of its {candidates} lines left out (sensitive, leakage, outliers): the "
+                       "remaining lines may not represent the band")
+        if not own:
+            why.append(f"its own lines give its variance only {max(nu_own, 0.0):.3g} effective degrees of freedom: "
+                       "the interval rests on the noise scale pooled over all bands")
+        if params["stiffness"].std_error * tq > 0.5 * abs(params["stiffness"].value):
+            why.append("the stiffness interval is wider than ±50 % of the estimate")
+        return ("weakly_determined", "weakly determined: " + "; ".join(why)) if why else ("ok", "")
 
     def misfit(self, b: int, e: int, nu_b: int) -> tuple[float, float]:
         """Band ``b``'s residual power about its smooth curve over the pooled noise's expectation (the
@@ -373,6 +396,8 @@ class _BandFit:
         return ratio, nu
 
 
+THIN_SHARE = 0.5
+"""A band whose usable lines are fewer than this share of its candidate lines is weakly determined."""
 OWN_VARIANCE_DOF = 8.0
 """A band whose own residual-based variance rests on at least this many effective lines gets it (and Student's
 t on them); shorter bands keep the variance from the noise scale pooled over all bands."""

@@ -89,7 +89,7 @@ def _jacobian(omega: np.ndarray, x: np.ndarray, E: int) -> np.ndarray:
 def _starts(omega: np.ndarray, chat: np.ndarray, wt: np.ndarray, bands: BandSet, name: str) -> list[np.ndarray]:
     """Starting values for one connection: for a grid of ``(α, τ)``, ``k0`` and ``k∞`` by linear least squares
     (the model is linear in them); the best few of the grid."""
-    ok = [b for b in bands.estimates[name] if b.status == "ok"]
+    ok = [b for b in bands.estimates[name] if b.status in ("ok", "weakly_determined")]
     f_lo = min((b.band.lo for b in ok), default=float(omega.min() / 2 / np.pi))
     f_hi = max((b.band.hi for b in ok), default=float(omega.max() / 2 / np.pi))
     taus = np.logspace(math.log10(1.0 / (2 * np.pi * f_hi)) - 1.5, math.log10(1.0 / (2 * np.pi * f_lo)) + 1.5, 15)
