@@ -38,7 +38,7 @@ from frfid.engine.noisefloor import entry_variances_floor, sensor_power
 from frfid.engine.stiffness import invert
 from frfid.engine.wholeband import Fitted
 
-MAX_LINES = 2048
+MAX_LINES = 1024
 """Most lines the check reads (evenly spread over the used ones)."""
 NOISE_RATIO = 4.0
 """An entry's median normalised difference power above this is beyond noise (its rms twice the noise)."""
