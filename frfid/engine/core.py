@@ -56,7 +56,7 @@ from frfid.engine.frfcheck import frf_check
 from frfid.engine.h1bias import estimate_h1_bias, h1_terms
 from frfid.engine.identity import STANDARD, Identity
 from frfid.engine.judge import judge
-from frfid.engine.leakage import exponential_map, leakage_terms, plan_leakage, screen_leakage
+from frfid.engine.leakage import bias_dominated, exponential_map, leakage_terms, plan_leakage, screen_leakage
 from frfid.engine.lines import weigh
 from frfid.engine.noisemodel import choose_noise
 from frfid.engine.options import FRACTIONAL, Options
@@ -134,6 +134,8 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
     warnings = [*noise.warnings, *f.warnings, *exp_warnings, *param_warnings, *judge(f, results, diag),
                 *run_bootstrap(f, results, diag)]
     diag["h1_bias"], diag["leakage"] = h1.diagnostics(), leak.diagnostics()
+    if leak.carry:
+        diag["leakage"]["lines_bias_above_noise"] = bias_dominated(f)
     apply_budget(f_out, results, diag, [*h1_terms(f, h1), *leakage_terms(f)])
     frf, frf_warnings = frf_check(f)
     diag["frf_check"] = frf.diagnostics()

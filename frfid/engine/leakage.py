@@ -189,6 +189,18 @@ def leakage_terms(f: Fitted) -> list[Systematic]:
     return [Systematic("leakage", zb[f.ok])]
 
 
+def bias_dominated(f: Fitted) -> int:
+    """Used lines on which the carried smoothing's change of ``Zc`` exceeds the line's noise (weighted over its
+    entries, the noise at the fit's scale): flagged, like sensitive lines, in ``diagnostics.leakage``."""
+    zb = f.scan.zbias
+    if zb is None:
+        return 0
+    st, used = f.stats, f.fit.h > 0
+    bias = np.sum(st.w * np.abs(zb[f.ok]) ** 2, axis=1)
+    noise = f.s_bar**2 * np.sum(st.w * st.var, axis=1)
+    return int(np.sum(used & (bias > noise)))
+
+
 def exponential_map(f: Fitted, leak: Leakage) -> tuple[Fitted, list[str]]:
     """The fit's parameters mapped back from ``s = iω + a`` to ``s = iω`` for an exponential window (``kd``,
     ``kdm``), with their covariance; other models are left as measured, with a warning."""
@@ -225,5 +237,5 @@ def _sym(H: np.ndarray) -> np.ndarray:
     return 0.5 * (H + np.swapaxes(H, 1, 2))
 
 
-__all__ = ["TAYLOR_LIMIT", "Leakage", "chunk_bias", "chunk_ratio", "exponential_map", "leakage_terms",
+__all__ = ["TAYLOR_LIMIT", "Leakage", "bias_dominated", "chunk_bias", "chunk_ratio", "exponential_map", "leakage_terms",
            "plan_leakage", "screen_leakage"]
