@@ -70,6 +70,14 @@ def noise_gain(name: str) -> float:
     return 1.0 / math.sqrt(float(np.sum(kernel(name) ** 2)))
 
 
+def correlation_lags(name: str | None) -> int:
+    """Lags over which a window correlates the errors of an H1 estimate's lines: the power kernel's own extent,
+    ``2J`` for a kernel of ``2J + 1`` lines (Hann 2: ρ₁ = 4/9, ρ₂ = 1/36; flat-top 8; none 0). Unknown (None):
+    Hann's."""
+    name = canonical(name) if name is not None else "hann"
+    return kernel(name).size - 1 if name in COSINE_SUMS else 0
+
+
 def samples(name: str, n: int) -> np.ndarray:
     """The periodic (DFT-even) window of ``n`` samples."""
     a = COSINE_SUMS[canonical(name)]

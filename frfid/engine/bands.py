@@ -232,7 +232,8 @@ def band_parameters(k: float, h: float, vk: float, vh: float, ckh: float, omega_
 # ---------------------------------------------------------------------------------------------------- the fit
 def fit_bands(lines: Lines, cand: np.ndarray, bands: list[Band], kind: str, names: Sequence[str],
               confidence: float, robust: bool, freq: np.ndarray,
-              thresholds: np.ndarray | None = None, covariance: str = "empirical") -> tuple[BandSet, list[str]]:
+              thresholds: np.ndarray | None = None, covariance: str = "empirical",
+              min_lags: int = 0) -> tuple[BandSet, list[str]]:
     """Per-band estimates of every connection (see the module notes).
 
     Parameters
@@ -259,6 +260,12 @@ def fit_bands(lines: Lines, cand: np.ndarray, bands: list[Band], kind: str, name
     covariance
         ``"empirical"``: each band's variance from the residuals about the within-band polynomials
         (:mod:`frfid.engine.hac`); ``"model"``: the pooled noise scale and AR(1) inflation.
+    min_lags
+        The lags over which the analysis window correlates neighbouring lines (:func:`frfid.windows.
+        correlation_lags`): each band's residual-based variance sums at least these, of either sign. Chosen from
+        the residuals alone, a sum over one lag or none missed the negative second-lag correlation of Hann
+        frames (after the smoothing is undone) and a quadratic's fit: band values of Re k at 630–1000 Hz on a
+        shaker-tested mount got standard errors 1.5–2.3× their scatter, Im k at 315–500 Hz 0.7×.
 
     Returns
     -------
@@ -297,7 +304,7 @@ def fit_bands(lines: Lines, cand: np.ndarray, bands: list[Band], kind: str, name
     fit = _rescaled(fit, wb)
     pooled = fit  # the pooled noise scale's covariance: for bands too short for their own
     if covariance == "empirical" and wb.resid is not None:
-        fit = empirical_covariance(ls, lines.patterns.B, mdl, fit, ok, wb.resid, wb.basis, wb.ninv)
+        fit = empirical_covariance(ls, lines.patterns.B, mdl, fit, ok, wb.resid, wb.basis, wb.ninv, min_lags)
     used_line = fit.h > 0
     has_info = ls.diag_F > 0  # (n, E)
     n_used = np.zeros((nb, E), dtype=int)
@@ -622,7 +629,8 @@ def trend_stage(f: Fitted, diag: dict) -> list[str]:
     return warnings
 
 
-def estimate_bands(f: Fitted, spec: tuple[str, Sequence[float]] | None) -> tuple[BandSet | None, list[str]]:
+def estimate_bands(f: Fitted, spec: tuple[str, Sequence[float]] | None,
+                   min_lags: int = 0) -> tuple[BandSet | None, list[str]]:
     """The per-band estimates ``spec`` asks for (None: none), with the whole-band fit's screening thresholds;
     their warnings prefixed ``bands:``.
 
@@ -640,5 +648,5 @@ def estimate_bands(f: Fitted, spec: tuple[str, Sequence[float]] | None) -> tuple
                          f"({freq[ok][cand].min():g}–{freq[ok][cand].max():g} Hz)", f.problem.source)
     band_set, warnings = fit_bands(f.lines, cand, band_list, spec[0], [c.name for c in f.problem.connections],
                                    f.options.confidence, f.options.robust, freq, f.screened.thresholds,
-                                   f.options.covariance)
+                                   f.options.covariance, min_lags)
     return band_set, [f"bands: {w}" for w in warnings]

@@ -122,7 +122,8 @@ def _dof(contrib: np.ndarray) -> np.ndarray:
 def empirical_covariance(ls: LineStats, B: np.ndarray, model: Model, fit: FitResult,
                          line_index: np.ndarray, resid: np.ndarray | None = None,
                          resid_basis: np.ndarray | None = None,
-                         resid_ninv: tuple[np.ndarray, np.ndarray] | None = None) -> FitResult:
+                         resid_ninv: tuple[np.ndarray, np.ndarray] | None = None,
+                         min_lags: int = 0) -> FitResult:
     """``fit`` with its covariance replaced by the residual-based HC + HAC sandwich, and per-parameter degrees
     of freedom (``dof_re``, ``dof_im``) for the intervals.
 
@@ -144,6 +145,10 @@ def empirical_covariance(ls: LineStats, B: np.ndarray, model: Model, fit: FitRes
         smooth curve within each band, which hold the noise and not the change of ``c(ω)`` across the band.
     resid_ninv
         That fit's inverse normal matrices (real, imaginary part) with the same line factors, if already known.
+    min_lags
+        Sum at least this many lags, whatever their sign: the correlation length the analysis window gives the
+        FRF errors (:func:`frfid.windows.correlation_lags`), known a priori — per-band values, each over a few
+        tens of lines, cannot choose it from their residuals.
     """
     h = fit.h
     used = h > 0
@@ -160,6 +165,7 @@ def empirical_covariance(ls: LineStats, B: np.ndarray, model: Model, fit: FitRes
         # it; the model-based covariance's AR(1) inflation extrapolates the correlation and is kept (the setup
         # checks mark such a connection unreliable).
         return replace(fit, lags=lags)
+    lags = max(lags, min(int(min_lags), MAX_LAG - 1))
     out: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = {}
     for k_part, (part, basis, res) in enumerate((("re", phi, r.real), ("im", psi, r.imag))):
         pf = fit_part(ls, h, basis, part)
