@@ -15,6 +15,7 @@ import numpy as np
 from frfid.dof import DOF, parse_dof
 from frfid.errors import InputError
 from frfid.units import SI_RECEPTANCE, Units
+from frfid.windows import WINDOW_NAMES, canonical
 
 Quantity = Literal["receptance", "mobility", "accelerance"]
 QUANTITIES: tuple[str, ...] = ("receptance", "mobility", "accelerance")
@@ -75,6 +76,15 @@ class FRFData:
         independent of one another: this is the diagonal of the covariance of ``vec(values)`` per line. Set by
         transformations that know it (:func:`frfid.vpt.transformation` propagates the measured channels' noise
         into the virtual-point FRFs); readers leave it None.
+    window
+        Analysis window of the FRF estimate when the file says (``"hann"``, ``"flattop"``, ``"rect"`` — none, or a
+        leakage-free excitation —, ``"exponential"``); None: not stated (:mod:`frfid.windows`).
+    window_tau
+        Time constant of an exponential window, s (``w(t) = e^{−t/τ}``).
+    records
+        Repeated measurements of the same pairs (repeated runs or impacts): every record's FRFs in SI units and the
+        same quantity, ``(R, n_lines, n_resp, n_ref)``, NaN where ``values`` is; ``values`` holds their mean. None:
+        one measurement.
 
     Notes
     -----
@@ -97,6 +107,9 @@ class FRFData:
     averages: int | None = None
     function_types: dict[str, int] = field(default_factory=dict)
     variance: np.ndarray | None = None
+    window: str | None = None
+    window_tau: float | None = None
+    records: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         self.frequency = np.asarray(self.frequency, dtype=np.float64)
@@ -145,6 +158,39 @@ class FRFData:
             self.coherence = checked_coherence(c, self.source)
         if self.variance is not None:
             self._check_variance()
+        self._check_window()
+        if self.records is not None:
+            self._check_records(nan)
+
+    def _check_window(self) -> None:
+        """A window frfid knows, and an exponential window's time constant (positive, finite, seconds)."""
+        if self.window is None:
+            return
+        self.window = canonical(self.window)
+        if self.window not in WINDOW_NAMES:
+            raise InputError(f"unknown analysis window {self.window!r} (expected one of {', '.join(WINDOW_NAMES)})",
+                             self.source)
+        if self.window == "exponential":
+            tau = self.window_tau
+            if tau is None or not (np.isfinite(tau) and tau > 0):
+                raise InputError("an exponential window needs its time constant (a positive number of seconds)",
+                                 self.source)
+
+    def _check_records(self, nan: np.ndarray) -> None:
+        """Repeated records: one more axis than ``values``, the same pairs measured, finite, at least two."""
+        r = np.asarray(self.records, dtype=np.complex128)
+        if r.ndim != 4 or r.shape[1:] != self.values.shape or r.shape[0] < 2:
+            want = ", ".join(map(str, self.values.shape))
+            raise InputError(f"repeated records have shape {r.shape}, expected (runs >= 2, {want})", self.source)
+        if (np.isnan(r) != nan[None]).any() or (~np.isfinite(r[:, ~nan])).any():
+            raise InputError("repeated records are not finite on every measured pair, or measure other pairs",
+                             self.source)
+        self.records = r
+
+    @property
+    def n_records(self) -> int:
+        """Number of repeated measurements behind ``values`` (1 without ``records``)."""
+        return 1 if self.records is None else int(self.records.shape[0])
 
     def _check_variance(self) -> None:
         var = np.asarray(self.variance, dtype=np.float64)
@@ -213,15 +259,18 @@ class FRFData:
                 raise InputError("no line left after dropping 0 Hz", self.source)
         factor = receptance_factor(self.quantity, data.frequency)[:, None, None]
         var = None if data.variance is None else data.variance * np.abs(factor) ** 2
-        return replace(data, values=data.values * factor, quantity="receptance", notices=notices, variance=var)
+        recs = None if data.records is None else data.records * factor[None]
+        return replace(data, values=data.values * factor, quantity="receptance", notices=notices, variance=var,
+                       records=recs)
 
     def select_lines(self, mask_or_index: np.ndarray) -> FRFData:
         """A copy restricted to some frequency lines (boolean mask or index array)."""
         idx = np.asarray(mask_or_index)
         coh = None if self.coherence is None else self.coherence[idx]
         var = None if self.variance is None else self.variance[idx]
+        recs = None if self.records is None else self.records[:, idx]
         return replace(self, frequency=self.frequency[idx], values=self.values[idx], coherence=coh,
-                       notices=list(self.notices), variance=var)
+                       notices=list(self.notices), variance=var, records=recs)
 
     def select_band(self, fmin: float, fmax: float) -> FRFData:
         """A copy with the lines in ``[fmin, fmax]`` Hz."""
@@ -377,9 +426,21 @@ def block_diagonal(datasets: Sequence[FRFData]) -> FRFData:
             var[:, r0:r0 + nr, c0:c0 + nc] = np.nan if ds.variance is None else ds.variance
         r0, c0 = r0 + nr, c0 + nc
     notices = [n_ for ds in datasets for n_ in ds.notices]
+    runs = {ds.n_records for ds in datasets}
+    records = None
+    if len(runs) == 1 and first.records is not None:  # every substructure repeated as often: join the records
+        records = np.zeros((first.n_records, *values.shape), dtype=np.complex128)
+        r0 = c0 = 0
+        for ds in datasets:
+            nr, nc = len(ds.responses), len(ds.references)
+            records[:, :, r0:r0 + nr, c0:c0 + nc] = ds.records
+            r0, c0 = r0 + nr, c0 + nc
+    windows = {(ds.window, ds.window_tau) for ds in datasets}
+    window, tau = windows.pop() if len(windows) == 1 else (None, None)
     return FRFData(first.frequency, values, responses, references, first.quantity, first.units, coh,
                    " + ".join(ds.source for ds in datasets), first.format, notices,
-                   min((ds.averages for ds in datasets if ds.averages), default=None), variance=var)
+                   min((ds.averages for ds in datasets if ds.averages), default=None), variance=var, window=window,
+                   window_tau=tau, records=records)
 
 
 # ---------------------------------------------------------------------- what every reader checks the same way
@@ -449,3 +510,35 @@ def checked_coherence(values: np.ndarray, source: str | None, where: str = "") -
     if fin.size and (fin.min() < 0.0 or fin.max() > 1.0):
         return np.where(np.isnan(c), c, np.clip(c, 0.0, 1.0))
     return c
+
+
+def with_repeats(base: FRFData, others: Sequence[FRFData]) -> FRFData:
+    """``base`` with further runs of the same measurement joined as its records (``FRFData.records``): the FRFs
+    become the runs' mean. Every run must hold the same pairs on the same lines, in the same quantity.
+
+    Raises
+    ------
+    InputError
+        A run with other DOFs, pairs, lines or quantity than ``base`` (naming that run's file).
+    """
+    runs = [base.records[r] for r in range(base.n_records)] if base.records is not None else [base.values]
+    for o in others:
+        if o.quantity != base.quantity:
+            raise InputError(f"a repeated run holds {o.quantity}, {base.source} {base.quantity}", o.source)
+        check_same_grid(o, base)
+        if set(o.responses) != set(base.responses) or set(o.references) != set(base.references):
+            raise InputError(f"a repeated run must measure the DOFs of {base.source} "
+                             f"({', '.join(d.name for d in base.dofs)})", o.source)
+        rows = [o.responses.index(d) for d in base.responses]
+        cols = [o.references.index(d) for d in base.references]
+        recs = o.records if o.records is not None else o.values[None]
+        for r in recs:
+            v = r[:, rows][:, :, cols]
+            if not np.array_equal(np.isnan(v), np.isnan(base.values)):
+                raise InputError(f"a repeated run must measure the same response/reference pairs as {base.source}",
+                                 o.source)
+            runs.append(v)
+    records = np.stack(runs)
+    notices = [*base.notices, f"{base.source}: {records.shape[0]} runs of the measurement: their mean is used, their "
+                              "scatter gives the noise"]
+    return replace(base, values=records.mean(axis=0), records=records, notices=notices)

@@ -77,6 +77,10 @@ class IdentifyOptions(Options):
     force
         Go on where frfid would refuse: states whose every significant stiffness and damping is negative (swapped
         files) are identified and the run exits 0; the CLI also replaces outputs that do not look like frfid's.
+    repeat, repeat_free
+        Files of further runs of the connected state's measurement and of the free state's (each matched to the
+        free file with its DOFs): the runs' mean is identified, their scatter is the noise
+        (:func:`frfid.frf.with_repeats`).
     """
 
     ground: tuple[str, ...] = ()
@@ -99,6 +103,8 @@ class IdentifyOptions(Options):
     length_unit: str | None = None
     decision_rule: str = "guarded"
     force: bool = False
+    repeat: tuple[str, ...] = ()
+    repeat_free: tuple[str, ...] = ()
 
     def settings(self) -> dict[str, Any]:
         """The settings section of the report (what a re-run needs to give the same numbers)."""
@@ -117,11 +123,15 @@ class IdentifyOptions(Options):
             "noise_requested": self.noise,
             "covariance": self.covariance,
             "uncertainty_budget": self.uncertainty or None,
+            "force_noise": self.force_noise,
+            "window": self.window,
             "bands": self.bands,
             "joints_requested": list(self.joint),
             "joint_matrix": self.joint_matrix,
             "in_situ": self.in_situ,
             "decision_rule": self.decision_rule,
+            **({"repeat": list(self.repeat), "repeat_free": list(self.repeat_free)}
+               if self.repeat or self.repeat_free else {}),
             **({"side_a": list(self.side_a), "side_b": list(self.side_b)} if self.in_situ else {}),
             **({"geometry": list(self.geometry), "virtual_points": list(self.vp), "length_unit": self.length_unit}
                if self.geometry or self.vp else {}),
@@ -305,6 +315,7 @@ def identify_files(connected: str | os.PathLike[str], free: Sequence[str | os.Pa
     check_rule(options.decision_rule)
     conn_data = read_state(connected, options)
     free_data = [read_state(p, options) for p in free]
+    conn_data, free_data = _with_repeats(conn_data, free_data, options)
     input_notices = check_inputs(conn_data, free_data, options) if free_data else []
     vp = None
     engine = options.engine()
@@ -380,6 +391,24 @@ def _run_engine(conn_data: FRFData, free_data: Sequence[FRFData], conns: list[An
         checker.warn(result)
         result.fold()
     return result
+def _with_repeats(conn: FRFData, frees: list[FRFData], options: IdentifyOptions) -> tuple[FRFData, list[FRFData]]:
+    """The states with the ``repeat`` / ``repeat_free`` files' runs joined to them (each free repeat to the free
+    file whose DOFs it holds)."""
+    from frfid.frf import with_repeats
+
+    if options.repeat:
+        conn = with_repeats(conn, [read_state(p, options) for p in options.repeat])
+    if options.repeat_free:
+        runs: list[list[FRFData]] = [[] for _ in frees]
+        for p in options.repeat_free:
+            rep = read_state(p, options)
+            match = [i for i, d in enumerate(frees) if set(d.dofs) == set(rep.dofs)]
+            if len(match) != 1:
+                raise InputError("--repeat-free: the file's DOFs match " + ("none" if not match else "several") +
+                                 " of the free files", rep.source)
+            runs[match[0]].append(rep)
+        frees = [with_repeats(d, r) if r else d for d, r in zip(frees, runs, strict=True)]
+    return conn, frees
 
 
 def _connections(options: IdentifyOptions, conn_data: FRFData, free_data: Sequence[FRFData]

@@ -313,7 +313,7 @@ class BushingBench:
             picks = [(node, np.r_[d, 0, 0, 0]) for _, node, d in sens + imps]
             H = fr.receptance(frequency, fr.selector(picks))[:, :len(sens), len(sens):]
             out[st] = FRFData(np.asarray(frequency, float), H, tuple(d for d, _, _ in sens),
-                              tuple(d for d, _, _ in imps), source=f"bench {st}")
+                              tuple(d for d, _, _ in imps), source=f"bench {st}", window="rect")
         return out
 
     def vp_receptance(self, frequency: np.ndarray, state: str) -> FRFData:

@@ -68,7 +68,7 @@ def main(out: Path) -> None:
     for state, data in states.items():
         noise = (rng.standard_normal(data.values.shape) + 1j * rng.standard_normal(data.values.shape)) / np.sqrt(2)
         noisy = FRFData(data.frequency, data.values * (1 + NOISE * noise), data.responses, data.references,
-                        source=names[state])
+                        source=names[state], window="rect")  # simulated transfer functions: nothing smoothed
         nodes = sorted({d.node for d in (*data.responses, *data.references)})
         _with_geometry(out / f"{names[state]}.uff", noisy, uff_geometry_sets(geo, nodes))
     conn = states["assembled"]

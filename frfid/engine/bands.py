@@ -104,7 +104,9 @@ class BandEstimate:
     lines_total, lines_used
         Lines of the grid in the band; lines the estimate rests on.
     status
-        ``"ok"``, ``"too_few_lines"``, ``"not_determined"`` or ``"misfit"``.
+        ``"ok"``, ``"weakly_determined"`` (estimated on thin evidence: most lines left out, a variance resting on
+        the pooled noise scale, or a wide interval; the reason says which), ``"too_few_lines"``,
+        ``"not_determined"`` or ``"misfit"``.
     reason
         Why the status is not ``"ok"`` (empty otherwise).
     parameters
@@ -246,7 +248,8 @@ def undetermined_reason(params: dict[str, Estimate]) -> str:
 # ---------------------------------------------------------------------------------------------------- the fit
 def fit_bands(lines: Lines, cand: np.ndarray, bands: list[Band], kind: str, names: Sequence[str],
               confidence: float, robust: bool, freq: np.ndarray,
-              thresholds: np.ndarray | None = None, covariance: str = "empirical") -> tuple[BandSet, list[str]]:
+              thresholds: np.ndarray | None = None, covariance: str = "empirical",
+              min_lags: int = 0) -> tuple[BandSet, list[str]]:
     """Per-band estimates of every connection (see the module notes).
 
     Parameters
@@ -273,6 +276,12 @@ def fit_bands(lines: Lines, cand: np.ndarray, bands: list[Band], kind: str, name
     covariance
         ``"empirical"``: each band's variance from the residuals about the within-band polynomials
         (:mod:`frfid.engine.hac`); ``"model"``: the pooled noise scale and AR(1) inflation.
+    min_lags
+        The lags over which the analysis window correlates neighbouring lines (:func:`frfid.windows.
+        correlation_lags`): each band's residual-based variance sums at least these, of either sign. Chosen from
+        the residuals alone, a sum over one lag or none missed the negative second-lag correlation of Hann
+        frames (after the smoothing is undone) and a quadratic's fit: band values of Re k at 630–1000 Hz on a
+        shaker-tested mount got standard errors 1.5–2.3× their scatter, Im k at 315–500 Hz 0.7×.
 
     Returns
     -------
@@ -311,7 +320,7 @@ def fit_bands(lines: Lines, cand: np.ndarray, bands: list[Band], kind: str, name
     fit = _rescaled(fit, wb)
     pooled = fit  # the pooled noise scale's covariance: for bands too short for their own
     if covariance == "empirical" and wb.resid is not None:
-        fit = empirical_covariance(ls, lines.patterns.B, mdl, fit, ok, wb.resid, wb.basis, wb.ninv)
+        fit = empirical_covariance(ls, lines.patterns.B, mdl, fit, ok, wb.resid, wb.basis, wb.ninv, min_lags)
     used_line = fit.h > 0
     has_info = ls.diag_F > 0  # (n, E)
     n_used = np.zeros((nb, E), dtype=int)
@@ -322,7 +331,8 @@ def fit_bands(lines: Lines, cand: np.ndarray, bands: list[Band], kind: str, name
     dof = max(fit.n_eff - n_par, 1.0)
     bf = _BandFit(fit, pooled, wb, scr.undetermined, idx, used_line, np.sum(ls.w * ls.var, axis=1) / 2.0,
                   float(t_ppf(0.5 + confidence / 2.0, dof)), confidence, E)
-    estimates = {name: [bf.row(b, band, e, int(n_used[b, e]), int(total[b]), partial[b])
+    cand_count = np.bincount(idx[in_band], minlength=nb)
+    estimates = {name: [bf.row(b, band, e, int(n_used[b, e]), int(total[b]), partial[b], int(cand_count[b]))
                         for b, band in enumerate(bands)] for e, name in enumerate(names)}
     bs = BandSet(kind, bands, estimates, (fit.s_re, fit.s_im), float(fit.n_eff), float(dof), confidence,
                  ls, fit.h.copy(), idx, tuple(names), ok, lines.patterns.B)
@@ -347,8 +357,10 @@ class _BandFit:
     confidence: float
     n_conn: int
 
-    def row(self, b: int, band: Band, e: int, nu_b: int, total: int, partial: bool) -> BandEstimate:
-        """Band ``b``'s estimate of connection ``e`` (``nu_b`` its usable lines, ``total`` the grid's)."""
+    def row(self, b: int, band: Band, e: int, nu_b: int, total: int, partial: bool,
+            candidates: int | None = None) -> BandEstimate:
+        """Band ``b``'s estimate of connection ``e`` (``nu_b`` its usable lines, ``total`` the grid's,
+        ``candidates`` those the user's band and exclusions left)."""
         if nu_b < MIN_BAND_LINES:
             return BandEstimate(band, total, nu_b, "too_few_lines",
                                 f"{nu_b} usable line(s), fewer than {MIN_BAND_LINES}: not estimated", partial=partial)
@@ -374,9 +386,27 @@ class _BandFit:
                 reason = (f"residuals {math.sqrt(ratio):.3g}× the pooled noise: one constant does not describe "
                           "this band (a resonance of the connection, or a sharp change with frequency); the "
                           "interval may not be honest")
-        if params["stiffness"].std_error * tq_b > 0.5 * abs(params["stiffness"].value) and status == "ok":
-            reason = "weakly determined: the stiffness interval is wider than ±50 % of the estimate"
+        if status == "ok":
+            status, reason = self.thin(params, tq_b, own, nu_own, nu_b, candidates)
         return BandEstimate(band, total, nu_b, status, reason, params, partial)
+
+    @staticmethod
+    def thin(params: dict[str, Estimate], tq: float, own: bool, nu_own: float, nu_b: int,
+             candidates: int | None) -> tuple[str, str]:
+        """``("weakly_determined", why)`` when the band's evidence is thin — most of its lines left out as sensitive
+        (resonances of the structure: the lines that remain need not represent it), its variance resting on the
+        noise scale pooled over all bands (too few effective lines of its own), or an interval wider than ±50 %
+        of the stiffness —, else ``("ok", "")``."""
+        why = []
+        if candidates and nu_b < THIN_SHARE * candidates:
+            why.append(f"{candidates - nu_b} of its {candidates} lines left out (sensitive, leakage, outliers): the "
+                       "remaining lines may not represent the band")
+        if not own:
+            why.append(f"its own lines give its variance only {max(nu_own, 0.0):.3g} effective degrees of freedom: "
+                       "the interval rests on the noise scale pooled over all bands")
+        if params["stiffness"].std_error * tq > 0.5 * abs(params["stiffness"].value):
+            why.append("the stiffness interval is wider than ±50 % of the estimate")
+        return ("weakly_determined", "weakly determined: " + "; ".join(why)) if why else ("ok", "")
 
     def misfit(self, b: int, e: int, nu_b: int) -> tuple[float, float]:
         """Band ``b``'s residual power about its smooth curve over the pooled noise's expectation (the
@@ -391,6 +421,8 @@ class _BandFit:
         return ratio, nu
 
 
+THIN_SHARE = 0.5
+"""A band whose usable lines are fewer than this share of its candidate lines is weakly determined."""
 OWN_VARIANCE_DOF = 8.0
 """A band whose own residual-based variance rests on at least this many effective lines gets it (and Student's
 t on them); shorter bands keep the variance from the noise scale pooled over all bands."""
@@ -506,7 +538,8 @@ def _rescaled(fit: FitResult, wb: WithinBand) -> FitResult:
 
 # ---------------------------------------------------------------------------------------------------- trend
 def trend_check(ls: LineStats, h: np.ndarray, model: Model, freq_ok: np.ndarray, B: np.ndarray,
-                names: Sequence[str], line_index: np.ndarray) -> tuple[dict[str, Any], list[str]]:
+                names: Sequence[str], line_index: np.ndarray,
+                systematic: Sequence[np.ndarray] = ()) -> tuple[dict[str, Any], list[str]]:
     """Do third-octave band values of a constant model's parameters agree with the one constant?
 
     The whole-band fit's lines and weights (robust factors ``h``) are kept; each third-octave band gets its own
@@ -516,6 +549,9 @@ def trend_check(ls: LineStats, h: np.ndarray, model: Model, freq_ok: np.ndarray,
     correlates), ``χ² = Σ_b (θ_b − θ̄)² / var_b`` over bands with ≥ :data:`MIN_BAND_LINES` lines is tested against
     ``χ²_{B−1}`` (θ̄ the inverse-variance mean). A warning needs both ``p < TREND_PVALUE`` and a band value
     that differs from θ̄ by at least :data:`TREND_MIN_SPREAD` (relative) beyond its 95 % interval.
+    ``systematic``: changes of the touched entries (complex ``(n, T)``, one standard uncertainty each) of
+    estimated systematic terms (a window's smoothing carried, :mod:`frfid.engine.leakage`); each band value's
+    variance holds the square of its change (a smooth bias moves the bands apart without any noise).
 
     Returns
     -------
@@ -562,6 +598,11 @@ def trend_check(ls: LineStats, h: np.ndarray, model: Model, freq_ok: np.ndarray,
     # the band values' variances, once per part (only the diagonal is used)
     var_all = {id(part): s2 * inflation * np.einsum("ij,jk,ik->i", part.Ninv, part.M, part.Ninv)
                for part, s2 in ((fr, scales[0]), (fi, scales[1]))}
+    for dz in systematic:  # each band value's change by the systematic term, squared
+        wz = ls.w * dz
+        alt = replace(ls, z=dz, y=wz.real @ B + 1j * (wz.imag @ B))
+        var_all[id(fr)] = var_all[id(fr)] + fit_part(alt, hh, phi, "re", with_m=False).theta.reshape(-1) ** 2
+        var_all[id(fi)] = var_all[id(fi)] + fit_part(alt, hh, psi, "im", with_m=False).theta.reshape(-1) ** 2
     for e, name in enumerate(names):
         row: dict[str, Any] = {}
         for key, part in (("stiffness", fr), ("other", fi)):
@@ -600,13 +641,16 @@ def trend_check(ls: LineStats, h: np.ndarray, model: Model, freq_ok: np.ndarray,
 def trend_stage(f: Fitted, diag: dict) -> list[str]:
     """Does one constant describe the data? The band values of the whole-band fit against its constant
     (:func:`trend_check`), into ``diag["frequency_trend"]``; its warnings."""
+    zb = f.scan.zbias
     trend, warnings = trend_check(f.stats, f.fit.h, f.model, f.problem.frequency[f.ok], f.problem.patterns.B,
-                                  [c.name for c in f.problem.connections], f.ok)
+                                  [c.name for c in f.problem.connections], f.ok,
+                                  () if zb is None else (zb[f.ok],))
     diag["frequency_trend"] = trend
     return warnings
 
 
-def estimate_bands(f: Fitted, spec: tuple[str, Sequence[float]] | None) -> tuple[BandSet | None, list[str]]:
+def estimate_bands(f: Fitted, spec: tuple[str, Sequence[float]] | None,
+                   min_lags: int = 0) -> tuple[BandSet | None, list[str]]:
     """The per-band estimates ``spec`` asks for (None: none), with the whole-band fit's screening thresholds;
     their warnings prefixed ``bands:``.
 
@@ -624,5 +668,5 @@ def estimate_bands(f: Fitted, spec: tuple[str, Sequence[float]] | None) -> tuple
                          f"({freq[ok][cand].min():g}–{freq[ok][cand].max():g} Hz)", f.problem.source)
     band_set, warnings = fit_bands(f.lines, cand, band_list, spec[0], [c.name for c in f.problem.connections],
                                    f.options.confidence, f.options.robust, freq, f.screened.thresholds,
-                                   f.options.covariance)
+                                   f.options.covariance, min_lags)
     return band_set, [f"bands: {w}" for w in warnings]

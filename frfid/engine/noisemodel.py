@@ -1,4 +1,5 @@
-"""Stage 2: which noise model the run uses (coherence, floor or relative), and what it needs."""
+"""Stage 2: which noise model the run uses (carried variances, repeats, coherence, floor or relative), and what it
+needs."""
 
 from __future__ import annotations
 
@@ -22,14 +23,15 @@ class NoiseChoice:
     Attributes
     ----------
     name
-        ``"variance"``, ``"coherence"``, ``"floor"`` or ``"relative"``.
+        ``"variance"``, ``"repeats"``, ``"coherence"``, ``"floor"`` or ``"relative"``.
     floor_coefs
         Per state, the floor model's coefficients (:func:`frfid.engine.noisefloor.floor_coefficients`); None
         for the other models.
     circularity
         The floor model's out-of-phase share of the FRFs' line-to-line scatter (1 for the other models).
     averages
-        Number of averages per state (``"connected"``, ``"free"``) for the coherence model (1 otherwise).
+        Number of averages per state (``"connected"``, ``"free"``) for the coherence model, of repeated runs for
+        the repeats model (1 otherwise).
     notices, warnings
         What the choice tells the user.
     """
@@ -51,20 +53,26 @@ class NoiseChoice:
         return self.name == "variance"
 
     @property
+    def repeats(self) -> bool:
+        """The scatter of repeated records (``FRFData.records``)."""
+        return self.name == "repeats"
+
+    @property
     def absolute(self) -> bool:
-        """The model predicts the noise's size, not only its shape (coherence, carried variances): the fit's
-        noise scale is then ≈ 1 when the prediction is right, not a relative noise level ε."""
-        return self.name in ("coherence", "variance")
+        """The model predicts the noise's size, not only its shape (coherence, carried variances, repeated
+        records): the fit's noise scale is then ≈ 1 when the prediction is right, not a relative noise level ε."""
+        return self.name in ("coherence", "variance", "repeats")
 
 
 def choose_noise(problem: Problem, options: Options) -> NoiseChoice:
     """The noise model ``options.noise`` asks for, given what the files carry.
 
     ``auto`` takes the variances the data carry (``FRFData.variance``: a virtual-point transformation propagates
-    the measured channels' noise) when both states carry them for every FRF used, else the coherence model when
-    both states carry coherence for every FRF used, else the floor model; the floor model falls back to the
-    relative one when the FRFs change shape between neighbouring lines on too many lines for their noise floor to
-    be estimated (said in a notice).
+    the measured channels' noise) when both states carry them for every FRF used, else the repeats model when both
+    states hold repeated records (their scatter is the most direct evidence of the noise), else the coherence
+    model when both states carry coherence for every FRF used, else the floor model; the floor model falls back
+    to the relative one when the FRFs change shape between neighbouring lines on too many lines for their noise
+    floor to be estimated (said in a notice).
 
     Raises
     ------
@@ -77,16 +85,31 @@ def choose_noise(problem: Problem, options: Options) -> NoiseChoice:
         which = [s.source for s in (conn, fr) if not s.has_variance(dofs)]
         raise InputError(f"noise model 'variance' needs the noise variance of every FRF used (a virtual-point "
                          f"transformation gives it); {', '.join(which)} has none for some of them")
+    if options.noise == "variance" or (options.noise == "auto" and var_ok):
+        return NoiseChoice("variance")
     coh_ok = conn.has_coherence(dofs) and fr.has_coherence(dofs)
+    runs = {"connected": conn.runs, "free": fr.runs}
+    if options.noise == "repeats" and min(runs.values()) < 2:
+        which = [s.source for s in (conn, fr) if s.runs < 2]
+        raise InputError(f"noise model 'repeats' needs repeated records of both states; {', '.join(which)} has "
+                         "none (several runs in one file, or --repeat / --repeat-free)")
+    if options.noise in ("auto", "repeats") and min(runs.values()) >= 2:
+        out = NoiseChoice("repeats")
+        out.averages = {k: float(v) for k, v in runs.items()}
+        out.notices.append(f"noise from the scatter of the repeated runs ({runs['connected']} of the connected, "
+                           f"{runs['free']} of the free state): {2 * (min(runs.values()) - 1)} degrees of freedom "
+                           "per line and entry")
+        return out
+    notices = []
+    if options.noise == "auto" and max(runs.values()) >= 2:
+        notices.append("repeated runs of one state only: the noise model does not use them (repeat both states)")
     if options.noise == "coherence" and not coh_ok:
         which = [s.source for s in (conn, fr) if not s.has_coherence(dofs)]
         raise InputError(f"noise model 'coherence' needs coherence for every FRF used; {', '.join(which)} "
                          "has none for some of them")
-    if options.noise == "variance" or (options.noise == "auto" and var_ok):
-        return NoiseChoice("variance")
     name = "coherence" if (options.noise == "coherence" or (options.noise == "auto" and coh_ok)) else \
         ("relative" if options.noise == "relative" else "floor")
-    out = NoiseChoice(name)
+    out = NoiseChoice(name, notices=notices)
     if name == "floor":
         out.floor_coefs, out.circularity = floor_coefficients({"connected": conn, "free": fr}, dofs)
         if out.floor_coefs is None:

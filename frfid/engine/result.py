@@ -16,7 +16,7 @@ PARAMETER_UNITS: dict[str, str] = {"stiffness": "N/m", "damping": "N s/m", "mass
                                    "k0": "N/m", "k_inf": "N/m", "tau": "s", "alpha": "1"}
 """SI unit of each parameter name."""
 
-REASONS: tuple[str, ...] = ("band", "exclude", "singular", "sensitive", "outlier")
+REASONS: tuple[str, ...] = ("band", "exclude", "singular", "leakage", "sensitive", "outlier")
 """Codes for lines left out of the fit (``""`` means used)."""
 
 
@@ -121,6 +121,12 @@ class ConnectionResult:
     systematic: dict[str, dict[str, Any]] = field(default_factory=dict)
     """Per parameter, the bound on the systematic error behind its reasons (SI): ``bound``, ``components`` and the
     reasons it ``covers``; a decision widens the interval by it (:func:`frfid.checks.decision_interval`)."""
+    statistical: dict[str, Estimate] = field(default_factory=dict)
+    """Per parameter whose headline interval holds estimated systematic terms (:mod:`frfid.engine.budget`), the
+    statistical (type A) estimate alone; a parameter not listed has a purely statistical headline."""
+    systematic_terms: dict[str, dict[str, Any]] = field(default_factory=dict)
+    """Per such parameter, the estimated systematic terms in its headline interval: ``{"components": {term:
+    standard uncertainty}, "shares": {term: share of u²}}``."""
 
     @property
     def name(self) -> str:
@@ -154,6 +160,9 @@ class ConnectionResult:
                      "parameters": {k: {**v.to_dict(), "unit": units_of(self.connection)[k],
                                         "interval_reliable": k not in self.unreliable,
                                         "reasons": list(self.parameter_reasons.get(k, [])),
+                                        "statistical": self.statistical.get(k, v).to_dict(),
+                                        **({"systematic_terms": self.systematic_terms[k]}
+                                           if k in self.systematic_terms else {}),
                                         **({"total": self.budget[k]} if k in self.budget else {}),
                                         **({"systematic": self.systematic[k]} if k in self.systematic else {})}
                                     for k, v in self.parameters.items()},
@@ -225,8 +234,8 @@ class PerLine:
     used
         ``(n,)`` bool.
     reason
-        ``(n,)`` str: ``""`` used, else one of ``"band"``, ``"exclude"``, ``"singular"``, ``"sensitive"``,
-        ``"outlier"``.
+        ``(n,)`` str: ``""`` used, else one of ``"band"``, ``"exclude"``, ``"singular"``, ``"leakage"`` (a
+        resonance narrower than the window's smoothing can be undone for), ``"sensitive"``, ``"outlier"``.
     """
 
     frequency: np.ndarray
@@ -308,6 +317,9 @@ class Result:
         for w in self.warnings:
             (d.explains if d.explained(w) else keep).append(w)
         self.warnings = keep
+    frf_check: Any = None
+    """The FRF-level check (:class:`frfid.engine.frfcheck.FRFCheck`, with the driving points' FRFs for the overlay
+    plot); its numbers are in ``diagnostics["frf_check"]``."""
 
     def __getitem__(self, name: str) -> ConnectionResult:
         """The result of the connection named ``name`` (e.g. ``"11Z+"`` or ``"21Z+:101Z+"``)."""

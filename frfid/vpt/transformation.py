@@ -316,7 +316,7 @@ def transform(data: FRFData, geometry: Geometry, virtual_points: Sequence[Virtua
     out = FRFData(data.frequency, values, tuple(d for s in sensors for d in s.dofs),
                   tuple(d for s in impacts for d in s.dofs), data.quantity, units, None,
                   f"{data.source} (virtual points)", "vpt", [*data.notices, *notices], data.averages,
-                  variance=var)
+                  variance=var, window=data.window, window_tau=data.window_tau)  # T·G·Tᵀ: the same window's smoothing
     result = VPTResult(out, data, sensors, impacts, notices)
     if consistency:
         from frfid.vpt.evaluate import evaluate
