@@ -200,7 +200,8 @@ class DecisionInterval:
     value
         The estimate (None when there is none).
     statistical
-        The statistical (type A) interval; None when the parameter is not determined.
+        The report's ``ci``: the statistical (type A) interval, with the systematic terms frfid estimated itself
+        when there are any (:attr:`estimated`); None when the parameter is not determined.
     total
         The total interval of a declared uncertainty budget (statistical and type-B terms), or None.
     systematic
@@ -210,6 +211,10 @@ class DecisionInterval:
         Why the interval cannot be trusted, for reasons no bound covers (empty: none).
     sources
         What the systematic bound is made of (``{component: bound}``).
+    estimated
+        The report's interval holds systematic terms frfid estimated itself (``systematic_terms``: the H1
+        correction's uncertainty, a window's smoothing carried): it is then the headline interval, not the
+        statistical one alone.
     """
 
     value: float | None
@@ -218,6 +223,7 @@ class DecisionInterval:
     systematic: float = 0.0
     unbounded: tuple[str, ...] = ()
     sources: tuple[tuple[str, float], ...] = ()
+    estimated: bool = False
 
     @property
     def determined(self) -> bool:
@@ -225,8 +231,9 @@ class DecisionInterval:
 
     @property
     def basis(self) -> str:
-        """``"total"`` or ``"statistical"``: the interval the bound widens."""
-        return "total" if self.total is not None else "statistical"
+        """``"total"``, ``"headline"`` (statistical and estimated systematic terms) or ``"statistical"``: the
+        interval the bound widens."""
+        return "total" if self.total is not None else "headline" if self.estimated else "statistical"
 
     @property
     def base(self) -> tuple[float, float]:
@@ -289,7 +296,8 @@ def decision_interval(est: dict[str, Any] | None, connection: dict[str, Any] | N
     reasons = _reasons(est, connection or {}, param)
     unbounded = tuple([r for r in reasons if r not in covers] + list(extra_reasons))
     sources = tuple((k, float(v)) for k, v in (sysd.get("components") or {}).items())
-    return DecisionInterval(value, stat, total, bound if math.isfinite(bound) else math.inf, unbounded, sources)
+    return DecisionInterval(value, stat, total, bound if math.isfinite(bound) else math.inf, unbounded, sources,
+                            bool(est.get("systematic_terms")))
 
 
 def _reasons(est: dict[str, Any], c: dict[str, Any], param: str) -> list[str]:

@@ -215,14 +215,19 @@ def test_untouched_entry_thresholds_decide_just_either_side() -> None:
 
 
 def test_swap_threshold_decides_just_either_side() -> None:
-    """States look swapped when every stiffness and damping is more than 3 standard errors below 0."""
+    """States look swapped when a stiffness is more than 3 standard errors below 0 and no stiffness or damping is
+    more than 3 standard errors above it (undetermined and insignificant estimates carry no evidence)."""
     from frfid.engine.setup_checks import swapped
 
-    def one(z: float) -> list[dict[str, tuple[float, float]]]:
-        return [{"stiffness": (-z * 2.0, 2.0), "damping": (-z * 0.5, 0.5)}, {"stiffness": (-10.0, 1.0)}]
+    def negative(z: float) -> list[dict[str, tuple[float, float]]]:  # the one determined stiffness at -z se
+        return [{"stiffness": (-z * 2.0, 2.0), "damping": (-0.5, 0.5)}, {"stiffness": (0.3, 1.0)}]
 
-    assert swapped(one(3.3)) and not swapped(one(2.7))
-    assert not swapped([{"stiffness": (-10.0, 1.0), "damping": (1.0, 0.1)}])  # one positive: not swapped
+    def vetoed(z: float) -> list[dict[str, tuple[float, float]]]:  # a damping at +z se beside a clear negative
+        return [{"stiffness": (-10.0, 1.0), "damping": (z * 0.5, 0.5)}, {"stiffness": (-8.0, 1.0)}]
+
+    assert swapped(negative(3.3)) and not swapped(negative(2.7))
+    assert swapped(vetoed(2.7)) and not swapped(vetoed(3.3))
+    assert not swapped([{"stiffness": (-10.0, 1.0), "damping": (-8.0, 0.1)}, {"stiffness": (5.0, 1.0)}])
     assert not swapped([{"stiffness": (-10.0, math.inf)}]) and not swapped([])
 
 

@@ -45,7 +45,10 @@ def test_peak_memory_stays_near_the_input() -> None:
         _, peak = tracemalloc.get_traced_memory()
     finally:
         tracemalloc.stop()
-    assert peak < 1.0 * size  # measured: ~0.6 x (per-line results plus one chunk's temporaries)
+    # measured: 1.01 x (0.6 x before the scale-factor test and the leakage-bias arrays of issues 21-22): the
+    # per-line results held (0.64 x) plus the largest stage's temporaries (the scale-factor refit, 0.37 x); a
+    # stage holding a per-line matrix stack of the check DOFs adds 0.5 x or more
+    assert peak < 1.2 * size
 
 
 @pytest.mark.slow

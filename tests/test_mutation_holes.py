@@ -25,6 +25,10 @@ def test_band_parameters_are_the_delta_method_of_re_k_and_im_k() -> None:
         est = p[name]
         assert est.value == pytest.approx(value, rel=1e-12), name
         assert est.std_error == pytest.approx(math.sqrt(var), rel=1e-12), name
+        if name == "magnitude":  # |k|'s interval from log |k|: |k| e^{±t se/|k|}, positive however wide
+            r = tq * math.sqrt(var) / value
+            assert est.ci == pytest.approx((value * math.exp(-r), value * math.exp(r)), rel=1e-12), name
+            continue
         assert est.ci == pytest.approx((value - tq * math.sqrt(var), value + tq * math.sqrt(var)), rel=1e-12), name
 
 

@@ -140,8 +140,8 @@ def test_plot_titles_round_like_the_table(monkeypatch: pytest.MonkeyPatch) -> No
     titles: list[str] = []
     save = plt.Figure.savefig
 
-    def grab(fig, *a, **k):
-        titles.extend(ax.get_title() for ax in fig.axes if ax.get_title())
+    def grab(fig, *a, **k):  # the parameters' axes (the FRF check's overlay has its own titles)
+        titles.extend(t for ax in fig.axes if (t := ax.get_title()) and not t.startswith("FRF check"))
         return save(fig, *a, **k)
 
     monkeypatch.setattr(plt.Figure, "savefig", grab)

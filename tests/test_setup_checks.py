@@ -131,8 +131,10 @@ def test_forgotten_pair_is_named_with_a_suggestion() -> None:
     case = joined(400)
     conn, frees = case.draw(0.01, np.random.default_rng(3))
     res = identify(conn, frees, [Connection.ground(d) for d in ("6Z+", "11Z+", "101Z+", "106Z+")])
-    msg = [w for w in res.warnings if "missing or misplaced" in w]
+    msg = [w for w in res.warnings if "seems missing or misplaced" in w]
     assert len(msg) == 1 and "Zc(11Z+,101Z+)" in msg[0] and "try --pair 11Z+:101Z+" in msg[0]
+    # the FRF-level check says it too: the coupled prediction misses the measured connected FRFs
+    assert any(w.startswith("the identified connections do not reproduce") for w in res.warnings)
     assert "-3.00e+05 N/m" in msg[0]  # the missing spring's value, with the sign Zc's off-diagonal entry has
     assert {c.name for c in res.connections if not c.interval_reliable} == {"11Z+", "101Z+"}
     rep = _report(res)

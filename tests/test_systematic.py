@@ -174,11 +174,11 @@ def test_unknown_window_carries_the_smoothing() -> None:
     conn, free = _windowed_case()
     res = identify(conn, free)
     k = res["3Z+"]
-    assert "leakage" in k.systematic["stiffness"]["components"]
+    assert "leakage" in k.systematic_terms["stiffness"]["components"]
     st = k.statistical["stiffness"]
     assert k["stiffness"].std_error > st.std_error
     assert k["stiffness"].contains(TRUTH["3Z+"][0])
-    assert k.systematic["stiffness"]["shares"]["leakage"] > 0.3
+    assert k.systematic_terms["stiffness"]["shares"]["leakage"] > 0.3
     assert any("window not stated" in n for n in res.notices)
 
 
@@ -256,7 +256,7 @@ def test_headline_interval_holds_the_estimated_terms() -> None:
     k = rep["connections"][0]["stiffness"]
     assert k["std_error"] > k["statistical"]["std_error"]  # (the interval's dof: Welch–Satterthwaite, GUM)
     assert k["ci"][0] <= k["value"] <= k["ci"][1]
-    assert math.isclose(sum(k["systematic"]["shares"].values()), 1.0, rel_tol=1e-9)
+    assert math.isclose(sum(k["systematic_terms"]["shares"].values()), 1.0, rel_tol=1e-9)
     assert "statistical" in rep["intervals"]["statistical.ci"]
 
 

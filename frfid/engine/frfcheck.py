@@ -40,6 +40,8 @@ from frfid.engine.wholeband import Fitted
 
 MAX_LINES = 1024
 """Most lines the check reads (evenly spread over the used ones)."""
+CHUNK = 128
+"""Lines per block of the check's arrays (a dozen ``(CHUNK, m, m)`` complex arrays at a time)."""
 NOISE_RATIO = 4.0
 """An entry's median normalised difference power above this is beyond noise (its rms twice the noise)."""
 RELATIVE_ERROR = 0.01
@@ -86,42 +88,34 @@ def frf_check(f: Fitted) -> tuple[FRFCheck, list[str]]:
     names = [d.name for d in dofs]
     if lines.size == 0:
         return FRFCheck(names, []), []
-    Hc, Uc = _state(f, p.conn, lines, "connected")
-    Hf, Uf = _state(f, p.fr, lines, "free")
-    w = p.omega[lines]
-    mdl, fit = f.model, f.fit
-    c = model_c(mdl.re_basis(w), mdl.im_basis(w), fit.theta_re, fit.theta_im)  # (n, E)
     m = len(dofs)
-    Zt = c.real @ p.check.B.T + 1j * (c.imag @ p.check.B.T)  # (n, T')
-    Z = np.zeros((lines.size, m, m), complex)
-    tk, tl = p.check.touched[:, 0], p.check.touched[:, 1]
-    Z[:, tk, tl] = Zt
-    Z[:, tl, tk] = Zt
-    Zf, bad_f, _ = invert(Hf)
-    Hp, bad_p, _ = invert(Zf + Z)
-    T = np.matmul(Hp, Zf)
-    P = np.abs(T) ** 2
-    s2 = f.s_bar**2 if f.s_bar > 0 else 1.0
-    var = s2 * (Uc + np.matmul(np.matmul(P, Uf), np.swapaxes(P, 1, 2)))
-    good = ~(bad_f | bad_p)
-    r = Hc - Hp
-    out = FRFCheck(names, [], p.frequency[lines][good])
     iu = np.triu_indices(m)
-    for i, j in zip(*iu, strict=True):
-        hc, hp, v, rr = Hc[good, i, j], Hp[good, i, j], var[good, i, j], r[good, i, j]
-        pc, pp = float(np.sum(np.abs(hc) ** 2)), float(np.sum(np.abs(hp) ** 2))
+    sums = np.zeros((4, iu[0].size), complex)  # Σ|H_c|², Σ|H_p|², Σ|r|², Σ H_c* H_p per entry
+    ratios, kept = [], []
+    plot = {d.name: ([], [], []) for d in p.dofs[:PLOT_ENTRIES]}
+    for start in range(0, lines.size, CHUNK):  # a few blocks of lines: the arrays stay small beside the states
+        blk = lines[start:start + CHUNK]
+        Hc, Hp, Hf, r, var, good = _block(f, blk)
+        hc, hp, rr, v = Hc[good][:, iu[0], iu[1]], Hp[good][:, iu[0], iu[1]], r[good][:, iu[0], iu[1]], \
+            var[good][:, iu[0], iu[1]]
+        sums += [np.sum(np.abs(hc) ** 2, axis=0), np.sum(np.abs(hp) ** 2, axis=0), np.sum(np.abs(rr) ** 2, axis=0),
+                 np.sum(hc.conj() * hp, axis=0)]
+        ratios.append(np.abs(rr) ** 2 / np.maximum(v, (1e-9 * np.abs(hc)) ** 2))  # floor: round-off (exact data)
+        kept.append(blk[good])
+        for d, (meas, pred, free) in plot.items():
+            a = names.index(d)
+            meas.append(Hc[good, a, a]), pred.append(Hp[good, a, a]), free.append(Hf[good, a, a])
+    ratio = np.concatenate(ratios)
+    out = FRFCheck(names, [], p.frequency[np.concatenate(kept)])
+    for e, (i, j) in enumerate(zip(*iu, strict=True)):
+        pc, pp, r2, cross = float(sums[0, e].real), float(sums[1, e].real), float(sums[2, e].real), sums[3, e]
         if pc == 0 or pp == 0:  # an entry exactly 0 (between separately measured substructures)
             continue
-        floor = (1e-9 * np.abs(hc)) ** 2  # round-off: exact data
-        ratio = np.abs(rr) ** 2 / np.maximum(v, floor)
-        out.entries.append({"response": names[i], "reference": names[j],
-                            "relative_error": math.sqrt(float(np.sum(np.abs(rr) ** 2)) / pc),
-                            "frac": float(np.abs(np.sum(hc.conj() * hp)) ** 2 / (pc * pp)),
-                            "noise_ratio": float(np.median(ratio) / math.log(2.0))})
-    for d in p.dofs[:PLOT_ENTRIES]:
-        a = names.index(d.name)
-        out.measured[d.name], out.predicted[d.name] = Hc[good, a, a], Hp[good, a, a]
-        out.free[d.name] = Hf[good, a, a]
+        out.entries.append({"response": names[i], "reference": names[j], "relative_error": math.sqrt(r2 / pc),
+                            "frac": float(abs(cross) ** 2 / (pc * pp)),
+                            "noise_ratio": float(np.median(ratio[:, e]) / math.log(2.0))})
+    for d, (meas, pred, free) in plot.items():
+        out.measured[d], out.predicted[d], out.free[d] = (np.concatenate(x) for x in (meas, pred, free))
     warnings = []
     bad = out.failed
     if bad:
@@ -134,6 +128,29 @@ def frf_check(f: Fitted) -> tuple[FRFCheck, list[str]]:
                            else "") + ": a connection missing or misplaced, or a parameter model that does not "
                         "describe it? (diagnostics.frf_check)")
     return out, warnings
+
+
+def _block(f: Fitted, lines: np.ndarray) -> tuple[np.ndarray, ...]:
+    """On some aligned lines: the measured connected, predicted and free matrices over the check DOFs, the
+    difference, its expected power under the noise model and the lines where both inverses exist."""
+    p = f.problem
+    Hc, Uc = _state(f, p.conn, lines, "connected")
+    Hf, Uf = _state(f, p.fr, lines, "free")
+    w = p.omega[lines]
+    mdl, fit = f.model, f.fit
+    c = model_c(mdl.re_basis(w), mdl.im_basis(w), fit.theta_re, fit.theta_im)  # (n, E)
+    m = Hc.shape[1]
+    Zt = c.real @ p.check.B.T + 1j * (c.imag @ p.check.B.T)  # (n, T')
+    Z = np.zeros((lines.size, m, m), complex)
+    tk, tl = p.check.touched[:, 0], p.check.touched[:, 1]
+    Z[:, tk, tl] = Zt
+    Z[:, tl, tk] = Zt
+    Zf, bad_f, _ = invert(Hf)
+    Hp, bad_p, _ = invert(Zf + Z)
+    P = np.abs(np.matmul(Hp, Zf)) ** 2  # |T|², T = H_pred H_free⁻¹
+    s2 = f.s_bar**2 if f.s_bar > 0 else 1.0
+    var = s2 * (Uc + np.matmul(np.matmul(P, Uf), np.swapaxes(P, 1, 2)))
+    return Hc, Hp, Hf, Hc - Hp, var, ~(bad_f | bad_p)
 
 
 def _state(f: Fitted, state, lines: np.ndarray, key: str) -> tuple[np.ndarray, np.ndarray]:

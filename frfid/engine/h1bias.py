@@ -84,6 +84,10 @@ HUBER = 2.5
 DEFAULT_AVERAGES = 10
 
 
+CORRECTING = ("coherence", "repeats", "declared", "borrowed")
+"""Methods of :class:`ColumnBias` that correct the FRFs (the others leave them as measured)."""
+
+
 @dataclass
 class ColumnBias:
     """The force-noise ratio of one reference column of one dataset.
@@ -94,7 +98,11 @@ class ColumnBias:
         The reference DOF's name.
     method
         ``"coherence"`` (estimated from the coherence and corrected), ``"repeats"`` (from the scatter of repeated
-        runs, without coherence), ``"declared"`` or ``"none"`` (neither: nothing corrected).
+        runs, without coherence), ``"declared"``, ``"borrowed"`` (the coherence or repeats could not resolve it —
+        the responses' own noise exceeds the force noise's share on every line — and the other state's estimate
+        for the same reference DOF is used, its own size added to its uncertainty), ``"unresolved"`` (could not
+        be resolved and nothing to borrow: nothing corrected) or ``"none"`` (no coherence or repeats: nothing
+        corrected).
     ratio
         ``ε`` at :attr:`f_ref` (power ratio ``S_nn/S_ff``).
     slope
@@ -121,7 +129,7 @@ class ColumnBias:
     def at(self, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The correction ``ε(f)`` (never below 0) and its standard uncertainty at lines ``f`` (Hz)."""
         f = np.asarray(f, dtype=float)
-        if self.method not in ("coherence", "repeats", "declared"):
+        if self.method not in CORRECTING:
             return np.zeros_like(f), np.zeros_like(f)
         x = np.log(f / self.f_ref)
         g = np.exp(self.slope * x)
@@ -130,6 +138,8 @@ class ColumnBias:
             return eps, np.zeros_like(f)
         d0, d1 = g, self.ratio * x * g  # ∂ε/∂ε_ref, ∂ε/∂β
         var = d0**2 * self.cov[0, 0] + 2 * d0 * d1 * self.cov[0, 1] + d1**2 * self.cov[1, 1]
+        if self.method == "borrowed":  # the other state's force level may differ: its ratio's own size added
+            var = var + eps**2
         return eps, np.sqrt(np.maximum(var, 0.0))
 
     def to_dict(self) -> dict[str, Any]:
@@ -170,7 +180,7 @@ class H1Bias:
 
     @property
     def corrected(self) -> bool:
-        return any(c.method in ("coherence", "repeats", "declared") and c.ratio > 0
+        return any(c.method in CORRECTING and c.ratio > 0
                    for cols in self.columns.values() for ds in cols for c in ds)
 
     def diagnostics(self) -> dict[str, Any]:
@@ -216,9 +226,9 @@ def estimate_h1_bias(problem: Problem, options: Options) -> tuple[Problem, H1Bia
     u_lines: dict[str, np.ndarray] = {}
     u_columns: dict[str, dict[str, np.ndarray]] = {}
     notices: list[str] = []
+    found: dict[str, list[list[ColumnBias]]] = {}
     for key, state in (("connected", problem.conn), ("free", problem.fr)):
-        per_ds, g_ds, u2 = [], [], []
-        u_columns[key] = {}
+        found[key] = []
         for ds, idx in zip(state.datasets, state.index, strict=True):
             f = ds.frequency[idx]
             if declared is not None:
@@ -236,6 +246,13 @@ def estimate_h1_bias(problem: Problem, options: Options) -> tuple[Problem, H1Bia
                        for j in range(len(ds.references))]
             else:
                 est = [ColumnBias(r.name, "none") for r in ds.references]
+            found[key].append(est)
+    notices += _borrow(found)
+    for key, state in (("connected", problem.conn), ("free", problem.fr)):
+        per_ds, g_ds, u2 = [], [], []
+        u_columns[key] = {}
+        for ds, idx, est in zip(state.datasets, state.index, found[key], strict=True):
+            f = ds.frequency[idx]
             gain = np.ones((ds.n_lines, len(ds.references)))
             for j, c in enumerate(est):
                 eps, u = c.at(f)
@@ -253,6 +270,36 @@ def estimate_h1_bias(problem: Problem, options: Options) -> tuple[Problem, H1Bia
     conn = replace(problem.conn, gains=gains["connected"])
     fr = replace(problem.fr, gains=gains["free"])
     return replace(problem, conn=conn, fr=fr), out
+
+
+def _borrow(found: dict[str, list[list[ColumnBias]]]) -> list[str]:
+    """Columns whose ratio the state's own coherence (or repeats) could not resolve take the other state's
+    estimate for the same reference DOF, in place (method ``"borrowed"``); the notices saying so.
+
+    Notes
+    -----
+    The force noise is the force channel's (sensor, conditioning, the analyser's input), the same in both states
+    of one test; the force spectrum it is compared with is not quite (a stiffer structure draws more force from
+    the same drive). Correcting one state and not the other leaves the whole ratio in the result: the free
+    state's correction without the connected one's makes ``Zc`` off by ``ε H_c⁻¹`` — measured on the paper's
+    stiff spring with 1 % coherence noise (ε = 0.002 resolved in the free state only): k biased by +0.20 of its
+    standard deviation over 40 runs, against −0.04 with both states corrected. The borrowed ratio is therefore
+    used, with its own size added to its uncertainty for the difference in force level.
+    """
+    notices = []
+    for key, other in (("connected", "free"), ("free", "connected")):
+        donors = {c.reference: c for ds in found[other] for c in ds if c.method in ("coherence", "repeats")}
+        for ds in found[key]:
+            for j, c in enumerate(ds):
+                d = donors.get(c.reference)
+                if c.method != "unresolved" or d is None:
+                    continue
+                ds[j] = replace(d, method="borrowed", bands=[])
+                ratio = f"{10 * math.log10(d.ratio):.0f} dB" if d.ratio > 0 else "0"
+                notices.append(f"H1 force-noise ratio at {c.reference}: the {key} state's coherence cannot resolve "
+                               f"it (its responses' noise exceeds the force noise's share on every line); the {other} "
+                               f"state's estimate ({ratio}) corrects it, with its own size as uncertainty")
+    return notices
 
 
 def _band_mask(f: np.ndarray, options: Options) -> np.ndarray:
@@ -306,7 +353,7 @@ def _column(ds, idx: np.ndarray, j: int, q_all: np.ndarray, nu: float, keep_line
     live = np.isfinite(q_all).all(axis=0) & ~np.isnan(ds.values[idx[:1], :, j]).any(axis=0)
     f = ds.frequency[idx]
     if not live.any():
-        return ColumnBias(name, "none")
+        return ColumnBias(name, "unresolved")
     G = ds.values[idx][:, live, j]
     q = q_all[:, live]
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -324,7 +371,7 @@ def _column(ds, idx: np.ndarray, j: int, q_all: np.ndarray, nu: float, keep_line
         if np.isfinite(se) and se > 0:
             obs.append((float(f[s][0]), float(f[s][-1]), e, se))
     if not obs:
-        return ColumnBias(name, "none")
+        return ColumnBias(name, "unresolved")
     return replace(_power_law(name, obs), method=method)
 
 
