@@ -322,3 +322,39 @@ def test_cli_flags(tmp_path) -> None:
     bad = CliRunner().invoke(main, ["identify", str(tmp_path / "c.uff"), str(tmp_path / "f.uff"), "--window",
                                     "kaiser"])
     assert bad.exit_code == 2 and "unknown window" in bad.output
+
+
+# ------------------------------------------------------------------ a state that cannot resolve its force noise
+def test_a_state_its_coherence_cannot_resolve_borrows_the_other_states_ratio() -> None:
+    """The paper's stiff spring (1e6 lbf/in) with coherence noise: the connected driving point is so stiff that its
+    response noise exceeds the force noise's share on every line, so only the free state resolves ε; the connected
+    state takes it (corrected, its size added to the uncertainty) and k is not biased by ε H_c⁻¹."""
+    from tests.validation import montecarlo as mc
+
+    sc = mc.paper_fe(1e6)
+    noise = mc.Noise("coherence", 0.01, floor=0.002, averages=20)
+    eps = 20 * 0.01**2  # the force-noise ratio the coherence model's relative part stands for (n_avg level²)
+    res = sc.identify(noise, np.random.default_rng(21))
+    states = res.diagnostics["h1_bias"]["states"]
+    conn, free = states["connected"][0][0], states["free"][0][0]
+    assert free["method"] == "coherence" and 0.5 < free["ratio"] / eps < 2.0
+    assert conn["method"] == "borrowed" and conn["ratio"] == free["ratio"]
+    assert conn["std_uncertainty"] >= free["ratio"]  # its own size: the force level may differ between the states
+    assert any("the free state's estimate" in n for n in res.notices)
+    run = mc.run(sc, noise, 20, seed=21)[("1Z+", "stiffness")]
+    assert abs(run.bias) < 0.2 * run.sd  # one state corrected alone: +0.2 sd at 40 runs
+
+
+def test_an_unknowable_h1_bias_is_named_where_it_would_matter() -> None:
+    """No coherence, repeats or declared ratio: the parameters whose standard error is below a −30 dB force-noise
+    bias are named in a notice; declaring the ratio (0: not H1 estimates) or carrying coherence silences it."""
+    from frfid.engine import Connection
+    from tests.conftest import TRUTH, two_mounts
+
+    grounds = [Connection.ground(d) for d in TRUTH]
+    conn, free = two_mounts(noise=1e-5)  # relative se ~1e-5: far below 0.1 %
+    said = [n for n in identify(conn, free, grounds).notices if n.startswith("neither coherence")]
+    assert len(said) == 1 and all(f"{d} stiffness" in said[0] for d in TRUTH)
+    assert not [n for n in identify(conn, free, grounds, force_noise=0.0).notices if n.startswith("neither")]
+    noisy_c, noisy_f = two_mounts(noise=0.05)  # 5 % noise: the intervals are wider than any such bias
+    assert not [n for n in identify(noisy_c, noisy_f, grounds).notices if n.startswith("neither")]

@@ -84,6 +84,10 @@ HUBER = 2.5
 DEFAULT_AVERAGES = 10
 
 
+TYPICAL_FORCE_NOISE = 1e-3
+"""A force-noise ratio of −30 dB (``S_nn/S_FF``): a typical impedance head or force sensor on a shaker. Where the
+ratio cannot be known, a parameter whose relative standard error is below it is named in a notice: its interval
+is narrower than the H1 bias such a ratio gives."""
 CORRECTING = ("coherence", "repeats", "declared", "borrowed")
 """Methods of :class:`ColumnBias` that correct the FRFs (the others leave them as measured)."""
 
@@ -193,6 +197,31 @@ class H1Bias:
         return out
 
 
+def unknown_bias_notices(h1: H1Bias, results: list) -> list[str]:
+    """A notice naming the parameters whose interval is narrower than a typical H1 bias, when no state says
+    anything of its force noise (no coherence, no repeated runs, nothing declared).
+
+    Parameters
+    ----------
+    h1
+        The stage's findings.
+    results
+        The connections' results (:class:`frfid.engine.result.ConnectionResult`).
+    """
+    methods = {c.method for v in h1.columns.values() for ds in v for c in ds}
+    if methods != {"none"}:
+        return []
+    tight = [f"{cr.name} {p}" for cr in results for p, e in cr.parameters.items()
+             if p in ("stiffness", "damping") and math.isfinite(e.std_error) and e.value != 0
+             and e.std_error < TYPICAL_FORCE_NOISE * abs(e.value)]
+    if not tight:
+        return []
+    return [f"neither coherence, repeated runs nor a declared force-noise ratio: the H1 estimator's bias from "
+            f"noise on the force channel (every stiffness and damping high by that noise-to-signal ratio, 0.1 % "
+            f"at −30 dB) cannot be estimated and is not in the intervals; it would exceed the standard error of "
+            f"{', '.join(tight)}. Declare it (--force-noise RATIO; 0 when the FRFs are not H1 estimates)"]
+
+
 def h1_terms(f: Fitted, h1: H1Bias) -> list[Systematic]:
     """The corrections' uncertainties as estimated type-B terms of the budget, one per state and force channel
     (independent estimates, so they add in quadrature within ``h1_bias_connected`` / ``h1_bias_free``).
@@ -294,7 +323,7 @@ def _borrow(found: dict[str, list[list[ColumnBias]]]) -> list[str]:
                 d = donors.get(c.reference)
                 if c.method != "unresolved" or d is None:
                     continue
-                ds[j] = replace(d, method="borrowed", bands=[])
+                ds[j] = replace(d, method="borrowed", bands=[], u=math.hypot(d.u, d.ratio))
                 ratio = f"{10 * math.log10(d.ratio):.0f} dB" if d.ratio > 0 else "0"
                 notices.append(f"H1 force-noise ratio at {c.reference}: the {key} state's coherence cannot resolve "
                                f"it (its responses' noise exceeds the force noise's share on every line); the {other} "
