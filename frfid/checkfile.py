@@ -30,8 +30,8 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from frfid.checks import Expectation, make_expectation
-from frfid.engine.options import NOISE_MODELS, parse_force_noise, parse_window
+from frfid.checks import DECISION_RULES, Expectation, make_expectation
+from frfid.engine.options import COVARIANCES, NOISE_MODELS, parse_force_noise, parse_window
 from frfid.errors import InputError
 from frfid.pipeline import MODELS, IdentifyOptions
 
@@ -275,6 +275,12 @@ def _band(value: Any, key: str, p: Path, line: int, where: str) -> tuple[float, 
     return float(value[0]), float(value[1])
 
 
+CHOICES: dict[str, tuple[str, ...]] = {
+    "joint_matrix": ("diagonal", "full"), "decision_rule": DECISION_RULES, "units": ("si", "file"),
+    "noise": NOISE_MODELS, "covariance": COVARIANCES, "quantity": ("receptance", "mobility", "accelerance")}
+"""Option keys whose value is one of a few names."""
+
+
 def _options(table: dict[str, Any], base: IdentifyOptions, text: str, line: int, p: Path,
              where: str) -> IdentifyOptions:
     """Apply a TOML table of identify options on top of ``base``, validating each value."""
@@ -287,23 +293,18 @@ def _options(table: dict[str, Any], base: IdentifyOptions, text: str, line: int,
         def bad(expected: str, key: str = key, value: Any = value, kline: int = kline) -> InputError:
             return InputError(f"line {kline}: {where}: {key!r} must be {expected}, got {value!r}", p)
 
-        if key == "band":
+        if key in CHOICES:
+            if value not in CHOICES[key]:
+                quoted = [f'"{c}"' for c in CHOICES[key]]
+                raise bad(", ".join(quoted[:-1]) + " or " + quoted[-1])
+            changes[key] = value
+        elif key == "band":
             changes["band"] = _band(value, key, p, kline, where)
         elif key == "exclude":
             if not isinstance(value, list):
                 raise bad("a list of [fmin, fmax] bands")
             bands = value if value and isinstance(value[0], list) else [value]
             changes["exclude"] = tuple(_band(b, key, p, kline, where) for b in bands)
-        elif key == "joint_matrix":
-            if value not in ("diagonal", "full"):
-                raise bad('"diagonal" or "full"')
-            changes[key] = value
-        elif key == "decision_rule":
-            from frfid.checks import DECISION_RULES
-
-            if value not in DECISION_RULES:
-                raise bad(" or ".join(f'"{r}"' for r in DECISION_RULES))
-            changes[key] = value
         elif key in ("ground", "pair", "joint"):
             vals = [value] if isinstance(value, str) else value
             if not isinstance(vals, list) or not all(isinstance(v, str) for v in vals):
@@ -324,22 +325,6 @@ def _options(table: dict[str, Any], base: IdentifyOptions, text: str, line: int,
         elif key in ("common_lines", "robust"):
             if not isinstance(value, bool):
                 raise bad("true or false")
-            changes[key] = value
-        elif key == "units":
-            if value not in ("si", "file"):
-                raise bad('"si" or "file"')
-            changes[key] = value
-        elif key == "noise":
-            if value not in NOISE_MODELS:
-                raise bad(", ".join(f'"{m}"' for m in NOISE_MODELS[:-1]) + f' or "{NOISE_MODELS[-1]}"')
-            changes[key] = value
-        elif key == "covariance":
-            if value not in ("empirical", "model"):
-                raise bad('"empirical" or "model"')
-            changes[key] = value
-        elif key == "quantity":
-            if value not in ("receptance", "mobility", "accelerance"):
-                raise bad('"receptance", "mobility" or "accelerance"')
             changes[key] = value
         elif key in ("h5_frf", "h5_freq", "h5_dofs"):
             if not isinstance(value, str):

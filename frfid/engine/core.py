@@ -56,7 +56,8 @@ from frfid.engine.frfcheck import frf_check
 from frfid.engine.h1bias import estimate_h1_bias, h1_terms, unknown_bias_notices
 from frfid.engine.identity import STANDARD, Identity
 from frfid.engine.judge import judge
-from frfid.engine.leakage import bias_dominated, exponential_map, leakage_terms, plan_leakage, screen_leakage
+from frfid.engine.leakage import plan_leakage, screen_leakage
+from frfid.engine.leakfit import bias_dominated, exponential_map, leakage_terms
 from frfid.engine.lines import weigh
 from frfid.engine.noisemodel import choose_noise
 from frfid.engine.options import FRACTIONAL, Options
