@@ -255,7 +255,7 @@ class ShakerTest:
         coh = runs[0][1] if len(runs) == 1 else None  # the coherence of one run's frames
         Hr = _as_quantity(H1, f, self.quantity, inverse=True)  # back to receptance for to_frfdata
         out = to_frfdata(f, Hr, dofs, quantity=self.quantity, coherence=coh if self.coherence else None,
-                         source=source, averages=self.averages if self.coherence else None,
+                         source=source, averages=self.averages if self.coherence or self.states_window else None,
                          window=self.window if self.states_window else None)
         if len(runs) > 1:
             recs = np.stack([_as_quantity(r[0], f, self.quantity, inverse=True) for r in runs])

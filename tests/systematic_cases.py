@@ -6,8 +6,9 @@ channel, H1 and coherence from 29 frames. Per cell: coverage of every k and d by
 the statistical one alone, the frequency-trend warning on these constant springs (a false alarm), the FRF-level
 check's warning (a false alarm), and the estimated force-noise ratio against the truth.
 
-Run as a script for the tables of docs/noise.md: ``.venv/bin/python tests/systematic_cases.py [runs] [core|
-variants|missing|bands]`` (``OLD=/path`` puts another frfid first on the path: the engine before the change).
+Run as a script for the tables of docs/noise.md: ``PYTHONPATH=. .venv/bin/python tests/systematic_cases.py
+[runs] [core|before|variants|bands|band-status|missing]`` (``before``: the core cells with the corrections switched
+off).
 """
 
 from __future__ import annotations
@@ -112,19 +113,26 @@ def rows(case: ShakerCase, r: SystematicRun, label: str) -> list[str]:
     return out
 
 
-def core_table(runs: int, seed: int = 1):
-    """The core cells, one at a time (Markdown rows)."""
+BEFORE = {"force_noise": 0.0, "window": "rect"}
+"""Identify options that switch the corrections off (no H1 correction, no smoothing undone or carried): the engine
+as it was before them, on the same data."""
+
+
+def core_table(runs: int, seed: int = 1, **kw):
+    """The core cells, one at a time (Markdown rows); ``kw``: identify options (:data:`BEFORE`)."""
     for make, level, coh in CORE:
         case = make()
-        r = monte_carlo(case, replace(REALISTIC, response_noise=level, coherence=coh), runs, seed=seed)
+        r = monte_carlo(case, replace(REALISTIC, response_noise=level, coherence=coh), runs, seed=seed, **kw)
         label = f"{case.name} | {'lab' if level == LAB else 'noisy'} | {'yes' if coh else 'no'}"
         yield "\n".join(rows(case, r, label))
 
 
-def variant_table(runs: int, seed: int = 2):
+def variant_table(runs: int, seed: int = 2, only: str | None = None):
     for name, v in VARIANTS.items():
+        if only is not None and name != only:
+            continue
         case = grounded(v.get("lines", 1024))
-        test = replace(REALISTIC, response_noise=LAB, coherence=True, **v.get("test", {}))
+        test = replace(REALISTIC, **{"response_noise": LAB, "coherence": True, **v.get("test", {})})
         r = monte_carlo(case, test, runs, seed=seed, repeats=v.get("repeats", 1))
         yield "\n".join(rows(case, r, f"{name} | lab | {'yes' if test.coherence else 'no'}"))
 
@@ -137,13 +145,79 @@ def missing_connection(runs: int, seed: int = 3) -> str:
     return f"missing 5e7 N/m spring: FRF-level check warned in {r.frf_alarm} of {r.runs} runs"
 
 
+def bands_table(runs: int, seed: int = 4):
+    """Per-band coverage of the Zener mount's band values (Re k, Im k) through the shaker simulator (lab response
+    noise, force noise −30 dB, Hann frames stated): grounded and pair, with and without coherence. Per
+    configuration, the lowest, highest and mean coverage over the bands estimated in ≥ 90 % of the runs, and how
+    many band values fall outside 92–98 % against how many a true 95 % leaves there by chance."""
+    from scipy.stats import binom
+
+    from tests.bands_cases import band_coverage, shaker_mount, zener
+
+    test = replace(REALISTIC, response_noise=LAB)
+    for pair in (False, True):
+        case = shaker_mount(zener(), "zener pair" if pair else "zener grounded", pair=pair, test=test)
+        for coh in (True, False):
+            r = band_coverage(case, runs, LAB, coh, seed=seed)
+            live = r["count"] >= 0.9 * runs
+            k, im, n = r["k"][live], r["imag"][live], r["count"][live]
+            cov, nn = np.concatenate([k, im]), np.concatenate([n, n])
+            outside = int(np.sum((cov < 0.92) | (cov > 0.98)))
+            chance = float(np.sum(binom.cdf(np.ceil(0.92 * nn) - 1, nn, 0.95)
+                                  + binom.sf(np.floor(0.98 * nn), nn, 0.95)))
+            yield (f"| {case.name} | {'yes' if coh else 'no'} | {int(live.sum())} | "
+                   f"{100 * k.min():.1f}–{100 * k.max():.1f} ({100 * k.mean():.1f}) | "
+                   f"{100 * im.min():.1f}–{100 * im.max():.1f} ({100 * im.mean():.1f}) | "
+                   f"{outside} of {cov.size} ({chance:.1f}) | {100 * r['trend']:.1f} % |")
+
+
+def band_status(runs: int, pair: bool = False, coherence: bool = True, seed: int = 4):
+    """The Zener mount's band values through the shaker split by band status: per band and status, how often it
+    had that status, its coverage (Re k, Im k) and the mean and spread of (Re k − truth) / se."""
+    from tests.bands_cases import shaker_mount, zener
+
+    case = shaker_mount(zener(), "m", pair=pair, test=replace(REALISTIC, response_noise=LAB))
+    rng = np.random.default_rng(seed)
+    tally: dict[tuple[float, str], list] = {}
+    for _ in range(runs):
+        conn, free = case.draw(rng, LAB, coherence)
+        bs = identify(conn, free, [case.connection], bands=("third-octave", ())).bands
+        truth = bs.true_values([case.law])[:, 0]
+        for b, be in enumerate(bs.estimates[case.connection.name]):
+            if be.status in ("too_few_lines", "not_determined"):
+                continue
+            t = tally.setdefault((be.band.nominal, be.status), [0, 0, 0, []])
+            k, im = be.parameters["stiffness"], be.parameters["imag"]
+            t[0], t[1], t[2] = t[0] + 1, t[1] + k.contains(truth[b].real), t[2] + im.contains(truth[b].imag)
+            t[3].append((k.value - truth[b].real) / k.std_error)
+    for (f, st), (n, hk, hi, z) in sorted(tally.items()):
+        z = np.array(z)
+        yield (f"| {f:g} | {st} | {n} | {100 * hk / n:.1f} | {100 * hi / n:.1f} | {z.mean():+.2f} | "
+               f"{z.std():.2f} |")
+
+
+BANDS_HEADER = ("| mount | coherence | bands | Re k coverage min–max (mean) [%] | Im k coverage [%] | outside 92–98 % "
+                "(by chance) | trend warnings |\n|---|---|---|---|---|---|---|")
+
+
 def _main(argv: list[str]) -> None:  # pragma: no cover - the tables of docs/noise.md
     runs = int(argv[0]) if argv else 150
     what = argv[1] if len(argv) > 1 else "core"
     t0 = time.perf_counter()
-    if what in ("core", "variants"):
+    if what in ("core", "variants", "before"):
         print(HEADER, flush=True)
-        for row in (core_table(runs) if what == "core" else variant_table(runs)):
+        rows_ = {"core": lambda: core_table(runs), "before": lambda: core_table(runs, **BEFORE),
+                 "variants": lambda: variant_table(runs, only=argv[2] if len(argv) > 2 else None)}[what]()
+        for row in rows_:
+            print(row, flush=True)
+    elif what == "bands":
+        print(BANDS_HEADER, flush=True)
+        for row in bands_table(runs):
+            print(row, flush=True)
+    elif what == "band-status":
+        print("| band [Hz] | status | runs | Re k coverage [%] | Im k coverage [%] | mean z | sd z |\n"
+              "|---|---|---|---|---|---|---|", flush=True)
+        for row in band_status(runs):
             print(row, flush=True)
     elif what == "missing":
         print(missing_connection(runs))

@@ -347,14 +347,14 @@ def test_a_state_its_coherence_cannot_resolve_borrows_the_other_states_ratio() -
 
 def test_an_unknowable_h1_bias_is_named_where_it_would_matter() -> None:
     """No coherence, repeats or declared ratio: the parameters whose standard error is below a −30 dB force-noise
-    bias are named in a notice; declaring the ratio (0: not H1 estimates) or carrying coherence silences it."""
+    bias are named in a warning; declaring the ratio (0: not H1 estimates) or wide intervals silence it."""
     from frfid.engine import Connection
     from tests.conftest import TRUTH, two_mounts
 
     grounds = [Connection.ground(d) for d in TRUTH]
     conn, free = two_mounts(noise=1e-5)  # relative se ~1e-5: far below 0.1 %
-    said = [n for n in identify(conn, free, grounds).notices if n.startswith("neither coherence")]
+    said = [n for n in identify(conn, free, grounds).warnings if n.startswith("neither coherence")]
     assert len(said) == 1 and all(f"{d} stiffness" in said[0] for d in TRUTH)
-    assert not [n for n in identify(conn, free, grounds, force_noise=0.0).notices if n.startswith("neither")]
+    assert not [n for n in identify(conn, free, grounds, force_noise=0.0).warnings if "H1 estimator" in n]
     noisy_c, noisy_f = two_mounts(noise=0.05)  # 5 % noise: the intervals are wider than any such bias
-    assert not [n for n in identify(noisy_c, noisy_f, grounds).notices if n.startswith("neither")]
+    assert not [n for n in identify(noisy_c, noisy_f, grounds).warnings if "H1 estimator" in n]

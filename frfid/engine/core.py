@@ -53,7 +53,7 @@ from frfid.engine.discover import discover
 from frfid.engine.fit import MODELS
 from frfid.engine.fractional import fit_fractional
 from frfid.engine.frfcheck import frf_check
-from frfid.engine.h1bias import estimate_h1_bias, h1_terms, unknown_bias_notices
+from frfid.engine.h1bias import estimate_h1_bias, h1_terms, unknown_bias_warnings
 from frfid.engine.identity import STANDARD, Identity
 from frfid.engine.judge import judge
 from frfid.engine.leakage import plan_leakage, screen_leakage
@@ -142,7 +142,7 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
     apply_budget(f_out, results, diag, [*h1_terms(f, h1), *leakage_terms(f)])
     frf, frf_warnings = frf_check(f)
     diag["frf_check"] = frf.diagnostics()
-    warnings += frf_warnings
+    warnings += [*frf_warnings, *unknown_bias_warnings(h1, results, problem)]
     warnings += trend_stage(f, diag)
     band_set, band_warnings = estimate_bands(f, run.band_spec(), leak.correlation_lags)
     result = Result(connections=results, per_line=per_line(f),
@@ -151,8 +151,7 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
                     model=run.model, confidence=float(run.confidence), noise_model=noise.name,
                     noise_scale=f.s_bar, n_eff=float(f.fit.n_eff), dofs=tuple(problem.dofs), diagnostics=diag,
                     warnings=warnings + band_warnings,
-                    notices=[*problem.notices, *h1.notices, *unknown_bias_notices(h1, results), *leak.notices,
-                             *noise.notices, *sc.notices],
+                    notices=[*problem.notices, *h1.notices, *leak.notices, *noise.notices, *sc.notices],
                     bands=band_set, covariance=parameter_covariance(problem.connections, mdl, f_out.fit),
                     ignored_dofs=dict(problem.ignored), diagnosis=diagnosis, frf_check=frf)
     if opts.model == FRACTIONAL:

@@ -86,7 +86,7 @@ DEFAULT_AVERAGES = 10
 
 TYPICAL_FORCE_NOISE = 1e-3
 """A force-noise ratio of −30 dB (``S_nn/S_FF``): a typical impedance head or force sensor on a shaker. Where the
-ratio cannot be known, a parameter whose relative standard error is below it is named in a notice: its interval
+ratio cannot be known, a parameter whose relative standard error is below it is named in a warning: its interval
 is narrower than the H1 bias such a ratio gives."""
 CORRECTING = ("coherence", "repeats", "declared", "borrowed")
 """Methods of :class:`ColumnBias` that correct the FRFs (the others leave them as measured)."""
@@ -197,9 +197,9 @@ class H1Bias:
         return out
 
 
-def unknown_bias_notices(h1: H1Bias, results: list) -> list[str]:
-    """A notice naming the parameters whose interval is narrower than a typical H1 bias, when no state says
-    anything of its force noise (no coherence, no repeated runs, nothing declared).
+def unknown_bias_warnings(h1: H1Bias, results: list, problem: Problem) -> list[str]:
+    """A warning naming the parameters whose interval is narrower than a typical H1 bias, when nothing corrects
+    it (no coherence that resolves it, no repeated runs with their number of averages, nothing declared).
 
     Parameters
     ----------
@@ -207,19 +207,28 @@ def unknown_bias_notices(h1: H1Bias, results: list) -> list[str]:
         The stage's findings.
     results
         The connections' results (:class:`frfid.engine.result.ConnectionResult`).
+    problem
+        The run's states (whether they hold repeated runs, and their averages).
     """
     methods = {c.method for v in h1.columns.values() for ds in v for c in ds}
-    if methods != {"none"}:
+    if not methods <= {"none", "unresolved"}:
         return []
     tight = [f"{cr.name} {p}" for cr in results for p, e in cr.parameters.items()
              if p in ("stiffness", "damping") and math.isfinite(e.std_error) and e.value != 0
              and e.std_error < TYPICAL_FORCE_NOISE * abs(e.value)]
     if not tight:
         return []
-    return [f"neither coherence, repeated runs nor a declared force-noise ratio: the H1 estimator's bias from "
-            f"noise on the force channel (every stiffness and damping high by that noise-to-signal ratio, 0.1 % "
-            f"at −30 dB) cannot be estimated and is not in the intervals; it would exceed the standard error of "
-            f"{', '.join(tight)}. Declare it (--force-noise RATIO; 0 when the FRFs are not H1 estimates)"]
+    datasets = [*problem.conn.datasets, *problem.fr.datasets]
+    if "unresolved" in methods:
+        why = "the coherence cannot resolve the force noise in either state (the responses' own noise exceeds it)"
+    elif any(ds.records is not None for ds in datasets):
+        why = "repeated runs without the number of averages behind each (--averages N would let them estimate it)"
+    else:
+        why = "neither coherence, repeated runs nor a declared force-noise ratio"
+    return [f"{why}: the H1 estimator's bias from noise on the force channel (every stiffness and damping high by "
+            f"that noise-to-signal ratio, 0.1 % at −30 dB) is not corrected and not in the intervals; it would exceed "
+            f"the standard error of {', '.join(tight)}. Declare it (--force-noise RATIO; 0 when the FRFs are not H1 "
+            "estimates)"]
 
 
 def h1_terms(f: Fitted, h1: H1Bias) -> list[Systematic]:
