@@ -111,6 +111,39 @@ def test_soft_links_inside_the_file_are_fine(tmp):
     np.testing.assert_array_equal(read(make(tmp / "x.h5", edit)).values, H)
 
 
+def _links_ahead_of_external(f: h5py.File, n: int) -> None:
+    for i in range(n):  # named ahead of 'frf' in the walk's (alphabetical) order
+        f[f"a{i:05d}"] = h5py.SoftLink("/freq")
+    f["frf"] = h5py.ExternalLink("other.h5", "/frf")
+
+
+@pytest.mark.parametrize("cap", [10, 60, 1000])
+def test_external_link_behind_more_links_than_the_walk_checks_is_refused(tmp, monkeypatch, cap):
+    """Issue 23 case 0: the walk used to stop at its cap and pass the file, so an external link after 200,001
+    soft links was followed. Whatever the cap, the file is refused (as unchecked or naming the link)."""
+    from frfid.io import h5guard
+
+    monkeypatch.setattr(h5guard, "MAX_WALK", cap)
+    path = make(tmp / "many.h5", lambda f: _links_ahead_of_external(f, 100))
+    with pytest.raises(InputError, match=r"more than [\d,]+ links|external link to '/frf'") as err:
+        read(path)
+    assert ("more than" in str(err.value)) == (cap < 103), str(err.value)
+    result = CliRunner().invoke(main, ["info", str(path)])
+    assert result.exit_code == 2, result.output
+
+
+def test_many_soft_links_under_the_cap_read(tmp, monkeypatch):
+    from frfid.io import h5guard
+
+    monkeypatch.setattr(h5guard, "MAX_WALK", 1000)
+
+    def edit(f: h5py.File) -> None:
+        f["frf"] = H
+        for i in range(100):
+            f[f"a{i:05d}"] = h5py.SoftLink("/freq")
+    np.testing.assert_array_equal(read(make(tmp / "x.h5", edit)).values, H)
+
+
 def test_matlab_file_with_external_link_refused(tmp):
     p = tmp / "x.mat"
     write_mat73(p, {"H": H[:, :, 0], "f": F, "dofs": ["1Z+", "2Z+"], "quantity": "receptance"})

@@ -179,8 +179,10 @@ def _check_collection(mm: mmap.mmap, size: int, pos: int, lengths: int, path: st
     return end, objects
 
 
-MAX_WALK = 200_000
-"""At most this many links are inspected by :func:`check_reach` (a bound on work for a damaged file)."""
+MAX_WALK = 1_000_000
+"""At most this many links are inspected by :func:`check_reach` (a bound on work for a damaged file); a file
+with more is refused, never passed unchecked. The walk is linear in the links: 200,000 soft links take 1.3 s
+on the 2-core development machine, so the bound is about 7 s of checking; an FRF file holds a few dozen."""
 
 FILTER_NAMES: dict[int, str] = {1: "deflate (gzip)", 2: "shuffle", 3: "fletcher32", 4: "szip", 5: "nbit",
                                 6: "scaleoffset", 307: "bzip2", 32000: "lzf", 32001: "blosc", 32004: "lz4",
@@ -192,7 +194,8 @@ def check_reach(f: h5py.File, path: str | os.PathLike[str]) -> None:
     """Refuse a file that points outside itself: external links, external raw storage, virtual datasets.
 
     Walks every link of every group reachable by hard links (each object once) without following any link out
-    of the file. Objects the walk cannot open are left to the reader, which reports them.
+    of the file. Objects the walk cannot open are left to the reader, which reports them. A file with more than
+    :data:`MAX_WALK` links is refused: what the walk did not reach is not passed.
 
     Raises
     ------
@@ -211,7 +214,9 @@ def check_reach(f: h5py.File, path: str | os.PathLike[str]) -> None:
         for name in names:
             walked += 1
             if walked > MAX_WALK:
-                return
+                raise InputError(f"holds more than {MAX_WALK:,} links (groups, datasets, soft links): frfid checks "
+                                 "every link of an HDF5 file for references outside it before reading it, and "
+                                 "stops checking there; refusing a file it could not check completely", path)
             bname = name.encode("utf-8", errors="surrogateescape") if isinstance(name, str) else name
             where = f"{prefix}/{name if isinstance(name, str) else name.decode('utf-8', 'replace')}"
             try:
