@@ -12,12 +12,19 @@ Rules (``docs/bad-input.md``, "Outputs, signals, pipes"):
   file, and never clobbers an existing one.
 - ``-`` is stdout; a device node, FIFO or socket (``-o /dev/null``, ``-o /dev/stdout``, a named pipe) is
   written *into*, never renamed over (renaming over ``/dev/null`` as root would destroy the device).
+- A path that names one of this process's file descriptors — ``/dev/stdout``, ``/dev/fd/N``,
+  ``/proc/self/fd/N``, or a symlink to one — is written into that descriptor, whatever it is open on (a
+  regular file when stdout is redirected to one): renaming over it would replace the link (as root, the real
+  ``/dev/stdout``) and leave the redirect target empty (:func:`descriptor`).
+- A name ending in ``/`` (or ``/.``) names a folder, never a file, and is refused: ``x.uff/`` must not be
+  written as ``x.uff`` past the checks a file name gets.
 """
 
 from __future__ import annotations
 
 import contextlib
 import os
+import re
 import shutil
 import stat
 import sys
@@ -51,12 +58,57 @@ def _umask() -> int:
 
 
 def is_special(path: str | os.PathLike[str]) -> bool:
-    """True for an existing device node, FIFO or socket (written into, never replaced)."""
+    """True for an existing device node, FIFO or socket, or a path naming an open file descriptor (written into,
+    never replaced)."""
+    if descriptor(path) is not None:
+        return True
     try:
         mode = os.stat(path).st_mode
     except OSError:
         return False
     return not (stat.S_ISREG(mode) or stat.S_ISDIR(mode))
+
+
+_FD_LINK = re.compile(r"/proc/(\d+)(?:/task/\d+)?/fd/(\d+)")
+MAX_HOPS = 40
+"""Symlinks followed by :func:`descriptor` (Linux's own limit for one path)."""
+
+
+def descriptor(path: str | os.PathLike[str]) -> tuple[int, int] | None:
+    """``(pid, fd)`` when ``path`` names a file descriptor through ``/proc/PID/fd/N`` (also as ``/proc/self``,
+    ``/dev/fd/N``, ``/dev/stdout``, or a chain of symlinks to one), else None.
+
+    Notes
+    -----
+    The chain is followed one link at a time, each step's folder resolved: :func:`os.path.realpath` would go
+    through the descriptor link to the file it is open on and hide that the path is a descriptor.
+    """
+    if os.fspath(path) == STDOUT:
+        return None
+    hop = os.path.abspath(os.fspath(path))
+    for _ in range(MAX_HOPS):
+        folder, name = os.path.split(hop)
+        match = _FD_LINK.fullmatch(os.path.join(os.path.realpath(folder), name))
+        if match:
+            return int(match.group(1)), int(match.group(2))
+        try:
+            link = os.readlink(hop)
+        except OSError:  # not a symlink (or not there)
+            return None
+        hop = os.path.normpath(os.path.join(os.path.realpath(folder), link))
+    return None
+
+
+def _own_descriptor(path: str | os.PathLike[str]) -> int | None:
+    """The descriptor of this process that ``path`` names, if it names one."""
+    fd = descriptor(path)
+    return fd[1] if fd is not None and fd[0] == os.getpid() else None
+
+
+def _folder_name(path: str) -> bool:
+    """True when ``path`` ends in a separator or in ``.``/``..``: it can only name a folder."""
+    seps = (os.sep, os.altsep) if os.altsep else (os.sep,)
+    return path.endswith(seps) or os.path.basename(path) in (".", "..")
 
 
 # ---------------------------------------------------------------------------------------------------- checks
@@ -81,6 +133,15 @@ def check_targets(targets: Sequence[Target], inputs: Sequence[str | os.PathLike[
                                  "can go to stdout")
             stdout_by = t.option
             continue
+        if _folder_name(path):
+            raise InputError("ends with a path separator, so it names a folder: give a file name for the output",
+                             path)
+        fd = _own_descriptor(path)
+        if fd == 1:
+            if stdout_by:
+                raise InputError(f"names stdout, which {stdout_by} is given too: at most one output can go to "
+                                 "stdout", path)
+            stdout_by = t.option
         real = os.path.realpath(path)
         if real in seen:
             raise InputError(f"given as two outputs (also as {seen[real]})", path)
@@ -159,12 +220,19 @@ def _stage(target: Path) -> Path:
 
 
 def _commit(tmp: Path, target: Path) -> None:
-    """Move a complete temporary file into place: copy into stdout or a special file, rename otherwise."""
-    if str(target) == STDOUT:
-        sys.stdout.flush()
+    """Move a complete temporary file into place: copy into stdout, a descriptor or a special file, rename
+    otherwise."""
+    fd = 1 if str(target) == STDOUT else _own_descriptor(target)
+    if fd in (1, 2):
+        stream = sys.stdout if fd == 1 else sys.stderr
+        stream.flush()
         with tmp.open("rb") as src:
-            shutil.copyfileobj(src, sys.stdout.buffer)
-        sys.stdout.buffer.flush()
+            shutil.copyfileobj(src, stream.buffer)
+        stream.buffer.flush()
+        tmp.unlink()
+    elif fd is not None:
+        with tmp.open("rb") as src, open(os.dup(fd), "wb", closefd=True) as dst:
+            shutil.copyfileobj(src, dst)
         tmp.unlink()
     elif is_special(target):
         with tmp.open("rb") as src, target.open("wb") as dst:

@@ -418,7 +418,8 @@ def identify(connected: str, free: tuple[str, ...], output: str | None, csv_path
         raise click.BadParameter("needs --bands (which bands to estimate)", param_hint="--bands-csv")
     _check_outputs([("-o", output, "json"), ("--csv", csv_path, "csv"), ("--summary-csv", summary_csv, "csv"),
                     ("--bands-csv", bands_csv, "csv"), ("--stiffness-table", stiffness_table, "csv"),
-                    ("--plot", plot_path, "plot"), ("--html", html_path, "html")], (connected, *free), force=force)
+                    ("--plot", plot_path, "plot"), ("--html", html_path, "html")],
+                   (connected, *free, *options.read_files()), force=force)
     if plot_path:
         from frfid.plot import require_matplotlib
 
@@ -605,7 +606,7 @@ def check(checkfile: str, junit_path: str | None, json_path: str | None, html_pa
     from frfid.checkfile import load
     from frfid.checkrun import run_checks
 
-    inputs = [checkfile, *(p for d in load(checkfile) for p in (d.connected, *d.free))]
+    inputs = [checkfile, *(p for d in load(checkfile) for p in (d.connected, *d.free, *d.options.read_files()))]
     _check_outputs([("--junit", junit_path, "xml"), ("--json", json_path, "json"), ("--html", html_path, "html")],
                    tuple(inputs), force=force)
     status = run_checks(checkfile, jobs=jobs, junit_path=junit_path, json_path=json_path, html_path=html_path)

@@ -92,6 +92,15 @@ class IdentifyOptions(Options):
     vp: tuple[str, ...] = ()
     length_unit: str | None = None
 
+    def read_files(self) -> tuple[str, ...]:
+        """Every file these options make a run read besides its FRF files: a ``bands`` file of edges, geometry
+        files, master-curve CSVs. They are inputs of the run like the FRF files, so never an output target
+        (:func:`frfid.atomic.check_targets`), not even with ``--force``."""
+        files = [*self.geometry, *(str(c.source) for c in self.master_curves)]
+        if isinstance(self.bands, str) and os.path.isfile(self.bands.strip()):
+            files.append(self.bands.strip())
+        return tuple(files)
+
     def settings(self) -> dict[str, Any]:
         """The settings section of the report (what a re-run needs to give the same numbers)."""
         return {

@@ -370,3 +370,108 @@ def test_check_targets_rules(tmp_path: Path) -> None:
     empty = tmp_path / "empty.xml"
     empty.write_text("")
     check_targets([Target(str(empty), "xml", "--junit")])  # an empty file holds nothing to lose
+
+
+# ------------------------------------------------------------------- issue 23: paths that slip past the guard
+OUTPUT_OPTIONS = {  # every output option of every command, with the kind of file it writes
+    "identify": ["-o", "--csv", "--summary-csv", "--bands-csv", "--stiffness-table", "--plot", "--html"],
+    "check": ["--junit", "--json", "--html"],
+}
+
+
+def _lab(work: Path) -> Path:
+    toml = work / "lab.toml"
+    toml.write_text('[[dataset]]\nname = "a"\nconnected = "good.uff"\nfree = "good_free.uff"\n')
+    return toml
+
+
+@pytest.mark.parametrize("suffix", ["/", "//", "/.", "/./"])
+def test_a_trailing_slash_never_reaches_a_file(work: Path, suffix: str) -> None:
+    """Case 1: ``x/`` used to skip the input and not-an-output checks and then be written as ``x``."""
+    good = [work / "good.uff", work / "good_free.uff"]
+    readme = work / "README.md"
+    readme.write_text("# keep\n")
+    before = {p.name: p.read_bytes() for p in work.iterdir()}
+    for option in OUTPUT_OPTIONS["identify"]:
+        for target in (good[1], readme):
+            extra = ["--bands", "10,100,1000"] if option == "--bands-csv" else []
+            name = f"{target}{suffix}"
+            assert_one_error_line(run_cli("identify", *good, *extra, option, name, "-q"), name,
+                                  "names a folder")
+    toml = _lab(work)
+    before[toml.name] = toml.read_bytes()
+    for option in OUTPUT_OPTIONS["check"]:
+        for target in (toml, good[0], readme):
+            name = f"{target}{suffix}"
+            assert_one_error_line(run_cli("check", toml, option, name), name, "names a folder")
+    name = f"{good[0]}{suffix}"
+    assert_one_error_line(run_cli("convert", good[0], name, "--force"), name, "names a folder")
+    assert {p.name: p.read_bytes() for p in work.iterdir()} == before  # nothing written, nothing left over
+
+
+@pytest.mark.skipif(not os.path.exists("/proc/self/fd/1"), reason="needs /proc/self/fd")
+@pytest.mark.parametrize("how", ["symlink", "chain", "proc"])
+def test_a_path_naming_stdout_is_written_into_the_redirect(work: Path, how: str) -> None:
+    """Case 2: ``-o`` naming fd 1 (a symlink to /proc/self/fd/1, /dev/stdout) while stdout goes to a file: the
+    output goes into that file, the link stays a link (it used to be renamed over, the file left empty).
+    /dev/stdout itself is not a target here: a regression run as root would replace the machine's /dev/stdout;
+    the chain (a symlink to a relative symlink to /dev/fd/1) goes the same way through /dev."""
+    link = work / "link.uff"
+    link.symlink_to("/proc/self/fd/1")
+    (work / "sub").mkdir()
+    (work / "sub" / "fd1").symlink_to("/dev/fd/1")
+    (work / "chain.uff").symlink_to("sub/fd1")
+    target = {"symlink": link, "chain": work / "chain.uff", "proc": Path("/proc/self/fd/1")}[how]
+    plain = work / "plain.uff"
+    assert run_cli("convert", work / "good.uff", plain, "--to", "uff58").code == 0
+    redirect = work / "out.uff"
+    with redirect.open("wb") as out:
+        r = subprocess.run([sys.executable, "-m", "frfid", "convert", work / "good.uff", target, "--to",
+                            "uff58"], stdout=out,
+                           stderr=subprocess.PIPE, timeout=WAIT)
+    assert r.returncode == 0, r.stderr
+    assert redirect.read_bytes() == plain.read_bytes()
+    assert os.readlink(link) == "/proc/self/fd/1" and os.path.islink("/dev/stdout")
+    with redirect.open("wb") as out:
+        r = subprocess.run([sys.executable, "-m", "frfid", "identify", work / "good.uff", work / "good_free.uff",
+                            "-q", "-o", target], stdout=out, stderr=subprocess.PIPE, timeout=WAIT)
+    assert r.returncode == 0, r.stderr
+    assert json.loads(redirect.read_text())["schema"] == "frfid.report/2"
+    assert sorted(p.name for p in work.iterdir()) == ["chain.uff", "good.uff", "good_free.uff", "link.uff",
+                                                      "out.uff", "plain.uff", "sub"]
+    assert os.readlink(work / "chain.uff") == "sub/fd1"
+    out = run_cli("identify", work / "good.uff", work / "good_free.uff", "-o", target, "--csv", "-")
+    assert out.code == 2 and "stdout" in out.stderr and out.stdout == ""
+
+
+def test_descriptor_names() -> None:
+    from frfid.atomic import descriptor
+
+    me = os.getpid()
+    assert descriptor("/proc/self/fd/1") == (me, 1)
+    assert descriptor(f"/proc/{me}/fd/7") == (me, 7)  # not open: still names a descriptor
+    assert descriptor("/dev/fd/2") == (me, 2)
+    assert descriptor("/proc/1/fd/0") == (1, 0)
+    assert descriptor("/tmp/fd/1") is None and descriptor("-") is None and descriptor("/proc/self/fdx/1") is None
+
+
+def test_force_never_makes_a_master_curve_or_band_edge_file_a_target(work: Path) -> None:
+    """Case 3: ``--force`` replaced the run's own master-curve CSV or band-edge file."""
+    good = [work / "good.uff", work / "good_free.uff"]
+    edges = work / "edges.txt"
+    edges.write_text("10 100 1000\n")
+    for option in ("--bands-csv", "--summary-csv", "-o", "--html"):
+        assert_one_error_line(run_cli("identify", *good, "--bands", edges, option, edges, "--force", "-q"), edges,
+                              "is an input file", "refusing to overwrite")
+    assert edges.read_text() == "10 100 1000\n"
+    shutil.copy(ROOT / "examples" / "mount-master.csv", work / "master.csv")
+    master = work / "master.csv"
+    before = master.read_bytes()
+    toml = work / "lab.toml"
+    toml.write_text(f'[[dataset]]\nname = "m"\nconnected = "{SAMPLE}/mount_conn.uff"\nfree = "{SAMPLE}/mount_free.uff"'
+                    '\nground = ["3Z+", "19Z+"]\nbands = "edges.txt"\n[dataset.master_curve]\nfile = "master.csv"\n'
+                    'connection = "3Z+"\ntolerance = 0.05\n')
+    for target in (master, edges):
+        for option in OUTPUT_OPTIONS["check"]:
+            assert_one_error_line(run_cli("check", toml, option, target, "--force"), target, "is an input file")
+    assert master.read_bytes() == before and edges.read_text() == "10 100 1000\n"

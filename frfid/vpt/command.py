@@ -188,7 +188,7 @@ def vpt_command(measured: tuple[str, ...], geometry: tuple[str, ...], vps: tuple
     targets = [Target(p, "frf", "-o") for _, p in pairs]
     if json_path:
         targets.append(Target(json_path, "json", "--json"))
-    check_targets(targets, measured, force=force)
+    check_targets(targets, (*measured, *(geometry or ())), force=force)
     runs = run_vpt(measured, geometry or measured, vps=vps, length_unit=length_unit, require_all=require_all,
                    noise=noise, averages=averages)
     writers: list[tuple[str, Any]] = []
