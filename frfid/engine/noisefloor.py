@@ -160,7 +160,7 @@ def state_coefficients(state, dofs: Sequence[DOF]) -> tuple[np.ndarray, np.ndarr
     c = triple_centres(n)
     m = len(dofs)
     if c.size == 0:
-        return np.zeros((m, m)), np.zeros((m, m)), 1.0
+        return np.zeros((m, m)), np.zeros((m, m)), 1.0, 1.0  # no triple: all rough, circularity unknown (1)
     ds, Ss, par, perp = [], [], [], []
     step = max(16, int(PREPASS_BYTES // (48 * m * m)))  # triples per load: bounded memory
     for k in range(0, c.size, step):
