@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import json
 import shlex
@@ -160,27 +161,138 @@ def _worker_init() -> None:
         os.environ[var] = "1"
 
 
+def lost_record(item: tuple[Entry, Any], cause: str) -> tuple[dict[str, Any], int]:
+    """:func:`identify_entry`'s result for a dataset whose worker process died (see :func:`run_entries`)."""
+    return {"inputs": _inputs(item[0]), "error": cause}, EXIT_INPUT
+
+
+def lost_line(item: tuple[Entry, Any], cause: str) -> tuple[str, int, list[tuple[str, str]]]:
+    """:func:`identify_entry_line`'s result for a dataset whose worker process died."""
+    record, status = lost_record(item, cause)
+    return json_line(record), status, []
+
+
 def run_entries(work: Sequence[tuple[Entry, Any]], jobs: int = 1,
-                fn: Callable[[tuple[Entry, Any]], Any] = identify_entry) -> Iterator[Any]:
+                fn: Callable[[tuple[Entry, Any]], Any] = identify_entry,
+                lost: Callable[[tuple[Entry, Any], str], Any] = lost_record) -> Iterator[Any]:
     """Yield ``fn((entry, options))`` — by default ``(report, status)`` — per item, in order; ``jobs > 1`` uses
-    worker processes."""
+    worker processes.
+
+    A worker that dies (SIGKILL from the out-of-memory killer, a crash in a C library) breaks the whole process
+    pool and every dataset not yet returned with it. Those datasets are run again, each alone in a fresh
+    process; one whose process dies again is ``lost(item, cause)`` (an error record naming how the process
+    ended), the others give their reports, and the rest of the batch goes on in a new pool.
+
+    Notes
+    -----
+    At most ``4 × jobs`` datasets are handed to the pool ahead of the one being written (a window), so a death
+    costs at most that many re-runs, and a 10⁶-line batch does not hold 10⁶ futures.
+    """
     if jobs <= 1 or len(work) <= 1:
         yield from map(fn, work)
         return
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor
+    from concurrent.futures.process import BrokenProcessPool
 
-    ctx = multiprocessing.get_context("fork") if sys.platform.startswith("linux") else None
     from frfid.signals import stop_workers
 
-    pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_worker_init)
+    window = 4 * jobs
+    pool, procs = _pool(jobs)
+    futures: dict[int, Any] = {}
     try:
-        # small chunks: the last ones keep every worker busy to the end (a dataset costs far more than a hand-off)
-        yield from pool.map(fn, work, chunksize=max(1, len(work) // (jobs * 64)))
+        nxt = 0
+        for i in range(len(work)):
+            while nxt < len(work) and nxt < i + window:
+                futures[nxt] = pool.submit(fn, work[nxt])
+                nxt += 1
+            procs.update(getattr(pool, "_processes", None) or {})
+            try:
+                result = futures.pop(i).result()
+            except BrokenProcessPool:
+                cause = _death_cause(procs)
+                broken = [i, *futures]
+                done = {k: f.result() for k, f in futures.items() if f.done() and f.exception() is None}
+                stop_workers(pool)
+                _notice(f"a worker process died ({cause}) with {len(broken) - len(done)} dataset(s) in hand: "
+                        "each runs again in a process of its own")
+                redone = {k: done[k] if k in done else _alone(fn, lost, work[k]) for k in broken}
+                futures = {}
+                result = redone.pop(i)
+                pool, procs = _pool(jobs)
+                for k, r in redone.items():
+                    futures[k] = _Done(r)
+            yield result
     except BaseException:  # Ctrl-C, SIGTERM, a closed stdout, the consumer gone: the workers go now, too
         stop_workers(pool)
         raise
     pool.shutdown()
+
+
+@dataclass(frozen=True)
+class _Done:
+    """A result already in hand, where :func:`run_entries` expects a future."""
+
+    value: Any
+
+    def result(self) -> Any:
+        return self.value
+
+
+def _pool(jobs: int) -> tuple[Any, dict[int, Any]]:
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    ctx = multiprocessing.get_context("fork") if sys.platform.startswith("linux") else None
+    return ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_worker_init), {}
+
+
+def _alone(fn: Callable[[tuple[Entry, Any]], Any], lost: Callable[[tuple[Entry, Any], str], Any],
+           item: tuple[Entry, Any]) -> Any:
+    """``fn(item)`` in a process of its own; ``lost(item, cause)`` when that process dies too."""
+    from concurrent.futures.process import BrokenProcessPool
+
+    from frfid.signals import stop_workers
+
+    pool, procs = _pool(1)
+    try:
+        future = pool.submit(fn, item)
+        procs.update(getattr(pool, "_processes", None) or {})
+        try:
+            return future.result()
+        except BrokenProcessPool:
+            return lost(item, f"the process identifying this dataset died ({_death_cause(procs)}), also when "
+                              "run alone: a fault of frfid or a library (please report it), or too little memory")
+    finally:
+        stop_workers(pool)
+
+
+def _death_cause(procs: dict[int, Any]) -> str:
+    """How the pool's workers ended, e.g. ``killed by SIGKILL, as the out-of-memory killer does``."""
+    import signal
+    import time
+
+    codes = []
+    for proc in list(procs.values()):
+        code = None
+        for _ in range(40):  # the pool's manager thread may be reaping it at this moment: up to 2 s
+            with contextlib.suppress(Exception):
+                proc.join(0.05)
+                code = proc.exitcode
+            if code is not None:
+                break
+            time.sleep(0.01)
+        if code:
+            codes.append(code)
+    kills = sorted({-c for c in codes if c < 0 and -c != signal.SIGTERM}) or sorted({-c for c in codes if c < 0})
+    if kills:
+        names = ", ".join(signal.Signals(k).name if k in signal.Signals._value2member_map_ else str(k) for k in kills)
+        return f"killed by {names}" + (", as the out-of-memory killer does" if signal.SIGKILL in kills else "")
+    if codes:
+        return f"exit status {codes[0]}"
+    return "ended abruptly"
+
+
+def _notice(text: str) -> None:
+    print(f"notice: {text}", file=sys.stderr, flush=True)
 
 
 def run_batch(entries: Sequence[Entry], options: Any, jobs: int = 1,
@@ -193,7 +305,7 @@ def run_batch(entries: Sequence[Entry], options: Any, jobs: int = 1,
     sink = MessageSink()  # warnings and notices on stderr, each distinct one once for the whole batch
     try:
         work = [(e, options) for e in entries]
-        for n, (line, status, msgs) in enumerate(run_entries(work, jobs, identify_entry_line), start=1):
+        for n, (line, status, msgs) in enumerate(run_entries(work, jobs, identify_entry_line, lost_line), start=1):
             emit(line)
             sink.emit_messages(msgs, f"manifest line {entries[n - 1].line}")
             worst_input |= status == EXIT_INPUT
