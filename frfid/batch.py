@@ -49,42 +49,74 @@ def parse_manifest(text: str, parse_line: LineParser | None = None, in_situ: boo
     Fields are split like a shell would (quotes allowed for paths with spaces). ``parse_line`` separates the
     files from the line's own identify options (the CLI passes one built on the command's own option
     definitions); without it every field is a file. A bad line is kept as an entry with a ``problem`` so that
-    it yields an error line in order. With ``in_situ`` each line names one assembled-state file (``ASSEMBLED
-    [OPTIONS]``).
+    it yields an error line in order. With ``in_situ`` (the run's, or the line's own ``--in-situ``) each line
+    names one assembled-state file (``ASSEMBLED [OPTIONS]``). A byte-order mark at the start is not part of
+    the first path.
     """
-    entries = []
-    for no, raw in enumerate(manifest_lines(text), start=1):
+    return manifest_shard(text, parse_line, in_situ)[0]
+
+
+def manifest_shard(text: str, parse_line: LineParser | None = None, in_situ: bool = False,
+                   shard: tuple[int, int] = (1, 1)) -> tuple[list[Entry], int]:
+    """:func:`parse_manifest` for datasets ``I, I+N, I+2N, …`` only (``shard = (I, N)``); also returns how many
+    datasets the whole manifest lists.
+
+    Notes
+    -----
+    Only the shard's lines are split and parsed: a line is a dataset unless it is blank or a comment, which
+    its first character tells. A line whose fields hold no option (none starts with ``-``) skips the option
+    parser, which costs 0.7 ms a line (click builds a context for it): a 10⁶-line manifest took 12 minutes
+    before its first dataset, in every shard.
+    """
+    index, count = shard
+    entries: list[Entry] = []
+    total = 0
+    lines = manifest_lines(text[1:] if text.startswith("\ufeff") else text)
+    for no, raw in enumerate(lines, start=1):
+        lead = raw.lstrip(_SHELL_SPACE)
+        if not lead or lead.startswith("#"):
+            continue  # what shlex would split into no field
+        total += 1
+        if (total - index) % count == 0 and total >= index:
+            entries.append(_entry(no, raw, parse_line, in_situ))
+    return entries, total
+
+
+_SHELL_SPACE = " \t\r\n"
+"""What :func:`shlex.split` takes as white space (no other character)."""
+
+
+def _entry(no: int, raw: str, parse_line: LineParser | None, in_situ: bool) -> Entry:
+    """One manifest line (not blank, not a comment) as an :class:`Entry`."""
+    try:
+        fields = shlex.split(raw, comments=True)
+    except ValueError as exc:
+        return Entry(no, raw.strip(), (), f"manifest line {no}: {exc}")
+    if not fields:  # cannot happen for a line that is neither blank nor a comment, but never an IndexError
+        return Entry(no, raw.strip(), (), f"manifest line {no}: no file named")
+    nul = next((k for k, f in enumerate(fields, start=1) if "\0" in f), None)
+    if nul is not None:
+        return Entry(no, fields[0], (), f"manifest line {no}: field {nul} holds a NUL byte (\\0), which no file "
+                     "name or option can hold")
+    options = None
+    files = fields
+    if parse_line is not None and any(f.startswith("-") for f in fields):
         try:
-            fields = shlex.split(raw, comments=True)
-        except ValueError as exc:
-            entries.append(Entry(no, raw.strip(), (), f"manifest line {no}: {exc}"))
-            continue
-        if not fields:
-            continue
-        options = None
-        if parse_line is not None:
-            try:
-                files, options = parse_line(fields)
-            except ValueError as exc:  # the record names the files the line gives before its options
-                files = list(itertools.takewhile(lambda f: not f.startswith("-"), fields)) or fields[:1]
-                entries.append(Entry(no, files[0], tuple(files[1:]), f"manifest line {no}: {exc}"))
-                continue
-        else:
-            files = fields
-        if in_situ:
-            if len(files) != 1:
-                entries.append(Entry(no, files[0] if files else "", (), f"manifest line {no}: --in-situ expects "
-                                     f"one file (the assembled state) per line, got {len(files)}"))
-                continue
-            entries.append(Entry(no, files[0], (), None, options) if options is not None else Entry(no, files[0], ()))
-            continue
-        if len(files) < 2:
-            entries.append(Entry(no, files[0] if files else "", tuple(files[1:]),
-                                 f"manifest line {no}: expected CONN FREE [FREE ...] [OPTIONS], got "
-                                 f"{len(files)} file(s)"))
-            continue
-        entries.append(Entry(no, files[0], tuple(files[1:]), options=options))
-    return entries
+            files, options = parse_line(fields)
+        except ValueError as exc:  # the record names the files the line gives before its options
+            files = list(itertools.takewhile(lambda f: not f.startswith("-"), fields)) or fields[:1]
+            return Entry(no, files[0], tuple(files[1:]), f"manifest line {no}: {exc}")
+    if options is not None and getattr(options, "in_situ", False):
+        in_situ = True
+    if in_situ:
+        if len(files) != 1:
+            return Entry(no, files[0] if files else "", (), f"manifest line {no}: --in-situ expects one file (the "
+                         f"assembled state) per line, got {len(files)}")
+        return Entry(no, files[0], (), None, options)
+    if len(files) < 2:
+        return Entry(no, files[0] if files else "", tuple(files[1:]),
+                     f"manifest line {no}: expected CONN FREE [FREE ...] [OPTIONS], got {len(files)} file(s)")
+    return Entry(no, files[0], tuple(files[1:]), options=options)
 
 
 def parse_shard(text: str) -> tuple[int, int]:
@@ -201,25 +233,25 @@ def run_entries(work: Sequence[tuple[Entry, Any]], jobs: int = 1,
     try:
         nxt = 0
         for i in range(len(work)):
-            while nxt < len(work) and nxt < i + window:
-                futures[nxt] = pool.submit(fn, work[nxt])
-                nxt += 1
-            procs.update(getattr(pool, "_processes", None) or {})
             try:
+                while nxt < len(work) and nxt < i + window:
+                    futures[nxt] = pool.submit(fn, work[nxt])  # raises too once the pool is broken
+                    nxt += 1
+                procs.update(getattr(pool, "_processes", None) or {})
                 result = futures.pop(i).result()
             except BrokenProcessPool:
+                futures.pop(i, None)
                 cause = _death_cause(procs)
-                broken = [i, *futures]
-                done = {k: f.result() for k, f in futures.items() if f.done() and f.exception() is None}
+                broken = sorted({i, *futures})
+                done = {k: f.result() for k, f in futures.items()
+                        if not isinstance(f, _Done) and f.done() and f.exception() is None}
+                done.update({k: f.result() for k, f in futures.items() if isinstance(f, _Done)})
                 stop_workers(pool)
                 _notice(f"a worker process died ({cause}) with {len(broken) - len(done)} dataset(s) in hand: "
                         "each runs again in a process of its own")
-                redone = {k: done[k] if k in done else _alone(fn, lost, work[k]) for k in broken}
-                futures = {}
-                result = redone.pop(i)
+                futures = {k: _Done(done[k] if k in done else _alone(fn, lost, work[k])) for k in broken}
+                result = futures.pop(i).result()
                 pool, procs = _pool(jobs)
-                for k, r in redone.items():
-                    futures[k] = _Done(r)
             yield result
     except BaseException:  # Ctrl-C, SIGTERM, a closed stdout, the consumer gone: the workers go now, too
         stop_workers(pool)

@@ -526,7 +526,7 @@ def batch(manifest: str, jobs: int, shard: str | None, **kw: Any) -> None:
       find lab/ -name conn.uff | awk '{d=$0; sub(/conn.uff$/, "", d); print $0, d "free.uff"}' | frfid batch -
       frfid batch manifest.txt --shard $((SLURM_ARRAY_TASK_ID+1))/8 --jobs 2   # task ids 0..7
     """
-    from frfid.batch import parse_manifest, parse_shard, run_batch
+    from frfid.batch import manifest_shard, parse_shard, run_batch
 
     options = options_from(kw)
     try:
@@ -534,12 +534,11 @@ def batch(manifest: str, jobs: int, shard: str | None, **kw: Any) -> None:
     except ValueError as exc:
         raise click.BadParameter(str(exc), param_hint="--shard") from None
     raw = sys.stdin.buffer.read() if manifest == "-" else _read_bytes(manifest)
-    entries = parse_manifest(os.fsdecode(raw), _line_parser(kw), in_situ=options.in_situ)
+    entries, total = manifest_shard(os.fsdecode(raw), _line_parser(kw), options.in_situ, (index, count))
     name = "stdin" if manifest == "-" else manifest
-    if not entries:
+    if not total:
         raise InputError("the manifest lists no dataset (only blank or comment lines): expected lines "
                          "CONN FREE [FREE ...] [OPTIONS]", name)
-    entries = entries[index - 1::count]
     if not entries:
         click.echo(f"notice: shard {index}/{count} holds no dataset (the manifest lists fewer than {index})",
                    err=True)

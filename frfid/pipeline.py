@@ -316,6 +316,8 @@ def identify_files(connected: str | os.PathLike[str], free: Sequence[str | os.Pa
         conn_data, free_data = states[0], states[1:]
         engine = replace(engine, noise="variance")  # the channels' noise, propagated
         input_notices += vp.notices
+    if options.in_situ:
+        _check_sides(options, conn_data, connected)
     conns, joints = _connections(options, conn_data, free_data)
     result = _run_engine(conn_data, free_data, conns, joints, engine, options, progress)
     if engine.inverse != "exact":  # a regularised inverse: what it costs, against the exact one
@@ -351,6 +353,17 @@ def identify_files(connected: str | os.PathLike[str], free: Sequence[str | os.Pa
             report["checks"]["items"] += _clean(evaluate_curve(report, curve))
         report["checks"]["passed"] = all(i["passed"] for i in report["checks"]["items"])
     return Run(report, result, units)
+
+
+def _check_sides(options: IdentifyOptions, assembled: FRFData, path: str | os.PathLike[str]) -> None:
+    """Every node of ``--side-a``/``--side-b`` must be measured in the assembled state (a node it does not hold
+    would be silently no side at all: the in-situ check would be weaker than asked)."""
+    measured = {d.node for d in assembled.dofs}
+    for option, nodes in (("--side-a", options.side_a), ("--side-b", options.side_b)):
+        missing = [n for n in nodes if n not in measured]
+        if missing:
+            raise InputError(f"{option}: node(s) {', '.join(map(str, missing))} not measured in the assembled "
+                             f"state (its nodes: {', '.join(map(str, sorted(measured)))})", path)
 
 
 def _run_engine(conn_data: FRFData, free_data: Sequence[FRFData], conns: list[Any] | None, joints: list[Any],

@@ -106,3 +106,97 @@ def test_batch_with_a_killed_worker_reports_it_and_finishes(monkeypatch) -> None
     for r in records[:2] + records[3:]:
         assert r["connections"][0]["stiffness"]["value"] == pytest.approx(1000 * 4.4482216152605 / 0.0254,
                                                                             rel=1e-6)
+
+
+# ------------------------------------------------------------------------------- manifests (cases 5, 8, 9, 10)
+def test_a_shard_parses_only_its_own_lines() -> None:
+    """Case 5: every line went through click's option parser before any work, also the lines other shards
+    take (0.7 ms a line). The parser is now called only for the shard's lines that carry options."""
+    from frfid.batch import manifest_shard
+
+    calls: list[list[str]] = []
+
+    def parser(fields: list[str]) -> tuple[list[str], object]:
+        calls.append(fields)
+        return [f for f in fields if not f.startswith("-")], "opts"
+
+    lines = ["# header", ""] + [f"c{i}.uff f{i}.uff" + (" --band 5:100" if i % 3 == 0 else "") for i in range(1000)]
+    entries, total = manifest_shard("\n".join(lines) + "\n", parser, shard=(2, 10))
+    assert total == 1000
+    assert [e.connected for e in entries] == [f"c{i}.uff" for i in range(1, 1000, 10)]
+    assert [e.line for e in entries] == [i + 3 for i in range(1, 1000, 10)]
+    assert len(calls) == len([i for i in range(1, 1000, 10) if i % 3 == 0])  # 34 of 1000
+    assert all(e.options == "opts" for e in entries if int(e.connected[1:-4]) % 3 == 0)
+    assert all(e.options is None for e in entries if int(e.connected[1:-4]) % 3)
+
+
+def test_shards_cover_the_manifest_once_with_bad_lines_in_place() -> None:
+    from frfid.batch import manifest_shard, parse_manifest
+
+    text = "a b\n  # c\n'unclosed x\n\nc d --q\n\t\ne f\ng\n"
+    whole = parse_manifest(text)
+    assert [e.line for e in whole] == [1, 3, 5, 7, 8] and whole[1].problem and whole[4].problem
+    for n in (1, 2, 3, 7):
+        got = sorted((e for i in range(1, n + 1) for e in manifest_shard(text, None, shard=(i, n))[0]),
+                     key=lambda e: e.line)
+        assert got == whole
+
+
+def _in_situ_file(tmp: Path) -> Path:
+    from frfid.simulate_joint import two_beam_joint
+    from tests.test_joints import states
+
+    path = tmp / "assembled.uff"
+    write(states(two_beam_joint())[0], path)
+    return path
+
+
+def test_in_situ_on_a_manifest_line(tmp_path: Path) -> None:
+    """Case 8: ``--in-situ`` given on a manifest line was refused as 'expected CONN FREE …, got 1 file(s)'."""
+    import json
+
+    from frfid.simulate_joint import two_beam_joint
+
+    assembled = _in_situ_file(tmp_path)
+    manifest = tmp_path / "m.txt"
+    manifest.write_text(f"{assembled} --in-situ --joint 21:101 --joint-matrix full --side-a 1,11\n"
+                        f"{assembled} {assembled} --pair 21Z+:101Z+ --in-situ\n")
+    out = run_cli("batch", manifest)
+    assert out.code == 2, out.stderr
+    first, second = (json.loads(ln) for ln in out.stdout.splitlines())
+    assert np.allclose(first["joints"][0]["matrices"]["stiffness"]["value"], two_beam_joint().K, rtol=1e-6)
+    assert "--in-situ expects one file" in second["error"] and "got 2" in second["error"]
+
+
+def test_nul_byte_in_a_manifest_path_is_bad_input(tmp_path: Path) -> None:
+    """Case 9: a NUL byte in a path was an 'internal error … please report it'."""
+    import json
+
+    manifest = tmp_path / "m.txt"
+    manifest.write_bytes(f"{SAMPLE}/paper_conn.uff {SAMPLE}/paper\0free.uff\n".encode()
+                         + f"{SAMPLE}/paper_conn.uff {SAMPLE}/paper_free.uff\n".encode())
+    out = run_cli("batch", manifest)
+    assert out.code == 2
+    bad, good = (json.loads(ln) for ln in out.stdout.splitlines())
+    assert bad["error"] == "manifest line 1: field 2 holds a NUL byte (\\0), which no file name or option can hold"
+    assert "internal" not in out.stdout and good["connections"][0]["name"] == "1Z+"
+
+
+def test_byte_order_mark_in_a_manifest(tmp_path: Path) -> None:
+    """Case 10 (manifests): a UTF-8 byte-order mark became part of the first path (line 1: file not found)."""
+    import json
+
+    manifest = tmp_path / "m.txt"
+    manifest.write_bytes(b"\xef\xbb\xbf" + f"{SAMPLE}/paper_conn.uff {SAMPLE}/paper_free.uff\n".encode())
+    out = run_cli("batch", manifest)
+    assert out.code == 0, out.stdout
+    assert json.loads(out.stdout)["inputs"]["connected"]["path"] == f"{SAMPLE}/paper_conn.uff"
+
+
+def test_in_situ_side_nodes_must_be_measured(tmp_path: Path) -> None:
+    """Case 13: ``--side-b 999`` (a node the file does not hold) was ignored, exit 0."""
+    assembled = _in_situ_file(tmp_path)
+    args = ["identify", assembled, "--in-situ", "--joint", "21:101", "-q"]
+    assert run_cli(*args, "--side-b", "111").code == 0
+    assert_one_error_line(run_cli(*args, "--side-b", "111,999"), assembled, "--side-b: node(s) 999 not measured")
+    assert_one_error_line(run_cli(*args, "--side-a", "7"), assembled, "--side-a: node(s) 7 not measured")
