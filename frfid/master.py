@@ -75,7 +75,7 @@ def load_curve(path: str | Path, **settings: Any) -> MasterCurve:
     """
     p = Path(path)
     try:
-        text = p.read_text(encoding="utf-8")
+        text = p.read_text(encoding="utf-8-sig")  # a byte-order mark (Windows editors) is not part of column f
     except FileNotFoundError:
         raise InputError("master curve file not found", p) from None
     except (OSError, UnicodeDecodeError) as exc:

@@ -200,3 +200,46 @@ def test_in_situ_side_nodes_must_be_measured(tmp_path: Path) -> None:
     assert run_cli(*args, "--side-b", "111").code == 0
     assert_one_error_line(run_cli(*args, "--side-b", "111,999"), assembled, "--side-b: node(s) 999 not measured")
     assert_one_error_line(run_cli(*args, "--side-a", "7"), assembled, "--side-a: node(s) 7 not measured")
+
+
+# ------------------------------------------------------------------------ text inputs with a BOM (case 10)
+def test_byte_order_mark_in_a_master_curve_and_a_band_edge_file(tmp_path: Path) -> None:
+    """Case 10: a BOM made the master curve's first column 'f' unrecognised and the first band edge not a
+    number; with it the run gives exactly the run without it."""
+    import json
+
+    bom = b"\xef\xbb\xbf"
+    master = (ROOT / "examples" / "mount-master.csv").read_bytes()
+    toml = (ROOT / "examples" / "mount-checks.toml").read_text().replace("../sample_data", str(SAMPLE))
+    results = []
+    for tag, prefix in (("plain", b""), ("bom", bom)):
+        (tmp_path / f"{tag}.csv").write_bytes(prefix + master)
+        (tmp_path / f"{tag}.toml").write_text(toml.replace("mount-master.csv", f"{tag}.csv"))
+        (tmp_path / f"{tag}.txt").write_bytes(prefix + b"20\n50\n200\n")
+        out = run_cli("check", tmp_path / f"{tag}.toml", "--json", "-")
+        assert out.code == 0, out.stderr
+        checks = json.loads(out.stdout)["datasets"][0]["report"]["checks"]
+        edges = run_cli("identify", SAMPLE / "mounts_conn.uff", SAMPLE / "mounts_free.uff", "--bands",
+                        tmp_path / f"{tag}.txt", "--format", "json")
+        assert edges.code == 0, edges.stderr
+        results.append((checks, [(b["f_lo"], b["f_hi"]) for b in json.loads(edges.stdout)["connections"][0]["bands"]]))
+    assert results[0] == results[1]
+    assert results[1][1] == [(20.0, 50.0), (50.0, 200.0)]
+    assert sum(c["check"] == "master_curve" for c in results[1][0]["items"]) > 10
+
+
+def test_an_explicit_band_without_lines_is_said(tmp_path: Path) -> None:
+    """Case 12: ``--bands 10,20,900,1000`` on the mounts (lines to 800 Hz) dropped 900–1000 Hz without a word."""
+    import json
+
+    out = run_cli("identify", SAMPLE / "mounts_conn.uff", SAMPLE / "mounts_free.uff", "--bands", "10,20,900,1000",
+                  "--format", "json")
+    assert out.code == 0, out.stderr
+    report = json.loads(out.stdout)
+    freq = read(SAMPLE / "mounts_conn.uff").frequency
+    assert freq.max() < 900  # the truth the warning states
+    assert [(b["f_lo"], b["f_hi"]) for b in report["connections"][0]["bands"]] == [(10.0, 20.0), (20.0, 900.0)]
+    said = [w for w in report["warnings"] if "hold no frequency line" in w]
+    assert said == ["bands: 1 band(s) of --bands hold no frequency line of the data used, so have no estimate: "
+                    "900–1000 Hz"]
+    assert "900–1000 Hz" in out.stderr

@@ -605,4 +605,10 @@ def estimate_bands(f: Fitted, spec: tuple[str, Sequence[float]] | None) -> tuple
     band_set, warnings = fit_bands(f.lines, cand, band_list, spec[0], [c.name for c in f.problem.connections],
                                    f.options.confidence, f.options.robust, freq, f.screened.thresholds,
                                    f.options.covariance)
+    if spec[0] == "edges":  # bands the user named that hold no line: said, never dropped without a word
+        kept = {(b.lo, b.hi) for b in band_list}
+        empty = [f"{b.lo:g}–{b.hi:g} Hz" for b in edge_bands(spec[1]) if (b.lo, b.hi) not in kept]
+        if empty:
+            warnings.insert(0, f"{len(empty)} band(s) of --bands hold no frequency line of the data used, so have "
+                               f"no estimate: {', '.join(empty)}")
     return band_set, [f"bands: {w}" for w in warnings]

@@ -76,7 +76,7 @@ def parse_bands(spec: str) -> tuple[str, tuple[float, ...]]:
         return text, ()
     if os.path.isfile(text):
         try:
-            with open(text, encoding="utf-8") as fh:
+            with open(text, encoding="utf-8-sig") as fh:  # a byte-order mark is not part of the first edge
                 body = "\n".join(ln.split("#", 1)[0] for ln in fh)
         except (OSError, UnicodeDecodeError) as exc:
             raise InputError(f"cannot read band edges: {exc}", text) from None
