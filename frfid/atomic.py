@@ -123,6 +123,7 @@ def check_targets(targets: Sequence[Target], inputs: Sequence[str | os.PathLike[
     """
     seen: dict[str, str] = {}
     stdout_by: str | None = None
+    ids: dict[tuple[int, int], str | os.PathLike[str]] | None = None  # the inputs' (device, inode), once
     for t in targets:
         path = t.path
         if path == "":
@@ -148,10 +149,12 @@ def check_targets(targets: Sequence[Target], inputs: Sequence[str | os.PathLike[
         seen[real] = path
         if os.path.isdir(path):
             raise InputError("is a folder: give a file name for the output", path)
-        for inp in inputs:
-            if os.path.exists(inp) and os.path.exists(path) and os.path.samefile(inp, path):
-                raise InputError(f"is an input file ({os.fspath(inp)}) of this run: refusing to overwrite it with "
-                                 "output", path)
+        same = _identity(path)
+        if same is not None:
+            ids = _identities(inputs) if ids is None else ids
+            if same in ids:
+                raise InputError(f"is an input file ({os.fspath(ids[same])}) of this run: refusing to overwrite "
+                                 "it with output", path)
         if is_special(path):
             continue  # written into in place (a device or a pipe): no rename, no probe of /dev
         parent = os.path.dirname(os.path.abspath(path))
@@ -168,6 +171,25 @@ def check_targets(targets: Sequence[Target], inputs: Sequence[str | os.PathLike[
             raise InputError(f"cannot write to the output folder: {exc.strerror}", path) from None
         os.close(fd)
         os.unlink(probe)
+
+
+def _identity(path: str | os.PathLike[str]) -> tuple[int, int] | None:
+    """``(device, inode)`` of an existing file (through symlinks), else None."""
+    try:
+        st = os.stat(path)
+    except (OSError, ValueError):
+        return None
+    return st.st_dev, st.st_ino
+
+
+def _identities(inputs: Sequence[str | os.PathLike[str]]) -> dict[tuple[int, int], str | os.PathLike[str]]:
+    """The inputs by ``(device, inode)`` (one stat each, however many targets; a check file lists thousands)."""
+    out: dict[tuple[int, int], str | os.PathLike[str]] = {}
+    for inp in inputs:
+        key = _identity(inp)
+        if key is not None:
+            out.setdefault(key, inp)
+    return out
 
 
 def foreign(path: str | os.PathLike[str], kind: str) -> str | None:

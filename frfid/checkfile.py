@@ -22,6 +22,7 @@ and its line.
 
 from __future__ import annotations
 
+import functools
 import math
 import re
 import tomllib
@@ -54,9 +55,16 @@ class CheckDataset:
     """Why the dataset cannot run (a missing file), reported as that dataset's error; the others still run."""
 
 
-def _lines(text: str) -> list[str]:
-    """TOML lines: split at ``\n`` only (as TOML counts them; a form feed is not a line break)."""
-    return text.split("\n")
+@functools.lru_cache(maxsize=2)
+def _lines(text: str) -> tuple[str, ...]:
+    """TOML lines: split at ``\n`` only (as TOML counts them; a form feed is not a line break).
+
+    Notes
+    -----
+    Cached (a str keeps its hash): every key's line lookup used to split the whole file again, so loading was
+    quadratic in the datasets (2,000 datasets 15 s, 10,000 about 5 minutes; issue 23).
+    """
+    return tuple(text.split("\n"))
 
 
 def _line_of(text: str, key: str, after: int = 0) -> int:
@@ -268,8 +276,8 @@ def _options(table: dict[str, Any], base: IdentifyOptions, text: str, line: int,
         elif key == "exclude":
             if not isinstance(value, list):
                 raise bad("a list of [fmin, fmax] bands")
-            bands = value if value and isinstance(value[0], list) else [value]
-            changes["exclude"] = tuple(_band(b, key, p, kline, where) for b in bands)
+            bands = value if value and isinstance(value[0], list) else [value] if value else []
+            changes["exclude"] = tuple(_band(b, key, p, kline, where) for b in bands)  # []: none (not [defaults]')
         elif key == "joint_matrix":
             if value not in ("diagonal", "full"):
                 raise bad('"diagonal" or "full"')

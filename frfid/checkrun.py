@@ -9,8 +9,9 @@ from frfid.batch import EXIT_CHECKS, EXIT_INPUT, EXIT_OK, Entry, progress_bar, r
 
 
 def run_checks(checkfile: str, *, jobs: int = 1, junit_path: str | None = None, json_path: str | None = None,
-               emit: Any = None, html_path: str | None = None) -> int:
+               emit: Any = None, html_path: str | None = None, datasets: Any = None) -> int:
     """Run a check file; returns the exit status (0 all hold, 1 any fails, 2 invalid check file or dataset).
+    ``datasets``: the check file already loaded (:func:`frfid.checkfile.load`), so it is not read twice.
 
     Raises
     ------
@@ -22,7 +23,8 @@ def run_checks(checkfile: str, *, jobs: int = 1, junit_path: str | None = None, 
     from frfid.junit import junit_xml
     from frfid.report import dumps
 
-    datasets = load(checkfile)
+    if datasets is None:
+        datasets = load(checkfile)
     work = [(Entry(d.line, d.connected, d.free, d.problem), d.options) for d in datasets]
     outcomes: list[dict[str, Any]] = []
     statuses: list[int] = []

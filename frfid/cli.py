@@ -605,10 +605,12 @@ def check(checkfile: str, junit_path: str | None, json_path: str | None, html_pa
     from frfid.checkfile import load
     from frfid.checkrun import run_checks
 
-    inputs = [checkfile, *(p for d in load(checkfile) for p in (d.connected, *d.free, *d.options.read_files()))]
+    datasets = load(checkfile)
+    inputs = [checkfile, *(p for d in datasets for p in (d.connected, *d.free, *d.options.read_files()))]
     _check_outputs([("--junit", junit_path, "xml"), ("--json", json_path, "json"), ("--html", html_path, "html")],
                    tuple(inputs), force=force)
-    status = run_checks(checkfile, jobs=jobs, junit_path=junit_path, json_path=json_path, html_path=html_path)
+    status = run_checks(checkfile, jobs=jobs, junit_path=junit_path, json_path=json_path, html_path=html_path,
+                        datasets=datasets)
     sys.exit(status)
 
 

@@ -243,3 +243,45 @@ def test_an_explicit_band_without_lines_is_said(tmp_path: Path) -> None:
     assert said == ["bands: 1 band(s) of --bands hold no frequency line of the data used, so have no estimate: "
                     "900–1000 Hz"]
     assert "900–1000 Hz" in out.stderr
+
+
+# ------------------------------------------------------------------------------ check files (cases 6, 11)
+def _check_file(tmp: Path, n: int, defaults: str = "", extra: str = "") -> Path:
+    parts = [f"[defaults]\n{defaults}\n"] if defaults else []
+    for i in range(n):
+        parts.append(f'[[dataset]]\nname = "d{i}"\nconnected = "{SAMPLE}/paper_conn.uff"\n'
+                     f'free = "{SAMPLE}/paper_free.uff"\n{extra if i == 0 else ""}\n[dataset.expect]\nk = [1, 2]\n')
+    p = tmp / "c.toml"
+    p.write_text("".join(parts))
+    return p
+
+
+def test_check_file_is_split_into_lines_once(tmp_path: Path) -> None:
+    """Case 6: every key's line lookup split the whole file again (quadratic: 2,000 datasets 15 s). The file
+    is split once per load, however many datasets and keys; the lines found are still each key's own."""
+    from frfid.checkfile import _lines, load
+
+    p = _check_file(tmp_path, 300)
+    _lines.cache_clear()
+    datasets = load(p)
+    assert _lines.cache_info().misses == 1 and _lines.cache_info().hits >= 300
+    assert [d.line for d in datasets] == [1 + 7 * i for i in range(300)]
+
+
+def test_check_runs_load_the_check_file_once(tmp_path: Path, monkeypatch) -> None:
+    """Case 6: ``frfid check`` loaded (and validated) the check file twice."""
+    import frfid.checkfile
+
+    calls = []
+    real = frfid.checkfile.load
+    monkeypatch.setattr(frfid.checkfile, "load", lambda p: calls.append(p) or real(p))
+    out = run_cli("check", _check_file(tmp_path, 2))
+    assert out.code == 1 and len(calls) == 1  # k = [1, 2] N/m fails: the 175 kN/m spring is far from it
+
+
+def test_an_empty_exclude_switches_off_the_defaults(tmp_path: Path) -> None:
+    """Case 11: ``exclude = []`` in a dataset could not switch off a ``[defaults]`` exclude."""
+    from frfid.checkfile import load
+
+    first, second = load(_check_file(tmp_path, 2, "exclude = [[100.0, 200.0]]", "exclude = []"))
+    assert first.options.exclude == () and second.options.exclude == ((100.0, 200.0),)
