@@ -482,10 +482,14 @@ def _write_outputs(run: Any, output: str | None, csv_path: str | None, summary_c
 def _html_text(run: Any) -> str:
     """The HTML test report of a run, with the plot inline when matplotlib is installed."""
     from frfid.htmlreport import render_report
-    from frfid.plot import INSTALL_HINT, has_matplotlib, svg_text
+    from frfid.plot import HTML_CONNECTIONS, INSTALL_HINT, has_matplotlib, svg_text
 
     if has_matplotlib():
-        return render_report(run.report, svg_text(run))
+        total = len(run.result.connections)
+        note = (f"The plot draws the first {HTML_CONNECTIONS} of the {total} connections (a page stays small and "
+                "quick to show); the tables give every one, --plot draws them all." if total > HTML_CONNECTIONS
+                else None)
+        return render_report(run.report, svg_text(run), note)
     return render_report(run.report, None, f"No plot: matplotlib is not installed ({INSTALL_HINT}).")
 
 

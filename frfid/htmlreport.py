@@ -259,7 +259,7 @@ def _plot(svg: str | None, plot_note: str | None) -> str:
     if svg:
         return ('<h2>Per-line estimates</h2><figure>' + inline_svg(svg) + "<figcaption>k(ω) and d(ω) line by "
                 "line, coloured and sized by weight; excluded lines in grey; the estimate and its interval band."
-                "</figcaption></figure>")
+                "</figcaption></figure>" + (f'<p class="note">{escape(plot_note)}</p>' if plot_note else ""))
     if plot_note:
         return f'<h2>Per-line estimates</h2><p class="note">{escape(plot_note)}</p>'
     return ""
@@ -289,7 +289,7 @@ def render_report(report: dict[str, Any], svg: str | None = None, plot_note: str
     svg
         The plot as SVG text (inlined), or None.
     plot_note
-        Said in place of the plot when there is none (e.g. matplotlib is not installed).
+        Said in place of the plot when there is none (e.g. matplotlib is not installed), or below it.
     """
     conn = report["inputs"]["connected"].get("path", "")
     sub = (f"frfid {report.get('frfid_version', '')} · model {report['settings'].get('model', '')} · "

@@ -42,20 +42,25 @@ def require_matplotlib(what: str = "--plot") -> None:
 
 
 def plot_run(run: Any, path: str | os.PathLike[str], fmt: str = "png", *,
-             frequency_range: tuple[float, float] | None = None, log_x: bool = False) -> None:
+             frequency_range: tuple[float, float] | None = None, log_x: bool = False, raster: bool = False,
+             dpi: float = 110, max_connections: int | None = None) -> None:
     """Plot a :class:`frfid.pipeline.Run` to ``path`` (``fmt`` png, svg or pdf).
 
     ``frequency_range`` ``(fmin, fmax)`` Hz shows only those lines (a zoom; the estimate is the run's);
-    ``log_x``: logarithmic frequency axis. A run with per-band estimates is drawn by :func:`plot_bands`.
+    ``log_x``: logarithmic frequency axis; ``raster``: in SVG or PDF, the per-line markers and stripes as one
+    image per panel (:func:`rasterize`); ``dpi``: of the PNG, or of those images; ``max_connections``: draw
+    only the first that many connections (the title says so). A run with per-band estimates is drawn by
+    :func:`plot_bands`.
     """
     if run.result.bands is not None:
-        plot_bands(run, path, fmt, log_x=log_x)
+        plot_bands(run, path, fmt, log_x=log_x, raster=raster, dpi=dpi, max_connections=max_connections)
         return
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     import numpy as np
+    from matplotlib.collections import PolyCollection
 
     from frfid.numfmt import format_estimate
 
@@ -67,12 +72,13 @@ def plot_run(run: Any, path: str | os.PathLike[str], fmt: str = "png", *,
     shown = np.ones(f.size, bool)
     if frequency_range is not None:
         shown = (f >= frequency_range[0]) & (f <= frequency_range[1])
-    n = len(res.connections)
+    drawn = res.connections[:max_connections]
+    n = len(drawn)
     fig, axes = plt.subplots(n, 2, figsize=(11, 3.2 * n + 0.7), squeeze=False, sharex=True,
                              layout="constrained")
     mappable = None
     legend: dict[str, Any] = {}
-    for j, cr in enumerate(res.connections):
+    for j, cr in enumerate(drawn):
         w = pl.weight[:, j]
         wmax = float(np.nanmax(w)) if np.any(w > 0) else 1.0
         per = units.for_connection(cr.connection)
@@ -95,12 +101,17 @@ def plot_run(run: Any, path: str | os.PathLike[str], fmt: str = "png", *,
             else:  # no used line in view (a zoom on excluded lines): show the bulk of what is there
                 span = _limits(y[bad], np.ones(int(bad.sum())), v, lo, hi, quantiles=(0.1, 0.9))
             # excluded lines: a light stripe over the whole height, coloured by the reason
-            for why, colour in REASON_COLOURS.items():
+            for why, colour in REASON_COLOURS.items():  # one collection per reason (not a patch per run)
+                stripes = []
                 for a, b in _runs((reason == why) & shown):
                     lo_f = 0.5 * (f[a - 1] + f[a]) if a > 0 else f[a]
                     hi_f = 0.5 * (f[b - 1] + f[b]) if b < f.size else f[b - 1]
                     hi_f = max(hi_f, lo_f + 2e-3 * (f[-1] - f[0]))  # a single line stays visible
-                    legend[f"excluded: {why}"] = ax.axvspan(lo_f, hi_f, color=colour, alpha=0.22, lw=0, zorder=0)
+                    stripes.append([(lo_f, 0.0), (lo_f, 1.0), (hi_f, 1.0), (hi_f, 0.0)])
+                if stripes:
+                    legend[f"excluded: {why}"] = ax.add_collection(PolyCollection(
+                        stripes, transform=ax.get_xaxis_transform(), facecolor=colour, alpha=0.22, lw=0, zorder=0),
+                        autolim=False)
             if bad.any():
                 yb, fb = y[bad], f[bad]
                 inb = np.ones(yb.size, bool) if span is None else (yb >= span[0]) & (yb <= span[1])
@@ -150,8 +161,11 @@ def plot_run(run: Any, path: str | os.PathLike[str], fmt: str = "png", *,
         fig.legend(list(legend.values()), list(legend), loc="outside lower center", ncol=min(len(legend), 5),
                    fontsize=7, frameon=False, markerscale=1.5)
     excluded = ", ".join(f"{v} {k}" for k, v in res.lines.get("excluded", {}).items() if v) or "none"
-    fig.suptitle(f"{res.lines['used']}/{res.lines['total']} lines used; excluded: {excluded}", fontsize=9)
-    fig.savefig(path, format=fmt, dpi=110)
+    fig.suptitle(f"{res.lines['used']}/{res.lines['total']} lines used; excluded: {excluded}"
+                 + _shown(n, len(res.connections)), fontsize=9)
+    if raster:
+        rasterize(fig)
+    fig.savefig(path, format=fmt, dpi=dpi)
     plt.close(fig)
 
 
@@ -196,21 +210,78 @@ def _runs(mask: Any) -> list[tuple[int, int]]:
     return list(zip(np.nonzero(d == 1)[0].tolist(), np.nonzero(d == -1)[0].tolist(), strict=True))
 
 
-def svg_text(run: Any) -> str:
+HTML_PLOT_BYTES = 1_800_000
+"""The most the plot of an HTML report may take (the page stays under 2 MB with its tables)."""
+HTML_CONNECTIONS = 8
+"""The most connections the plot of an HTML report draws (16 or 24 panels); every number is in its tables."""
+PANEL_BYTES = (16_000, 15.6)
+"""One panel of the SVG: fixed bytes (axes, ticks and text as paths) and bytes per dpi² of its image (base64
+PNG). Measured: 8 DOFs × 4,096 noisy lines at 110 dpi 205 kB a panel; 24 DOFs × 8,192 lines 56 kB at 46 dpi,
+33 kB at 30 dpi."""
+
+
+def svg_text(run: Any, max_bytes: int = HTML_PLOT_BYTES) -> str:
     """The plot of :func:`plot_run` as SVG text, deterministic (fixed ids, no date) and with text as paths (no
-    fonts needed to show it)."""
+    fonts needed to show it), bounded for a web page: what grows with the lines is drawn as one image per panel
+    (:func:`rasterize`), at most :data:`HTML_CONNECTIONS` connections, at a resolution that keeps the whole under
+    ``max_bytes``.
+
+    Notes
+    -----
+    As paths, one per marker, 8 DOFs × 4,096 lines made a 31 MB page in 18 s, 24 DOFs × 8,192 lines 216 MB in
+    152 s (2.1 GB peak); a browser took 43 s to show 83 MB. The resolution follows :data:`PANEL_BYTES` (110 dpi,
+    the PNG's, up to 4 panels; 16 panels 77 dpi); if the SVG still comes out larger than ``max_bytes``
+    (unusually dense images), it is drawn once more at the resolution that scales it to fit.
+    """
     import io
 
     import matplotlib
 
-    out = io.BytesIO()
-    with matplotlib.rc_context({"svg.hashsalt": "frfid", "svg.fonttype": "path"}):
-        plot_run(run, out, fmt="svg")
+    n = min(max(1, len(run.result.connections)), HTML_CONNECTIONS)
+    panels = n * (3 if run.result.bands is not None else 2)
+    fixed, per_dpi2 = PANEL_BYTES
+    dpi = min(110.0, max((max_bytes / panels - fixed) / per_dpi2, 400.0) ** 0.5)
+    for _ in range(2):
+        out = io.BytesIO()
+        with matplotlib.rc_context({"svg.hashsalt": "frfid", "svg.fonttype": "path"}):
+            plot_run(run, out, fmt="svg", raster=True, dpi=dpi, max_connections=HTML_CONNECTIONS)
+        if out.tell() <= max_bytes or dpi <= 20.0:
+            break
+        dpi = max(20.0, dpi * 0.9 * max_bytes / out.tell())  # bytes grow a little more slowly than dpi²
     return out.getvalue().decode("utf-8")
+
+
+RASTER_BELOW = 2.5
+"""Artists under this z-order (stripes, intervals, per-line markers, grid) go into one image per panel."""
+
+
+def rasterize(fig: Any) -> None:
+    """Draw what grows with the lines as images in a vector figure: every panel's artists below
+    :data:`RASTER_BELOW` as one image, and every marker collection (also the ones at the axis edges) as one.
+
+    Notes
+    -----
+    As vector paths, one per marker and per stripe, an HTML report of 8 DOFs × 4,096 lines was 31 MB and took
+    18 s (1.2 s without --html); a browser needs tens of seconds to show 80 MB. As images the page no longer
+    grows with the lines: a panel is the same image for 100 lines or 10⁵ (measured in docs/bad-input.md).
+    Axes, ticks, titles, estimate lines and text stay vector.
+    """
+    for ax in fig.axes:
+        ax.set_rasterization_zorder(RASTER_BELOW)
+        for coll in ax.collections:
+            coll.set_rasterized(True)
+
+
+def _shown(n: int, total: int) -> str:
+    """The title's note when only the first ``n`` of ``total`` connections are drawn."""
+    return f"\nthe first {n} of {total} connections are drawn (--plot draws all)" if n < total else ""
+
+
 BAND_STATUS_COLOURS = {"ok": "C0", "misfit": "C1"}
 
 
-def plot_bands(run: Any, path: str | os.PathLike[str], fmt: str = "png", *, log_x: bool = False) -> None:
+def plot_bands(run: Any, path: str | os.PathLike[str], fmt: str = "png", *, log_x: bool = False,
+               raster: bool = False, dpi: float = 110, max_connections: int | None = None) -> None:
     """Per-band estimates, one row per connection: storage stiffness Re k over the per-line estimates, the level
     L_k = 20 log10(|k| / 1 N/m) dB, and the loss factor η over the per-line values. Each band is a box spanning
     its edges and its interval (orange: misfit), with the estimate as a line across it; bands with too few lines
@@ -232,11 +303,12 @@ def plot_bands(run: Any, path: str | os.PathLike[str], fmt: str = "png", *, log_
         used[bs._line_index[bs._h > 0]] = True
     else:
         used = pl.used
-    n = len(res.connections)
+    drawn = res.connections[:max_connections]
+    n = len(drawn)
     fig, axes = plt.subplots(n, 3, figsize=(14, 3.3 * n + 0.8), squeeze=False, sharex=True, layout="constrained")
     level = f"{res.confidence * 100:g}%"
     legend: dict[str, Any] = {}
-    for j, cr in enumerate(res.connections):
+    for j, cr in enumerate(drawn):
         rows = res.bands.estimates[cr.name]
         est = [b for b in rows if b.parameters]
         k_line = pl.stiffness[:, j] / units.factor
@@ -297,6 +369,9 @@ def plot_bands(run: Any, path: str | os.PathLike[str], fmt: str = "png", *, log_
         fig.legend(list(legend.values()), list(legend), loc="outside lower center", ncol=min(len(legend), 4),
                    fontsize=7, frameon=False, markerscale=1.5)
     fig.suptitle(f"{res.bands.kind} bands, model {res.model}, {level} intervals; pooled noise scale "
-                 f"{res.bands.noise_scale[0]:.3g} / {res.bands.noise_scale[1]:.3g}", fontsize=9)
-    fig.savefig(path, format=fmt, dpi=110)
+                 f"{res.bands.noise_scale[0]:.3g} / {res.bands.noise_scale[1]:.3g}" + _shown(n, len(res.connections)),
+                 fontsize=9)
+    if raster:
+        rasterize(fig)
+    fig.savefig(path, format=fmt, dpi=dpi)
     plt.close(fig)

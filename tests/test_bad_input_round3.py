@@ -285,3 +285,59 @@ def test_an_empty_exclude_switches_off_the_defaults(tmp_path: Path) -> None:
 
     first, second = load(_check_file(tmp_path, 2, "exclude = [[100.0, 200.0]]", "exclude = []"))
     assert first.options.exclude == () and second.options.exclude == ((100.0, 200.0),)
+
+
+# ------------------------------------------------------------------------- HTML reports stay small (case 7)
+def _bar_files(tmp: Path, n_dofs: int, n_lines: int) -> list[Path]:
+    """A steel bar on grounded springs measured at ``n_dofs`` Z DOFs, 1 % noise (as bench/run.py's)."""
+    from frfid.simulate import Structure, add_noise, steel_bar, to_frfdata
+
+    beam = steel_bar(n_elements=12)
+    dofs = [f"{n}Z+" for n in np.linspace(1, 13, n_dofs).round().astype(int)]
+    s = Structure([beam])
+    for i, d in enumerate(dofs):
+        s.ground(d, 2e5 * (1 + i % 3), 40.0)
+    f = np.linspace(5.0, 1000.0, n_lines)
+    rng = np.random.default_rng(1)
+    out = []
+    for name, st in (("conn", s), ("free", s.without_connections())):
+        p = tmp / f"{name}_{n_dofs}_{n_lines}.h5"
+        write(to_frfdata(f, add_noise(st.receptance(f, dofs), 0.01, rng), dofs, source=name), p)
+        out.append(p)
+    return out
+
+
+def _svg_elements(page: str) -> int:
+    return page.count("<path") + page.count("<use")
+
+
+def test_an_html_report_does_not_grow_with_the_lines(tmp_path: Path) -> None:
+    """Case 7: every per-line marker was an SVG element (8 DOFs × 4,096 lines: 31 MB, 18 s). The markers are
+    now one image per panel: 20 times the lines give about the same page."""
+    pytest.importorskip("matplotlib")
+    pages = {}
+    for n in (300, 6000):
+        conn, free = _bar_files(tmp_path, 2, n)
+        out = tmp_path / f"r{n}.html"
+        assert run_cli("identify", conn, free, "-q", "--html", out).code == 0
+        pages[n] = out.read_text()
+    assert "<image" in pages[6000]
+    assert _svg_elements(pages[6000]) < 1.2 * _svg_elements(pages[300])  # not ~6,000 more markers
+    assert len(pages[6000].encode()) < 2_000_000
+
+
+def test_an_html_plot_draws_a_bounded_number_of_connections(tmp_path: Path, monkeypatch) -> None:
+    pytest.importorskip("matplotlib")
+    import frfid.plot
+
+    monkeypatch.setattr(frfid.plot, "HTML_CONNECTIONS", 1)
+    conn, free = _bar_files(tmp_path, 3, 200)
+    out = tmp_path / "r.html"
+    assert run_cli("identify", conn, free, "-q", "--html", out).code == 0
+    page = out.read_text()
+    assert "The plot draws the first 1 of the 3 connections" in page
+    few = tmp_path / "few.html"
+    monkeypatch.setattr(frfid.plot, "HTML_CONNECTIONS", 3)
+    assert run_cli("identify", conn, free, "-q", "--html", few).code == 0
+    assert "The plot draws the first" not in few.read_text()
+    assert page.count("<image") < few.read_text().count("<image")  # one panel pair drawn, not three
