@@ -19,6 +19,8 @@ from frfid.errors import InputError
 from frfid.vpt.command import vpt_command
 
 EXIT_OK, EXIT_CHECKS, EXIT_INPUT = 0, 1, 2
+FRF_EXTENSIONS = (".uff", ".unv", ".h5", ".hdf5")
+"""The extensions that tell ``convert`` its output format (frfid.io.write's)."""
 H5_DOFS_HELP = "DOF-name dataset(s) in HDF5/MATLAB files: one list, or RESP,REF."
 BLAS_THREAD_VARS = ("OPENBLAS_NUM_THREADS", "GOTO_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 """Environment variables that set the BLAS thread count; when none is set, the CLI uses one thread."""
@@ -353,6 +355,11 @@ def convert(source: str, target: str, fmt: str | None, quantity: str | None, h5_
     from frfid.io import read, write
 
     _check_outputs([("TARGET", target, "frf")], (source,), force=force)
+    if fmt is None and os.path.splitext(target)[1].lower() not in FRF_EXTENSIONS:
+        named = ("TARGET '-' is stdout, which has no extension to tell the format" if target == "-" else
+                 "cannot tell the output format from the extension")
+        raise InputError(f"{named}: give --to uff58, --to uff58b or --to hdf5 (or a .uff, .unv, .h5 or .hdf5 "
+                         "name)", None if target == "-" else target)
     data = read(source, quantity=quantity, h5_frf=h5_frf, h5_freq=h5_freq, h5_dofs=h5_dofs)
     write(data, target, format=fmt)
 

@@ -341,3 +341,15 @@ def test_an_html_plot_draws_a_bounded_number_of_connections(tmp_path: Path, monk
     assert run_cli("identify", conn, free, "-q", "--html", few).code == 0
     assert "The plot draws the first" not in few.read_text()
     assert page.count("<image") < few.read_text().count("<image")  # one panel pair drawn, not three
+
+
+def test_convert_to_stdout_names_the_option_that_gives_the_format(tmp_path: Path) -> None:
+    """Case 15: ``convert x.uff -`` asked for a file extension stdout cannot have and did not mention --to."""
+    out = run_cli("convert", SAMPLE / "paper_conn.uff", "-")
+    assert out.code == 2 and out.stdout == ""
+    assert out.stderr == ("error: TARGET '-' is stdout, which has no extension to tell the format: give --to uff58, "
+                          "--to uff58b or --to hdf5 (or a .uff, .unv, .h5 or .hdf5 name)\n")
+    txt = tmp_path / "x.txt"
+    assert_one_error_line(run_cli("convert", SAMPLE / "paper_conn.uff", txt), txt, "give --to uff58")
+    assert not txt.exists()
+    assert run_cli("convert", SAMPLE / "paper_conn.uff", "-", "--to", "uff58").stdout.lstrip().startswith("-1")

@@ -206,3 +206,38 @@ def test_a_matrix_measured_on_its_diagonal_only_is_not_damaged(tmp):
     np.testing.assert_array_equal(got[:, np.arange(m), np.arange(m)], np.repeat(h[:, None], m, axis=1))
     off = ~np.eye(m, dtype=bool)
     assert np.isnan(got[:, off]).all()
+
+
+@pytest.mark.parametrize("compression", [None, "gzip"])
+def test_a_huge_sparse_chunked_dataset_is_refused_from_its_size_not_called_damaged(tmp, monkeypatch, compression):
+    """Issue 23 case 14: a valid chunked dataset declaring 51 GB (never written, or a gzip bomb of that size)
+    was called 'damaged'; it is refused from its size against the memory frfid may use, saying so."""
+    from frfid import resources
+
+    monkeypatch.setattr(resources, "read_limit", lambda: 2_000_000_000)
+    n, m = 200_000, 160  # 200,000 lines × 160 × 160 × 16 bytes = 81.9 GB declared
+    path = tmp / "huge.h5"
+    with h5py.File(path, "w") as f:
+        f.attrs["quantity"] = "receptance"
+        f["freq"] = np.arange(1, n + 1) * 0.01
+        f["dofs"] = np.array([f"{i}Z+".encode() for i in range(1, m + 1)])
+        f.create_dataset("frf", shape=(n, m, m), dtype="c16", chunks=(1000, 1, 1), compression=compression)
+    with pytest.raises(InputError) as err:
+        read(path)
+    text = str(err.value)
+    assert "damaged" not in text
+    assert "reading it would need 81.9 GB, more than the 2.0 GB frfid may use for one read" in text
+    assert "half the memory available" in text
+
+
+def test_a_second_frf_candidate_at_the_root_is_named(tmp):
+    """Issue 23 case 16: both 'frf' and 'H' at the root: 'frf' was read without a word about 'H'."""
+    def edit(f: h5py.File) -> None:
+        f["frf"] = H
+        f["H"] = 2 * H
+        f["h"] = h5py.SoftLink("/frf")  # the same dataset under another name: no other candidate
+    data = read(make(tmp / "two.h5", edit))
+    np.testing.assert_array_equal(data.values, H)
+    said = [n for n in data.notices if "also has" in n]
+    assert said == [f"{tmp / 'two.h5'}: read dataset '/frf' as the FRFs; the file also has dataset '/H' (name the "
+                    "one to read with --h5-frf)"]

@@ -357,11 +357,25 @@ def check_dataset(ds: h5py.Dataset, what: str, path: str | os.PathLike[str]) -> 
     _check_filters(ds, what, path)
     limit = MAX_INFLATION * os.path.getsize(path) + (1 << 20)
     nbytes = ds.size * tid.get_size() if ds.size is not None else 0
-    if nbytes > limit and not (_chunked(ds) and nbytes <= _memory_cap()):
-        raise InputError(f"{what} claims {ds.shape} elements ({nbytes} bytes), far more than the file could hold: "
-                         "damaged", path)
+    if nbytes > limit:
+        if _chunked(ds):  # valid however large (chunks never written take no room): bounded by memory instead
+            cap = _memory_cap()
+            if nbytes > cap:
+                why = ("half the memory available" if resources.read_limit() is not None
+                       else "the bound when the available memory is unknown")
+                raise InputError(f"{what} declares {ds.shape} elements: reading it would need {_size(nbytes)}, "
+                                 f"more than the {_size(cap)} frfid may use for one read ({why}): refused from its "
+                                 "size (a chunked dataset may declare more than it stores)", path)
+        else:
+            raise InputError(f"{what} claims {ds.shape} elements ({nbytes} bytes), far more than the file could "
+                             "hold: damaged", path)
     if isinstance(tid, h5py.h5t.TypeStringID) and tid.is_variable_str():
         _check_vlen_strings(ds, what, path)
+
+
+def _size(nbytes: int) -> str:
+    """Bytes as the messages about memory give them (``51.2 GB``)."""
+    return f"{nbytes / 1e9:.1f} GB" if nbytes >= 1e8 else f"{nbytes / 1e6:.1f} MB"
 
 
 def _chunked(ds: h5py.Dataset) -> bool:

@@ -369,6 +369,11 @@ class NamedDatasetReader:
             return self.named(frf, self.option_names["frf"])
         root = self.lookup(FRF_NAMES, [self.f])
         if root is not None:
+            others = [self.label(ds) for n in FRF_NAMES if isinstance(ds := self.get("/" + n), h5py.Dataset)
+                      and ds.id != root.id]  # a soft link to the same dataset is no other candidate
+            if others:
+                self.notices.append(f"{self.path}: read {self.label(root)} as the FRFs; the file also has "
+                                    f"{', '.join(others)} (name the one to read with {self.option_names['frf']})")
             return root
         hits = [ds for g in self.groups()[1:] if (ds := self.lookup(FRF_NAMES, [g])) is not None]
         if len(hits) == 1:
