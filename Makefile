@@ -64,12 +64,14 @@ bench: install
 	$(BIN)/python bench/run.py
 
 FUZZ_SECONDS ?= 60
-# Fuzz the readers for FUZZ_SECONDS (half UFF in process, half HDF5/MATLAB byte flips in subprocesses);
+# Fuzz the readers for FUZZ_SECONDS (half UFF in process, half HDF5/MATLAB byte flips in subprocesses), then
+# manifests, check files and output paths for FUZZ_SECONDS (fuzz/fuzz_texts.py, a third each);
 # atheris is installed into .venv on demand; without it the UFF half is a plain random-mutation loop.
 fuzz: install
 	$(BIN)/python -c "import atheris" 2>/dev/null || $(BIN)/python -m pip install -q atheris \
 		|| echo "atheris could not be installed: using the random-mutation loop"
 	$(BIN)/python fuzz/fuzz_readers.py --seconds $(FUZZ_SECONDS)
+	$(BIN)/python fuzz/fuzz_texts.py --seconds $(FUZZ_SECONDS)
 
 MUTATE_SAMPLE ?= 100
 MUTATE_SEED ?= 1

@@ -167,8 +167,17 @@ def identify_entry(work: tuple[Entry, Any]) -> tuple[dict[str, Any], int]:
 
 
 def json_line(report: dict[str, Any]) -> str:
-    """One report as one line of JSON (no NaN/Infinity tokens: the report holds null for those)."""
-    return utf8_safe(json.dumps(report, ensure_ascii=False, separators=(",", ":"), allow_nan=False))
+    """One report as one line of JSON (no NaN/Infinity tokens: the report holds null for those).
+
+    U+0085, U+2028 and U+2029 (from a file or path name) are escaped: JSON allows them raw inside strings, but
+    tools that split text into lines at them (Python's ``str.splitlines``, JavaScript before ES2019) would cut
+    the record in two.
+    """
+    text = json.dumps(report, ensure_ascii=False, separators=(",", ":"), allow_nan=False)
+    return utf8_safe(text.translate(_LINE_BREAKS))
+
+
+_LINE_BREAKS = {0x85: "\\u0085", 0x2028: "\\u2028", 0x2029: "\\u2029"}
 
 
 def identify_entry_line(work: tuple[Entry, Any]) -> tuple[str, int, list[tuple[str, str]]]:

@@ -336,18 +336,18 @@ def identify_files(connected: str | os.PathLike[str], free: Sequence[str | os.Pa
     notices = [*input_notices, *([unit_notice] if unit_notice else [])]
     report = build_report(result, inputs, options.settings(), units, notices)
     from frfid.quality import assess
+    from frfid.report import _clean
 
     report["quality"] = {"connected": assess(conn_data), "free": [assess(d) for d in free_data]}
     if vp is not None:
-        report["virtual_points"] = vp.report()
-    if joints:
+        report["virtual_points"] = _clean(vp.report())
+    if joints:  # JSON-safe like the rest of the report: an interval not determined (inf) is null
         from frfid.engine.joints import joint_reports
 
-        report["joints"] = joint_reports(joints, result, units)
+        report["joints"] = _clean(joint_reports(joints, result, units))
     report["checks"] = evaluate(report, list(options.expect), list(options.max_rel_ci))
     if options.master_curves:
         from frfid.master import evaluate_curve
-        from frfid.report import _clean
 
         for curve in options.master_curves:
             report["checks"]["items"] += _clean(evaluate_curve(report, curve))

@@ -353,3 +353,40 @@ def test_convert_to_stdout_names_the_option_that_gives_the_format(tmp_path: Path
     assert_one_error_line(run_cli("convert", SAMPLE / "paper_conn.uff", txt), txt, "give --to uff58")
     assert not txt.exists()
     assert run_cli("convert", SAMPLE / "paper_conn.uff", "-", "--to", "uff58").stdout.lstrip().startswith("-1")
+
+
+def test_a_joint_whose_interval_is_not_determined_gives_valid_json(tmp_path: Path) -> None:
+    """Found by the manifest campaign (fuzz/fuzz_texts.py): a joint beside a ground at one of its nodes has no
+    finite interval; the joints section held inf, so --format json and batch ended in a ValueError traceback.
+    It is null there, as everywhere else in the report."""
+    import json
+
+    from frfid.simulate import Structure, steel_bar, to_frfdata
+
+    s = Structure([steel_bar(n_elements=10)]).ground("3Z+", 2e5, 40.0).ground("9Z+", 5e5, 80.0)
+    f = np.linspace(5.0, 800.0, 40)
+    paths = []
+    for name, st in (("conn", s), ("free", s.without_connections())):
+        paths.append(tmp_path / f"{name}.uff")
+        write(to_frfdata(f, st.receptance(f, ["3Z+", "9Z+"]), ["3Z+", "9Z+"], source=name), paths[-1])
+    out = run_cli("identify", *paths, "--joint", "3:9", "--ground", "3Z+", "--format", "json")
+    assert out.code in (0, 1) and "Traceback" not in out.stderr
+    entry = json.loads(out.stdout)["joints"][0]["entries"][0]["stiffness"]
+    assert entry["ci"] == [None, None] and entry["std_error"] is None
+    manifest = tmp_path / "m.txt"
+    manifest.write_text(f"{paths[0]} {paths[1]} --joint 3:9 --ground 3Z+\n")
+    batch = run_cli("batch", manifest)
+    assert batch.code in (0, 1) and json.loads(batch.stdout)["joints"][0]["entries"][0]["stiffness"]["ci"] == [None,
+                                                                                                          None]
+
+
+def test_batch_records_never_split_at_unicode_line_breaks(tmp_path: Path) -> None:
+    """Found by the manifest campaign: U+2028 in a path went raw into the JSON line, and tools that split at it
+    (str.splitlines) cut the record in two."""
+    import json
+
+    from frfid.batch import json_line
+
+    line = json_line({"inputs": {"connected": {"path": "a\u2028b\x85c\u2029d"}}})
+    assert line.splitlines() == [line]
+    assert json.loads(line)["inputs"]["connected"]["path"] == "a\u2028b\x85c\u2029d"
