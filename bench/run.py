@@ -359,6 +359,48 @@ def bench_scaling(lines: list[int], dofs: list[int]) -> list[tuple]:
     return out
 
 
+def bench_scale(tmp: Path, rows: list) -> None:
+    """Production sizes (issue 23): a 10⁶-line manifest read by one shard, a 10,000-dataset check file, and an
+    HTML report of 24 DOFs × 8,192 lines."""
+    from frfid.io import write
+
+    conn, free = beam_pair(2, 800)
+    pc, pf = tmp / "scale_conn.h5", tmp / "scale_free.h5"
+    write(conn, pc)
+    write(free, pf)
+    line = f"{pc} {pf}\n"
+    big, one = tmp / "million.txt", tmp / "one.txt"
+    big.write_text("".join(line if i % 2 else line[:-1] + " --band 5:1000\n" for i in range(1_000_000)))
+    one.write_text(line)
+    t_big, t_one = wall_pair([*FRFID, "batch", str(big), "--shard", "1000000/1000000"], [*FRFID, "batch", str(one)],
+                             repeat=3)
+    rows.append(("batch, 10⁶-line manifest, --shard 1000000/1000000 (one dataset) / a 1-line manifest (time to "
+                 "first dataset)", t_big, t_one, "< 4"))
+    from frfid.checkfile import load
+
+    def check_file(n: int) -> Path:
+        p = tmp / f"checks_{n}.toml"
+        p.write_text("[defaults]\nunits = \"file\"\n" + "".join(
+            f'[[dataset]]\nname = "d{i}"\nconnected = "{pc}"\nfree = "{pf}"\nband = [5.0, 1000.0]\n'
+            "[dataset.expect]\nk = [1e5, 1e6]\n" for i in range(n)))
+        return p
+
+    big_check, small_check = check_file(10_000), check_file(1_000)
+    t10k = _best(lambda: load(big_check), repeat=3)
+    t1k = _best(lambda: load(small_check), repeat=3)
+    rows.append(("check file load: 10,000 datasets / 10 × 1,000 datasets (linear)", t10k, 10 * t1k, "<= 1.3"))
+    conn, free = beam_pair(24, 8192)
+    hc, hf = tmp / "html_conn.h5", tmp / "html_free.h5"
+    write(conn, hc)
+    write(free, hf)
+    page = tmp / "report.html"
+    t_html = wall([*FRFID, "identify", str(hc), str(hf), "-q", "--html", str(page)], repeat=1,
+                  stderr=subprocess.DEVNULL)
+    t_plain = wall([*FRFID, "identify", str(hc), str(hf), "-q"], repeat=1, stderr=subprocess.DEVNULL)
+    rows.append((f"--html, 24 DOFs × 8,192 lines (page {page.stat().st_size / 1e6:.2f} MB, target <= 2 MB): "
+                 "identify --html / identify", t_html, t_plain, "< 5"))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--quick", action="store_true", help="smaller scaling grid")
@@ -377,6 +419,7 @@ def main() -> None:
         bench_vpt(rows)
         bench_startup(rows)
         bench_batch(tmp, rows)
+        bench_scale(tmp, rows)
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
           f"numpy {np.__version__}")
     print()
