@@ -53,23 +53,23 @@ def parse_manifest(text: str, parse_line: LineParser | None = None, in_situ: boo
     names one assembled-state file (``ASSEMBLED [OPTIONS]``). A byte-order mark at the start is not part of
     the first path.
     """
-    return manifest_shard(text, parse_line, in_situ)[0]
+    return list(manifest_shard(text, parse_line, in_situ)[0])
 
 
 def manifest_shard(text: str, parse_line: LineParser | None = None, in_situ: bool = False,
-                   shard: tuple[int, int] = (1, 1)) -> tuple[list[Entry], int]:
-    """:func:`parse_manifest` for datasets ``I, I+N, I+2N, …`` only (``shard = (I, N)``); also returns how many
-    datasets the whole manifest lists.
+                   shard: tuple[int, int] = (1, 1)) -> tuple[Sequence[Entry], int]:
+    """:func:`parse_manifest` for datasets ``I, I+N, I+2N, …`` only (``shard = (I, N)``), as a sequence that
+    parses each line when it is first asked for; also returns how many datasets the whole manifest lists.
 
     Notes
     -----
-    Only the shard's lines are split and parsed: a line is a dataset unless it is blank or a comment, which
-    its first character tells. A line whose fields hold no option (none starts with ``-``) skips the option
-    parser, which costs 0.7 ms a line (click builds a context for it): a 10⁶-line manifest took 12 minutes
-    before its first dataset, in every shard.
+    Only the shard's lines are split and parsed, each when the batch reaches it: a line is a dataset unless it
+    is blank or a comment, which its first character tells. A line whose fields hold no option (none starts
+    with ``-``) skips the option parser, which costs 0.7 ms a line (click builds a context for it). Before, a
+    10⁶-line manifest was parsed whole before its first dataset, in every shard: 12 minutes.
     """
     index, count = shard
-    entries: list[Entry] = []
+    picked: list[tuple[int, str]] = []
     total = 0
     lines = manifest_lines(text[1:] if text.startswith("\ufeff") else text)
     for no, raw in enumerate(lines, start=1):
@@ -78,8 +78,29 @@ def manifest_shard(text: str, parse_line: LineParser | None = None, in_situ: boo
             continue  # what shlex would split into no field
         total += 1
         if (total - index) % count == 0 and total >= index:
-            entries.append(_entry(no, raw, parse_line, in_situ))
-    return entries, total
+            picked.append((no, raw))
+    return _Entries(picked, parse_line, in_situ), total
+
+
+class _Entries(Sequence[Entry]):
+    """Manifest lines parsed into :class:`Entry` when first asked for (the last few kept)."""
+
+    def __init__(self, lines: list[tuple[int, str]], parse_line: LineParser | None, in_situ: bool) -> None:
+        self._lines, self._parse, self._in_situ = lines, parse_line, in_situ
+        self._kept: dict[int, Entry] = {}
+
+    def __len__(self) -> int:
+        return len(self._lines)
+
+    def __getitem__(self, i: Any) -> Any:
+        if isinstance(i, slice):
+            return [self[k] for k in range(*i.indices(len(self)))]
+        i = range(len(self))[i]  # negative indices, IndexError
+        if i not in self._kept:
+            if len(self._kept) >= 4096:
+                self._kept.pop(next(iter(self._kept)))
+            self._kept[i] = _entry(*self._lines[i], self._parse, self._in_situ)
+        return self._kept[i]
 
 
 _SHELL_SPACE = " \t\r\n"
@@ -345,7 +366,7 @@ def run_batch(entries: Sequence[Entry], options: Any, jobs: int = 1,
     progress = progress_bar(len(entries), "datasets")
     sink = MessageSink()  # warnings and notices on stderr, each distinct one once for the whole batch
     try:
-        work = [(e, options) for e in entries]
+        work = _Paired(entries, options)
         for n, (line, status, msgs) in enumerate(run_entries(work, jobs, identify_entry_line, lost_line), start=1):
             emit(line)
             sink.emit_messages(msgs, f"manifest line {entries[n - 1].line}")
@@ -355,6 +376,21 @@ def run_batch(entries: Sequence[Entry], options: Any, jobs: int = 1,
     finally:
         progress(-1)
     return EXIT_INPUT if worst_input else EXIT_CHECKS if worst_check else EXIT_OK
+
+
+class _Paired(Sequence[tuple[Entry, Any]]):
+    """``(entry, options)`` for each entry, made when asked for (a manifest's entries may be parsed lazily)."""
+
+    def __init__(self, entries: Sequence[Entry], options: Any) -> None:
+        self._entries, self._options = entries, options
+
+    def __len__(self) -> int:
+        return len(self._entries)
+
+    def __getitem__(self, i: Any) -> Any:
+        if isinstance(i, slice):
+            return [(e, self._options) for e in self._entries[i]]
+        return self._entries[i], self._options
 
 
 def progress_bar(total: int, what: str) -> Callable[[int], None]:

@@ -122,10 +122,11 @@ def test_a_shard_parses_only_its_own_lines() -> None:
 
     lines = ["# header", ""] + [f"c{i}.uff f{i}.uff" + (" --band 5:100" if i % 3 == 0 else "") for i in range(1000)]
     entries, total = manifest_shard("\n".join(lines) + "\n", parser, shard=(2, 10))
-    assert total == 1000
+    assert total == 1000 and len(entries) == 100 and calls == []  # nothing parsed before it is asked for
+    assert entries[2].connected == "c21.uff" and len(calls) == 1  # the first dataset: one line parsed
     assert [e.connected for e in entries] == [f"c{i}.uff" for i in range(1, 1000, 10)]
     assert [e.line for e in entries] == [i + 3 for i in range(1, 1000, 10)]
-    assert len(calls) == len([i for i in range(1, 1000, 10) if i % 3 == 0])  # 34 of 1000
+    assert len(calls) == len([i for i in range(1, 1000, 10) if i % 3 == 0])  # 34 of 1000, each once
     assert all(e.options == "opts" for e in entries if int(e.connected[1:-4]) % 3 == 0)
     assert all(e.options is None for e in entries if int(e.connected[1:-4]) % 3)
 
