@@ -135,8 +135,8 @@ def check_targets(targets: Sequence[Target], inputs: Sequence[str | os.PathLike[
             stdout_by = t.option
             continue
         if _folder_name(path):
-            raise InputError("ends with a path separator, so it names a folder: give a file name for the output",
-                             path)
+            raise InputError("ends with a path separator (or /. or /..), so it names a folder: give a file name for "
+                             "the output", path)
         fd = _own_descriptor(path)
         if fd == 1:
             if stdout_by:
