@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import json
 import shlex
@@ -48,42 +49,95 @@ def parse_manifest(text: str, parse_line: LineParser | None = None, in_situ: boo
     Fields are split like a shell would (quotes allowed for paths with spaces). ``parse_line`` separates the
     files from the line's own identify options (the CLI passes one built on the command's own option
     definitions); without it every field is a file. A bad line is kept as an entry with a ``problem`` so that
-    it yields an error line in order. With ``in_situ`` each line names one assembled-state file (``ASSEMBLED
-    [OPTIONS]``).
+    it yields an error line in order. With ``in_situ`` (the run's, or the line's own ``--in-situ``) each line
+    names one assembled-state file (``ASSEMBLED [OPTIONS]``). A byte-order mark at the start is not part of
+    the first path.
     """
-    entries = []
-    for no, raw in enumerate(manifest_lines(text), start=1):
+    return list(manifest_shard(text, parse_line, in_situ)[0])
+
+
+def manifest_shard(text: str, parse_line: LineParser | None = None, in_situ: bool = False,
+                   shard: tuple[int, int] = (1, 1)) -> tuple[Sequence[Entry], int]:
+    """:func:`parse_manifest` for datasets ``I, I+N, I+2N, …`` only (``shard = (I, N)``), as a sequence that
+    parses each line when it is first asked for; also returns how many datasets the whole manifest lists.
+
+    Notes
+    -----
+    Only the shard's lines are split and parsed, each when the batch reaches it: a line is a dataset unless it
+    is blank or a comment, which its first character tells. A line whose fields hold no option (none starts
+    with ``-``) skips the option parser, which costs 0.7 ms a line (click builds a context for it). Before, a
+    10⁶-line manifest was parsed whole before its first dataset, in every shard: 12 minutes.
+    """
+    index, count = shard
+    picked: list[tuple[int, str]] = []
+    total = 0
+    lines = manifest_lines(text[1:] if text.startswith("\ufeff") else text)
+    for no, raw in enumerate(lines, start=1):
+        lead = raw.lstrip(_SHELL_SPACE)
+        if not lead or lead.startswith("#"):
+            continue  # what shlex would split into no field
+        total += 1
+        if (total - index) % count == 0 and total >= index:
+            picked.append((no, raw))
+    return _Entries(picked, parse_line, in_situ), total
+
+
+class _Entries(Sequence[Entry]):
+    """Manifest lines parsed into :class:`Entry` when first asked for (the last few kept)."""
+
+    def __init__(self, lines: list[tuple[int, str]], parse_line: LineParser | None, in_situ: bool) -> None:
+        self._lines, self._parse, self._in_situ = lines, parse_line, in_situ
+        self._kept: dict[int, Entry] = {}
+
+    def __len__(self) -> int:
+        return len(self._lines)
+
+    def __getitem__(self, i: Any) -> Any:
+        if isinstance(i, slice):
+            return [self[k] for k in range(*i.indices(len(self)))]
+        i = range(len(self))[i]  # negative indices, IndexError
+        if i not in self._kept:
+            if len(self._kept) >= 4096:
+                self._kept.pop(next(iter(self._kept)))
+            self._kept[i] = _entry(*self._lines[i], self._parse, self._in_situ)
+        return self._kept[i]
+
+
+_SHELL_SPACE = " \t\r\n"
+"""What :func:`shlex.split` takes as white space (no other character)."""
+
+
+def _entry(no: int, raw: str, parse_line: LineParser | None, in_situ: bool) -> Entry:
+    """One manifest line (not blank, not a comment) as an :class:`Entry`."""
+    try:
+        fields = shlex.split(raw, comments=True)
+    except ValueError as exc:
+        return Entry(no, raw.strip(), (), f"manifest line {no}: {exc}")
+    if not fields:  # cannot happen for a line that is neither blank nor a comment, but never an IndexError
+        return Entry(no, raw.strip(), (), f"manifest line {no}: no file named")
+    nul = next((k for k, f in enumerate(fields, start=1) if "\0" in f), None)
+    if nul is not None:
+        return Entry(no, fields[0], (), f"manifest line {no}: field {nul} holds a NUL byte (\\0), which no file "
+                     "name or option can hold")
+    options = None
+    files = fields
+    if parse_line is not None and any(f.startswith("-") for f in fields):
         try:
-            fields = shlex.split(raw, comments=True)
-        except ValueError as exc:
-            entries.append(Entry(no, raw.strip(), (), f"manifest line {no}: {exc}"))
-            continue
-        if not fields:
-            continue
-        options = None
-        if parse_line is not None:
-            try:
-                files, options = parse_line(fields)
-            except ValueError as exc:  # the record names the files the line gives before its options
-                files = list(itertools.takewhile(lambda f: not f.startswith("-"), fields)) or fields[:1]
-                entries.append(Entry(no, files[0], tuple(files[1:]), f"manifest line {no}: {exc}"))
-                continue
-        else:
-            files = fields
-        if in_situ:
-            if len(files) != 1:
-                entries.append(Entry(no, files[0] if files else "", (), f"manifest line {no}: --in-situ expects "
-                                     f"one file (the assembled state) per line, got {len(files)}"))
-                continue
-            entries.append(Entry(no, files[0], (), None, options) if options is not None else Entry(no, files[0], ()))
-            continue
-        if len(files) < 2:
-            entries.append(Entry(no, files[0] if files else "", tuple(files[1:]),
-                                 f"manifest line {no}: expected CONN FREE [FREE ...] [OPTIONS], got "
-                                 f"{len(files)} file(s)"))
-            continue
-        entries.append(Entry(no, files[0], tuple(files[1:]), options=options))
-    return entries
+            files, options = parse_line(fields)
+        except ValueError as exc:  # the record names the files the line gives before its options
+            files = list(itertools.takewhile(lambda f: not f.startswith("-"), fields)) or fields[:1]
+            return Entry(no, files[0], tuple(files[1:]), f"manifest line {no}: {exc}")
+    if options is not None and getattr(options, "in_situ", False):
+        in_situ = True
+    if in_situ:
+        if len(files) != 1:
+            return Entry(no, files[0] if files else "", (), f"manifest line {no}: --in-situ expects one file (the "
+                         f"assembled state) per line, got {len(files)}")
+        return Entry(no, files[0], (), None, options)
+    if len(files) < 2:
+        return Entry(no, files[0] if files else "", tuple(files[1:]),
+                     f"manifest line {no}: expected CONN FREE [FREE ...] [OPTIONS], got {len(files)} file(s)")
+    return Entry(no, files[0], tuple(files[1:]), options=options)
 
 
 def parse_shard(text: str) -> tuple[int, int]:
@@ -134,8 +188,17 @@ def identify_entry(work: tuple[Entry, Any]) -> tuple[dict[str, Any], int]:
 
 
 def json_line(report: dict[str, Any]) -> str:
-    """One report as one line of JSON (no NaN/Infinity tokens: the report holds null for those)."""
-    return utf8_safe(json.dumps(report, ensure_ascii=False, separators=(",", ":"), allow_nan=False))
+    """One report as one line of JSON (no NaN/Infinity tokens: the report holds null for those).
+
+    U+0085, U+2028 and U+2029 (from a file or path name) are escaped: JSON allows them raw inside strings, but
+    tools that split text into lines at them (Python's ``str.splitlines``, JavaScript before ES2019) would cut
+    the record in two.
+    """
+    text = json.dumps(report, ensure_ascii=False, separators=(",", ":"), allow_nan=False)
+    return utf8_safe(text.translate(_LINE_BREAKS))
+
+
+_LINE_BREAKS = {0x85: "\\u0085", 0x2028: "\\u2028", 0x2029: "\\u2029"}
 
 
 def identify_entry_line(work: tuple[Entry, Any]) -> tuple[str, int, list[tuple[str, str]]]:
@@ -164,27 +227,138 @@ def _worker_init() -> None:
         os.environ[var] = "1"
 
 
+def lost_record(item: tuple[Entry, Any], cause: str) -> tuple[dict[str, Any], int]:
+    """:func:`identify_entry`'s result for a dataset whose worker process died (see :func:`run_entries`)."""
+    return {"inputs": _inputs(item[0]), "error": cause}, EXIT_INPUT
+
+
+def lost_line(item: tuple[Entry, Any], cause: str) -> tuple[str, int, list[tuple[str, str]]]:
+    """:func:`identify_entry_line`'s result for a dataset whose worker process died."""
+    record, status = lost_record(item, cause)
+    return json_line(record), status, []
+
+
 def run_entries(work: Sequence[tuple[Entry, Any]], jobs: int = 1,
-                fn: Callable[[tuple[Entry, Any]], Any] = identify_entry) -> Iterator[Any]:
+                fn: Callable[[tuple[Entry, Any]], Any] = identify_entry,
+                lost: Callable[[tuple[Entry, Any], str], Any] = lost_record) -> Iterator[Any]:
     """Yield ``fn((entry, options))`` — by default ``(report, status)`` — per item, in order; ``jobs > 1`` uses
-    worker processes."""
+    worker processes.
+
+    A worker that dies (SIGKILL from the out-of-memory killer, a crash in a C library) breaks the whole process
+    pool and every dataset not yet returned with it. Those datasets are run again, each alone in a fresh
+    process; one whose process dies again is ``lost(item, cause)`` (an error record naming how the process
+    ended), the others give their reports, and the rest of the batch goes on in a new pool.
+
+    Notes
+    -----
+    At most ``4 × jobs`` datasets are handed to the pool ahead of the one being written (a window), so a death
+    costs at most that many re-runs, and a 10⁶-line batch does not hold 10⁶ futures.
+    """
     if jobs <= 1 or len(work) <= 1:
         yield from map(fn, work)
         return
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor
+    from concurrent.futures.process import BrokenProcessPool
 
-    ctx = multiprocessing.get_context("fork") if sys.platform.startswith("linux") else None
     from frfid.signals import stop_workers
 
-    pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_worker_init)
+    window = 4 * jobs
+    pool, procs = _pool(jobs)
+    futures: dict[int, Any] = {}
     try:
-        # small chunks: the last ones keep every worker busy to the end (a dataset costs far more than a hand-off)
-        yield from pool.map(fn, work, chunksize=max(1, len(work) // (jobs * 64)))
+        nxt = 0
+        for i in range(len(work)):
+            try:
+                while nxt < len(work) and nxt < i + window:
+                    futures[nxt] = pool.submit(fn, work[nxt])  # raises too once the pool is broken
+                    nxt += 1
+                procs.update(getattr(pool, "_processes", None) or {})
+                result = futures.pop(i).result()
+            except BrokenProcessPool:
+                futures.pop(i, None)
+                cause = _death_cause(procs)
+                broken = sorted({i, *futures})
+                done = {k: f.result() for k, f in futures.items()
+                        if not isinstance(f, _Done) and f.done() and f.exception() is None}
+                done.update({k: f.result() for k, f in futures.items() if isinstance(f, _Done)})
+                stop_workers(pool)
+                _notice(f"a worker process died ({cause}) with {len(broken) - len(done)} dataset(s) in hand: "
+                        "each runs again in a process of its own")
+                futures = {k: _Done(done[k] if k in done else _alone(fn, lost, work[k])) for k in broken}
+                result = futures.pop(i).result()
+                pool, procs = _pool(jobs)
+            yield result
     except BaseException:  # Ctrl-C, SIGTERM, a closed stdout, the consumer gone: the workers go now, too
         stop_workers(pool)
         raise
     pool.shutdown()
+
+
+@dataclass(frozen=True)
+class _Done:
+    """A result already in hand, where :func:`run_entries` expects a future."""
+
+    value: Any
+
+    def result(self) -> Any:
+        return self.value
+
+
+def _pool(jobs: int) -> tuple[Any, dict[int, Any]]:
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    ctx = multiprocessing.get_context("fork") if sys.platform.startswith("linux") else None
+    return ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_worker_init), {}
+
+
+def _alone(fn: Callable[[tuple[Entry, Any]], Any], lost: Callable[[tuple[Entry, Any], str], Any],
+           item: tuple[Entry, Any]) -> Any:
+    """``fn(item)`` in a process of its own; ``lost(item, cause)`` when that process dies too."""
+    from concurrent.futures.process import BrokenProcessPool
+
+    from frfid.signals import stop_workers
+
+    pool, procs = _pool(1)
+    try:
+        future = pool.submit(fn, item)
+        procs.update(getattr(pool, "_processes", None) or {})
+        try:
+            return future.result()
+        except BrokenProcessPool:
+            return lost(item, f"the process identifying this dataset died ({_death_cause(procs)}), also when "
+                              "run alone: a fault of frfid or a library (please report it), or too little memory")
+    finally:
+        stop_workers(pool)
+
+
+def _death_cause(procs: dict[int, Any]) -> str:
+    """How the pool's workers ended, e.g. ``killed by SIGKILL, as the out-of-memory killer does``."""
+    import signal
+    import time
+
+    codes = []
+    for proc in list(procs.values()):
+        code = None
+        for _ in range(40):  # the pool's manager thread may be reaping it at this moment: up to 2 s
+            with contextlib.suppress(Exception):
+                proc.join(0.05)
+                code = proc.exitcode
+            if code is not None:
+                break
+            time.sleep(0.01)
+        if code:
+            codes.append(code)
+    kills = sorted({-c for c in codes if c < 0 and -c != signal.SIGTERM}) or sorted({-c for c in codes if c < 0})
+    if kills:
+        names = ", ".join(signal.Signals(k).name if k in signal.Signals._value2member_map_ else str(k) for k in kills)
+        return f"killed by {names}" + (", as the out-of-memory killer does" if signal.SIGKILL in kills else "")
+    if codes:
+        return f"exit status {codes[0]}"
+    return "ended abruptly"
+
+
+def _notice(text: str) -> None:
+    print(f"notice: {text}", file=sys.stderr, flush=True)
 
 
 def run_batch(entries: Sequence[Entry], options: Any, jobs: int = 1,
@@ -196,8 +370,8 @@ def run_batch(entries: Sequence[Entry], options: Any, jobs: int = 1,
     progress = progress_bar(len(entries), "datasets")
     sink = MessageSink()  # warnings and notices on stderr, each distinct one once for the whole batch
     try:
-        work = [(e, options) for e in entries]
-        for n, (line, status, msgs) in enumerate(run_entries(work, jobs, identify_entry_line), start=1):
+        work = _Paired(entries, options)
+        for n, (line, status, msgs) in enumerate(run_entries(work, jobs, identify_entry_line, lost_line), start=1):
             emit(line)
             sink.emit_messages(msgs, f"manifest line {entries[n - 1].line}")
             worst_input |= status == EXIT_INPUT
@@ -206,6 +380,21 @@ def run_batch(entries: Sequence[Entry], options: Any, jobs: int = 1,
     finally:
         progress(-1)
     return EXIT_INPUT if worst_input else EXIT_CHECKS if worst_check else EXIT_OK
+
+
+class _Paired(Sequence[tuple[Entry, Any]]):
+    """``(entry, options)`` for each entry, made when asked for (a manifest's entries may be parsed lazily)."""
+
+    def __init__(self, entries: Sequence[Entry], options: Any) -> None:
+        self._entries, self._options = entries, options
+
+    def __len__(self) -> int:
+        return len(self._entries)
+
+    def __getitem__(self, i: Any) -> Any:
+        if isinstance(i, slice):
+            return [(e, self._options) for e in self._entries[i]]
+        return self._entries[i], self._options
 
 
 def progress_bar(total: int, what: str) -> Callable[[int], None]:

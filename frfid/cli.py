@@ -19,6 +19,8 @@ from frfid.errors import InputError
 from frfid.vpt.command import vpt_command
 
 EXIT_OK, EXIT_CHECKS, EXIT_INPUT = 0, 1, 2
+FRF_EXTENSIONS = (".uff", ".unv", ".h5", ".hdf5")
+"""The extensions that tell ``convert`` its output format (frfid.io.write's)."""
 H5_DOFS_HELP = "DOF-name dataset(s) in HDF5/MATLAB files: one list, or RESP,REF."
 BLAS_THREAD_VARS = ("OPENBLAS_NUM_THREADS", "GOTO_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 """Environment variables that set the BLAS thread count; when none is set, the CLI uses one thread."""
@@ -401,6 +403,11 @@ def convert(source: str, target: str, fmt: str | None, quantity: str | None, h5_
     from frfid.io import read, write
 
     _check_outputs([("TARGET", target, "frf")], (source,), force=force)
+    if fmt is None and os.path.splitext(target)[1].lower() not in FRF_EXTENSIONS:
+        named = ("TARGET '-' is stdout, which has no extension to tell the format" if target == "-" else
+                 "cannot tell the output format from the extension")
+        raise InputError(f"{named}: give --to uff58, --to uff58b or --to hdf5 (or a .uff, .unv, .h5 or .hdf5 "
+                         "name)", None if target == "-" else target)
     data = read(source, quantity=quantity, h5_frf=h5_frf, h5_freq=h5_freq, h5_dofs=h5_dofs)
     write(data, target, format=fmt)
 
@@ -465,8 +472,8 @@ def identify(connected: str, free: tuple[str, ...], output: str | None, csv_path
         raise click.BadParameter("needs --bands (which bands to estimate)", param_hint="--bands-csv")
     _check_outputs([("-o", output, "json"), ("--csv", csv_path, "csv"), ("--summary-csv", summary_csv, "csv"),
                     ("--bands-csv", bands_csv, "csv"), ("--stiffness-table", stiffness_table, "csv"),
-                    ("--plot", plot_path, "plot"), ("--html", html_path, "html")], (connected, *free),
-                   force=options.force)
+                    ("--plot", plot_path, "plot"), ("--html", html_path, "html")],
+                   (connected, *free, *options.read_files()), force=options.force)
     if plot_path:
         from frfid.plot import require_matplotlib
 
@@ -529,10 +536,14 @@ def _write_outputs(run: Any, output: str | None, csv_path: str | None, summary_c
 def _html_text(run: Any) -> str:
     """The HTML test report of a run, with the plot inline when matplotlib is installed."""
     from frfid.htmlreport import render_report
-    from frfid.plot import INSTALL_HINT, has_matplotlib, svg_text
+    from frfid.plot import HTML_CONNECTIONS, INSTALL_HINT, has_matplotlib, svg_text
 
     if has_matplotlib():
-        return render_report(run.report, svg_text(run))
+        total = len(run.result.connections)
+        note = (f"The plot draws the first {HTML_CONNECTIONS} of the {total} connections (a page stays small and "
+                "quick to show); the tables give every one, --plot draws them all." if total > HTML_CONNECTIONS
+                else None)
+        return render_report(run.report, svg_text(run), note)
     return render_report(run.report, None, f"No plot: matplotlib is not installed ({INSTALL_HINT}).")
 
 
@@ -573,7 +584,7 @@ def batch(manifest: str, jobs: int, shard: str | None, **kw: Any) -> None:
       find lab/ -name conn.uff | awk '{d=$0; sub(/conn.uff$/, "", d); print $0, d "free.uff"}' | frfid batch -
       frfid batch manifest.txt --shard $((SLURM_ARRAY_TASK_ID+1))/8 --jobs 2   # task ids 0..7
     """
-    from frfid.batch import parse_manifest, parse_shard, run_batch
+    from frfid.batch import manifest_shard, parse_shard, run_batch
 
     options = options_from(kw)
     try:
@@ -581,12 +592,11 @@ def batch(manifest: str, jobs: int, shard: str | None, **kw: Any) -> None:
     except ValueError as exc:
         raise click.BadParameter(str(exc), param_hint="--shard") from None
     raw = sys.stdin.buffer.read() if manifest == "-" else _read_bytes(manifest)
-    entries = parse_manifest(os.fsdecode(raw), _line_parser(kw), in_situ=options.in_situ)
+    entries, total = manifest_shard(os.fsdecode(raw), _line_parser(kw), options.in_situ, (index, count))
     name = "stdin" if manifest == "-" else manifest
-    if not entries:
+    if not total:
         raise InputError("the manifest lists no dataset (only blank or comment lines): expected lines "
                          "CONN FREE [FREE ...] [OPTIONS]", name)
-    entries = entries[index - 1::count]
     if not entries:
         click.echo(f"notice: shard {index}/{count} holds no dataset (the manifest lists fewer than {index})",
                    err=True)
@@ -653,10 +663,12 @@ def check(checkfile: str, junit_path: str | None, json_path: str | None, html_pa
     from frfid.checkfile import load
     from frfid.checkrun import run_checks
 
-    inputs = [checkfile, *(p for d in load(checkfile) for p in (d.connected, *d.free))]
+    datasets = load(checkfile)
+    inputs = [checkfile, *(p for d in datasets for p in (d.connected, *d.free, *d.options.read_files()))]
     _check_outputs([("--junit", junit_path, "xml"), ("--json", json_path, "json"), ("--html", html_path, "html")],
                    tuple(inputs), force=force)
-    status = run_checks(checkfile, jobs=jobs, junit_path=junit_path, json_path=json_path, html_path=html_path)
+    status = run_checks(checkfile, jobs=jobs, junit_path=junit_path, json_path=json_path, html_path=html_path,
+                        datasets=datasets)
     sys.exit(status)
 
 

@@ -106,6 +106,15 @@ class IdentifyOptions(Options):
     repeat: tuple[str, ...] = ()
     repeat_free: tuple[str, ...] = ()
 
+    def read_files(self) -> tuple[str, ...]:
+        """Every file these options make a run read besides its FRF files: a ``bands`` file of edges, geometry
+        files, master-curve CSVs. They are inputs of the run like the FRF files, so never an output target
+        (:func:`frfid.atomic.check_targets`), not even with ``--force``."""
+        files = [*self.geometry, *(str(c.source) for c in self.master_curves)]
+        if isinstance(self.bands, str) and os.path.isfile(self.bands.strip()):
+            files.append(self.bands.strip())
+        return tuple(files)
+
     def settings(self) -> dict[str, Any]:
         """The settings section of the report (what a re-run needs to give the same numbers)."""
         return {
@@ -328,6 +337,8 @@ def identify_files(connected: str | os.PathLike[str], free: Sequence[str | os.Pa
         conn_data, free_data = states[0], states[1:]
         engine = replace(engine, noise="variance")  # the channels' noise, propagated
         input_notices += vp.notices
+    if options.in_situ:
+        _check_sides(options, conn_data, connected)
     conns, joints = _connections(options, conn_data, free_data)
     result = _run_engine(conn_data, free_data, conns, joints, engine, options, progress)
     if engine.inverse != "exact":  # a regularised inverse: what it costs, against the exact one
@@ -346,16 +357,15 @@ def identify_files(connected: str | os.PathLike[str], free: Sequence[str | os.Pa
     notices = [*input_notices, *([unit_notice] if unit_notice else [])]
     report = build_report(result, inputs, options.settings(), units, notices)
     from frfid.quality import assess
+    from frfid.report import _clean
 
     report["quality"] = {"connected": assess(conn_data), "free": [assess(d) for d in free_data]}
     if vp is not None:
-        report["virtual_points"] = vp.report()
-    if joints:
+        report["virtual_points"] = _clean(vp.report())
+    if joints:  # JSON-safe like the rest of the report: an interval not determined (inf) is null
         from frfid.engine.joints import joint_reports
 
-        report["joints"] = joint_reports(joints, result, units)
-    from frfid.report import _clean
-
+        report["joints"] = _clean(joint_reports(joints, result, units))
     report["checks"] = _clean(evaluate(report, list(options.expect), list(options.max_rel_ci),
                                        options.decision_rule))
     if options.master_curves:
@@ -371,6 +381,17 @@ def identify_files(connected: str | os.PathLike[str], free: Sequence[str | os.Pa
             "message": f"{diagnosis['headline']}: {diagnosis['action']}"})
     report["checks"]["passed"] = all(i["passed"] for i in report["checks"]["items"])
     return Run(report, result, units)
+
+
+def _check_sides(options: IdentifyOptions, assembled: FRFData, path: str | os.PathLike[str]) -> None:
+    """Every node of ``--side-a``/``--side-b`` must be measured in the assembled state (a node it does not hold
+    would be silently no side at all: the in-situ check would be weaker than asked)."""
+    measured = {d.node for d in assembled.dofs}
+    for option, nodes in (("--side-a", options.side_a), ("--side-b", options.side_b)):
+        missing = [n for n in nodes if n not in measured]
+        if missing:
+            raise InputError(f"{option}: node(s) {', '.join(map(str, missing))} not measured in the assembled "
+                             f"state (its nodes: {', '.join(map(str, sorted(measured)))})", path)
 
 
 def _run_engine(conn_data: FRFData, free_data: Sequence[FRFData], conns: list[Any] | None, joints: list[Any],

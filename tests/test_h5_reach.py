@@ -111,6 +111,39 @@ def test_soft_links_inside_the_file_are_fine(tmp):
     np.testing.assert_array_equal(read(make(tmp / "x.h5", edit)).values, H)
 
 
+def _links_ahead_of_external(f: h5py.File, n: int) -> None:
+    for i in range(n):  # named ahead of 'frf' in the walk's (alphabetical) order
+        f[f"a{i:05d}"] = h5py.SoftLink("/freq")
+    f["frf"] = h5py.ExternalLink("other.h5", "/frf")
+
+
+@pytest.mark.parametrize("cap", [10, 60, 1000])
+def test_external_link_behind_more_links_than_the_walk_checks_is_refused(tmp, monkeypatch, cap):
+    """Issue 23 case 0: the walk used to stop at its cap and pass the file, so an external link after 200,001
+    soft links was followed. Whatever the cap, the file is refused (as unchecked or naming the link)."""
+    from frfid.io import h5guard
+
+    monkeypatch.setattr(h5guard, "MAX_WALK", cap)
+    path = make(tmp / "many.h5", lambda f: _links_ahead_of_external(f, 100))
+    with pytest.raises(InputError, match=r"more than [\d,]+ links|external link to '/frf'") as err:
+        read(path)
+    assert ("more than" in str(err.value)) == (cap < 103), str(err.value)
+    result = CliRunner().invoke(main, ["info", str(path)])
+    assert result.exit_code == 2, result.output
+
+
+def test_many_soft_links_under_the_cap_read(tmp, monkeypatch):
+    from frfid.io import h5guard
+
+    monkeypatch.setattr(h5guard, "MAX_WALK", 1000)
+
+    def edit(f: h5py.File) -> None:
+        f["frf"] = H
+        for i in range(100):
+            f[f"a{i:05d}"] = h5py.SoftLink("/freq")
+    np.testing.assert_array_equal(read(make(tmp / "x.h5", edit)).values, H)
+
+
 def test_matlab_file_with_external_link_refused(tmp):
     p = tmp / "x.mat"
     write_mat73(p, {"H": H[:, :, 0], "f": F, "dofs": ["1Z+", "2Z+"], "quantity": "receptance"})
@@ -173,3 +206,38 @@ def test_a_matrix_measured_on_its_diagonal_only_is_not_damaged(tmp):
     np.testing.assert_array_equal(got[:, np.arange(m), np.arange(m)], np.repeat(h[:, None], m, axis=1))
     off = ~np.eye(m, dtype=bool)
     assert np.isnan(got[:, off]).all()
+
+
+@pytest.mark.parametrize("compression", [None, "gzip"])
+def test_a_huge_sparse_chunked_dataset_is_refused_from_its_size_not_called_damaged(tmp, monkeypatch, compression):
+    """Issue 23 case 14: a valid chunked dataset declaring 51 GB (never written, or a gzip bomb of that size)
+    was called 'damaged'; it is refused from its size against the memory frfid may use, saying so."""
+    from frfid import resources
+
+    monkeypatch.setattr(resources, "read_limit", lambda: 2_000_000_000)
+    n, m = 200_000, 160  # 200,000 lines × 160 × 160 × 16 bytes = 81.9 GB declared
+    path = tmp / "huge.h5"
+    with h5py.File(path, "w") as f:
+        f.attrs["quantity"] = "receptance"
+        f["freq"] = np.arange(1, n + 1) * 0.01
+        f["dofs"] = np.array([f"{i}Z+".encode() for i in range(1, m + 1)])
+        f.create_dataset("frf", shape=(n, m, m), dtype="c16", chunks=(1000, 1, 1), compression=compression)
+    with pytest.raises(InputError) as err:
+        read(path)
+    text = str(err.value)
+    assert "damaged" not in text
+    assert "reading it would need 81.9 GB, more than the 2.0 GB frfid may use for one read" in text
+    assert "half the memory available" in text
+
+
+def test_a_second_frf_candidate_at_the_root_is_named(tmp):
+    """Issue 23 case 16: both 'frf' and 'H' at the root: 'frf' was read without a word about 'H'."""
+    def edit(f: h5py.File) -> None:
+        f["frf"] = H
+        f["H"] = 2 * H
+        f["h"] = h5py.SoftLink("/frf")  # the same dataset under another name: no other candidate
+    data = read(make(tmp / "two.h5", edit))
+    np.testing.assert_array_equal(data.values, H)
+    said = [n for n in data.notices if "also has" in n]
+    assert said == [f"{tmp / 'two.h5'}: read dataset '/frf' as the FRFs; the file also has dataset '/H' (name the "
+                    "one to read with --h5-frf)"]
