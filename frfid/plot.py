@@ -60,7 +60,6 @@ def plot_run(run: Any, path: str | os.PathLike[str], fmt: str = "png", *,
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     import numpy as np
-    from matplotlib.collections import PolyCollection
 
     from frfid.numfmt import format_estimate
 
@@ -101,28 +100,7 @@ def plot_run(run: Any, path: str | os.PathLike[str], fmt: str = "png", *,
                 span = _limits(y[ok], w[ok], v, lo, hi)
             else:  # no used line in view (a zoom on excluded lines): show the bulk of what is there
                 span = _limits(y[bad], np.ones(int(bad.sum())), v, lo, hi, quantiles=(0.1, 0.9))
-            # excluded lines: a light stripe over the whole height, coloured by the reason
-            for why, colour in REASON_COLOURS.items():  # one collection per reason (not a patch per run)
-                stripes = []
-                for a, b in _runs((reason == why) & shown):
-                    lo_f = 0.5 * (f[a - 1] + f[a]) if a > 0 else f[a]
-                    hi_f = 0.5 * (f[b - 1] + f[b]) if b < f.size else f[b - 1]
-                    hi_f = max(hi_f, lo_f + 2e-3 * (f[-1] - f[0]))  # a single line stays visible
-                    stripes.append([(lo_f, 0.0), (lo_f, 1.0), (hi_f, 1.0), (hi_f, 0.0)])
-                if stripes:
-                    legend[f"excluded: {why}"] = ax.add_collection(PolyCollection(
-                        stripes, transform=ax.get_xaxis_transform(), facecolor=colour, alpha=0.22, lw=0, zorder=0),
-                        autolim=False)
-            if bad.any():
-                yb, fb = y[bad], f[bad]
-                inb = np.ones(yb.size, bool) if span is None else (yb >= span[0]) & (yb <= span[1])
-                legend["excluded lines' values"] = ax.scatter(fb[inb], yb[inb], s=4, color="0.6", zorder=1)
-                if span is not None:
-                    for marker, out, edge in (("^", yb > span[1], span[1]), ("v", yb < span[0], span[0])):
-                        if out.any():
-                            legend["excluded lines beyond the axis"] = ax.scatter(
-                                fb[out], np.full(out.sum(), edge), s=10, marker=marker, color="0.5", alpha=0.7,
-                                clip_on=False, zorder=3)
+            _excluded(ax, f, y, reason, shown, bad, span, legend)
             lw = np.log10(np.clip(w[ok] / wmax, 10.0 ** -WEIGHT_DECADES, 1.0))  # -3 … 0
             order = np.argsort(lw)  # heavy lines on top
             fo, yo, lo_w = f[ok][order], y[ok][order], lw[order]
@@ -169,6 +147,37 @@ def plot_run(run: Any, path: str | os.PathLike[str], fmt: str = "png", *,
         rasterize(fig)
     fig.savefig(path, format=fmt, dpi=dpi)
     plt.close(fig)
+
+
+def _excluded(ax: Any, f: Any, y: Any, reason: Any, shown: Any, bad: Any, span: tuple[float, float] | None,
+              legend: dict[str, Any]) -> None:
+    """Excluded lines in a panel: a light stripe over the whole height coloured by the reason (one collection per
+    reason, not a patch per run of lines), their values in grey, and markers at the axis for those beyond it."""
+    import numpy as np
+    from matplotlib.collections import PolyCollection
+
+    for why, colour in REASON_COLOURS.items():
+        stripes = []
+        for a, b in _runs((reason == why) & shown):
+            lo_f = 0.5 * (f[a - 1] + f[a]) if a > 0 else f[a]
+            hi_f = 0.5 * (f[b - 1] + f[b]) if b < f.size else f[b - 1]
+            hi_f = max(hi_f, lo_f + 2e-3 * (f[-1] - f[0]))  # a single line stays visible
+            stripes.append([(lo_f, 0.0), (lo_f, 1.0), (hi_f, 1.0), (hi_f, 0.0)])
+        if stripes:
+            legend[f"excluded: {why}"] = ax.add_collection(PolyCollection(
+                stripes, transform=ax.get_xaxis_transform(), facecolor=colour, alpha=0.22, lw=0, zorder=0),
+                autolim=False)
+    if not bad.any():
+        return
+    yb, fb = y[bad], f[bad]
+    inb = np.ones(yb.size, bool) if span is None else (yb >= span[0]) & (yb <= span[1])
+    legend["excluded lines' values"] = ax.scatter(fb[inb], yb[inb], s=4, color="0.6", zorder=1)
+    if span is not None:
+        for marker, out, edge in (("^", yb > span[1], span[1]), ("v", yb < span[0], span[0])):
+            if out.any():
+                legend["excluded lines beyond the axis"] = ax.scatter(
+                    fb[out], np.full(out.sum(), edge), s=10, marker=marker, color="0.5", alpha=0.7, clip_on=False,
+                    zorder=3)
 
 
 def _frf_rows(res: Any, per_row: int) -> int:
