@@ -339,6 +339,10 @@ ONCE_PER_ITEM = ("error", "check failed")
 """Message kinds a sink prints for every dataset that has them (never folded into an earlier dataset's)."""
 
 
+ONE_LINE = {ord(c): repr(c)[1:-1] for c in "\n\r\x0b\x0c\x1c\x1d\x1e\x85\u2028\u2029"}
+"""Characters ``str.splitlines`` breaks a line at, as their escapes: a stderr message stays one line."""
+
+
 class MessageSink:
     """Prints warnings and notices on stderr, each distinct text once however many datasets repeat it."""
 
@@ -351,9 +355,11 @@ class MessageSink:
         self.emit_messages(messages(report), where)
 
     def emit_messages(self, msgs: list[tuple[str, str]], where: str = "") -> None:
-        """Print ``(kind, text)`` messages (from :func:`messages`) not printed before."""
+        """Print ``(kind, text)`` messages (from :func:`messages`) not printed before, each on one line (a line
+        break inside one — a file name holding one — escaped)."""
         stream = self.stream or sys.stderr
-        for kind, text in msgs:
+        where = where.translate(ONE_LINE)
+        for kind, text in ((k, t.translate(ONE_LINE)) for k, t in msgs):
             if kind in ONCE_PER_ITEM:  # why this item failed: said for every item
                 stream.write(f"{kind}: {where + ': ' if where else ''}{text}\n")
                 continue

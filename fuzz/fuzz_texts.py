@@ -110,20 +110,26 @@ def _run_in_process(args: list[str]) -> tuple[int, str, str]:
 
 
 def _stderr_problem(err: str) -> str | None:
-    """A traceback, or a stderr line that is not an ``error:``, ``warning:`` or ``notice:`` line."""
+    """A traceback, or a stderr line that is not an ``error:``, ``check failed:``, ``warning:`` or ``notice:``
+    line."""
     if "Traceback" in err:
         return "traceback: " + err[err.index("Traceback"):].strip().splitlines()[-1][:160]
-    odd = [ln for ln in err.splitlines() if not ln.startswith(("error: ", "warning: ", "notice: "))]
+    odd = [ln for ln in err.splitlines() if not ln.startswith(("error: ", "check failed: ", "warning: ", "notice: "))]
     return f"stray stderr line {odd[0][:80]!r}" if odd else None
+
+
+def _run_text(path: Path, text: str, command: str) -> tuple[int, str, str, str | None]:
+    """Write ``text`` (surrogates as the bytes they stand for) to ``path`` and run ``frfid COMMAND path`` in
+    process: its exit code, stdout, stderr and what is wrong with the stderr (None: nothing)."""
+    path.write_bytes(text.encode("utf-8", "surrogateescape"))
+    code, out, err = _run_in_process([command, str(path)])
+    return code, out, err, _stderr_problem(err)
 
 
 def manifest_case(seeds: dict[str, Path], work: Path, rng: random.Random) -> str | None:
     base = "".join(f"{seeds['conn']} {seeds['free']}" + (" --ground 3Z+" if i % 2 else "") + "\n" for i in range(3))
     text = mutate_text(base, rng, TOKENS)
-    path = work / "m.txt"
-    path.write_bytes(text.encode("utf-8", "surrogateescape"))
-    code, out, err = _run_in_process(["batch", str(path)])
-    problem = _stderr_problem(err)
+    code, out, _err, problem = _run_text(work / "m.txt", text, "batch")
     if problem:
         return problem
     if code not in (0, 2) and not (code == 1 and ("--expect" in text or "--max-rel-ci" in text)):
@@ -160,10 +166,7 @@ def check_case(seeds: dict[str, Path], work: Path, rng: random.Random) -> str | 
     text = mutate_text(CHECK_SEED.format(conn=seeds["conn"], free=seeds["free"]), rng, [
         f"{k} = {rng.choice(TOML_VALUES)}" for k in ("exclude", "band", "bootstrap", "averages", "bands", "free",
                                                       "name", "side_b", "in_situ", "confidence", "k")])
-    path = work / "c.toml"
-    path.write_bytes(text.encode("utf-8", "surrogateescape"))
-    code, _out, err = _run_in_process(["check", str(path)])
-    problem = _stderr_problem(err)
+    code, _out, err, problem = _run_text(work / "c.toml", text, "check")
     if problem:
         return problem
     if code not in (0, 1, 2):

@@ -184,6 +184,20 @@ def trend_rate(case: MountCase, runs: int, level: float, coherence: bool, seed: 
     return hits / runs
 
 
+def coverage_summary(r: dict[str, np.ndarray], runs: int) -> tuple[np.ndarray, np.ndarray, int, int, float]:
+    """Of :func:`band_coverage`'s result: the per-band coverage of Re k and Im k over the bands estimated in
+    ≥ 90 % of the runs, how many such bands, how many band values fall outside 92–98 %, and how many a true 95 %
+    leaves there by chance (binomial, the runs each band was estimated in)."""
+    from scipy.stats import binom
+
+    live = r["count"] >= 0.9 * runs  # bands estimated in (nearly) every run
+    k, im, n = r["k"][live], r["imag"][live], r["count"][live]
+    cov, nn = np.concatenate([k, im]), np.concatenate([n, n])
+    outside = int(np.sum((cov < 0.92) | (cov > 0.98)))
+    chance = float(np.sum(binom.cdf(np.ceil(0.92 * nn) - 1, nn, 0.95) + binom.sf(np.floor(0.98 * nn), nn, 0.95)))
+    return k, im, int(live.sum()), outside, chance
+
+
 def main(runs: int) -> None:
     """Print the per-band coverage per configuration (the validation numbers of docs/bands.md).
 
@@ -191,7 +205,6 @@ def main(runs: int) -> None:
     of the runs, and how many of those band values (Re k and Im k) fall outside 92–98 % against how many a true
     95 % would leave there by chance (binomial, the runs each band was estimated in).
     """
-    from scipy.stats import binom
 
     cases = [grounded_mount(zener(), "zener grounded"), pair_mount(zener(), "zener pair"),
              grounded_mount(kelvin_voigt(*KV), "kelvin-voigt grounded")]
@@ -199,13 +212,8 @@ def main(runs: int) -> None:
         for level in (0.02, 0.05):
             for coh in (False, True):
                 r = band_coverage(case, runs, level, coh)
-                live = r["count"] >= 0.9 * runs  # bands estimated in (nearly) every run
-                k, im, n = r["k"][live], r["imag"][live], r["count"][live]
+                k, im, _, outside, chance = coverage_summary(r, runs)
                 cov = np.concatenate([k, im])
-                nn = np.concatenate([n, n])
-                outside = int(np.sum((cov < 0.92) | (cov > 0.98)))
-                chance = float(np.sum(binom.cdf(np.ceil(0.92 * nn) - 1, nn, 0.95)
-                                      + binom.sf(np.floor(0.98 * nn), nn, 0.95)))
                 print(f"{case.name:24s} noise {level:.0%} coherence {coh!s:5s}: per-band coverage k "
                       f"{k.min():.3f}–{k.max():.3f} (mean {k.mean():.3f}), Im k {im.min():.3f}–{im.max():.3f} "
                       f"(mean {im.mean():.3f}); outside 92–98 %: {outside} of {cov.size} (chance {chance:.1f}); "

@@ -112,6 +112,16 @@ class Tally:
     half: list[bool] = field(default_factory=list)
     """Does the interval shrunk to half its width about its centre hold the truth (honest: ≈ 67 %)?"""
 
+    def add(self, est, true: float) -> None:
+        """Record one estimate (:class:`frfid.engine.result.Estimate`) of the true value ``true``."""
+        if not np.isfinite(est.std_error):
+            self.undetermined += 1
+            return
+        self.err.append((est.value - true) / true)
+        self.se.append(est.std_error / true)
+        self.covered.append(est.contains(true))
+        self.half.append(abs(true - 0.5 * (est.ci[0] + est.ci[1])) <= 0.25 * (est.ci[1] - est.ci[0]))
+
     @property
     def n(self) -> int:
         return len(self.err)
@@ -128,9 +138,13 @@ class Tally:
                 f"  undetermined {self.undetermined}")
 
 
+UNKNOWN_H1 = "H1 estimator's bias"
+"""In the warning that the H1 bias cannot be estimated (no coherence): true of these files, never a false alarm."""
+
+
 @dataclass
 class ShakerRun:
-    """All tallies of a Monte Carlo run, and the count of results carrying warnings."""
+    """All tallies of a Monte Carlo run, and the count of results carrying warnings (but the H1 one)."""
 
     tallies: dict[tuple[str, str], Tally]
     warned: int
@@ -151,19 +165,11 @@ def monte_carlo(case: ShakerCase, test: ShakerTest, runs: int, seed: int = 0, **
         res = identify(conn, frees, case.connections, **{**case.options, **kw})
         models.add(res.noise_model)
         w = list(res.warnings) + [x for c in res.connections for x in c.warnings]
-        warned += bool(w)
+        warned += any(UNKNOWN_H1 not in x for x in w)  # the H1 warning without coherence is true, not an alarm
         seen += w
         for cr in res.connections:
             for p, true in case.truth[cr.connection.name].items():
-                t = tallies.setdefault((cr.connection.name, p), Tally())
-                est = cr.parameters[p]
-                if not np.isfinite(est.std_error):
-                    t.undetermined += 1
-                    continue
-                t.err.append((est.value - true) / true)
-                t.se.append(est.std_error / true)
-                t.covered.append(est.contains(true))
-                t.half.append(abs(true - 0.5 * (est.ci[0] + est.ci[1])) <= 0.25 * (est.ci[1] - est.ci[0]))
+                tallies.setdefault((cr.connection.name, p), Tally()).add(cr.parameters[p], true)
     return ShakerRun(tallies, warned, runs, seen, models)
 
 

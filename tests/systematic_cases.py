@@ -60,13 +60,7 @@ def monte_carlo(case: ShakerCase, test: ShakerTest, runs: int, seed: int = 0, re
             for p, true in case.truth.get(cr.connection.name, {}).items():
                 stat = getattr(cr, "statistical", {}).get(p, cr.parameters[p])
                 for tallies, est in ((out.headline, cr.parameters[p]), (out.statistical, stat)):
-                    t = tallies.setdefault((cr.connection.name, p), Tally())
-                    if not np.isfinite(est.std_error):
-                        t.undetermined += 1
-                        continue
-                    t.err.append((est.value - true) / true)
-                    t.se.append(est.std_error / true)
-                    t.covered.append(est.contains(true))
+                    tallies.setdefault((cr.connection.name, p), Tally()).add(est, true)
     return out
 
 
@@ -150,25 +144,18 @@ def bands_table(runs: int, seed: int = 4):
     noise, force noise −30 dB, Hann frames stated): grounded and pair, with and without coherence. Per
     configuration, the lowest, highest and mean coverage over the bands estimated in ≥ 90 % of the runs, and how
     many band values fall outside 92–98 % against how many a true 95 % leaves there by chance."""
-    from scipy.stats import binom
-
-    from tests.bands_cases import band_coverage, shaker_mount, zener
+    from tests.bands_cases import band_coverage, coverage_summary, shaker_mount, zener
 
     test = replace(REALISTIC, response_noise=LAB)
     for pair in (False, True):
         case = shaker_mount(zener(), "zener pair" if pair else "zener grounded", pair=pair, test=test)
         for coh in (True, False):
             r = band_coverage(case, runs, LAB, coh, seed=seed)
-            live = r["count"] >= 0.9 * runs
-            k, im, n = r["k"][live], r["imag"][live], r["count"][live]
-            cov, nn = np.concatenate([k, im]), np.concatenate([n, n])
-            outside = int(np.sum((cov < 0.92) | (cov > 0.98)))
-            chance = float(np.sum(binom.cdf(np.ceil(0.92 * nn) - 1, nn, 0.95)
-                                  + binom.sf(np.floor(0.98 * nn), nn, 0.95)))
-            yield (f"| {case.name} | {'yes' if coh else 'no'} | {int(live.sum())} | "
+            k, im, live, outside, chance = coverage_summary(r, runs)
+            yield (f"| {case.name} | {'yes' if coh else 'no'} | {live} | "
                    f"{100 * k.min():.1f}–{100 * k.max():.1f} ({100 * k.mean():.1f}) | "
                    f"{100 * im.min():.1f}–{100 * im.max():.1f} ({100 * im.mean():.1f}) | "
-                   f"{outside} of {cov.size} ({chance:.1f}) | {100 * r['trend']:.1f} % |")
+                   f"{outside} of {2 * k.size} ({chance:.1f}) | {100 * r['trend']:.1f} % |")
 
 
 def band_status(runs: int, pair: bool = False, coherence: bool = True, seed: int = 4):

@@ -183,6 +183,18 @@ def test_nul_byte_in_a_manifest_path_is_bad_input(tmp_path: Path) -> None:
     assert "internal" not in out.stdout and good["connections"][0]["name"] == "1Z+"
 
 
+def test_a_line_break_in_a_manifest_path_stays_inside_its_stderr_line(tmp_path: Path) -> None:
+    """A file name holding a character ``str.splitlines`` breaks at (U+2028, a form feed): the batch's reason on
+    stderr stays one ``error:`` line, the break escaped (found by fuzz/fuzz_texts.py)."""
+    manifest = tmp_path / "m.txt"
+    manifest.write_text(f"{SAMPLE}/paper_conn.uff {SAMPLE}/pa\u2028per\x0cfree.uff\n", encoding="utf-8")
+    out = run_cli("batch", manifest)
+    assert out.code == 2
+    lines = out.stderr.splitlines()
+    assert lines and all(ln.startswith(("error: ", "notice: ", "warning: ")) for ln in lines), lines
+    assert any("pa\\u2028per\\x0cfree.uff" in ln for ln in lines)
+
+
 def test_byte_order_mark_in_a_manifest(tmp_path: Path) -> None:
     """Case 10 (manifests): a UTF-8 byte-order mark became part of the first path (line 1: file not found)."""
     import json

@@ -154,7 +154,11 @@ def test_without_coherence_pair_connections_are_covered() -> None:
     case = joined()
     run = monte_carlo(case, ShakerTest(response_noise=LAB, coherence=False), 30, seed=8)
     _, undetermined = _pooled(run)
-    assert undetermined == 0 and run.warned <= 2  # measured coverage 0.967
+    # without coherence the H1 bias cannot be estimated: the stiff pair's interval (< 0.1 %) is named in a warning
+    # on every run; anything else said is a false alarm
+    h1 = [w for w in run.warnings if "H1 estimator's bias" in w]
+    assert len(h1) == run.runs and all("9Z+:111Z+ stiffness" in w for w in h1)
+    assert undetermined == 0 and len(run.warnings) - len(h1) <= 2  # measured coverage 0.967
     failures = _interval_failures(run)
     assert not failures, "; ".join(failures)
     for (c, p), t in run.tallies.items():

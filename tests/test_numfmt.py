@@ -111,7 +111,7 @@ def test_numbers_are_never_cut(columns: str) -> None:
 @pytest.mark.parametrize("extra", [["--model", "kd"], ["--model", "kdm"]])
 def test_table_rows_fit_80_columns_without_wrapping(extra: list[str]) -> None:
     out = _table([*JOINED, "--pair", "11Z+:101Z+", *extra], "80")
-    rows = [ln for ln in out.splitlines() if ln.lstrip().startswith("11Z+:101Z+")]
+    rows = [ln for ln in out.splitlines() if ln.lstrip().startswith("11Z+:101Z+") and "±" in ln]
     assert len(rows) == 1, out  # one line per connection: no cell wrapped onto a second line
     assert len(rows[0]) <= 80
     assert rows[0].count("±") == (3 if "kdm" in extra else 2)
