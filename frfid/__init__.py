@@ -23,7 +23,12 @@ _LAZY = {
     "identify": ("frfid.engine", "identify"),
     "Connection": ("frfid.engine", "Connection"),
     "Options": ("frfid.engine", "Options"),
+    "identify_files": ("frfid.pipeline", "identify_files"),
+    "IdentifyOptions": ("frfid.pipeline", "IdentifyOptions"),
+    "report_html": ("frfid.htmlreport", "report_html"),
+    "plot": ("frfid.plot", None),
 }
+"""Public names and where they live (``None``: the module itself; ``frfid.plot.plot_run`` draws a run)."""
 
 __all__ = ["__version__", *_LAZY]
 
@@ -33,5 +38,11 @@ def __getattr__(name: str) -> Any:
         import importlib
 
         module, attr = _LAZY[name]
-        return getattr(importlib.import_module(module), attr)
+        mod = importlib.import_module(module)
+        return mod if attr is None else getattr(mod, attr)
     raise AttributeError(f"module 'frfid' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    """The public API (what a notebook's tab completion should offer), not the module's helpers."""
+    return sorted(__all__)

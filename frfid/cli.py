@@ -534,17 +534,10 @@ def _write_outputs(run: Any, output: str | None, csv_path: str | None, summary_c
 
 
 def _html_text(run: Any) -> str:
-    """The HTML test report of a run, with the plot inline when matplotlib is installed."""
-    from frfid.htmlreport import render_report
-    from frfid.plot import HTML_CONNECTIONS, INSTALL_HINT, has_matplotlib, svg_text
+    """The HTML test report of a run (:func:`frfid.htmlreport.report_html`)."""
+    from frfid.htmlreport import report_html
 
-    if has_matplotlib():
-        total = len(run.result.connections)
-        note = (f"The plot draws the first {HTML_CONNECTIONS} of the {total} connections (a page stays small and "
-                "quick to show); the tables give every one, --plot draws them all." if total > HTML_CONNECTIONS
-                else None)
-        return render_report(run.report, svg_text(run), note)
-    return render_report(run.report, None, f"No plot: matplotlib is not installed ({INSTALL_HINT}).")
+    return report_html(run)
 
 
 def _plot_format(path: str) -> str:

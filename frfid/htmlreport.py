@@ -319,6 +319,31 @@ def render_report(report: dict[str, Any], svg: str | None = None, plot_note: str
     return _page(f"frfid test report: {conn}", sub, report_sections(report, svg, plot_note))
 
 
+def report_html(run: Any) -> str:
+    """The self-contained HTML test report of a :class:`frfid.pipeline.Run` (what ``frfid identify --html``
+    writes), with the plot inline when matplotlib is installed (a note says why not, when not).
+
+    Parameters
+    ----------
+    run
+        The outcome of :func:`frfid.pipeline.identify_files`.
+
+    Returns
+    -------
+    str
+        The page (UTF-8 text; write it with ``open(path, "w", encoding="utf-8")``).
+    """
+    from frfid.plot import HTML_CONNECTIONS, INSTALL_HINT, has_matplotlib, svg_text
+
+    if has_matplotlib():
+        total = len(run.result.connections)
+        note = (f"The plot draws the first {HTML_CONNECTIONS} of the {total} connections (a page stays small and "
+                "quick to show); the tables give every one, --plot draws them all." if total > HTML_CONNECTIONS
+                else None)
+        return render_report(run.report, svg_text(run), note)
+    return render_report(run.report, None, f"No plot: matplotlib is not installed ({INSTALL_HINT}).")
+
+
 def render_check(check_file: str, outcomes: Sequence[dict[str, Any]], verdicts: Sequence[Sequence[str]],
                  passed: bool, version: str) -> str:
     """The HTML page of a ``frfid check`` run: the verdict table, then one section per dataset.

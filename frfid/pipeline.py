@@ -162,7 +162,12 @@ class Run:
 
     @property
     def passed(self) -> bool:
+        """Every expectation of the run met (its exit code would be 0)."""
         return bool(self.report["checks"]["passed"])
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON report, as ``frfid identify -o`` writes it (a nested dict of JSON types)."""
+        return self.report
 
 
 def read_state(path: str | os.PathLike[str], options: IdentifyOptions) -> FRFData:
