@@ -990,5 +990,5 @@ def budget() -> Text:
         "interval of k covered the truth in {} % of the cases and the total interval in {} %; with an error of 0.5 % "
         "in the connected state only, {} % and {} % — conservative, because such an error is frequency dependent "
         "(−a H_conn⁻¹), so part of it already shows in the residuals and widens the statistical term.\n",
-        *(pct(x, 1, se_coverage(x, n)) for x in (*shared, *conn)))
+        *(pct(x, 1, se_coverage(x, n)) for b in (shared, conn) for x in (float(b.stat.mean()), float(b.total.mean()))))
     return t
