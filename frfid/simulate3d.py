@@ -227,6 +227,14 @@ ROTATED = {102: ((0.3, 0.2, 1.0), 35.0), 202: ((1.0, -0.4, 0.2), -50.0)}
 """The sensor mounted rotated on each block: axis and angle (degrees) of its axes against the global ones."""
 
 
+def joint_entry(connection) -> tuple[int, int]:
+    """The ``(row, column)`` of a 6 × 6 joint matrix (:data:`DIRS` order) a connection of a joint stands for: a
+    direction's pair its diagonal entry, a coupling its off-diagonal one (``connection`` a
+    :class:`frfid.engine.Connection` of :func:`frfid.engine.joints.resolve_joints`)."""
+    i = DIRS.index(connection.dofs[0].direction)
+    return i, (i if connection.kind == "pair" else DIRS.index(connection.dofs[1].direction))
+
+
 def default_joint() -> tuple[np.ndarray, np.ndarray]:
     """The bushing's ``K`` and ``C`` (SI: N/m, N·m/rad, N/rad; N·s/m …): diagonal plus a coupling between X and
     RY (``k_x,ry`` = 2e3 N/rad, ``c_x,ry`` = 0.2 N·s/rad)."""

@@ -26,12 +26,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from frfid.engine import identify
 from frfid.engine.joints import JointSpec, resolve_joints
-from frfid.simulate3d import bushing_bench
+from frfid.simulate3d import DIRS, bushing_bench
 from frfid.vpt.transformation import transform
 from tests.engine_cases import three_springs
 
 INVERSES = ("exact", "tsvd:1e-06", "tsvd:0.001", "tikhonov:1e-06", "tikhonov:0.001")
-DIRS = ("X", "Y", "Z", "RX", "RY", "RZ")
 
 
 def springs(datasets: int, rng: np.random.Generator) -> dict:

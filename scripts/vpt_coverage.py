@@ -28,11 +28,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from frfid.engine import identify
 from frfid.engine.joints import JointSpec, resolve_joints
-from frfid.simulate3d import bushing_bench
+from frfid.simulate3d import bushing_bench, joint_entry
 from frfid.vpt.stage import VirtualPoints, channel_variance
 from frfid.vpt.transformation import transform
 
-DIRS = ("X", "Y", "Z", "RX", "RY", "RZ")
 RELATIVE, FLOOR = 0.01, 1e-3
 """Channel noise: relative to |H|, and an additive floor relative to the channel's median |H|."""
 
@@ -59,8 +58,7 @@ def one(bench, measured, nominal, rng, matrix: str):
     vp.judge(res)
     out = {}
     for c in conns:
-        i = DIRS.index(c.dofs[0].direction)
-        j = i if c.kind == "pair" else DIRS.index(c.dofs[1].direction)
+        i, j = joint_entry(c)
         for name, M in (("stiffness", bench.K), ("damping", bench.C)):
             if M[i, j]:
                 out[(c.name, name)] = (res[c.name][name], M[i, j], not res[c.name].interval_reliable)

@@ -12,11 +12,10 @@ import numpy as np
 from frfid.engine import identify
 from frfid.engine.joints import JointSpec, resolve_joints
 from frfid.frf import FRFData
-from frfid.simulate3d import bushing_bench
+from frfid.simulate3d import DIRS, bushing_bench, joint_entry
 from frfid.vpt import transform, transform_states
 
 F = np.linspace(20.0, 800.0, 60)
-DIRS = ("X", "Y", "Z", "RX", "RY", "RZ")
 
 
 def rel(a: np.ndarray, b: np.ndarray) -> float:
@@ -46,8 +45,7 @@ def joint(b, m) -> None:
         res = identify(conn, [fa, fb], conns, robust=False)
         worst = 0.0
         for c in conns:
-            i = DIRS.index(c.dofs[0].direction)
-            j = i if c.kind == "pair" else DIRS.index(c.dofs[1].direction)
+            i, j = joint_entry(c)
             for name, M in (("stiffness", b.K), ("damping", b.C)):
                 if M[i, j]:
                     worst = max(worst, abs(res[c.name][name].value - M[i, j]) / abs(M[i, j]))
@@ -132,8 +130,7 @@ def geometry_errors() -> None:
         res = identify(conn, [fa, fb], conns)
         out = []
         for c in conns:
-            i = DIRS.index(c.dofs[0].direction)
-            j = i if c.kind == "pair" else DIRS.index(c.dofs[1].direction)
+            i, j = joint_entry(c)
             if b.K[i, j]:
                 out.append(f"{DIRS[i]}{DIRS[j]} {100 * (res[c.name]['stiffness'].value / b.K[i, j] - 1):+.2f} %")
         print(f"±1 mm, ±2°, seed {seed}: stiffness error {', '.join(out)}")

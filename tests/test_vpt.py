@@ -14,7 +14,7 @@ import pytest
 from frfid.dof import DOF
 from frfid.errors import InputError
 from frfid.frf import FRFData
-from frfid.simulate3d import bushing_bench
+from frfid.simulate3d import bushing_bench, joint_entry
 from frfid.vpt import transform, transform_states
 from frfid.vpt.geometry import Channel, Geometry, VirtualPoint
 from frfid.vpt.transformation import apply
@@ -90,7 +90,6 @@ def test_joint_chain_exact(bench, measured, matrix) -> None:
     """Simulated channels → VPT → the engine's joint identification: every K, C entry within 1e-6."""
     from frfid.engine import identify
 
-    dirs = ("X", "Y", "Z", "RX", "RY", "RZ")
     conn, fa, fb = (r.data for r in transform_states(
         [measured["assembled"], measured["free_a"], measured["free_b"]], bench.geometry(), consistency=False))
     conns = _joint_connections(conn, [fa, fb], matrix)
@@ -99,8 +98,7 @@ def test_joint_chain_exact(bench, measured, matrix) -> None:
     res = identify(conn, [fa, fb], conns, robust=False)
     checked = 0
     for c in conns:
-        i = dirs.index(c.dofs[0].direction)
-        j = i if c.kind == "pair" else dirs.index(c.dofs[1].direction)
+        i, j = joint_entry(c)
         for name, M in (("stiffness", bench.K), ("damping", bench.C)):
             est = res[c.name][name].value
             if M[i, j] == 0:
@@ -412,15 +410,13 @@ def test_joint_chain_with_the_robust_step_is_right_or_not_determined(bench, meas
 
     from frfid.engine import identify
 
-    dirs = ("X", "Y", "Z", "RX", "RY", "RZ")
     conn, fa, fb = (r.data for r in transform_states(
         [measured["assembled"], measured["free_a"], measured["free_b"]], bench.geometry(), consistency=False))
     conns = _joint_connections(conn, [fa, fb], "full")
     res = identify(conn, [fa, fb], conns)
     undetermined = 0
     for c in conns:
-        i = dirs.index(c.dofs[0].direction)
-        j = i if c.kind == "pair" else dirs.index(c.dofs[1].direction)
+        i, j = joint_entry(c)
         for name, M in (("stiffness", bench.K), ("damping", bench.C)):
             est = res[c.name][name]
             if not math.isfinite(est.std_error):
