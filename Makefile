@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: install demo test lint sample-data validate bench fuzz mutate clean
+.PHONY: install demo test lint docs sample-data validate bench fuzz mutate clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -59,7 +59,12 @@ sample-data: install
 	$(BIN)/python scripts/make_vpt_sample.py sample_data
 
 clean:
-	rm -rf $(VENV) .pytest_cache .ruff_cache .hypothesis fuzz/findings mutants
+	rm -rf $(VENV) .pytest_cache .ruff_cache .hypothesis fuzz/findings mutants site
+
+# The documentation site (docs/ plus an API reference generated from the docstrings) in site/; mkdocs.yml sets
+# strict mode: a broken link, a missing anchor or a docstring mkdocstrings cannot read fails the build.
+docs: install
+	$(BIN)/mkdocs build --quiet
 
 bench: install
 	$(BIN)/python bench/run.py

@@ -27,6 +27,7 @@ import functools
 import math
 import re
 import tomllib
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -34,12 +35,13 @@ from typing import Any
 from frfid.checks import DECISION_RULES, Expectation, make_expectation
 from frfid.engine.options import COVARIANCES, NOISE_MODELS, parse_force_noise, parse_window
 from frfid.errors import InputError
+from frfid.meta import check_pair, merged
 from frfid.pipeline import MODELS, IdentifyOptions
 
 OPTION_KEYS = {"ground", "pair", "band", "exclude", "model", "confidence", "averages", "quantity", "units",
                "h5_frf", "h5_freq", "h5_dofs", "common_lines", "robust", "bootstrap", "noise", "covariance",
                "max_rel_ci", "calibration", "type_b", "bands", "joint", "joint_matrix", "decision_rule",
-               "force_noise", "window"}
+               "force_noise", "window", "meta"}
 DATASET_KEYS = OPTION_KEYS | {"name", "connected", "free", "expect", "master_curve"}
 MASTER_KEYS = {"file", "connection", "range", "tolerance", "tolerance_db", "eta_tolerance", "max_rel_ci", "unit"}
 
@@ -390,4 +392,27 @@ def _options(table: dict[str, Any], base: IdentifyOptions, text: str, line: int,
                 except ValueError as exc:
                     raise InputError(f"line {kline}: {where}: {exc}", p) from None
             changes[key] = tuple(lims)
+        elif key == "meta":
+            changes[key] = merged(base.meta, _meta_table(value, bad))
     return replace(base, **changes)
+
+
+def _meta_table(value: Any, bad: Callable[[str], InputError]) -> tuple[tuple[str, str], ...]:
+    """A ``[dataset.meta]`` / ``[defaults.meta]`` table: keys as for ``--meta``, values text, numbers or
+    booleans (kept as text: ``preload_kN = 12.5`` → ``"12.5"``)."""
+    if not isinstance(value, dict):
+        raise bad("a table of key = value (e.g. [dataset.meta] serial = \"SN-0042\")")
+    out = []
+    for k, v in value.items():
+        if isinstance(v, bool):
+            text = "true" if v else "false"
+        elif isinstance(v, int | float | str):
+            text = str(v)
+        else:
+            raise bad("a table whose values are text, numbers or true/false")
+        try:
+            check_pair(k, text, f"meta key {k!r}")
+        except ValueError as exc:
+            raise bad(f"a table of valid keys and one-line values ({exc})") from None
+        out.append((k, text))
+    return tuple(out)

@@ -228,6 +228,10 @@ def identify_options(fn: Callable[..., Any]) -> Callable[..., Any]:
         click.option("--force", is_flag=True, help="Go on where frfid would refuse: identify states that look "
                                                    "swapped (exit 0), replace an existing target even if it does "
                                                    "not look like a previous frfid output."),
+        click.option("--meta", "meta", multiple=True, metavar="KEY=VALUE",
+                     help="Test metadata for every output (part, serial, rig, operator, preload, temperature…; "
+                          "e.g. --meta serial=SN-0042); repeatable. The files' own (UFF header, HDF5 "
+                          "attributes) is added."),
         click.option("--bands", metavar="third-octave|octave|EDGES",
                      help="Also estimate k, η, |k| and L_k per band: third-octave, octave, a comma list of band "
                           "edges in Hz, or a file of edges."),
@@ -242,6 +246,7 @@ def options_from(kw: dict[str, Any]) -> Any:
     :func:`identify_options`: each flag's value goes to the field of the same name (``--no-robust`` to
     ``robust``), parsed where the command line spells it as text (bands ``FMIN:FMAX``, node lists, checks)."""
     from frfid.checks import parse_expectation, parse_max_rel_ci
+    from frfid.meta import parse_meta
     from frfid.pipeline import IdentifyOptions
 
     convert: dict[str, Callable[[Any], Any]] = {
@@ -256,6 +261,7 @@ def options_from(kw: dict[str, Any]) -> Any:
         "repeat_free": tuple,
         "force_noise": lambda v: None if v is None else _force_noise(v),
         "window": lambda v: None if v is None else _window(v),
+        "meta": parse_meta,
     }
     values: dict[str, Any] = {}
     try:
@@ -438,7 +444,8 @@ def _check_outputs(targets: list[tuple[str, str | None, str]], inputs: tuple[str
 @click.option("--plot", "plot_path", metavar="PATH", help="Plot k(ω), d(ω), weights and estimates: PNG, SVG or PDF "
                                                           "from the extension (needs the 'plot' extra: "
                                                           "matplotlib).")
-@click.option("--plot-log", is_flag=True, help="Logarithmic frequency axis in the plot.")
+@click.option("--plot-log", is_flag=True, help="Logarithmic frequency axis in the plot (band results are drawn "
+                                                "on one by default).")
 @click.option("--html", "html_path", metavar="PATH", help="Write a self-contained HTML test report here (inputs "
                                                         "with sha256, settings, results, warnings, data quality, "
                                                         "the plot when matplotlib is installed; '-' for stdout).")
@@ -613,7 +620,10 @@ def _line_parser(base: dict[str, Any]) -> Callable[[list[str]], tuple[list[str],
             files = list(ctx.params["files"])
             if not given:
                 return files, None
-            return files, options_from({**base, **{k: ctx.params[k] for k in given}})
+            line = {k: ctx.params[k] for k in given}
+            if "meta" in line:  # metadata adds to the command line's (a key on both: the line's value)
+                line["meta"] = (*base.get("meta", ()), *line["meta"])
+            return files, options_from({**base, **line})
         except click.UsageError as exc:
             raise ValueError(exc.format_message()) from None
 

@@ -85,6 +85,11 @@ class FRFData:
         Repeated measurements of the same pairs (repeated runs or impacts): every record's FRFs in SI units and the
         same quantity, ``(R, n_lines, n_resp, n_ref)``, NaN where ``values`` is; ``values`` holds their mean. None:
         one measurement.
+    metadata
+        What the file says about the test, as text (key → value): a UFF file's header (dataset 151: model,
+        description, program, dates) and the ID lines its FRF records share, an HDF5 file's root attributes
+        (:mod:`frfid.io.uff.meta`, :mod:`frfid.io.h5meta`). Reports carry it under ``inputs`` for
+        traceability; nothing is computed from it.
 
     Notes
     -----
@@ -110,6 +115,7 @@ class FRFData:
     window: str | None = None
     window_tau: float | None = None
     records: np.ndarray | None = None
+    metadata: dict[str, str] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         self.frequency = np.asarray(self.frequency, dtype=np.float64)

@@ -100,11 +100,83 @@ def _inputs(report: dict[str, Any]) -> str:
                                      rows, raw=True)
 
 
+SETTING_LABELS = {
+    "connections_requested": "connections requested", "joints_requested": "joints requested",
+    "joint_matrix": "joint matrix", "in_situ": "in situ (no free state)", "side_a": "in-situ side A nodes",
+    "side_b": "in-situ side B nodes", "model": "parameter model", "band_hz": "frequency band [Hz]",
+    "exclude_hz": "excluded bands [Hz]", "bands": "per-band estimates", "confidence": "confidence level",
+    "noise_requested": "noise model requested", "noise_model": "noise model used", "averages": "averages (given)",
+    "repeat": "repeated runs, connected", "repeat_free": "repeated runs, free",
+    "covariance": "interval covariance", "robust": "robust fit (Huber)", "bootstrap": "bootstrap replicates",
+    "force_noise": "force-noise ratio (given)", "window": "analysis window (given)",
+    "uncertainty_budget": "declared uncertainty budget", "decision_rule": "decision rule",
+    "quantity_override": "quantity (given)", "units": "report units", "common_lines": "common lines only",
+    "dofs": "DOFs used", "geometry": "geometry files", "virtual_points": "virtual points",
+    "length_unit": "length unit (given)", "noise.scale": "noise scale (fit / model)",
+    "noise.n_eff": "effective independent lines",
+}
+"""Human labels of the report's ``settings`` keys (and of ``noise``'s) for the HTML settings table; a key not
+listed is shown with its underscores as spaces."""
+
+
+def _setting_value(v: Any) -> Any:
+    if v is None:
+        return "not given"
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, list) and not v:
+        return "none"
+    return v
+
+
 def _settings(report: dict[str, Any]) -> str:
-    rows = [[k, v] for k, v in report.get("settings", {}).items()]
-    noise = report.get("noise") or {}
-    rows += [[f"noise {k}", v] for k, v in noise.items()]
+    """The run's settings with human labels, each once (the noise model in use is in the settings already)."""
+    settings = report.get("settings", {})
+    rows = [[SETTING_LABELS.get(k, k.replace("_", " ")), _setting_value(v)] for k, v in settings.items()]
+    noise = {k: v for k, v in (report.get("noise") or {}).items() if k != "model" or "noise_model" not in settings}
+    rows += [[SETTING_LABELS.get(f"noise.{k}", f"noise {k.replace('_', ' ')}"), _setting_value(v)]
+             for k, v in noise.items()]
     return "<h2>Settings</h2>" + table(["setting", "value"], rows)
+
+
+def _test(report: dict[str, Any]) -> str:
+    """What the test is (:func:`frfid.meta.trace_items`): the user's metadata, then what the files say; the
+    hashes are in the inputs table."""
+    from frfid.meta import trace_items
+
+    items = [(k, v) for k, v in trace_items(report) if not k.startswith("input.") and k != "frfid.version"]
+    if not items:
+        return ""
+    rows = [[k.removeprefix("meta."), v] for k, v in items]
+    return "<h2>Test</h2>" + table(["item", "value"], rows)
+
+
+def _joints(report: dict[str, Any]) -> str:
+    """Each joint's stiffness and damping matrices (rows and columns its directions), values with their interval
+    half-width, units per entry."""
+    from frfid.numfmt import format_estimate
+
+    out = []
+    for j in report.get("joints") or []:
+        dirs = j.get("directions") or []
+        cells = {(e["row"], e["col"]): e for e in j.get("entries", [])}
+        for key, title in (("stiffness", "K (stiffness)"), ("damping", "C (damping)")):
+            rows = []
+            for r in dirs:
+                row = [f"<th>{escape(r)}</th>"]
+                for c in dirs:
+                    e = cells.get((r, c)) or cells.get((c, r))
+                    p = (e or {}).get(key)
+                    if not p or p.get("value") is None:
+                        row.append("<td>—</td>")
+                        continue
+                    lo, hi = p.get("ci") or [None, None]
+                    half = (hi - lo) / 2 if lo is not None and hi is not None else None
+                    row.append(f'<td class="num">{escape(format_estimate(p["value"], half, p.get("unit", "")))}</td>')
+                rows.append(row)
+            out.append(f"<h3>Joint {escape(j['name'])}: {title}, {escape(j.get('matrix', ''))} matrix</h3>"
+                       + table(["", *dirs], rows, raw=True))
+    return ("<h2>Joints</h2>" + "".join(out)) if out else ""
 
 
 def _results(report: dict[str, Any]) -> str:
@@ -168,6 +240,19 @@ def _checks(report: dict[str, Any]) -> str:
                + (f"<p>Decision rule: {escape(rule)} (docs/checks.md).</p>" if rule else ""))
     return "<h2>Checks</h2>" + verdict + table(["connection", "parameter", "check", "expected", "value",
                                                "verdict", "message"], rows, raw=True)
+
+
+def _corridors(report: dict[str, Any]) -> str:
+    """The master-curve checks as charts: band values against the corridor (:mod:`frfid.corridor`)."""
+    from frfid.corridor import CAPTION, corridor_items, corridor_svg
+
+    groups = corridor_items(report.get("checks", {}).get("items", []))
+    if not groups:
+        return ""
+    units = (report.get("bands") or {}).get("units") or {}
+    charts = [f"<figure>{corridor_svg(g, f'{conn}: {param.replace(chr(95), chr(32))}', units.get(param, ''))}"
+              f"<figcaption>{escape(CAPTION)}</figcaption></figure>" for (conn, param), g in groups.items()]
+    return "<h3>Master curve</h3>" + "".join(charts)
 
 
 def _warnings(report: dict[str, Any]) -> str:
@@ -285,8 +370,9 @@ def report_sections(report: dict[str, Any], svg: str | None = None, plot_note: s
     """The body sections of one identification (without the page around them)."""
     bands = _bands(report)
     lead = [bands, _results(report)] if bands else [_results(report)]  # band values answer the constant's trend
-    return "".join([_diagnosis(report), *lead, _checks(report), _warnings(report), _inputs(report),
-                    _settings(report), _quality(report), _plot(svg, plot_note)])
+    return "".join([_test(report), _diagnosis(report), *lead, _joints(report), _checks(report), _corridors(report),
+                    _warnings(report),
+                    _inputs(report), _settings(report), _quality(report), _plot(svg, plot_note)])
 
 
 def _diagnosis(report: dict[str, Any]) -> str:

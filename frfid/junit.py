@@ -9,6 +9,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from frfid.display import printable
+from frfid.meta import trace_items
 from frfid.terminal import item_label, messages
 
 FAILURE_TYPES = {"fail": "ExpectationFailed", "inconclusive": "Inconclusive", "not determined": "NotDetermined",
@@ -23,6 +24,15 @@ def _system_out(case: ET.Element, lines: Sequence[str]) -> None:
 
 
 _NOT_XML = re.compile("[\ud800-\udfff\ufffe\uffff]")
+
+
+def _properties(suite: ET.Element, items: Sequence[tuple[str, str]]) -> None:
+    """The dataset's traceability (:func:`frfid.meta.trace_items`: test metadata, frfid version, input hashes,
+    what the files say) as the suite's ``properties``, which JUnit puts before the test cases."""
+    if items:
+        props = ET.SubElement(suite, "properties")
+        for name, value in items:
+            ET.SubElement(props, "property", name=_x(name), value=_x(value))
 
 
 def _x(text: object) -> str:
@@ -76,6 +86,8 @@ def junit_xml(outcomes: Sequence[dict[str, Any]], suite: str = "frfid check") ->
                 cases.append(case)
         counts = {"tests": str(len(cases)), "failures": str(failures), "errors": str(errors), "skipped": "0"}
         ts = ET.Element("testsuite", name=name, **counts, time="0")
+        if out.get("report"):
+            _properties(ts, trace_items(out["report"]))
         ts.extend(cases)
         _system_out(ts, notes)
         suites.append(ts)

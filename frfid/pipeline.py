@@ -77,6 +77,10 @@ class IdentifyOptions(Options):
     force
         Go on where frfid would refuse: states whose every significant stiffness and damping is negative (swapped
         files) are identified and the run exits 0; the CLI also replaces outputs that do not look like frfid's.
+    meta
+        Test metadata (part, serial number, rig, operator, preload, temperature, …) as ``(key, value)`` text
+        pairs, in the order given (:func:`frfid.meta.parse_meta`): the report's ``meta`` section, every output's
+        header. Nothing is computed from it.
     repeat, repeat_free
         Files of further runs of the connected state's measurement and of the free state's (each matched to the
         free file with its DOFs): the runs' mean is identified, their scatter is the noise
@@ -105,6 +109,7 @@ class IdentifyOptions(Options):
     force: bool = False
     repeat: tuple[str, ...] = ()
     repeat_free: tuple[str, ...] = ()
+    meta: tuple[tuple[str, str], ...] = ()
 
     def read_files(self) -> tuple[str, ...]:
         """Every file these options make a run read besides its FRF files: a ``bands`` file of edges, geometry
@@ -168,6 +173,20 @@ class Run:
     def to_dict(self) -> dict[str, Any]:
         """The JSON report, as ``frfid identify -o`` writes it (a nested dict of JSON types)."""
         return self.report
+
+    def to_records(self, table: str = "parameters") -> list[dict[str, Any]]:
+        """A tidy table as a list of flat dicts (:mod:`frfid.records`): ``"parameters"`` (one row per
+        connection and parameter), ``"bands"`` (per connection, band and quantity) or ``"lines"`` (per line and
+        connection); values in the report's units, each row with its ``unit`` and the run's ``meta.*``."""
+        from frfid.records import records
+
+        return records(self, table)
+
+    def to_dataframe(self, table: str = "parameters") -> Any:
+        """:meth:`to_records` as a pandas DataFrame (needs pandas, which frfid does not require)."""
+        from frfid.records import dataframe
+
+        return dataframe(self, table)
 
 
 def read_state(path: str | os.PathLike[str], options: IdentifyOptions) -> FRFData:
@@ -289,7 +308,8 @@ def _describe_input(path: str | os.PathLike[str], data: FRFData) -> dict[str, An
     from frfid.report import sha256
 
     return {"path": path_text(path), "sha256": sha256(path), "format": data.format, "quantity": data.quantity,
-            "units": data.units.as_dict(), "lines": data.n_lines, "dofs": [d.name for d in data.dofs]}
+            "units": data.units.as_dict(), "lines": data.n_lines, "dofs": [d.name for d in data.dofs],
+            "meta": dict(data.metadata)}
 
 
 def identify_files(connected: str | os.PathLike[str], free: Sequence[str | os.PathLike[str]],
@@ -360,7 +380,7 @@ def identify_files(connected: str | os.PathLike[str], free: Sequence[str | os.Pa
     inputs = {"connected": _describe_input(connected, conn_data),
               "free": [_describe_input(p, d) for p, d in zip(free, free_data, strict=True)]}
     notices = [*input_notices, *([unit_notice] if unit_notice else [])]
-    report = build_report(result, inputs, options.settings(), units, notices)
+    report = build_report(result, inputs, options.settings(), units, notices, meta=dict(options.meta))
     from frfid.quality import assess
     from frfid.report import _clean
 

@@ -42,12 +42,14 @@ def require_matplotlib(what: str = "--plot") -> None:
 
 
 def plot_run(run: Any, path: str | os.PathLike[str], fmt: str = "png", *,
-             frequency_range: tuple[float, float] | None = None, log_x: bool = False, raster: bool = False,
+             frequency_range: tuple[float, float] | None = None, log_x: bool | None = None, raster: bool = False,
              dpi: float = 110, max_connections: int | None = None) -> None:
     """Plot a :class:`frfid.pipeline.Run` to ``path`` (``fmt`` png, svg or pdf).
 
     ``frequency_range`` ``(fmin, fmax)`` Hz shows only those lines (a zoom; the estimate is the run's);
-    ``log_x``: logarithmic frequency axis; ``raster``: in SVG or PDF, the per-line markers and stripes as one
+    ``log_x``: logarithmic frequency axis (None: linear for per-line results, logarithmic for bands); y axes are
+    in the unit their title names (:func:`frfid.numfmt.choose_scale`: ``kN/m``, never N/m with a ×10⁶ offset);
+    ``raster``: in SVG or PDF, the per-line markers and stripes as one
     image per panel (:func:`rasterize`); ``dpi``: of the PNG, or of those images; ``max_connections``: draw
     only the first that many connections (the title says so). A run with per-band estimates is drawn by
     :func:`plot_bands`.
@@ -61,7 +63,7 @@ def plot_run(run: Any, path: str | os.PathLike[str], fmt: str = "png", *,
     import matplotlib.pyplot as plt
     import numpy as np
 
-    from frfid.numfmt import format_estimate
+    from frfid.numfmt import choose_scale, column_label, format_estimate
 
     res, units = run.result, run.units
     pl = res.per_line
@@ -96,6 +98,13 @@ def plot_run(run: Any, path: str | os.PathLike[str], fmt: str = "png", *,
                 v, lo, hi = (est.value / factor, est.ci[0] / factor, est.ci[1] / factor)
                 half = (hi - lo) / 2 if np.isfinite(hi - lo) else None
                 title += f" = {format_estimate(v, half, unit)}"  # rounded as in the terminal table
+                scale = choose_scale(unit, [v, half])  # the axis in the title's unit (kN/m, not N/m ×10⁶)
+            else:
+                scale = choose_scale(unit, [float(np.nanmedian(np.abs(y)))] if np.isfinite(y).any() else [])
+            y = y / scale.factor
+            if v is not None:
+                v, lo, hi = v / scale.factor, lo / scale.factor, hi / scale.factor
+            unit = scale.unit
             if ok.any():
                 span = _limits(y[ok], w[ok], v, lo, hi)
             else:  # no used line in view (a zoom on excluded lines): show the bulk of what is there
@@ -124,7 +133,8 @@ def plot_run(run: Any, path: str | os.PathLike[str], fmt: str = "png", *,
                 ax.set_ylim(*span)
             if frequency_range is not None:
                 ax.set_xlim(*frequency_range)
-            ax.set_ylabel(f"{label} [{unit}]")
+            ax.set_ylabel(column_label(label, unit))
+            ax.ticklabel_format(axis="y", useOffset=False)
             ax.set_title(title, fontsize=9)
             ax.grid(alpha=0.3)
     _frf_overlay(axes[n:].ravel(), res, legend, frequency_range)
@@ -258,8 +268,11 @@ def _runs(mask: Any) -> list[tuple[int, int]]:
     return list(zip(np.nonzero(d == 1)[0].tolist(), np.nonzero(d == -1)[0].tolist(), strict=True))
 
 
-HTML_PLOT_BYTES = 1_800_000
-"""The most the plot of an HTML report may take (the page stays under 2 MB with its tables)."""
+HTML_PLOT_BYTES = 320_000
+"""The most the plot of an HTML report of one or two connections may take: the page, with its tables, stays under
+400 kB (a test lab mails it and files it). Each further connection drawn adds :data:`HTML_PLOT_BYTES_MORE`."""
+HTML_PLOT_BYTES_MORE = 150_000
+"""Plot bytes allowed per connection drawn beyond two (8 connections: 1.2 MB)."""
 HTML_CONNECTIONS = 8
 """The most connections the plot of an HTML report draws (16 or 24 panels); every number is in its tables."""
 PANEL_BYTES = (16_000, 15.6)
@@ -268,11 +281,11 @@ PNG). Measured: 8 DOFs × 4,096 noisy lines at 110 dpi 205 kB a panel; 24 DOFs �
 33 kB at 30 dpi."""
 
 
-def svg_text(run: Any, max_bytes: int = HTML_PLOT_BYTES) -> str:
+def svg_text(run: Any, max_bytes: int | None = None) -> str:
     """The plot of :func:`plot_run` as SVG text, deterministic (fixed ids, no date) and with text as paths (no
     fonts needed to show it), bounded for a web page: what grows with the lines is drawn as one image per panel
     (:func:`rasterize`), at most :data:`HTML_CONNECTIONS` connections, at a resolution that keeps the whole under
-    ``max_bytes``.
+    ``max_bytes`` (default: :data:`HTML_PLOT_BYTES`, more for more connections).
 
     Notes
     -----
@@ -286,6 +299,8 @@ def svg_text(run: Any, max_bytes: int = HTML_PLOT_BYTES) -> str:
     import matplotlib
 
     n = min(max(1, len(run.result.connections)), HTML_CONNECTIONS)
+    if max_bytes is None:
+        max_bytes = HTML_PLOT_BYTES + HTML_PLOT_BYTES_MORE * max(0, n - 2)
     panels = n * (3 if run.result.bands is not None else 2)
     fixed, per_dpi2 = PANEL_BYTES
     dpi = min(110.0, max((max_bytes / panels - fixed) / per_dpi2, 400.0) ** 0.5)
@@ -328,7 +343,7 @@ def _shown(n: int, total: int) -> str:
 BAND_STATUS_COLOURS = {"ok": "C0", "misfit": "C1", "weakly_determined": "C7"}
 
 
-def plot_bands(run: Any, path: str | os.PathLike[str], fmt: str = "png", *, log_x: bool = False,
+def plot_bands(run: Any, path: str | os.PathLike[str], fmt: str = "png", *, log_x: bool | None = None,
                raster: bool = False, dpi: float = 110, max_connections: int | None = None) -> None:
     """Per-band estimates, one row per connection: storage stiffness Re k over the per-line estimates, the level
     L_k = 20 log10(|k| / 1 N/m) dB, and the loss factor η over the per-line values. Each band is a box spanning
@@ -341,6 +356,8 @@ def plot_bands(run: Any, path: str | os.PathLike[str], fmt: str = "png", *, log_
     import matplotlib.pyplot as plt
     import numpy as np
     from matplotlib.patches import Rectangle
+
+    from frfid.numfmt import choose_scale, column_label
 
     res, units = run.result, run.units
     pl = res.per_line
@@ -361,10 +378,12 @@ def plot_bands(run: Any, path: str | os.PathLike[str], fmt: str = "png", *, log_
     for j, cr in enumerate(drawn):
         rows = res.bands.estimates[cr.name]
         est = [b for b in rows if b.parameters]
-        k_line = pl.stiffness[:, j] / units.factor
+        k_scale = choose_scale(units.stiffness, [abs(b.parameters["stiffness"].value) / units.factor for b in est])
+        k_fac = units.factor * k_scale.factor  # SI → the axis's unit (kN/m rather than N/m ×10⁶)
+        k_line = pl.stiffness[:, j] / k_fac
         with np.errstate(divide="ignore", invalid="ignore"):
             eta_line = 2 * np.pi * f * pl.damping[:, j] / pl.stiffness[:, j]
-        panels = (("stiffness", f"Re k [{units.stiffness}]", k_line, units.factor),
+        panels = (("stiffness", column_label("Re k", k_scale.unit), k_line, k_fac),
                   ("level", "L_k [dB re 1 N/m]", None, 1.0),
                   ("loss_factor", "loss factor η", eta_line, 1.0))
         for col, (key, label, line_vals, fac) in enumerate(panels):
@@ -390,7 +409,7 @@ def plot_bands(run: Any, path: str | os.PathLike[str], fmt: str = "png", *, log_
                 p = cr.parameters
                 fg = np.geomspace(max(f[used].min(), 1e-3), f[used].max(), 300)
                 kg = zener(2 * np.pi * fg, p["k0"].value, p["k_inf"].value, p["tau"].value, p["alpha"].value)
-                yg = {"stiffness": kg.real / units.factor, "loss_factor": kg.imag / kg.real,
+                yg = {"stiffness": kg.real / k_fac, "loss_factor": kg.imag / kg.real,
                       "level": 20 * np.log10(np.abs(kg))}[key]
                 (legend["fractional model"],) = ax.plot(fg, yg, color="k", lw=1.2, zorder=4)
             finite = centre[np.isfinite(centre)]
@@ -409,12 +428,13 @@ def plot_bands(run: Any, path: str | os.PathLike[str], fmt: str = "png", *, log_
                     [b.band.centre for b in few], [y0] * len(few), marker="x", color="0.3", s=14, clip_on=False,
                     zorder=5)
             ax.set_ylabel(label)
+            ax.ticklabel_format(axis="y", useOffset=False)
             ax.set_title(f"{cr.connection.name}: {label.split(' [')[0]} per {res.bands.kind} band", fontsize=9)
             ax.grid(alpha=0.3, which="both")
-            if log_x:
+            if log_x is not False:  # bands are spaced in proportion: a log axis by default
                 ax.set_xscale("log")
     _frf_overlay(axes[n:].ravel(), res, legend, None)
-    if log_x:
+    if log_x is not False:
         for ax in axes[n:].ravel():
             ax.set_xscale("log")
     for ax in axes[-1]:

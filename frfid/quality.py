@@ -105,28 +105,42 @@ def reciprocity_summary(data: FRFData) -> list[dict[str, Any]]:
 
 
 def noise_floor(data: FRFData) -> list[dict[str, Any]]:
-    """Per response channel: ``channel``, ``floor`` (file units), ``floor_si``, ``relative`` (to the median |H|)
-    and ``near_floor`` (share of measured FRF values within :data:`FLOOR_MARGIN` × the floor).
+    """Per response channel: ``channel``, ``floor`` in the channel's own file unit ``unit`` (``m/s^2/N``;
+    ``rad/s^2/N`` at a rotation, ``m/s^2/(N·m)`` over moment excitations), ``floor_si``, ``relative`` (to the
+    median |H|) and ``near_floor`` (share of measured FRF values within :data:`FLOOR_MARGIN` × the floor).
 
-    Needs at least 3 lines; an empty list otherwise.
+    A channel excited by forces and by moments (a rotation measured or a virtual point) has one entry per kind
+    of excitation (``excitation``: ``force`` or ``moment``): their FRFs are in different units. Needs at least 3
+    lines; an empty list otherwise.
     """
+    from frfid.dofunits import dof_kind, entry_factor, entry_label
+
     v = data.values
     if v.shape[0] < 3:
         return []
-    to_file = 1.0 / data.units.to_si if data.units.known and data.units.to_si else 1.0
     measured = data.measured
+    ref_kinds = np.array([dof_kind(d) for d in data.references])
+    kinds = [k for k in ("translation", "rotation") if (ref_kinds == k).any()]
     out = []
     for i, dof in enumerate(data.responses):  # one channel at a time: temporaries of one row of the matrix
-        cols = measured[i]
-        if not cols.any():
-            continue
-        h = v[:, i, cols]
-        sigma = float(np.median(np.abs(h[:-2] - 2.0 * h[1:-1] + h[2:]))) / _ROUGHNESS
-        mag = np.abs(h)
-        med = float(np.median(mag))
-        out.append({"channel": dof.name, "floor": sigma * to_file, "floor_si": sigma,
-                    "relative": sigma / med if med > 0 else None,
-                    "near_floor": float(np.mean(mag < FLOOR_MARGIN * sigma))})
+        for kind in kinds:
+            cols = measured[i] & (ref_kinds == kind)
+            if not cols.any():
+                continue
+            h = v[:, i, cols]
+            sigma = float(np.median(np.abs(h[:-2] - 2.0 * h[1:-1] + h[2:]))) / _ROUGHNESS
+            mag = np.abs(h)
+            med = float(np.median(mag))
+            # values are SI when the file's units are known (as the file's, factor 1, when they are not)
+            factor = entry_factor(data.units, dof_kind(dof), kind, data.quantity) if data.units.known else None
+            entry = {"channel": dof.name, "floor": sigma / factor if factor else sigma, "floor_si": sigma,
+                     "unit": entry_label(data.units, dof_kind(dof), kind, data.quantity) if factor
+                     else _file_unit(data),
+                     "relative": sigma / med if med > 0 else None,
+                     "near_floor": float(np.mean(mag < FLOOR_MARGIN * sigma))}
+            if len(kinds) > 1:
+                entry["excitation"] = "moment" if kind == "rotation" else "force"
+            out.append(entry)
     return out
 
 
@@ -304,7 +318,8 @@ def summary_lines(q: dict[str, Any], limit: int | None = None) -> list[tuple[str
     shown, note = _worst(q["noise_floor"], "relative", limit, "channels")
     for n in shown:
         rel = "" if n["relative"] is None else f" ({_pct(n['relative'])} of the median |H|)"
-        rows.append((f"noise floor {n['channel']}", f"{n['floor']:.2g} {q['noise_floor_unit']}{rel}, "
+        label = f"noise floor {n['channel']}" + (f" ({n['excitation']} excitation)" if "excitation" in n else "")
+        rows.append((label, f"{n['floor']:.2g} {n.get('unit', q['noise_floor_unit'])}{rel}, "
                                                     f"{_pct(n['near_floor'])} of values within "
                                                     f"{FLOOR_MARGIN:g}× of it"))
     if note:

@@ -132,7 +132,7 @@ def _clean(x: Any) -> Any:
 
 
 def build_report(result: Result, inputs: dict[str, Any], settings: dict[str, Any], units: ReportUnits,
-                 notices: list[str] | None = None) -> dict[str, Any]:
+                 notices: list[str] | None = None, meta: dict[str, str] | None = None) -> dict[str, Any]:
     """Assemble the ``frfid.report/2`` dictionary from an engine result (values scaled to ``units``).
 
     Parameters
@@ -147,6 +147,9 @@ def build_report(result: Result, inputs: dict[str, Any], settings: dict[str, Any
         Units to report in.
     notices
         Extra notices (readers, unit choice).
+    meta
+        The test's metadata as the user gave it (``--meta``, a check file's ``[dataset.meta]``): the report's
+        ``meta`` section, key → text; what the files say is in each input's ``meta``.
     """
     full = result.to_dict(per_line=False)
     conns = []
@@ -187,6 +190,7 @@ def build_report(result: Result, inputs: dict[str, Any], settings: dict[str, Any
     report = {
         "schema": SCHEMA,
         "frfid_version": __version__,
+        "meta": dict(meta or {}),
         "inputs": inputs,
         "settings": settings,
         "units": units.as_dict(),
@@ -398,13 +402,19 @@ def run_warnings(report: dict[str, Any]) -> list[str]:
 
 
 def summary_csv(report: dict[str, Any], dataset: str | None = None) -> str:
-    """Summary table as CSV: one row per connection and parameter, columns :data:`SUMMARY_COLUMNS`."""
+    """Summary table as CSV: one row per connection and parameter, columns :data:`SUMMARY_COLUMNS`, then one
+    column per traceability item (:func:`frfid.meta.trace_items`: ``meta.serial``…, ``frfid.version``,
+    ``input.connected.sha256``…, ``file.connected.uff.description``…) repeated on every row, so that rows
+    concatenated from many runs still say which test each came from."""
     import csv
 
+    from frfid.meta import trace_items
+
+    trace = trace_items(report)
     out = io.StringIO()
     w = csv.writer(out, lineterminator="\n")
-    w.writerow(SUMMARY_COLUMNS)
-    w.writerows(summary_rows(report, dataset))
+    w.writerow([*SUMMARY_COLUMNS, *(name for name, _ in trace)])
+    w.writerows([*row, *(value for _, value in trace)] for row in summary_rows(report, dataset))
     return out.getvalue()
 
 

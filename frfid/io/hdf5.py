@@ -37,6 +37,7 @@ from frfid.io.h5common import attr_text as _attr_text
 from frfid.io.h5common import reason as _reason
 from frfid.io.h5common import shape_text as _shape_text
 from frfid.io.h5guard import attribute, check_dataset, check_type, object_name
+from frfid.io.h5meta import root_metadata
 from frfid.io.output import commit, file_factors
 from frfid.units import (
     FREQUENCY_UNITS_KNOWN,
@@ -746,7 +747,8 @@ class NamedDatasetReader:
         values.real = file_values.real * factor
         values.imag = file_values.imag * factor
         return FRFData(f, values, tuple(responses), tuple(references), quantity, units, coherence, self.path,
-                       fmt or self.format_name, self.notices, averages)
+                       fmt or self.format_name, self.notices, averages,
+                       metadata=root_metadata(self.f, self.path, self.notices))
 
     # ------------------------------------------------------------------ frfid's own layout
     def read_layout(self) -> FRFData:

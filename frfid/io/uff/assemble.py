@@ -15,6 +15,7 @@ from frfid.frf import GRID_RTOL, FRFData, check_quantity
 from frfid.io.source import read_bytes
 from frfid.io.uff.bridge import _block_bytes, _pyuff_parse, _PyuffFailure, _read_58
 from frfid.io.uff.codes import COHERENCE_TYPE, FRF_TYPE, FUNCTION_TYPES, function_type_name
+from frfid.io.uff.meta import uff_metadata
 from frfid.io.uff.records import _Record, _record, _unit_system, _UnitSystem, _window
 from frfid.io.uff.scan import _Block, _check_binary_header, _header58, _scan
 from frfid.units import FRFUnit, Units, make_units, parse_frf_unit, parse_unit, response_unit
@@ -257,6 +258,7 @@ def read_uff(path: str | os.PathLike[str], *, quantity: str | None = None) -> FR
     cohs: list[_Record] = []
     function_types: Counter[str] = Counter()
     qualifiers: dict | None = None  # the dataset 1858 in force (it qualifies the 58s after it)
+    id_lines: list[list[str]] = []
     for b in blocks:
         if b.type == 1858:
             qualifiers = _qualifiers(raw, b, notices)
@@ -275,6 +277,8 @@ def read_uff(path: str | os.PathLike[str], *, quantity: str | None = None) -> FR
         if qualifiers is not None and int(qualifiers.get("measurement_run", 0) or 0) > 0:
             rec.run = int(qualifiers["measurement_run"])
         (frfs if b.func_type == FRF_TYPE else cohs).append(rec)
+        if b.func_type == FRF_TYPE:
+            id_lines.append(hdr.id_lines)
     for r in sorted(frfs[1:] + cohs, key=lambda r: r.number):
         _check_grid(r, frfs[0], source)
     _note_ignored(blocks, function_types, frfs, notices)
@@ -311,7 +315,8 @@ def read_uff(path: str | os.PathLike[str], *, quantity: str | None = None) -> FR
         notices.append("node 0 with direction 0 (scalar, unnamed point) in record 6: DOF named 0S")
     return FRFData(frfs[0].x, values, responses, references, q, units, coherence, source,
                    "uff58b" if True in binary else "uff58", notices, _averages_of(frfs, notices),
-                   dict(function_types), window=window, window_tau=tau, records=records)
+                   dict(function_types), window=window, window_tau=tau, records=records,
+                   metadata=uff_metadata(raw, blocks, id_lines))
 
 
 def _qualifiers(raw: bytes, block: _Block, notices: list[str]) -> dict | None:
