@@ -633,3 +633,67 @@ def make_units(response: str, force: str, quantity: str) -> Units:
         return Units(response or "unknown", force or "unknown", None, 1.0, False)
     rfac, length = parsed
     return Units(response, force, length, rfac / fac, True)
+
+
+# ---------------------------------------------------------------------------------------------------- FE unit systems
+@dataclass(frozen=True)
+class UnitSystem:
+    """A consistent units system of an FE or multibody model (the one a Nastran deck is written in).
+
+    Attributes
+    ----------
+    name
+        As the user names it (``SI``, ``mm-t-s``, ``in-lbf-s``).
+    length, force
+        Table symbols of its length and force units; angles are in rad and times in s in every system.
+    mass
+        Name of its (derived) mass unit, force·s²/length (``kg``, ``t``, ``lbf·s²/in``), for the header only.
+    """
+
+    name: str
+    length: str
+    force: str
+    mass: str
+
+    def factor(self, dims: Dims) -> float:
+        """Multiply an SI value of dimensions ``dims`` (over :data:`BASE_KINDS`) by this to get it in this
+        system; a mass dimension counts as force·s²/length."""
+        length, _angle, force, _time, mass = dims
+        length, force = length - mass, force + mass  # kg = N·s²/m
+        return 1.0 / (_BY_SYMBOL[self.length].si ** length * _BY_SYMBOL[self.force].si ** force)
+
+    def label(self, dims: Dims) -> str:
+        """The unit of dimensions ``dims`` in this system, written ``N/mm``, ``N·mm/rad``, ``lbf·s/in``,
+        ``N/rad``, ``1`` (a mass: :attr:`mass`)."""
+        if dims == KIND_DIMS["mass"]:
+            return self.mass
+        length, angle, force, time, mass = dims
+        length, force, time = length - mass, force + mass, time + 2 * mass
+        top = [(self.force, force), (self.length, length), ("s", time), ("rad", angle)]
+        num = [s if p == 1 else f"{s}^{p}" for s, p in top if p > 0]
+        den = [s if p == -1 else f"{s}^{-p}" for s, p in top if p < 0]
+        text = "·".join(num) or "1"
+        return text + ("/" + "/".join(den) if den else "")
+
+
+UNIT_SYSTEMS: dict[str, UnitSystem] = {
+    "SI": UnitSystem("SI", "m", "N", "kg"),
+    "mm-t-s": UnitSystem("mm-t-s", "mm", "N", "t"),
+    "in-lbf-s": UnitSystem("in-lbf-s", "in", "lbf", "lbf·s²/in"),
+}
+"""The units systems an export can be written in: stiffness N/m, N/mm or lbf/in (1 lbf/in = 175.126835 N/m);
+rotational stiffness N·m/rad, N·mm/rad or lbf·in/rad; damping N·s/m, N·s/mm or lbf·s/in."""
+
+
+def unit_system(name: str) -> UnitSystem:
+    """The units system named ``name`` (case-insensitive: ``si``, ``MM-T-S``).
+
+    Raises
+    ------
+    ValueError
+        For a name not in :data:`UNIT_SYSTEMS` (the message lists them).
+    """
+    for key, system in UNIT_SYSTEMS.items():
+        if key.casefold() == str(name).strip().casefold():
+            return system
+    raise ValueError(f"unknown units system {name!r} (expected {', '.join(UNIT_SYSTEMS)})")
