@@ -37,7 +37,7 @@ from frfid.errors import InputError
 from frfid.filekind import HEAD_BYTES, describe, frf_format
 
 STDOUT = "-"
-KINDS = ("json", "csv", "xml", "plot", "frf", "html")
+KINDS = ("json", "csv", "xml", "plot", "frf", "html", "bdf")
 """What an output holds, so that an existing target can be recognised as a previous output of the same kind."""
 
 
@@ -212,6 +212,7 @@ def foreign(path: str | os.PathLike[str], kind: str) -> str | None:
         "frf": frf_format(head[:HEAD_BYTES]) is not None,
         "html": (head.lstrip().lower().startswith(b"<!doctype html")
                  and b'<meta name="generator" content="frfid">' in head),
+        "bdf": head.startswith(b"$ frfid export: Nastran bulk data"),  # frfid.export.nastran's first line
     }
     if looks.get(kind, False):
         return None

@@ -550,6 +550,81 @@ def _plot_format(path: str) -> str:
     return ext
 
 
+# ---------------------------------------------------------------------------------------------------- export
+EXPORT_EXTENSIONS = {".bdf": "nastran", ".dat": "nastran", ".nas": "nastran", ".blk": "nastran", ".csv": "csv",
+                     ".json": "json"}
+"""The extensions that tell ``export`` its target when --to is not given."""
+
+
+def _grid_map(items: tuple[str, ...]) -> dict[int, int]:
+    out: dict[int, int] = {}
+    for item in items:
+        node, sep, grid = item.partition("=")
+        if not sep or not node.strip().isdigit() or not grid.strip().isdigit():
+            raise click.BadParameter(f"{item!r} is not NODE=GRID (e.g. 21=1021)", param_hint="--grid")
+        out[int(node)] = int(grid)
+    return out
+
+
+@main.command("export")
+@click.argument("report", type=click.Path(dir_okay=False))
+@click.option("--to", "to", type=click.Choice(["nastran", "csv", "json"]),
+              help="nastran: bulk data (CBUSH/PBUSH, PBUSHT/TABLED1, DMIG); csv/json: the joint table. Default "
+                   "from the extension of -o (.bdf .dat .nas .blk, .csv, .json).")
+@click.option("-o", "--output", required=True, metavar="PATH", help="Write the export here ('-' for stdout).")
+@click.option("--units", type=click.Choice(["SI", "mm-t-s", "in-lbf-s"], case_sensitive=False), default="SI",
+              show_default=True, help="Units system: N/m, N/mm or lbf/in (N·m/rad, N·mm/rad, lbf·in/rad; …).")
+@click.option("--damping", type=click.Choice(["viscous", "structural"]),
+              help="Nastran damping: B (viscous) or GE (loss factor). Default the report model's own.")
+@click.option("--source", type=click.Choice(["auto", "constant", "bands", "fractional"]), default="auto",
+              show_default=True, help="Values: the fractional model, else the bands, else the whole-band estimate.")
+@click.option("--reference-frequency", type=click.FloatRange(min=0, min_open=True), metavar="HZ",
+              help="Where a constant damping is converted (viscous <-> GE) and fractional nominal values taken.")
+@click.option("--frequencies", metavar="FMIN:FMAX", help="Frequency range (Hz) of a model's grid (needed for a "
+                                                         "constant-model table).")
+@click.option("--points-per-octave", type=click.IntRange(1, 1000), default=12, show_default=True,
+              help="Density of a model's logarithmic frequency grid.")
+@click.option("--eid-start", type=click.IntRange(1, 99_999_999), help="First CBUSH element ID (default 10*node + "
+                                                                      "component).")
+@click.option("--pid-start", type=click.IntRange(1, 99_999_999), help="First PBUSH property ID (default = EID).")
+@click.option("--tid-start", type=click.IntRange(1, 99_999_999), help="First TABLED1 ID (default 10*PID + 1, 2, 3).")
+@click.option("--grid", "grids", multiple=True, metavar="NODE=GRID", help="FE grid ID of a test node (repeatable; "
+                                                                          "default the node number).")
+@click.option("--field", type=click.Choice(["auto", "small", "large"]), default="auto", show_default=True,
+              help="Nastran field width: auto = large (16) when small (8) would not keep the values to 1e-9.")
+@click.option("--force", is_flag=True, help=FORCE_HELP)
+def export(report: str, to: str | None, output: str, units: str, damping: str | None, source: str,
+           reference_frequency: float | None, frequencies: str | None, points_per_octave: int,
+           eid_start: int | None, pid_start: int | None, tid_start: int | None, grids: tuple[str, ...],
+           field: str, force: bool) -> None:
+    """Export a JSON REPORT of identify for FE and multibody models: a Nastran deck or a joint table.
+
+    \b
+    Examples:
+      frfid identify conn.uff free.uff --bands third-octave -o r.json
+      frfid export r.json --to nastran --units mm-t-s -o mounts.bdf
+      frfid export r.json --to csv -o mounts.csv
+      frfid export joint.json --to nastran --source constant -o joint.bdf   # a full joint: DMIG
+    """
+    from frfid import atomic
+    from frfid.export import export_text, load_report
+
+    units = {u.casefold(): u for u in ("SI", "mm-t-s", "in-lbf-s")}[units.casefold()]
+    if to is None:
+        to = EXPORT_EXTENSIONS.get(os.path.splitext(output)[1].lower())
+        if to is None:
+            raise InputError("cannot tell the export target from the extension: give --to nastran, csv or json",
+                             None if output == "-" else output)
+    _check_outputs([("-o", output, "bdf" if to == "nastran" else to)], (report,), force=force)
+    rep = load_report(report)
+    opts: dict[str, Any] = {"units": units, "source": source, "points_per_octave": points_per_octave,
+                            "frequencies": _band(frequencies, "--frequencies") if frequencies else None}
+    if to == "nastran":
+        opts.update(damping=damping, reference_frequency=reference_frequency, eid_start=eid_start,
+                    pid_start=pid_start, tid_start=tid_start, grid_map=_grid_map(grids), field=field)
+    atomic.write_all([(output, atomic.text_writer(export_text(rep, to, **opts)))])
+
+
 # ---------------------------------------------------------------------------------------------------- batch
 @main.command()
 @click.argument("manifest", type=click.Path(allow_dash=True, dir_okay=False))

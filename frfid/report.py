@@ -424,7 +424,9 @@ def _csv_name(name: str) -> str:
 
 TABLE_COLUMNS = ("frequency_hz", "connection", "source", "status", "storage_stiffness", "loss_stiffness",
                  "magnitude", "loss_factor", "storage_stiffness_ci_low", "storage_stiffness_ci_high",
-                 "loss_factor_ci_low", "loss_factor_ci_high")
+                 "loss_factor_ci_low", "loss_factor_ci_high", "stiffness_unit")
+"""``stiffness_unit`` names the unit of the row's stiffness columns (storage, loss, magnitude and the storage
+interval): N/m, N·m/rad or N/rad in SI (the report's units with ``--units file``); ``loss_factor`` is 1."""
 TABLE_POINTS_PER_OCTAVE = 12
 """Frequency resolution of a fitted model's stiffness table (log-spaced points per octave)."""
 
@@ -448,7 +450,10 @@ def stiffness_table(result: Result, units: ReportUnits) -> str:
     over the lines used — unless frfid finds it does not describe the data, and then the band values; the
     per-band values at the bands' exact centres (``--bands``; bands estimated, not misfit); else the constant
     model on the same log grid. ``status`` says what the checks found: ``ok``, or ``unreliable`` for a
-    connection whose interval a set-up check (or a fractional parameter on its bound) marked unreliable.
+    connection whose interval a set-up check (or a fractional parameter on its bound) marked unreliable; a band
+    value's is the band's own (``ok``, ``weakly_determined``). The last column, ``stiffness_unit``, names each
+    row's stiffness unit: a joint's rotational entries (N·m/rad) and couplings (N/rad) share the columns with
+    translational ones (N/m), each in its own unit (frfid.export.jointtable writes one column per entry).
     """
     import numpy as np
 
@@ -461,15 +466,16 @@ def stiffness_table(result: Result, units: ReportUnits) -> str:
     n_pts = max(int(np.ceil(TABLE_POINTS_PER_OCTAVE * np.log2(fmax / fmin))) + 1, 2) if fmax > fmin else 1
     grid = np.geomspace(fmin, fmax, n_pts)
     w = 2 * np.pi * grid
-    fac = units.factor
+    per = {cr.connection.name: units.for_connection(cr.connection)["stiffness"] for cr in result.connections}
     rows: list[list[str]] = []
 
     def emit(f: float, name: str, source: str, status: str, k: complex, ci_k: tuple[float, float] | None,
              ci_eta: tuple[float, float] | None) -> None:
         eta = k.imag / k.real if k.real != 0 else math.nan
+        label, fac = per[name]  # each connection in its own unit (N/m, N·m/rad, N/rad), named in the row
         rows.append([_g(f), _csv_name(name), source, status, _g(k.real / fac), _g(k.imag / fac), _g(abs(k) / fac),
                      _g(eta), *((_g(ci_k[0] / fac), _g(ci_k[1] / fac)) if ci_k else ("", "")),
-                     *((_g(ci_eta[0]), _g(ci_eta[1])) if ci_eta else ("", ""))])
+                     *((_g(ci_eta[0]), _g(ci_eta[1])) if ci_eta else ("", "")), _csv_name(label)])
 
     def status(cr: Any) -> str:
         return "ok" if cr.interval_reliable else "unreliable"
@@ -496,7 +502,7 @@ def stiffness_table(result: Result, units: ReportUnits) -> str:
                 if be.status not in ("ok", "weakly_determined"):
                     continue
                 p = be.parameters
-                emit(be.band.centre, cr.name, f"band {be.band.nominal:g} Hz", "ok",
+                emit(be.band.centre, cr.name, f"band {be.band.nominal:g} Hz", be.status,
                      complex(p["stiffness"].value, p["imag"].value), p["stiffness"].ci, p["loss_factor"].ci)
     else:
         for cr in result.connections:
