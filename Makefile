@@ -13,6 +13,9 @@ $(STAMP): pyproject.toml
 	# pyFBS (MIT), a test oracle for the virtual-point transformation: without its dependencies, which pull in
 	# PyQt5, VTK, pyvista, ansys-dpf, cvxpy and numba (hundreds of MB); its VPT needs only numpy, scipy, pandas
 	$(BIN)/python -m pip install -q --no-deps 'pyfbs==1.0.7'
+	# pyNastran (BSD-3), the export tests' BDF reader: without its declared numpy<2 (it reads decks under numpy 2.x;
+	# pyproject.toml says why)
+	$(BIN)/python -m pip install -q --no-deps 'pyNastran==1.4.1'
 	touch $(STAMP)
 
 # Byte-compile frfid as pip does for a regular install (an editable install under PYTHONDONTWRITEBYTECODE=1
