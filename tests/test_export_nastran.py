@@ -322,3 +322,57 @@ def test_bad_options(reports: dict[str, Path], tmp_path: Path) -> None:
     readme.write_text("my notes\n")
     code, _, err = run("export", reports["joined"], "-o", readme)
     assert code == 2 and "refusing to replace it" in err and readme.read_text() == "my notes\n"
+
+
+def test_hysteretic_and_kdm_models(tmp_path: Path) -> None:
+    """A hysteretic report: GE1 = η by default (the truth's k = 2e5 N/m within 1 %), B = ηk/(2πf) only with a
+    frequency; a kdm report: K and B written, its mass term named in a WARNING (a CBUSH has no mass)."""
+    s = SAMPLE
+    files = [s / "mounts_conn.uff", s / "mounts_free.uff", "--ground", "3Z+", "--ground", "19Z+"]
+    hy = tmp_path / "h.json"
+    assert run("identify", *files, "--model", "hysteretic", "-o", hy, "-q")[0] == 0
+    c = json.loads(hy.read_text())["connections"][0]
+    export(hy, tmp_path / "h.bdf")
+    prop = read_bdf(tmp_path / "h.bdf").properties[33]
+    assert rel(prop.GEi[0], c["loss_factor"]["value"]) < 1e-9 and not prop.Bi
+    assert rel(prop.Ki[2], c["stiffness"]["value"]) < 1e-9 and rel(prop.Ki[2], 2e5) < 0.01
+    code, _, err = run("export", hy, "-o", tmp_path / "v.bdf", "--damping", "viscous")
+    assert code == 2 and "--reference-frequency" in err
+    export(hy, tmp_path / "v.bdf", "--damping", "viscous", "--reference-frequency", 50)
+    prop = read_bdf(tmp_path / "v.bdf").properties[33]
+    want = c["loss_factor"]["value"] * c["stiffness"]["value"] / (2 * math.pi * 50)
+    assert rel(prop.Bi[2], want) < 1e-9 and not prop.GEi
+    kdm = tmp_path / "m.json"
+    assert run("identify", *files, "--model", "kdm", "-o", kdm, "-q")[0] == 0
+    text = export(kdm, tmp_path / "m.bdf")
+    assert "its mass term" in text and "is NOT in the CBUSH" in text.replace("\n$     ", " ")
+
+
+def test_full_joint_with_bands_needs_the_constant(tmp_path: Path) -> None:
+    """A DMIG cannot hold frequency-dependent values: a full joint's band report is refused (exit 2, nothing
+    written) unless --source constant, whose DMIG holds the whole-band estimate."""
+    s = SAMPLE
+    rep_p = tmp_path / "b.json"
+    assert run("identify", s / "rotjoint_conn.uff", s / "rotjoint_free_a.uff", s / "rotjoint_free_b.uff", "--joint",
+               "21:101", "--joint-matrix", "full", "--bands", "octave", "-o", rep_p, "-q")[0] == 0
+    out = tmp_path / "b.bdf"
+    code, _, err = run("export", rep_p, "-o", out)
+    assert code == 2 and "--source constant" in err and not out.exists()
+    export(rep_p, out, "--source", "constant")
+    rep = json.loads(rep_p.read_text())
+    kz = next(e for e in rep["joints"][0]["entries"] if e["row"] == e["col"] == "Z")["stiffness"]["value"]
+    assert rel(dmig_matrix(read_bdf(out), "FRFIDK")[((21, 3), (21, 3))], kz) < 1e-9 and rel(kz, 1e5) < 0.01
+
+
+def test_full_joint_structural_damping_is_k4gg(reports: dict[str, Path], tmp_path: Path) -> None:
+    """--damping structural on a viscous joint: the loss stiffness 2πf·D at the reference frequency in a K4GG
+    matrix (truth d_z = 20 N·s/m, d_z,θ = 1 N·s/rad)."""
+    text = export(reports["joint"], tmp_path / "s.bdf", "--damping", "structural", "--reference-frequency", 100)
+    model = read_bdf(tmp_path / "s.bdf")
+    assert set(model.dmig) == {"FRFIDK", "FRFIDK4"} and "K4GG = FRFIDK4" in text
+    K4 = dmig_matrix(model, "FRFIDK4")
+    by = {e["row"] + e["col"]: e for e in json.loads(reports["joint"].read_text())["joints"][0]["entries"]}
+    w = 2 * math.pi * 100
+    assert rel(K4[((21, 3), (21, 3))], w * by["ZZ"]["damping"]["value"]) < 1e-9
+    assert rel(K4[((21, 3), (101, 5))], -w * by["ZRY"]["damping"]["value"]) < 1e-9
+    assert rel(K4[((21, 3), (21, 3))], w * 20.0) < 0.01 and rel(K4[((21, 3), (21, 5))], w * 1.0) < 0.02
