@@ -280,8 +280,13 @@ def _curve_values(el: _Element, rep: ReportInput, c: Conn, system: UnitSystem, d
     for s in sorted({s for s in cv.status if s.startswith("excluded")}):
         n = sum(1 for x in cv.status if x == s)
         el.comments.append(f"LEFT OUT {n} point(s), {s}")
+    if source == "fractional":  # where the curve comes from: each parameter, its interval and status
+        for key in ("k0", "k_inf", "tau", "alpha"):
+            q = c.params[key]
+            el.comments.append(f"model parameter {describe(q, system)}")
+            el.comments.extend(flag_notes(q))
     weak = [f"{f:.4g}" for f, s in zip(cv.frequency, cv.status, strict=True) if s == "weakly_determined"]
-    if weak:
+    if weak and source == "bands":
         el.comments.append(f"WARNING weakly determined band values written at {', '.join(weak)} Hz")
     if any(s == "unreliable" for s in cv.status):
         el.comments.append(f"WARNING {c.name}: the model's intervals are not reliable: " + "; ".join(c.reasons))
@@ -322,9 +327,9 @@ def _nominal_of_curve(el: _Element, rep: ReportInput, c: Conn, system: UnitSyste
         el.nominal["B"] = float(one.damping[0]) * system.factor(damping_dims(k_dims))
     else:
         el.nominal["GE"] = float(one.loss_factor[0])
-    p = {k: fmt(v.value) for k, v in c.params.items()}
-    el.comments.append(f"nominal PBUSH values: the fractional model at {fmt(f_ref)} Hz (k0 {p['k0']}, k_inf "
-                       f"{p['k_inf']} N/m, tau {p['tau']} s, alpha {p['alpha']})")
+    el.comments.append(f"nominal PBUSH values: the fractional model at {fmt(f_ref)} Hz: K{el.component} = "
+                       f"{fmt(el.nominal['K'])}" + "".join(f", {key} = {fmt(el.nominal[key])}" for key in ("B", "GE")
+                                                            if key in el.nominal))
 
 
 def _number(elements: list[_Element], opts: DeckOptions, where: str | None) -> None:
