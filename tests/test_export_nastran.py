@@ -318,6 +318,10 @@ def test_bad_options(reports: dict[str, Path], tmp_path: Path) -> None:
     assert code == 2 and "--to nastran, csv or json" in err
     code, _, err = run("export", reports["joint"], "-o", out, "--source", "constant", "--eid-start", 0)
     assert code == 2
+    for target, words in ((reports["joined"], "is an input file"), (f"{tmp_path}/x.bdf/", "names a folder")):
+        code, _, err = run("export", reports["joined"], "--to", "nastran", "-o", target)
+        assert code == 2 and words in err and len(err.strip().splitlines()) == 1
+    assert json.loads(reports["joined"].read_text())["schema"] == "frfid.report/2"  # the input untouched
     readme = tmp_path / "README.bdf"
     readme.write_text("my notes\n")
     code, _, err = run("export", reports["joined"], "-o", readme)
