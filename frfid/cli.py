@@ -16,6 +16,7 @@ import click
 
 from frfid import __version__
 from frfid.errors import InputError
+from frfid.trend.command import trend_command
 from frfid.vpt.command import vpt_command
 
 EXIT_OK, EXIT_CHECKS, EXIT_INPUT = 0, 1, 2
@@ -667,3 +668,4 @@ def check(checkfile: str, junit_path: str | None, json_path: str | None, html_pa
 
 # ---------------------------------------------------------------------------------------------------- vpt
 main.add_command(vpt_command)  # frfid/vpt/command.py: measured channels + geometry -> virtual-point FRFs
+main.add_command(trend_command)  # frfid/trend/command.py: many reports -> run charts, rules, capability
