@@ -103,7 +103,10 @@ def trend(reports: Sequence[Any], *, order_by: str = "given", baseline: int | No
         first = next((r.report for r in runs if r.report and any(c.get("bands") for c in r.report["connections"])),
                      None)
         lims += checkfile_limits(limits, limits_dataset, first)
-    lims += [parse_spec(s) if isinstance(s, str) else s for s in specs]
+    try:
+        lims += [parse_spec(s) if isinstance(s, str) else s for s in specs]
+    except ValueError as exc:
+        raise InputError(str(exc)) from None
     applied = tuple(dict.fromkeys([*rules, *(r for r in (fail_on or ()) if r in FINDINGS and r not in
                                               ("spec", "unmeasurable"))]))
     fail = tuple(fail_on) if fail_on is not None else (*applied, "spec")

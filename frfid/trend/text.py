@@ -10,7 +10,7 @@ import math
 import sys
 from typing import Any
 
-from frfid.trend.chart import Chart
+from frfid.trend.chart import FINDINGS, Chart
 from frfid.trend.result import TrendResult, first_failing
 
 MAX_LINES = 40
@@ -51,7 +51,7 @@ def summary_rows(result: TrendResult, scaled: bool = False) -> list[list[str]]:
             return _g(None if x is None else x / f, 5 if scaled else 10)
 
         cap = c.capability
-        counts = collections.Counter(x.rule for x in c.violations)
+        counts = collections.Counter(sorted((x.rule for x in c.violations), key=list(FINDINGS).index))
         viol = ", ".join(f"{r}×{n}" if n > 1 else r for r, n in counts.items())
         failing = sum(n for r, n in counts.items() if r in fail_on)
         rows.append([c.name, unit, f"{len(c.available())}/{len(c.series.points)}", v(c.centre), v(c.sigma_within),
@@ -74,10 +74,22 @@ def _step_text(c: Chart) -> str:
 
 
 def violation_lines(result: TrendResult) -> list[tuple[bool, str]]:
-    """``(failing, text)`` per violation: ``PARAM: RULE at run N (NAME): what``, and per capability failure."""
+    """``(failing, text)`` per parameter and run where something fired — ``PARAM: run N (NAME): we1, we2:
+    VALUE UNIT, +Zσ …`` (the rules' full wording is in the CSV and JSON) — then per capability failure."""
     fail_on = set(result.settings["fail_on"])
-    out = [(v.rule in fail_on, f"{v.parameter}: {v.rule} at run {v.run} ({v.run_name}): {v.message}")
-           for v in result.violations]
+    groups: dict[tuple[str, int], list[Any]] = {}
+    for v in result.violations:
+        groups.setdefault((v.parameter, v.run), []).append(v)
+    out = []
+    unit = {c.name: c.series.unit for c in result.charts}
+    for (param, run), vs in groups.items():
+        v0 = vs[0]
+        z = next((v.z for v in vs if v.z is not None), None)
+        where = "" if z is None or not math.isfinite(z) else f", {z:+.2f}σ from the centre line"
+        extra = "".join(f"; {v.message.split(': ', 1)[0]}" for v in vs if v.rule in ("spec", "unmeasurable"))
+        text = (f"{param}: run {run} ({v0.run_name}): {', '.join(v.rule for v in vs)}: {v0.value:.6g} "
+                f"{unit.get(param, '')}{where}{extra}")
+        out.append((any(v.rule in fail_on for v in vs), text))
     out += [(True, f"{p}: capability: {m}") for p, m in result.capability_failures]
     return out
 
