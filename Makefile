@@ -57,6 +57,7 @@ lint: install
 sample-data: install
 	$(BIN)/python scripts/make_sample_data.py sample_data
 	$(BIN)/python scripts/make_vpt_sample.py sample_data
+	$(BIN)/python scripts/make_trend_sample.py sample_data
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache .hypothesis fuzz/findings mutants

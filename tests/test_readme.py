@@ -31,8 +31,9 @@ from frfid.cli import main
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 OUTPUT_OPTIONS = {"-o", "--output", "--csv", "--summary-csv", "--bands-csv", "--stiffness-table", "--plot",
-                  "--html", "--junit"}
-"""Options whose value is a file frfid writes (``check --json PATH`` too; ``info --json`` is a flag)."""
+                  "--html", "--junit", "--png"}
+"""Options whose value is a file frfid writes (``check --json PATH`` and ``trend --json PATH`` too; ``info --json`` is
+a flag)."""
 PATHLIKE = re.compile(r".*[A-Za-z_].*/.*|.*/.*[A-Za-z_].*|.*\.[A-Za-z][A-Za-z0-9]{0,4}")
 
 
@@ -51,7 +52,7 @@ def _outputs(args: list[str]) -> set[int]:
     """Indices of the arguments that name files frfid writes."""
     out = set()
     for i in range(1, len(args)):
-        if args[i - 1] in OUTPUT_OPTIONS or (args[0] == "check" and args[i - 1] == "--json"):
+        if args[i - 1] in OUTPUT_OPTIONS or (args[0] in ("check", "trend") and args[i - 1] == "--json"):
             out.add(i)
     if args[0] == "convert":
         positional = [i for i, a in enumerate(args[1:], 1) if not a.startswith("-") and

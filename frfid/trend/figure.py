@@ -114,15 +114,15 @@ def draw(result: TrendResult, path: str | os.PathLike[str] | io.BytesIO, *, para
     title = f"frfid trend: {len(result.runs)} runs; {base}; σ_within = MR̄/1.128"
     if left_out:
         title += f"  ({left_out} more parameters not drawn: pick with --param)"
-    fig.suptitle(title, fontsize=10)
+    height = fig.get_size_inches()[1]
+    fig.suptitle(title, fontsize=10, y=1 - 0.08 / height, va="top")
     handles: dict[str, Any] = {}
     for ax in axes.flat:
         for h, lab in zip(*ax.get_legend_handles_labels(), strict=True):
             handles.setdefault(lab, h)
     fig.legend(list(handles.values()), list(handles), loc="lower center", ncol=min(len(handles), 4), fontsize=8,
                frameon=False)
-    height = fig.get_size_inches()[1]
-    fig.tight_layout(rect=(0, 0.6 / height, 1, 1 - 0.35 / height))  # 0.6 in for the legend, 0.35 in for the title
+    fig.tight_layout(rect=(0, 0.5 / height, 1, 1 - 0.3 / height))  # 0.5 in for the legend, 0.3 in for the title
     fig.savefig(path, format="png", dpi=dpi, metadata={"Software": None})
     plt.close(fig)
 

@@ -96,7 +96,7 @@ def violation_lines(result: TrendResult) -> list[tuple[bool, str]]:
 
 def summary_line(result: TrendResult) -> str:
     """``N runs, M parameters: …, PASS|FAIL``."""
-    counts = collections.Counter(v.rule for v in result.failing)
+    counts = collections.Counter(sorted((v.rule for v in result.failing), key=list(FINDINGS).index))
     what = ", ".join(f"{r} ×{n}" for r, n in counts.items())
     cap = len(result.capability_failures)
     parts = [p for p in (f"{len(result.failing)} failing violation(s) ({what})" if counts else "",
