@@ -287,9 +287,33 @@ def test_bad_invocations(tmp_path: Path) -> None:
                           ((mounts, mounts, "--baseline", 3), "--baseline 3"),
                           ((mounts, mounts, "--param", "nope.*"), "matches no parameter"),
                           ((mounts, GOLDEN / "mounts_kdm.json"), "different models"),
+                          ((mounts, mounts, GOLDEN / "paper.json"), "shares no parameter"),
                           ((mounts, mounts, "--spec", "3Z+.q=1:2"), "unknown parameter"),
                           ((mounts, tmp_path), "holds no *.json"),
                           ((mounts, mounts, "--order-by", "colour"), "--order-by")]:
         code, _, err = run("trend", *args)
         assert code == 2 and err.startswith("error: ") and message in err, (args, err)
         assert len(err.strip().splitlines()) == 1
+
+
+def test_findings_and_table(control_batch: tuple[list[Path], np.ndarray], tmp_path: Path) -> None:
+    """A specification window narrower than the runs' intervals makes every run unmeasurable; the table on a
+    terminal shows the values in kN/m; Nelson's trend rule is applied when asked for."""
+    paths = control_batch[0]
+    out = tmp_path / "f.csv"
+    code, stdout, _ = run("trend", *paths, "--spec", "d=39.9:40.1", "--fail-on", "unmeasurable", "--csv", out,
+                          "--format", "table")
+    rows = [r for r in csv.DictReader(io.StringIO(out.read_text())) if r["parameter"] == "3Z+.d"]
+    widths = [float(r["ci_high"]) - float(r["ci_low"]) for r in rows]
+    assert min(widths) > 0.2 and code == 1
+    assert all("unmeasurable" in r["failing"].split(";") for r in rows)
+    assert "kN/m" in stdout and "3Z+.k" in stdout and "frfid trend: 30 runs" in stdout
+    assert run("trend", *paths, "--spec", "d=39.9:40.1", "--fail-on", "we1", "-q")[0] == 0
+    from frfid.trend import trend
+
+    res = trend(paths, rules=("trend",))
+    assert res.settings["rules"] == ["trend"]
+    vals = [p.value for p in res.chart("3Z+.k").series.points]
+    runs = [i for i in range(5, 30) if all(vals[j] < vals[j + 1] for j in range(i - 5, i))
+            or all(vals[j] > vals[j + 1] for j in range(i - 5, i))]
+    assert [v.run - 1 for v in res.violations if v.parameter == "3Z+.k"] == runs    # checked by hand

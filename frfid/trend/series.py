@@ -174,6 +174,7 @@ def collect(runs: list[TrendRun], band_quantities: tuple[str, ...] = BAND_QUANTI
                 if f != 1.0:
                     converted.add(name)
                 s.points[i] = _scaled(p, f)
+    _one_design(runs, list(series.values()))
     if converted:
         notices.append(f"values converted to one unit per parameter ({len(converted)} parameters had runs in "
                        "another unit)")
@@ -186,3 +187,23 @@ def collect(runs: list[TrendRun], band_quantities: tuple[str, ...] = BAND_QUANTI
     if gapped:
         notices.append(f"{len(gapped)} parameter(s) missing in some runs (shown as gaps), e.g. {gapped[0]}")
     return list(series.values()), notices
+
+
+def _one_design(runs: list[TrendRun], series: list[Series]) -> None:
+    """Refuse a run that shares no parameter with any other run (another design, or another connection set).
+
+    Raises
+    ------
+    InputError
+        Naming the first such run's file.
+    """
+    reports = [i for i, r in enumerate(runs) if r.report is not None]
+    if len(reports) < 2:
+        return
+    shared = [s for s in series if sum(p is not None for p in s.points) >= 2]
+    for i in reports:
+        own = [s for s in series if s.points[i] is not None]
+        if own and not any(s.points[i] is not None for s in shared):
+            names = ", ".join(s.name for s in own[:3]) + (", …" if len(own) > 3 else "")
+            raise InputError(f"this report shares no parameter with the other runs ({names}): a different design "
+                             "or connection set?", runs[i].source)

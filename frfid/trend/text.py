@@ -17,6 +17,12 @@ MAX_LINES = 40
 """At most this many violation lines on the terminal (the CSV and JSON hold every one)."""
 SUMMARY_HEADER = ("parameter", "unit", "runs", "centre", "sigma_within", "lcl", "ucl", "spec", "cp", "cpk", "pp",
                   "ppk", "u/sigma", "first_failing", "step_at", "violations")
+WIDE_TABLE = 150
+"""Terminals at least this wide get one table with a row per parameter; narrower ones a small table each."""
+TABLE_HEADER = ("parameter", "unit", "runs", "centre", "σ_within", "LCL", "UCL", "spec", "Cpk", "Ppk", "u/σ",
+                "first failing", "step at", "violations")
+TABLE_COLUMNS = (0, 1, 2, 3, 4, 5, 6, 7, 9, 11, 12, 13, 14, 15)
+"""The terminal table: :data:`SUMMARY_HEADER`'s columns but Cp and Pp (in the plain lines, CSV and JSON)."""
 CSV_COLUMNS = ("run", "run_name", "source", "parameter", "connection", "quantity", "band_hz", "unit", "value",
                "ci_low", "ci_high", "std_error", "interval_reliable", "baseline", "centre", "sigma_within", "lcl",
                "ucl", "spec_low", "spec_high", "violations", "failing", "findings")
@@ -128,13 +134,27 @@ def print_result(result: TrendResult, fmt: str = "auto") -> None:
     from rich.markup import escape
     from rich.table import Table
 
-    table = Table(title=f"frfid trend: {len(result.runs)} runs")
-    for h in SUMMARY_HEADER:
-        table.add_column(h, justify="right" if h not in ("parameter", "unit", "spec", "violations") else "left")
-    for r in summary_rows(result, scaled=True):
-        table.add_row(*(escape(printable(x)) for x in r), style="bold red" if "failing" in r[-1] else None)
     console = Console()
-    console.print(table)
+    rows = summary_rows(result, scaled=True)
+    if console.width >= WIDE_TABLE:
+        table = Table(title=f"frfid trend: {len(result.runs)} runs", pad_edge=False)
+        for h in TABLE_HEADER:
+            table.add_column(h, justify="left" if h in ("parameter", "unit", "spec", "violations") else "right")
+        for r in rows:
+            table.add_row(*(escape(printable(r[i])) for i in TABLE_COLUMNS),
+                          style="bold red" if "failing" in r[-1] else None)
+        console.print(table)
+    else:  # a narrow terminal: one small key–value table per parameter
+        console.print(f"frfid trend: {len(result.runs)} runs", style="bold")
+        for r in rows:
+            table = Table(title=escape(f"{printable(r[0])} [{printable(r[1])}]"), show_header=False, box=None,
+                          title_justify="left", title_style="bold red" if "failing" in r[-1] else "bold")
+            table.add_column(style="dim")
+            table.add_column()
+            for i in TABLE_COLUMNS[2:]:
+                if r[i]:
+                    table.add_row(TABLE_HEADER[TABLE_COLUMNS.index(i)], escape(printable(r[i])))
+            console.print(table)
     for failing, text in shown:
         console.print(escape(printable(text)), style="red" if failing else "dim", highlight=False)
     if more > 0:
