@@ -317,3 +317,24 @@ def test_findings_and_table(control_batch: tuple[list[Path], np.ndarray], tmp_pa
     runs = [i for i in range(5, 30) if all(vals[j] < vals[j + 1] for j in range(i - 5, i))
             or all(vals[j] > vals[j + 1] for j in range(i - 5, i))]
     assert [v.run - 1 for v in res.violations if v.parameter == "3Z+.k"] == runs    # checked by hand
+
+
+def test_master_curve_limits_are_those_frfid_check_uses() -> None:
+    """--limits with a check file's master curve: each band's limits are the tolerance band frfid check decided
+    that band on (its own output, tests/data/golden/mount_checks.json, from examples/mount-checks.toml)."""
+    from frfid.trend import trend
+
+    check = json.loads((GOLDEN / "mount_checks.json").read_text())["datasets"][0]["report"]["checks"]["items"]
+    res = trend([GOLDEN / "mount_bands.json"] * 2, limits=str(Path(__file__).parents[1] / "examples" /
+                                                              "mount-checks.toml"))
+    compared = 0
+    for item in check:
+        if item["check"] != "master_curve":
+            continue
+        key, band = item["parameter"].split(" @ ")
+        name = f"{item['connection']}.{ {'stiffness': 'k', 'loss_factor': 'eta'}[key]}@{band.replace(' ', '')}"
+        c = res.chart(name)
+        assert (c.spec_low, c.spec_high) == pytest.approx(tuple(item["expected"]), rel=1e-12), name
+        compared += 1
+    assert compared == 30 and sum(c.has_spec for c in res.charts) == 30    # 15 bands of 3Z+, k and eta
+    assert not res.chart("19Z+.k@100Hz").has_spec                          # the curve names 3Z+ only
