@@ -290,7 +290,9 @@ def test_bad_invocations(tmp_path: Path) -> None:
                           ((mounts, mounts, GOLDEN / "paper.json"), "shares no parameter"),
                           ((mounts, mounts, "--spec", "3Z+.q=1:2"), "unknown parameter"),
                           ((mounts, tmp_path), "holds no *.json"),
-                          ((mounts, mounts, "--order-by", "colour"), "--order-by")]:
+                          ((mounts, mounts, "--order-by", "colour"), "--order-by"),
+                          ((mounts, mounts, "--png", tmp_path / "t.gif"), "ending in .png"),
+                          ((mounts, mounts, "--limits-dataset", "a"), "needs --limits")]:
         code, _, err = run("trend", *args)
         assert code == 2 and err.startswith("error: ") and message in err, (args, err)
         assert len(err.strip().splitlines()) == 1

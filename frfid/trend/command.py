@@ -98,6 +98,8 @@ def trend_command(inputs: tuple[str, ...], order_by: str, baseline: int | None, 
 
         if png_path == "-":
             raise InputError("--png -: give a .png file (a PNG does not go to a terminal)")
+        if not png_path.lower().endswith(".png"):
+            raise InputError("--png writes a PNG image: give a file name ending in .png", png_path)
         require_matplotlib("--png")
     kw: dict[str, Any] = {}
     if rules is not None:
