@@ -340,3 +340,16 @@ def test_master_curve_limits_are_those_frfid_check_uses() -> None:
         compared += 1
     assert compared == 30 and sum(c.has_spec for c in res.charts) == 30    # 15 bands of 3Z+, k and eta
     assert not res.chart("19Z+.k@100Hz").has_spec                          # the curve names 3Z+ only
+
+
+def test_spec_overrides_check_file_whatever_its_specificity(control_batch: tuple[list[Path], np.ndarray],
+                                                           tmp_path: Path) -> None:
+    from frfid.trend import trend
+
+    toml = tmp_path / "lab.toml"
+    toml.write_text('[[dataset]]\nname = "a"\nconnected = "c.h5"\nfree = "f.h5"\n[dataset.expect]\n'
+                    '"3Z+.k" = [190000.0, 210000.0]\n')
+    c = trend(control_batch[0], limits=str(toml), specs=["k=195000:205000"]).chart("3Z+.k")
+    assert (c.spec_low, c.spec_high, c.spec_source) == (195000.0, 205000.0, "--spec")
+    c = trend(control_batch[0], specs=["k=195000:205000", "3Z+.k=1:2e6", "k=1:3e6"]).chart("3Z+.k")
+    assert (c.spec_low, c.spec_high) == (1.0, 2e6)                  # one source: the most specific

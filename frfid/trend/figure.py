@@ -25,6 +25,8 @@ MAX_PANELS = 24
 """At most this many parameters in one figure (the title says how many were left out; pick with --param)."""
 HTML_PANELS = 12
 """At most this many in the HTML page's figure (a page stays small)."""
+HTML_VIOLATIONS = 200
+"""At most this many violation lines (a run and parameter each) on the HTML page."""
 
 
 def _panel(ax: Any, c: Chart, fail_on: set[str], baseline: int | None) -> None:
@@ -137,9 +139,12 @@ def html_text(result: TrendResult, with_plot: bool | None = None) -> str:
     body = [f'<p class="verdict {"pass" if result.passed else "fail"}">{escape(summary_line(result))}</p>',
             "<h2>Parameters</h2>", table(SUMMARY_HEADER, summary_rows(result, scaled=True))]
     lines = violation_lines(result)
+    more = len(lines) - HTML_VIOLATIONS
     body.append("<h2>Violations</h2>" + ("<ul class=\"warnings\">" + "".join(
-        f'<li class="{"fail" if bad else "warn"}">{escape(t)}</li>' for bad, t in lines) + "</ul>"
-        if lines else "<p>none</p>"))
+        f'<li class="{"fail" if bad else "warn"}">{escape(t)}</li>' for bad, t in lines[:HTML_VIOLATIONS])
+        + "</ul>" if lines else "<p>none</p>")
+        + (f'<p class="note">… {more} more runs with violations (every one in --csv and --json).</p>'
+           if more > 0 else ""))
     if with_plot is None:
         with_plot = has_matplotlib()
     if with_plot:

@@ -4,8 +4,8 @@ from a check file's expectations and master curves (``--limits CHECKFILE``), as 
 A limit names a quantity (``k``, ``d``, ``m``, ``eta``, … as ``--expect`` does), optionally a connection (default
 every connection) and a band (``k@100Hz``: the band of nominal centre 100 Hz). Bounds are in the parameter's
 unit unless they name theirs (``k=190kN/m:210kN/m``); either side may be open (``d=:100``). When several limits
-match a parameter, the most specific wins: connection and band named, then connection, then none; among equally
-specific ones the last given.
+match a parameter, one from ``--spec`` wins over a check file's, then the most specific: connection and band
+named, then connection, then none; among equally specific ones the last given.
 """
 
 from __future__ import annotations
@@ -138,7 +138,8 @@ def resolve(limits: list[Limit], s: Series) -> tuple[float | None, float | None,
     matching = [lim for lim in limits if lim.matches(s)]
     if not matching:
         return None
-    best = max(reversed(matching), key=lambda lim: lim.rank)  # max keeps the first of equals: the last given
+    # --spec before a check file, then the most specific; max keeps the first of equals: the last given
+    best = max(reversed(matching), key=lambda lim: (lim.source == "--spec", lim.rank))
     lo, hi = best.low, best.high
     if best.unit is not None:
         from frfid.checks import Expectation, to_report_units
