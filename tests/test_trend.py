@@ -353,3 +353,16 @@ def test_spec_overrides_check_file_whatever_its_specificity(control_batch: tuple
     assert (c.spec_low, c.spec_high, c.spec_source) == (195000.0, 205000.0, "--spec")
     c = trend(control_batch[0], specs=["k=195000:205000", "3Z+.k=1:2e6", "k=1:3e6"]).chart("3Z+.k")
     assert (c.spec_low, c.spec_high) == (1.0, 2e6)                  # one source: the most specific
+
+
+def test_an_output_never_replaces_a_report_a_list_names(step_batch: tuple[list[Path], np.ndarray],
+                                                       tmp_path: Path) -> None:
+    paths = step_batch[0]
+    listing = tmp_path / "list.txt"
+    listing.write_text("".join(f"{p}\n" for p in paths[:5]))
+    before = paths[2].read_bytes()
+    for option in ("--json", "--csv"):
+        code, stdout, err = run("trend", listing, option, paths[2], "--force")
+        assert code == 2 and str(paths[2]) in err and paths[2].read_bytes() == before
+    code, _, err = run("trend", paths[0].parent, "--json", paths[3])
+    assert code == 2 and paths[3].read_bytes().startswith(b'{\n  "schema": "frfid.report/')

@@ -108,6 +108,9 @@ def trend_command(inputs: tuple[str, ...], order_by: str, baseline: int | None, 
         kw["band_quantities"] = band_quantities
     result = trend(list(inputs), order_by=order_by, baseline=baseline, specs=specs, limits=limits,
                    limits_dataset=limits_dataset, params=params, fail_on=fail_on, min_cpk=min_cpk, label=label, **kw)
+    # the reports a list or folder named are inputs too: never written over (checked again, still before writing)
+    check_targets(targets, [*inputs, *([limits] if limits else []), *{r.path for r in result.runs if r.path}],
+                  force=force)
     _write(result, csv_path, json_path, png_path, html_path)
     to_stdout = "-" in (csv_path, json_path, html_path)
     if not quiet and not to_stdout:

@@ -64,6 +64,8 @@ class TrendRun:
     mtime: float = 0.0
     index: int = 0
     meta: dict[str, Any] = field(default_factory=dict)
+    path: str = ""
+    """The file it was read from (a report, JSON Lines or check result; not the list naming it)."""
 
 
 def _read_text(path: Path, where: str | None = None) -> str:
@@ -187,7 +189,7 @@ def read_list(p: Path, text: str) -> list[TrendRun]:
                                  "list of reports: run frfid batch on it (> reports.jsonl) and trend that", p)
             raise InputError(f"line {no}: report {line!r} not found (paths in a list of reports are relative to "
                              "the list's folder)", p)
-        out += read_file(target, listed=False)
+        out += [replace(r, path=str(target)) for r in read_file(target, listed=False)]
     if not out:
         raise InputError("the list names no report (only blank or comment lines)", p)
     return out
@@ -217,7 +219,7 @@ def read_inputs(paths: list[str | os.PathLike[str]]) -> list[TrendRun]:
                 mtime = f.stat().st_mtime
             except OSError:
                 mtime = 0.0
-            runs += [replace(r, mtime=mtime) for r in read_file(f, listed=not p.is_dir())]
+            runs += [replace(r, mtime=mtime, path=r.path or str(f)) for r in read_file(f, listed=not p.is_dir())]
     return [replace(r, position=i) for i, r in enumerate(runs, start=1)]
 
 
