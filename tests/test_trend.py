@@ -362,7 +362,7 @@ def test_an_output_never_replaces_a_report_a_list_names(step_batch: tuple[list[P
     listing.write_text("".join(f"{p}\n" for p in paths[:5]))
     before = paths[2].read_bytes()
     for option in ("--json", "--csv"):
-        code, stdout, err = run("trend", listing, option, paths[2], "--force")
+        code, _, err = run("trend", listing, option, paths[2], "--force")
         assert code == 2 and str(paths[2]) in err and paths[2].read_bytes() == before
     code, _, err = run("trend", paths[0].parent, "--json", paths[3])
     assert code == 2 and paths[3].read_bytes().startswith(b'{\n  "schema": "frfid.report/')
