@@ -20,6 +20,8 @@ nav:
       - Bands: bands.md
       - Joints: joints.md
       - Virtual points: virtual-points.md
+      - FE and multibody export: exports.md
+      - Production trends: trends.md
       - Bad input: bad-input.md
       - Python API: api.md
       - API reference: reference.md

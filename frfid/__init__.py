@@ -27,8 +27,11 @@ _LAZY = {
     "IdentifyOptions": ("frfid.pipeline", "IdentifyOptions"),
     "report_html": ("frfid.htmlreport", "report_html"),
     "plot": ("frfid.plot", None),
+    "export": ("frfid.export", None),
+    "trend": ("frfid.trend", None),
 }
-"""Public names and where they live (``None``: the module itself; ``frfid.plot.plot_run`` draws a run)."""
+"""Public names and where they live (``None``: the module itself; ``frfid.plot.plot_run`` draws a run,
+``frfid.export.nastran_deck`` and ``joint_table_csv`` export a report, ``frfid.trend.trend`` follows many)."""
 
 __all__ = ["__version__", *_LAZY]
 
