@@ -28,6 +28,8 @@ FRF_MAGNITUDE_RANGE = (1e-30, 1e20)
 """Accepted non-zero |FRF| in SI units: some 15 orders of magnitude beyond any measured receptance, mobility or
 accelerance on each side, and narrow enough that inverting and squaring FRFs (the engine does both) cannot
 overflow."""
+CHECK_CHUNK = 1 << 20
+"""Complex values (16 MiB) :class:`FRFData` checks at a time (its checks' temporaries stay this small)."""
 COHERENCE_TOL = 1e-6
 """Coherence may exceed [0, 1] by this much (round-off in the file); it is then clipped."""
 
@@ -135,19 +137,7 @@ class FRFData:
         if f[-1] > MAX_FREQUENCY_HZ:
             raise InputError(f"frequency axis reaches {f[-1]:.6g} Hz, above {MAX_FREQUENCY_HZ:g} Hz: not the "
                              "frequency axis of a structural FRF (corrupt data or wrong units)", self.source)
-        bad = ~np.isfinite(v) & ~np.isnan(v)
-        if bad.any():
-            raise InputError("FRF values contain infinities", self.source)
-        nan = np.isnan(v)
-        if nan.all():
-            raise InputError("every FRF value is NaN: no response/reference pair was measured", self.source)
-        partial = nan.any(axis=0) & ~nan.all(axis=0)
-        if partial.any():
-            i, j = (int(k) for k in np.argwhere(partial)[0])
-            raise InputError(f"response/reference pair {self.responses[i].name}/{self.references[j].name} is NaN on "
-                             f"{int(nan[:, i, j].sum())} of {f.size} lines only: NaN marks a pair that was not "
-                             "measured at all", self.source)
-        self._check_magnitudes(v[~nan])
+        nan = self._check_values_chunked(v, f.size)
         if self.coherence is not None:
             self.coherence = np.asarray(self.coherence, dtype=np.float64)
             if self.coherence.shape != v.shape:
@@ -161,6 +151,44 @@ class FRFData:
         self._check_window()
         if self.records is not None:
             self._check_records(nan)
+
+    def _check_values_chunked(self, v: np.ndarray, n: int) -> np.ndarray:
+        """Infinities, all-NaN, partly-NaN pairs and magnitudes, checked :data:`CHECK_CHUNK` values at a time.
+
+        Returns the ``(n_resp, n_ref)`` mask of pairs NaN on every line (:meth:`_check_records` uses it).
+
+        Notes
+        -----
+        Checked on the whole array at once, the temporaries (the NaN mask, the measured values copied out, their
+        magnitudes) took 2.5 times the FRF array again: 2.3 GB on top of a 0.92 GB array at 24 DOFs x 100,000
+        lines. By chunks of lines they take a few MB, and the checks and their messages are the same.
+        """
+        pairs = max(1, v.shape[1] * v.shape[2])
+        step = max(1, CHECK_CHUNK // pairs)
+        any_nan = np.zeros(v.shape[1:], dtype=bool)
+        all_nan = np.ones(v.shape[1:], dtype=bool)
+        lo_hi = [np.inf, 0.0]
+        for a in range(0, n, step):
+            part = v[a:a + step]
+            nan = np.isnan(part)
+            if (~np.isfinite(part) & ~nan).any():
+                raise InputError("FRF values contain infinities", self.source)
+            any_nan |= nan.any(axis=0)
+            all_nan &= nan.all(axis=0)
+            mag = np.abs(part[~nan])
+            mag = mag[mag > 0]  # exact zeros are legitimate (cross terms between separate substructures)
+            if mag.size:
+                lo_hi = [min(lo_hi[0], float(mag.min())), max(lo_hi[1], float(mag.max()))]
+        if all_nan.all():
+            raise InputError("every FRF value is NaN: no response/reference pair was measured", self.source)
+        partial = any_nan & ~all_nan
+        if partial.any():
+            i, j = (int(k) for k in np.argwhere(partial)[0])
+            raise InputError(f"response/reference pair {self.responses[i].name}/{self.references[j].name} is NaN on "
+                             f"{int(np.isnan(v[:, i, j]).sum())} of {n} lines only: NaN marks a pair that was not "
+                             "measured at all", self.source)
+        self._check_magnitudes(np.asarray([lo_hi[0], lo_hi[1]]) if lo_hi[1] > 0 else np.empty(0))
+        return all_nan
 
     def _check_window(self) -> None:
         """A window frfid knows, and an exponential window's time constant (positive, finite, seconds)."""
@@ -182,7 +210,7 @@ class FRFData:
         if r.ndim != 4 or r.shape[1:] != self.values.shape or r.shape[0] < 2:
             want = ", ".join(map(str, self.values.shape))
             raise InputError(f"repeated records have shape {r.shape}, expected (runs >= 2, {want})", self.source)
-        if (np.isnan(r) != nan[None]).any() or (~np.isfinite(r[:, ~nan])).any():
+        if (np.isnan(r) != nan[None, None]).any() or (~np.isfinite(r[:, :, ~nan])).any():
             raise InputError("repeated records are not finite on every measured pair, or measure other pairs",
                              self.source)
         self.records = r
@@ -272,6 +300,40 @@ class FRFData:
         return replace(self, frequency=self.frequency[idx], values=self.values[idx], coherence=coh,
                        notices=list(self.notices), variance=var, records=recs)
 
+    def select_dofs(self, dofs: Sequence[DOF | str]) -> FRFData:
+        """A copy restricted to the responses and references among ``dofs`` (file order kept): what a reader
+        that reads only these DOFs' datasets returns (:func:`frfid.io.read`'s ``dofs``).
+
+        Raises
+        ------
+        InputError
+            A DOF of ``dofs`` the data do not hold, or no measured pair left.
+        """
+        want = [parse_dof(d) for d in dofs]
+        missing = [d.name for d in want if d not in self.dofs]
+        if missing:
+            raise InputError(f"DOF(s) {', '.join(missing)} not measured (the file holds "
+                             f"{', '.join(d.name for d in self.dofs)})", self.source)
+        keep = set(want)
+        rows = [i for i, d in enumerate(self.responses) if d in keep]
+        cols = [j for j, d in enumerate(self.references) if d in keep]
+        ix = np.ix_(range(self.n_lines), rows, cols)
+
+        def take(a: np.ndarray | None) -> np.ndarray | None:
+            return None if a is None else a[ix]
+
+        recs = None if self.records is None else self.records[:, ix[0], ix[1], ix[2]]
+        return replace(self, values=self.values[ix], responses=tuple(self.responses[i] for i in rows),
+                       references=tuple(self.references[j] for j in cols), coherence=take(self.coherence),
+                       variance=take(self.variance), records=recs, notices=list(self.notices))
+
+    def header(self) -> FRFHeader:
+        """What a header-only scan of the file reports (:class:`FRFHeader`), from the data themselves."""
+        return FRFHeader(self.frequency, self.responses, self.references, self.measured, self.quantity, self.units,
+                         self.coherence is not None and bool(np.isfinite(self.coherence).any()), self.source,
+                         self.format, list(self.notices), self.averages, dict(self.function_types), self.window,
+                         self.window_tau, self.n_records)
+
     def select_band(self, fmin: float, fmax: float) -> FRFData:
         """A copy with the lines in ``[fmin, fmax]`` Hz."""
         return self.select_lines((self.frequency >= fmin) & (self.frequency <= fmax))
@@ -356,6 +418,59 @@ class FRFData:
 
 
 # ---------------------------------------------------------------------- grids and assembly
+@dataclass
+class FRFHeader:
+    """What a file says about its FRFs without their values: the metadata of an :class:`FRFData`, from a
+    header-only scan (:func:`frfid.io.read_header`) or from the data (:meth:`FRFData.header`).
+
+    Attributes
+    ----------
+    frequency
+        Frequency lines, Hz (from the headers' start and step; from the first dataset's abscissa when spacing is
+        uneven).
+    responses, references
+        As in :class:`FRFData`.
+    measured
+        Boolean ``(n_resp, n_ref)``: the pairs the file holds.
+    quantity, units, source, format, notices, averages, function_types, window, window_tau
+        As in :class:`FRFData` (``notices``: the ones the headers give; reading the values may add some).
+    coherence
+        True when the file holds coherence for at least one measured pair.
+    n_records
+        Repeated runs of every pair (1: one measurement).
+    datasets
+        Per dataset read (UFF: 1-based position ``number``, ``response``, ``reference``, ``function_type``,
+        ``id_lines``: records 1-5 as written, the date line among them), for the report's metadata; empty when
+        the format has no per-dataset headers.
+    """
+
+    frequency: np.ndarray
+    responses: tuple[DOF, ...]
+    references: tuple[DOF, ...]
+    measured: np.ndarray
+    quantity: str
+    units: Units
+    coherence: bool
+    source: str
+    format: str
+    notices: list[str] = field(default_factory=list)
+    averages: int | None = None
+    function_types: dict[str, int] = field(default_factory=dict)
+    window: str | None = None
+    window_tau: float | None = None
+    n_records: int = 1
+    datasets: list[dict] = field(default_factory=list)
+
+    @property
+    def n_lines(self) -> int:
+        return int(self.frequency.size)
+
+    @property
+    def dofs(self) -> tuple[DOF, ...]:
+        """All DOFs that appear as response or reference, in order of first appearance."""
+        return tuple(dict.fromkeys((*self.responses, *self.references)))
+
+
 def same_grid(a: FRFData, b: FRFData) -> bool:
     """True when two datasets share a frequency grid within UFF's abscissa precision."""
     if a.n_lines != b.n_lines:

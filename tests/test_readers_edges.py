@@ -10,6 +10,8 @@ from pathlib import Path
 
 import pytest
 
+from frfid.errors import InputError
+
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "sample_data" / "paper_conn.uff"
 
@@ -72,8 +74,10 @@ def test_hdf5_from_a_pipe_is_refused_clearly(tmp_path):
                    "save it to a file first")
 
 
-def test_a_file_larger_than_memory_allows_is_refused_before_reading(tmp_path, monkeypatch):
-    """A 6 GB sparse file beginning with '    -1' gave a MemoryError traceback: refused from its size."""
+def test_a_file_larger_than_memory_allows_is_scanned_not_read_whole(tmp_path, monkeypatch):
+    """A sparse file beginning with '    -1' twice the size the memory allows (it gave a MemoryError traceback when
+    files were read whole, then was refused from its size): scanned piece by piece, it is refused for what it is,
+    a dataset without its closing delimiter."""
     from click.testing import CliRunner
 
     import frfid.resources
@@ -82,12 +86,26 @@ def test_a_file_larger_than_memory_allows_is_refused_before_reading(tmp_path, mo
     big = tmp_path / "big.uff"
     with big.open("wb") as fh:
         fh.write(b"    -1\n    58\n")
-        fh.truncate(6 * 10**9)
-    monkeypatch.setattr(frfid.resources, "available_memory", lambda: 2 * 10**9)
+        fh.truncate(12 * 10**8)
+    monkeypatch.setattr(frfid.resources, "available_memory", lambda: 12 * 10**8)
     res = CliRunner().invoke(main, ["info", str(big)], catch_exceptions=False)
     assert res.exit_code == 2
-    assert res.stderr.strip() == (f"error: {big}: the file is 6.0 GB: reading it would need more memory than the "
-                                  "2.0 GB available (frfid reads a file whole); split it into smaller files")
+    assert res.stderr.strip() == (f"error: {big}: the file ends inside dataset 1 (type 58): its closing '-1' line "
+                                  "is missing — the file is truncated")
+
+
+def test_frf_arrays_larger_than_memory_allows_are_refused_before_parsing(monkeypatch):
+    """The arrays a file's headers announce (here 1280 lines x 1 x 1 complex: 20,480 bytes) are compared with the
+    memory available before any value is parsed."""
+    import frfid.resources
+    from frfid.io.uff import read_uff
+
+    monkeypatch.setattr(frfid.resources, "available_memory", lambda: 30_000)  # read share: 15,000 bytes
+    with pytest.raises(InputError) as info:
+        read_uff(PAPER)
+    assert "(1280 lines x 1 x 1 pairs) need 0.0 GB, more than the 0.0 GB of memory available" in str(info.value)
+    monkeypatch.setattr(frfid.resources, "available_memory", lambda: 50_000)
+    assert read_uff(PAPER).values.shape == (1280, 1, 1)
 
 
 # ---------------------------------------------------------------------- 58b payloads holding a delimiter
@@ -170,13 +188,13 @@ def test_memory_running_out_while_parsing_is_one_error_line(tmp_path, monkeypatc
     """A MemoryError anywhere in a reader (not only in the first read) becomes the file's error, no traceback."""
     from click.testing import CliRunner
 
-    import frfid.io.uff.assemble as assemble
+    import frfid.io.uff.headers as headers
     from frfid.cli import main
 
     def exhausted(*args, **kwargs):
         raise MemoryError
 
-    monkeypatch.setattr(assemble, "_scan", exhausted)
+    monkeypatch.setattr(headers, "_scan", exhausted)
     res = CliRunner().invoke(main, ["info", str(PAPER)], catch_exceptions=False)
     assert res.exit_code == 2 and res.stderr.strip() == f"error: {PAPER}: not enough memory to read the file"
 

@@ -8,6 +8,7 @@ dispatcher.
 
 from __future__ import annotations
 
+import mmap
 import os
 import stat
 import sys
@@ -101,6 +102,59 @@ def read_bytes(path: str | os.PathLike[str], limit: int | None = None) -> bytes:
         raise InputError("not enough memory to read the file", path) from None
     except OSError as exc:
         raise InputError(f"cannot read: {exc.strerror}", path) from None
+
+
+Raw = bytes | mmap.mmap
+"""A universal file's bytes as the UFF reader scans them: the bytes of a stream, or a read-only memory map of a
+regular file (:func:`map_bytes`)."""
+
+RELEASE_CHUNK = 1 << 26
+"""Bytes (64 MiB) a reader looks at before it hands the pages of a memory-mapped file back (:func:`release`)."""
+
+
+def map_bytes(path: str | os.PathLike[str]) -> Raw:
+    """The file's bytes for a reader that looks at them piece by piece: a read-only memory map of a regular file
+    (no size limit: what is read stays in the page cache, and :func:`release` drops it from the process's
+    resident memory once it is parsed), the bytes of a stream (read whole, as :func:`read_bytes` does).
+
+    Raises
+    ------
+    InputError
+        The file is missing, a folder, or cannot be read.
+
+    Notes
+    -----
+    Reading a whole file (``fh.read()``) made the bytes of a 2.3 GB ASCII UFF (24 DOFs x 100,000 lines) resident
+    on top of the 0.92 GB of FRF arrays parsed from them; through the map, with every parsed dataset's pages
+    released, the reader's peak stays near the arrays themselves (``make bench``, the memory row).
+    """
+    key = os.fspath(path)
+    if key in _STREAMS or key == "-":
+        return read_bytes(path)
+    try:
+        with Path(path).open("rb") as fh:
+            st = os.fstat(fh.fileno())
+            if not stat.S_ISREG(st.st_mode) or st.st_size == 0:
+                return read_bytes(path)
+            return mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ)
+    except FileNotFoundError:
+        raise InputError(NOT_FOUND, path) from None
+    except IsADirectoryError:
+        raise InputError(IS_FOLDER, path) from None
+    except OSError as exc:
+        raise InputError(f"cannot read: {exc.strerror}", path) from None
+
+
+def release(raw: Raw, start: int, end: int) -> None:
+    """Drop the pages of ``raw[start:end]`` from this process's resident memory (a memory map only; the kernel
+    keeps them in its page cache, so reading them again costs no disk access)."""
+    if not isinstance(raw, mmap.mmap) or end <= start or not hasattr(mmap, "MADV_DONTNEED"):
+        return
+    page = mmap.PAGESIZE
+    a = (start // page) * page
+    b = min(-(-end // page) * page, len(raw))
+    if b > a:
+        raw.madvise(mmap.MADV_DONTNEED, a, b - a)
 
 
 def existing_file(path: str | os.PathLike[str]) -> Path:

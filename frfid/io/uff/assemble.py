@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 from collections import Counter
+from collections.abc import Sequence
 from dataclasses import replace
 
 import numpy as np
@@ -11,48 +12,14 @@ import numpy as np
 from frfid.dof import DOF
 from frfid.dofunits import dof_kind
 from frfid.errors import InputError
-from frfid.frf import GRID_RTOL, FRFData, check_quantity
-from frfid.io.source import read_bytes
-from frfid.io.uff.bridge import _block_bytes, _pyuff_parse, _PyuffFailure, _read_58
-from frfid.io.uff.codes import COHERENCE_TYPE, FRF_TYPE, FUNCTION_TYPES, function_type_name
-from frfid.io.uff.records import _Record, _record, _unit_system, _UnitSystem, _window
-from frfid.io.uff.scan import _Block, _check_binary_header, _header58, _scan
+from frfid.frf import FRFData, check_quantity
+from frfid.io.source import RELEASE_CHUNK, Raw, map_bytes, release
+from frfid.io.uff.bridge import _read_58
+from frfid.io.uff.codes import COHERENCE_TYPE, FRF_TYPE, function_type_name
+from frfid.io.uff.headers import UFFScan, _check_grid, scan_headers
+from frfid.io.uff.records import _Record, _record_values
+from frfid.io.uff.scan import _Block
 from frfid.units import FRFUnit, Units, make_units, parse_frf_unit, parse_unit, response_unit
-
-
-def _describe_contents(blocks: list[_Block]) -> str:
-    """What a file without FRFs holds, for the error message."""
-    counted = Counter(str(b.type) + ("b" if b.binary else "") for b in blocks if b.type != 58)
-    others = [t + (f" ×{c}" if c > 1 else "") for t, c in counted.items()]
-    fifty8 = [b for b in blocks if b.type == 58]
-    if not fifty8:
-        return f"no dataset 58: the file holds dataset{'s' if len(others) > 1 else ''} {', '.join(others)}"
-    counts = Counter(b.func_type for b in fifty8)
-    n = len(fifty8)
-    head = f"no FRF (dataset 58, function type 4): the file holds {n} dataset{'s' if n > 1 else ''} 58"
-    if len(counts) == 1:
-        t = next(iter(counts))
-        text = f"{head} of function type {t} ({FUNCTION_TYPES.get(t, 'unknown')})"
-    else:
-        text = head + ": " + ", ".join(f"{c} of function type {t} ({FUNCTION_TYPES.get(t, 'unknown')})"
-                                       for t, c in sorted(counts.items()))
-    if others:
-        text += f", and dataset{'s' if len(others) > 1 else ''} {', '.join(others)}"
-    return text
-
-
-def _grid_text(x: np.ndarray) -> str:
-    if x.size > 1:
-        return f"{x[0]:.6g}–{x[-1]:.6g} Hz, {x.size} lines"
-    return f"{x[0]:.6g} Hz, 1 line" if x.size else "no lines"
-
-
-def _check_grid(rec: _Record, first: _Record, path: str) -> None:
-    x, x0 = rec.x, first.x
-    step = float(np.median(np.diff(x0))) if x0.size > 1 else max(abs(float(x0[0])), 1.0)
-    if x.size != x0.size or not np.allclose(x, x0, rtol=GRID_RTOL, atol=GRID_RTOL * step):
-        raise InputError(f"dataset {rec.number} ({rec.pair}): frequency grid {_grid_text(x)} differs from dataset "
-                         f"{first.number} ({_grid_text(x0)}); all records of a file must share one grid", path)
 
 
 def _resolve_quantity(frfs: list[_Record], quantity: str | None, path: str, notices: list[str]) -> str:
@@ -163,32 +130,6 @@ def _with_rotation_units(file_units: Units, units: list[FRFUnit]) -> Units:
     return replace(file_units, angle=angle, moment=moment)
 
 
-def _assemble(frfs: list[_Record], cohs: list[_Record], path: str, notices: list[str]
-              ) -> tuple[np.ndarray, tuple[DOF, ...], tuple[DOF, ...], np.ndarray | None]:
-    responses = tuple(dict.fromkeys(r.response for r in frfs))
-    references = tuple(dict.fromkeys(r.reference for r in frfs))
-    rows = {d: i for i, d in enumerate(responses)}
-    cols = {d: j for j, d in enumerate(references)}
-    index = _pair_numbers(frfs, path, "response/reference pair {pair} appears again (first in dataset {first}; "
-                                      "negative directions count as positive)")
-    n = frfs[0].x.size
-    values = np.full((n, len(responses), len(references)), np.nan, dtype=np.complex128)
-    coherence = np.full(values.shape, np.nan) if cohs else None
-    _pair_numbers(cohs, path, "coherence for {pair} appears again (first in dataset {first})")
-    orphans = []
-    for c in cohs:
-        if (c.response, c.reference) not in index:
-            orphans.append(c)
-            continue
-        coherence[:, rows[c.response], cols[c.reference]] = c.values  # type: ignore[index]
-    if orphans:
-        notices.append(f"ignored {len(orphans)} coherence record(s) without a matching FRF (e.g. dataset "
-                       f"{orphans[0].number}, {orphans[0].pair})")
-    if coherence is not None and np.isnan(coherence).all():
-        coherence = None
-    return values, responses, references, coherence
-
-
 def _pair_numbers(records: list[_Record], path: str, again: str) -> dict[tuple[DOF, DOF], int]:
     """(response, reference) → dataset number of each record; a pair met twice is refused with ``again``
     (formatted with the ``pair`` and the ``first`` dataset that holds it), naming the second dataset."""
@@ -212,14 +153,18 @@ def _averages_of(frfs: list[_Record], notices: list[str]) -> int | None:
     return min(found)
 
 
-def _read_raw(path: str) -> bytes:
-    raw = read_bytes(path)
-    if not raw or raw.isspace():  # isspace stops at the first other byte; strip() would copy the file
-        raise InputError("file is empty", path)
-    return raw
+def _read_raw(path: str) -> Raw:
+    raw = map_bytes(path)
+    at = 0
+    while at < len(raw):  # isspace stops at the first other byte; strip() would copy the file
+        if not raw[at:at + RELEASE_CHUNK].isspace():
+            return raw
+        at += RELEASE_CHUNK
+    raise InputError("file is empty", path)
 
 
-def read_uff(path: str | os.PathLike[str], *, quantity: str | None = None) -> FRFData:
+def read_uff(path: str | os.PathLike[str], *, quantity: str | None = None,
+             dofs: Sequence[DOF | str] | None = None) -> FRFData:
     """Read FRFs (dataset 58 / 58b, function type 4) from a universal file.
 
     Parameters
@@ -229,6 +174,9 @@ def read_uff(path: str | os.PathLike[str], *, quantity: str | None = None) -> FR
     quantity
         ``"receptance"``, ``"mobility"`` or ``"accelerance"``; needed when the file does not say (ordinate
         data type and unit labels), overrides the file (with a notice) when it does.
+    dofs
+        Read only the datasets between these DOFs (default: all). The result equals reading everything and then
+        :meth:`FRFData.select_dofs`: the quantity, units and notices are the whole file's (from every header).
 
     Returns
     -------
@@ -242,86 +190,145 @@ def read_uff(path: str | os.PathLike[str], *, quantity: str | None = None) -> FR
     InputError
         Naming the file and the dataset (1-based position in the file) for every problem: truncated file,
         non-numeric nodes/directions, missing data lines, non-finite values, differing grids, duplicate pairs,
-        unknown quantity, or no FRF at all (saying what the file holds instead).
+        unknown quantity, or no FRF at all (saying what the file holds instead). A dataset outside ``dofs`` is
+        checked too (:func:`frfid.io.uff.unread.check_unread`): a damaged one is refused as in a full read.
+
+    Notes
+    -----
+    Two passes: the headers (:func:`frfid.io.uff.headers.scan_headers`) give the DOFs, pairs, units and grid, so
+    the arrays are allocated once at their final size, and each dataset's values are parsed straight into them,
+    the dataset's bytes released after it. The whole text is never held: a memory-mapped file's resident part is
+    the dataset being parsed.
     """
     source = os.fspath(path)
     if quantity is not None:
         check_quantity(quantity, source)
     raw = _read_raw(source)
-    blocks = _scan(raw, source)
-    notices: list[str] = []
-    if not any(b.type == 58 and b.func_type == FRF_TYPE for b in blocks):
-        raise InputError(_describe_contents(blocks), source)
-    systems = _unit_systems(raw, blocks, notices)
-    frfs: list[_Record] = []
-    cohs: list[_Record] = []
-    function_types: Counter[str] = Counter()
-    qualifiers: dict | None = None  # the dataset 1858 in force (it qualifies the 58s after it)
-    for b in blocks:
-        if b.type == 1858:
-            qualifiers = _qualifiers(raw, b, notices)
-            continue
-        if b.type != 58:
-            continue
-        function_types[function_type_name(b.func_type)] += 1
-        if b.func_type not in (FRF_TYPE, COHERENCE_TYPE):
-            continue
-        hdr = _header58(b, source)
-        if b.binary:
-            _check_binary_header(b, source)
-        dset = _read_58(raw, b, source, notices)
-        rec = _record(dset, b, hdr, source, _system_for(b, systems), notices)
-        rec.window, rec.window_tau = _window(hdr.id_lines, qualifiers, b.number, notices)
-        if qualifiers is not None and int(qualifiers.get("measurement_run", 0) or 0) > 0:
-            rec.run = int(qualifiers["measurement_run"])
-        (frfs if b.func_type == FRF_TYPE else cohs).append(rec)
-    for r in sorted(frfs[1:] + cohs, key=lambda r: r.number):
-        _check_grid(r, frfs[0], source)
-    _note_ignored(blocks, function_types, frfs, notices)
-    q = _resolve_quantity(frfs, quantity, source, notices)
-    units, factors = _resolve_units(frfs, q, notices, source)
-    runs = _runs(frfs, source)
+    scan = scan_headers(raw, source)
+    return read_scanned(scan, quantity, dofs)
+
+
+def _file_level(scan: UFFScan, quantity: str | None) -> tuple[str, Units, list[float], list[list[int]], list[str]]:
+    """Quantity, units, each FRF record's factor to SI and the repeated runs, from the headers; their notices."""
+    post: list[str] = []
+    frfs = scan.frfs
+    _note_ignored(scan.blocks, scan.function_types, frfs, post)
+    q = _resolve_quantity(frfs, quantity, scan.source, post)
+    units, factors = _resolve_units(frfs, q, post, scan.source)
+    runs = _runs(frfs, scan.source)
+    return q, units, factors, runs, post
+
+
+def _layout(scan: UFFScan, first: list[_Record], dofs: Sequence[DOF | str] | None
+            ) -> tuple[tuple[DOF, ...], tuple[DOF, ...]]:
+    """Responses and references of the result: the file's (first appearance), restricted to ``dofs``."""
+    from frfid.dof import parse_dof
+
+    responses = tuple(dict.fromkeys(r.response for r in first))
+    references = tuple(dict.fromkeys(r.reference for r in first))
+    if dofs is None:
+        return responses, references
+    keep = {parse_dof(d) for d in dofs}
+    held = set(responses) | set(references)
+    missing = [d.name for d in keep if d not in held]
+    if missing:
+        raise InputError(f"DOF(s) {', '.join(sorted(missing))} not measured (the file holds "
+                         f"{', '.join(d.name for d in dict.fromkeys((*responses, *references)))})", scan.source)
+    return tuple(d for d in responses if d in keep), tuple(d for d in references if d in keep)
+
+
+def read_scanned(scan: UFFScan, quantity: str | None = None, dofs: Sequence[DOF | str] | None = None) -> FRFData:
+    """The values of a scanned universal file (:func:`read_uff`'s second pass), only those between ``dofs``."""
+    from frfid.io.uff.unread import check_unread
+
+    source, frfs = scan.source, scan.frfs
+    q, units, factors, runs, post = _file_level(scan, quantity)
     first = [frfs[i] for i in runs[0]] if runs else frfs
-    values, responses, references, coherence = _assemble(first, _first_of_runs(cohs), source, notices)
+    responses, references = _layout(scan, first, dofs)
     rows = {d: i for i, d in enumerate(responses)}
     cols = {d: j for j, d in enumerate(references)}
-    records = None
-    if runs:  # repeated runs of every pair: each run's FRFs kept, their mean as the FRFs
-        records = np.full((len(runs), *values.shape), np.nan, dtype=np.complex128)
-        for k, run in enumerate(runs):
-            for i in run:
-                r = frfs[i]
-                records[k, :, rows[r.response], cols[r.reference]] = r.values * (r.sign * factors[i])
-        if np.array_equal(records[1:], np.broadcast_to(records[:1], records[1:].shape), equal_nan=True):
-            again = frfs[runs[1][0]]
-            raise InputError(f"dataset {again.number}: response/reference pair {again.pair} appears again with the "
-                             f"same values, as every pair does (first in dataset {frfs[runs[0][0]].number}): the "
-                             "records were written twice, not measured again", source)
-        values = records.mean(axis=0)
-        notices.append(f"{len(runs)} repeated runs of every response/reference pair: their mean is used, their "
-                       "scatter gives the noise")
-    else:
-        for r, factor in zip(frfs, factors, strict=True):
-            values[:, rows[r.response], cols[r.reference]] = r.values * (r.sign * factor)
+    _pair_numbers(first, source, "response/reference pair {pair} appears again (first in dataset {first}; "
+                                 "negative directions count as positive)")
+    cohs = _first_of_runs(scan.cohs)
+    _pair_numbers(cohs, source, "coherence for {pair} appears again (first in dataset {first})")
+    pairs = {(r.response, r.reference) for r in first}
+    orphans = [c for c in cohs if (c.response, c.reference) not in pairs]
+    n = first[0].num_pts
+    _refuse_oversized(scan, n, len(responses), len(references), max(1, len(runs)), len(cohs) > len(orphans))
+    stack = np.full((max(1, len(runs)), n, len(responses), len(references)), np.nan, dtype=np.complex128)
+    coherence = np.full(stack.shape[1:], np.nan) if len(cohs) > len(orphans) else None
+    run_of = {i: k for k, run in enumerate(runs) for i in run} if runs else {}
+    vnotes: dict[int, list[str]] = {}
+    grid = _parse_into(scan, frfs[0], vnotes)  # the frequency axis: the first FRF record's, always parsed
+    for i, r in enumerate(frfs):
+        if r.response not in rows or r.reference not in cols:
+            check_unread(scan, r, vnotes)
+            continue
+        if r.values.size == 0:
+            _parse_into(scan, r, vnotes)
+            _check_grid(r, grid, source)
+        stack[run_of.get(i, 0), :, rows[r.response], cols[r.reference]] = r.values * (r.sign * factors[i])
+        r.values = np.empty(0)  # parsed into the stack: the record's copy goes
+    for c in scan.cohs:
+        if coherence is None or c not in cohs or c in orphans or c.response not in rows or c.reference not in cols:
+            check_unread(scan, c, vnotes)  # not used (outside the DOFs, a later run's, or without its FRF)
+            continue
+        _parse_into(scan, c, vnotes)
+        _check_grid(c, grid, source)
+        coherence[:, rows[c.response], cols[c.reference]] = c.values
+        c.values = np.empty(0)
+    if orphans:
+        post.append(f"ignored {len(orphans)} coherence record(s) without a matching FRF (e.g. dataset "
+                    f"{orphans[0].number}, {orphans[0].pair})")
+    values, records = _mean_of_runs(stack, runs, frfs, source, post)
+    notices = scan.notices(vnotes) + post
     window, tau = _window_of(frfs, notices)
     binary = {r.binary for r in frfs}
     if len(binary) > 1:
         notices.append("the file mixes ASCII 58 and binary 58b records")
     if any(r.scalar_node0 for r in frfs):
         notices.append("node 0 with direction 0 (scalar, unnamed point) in record 6: DOF named 0S")
-    return FRFData(frfs[0].x, values, responses, references, q, units, coherence, source,
+    return FRFData(grid.x, values, responses, references, q, units, coherence, source,
                    "uff58b" if True in binary else "uff58", notices, _averages_of(frfs, notices),
-                   dict(function_types), window=window, window_tau=tau, records=records)
+                   dict(scan.function_types), window=window, window_tau=tau, records=records)
 
 
-def _qualifiers(raw: bytes, block: _Block, notices: list[str]) -> dict | None:
-    """A dataset 1858 (the qualifiers of the datasets 58 after it: window, measurement run), or None when it
-    cannot be read (a notice says so)."""
-    try:
-        return _pyuff_parse(block, _block_bytes(raw, block))
-    except _PyuffFailure as failure:
-        notices.append(f"dataset {block.number} (1858, qualifiers) could not be read and was ignored: {failure}")
-        return None
+def _parse_into(scan: UFFScan, rec: _Record, vnotes: dict[int, list[str]]) -> _Record:
+    """Parse one record's dataset (``rec.x``, ``rec.values``), then release its bytes."""
+    block = scan.blocks[rec.number - 1]
+    dset = _read_58(scan.raw, block, scan.source, vnotes.setdefault(rec.number, []))
+    _record_values(rec, dset, scan.source)
+    release(scan.raw, block.start, block.end)
+    return rec
+
+
+def _mean_of_runs(stack: np.ndarray, runs: list[list[int]], frfs: list[_Record], source: str,
+                  post: list[str]) -> tuple[np.ndarray, np.ndarray | None]:
+    """The FRFs (the runs' mean when the file repeats every pair) and the runs' records (None for one run)."""
+    if not runs:
+        return stack[0], None
+    if np.array_equal(stack[1:], np.broadcast_to(stack[:1], stack[1:].shape), equal_nan=True):
+        again = frfs[runs[1][0]]
+        raise InputError(f"dataset {again.number}: response/reference pair {again.pair} appears again with the "
+                         f"same values, as every pair does (first in dataset {frfs[runs[0][0]].number}): the "
+                         "records were written twice, not measured again", source)
+    post.append(f"{len(runs)} repeated runs of every response/reference pair: their mean is used, their "
+                "scatter gives the noise")
+    return stack.mean(axis=0), stack
+
+
+def _refuse_oversized(scan: UFFScan, n: int, rows: int, cols: int, runs: int, coherence: bool) -> None:
+    """Refuse, before parsing any value, FRF arrays that would not fit in the memory available
+    (:data:`frfid.resources.READ_SHARE` of it; the file itself is never held whole)."""
+    from frfid import resources
+
+    need = n * rows * cols * (16 * runs + (16 if runs > 1 else 0) + (8 if coherence else 0))
+    limit = resources.read_limit()
+    if limit is not None and need > limit:
+        avail = resources.available_memory() or 0
+        raise InputError(f"the FRFs of this file ({n} lines x {rows} x {cols} pairs) need {need / 1e9:.1f} GB, "
+                         f"more than the {avail / 1e9:.1f} GB of memory available; read fewer DOFs or split "
+                         "the file", scan.source)
 
 
 def _window_of(frfs: list[_Record], notices: list[str]) -> tuple[str | None, float | None]:
@@ -372,26 +379,6 @@ def _first_of_runs(cohs: list[_Record]) -> list[_Record]:
             seen.add((c.response, c.reference))
             out.append(c)
     return out
-
-
-def _unit_systems(raw: bytes, blocks: list[_Block], notices: list[str]) -> list[_UnitSystem]:
-    systems = []
-    for b in blocks:
-        if b.type != 164:
-            continue
-        try:
-            dset = _pyuff_parse(b, _block_bytes(raw, b))
-        except _PyuffFailure as failure:
-            notices.append(f"dataset {b.number} (164, units) could not be read and was ignored: {failure}")
-            continue
-        systems.append(_unit_system(dset, b.number))
-    return systems
-
-
-def _system_for(block: _Block, systems: list[_UnitSystem]) -> _UnitSystem | None:
-    """The dataset 164 in force for a record: the last one before it, else the first in the file."""
-    before = [s for s in systems if s.number < block.number]
-    return before[-1] if before else (systems[0] if systems else None)
 
 
 GEOMETRY_TYPES = (15, 18, 2411, 2420)

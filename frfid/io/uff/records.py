@@ -135,41 +135,61 @@ class _Record:
     window_tau: float | None = None
     run: int | None = None
     """Measurement run number (dataset 1858), when a file says."""
+    num_pts: int = 0
+    """Points record 7 announces (the frequency lines of the dataset)."""
+    x_factor: float = 1.0
+    ord_type: int = 0
+    """Record 7's ordinate data type (2, 4 real; 5, 6 complex)."""
+    spacing: int = 1
+    """Record 7's abscissa spacing (1 even, 0 uneven)."""
+    """Abscissa unit to Hz (record 8's label)."""
+    id_lines: tuple[str, ...] = ()
+    """Records 1-5 (ID lines 1-4 and the date line, pyuff's ``id1``-``id5``), as written."""
 
     @property
     def pair(self) -> str:
         return f"{self.response.name}/{self.reference.name}"
 
 
-def _check_abscissa(dset: dict[str, Any], number: int, path: str, hdr: _Header58,
-                    notices: list[str]) -> np.ndarray:
-    """The frequency lines of a record in Hz, checked: finite, >= 0, strictly increasing."""
+def _abscissa_factor(dset: dict[str, Any], number: int, path: str, hdr: _Header58, notices: list[str]) -> float:
+    """Record 8's abscissa unit to Hz, checked from the header alone: the abscissa is a frequency (specific data
+    type 0 or 18), an even abscissa's increment is > 0, the unit label is a frequency unit."""
     spec = int(dset.get("abscissa_spec_data_type", 0))
     if spec not in (0, 18):
         raise InputError(f"dataset {number}: abscissa is {SPEC_NAMES.get(spec, 'type ' + str(spec))} "
                          f"(specific data type {spec}), not frequency", path)
-    x = np.asarray(dset["x"], dtype=np.float64)
-    if int(dset.get("abscissa_spacing", 1)) == 1 and x.size > 1 and not float(dset.get("abscissa_inc", 0.0)) > 0:
+    n = dset.get("num_pts")
+    if int(dset.get("abscissa_spacing", 1)) == 1 and isinstance(n, int) and n > 1 and \
+            not float(dset.get("abscissa_inc", 0.0)) > 0:
         raise InputError(f"dataset {number}: even abscissa with increment {dset.get('abscissa_inc')} (must be > 0)",
                          path)
+    label = hdr.abscissa_units
+    if not label:
+        return 1.0
+    try:
+        factor = frequency_factor(label)
+    except AmbiguousUnitError as exc:
+        raise InputError(f"dataset {number}: abscissa (record 8) {exc}", path) from None
+    if factor is None:
+        raise InputError(f"dataset {number}: abscissa unit {label!r} (record 8) is not a frequency unit frfid "
+                         f"knows ({FREQUENCY_UNITS_KNOWN}); it is not read as Hz", path)
+    if factor != 1.0:
+        notices.append(f"dataset {number}: abscissa in {label} converted to Hz (× {factor:.10g})")
+    return factor
+
+
+def _check_abscissa(dset: dict[str, Any], number: int, path: str, factor: float) -> np.ndarray:
+    """The frequency lines of a record in Hz (``factor``: :func:`_abscissa_factor`), checked: finite, >= 0,
+    strictly increasing."""
+    x = np.asarray(dset["x"], dtype=np.float64)
     if not np.all(np.isfinite(x)):
         raise InputError(f"dataset {number}: abscissa (frequency) values are not all finite", path)
     if x.size > 1 and not np.all(np.diff(x) > 0):
         i = int(np.argmin(np.diff(x) > 0))
         raise InputError(f"dataset {number}: abscissa values are not strictly increasing ({x[i]:g} then "
                          f"{x[i + 1]:g} at points {i + 1}, {i + 2})", path)
-    label = hdr.abscissa_units
-    if label:
-        try:
-            factor = frequency_factor(label)
-        except AmbiguousUnitError as exc:
-            raise InputError(f"dataset {number}: abscissa (record 8) {exc}", path) from None
-        if factor is None:
-            raise InputError(f"dataset {number}: abscissa unit {label!r} (record 8) is not a frequency unit frfid "
-                             f"knows ({FREQUENCY_UNITS_KNOWN}); it is not read as Hz", path)
-        if factor != 1.0:
-            notices.append(f"dataset {number}: abscissa in {label} converted to Hz (× {factor:.10g})")
-            x = x * factor
+    if factor != 1.0:
+        x = x * factor
     if x.size and x[0] < 0:
         raise InputError(f"dataset {number}: abscissa starts below 0 ({x[0]:g} Hz)", path)
     return x
@@ -179,7 +199,7 @@ _ORD_DATA_TYPES = {2: "real single", 4: "real double", 5: "complex single", 6: "
 """Record 7, field 1: the ordinate data types pyuff (and the standard) know."""
 
 
-def _check_record7(dset: dict[str, Any], number: int, path: str) -> None:
+def _check_record7(dset: dict[str, Any], number: int, path: str, with_data: bool = True) -> None:
     """Record 7 fields pyuff acts on without checking (it then returns a dataset without data)."""
     ord_type = dset.get("ord_data_type")
     if ord_type not in _ORD_DATA_TYPES:
@@ -192,7 +212,7 @@ def _check_record7(dset: dict[str, Any], number: int, path: str) -> None:
     if not isinstance(dset.get("num_pts"), int) or dset["num_pts"] < 1:
         raise InputError(f"dataset {number}: record 7 (line 9): number of points {dset.get('num_pts')!r} is not a "
                          "positive integer", path)
-    if "data" not in dset or "x" not in dset or dset["data"] is None or dset["x"] is None:
+    if with_data and ("data" not in dset or "x" not in dset or dset["data"] is None or dset["x"] is None):
         raise InputError(f"dataset {number}: pyuff found no data values", path)
 
 
@@ -249,22 +269,26 @@ def _window(id_lines: list[str], qualifiers: dict[str, Any] | None, number: int,
     return None, None
 
 
-def _record(dset: dict[str, Any], block: _Block, hdr: _Header58, path: str, system: _UnitSystem | None,
-            notices: list[str]) -> _Record:
+def _record_head(dset: dict[str, Any], block: _Block, hdr: _Header58, path: str, system: _UnitSystem | None,
+                 notices: list[str]) -> _Record:
+    """A record from its header alone (``dset``: pyuff's header-only dict): DOFs, units, quantity, averages,
+    abscissa unit; ``x`` and ``values`` empty until :func:`_record_values` fills them."""
     number = block.number
     if int(dset.get("type", -1)) != 58 or int(dset.get("func_type", -1)) != block.func_type:
         raise InputError(f"dataset {number}: pyuff read type {dset.get('type')} / function type "
                          f"{dset.get('func_type')}, the header says 58 / {block.func_type}", path)
-    values = _check_values(dset, number, path)
-    x = _check_abscissa(dset, number, path, hdr, notices)
+    _check_record7(dset, number, path, with_data=False)
+    factor = _abscissa_factor(dset, number, path, hdr, notices)
     rsp, ref = DOF.from_uff(hdr.rsp_node, hdr.rsp_dir), DOF.from_uff(hdr.ref_node, hdr.ref_dir)
-    rec = _Record(number, block.func_type, rsp.positive(), ref.positive(), rsp.sign * ref.sign, x, values,
+    empty = np.empty(0)
+    rec = _Record(number, block.func_type, rsp.positive(), ref.positive(), rsp.sign * ref.sign, empty, empty,
                   block.binary, averages=_averages(hdr.id_lines),
-                  scalar_node0=(hdr.rsp_node == 0 and hdr.rsp_dir == 0) or (hdr.ref_node == 0 and hdr.ref_dir == 0))
+                  scalar_node0=(hdr.rsp_node == 0 and hdr.rsp_dir == 0) or (hdr.ref_node == 0 and hdr.ref_dir == 0),
+                  num_pts=int(dset["num_pts"]), x_factor=factor, ord_type=int(dset["ord_data_type"]),
+                  spacing=int(dset["abscissa_spacing"]), id_lines=tuple(hdr.id_lines))
     if block.func_type == COHERENCE_TYPE:
-        rec.values = _coherence_values(values, number, path)
         return rec
-    if not np.iscomplexobj(values):
+    if dset.get("ord_data_type") in (2, 4):
         notices.append(f"dataset {number} ({rec.pair}): real FRF values (no phase); imaginary parts set to 0")
     try:
         _record_units(rec, dset, hdr, system, notices)
@@ -274,6 +298,13 @@ def _record(dset: dict[str, Any], block: _Block, hdr: _Header58, path: str, syst
     except AmbiguousUnitError as exc:
         raise InputError(f"dataset {number} ({rec.pair}), unit labels (records 9, 10): {exc}", path) from None
     return rec
+
+
+def _record_values(rec: _Record, dset: dict[str, Any], path: str) -> None:
+    """Fill ``rec.x`` (Hz) and ``rec.values`` (file units) from pyuff's full dict of its dataset, checked."""
+    values = _check_values(dset, rec.number, path)
+    rec.x = _check_abscissa(dset, rec.number, path, rec.x_factor)
+    rec.values = _coherence_values(values, rec.number, path) if rec.func_type == COHERENCE_TYPE else values
 
 
 def _record_units(rec: _Record, dset: dict[str, Any], hdr: _Header58, system: _UnitSystem | None,

@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from frfid.errors import InputError
+from frfid.io.source import RELEASE_CHUNK, Raw, release
 from frfid.io.uff.codes import _FIRST_LINE_DELIM, _LINE_DELIM, _NONE_LABELS, _PYUFF_DELIM, _RECORD6
 
 
@@ -44,11 +45,18 @@ class _Header58:
     id_lines: list[str]
 
 
-def _line_number(raw: bytes, pos: int) -> int:
-    return raw.count(b"\n", 0, pos) + 1
+def _line_number(raw: Raw, pos: int) -> int:
+    if isinstance(raw, bytes):
+        return raw.count(b"\n", 0, pos) + 1
+    count, at = 1, 0
+    while at < pos:  # a memory map has no count(): piece by piece (only error messages need a line number)
+        piece = raw[at:min(pos, at + RELEASE_CHUNK)]
+        count += piece.count(b"\n")
+        at += len(piece)
+    return count
 
 
-def _delimiters(raw: bytes, path: str) -> list[int]:
+def _delimiters(raw: Raw, path: str) -> list[int]:
     """Byte offsets of the ``-1`` of every delimiter line (pyuff's rule), after checking no other form occurs.
 
     Inside a dataset 58b the payload may hold any bytes, ``    -1\n`` included: its end is taken from record 1's
@@ -74,25 +82,37 @@ def _delimiters(raw: bytes, path: str) -> list[int]:
     return pyuff_rule
 
 
-def _minus_ones(raw: bytes) -> list[int]:
+def _minus_ones(raw: Raw) -> list[int]:
     """Offsets of every ``-1`` followed by a blank, a tab, a line end or the end of the file, in order.
 
     Both delimiter rules (:data:`_PYUFF_DELIM`, :data:`_LINE_DELIM`) match only at such a ``-1``; each candidate
     is then checked with the rule itself. Found by comparing the bytes two at a time (numpy, at both
     alignments): a regular expression looking for the rules stops at every ``-`` of the data lines' exponents.
+    The file is looked at :data:`~frfid.io.source.RELEASE_CHUNK` bytes at a time, each piece's pages released
+    after it (a memory-mapped file never becomes resident whole).
     """
     n = len(raw)
     if n < 2:
         return []
-    found = []
-    for off in (0, 1):
-        pairs = np.frombuffer(raw, dtype="<u2", count=(n - off) // 2, offset=off)
-        found.append(np.flatnonzero(pairs == 0x312D) * 2 + off)  # b"-1" read as a little-endian uint16
-    at = np.sort(np.concatenate(found))
-    after = at + 2
-    nxt = np.frombuffer(raw, dtype=np.uint8)[np.minimum(after, n - 1)]
-    keep = (after >= n) | (nxt == 32) | (nxt == 9) | (nxt == 10) | (nxt == 13)
-    return at[keep].tolist()
+    out: list[int] = []
+    for lo in range(0, n - 1, RELEASE_CHUNK):
+        hi = min(n, lo + RELEASE_CHUNK + 2)  # two bytes more: a '-1' and the byte after it across the boundary
+        piece = np.frombuffer(raw, dtype=np.uint8, count=hi - lo, offset=lo)
+        found = []
+        for off in (0, 1):
+            m = (hi - lo - off) // 2
+            pairs = piece[off:off + 2 * m].view("<u2")
+            found.append(np.flatnonzero(pairs == 0x312D) * 2 + off)  # b"-1" read as a little-endian uint16
+        at = np.sort(np.concatenate(found))
+        at = at[at < RELEASE_CHUNK]  # the next piece finds the ones at its start
+        after = at + 2
+        nxt = piece[np.minimum(after, hi - lo - 1)]
+        keep = (after + lo >= n) | (nxt == 32) | (nxt == 9) | (nxt == 10) | (nxt == 13)
+        keep &= (after < hi - lo) | (after + lo >= n)
+        out.extend((at[keep] + lo).tolist())
+        del piece
+        release(raw, lo, hi)
+    return out
 
 
 def _inside(payloads: list[tuple[int, int]], pos: int) -> bool:
@@ -100,7 +120,7 @@ def _inside(payloads: list[tuple[int, int]], pos: int) -> bool:
     return k >= 0 and payloads[k][0] <= pos < payloads[k][1]
 
 
-def _binary_payloads(raw: bytes, delims: list[int]) -> tuple[list[int], list[tuple[int, int]]]:
+def _binary_payloads(raw: Raw, delims: list[int]) -> tuple[list[int], list[tuple[int, int]]]:
     """The delimiters outside 58b payloads, and the payloads' byte ranges.
 
     A 58b's payload starts after its 13 header lines (delimiter, type line and the 11 ASCII lines record 1
@@ -137,7 +157,7 @@ _VALUE_BYTES = {2: 4, 4: 8, 5: 4, 6: 8}
 """Record 7 ordinate data type → bytes per value."""
 
 
-def _payload_span(raw: bytes, type_line: bytes, after_type_line: int, delims: set[int]) -> tuple[int, int] | None:
+def _payload_span(raw: Raw, type_line: bytes, after_type_line: int, delims: set[int]) -> tuple[int, int] | None:
     """(first, end) byte offsets of a 58b payload whose length the header gives and a closing delimiter confirms."""
     try:
         n_lines, n_bytes = int(type_line[19:31]), int(type_line[31:43] or b"0")
@@ -170,7 +190,7 @@ def _payload_span(raw: bytes, type_line: bytes, after_type_line: int, delims: se
     return None
 
 
-def _next_line(raw: bytes, pos: int) -> tuple[bytes, int]:
+def _next_line(raw: Raw, pos: int) -> tuple[bytes, int]:
     """The line starting at ``pos`` (without its line end) and the offset of the line after it."""
     nl = raw.find(b"\n", pos)
     if nl < 0:
@@ -186,7 +206,7 @@ def _decode(line: bytes) -> str:
         return line.decode("latin-1")
 
 
-def _scan(raw: bytes, path: str) -> list[_Block]:
+def _scan(raw: Raw, path: str) -> list[_Block]:
     """Find the datasets of a universal file and their types; check it is complete.
 
     Raises
@@ -224,7 +244,7 @@ def _scan(raw: bytes, path: str) -> list[_Block]:
     return blocks
 
 
-def _make_block(raw: bytes, path: str, number: int, start: int, end: int, type_line: bytes, after: int) -> _Block:
+def _make_block(raw: Raw, path: str, number: int, start: int, end: int, type_line: bytes, after: int) -> _Block:
     if after > end:
         raise InputError(f"dataset {number} is empty (no type line after its '-1')", path)
     try:

@@ -1,0 +1,60 @@
+"""Datasets a selective read does not use, checked without parsing their values.
+
+A run that reads some DOFs of a file (:func:`frfid.io.uff.read_uff`'s ``dofs``) or only its headers
+(``frfid info``) still refuses a damaged file: a corrupt file must not pass because the damage sits in a channel
+the run does not need (docs/bad-input.md: one error line naming the file and the dataset). Every unused dataset
+is looked at cheaply: an ASCII dataset's data lines are counted against record 7's point count for the standard
+layout and searched for bytes no number holds; a binary 58b's payload is decoded (no text to parse, as fast as
+copying it) and checked. When the cheap look finds anything off, the dataset is parsed whole, so that the
+message is exactly the one a full read gives (or the dataset passes: a layout the cheap look does not know).
+
+What the cheap look cannot see in an unused ASCII dataset: a field that holds only number bytes but is not a
+number (``1.2.3E+00``), or a number too large for a double (``1E+999``); ``--quality`` (``frfid info``) parses
+every value.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from frfid.io.source import release
+from frfid.io.uff.bridge import _read_58
+from frfid.io.uff.headers import UFFScan
+from frfid.io.uff.records import _Record, _record_values
+from frfid.io.uff.values import _LAYOUTS, _NUMBER_BYTES
+
+
+def _expected_lines(rec_header: tuple[int, int, int]) -> int | None:
+    """Data lines of a dataset in the standard layout: (ordinate data type, abscissa spacing, points)."""
+    ord_type, spacing, n = rec_header
+    layout = _LAYOUTS.get((ord_type, spacing))
+    if layout is None:
+        return None
+    per_point = (2 if ord_type in (5, 6) else 1) + (1 if spacing == 0 else 0)
+    return -(-n * per_point // len(layout[0]))
+
+
+def looks_whole(scan: UFFScan, rec: _Record) -> bool:
+    """True when an unused ASCII dataset's data lines have the standard layout's count and only number bytes."""
+    block = scan.blocks[rec.number - 1]
+    raw = scan.raw
+    closing = raw.rfind(b"\n", 0, block.end) + 1
+    data = raw[block.data_start:closing]
+    want = _expected_lines((rec.ord_type, rec.spacing, rec.num_pts))
+    return want is not None and data.count(b"\n") == want and not data.translate(None, _NUMBER_BYTES)
+
+
+def check_unread(scan: UFFScan, rec: _Record, vnotes: dict[int, list[str]]) -> None:
+    """Check a dataset a read does not use; parse it whole (its error, if any) when the cheap look fails.
+
+    Raises
+    ------
+    InputError
+        As a full read would, for a dataset whose values are damaged.
+    """
+    block = scan.blocks[rec.number - 1]
+    if block.binary or not looks_whole(scan, rec):
+        dset = _read_58(scan.raw, block, scan.source, vnotes.setdefault(rec.number, []))
+        _record_values(rec, dset, scan.source)
+        rec.values = np.empty(0)
+    release(scan.raw, block.start, block.end)
