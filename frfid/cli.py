@@ -171,6 +171,9 @@ def identify_options(fn: Callable[..., Any]) -> Callable[..., Any]:
         click.option("--repeat-free", multiple=True, metavar="FILE",
                      help="Another run of a free-state measurement (matched to the free file with its DOFs); "
                           "repeatable."),
+        click.option("--dofs", metavar="LIST", default="",
+                     help="Use only these DOFs of the files (comma list, e.g. 11Z+,21Z+): the run is the one on "
+                          "files holding only them; a universal file's other datasets are checked, not parsed."),
         click.option("--covariance", type=click.Choice(["empirical", "model"]), default="empirical",
                      show_default=True, help="Intervals from the fit's own residuals (correlated neighbouring "
                                              "lines and per-connection noise taken as found), or from the noise "
@@ -254,6 +257,7 @@ def options_from(kw: dict[str, Any]) -> Any:
         "in_situ": bool,
         "ground": tuple, "pair": tuple, "joint": tuple, "geometry": tuple, "vp": tuple, "repeat": tuple,
         "repeat_free": tuple,
+        "dofs": lambda v: tuple(t.strip() for t in v.split(",") if t.strip()),
         "force_noise": lambda v: None if v is None else _force_noise(v),
         "window": lambda v: None if v is None else _window(v),
     }
@@ -344,24 +348,31 @@ def reader_options(fn: Callable[..., Any]) -> Callable[..., Any]:
                    "virtual points' consistency is reported.")
 @click.option("--vp", "vp", multiple=True, metavar="NODE:X,Y,Z[:r=R][:nodes=LIST]", help="A virtual point.")
 @click.option("--length-unit", metavar="UNIT", help="Unit of coordinates a geometry file does not state.")
+@click.option("--quality", "quality", is_flag=True,
+              help="Read every value and add the data-quality summary (coherence, reciprocity, noise floor, matrix). "
+                   "Default: the description from the file's headers alone (a universal file's values are checked "
+                   "for damage, not parsed).")
 def info(file: str, as_json: bool, quantity: str | None, h5_frf: str | None, h5_freq: str | None,
          h5_dofs: str | None, geometry: tuple[str, ...] = (), vp: tuple[str, ...] = (),
-         length_unit: str | None = None) -> None:
+         length_unit: str | None = None, quality: bool = False) -> None:
     """Describe an FRF file: format, DOFs, quantity, units, lines, frequency range, coherence; its geometry and
     virtual points' consistency when it has channel geometry.
 
     \b
     Example:
       frfid info sample_data/paper_conn.uff
+      frfid info --quality sample_data/mounts_conn.uff
       frfid info --json measurement.h5 | jq .dofs
       frfid info sample_data/bushing_free_a.uff --geometry sample_data/bushing_channels.csv
     """
     from frfid.describe import describe, describe_geometry
-    from frfid.io import read
+    from frfid.io import read, read_header
 
-    data = read(file, quantity=quantity, h5_frf=h5_frf, h5_freq=h5_freq, h5_dofs=h5_dofs)
-    desc = describe(data)
-    geo = describe_geometry(data, file, list(geometry), list(vp), length_unit)
+    names = {"quantity": quantity, "h5_frf": h5_frf, "h5_freq": h5_freq, "h5_dofs": h5_dofs}
+    data = read(file, **names) if quality else None
+    desc = describe(data if data is not None else read_header(file, **names))
+    geo = describe_geometry(data if data is not None else lambda: read(file, **names), file, list(geometry), list(vp),
+                            length_unit)
     if geo["geometry"] is not None:
         desc.update(geo)
     if as_json:

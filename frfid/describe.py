@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
-from frfid.frf import FRFData
+from frfid.frf import FRFData, FRFHeader
 
 
-def describe(data: FRFData) -> dict[str, Any]:
-    """Describe a dataset.
+def describe(data: FRFData | FRFHeader, quality: bool = True) -> dict[str, Any]:
+    """Describe a dataset, from its values or from its file's headers alone.
 
     Returns
     -------
@@ -16,15 +17,21 @@ def describe(data: FRFData) -> dict[str, Any]:
     (the file's, with the SI factor), ``lines``, ``frequency_hz`` ([min, max]), ``frequency_step_hz``,
     ``measured_pairs``, ``coherence``, ``averages``, ``function_types``, ``notices``, ``quality`` (the
     data-quality summary of :func:`frfid.quality.assess`); ``dof_units``: per DOF its kind (translation,
-    rotation, scalar) and the units of its response and of the excitation there.
+    rotation, scalar) and the units of its response and of the excitation there. ``quality`` is None for an
+    :class:`FRFHeader` or with ``quality=False`` (the summary needs every value).
     """
     import numpy as np
 
-    from frfid.quality import assess
-
-    f = data.frequency
+    head = data.header() if isinstance(data, FRFData) else data
+    f = head.frequency
     step = float(np.median(np.diff(f))) if f.size > 1 else None
-    measured = data.measured
+    measured = head.measured
+    summary = None
+    if quality and isinstance(data, FRFData):
+        from frfid.quality import assess
+
+        summary = assess(data)
+    data = head
     return {
         "format": data.format,
         "source": data.source,
@@ -38,22 +45,22 @@ def describe(data: FRFData) -> dict[str, Any]:
         "frequency_hz": [float(f[0]), float(f[-1])],
         "frequency_step_hz": step,
         "measured_pairs": int(measured.sum()),
-        "coherence": data.coherence is not None and bool(np.isfinite(data.coherence).any()),
+        "coherence": bool(data.coherence),
         "averages": data.averages,
         "function_types": dict(data.function_types),
         "notices": list(data.notices),
-        "quality": assess(data),
+        "quality": summary,
     }
 
 
-def _frf_unit(data: FRFData) -> str:
+def _frf_unit(data: FRFHeader) -> str:
     u = data.units
     if not u.known:
         return "unknown"
     return f"{u.response}/{u.force}"
 
 
-def _dof_units(data: FRFData) -> list[dict[str, Any]]:
+def _dof_units(data: FRFHeader) -> list[dict[str, Any]]:
     from frfid.dofunits import dof_kind, excitation_label, response_label
 
     u = data.units
@@ -67,14 +74,16 @@ def _dof_units(data: FRFData) -> list[dict[str, Any]]:
     return out
 
 
-def describe_geometry(data: FRFData, path: str, geometry: list[str], vps: list[str],
+def describe_geometry(data: FRFData | Callable[[], FRFData], path: str, geometry: list[str], vps: list[str],
                       length_unit: str | None = None) -> dict[str, Any]:
     """The geometry ``frfid info`` finds (in the file itself, or in the ``geometry`` files) and, when it defines
     virtual points the file's channels reach, their consistency (:mod:`frfid.vpt`).
 
     Returns
     -------
-    ``{"geometry": summary or None, "virtual_points": {"summary", "consistency"} or None}``
+    ``{"geometry": summary or None, "virtual_points": {"summary", "consistency"} or None}``; ``data`` may be a
+    function that reads the data: it is called only when there are virtual points (their consistency needs the
+    values).
     """
     from frfid.io.geometry import find_geometry, read_geometry
     from frfid.vpt.command import parse_vp
@@ -86,7 +95,7 @@ def describe_geometry(data: FRFData, path: str, geometry: list[str], vps: list[s
     points = [parse_vp(t, length_unit) for t in vps] or None
     out: dict[str, Any] = {"geometry": geo.summary(), "virtual_points": None}
     if points or geo.virtual_points:
-        r = transform(data, geo, points)
+        r = transform(data if isinstance(data, FRFData) else data(), geo, points)
         out["virtual_points"] = {"transformation": r.summary(), "consistency": r.consistency.to_dict()}
     return out
 

@@ -301,22 +301,20 @@ class FRFData:
                        notices=list(self.notices), variance=var, records=recs)
 
     def select_dofs(self, dofs: Sequence[DOF | str]) -> FRFData:
-        """A copy restricted to the responses and references among ``dofs`` (file order kept): what a reader
-        that reads only these DOFs' datasets returns (:func:`frfid.io.read`'s ``dofs``).
+        """A copy restricted to the responses and references among ``dofs`` (file order kept; DOFs of ``dofs``
+        the data do not hold are passed over): what a reader that reads only these DOFs' datasets returns
+        (:func:`frfid.io.read`'s ``dofs``).
 
         Raises
         ------
         InputError
-            A DOF of ``dofs`` the data do not hold, or no measured pair left.
+            No response or no reference left.
         """
-        want = [parse_dof(d) for d in dofs]
-        missing = [d.name for d in want if d not in self.dofs]
-        if missing:
-            raise InputError(f"DOF(s) {', '.join(missing)} not measured (the file holds "
-                             f"{', '.join(d.name for d in self.dofs)})", self.source)
-        keep = set(want)
+        keep = {parse_dof(d) for d in dofs}
         rows = [i for i, d in enumerate(self.responses) if d in keep]
         cols = [j for j, d in enumerate(self.references) if d in keep]
+        if not rows or not cols:
+            raise InputError(no_dof_message(keep, self.dofs), self.source)
         ix = np.ix_(range(self.n_lines), rows, cols)
 
         def take(a: np.ndarray | None) -> np.ndarray | None:
@@ -469,6 +467,12 @@ class FRFHeader:
     def dofs(self) -> tuple[DOF, ...]:
         """All DOFs that appear as response or reference, in order of first appearance."""
         return tuple(dict.fromkeys((*self.responses, *self.references)))
+
+
+def no_dof_message(keep: set[DOF], held: Sequence[DOF]) -> str:
+    """The error of a DOF selection that leaves no response or no reference of a file."""
+    return (f"none of the DOFs selected ({', '.join(sorted(d.name for d in keep))}) is measured here as a response "
+            f"and a reference (the file holds {', '.join(d.name for d in held)})")
 
 
 def same_grid(a: FRFData, b: FRFData) -> bool:

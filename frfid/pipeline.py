@@ -81,6 +81,10 @@ class IdentifyOptions(Options):
         Files of further runs of the connected state's measurement and of the free state's (each matched to the
         free file with its DOFs): the runs' mean is identified, their scatter is the noise
         (:func:`frfid.frf.with_repeats`).
+    dofs
+        Use only these DOFs of every file (names, ``11Z+``): the run is the one on files holding only them, and a
+        universal file's other datasets are not parsed, only checked (:func:`frfid.io.read`'s ``dofs``); empty:
+        every DOF.
     """
 
     ground: tuple[str, ...] = ()
@@ -105,6 +109,7 @@ class IdentifyOptions(Options):
     force: bool = False
     repeat: tuple[str, ...] = ()
     repeat_free: tuple[str, ...] = ()
+    dofs: tuple[str, ...] = ()
 
     def read_files(self) -> tuple[str, ...]:
         """Every file these options make a run read besides its FRF files: a ``bands`` file of edges, geometry
@@ -121,6 +126,7 @@ class IdentifyOptions(Options):
             "connections_requested": [*self.ground, *self.pair] or ("default (grounded at every common DOF; with "
                                                                     "several free files, the connections found "
                                                                     "from the data)"),
+            **({"dofs": list(self.dofs)} if self.dofs else {}),
             "band_hz": list(self.band) if self.band else None,
             "exclude_hz": [list(b) for b in self.exclude],
             "averages": self.averages,
@@ -175,7 +181,7 @@ def read_state(path: str | os.PathLike[str], options: IdentifyOptions) -> FRFDat
     from frfid.io import read
 
     return read(path, quantity=options.quantity, h5_frf=options.h5_frf, h5_freq=options.h5_freq,
-                h5_dofs=options.h5_dofs)
+                h5_dofs=options.h5_dofs, dofs=options.dofs or None)
 
 
 def _unit_text(data: FRFData) -> str:
@@ -329,6 +335,7 @@ def identify_files(connected: str | os.PathLike[str], free: Sequence[str | os.Pa
     check_rule(options.decision_rule)
     conn_data = read_state(connected, options)
     free_data = [read_state(p, options) for p in free]
+    _check_selected(options, [conn_data, *free_data])
     conn_data, free_data = _with_repeats(conn_data, free_data, options)
     input_notices = check_inputs(conn_data, free_data, options) if free_data else []
     vp = None
@@ -386,6 +393,16 @@ def identify_files(connected: str | os.PathLike[str], free: Sequence[str | os.Pa
             "message": f"{diagnosis['headline']}: {diagnosis['action']}"})
     report["checks"]["passed"] = all(i["passed"] for i in report["checks"]["items"])
     return Run(report, result, units)
+
+
+def _check_selected(options: IdentifyOptions, states: Sequence[FRFData]) -> None:
+    """Every DOF of ``--dofs`` must be measured in some file (a misspelt one would silently select nothing)."""
+    from frfid.dof import parse_dof
+
+    held = {d for s in states for d in s.dofs}
+    missing = [t for t in options.dofs if parse_dof(t) not in held]
+    if missing:
+        raise InputError(f"--dofs: {', '.join(missing)} not measured in any file of the run")
 
 
 def _check_sides(options: IdentifyOptions, assembled: FRFData, path: str | os.PathLike[str]) -> None:

@@ -38,7 +38,9 @@ def print_info(desc: dict[str, Any]) -> None:
         rows.append(("function types", ", ".join(f"{k}: {v}" for k, v in desc["function_types"].items())))
     for n in desc["notices"]:
         rows.append(("notice", n))
-    if "quality" in desc:
+    if desc.get("quality") is None:
+        rows.append(("quality", "values not read (header scan); --quality reads them and summarises"))
+    else:
         from frfid.quality import summary_lines
 
         rows.extend(summary_lines(desc["quality"], limit=INFO_QUALITY_ROWS))

@@ -21,14 +21,16 @@ an FRF file comes from :mod:`frfid.filekind`): no import circle.
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 from pathlib import Path
 
 from frfid.errors import InputError
 from frfid.filekind import HDF5_SIGNATURE
-from frfid.frf import FRFData
+from frfid.dof import DOF
+from frfid.frf import FRFData, FRFHeader
 from frfid.io.source import STREAM_HEAD, is_stream, read_bytes, sniff
 
-__all__ = ["HDF5_SIGNATURE", "STREAM_HEAD", "is_stream", "read", "read_bytes", "sniff", "write"]
+__all__ = ["HDF5_SIGNATURE", "STREAM_HEAD", "is_stream", "read", "read_bytes", "read_header", "sniff", "write"]
 
 
 def read(
@@ -38,6 +40,7 @@ def read(
     h5_frf: str | None = None,
     h5_freq: str | None = None,
     h5_dofs: str | None = None,
+    dofs: Sequence[DOF | str] | None = None,
 ) -> FRFData:
     """Read FRFs from a UFF58, HDF5 or MATLAB v7.3 file.
 
@@ -50,13 +53,22 @@ def read(
         attribute, MATLAB); overrides what a UFF file says.
     h5_frf, h5_freq, h5_dofs
         Names of the FRF, frequency and DOF datasets in HDF5 / MATLAB files (defaults try common names).
+    dofs
+        Read only the FRFs between these DOFs (default: all): equal to reading all and then
+        :meth:`FRFData.select_dofs`. A universal file's other datasets are not parsed (only checked); HDF5 and
+        MATLAB files are read whole and then selected (their readers slice nothing yet).
 
     Returns
     -------
     FRFData in SI units.
     """
     try:
-        return _read(path, quantity, h5_frf, h5_freq, h5_dofs)
+        if dofs is not None and sniff(path) == "uff":
+            from frfid.io.uff import read_uff
+
+            return read_uff(path, quantity=quantity, dofs=dofs)
+        data = _read(path, quantity, h5_frf, h5_freq, h5_dofs)
+        return data if dofs is None else data.select_dofs(dofs)
     except MemoryError:
         raise InputError("not enough memory to read the file", path) from None
 
@@ -96,6 +108,36 @@ def _read(path: str | os.PathLike[str], quantity: str | None, h5_frf: str | None
         data.notices.insert(0, f"{os.fspath(path)}: variables carry MATLAB_class attributes: read as a MATLAB "
                                "v7.3 file (axes reversed)")
     return data
+
+
+def read_header(
+    path: str | os.PathLike[str],
+    *,
+    quantity: str | None = None,
+    h5_frf: str | None = None,
+    h5_freq: str | None = None,
+    h5_dofs: str | None = None,
+) -> FRFHeader:
+    """What a file says about its FRFs — DOFs, pairs, quantity, units, grid, coherence present, function types —
+    without parsing its values where the format allows.
+
+    Parameters are those of :func:`read`. A universal file's datasets are scanned header by header (every dataset
+    still checked for damage: :mod:`frfid.io.uff.unread`), in memory independent of the file's size; an HDF5 or
+    MATLAB file is read (its values are one binary read, the floor of any reading) and described.
+
+    Returns
+    -------
+    FRFHeader
+        Equal, on every field it has, to ``read(path).header()``.
+    """
+    try:
+        if sniff(path) == "uff":
+            from frfid.io.uff import read_uff_header
+
+            return read_uff_header(path, quantity=quantity)
+        return _read(path, quantity, h5_frf, h5_freq, h5_dofs).header()
+    except MemoryError:
+        raise InputError("not enough memory to read the file", path) from None
 
 
 def write(data: FRFData, path: str | os.PathLike[str], *, format: str | None = None) -> None:

@@ -27,18 +27,21 @@ One module per job, as pyuff lays out its own datasets:
 
 - :mod:`~frfid.io.uff.codes` — dataset 58 codes and the patterns shared by reader and writer;
 - :mod:`~frfid.io.uff.scan` — the datasets found in the raw bytes (delimiters, type lines, headers);
+- :mod:`~frfid.io.uff.headers` — every dataset's header checked into a record, no value parsed (first pass);
+- :mod:`~frfid.io.uff.unread` — datasets a selective or header-only read does not parse, checked cheaply;
 - :mod:`~frfid.io.uff.bridge` — each dataset's bytes through pyuff's own parser;
 - :mod:`~frfid.io.uff.values` — standard-layout ASCII data lines parsed vectorised;
 - :mod:`~frfid.io.uff.records` — one dataset checked into a record (abscissa, values, units);
-- :mod:`~frfid.io.uff.assemble` — the records assembled into :class:`FRFData` (:func:`read_uff`);
+- :mod:`~frfid.io.uff.assemble` — the values parsed into :class:`FRFData` (:func:`read_uff`, second pass; all
+  or some DOFs) or the headers into :class:`~frfid.frf.FRFHeader` (:func:`read_uff_header`);
 - :mod:`~frfid.io.uff.write` — :func:`write_uff`.
 """
 
 from __future__ import annotations
 
-from frfid.io.uff.assemble import read_uff
+from frfid.io.uff.assemble import read_uff, read_uff_header
 from frfid.io.uff.codes import FUNCTION_TYPES, function_type_name
 from frfid.io.uff.records import split_frf_unit_label
 from frfid.io.uff.write import write_uff
 
-__all__ = ["FUNCTION_TYPES", "function_type_name", "read_uff", "split_frf_unit_label", "write_uff"]
+__all__ = ["FUNCTION_TYPES", "function_type_name", "read_uff", "read_uff_header", "split_frf_unit_label", "write_uff"]

@@ -12,7 +12,7 @@ import numpy as np
 from frfid.dof import DOF
 from frfid.dofunits import dof_kind
 from frfid.errors import InputError
-from frfid.frf import FRFData, check_quantity
+from frfid.frf import FRFData, FRFHeader, check_quantity, no_dof_message
 from frfid.io.source import RELEASE_CHUNK, Raw, map_bytes, release
 from frfid.io.uff.bridge import _read_58
 from frfid.io.uff.codes import COHERENCE_TYPE, FRF_TYPE, function_type_name
@@ -226,15 +226,15 @@ def _layout(scan: UFFScan, first: list[_Record], dofs: Sequence[DOF | str] | Non
 
     responses = tuple(dict.fromkeys(r.response for r in first))
     references = tuple(dict.fromkeys(r.reference for r in first))
+    held = tuple(dict.fromkeys((*responses, *references)))
     if dofs is None:
         return responses, references
     keep = {parse_dof(d) for d in dofs}
-    held = set(responses) | set(references)
-    missing = [d.name for d in keep if d not in held]
-    if missing:
-        raise InputError(f"DOF(s) {', '.join(sorted(missing))} not measured (the file holds "
-                         f"{', '.join(d.name for d in dict.fromkeys((*responses, *references)))})", scan.source)
-    return tuple(d for d in responses if d in keep), tuple(d for d in references if d in keep)
+    responses = tuple(d for d in responses if d in keep)
+    references = tuple(d for d in references if d in keep)
+    if not responses or not references:
+        raise InputError(no_dof_message(keep, held), scan.source)
+    return responses, references
 
 
 def read_scanned(scan: UFFScan, quantity: str | None = None, dofs: Sequence[DOF | str] | None = None) -> FRFData:
@@ -399,3 +399,57 @@ def _note_ignored(blocks: list[_Block], function_types: Counter[str], frfs: list
     if others:
         notices.append("ignored dataset(s) " + ", ".join(f"{t}" + (f" ×{c}" if c > 1 else "")
                                                            for t, c in others.items()))
+
+
+def header_of(scan: UFFScan, quantity: str | None = None) -> FRFHeader:
+    """What the headers of a scanned universal file say (``frfid info``'s default), every dataset checked
+    (:func:`frfid.io.uff.unread.check_unread`) but no value parsed, beyond the first FRF's abscissa when it is
+    unevenly spaced (the frequency lines are then data)."""
+    from frfid.io.uff.unread import check_unread
+
+    source, frfs = scan.source, scan.frfs
+    q, units, _, runs, post = _file_level(scan, quantity)
+    first = [frfs[i] for i in runs[0]] if runs else frfs
+    responses, references = _layout(scan, first, None)
+    _pair_numbers(first, source, "response/reference pair {pair} appears again (first in dataset {first}; "
+                                 "negative directions count as positive)")
+    cohs = _first_of_runs(scan.cohs)
+    _pair_numbers(cohs, source, "coherence for {pair} appears again (first in dataset {first})")
+    pairs = {(r.response, r.reference) for r in first}
+    orphans = [c for c in cohs if (c.response, c.reference) not in pairs]
+    vnotes: dict[int, list[str]] = {}
+    x = scan.x if scan.x is not None else _parse_into(scan, frfs[0], vnotes).x
+    for r in [*frfs, *scan.cohs]:
+        check_unread(scan, r, vnotes)
+    measured = np.zeros((len(responses), len(references)), dtype=bool)
+    rows = {d: i for i, d in enumerate(responses)}
+    cols = {d: j for j, d in enumerate(references)}
+    for r in first:
+        measured[rows[r.response], cols[r.reference]] = True
+    if orphans:
+        post.append(f"ignored {len(orphans)} coherence record(s) without a matching FRF (e.g. dataset "
+                    f"{orphans[0].number}, {orphans[0].pair})")
+    if runs:
+        post.append(f"{len(runs)} repeated runs of every response/reference pair: their mean is used, their "
+                    "scatter gives the noise")
+    notices = scan.notices(vnotes) + post
+    window, tau = _window_of(frfs, notices)
+    binary = {r.binary for r in frfs}
+    if len(binary) > 1:
+        notices.append("the file mixes ASCII 58 and binary 58b records")
+    if any(r.scalar_node0 for r in frfs):
+        notices.append("node 0 with direction 0 (scalar, unnamed point) in record 6: DOF named 0S")
+    datasets = [{"number": r.number, "response": r.response.name, "reference": r.reference.name,
+                 "function_type": r.func_type, "id_lines": list(r.id_lines)} for r in [*frfs, *scan.cohs]]
+    return FRFHeader(np.asarray(x, dtype=np.float64), responses, references, measured, q, units,
+                     len(cohs) > len(orphans), source, "uff58b" if True in binary else "uff58", notices,
+                     _averages_of(frfs, notices), dict(scan.function_types), window, tau, max(1, len(runs)),
+                     sorted(datasets, key=lambda d: d["number"]))
+
+
+def read_uff_header(path: str | os.PathLike[str], *, quantity: str | None = None) -> FRFHeader:
+    """The header-only description of a universal file (:func:`header_of`), without parsing its values."""
+    source = os.fspath(path)
+    if quantity is not None:
+        check_quantity(quantity, source)
+    return header_of(scan_headers(_read_raw(source), source), quantity)

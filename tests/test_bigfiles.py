@@ -1,0 +1,169 @@
+"""Issue 26: header-only description, reading only the DOFs a run uses, and damage outside them still reported.
+
+The truths here are the full read itself (every value parsed, then selected): the header scan and the selective
+read must give the very same description and arrays, and a damaged dataset the very same error.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from frfid.describe import describe
+from frfid.errors import InputError
+from frfid.io import read, read_header, write
+
+ROOT = Path(__file__).resolve().parents[1]
+SAMPLES = sorted((ROOT / "sample_data").glob("*.uff")) + sorted((ROOT / "sample_data").glob("*.h5"))
+VENDOR = sorted((ROOT / "tests" / "data" / "vendor-uff").glob("*.uff"))
+BAD = sorted((ROOT / "tests" / "data" / "bad").glob("*.uff"))
+VALUE_ONLY = {"absurd_magnitude.uff"}
+"""Damage only the values show (a magnitude no structure has): the header scan does not see it, by design."""
+
+
+def _same(a: object, b: object) -> bool:
+    if isinstance(a, float) and isinstance(b, float):
+        return a == b or abs(a - b) <= 1e-12 * max(abs(a), abs(b))
+    if isinstance(a, list) and isinstance(b, list):
+        return len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b, strict=True))
+    return a == b
+
+
+@pytest.mark.parametrize("path", SAMPLES + VENDOR + BAD, ids=lambda p: p.name)
+def test_header_only_description_equals_the_full_one(path: Path) -> None:
+    if path.name in VALUE_ONLY:
+        pytest.skip("value-only damage")
+    try:
+        full = describe(read(path), quality=False)
+    except InputError as exc:
+        with pytest.raises(InputError) as info:
+            read_header(path)
+        assert str(info.value) == str(exc)  # the same one-line error: the damage is found without the values
+        return
+    head = describe(read_header(path))
+    assert head.keys() == full.keys()
+    for key in full:
+        assert _same(head[key], full[key]), key
+    assert head["quality"] is None and head["dofs"]
+
+
+def test_value_only_damage_is_found_by_the_full_read() -> None:
+    path = ROOT / "tests" / "data" / "bad" / "absurd_magnitude.uff"
+    read_header(path)
+    with pytest.raises(InputError, match="not a physical FRF"):
+        read(path)
+
+
+def test_header_keeps_each_datasets_id_lines() -> None:
+    head = read_header(ROOT / "sample_data" / "mounts_conn.uff")
+    assert len(head.datasets) == 32  # 16 FRFs and 16 coherences
+    first = head.datasets[0]
+    assert first["number"] >= 1 and first["function_type"] in (4, 6) and len(first["id_lines"]) == 5
+
+
+def _assert_same_data(a, b) -> None:
+    assert a.responses == b.responses and a.references == b.references
+    np.testing.assert_array_equal(a.frequency, b.frequency)
+    np.testing.assert_array_equal(a.values, b.values)
+    if a.coherence is None:
+        assert b.coherence is None
+    else:
+        np.testing.assert_array_equal(a.coherence, b.coherence)
+    assert (a.quantity, a.units, a.notices, a.averages, a.function_types) == \
+        (b.quantity, b.units, b.notices, b.averages, b.function_types)
+
+
+@pytest.mark.parametrize("fmt", ["uff58", "uff58b", "hdf5"])
+@pytest.mark.parametrize("dofs", [["3Z+", "19Z+"], ["9Z+"], ["19Z+", "3Z+", "15Z+"]])
+def test_selective_read_equals_full_read_then_select(tmp_path: Path, fmt: str, dofs: list[str]) -> None:
+    source = read(ROOT / "sample_data" / "mounts_conn.uff")
+    path = tmp_path / ("f.h5" if fmt == "hdf5" else "f.uff")
+    write(source, path, format=fmt)
+    full = read(path)
+    _assert_same_data(read(path, dofs=dofs), full.select_dofs(dofs))
+    assert full.select_dofs(dofs).values.shape[1:] == (len(dofs), len(dofs))
+
+
+def test_selective_read_of_a_rectangular_file_keeps_the_file_order(tmp_path: Path) -> None:
+    """Responses where a selected DOF first appears with an unselected reference keep the full read's order."""
+    full = read(ROOT / "sample_data" / "bushing_conn.uff")
+    pick = [full.dofs[k].name for k in (20, 3, 0, 11, 30)]
+    _assert_same_data(read(ROOT / "sample_data" / "bushing_conn.uff", dofs=pick), full.select_dofs(pick))
+
+
+def _damage(text: str, number: int, how: str) -> str:
+    """Dataset ``number`` (1-based) of a universal file with one data line garbled or dropped."""
+    parts = text.split("    -1\n")
+    # parts: '', body1, '', body2, ... (each dataset between an opening and a closing delimiter)
+    body = parts[2 * number - 1].split("\n")
+    line = 14  # the second data line (13 header lines after the type line's split)
+    if how == "nan":
+        body[line] = body[line][:20].replace(body[line][1:20], "                NaN") + body[line][20:]
+    else:
+        del body[line]
+    parts[2 * number - 1] = "\n".join(body)
+    return "    -1\n".join(parts)
+
+
+@pytest.mark.parametrize("how", ["nan", "drop"])
+def test_damage_outside_the_selection_is_still_reported(tmp_path: Path, how: str) -> None:
+    src = ROOT / "sample_data" / "mounts_conn.uff"
+    full = read(src)
+    text = src.read_text()
+    # the dataset of the pair 15Z+/9Z+ (outside the selection 3Z+, 19Z+)
+    head = read_header(src)
+    number = next(d["number"] for d in head.datasets if (d["response"], d["reference"], d["function_type"])
+                  == ("15Z+", "9Z+", 4))
+    bad = tmp_path / "bad.uff"
+    bad.write_text(_damage(text, number, how))
+    with pytest.raises(InputError) as whole:
+        read(bad)
+    assert f"dataset {number}" in str(whole.value)
+    for reader in (lambda: read(bad, dofs=["3Z+", "19Z+"]), lambda: read_header(bad)):
+        with pytest.raises(InputError) as selective:
+            reader()
+        assert str(selective.value) == str(whole.value)
+    assert read(src, dofs=["3Z+", "19Z+"]).values.shape == (full.n_lines, 2, 2)
+
+
+def test_a_selection_the_file_does_not_hold_is_refused() -> None:
+    with pytest.raises(InputError, match="none of the DOFs selected"):
+        read(ROOT / "sample_data" / "mounts_conn.uff", dofs=["77Z+"])
+
+
+def test_identify_on_selected_dofs_equals_identify_on_files_holding_only_them(tmp_path: Path) -> None:
+    """--dofs 3Z+,19Z+ on the 4-DOF mounts files = the run on files written with only those DOFs (truth: the
+    sample's k = 2e5 and 5e5 N/m within the run's own intervals, and bit-identical numbers both ways)."""
+    from frfid.pipeline import IdentifyOptions, identify_files
+
+    conn, free = ROOT / "sample_data" / "mounts_conn.uff", ROOT / "sample_data" / "mounts_free.uff"
+    pick = ("3Z+", "19Z+")
+    small = []
+    for p in (conn, free):
+        target = tmp_path / p.name
+        write(read(p).select_dofs(pick), target)
+        small.append(target)
+    a = identify_files(conn, [free], IdentifyOptions(dofs=pick, ground=pick))
+    b = identify_files(small[0], small[1:], IdentifyOptions(ground=pick))
+    got = [[c[p]["value"], *c[p]["ci"]] for c in a.report["connections"] for p in ("stiffness", "damping")]
+    want = [[c[p]["value"], *c[p]["ci"]] for c in b.report["connections"] for p in ("stiffness", "damping")]
+    assert np.allclose(got, want, rtol=1e-8, atol=0)  # the small files hold the values to 12 digits
+    for (k, lo, hi), truth in zip(got[::2], (2e5, 5e5), strict=True):
+        assert lo < truth < hi or abs(k - truth) < 0.01 * truth
+    assert a.report["settings"]["dofs"] == list(pick)
+
+
+def test_info_reads_values_only_with_quality() -> None:
+    from frfid.cli import main
+
+    path = str(ROOT / "sample_data" / "mounts_conn.uff")
+    plain = json.loads(CliRunner().invoke(main, ["info", "--json", path]).stdout)
+    full = json.loads(CliRunner().invoke(main, ["info", "--json", "--quality", path]).stdout)
+    assert plain["quality"] is None and full["quality"]["matrix"]["complete"]
+    assert {k: v for k, v in plain.items() if k != "quality"} == {k: v for k, v in full.items() if k != "quality"}
+    text = CliRunner().invoke(main, ["info", path]).stdout
+    assert "values not read (header scan); --quality reads them" in text
