@@ -62,7 +62,7 @@ clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache .hypothesis fuzz/findings mutants
 
 bench: install
-	$(BIN)/python bench/run.py
+	$(BIN)/python bench/run.py $(BENCH)
 
 FUZZ_SECONDS ?= 60
 # Fuzz the readers for FUZZ_SECONDS (half UFF in process, half HDF5/MATLAB byte flips in subprocesses), then

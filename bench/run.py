@@ -85,8 +85,8 @@ def bench_end_to_end(tmp: Path, rows: list) -> None:
     write(free, pf)
     t_frfid, t_base = wall_pair([*FRFID, "identify", str(pc), str(pf), "-q"],
                                 [PY, str(ROOT / "bench" / "baseline_script.py"), str(pc), str(pf)])
-    rows.append(("end to end, 6 DOF x 6400 lines ASCII UFF58: frfid identify / pyuff+numpy script",
-                 t_frfid, t_base, "<= 1.1"))
+    rows.append(("end to end, 6 DOF x 6400 lines ASCII UFF58: frfid identify / pyuff+numpy script (the floor)",
+                 t_frfid, t_base, "<= 1.05"))
 
 
 def _best(fn, repeat: int = 5) -> float:
@@ -401,9 +401,166 @@ def bench_scale(tmp: Path, rows: list) -> None:
                  "identify --html / identify", t_html, t_plain, "< 5"))
 
 
+# ------------------------------------------------------------------------------------------- issue 26: big files
+RSS_CHILD = r"""
+import json, sys, time
+kind, path = sys.argv[1], sys.argv[2]
+import numpy, pyuff, h5py  # the libraries every read imports: their pages are the interpreter's, not the read's
+import frfid.io, frfid.io.uff, frfid.io.hdf5, frfid.describe, frfid.quality
+def status(field):
+    with open("/proc/self/status") as fh:
+        return next(int(l.split()[1]) * 1024 for l in fh if l.startswith(field))
+with open("/proc/self/clear_refs", "w") as fh:
+    fh.write("5")  # reset the resident-set high-water mark (VmHWM) to the current resident set
+base = status("VmRSS:")
+t = time.perf_counter()
+if kind == "read":
+    data = frfid.io.read(path)
+    arrays = data.values.nbytes + (0 if data.coherence is None else data.coherence.nbytes)
+elif kind == "header":
+    frfid.describe.describe(frfid.io.read_header(path)); arrays = 0
+else:  # what `frfid info --quality` does: every value parsed, the quality summary
+    data = frfid.io.read(path); frfid.describe.describe(data); arrays = data.values.nbytes
+t = time.perf_counter() - t
+peak = status("VmHWM:")
+print(json.dumps({"time": t, "base": base, "peak": peak, "arrays": arrays}))
+"""
+
+
+def rss_run(kind: str, path: Path) -> dict:
+    """One read in a fresh interpreter: its time (s), the resident-set peak above the imported libraries (bytes)
+    and the arrays it returned (bytes)."""
+    res = subprocess.run([PY, "-c", RSS_CHILD, kind, str(path)], check=True, capture_output=True, text=True)
+    return json.loads(res.stdout.strip().splitlines()[-1])
+
+
+def tiled_uff(path: Path, n_dofs: int, n_lines: int) -> int:
+    """A universal file of ``n_dofs`` x ``n_dofs`` FRFs over ``n_lines`` lines, written fast: the headers of a
+    2-line file of the same pairs (frfid's own writer), each given the record 7 and data lines of one
+    ``n_lines``-line FRF (the same values in every entry: enough for reading and describing, not for identifying).
+    Returns the file's size in bytes."""
+    from frfid.frf import FRFData
+    from frfid.io import write
+
+    f = np.linspace(1.0, 1000.0, n_lines)
+    dofs = [f"{i + 1}Z+" for i in range(n_dofs)]
+    rng = np.random.default_rng(0)
+    one = (1e-6 * (rng.standard_normal(n_lines) + 1j * rng.standard_normal(n_lines)))[:, None, None]
+    write(FRFData(f, one, dofs[:1], dofs[:1]), path.with_suffix(".one.uff"))
+    big = path.with_suffix(".one.uff").read_bytes().split(b"    -1\n")
+    big58 = next(p for p in big if p.startswith(b"    58"))
+    big_lines = big58.split(b"\n")
+    record7, data = big_lines[7], b"\n".join(big_lines[12:])
+    write(FRFData(f[:2], np.full((2, n_dofs, n_dofs), 1e-6 + 0j), dofs, dofs), path.with_suffix(".head.uff"))
+    parts = path.with_suffix(".head.uff").read_bytes().split(b"    -1\n")
+    with path.open("wb") as out:
+        for k, p in enumerate(parts):
+            if p.startswith(b"    58"):
+                lines = p.split(b"\n")
+                p = b"\n".join([*lines[:7], record7, *lines[8:12]]) + b"\n" + data
+            out.write(p + (b"    -1\n" if k < len(parts) - 1 else b""))
+    for extra in (".one.uff", ".head.uff"):
+        path.with_suffix(extra).unlink()
+    return path.stat().st_size
+
+
+def bench_info_big(tmp: Path, rows: list, size_gb: float = 1.0) -> None:
+    """`frfid info` from the headers against a full parse (what `info --quality` does) on a ~1 GB ASCII UFF."""
+    n_lines = int(size_gb * 1e9 / (576 * 40.5))  # 24 x 24 datasets, 40.5 bytes of text per complex value
+    path = tmp / "big_info.uff"
+    size = tiled_uff(path, 24, n_lines)
+    head, full = rss_run("header", path), rss_run("full", path)
+    rows.append((f"info from the headers / full parse + quality, 24 x 24 FRFs x {n_lines} lines ASCII UFF "
+                 f"({size / 1e9:.2f} GB)", head["time"], full["time"], "<= 0.1"))
+    rows.append((f"  peak memory above the interpreter: header scan {(head['peak'] - head['base']) / 1e6:.0f} MB / "
+                 f"full parse {(full['peak'] - full['base']) / 1e6:.0f} MB (file {size / 1e6:.0f} MB)",
+                 (head["peak"] - head["base"]) / 1e6, (full["peak"] - full["base"]) / 1e6,
+                 "header scan independent of the file's size"))
+    path.unlink()
+
+
+def bench_memory_big(tmp: Path, rows: list, n_lines: int = 100_000) -> None:
+    """Peak resident memory of a read of 24 DOFs x ``n_lines`` lines, ASCII UFF and HDF5, over the FRF arrays."""
+    from frfid.io import read, write
+
+    path = tmp / "mem.uff"
+    size = tiled_uff(path, 24, n_lines)
+    uff = rss_run("read", path)
+    h5 = tmp / "mem.h5"
+    write(read(path), h5)
+    path.unlink()
+    hdf = rss_run("read", h5)
+    h5.unlink()
+    for name, r in ((f"ASCII UFF ({size / 1e9:.2f} GB)", uff), ("HDF5", hdf)):
+        extra = r["peak"] - r["base"]
+        rows.append((f"read peak memory / FRF arrays ({r['arrays'] / 1e6:.0f} MB), 24 x 24 x {n_lines} lines, {name}, "
+                     f"{r['time']:.1f} s", extra / 1e6, r["arrays"] / 1e6, "<= 1.5"))
+
+
+def bench_selective(tmp: Path, rows: list, n_lines: int = 800) -> None:
+    """identify on 12 of 200 response channels (12 references: the 12 DOFs measured both ways) with --dofs, against
+    the same run on files holding only those 12 channels."""
+    from frfid.frf import FRFData
+    from frfid.io import write
+
+    pair = beam_pair(12, n_lines)
+    dofs = [d.name for d in pair[0].dofs]
+    extra = [f"{500 + i}Z+" for i in range(188)]
+    paths = {}
+    rng = np.random.default_rng(5)
+    for state, data in zip(("conn", "free"), pair, strict=True):
+        more = data.values[:, rng.integers(0, 12, 188), :] * (1 + 0.1 * rng.standard_normal((1, 188, 1)))
+        wide = FRFData(data.frequency, np.concatenate([data.values, more], axis=1), dofs + extra, dofs)
+        paths[state] = (tmp / f"wide_{state}.uff", tmp / f"narrow_{state}.uff")
+        write(wide, paths[state][0])
+        write(data, paths[state][1])
+    sel = ",".join(dofs)
+    t_wide, t_narrow = wall_pair([*FRFID, "identify", str(paths["conn"][0]), str(paths["free"][0]), "--dofs", sel,
+                                  "-q"],
+                                 [*FRFID, "identify", str(paths["conn"][1]), str(paths["free"][1]), "-q"], repeat=3)
+    mb = paths["conn"][0].stat().st_size / 1e6
+    rows.append((f"identify --dofs (12 of 200 channels, {mb:.0f} MB a file) / identify on 12-channel files "
+                 f"({n_lines} lines)", t_wide, t_narrow, "<= 1.3"))
+
+
+def bench_batch_many(tmp: Path, rows: list, n: int = 1000) -> None:
+    """Per-dataset overhead of `frfid batch` over ``n`` small datasets (2 DOFs x 800 lines, HDF5)."""
+    from frfid.io import write
+
+    conn, free = beam_pair(2, 800)
+    pc, pf = tmp / "many_conn.h5", tmp / "many_free.h5"
+    write(conn, pc)
+    write(free, pf)
+    manifest = tmp / "many.txt"
+    manifest.write_text("".join(f"{pc} {pf}\n" for _ in range(n)))
+    t1 = wall([*FRFID, "batch", str(manifest), "--jobs", "1"], repeat=1, stderr=subprocess.DEVNULL)
+    t2 = wall([*FRFID, "batch", str(manifest), "--jobs", "2"], repeat=1, stderr=subprocess.DEVNULL)
+    rows.append((f"batch of {n} small datasets: --jobs 1 / --jobs 2 ({1e3 * t1 / n:.0f} ms a dataset with one job, "
+                 f"{1e3 * t2 / n:.0f} ms with two)", t1, t2, ">= 1.7"))
+
+
+ROWS = {
+    "end-to-end": lambda tmp, rows: bench_end_to_end(tmp, rows),
+    "engine": lambda tmp, rows: bench_engine(rows),
+    "bands": lambda tmp, rows: bench_bands(tmp, rows),
+    "joint": lambda tmp, rows: bench_joint(rows),
+    "vpt": lambda tmp, rows: bench_vpt(rows),
+    "startup": lambda tmp, rows: bench_startup(rows),
+    "batch": lambda tmp, rows: bench_batch(tmp, rows),
+    "scale": lambda tmp, rows: bench_scale(tmp, rows),
+    "info-big": lambda tmp, rows: bench_info_big(tmp, rows),
+    "selective": lambda tmp, rows: bench_selective(tmp, rows),
+    "memory-big": lambda tmp, rows: bench_memory_big(tmp, rows),
+    "batch-many": lambda tmp, rows: bench_batch_many(tmp, rows),
+}
+"""Every row group of the bench, by the name ``--only`` takes."""
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--quick", action="store_true", help="smaller scaling grid")
+    ap.add_argument("--only", action="append", choices=sorted(ROWS), metavar="ROW",
+                    help=f"run only these row groups (repeatable; {', '.join(ROWS)}), without the scaling table")
     args = ap.parse_args()
     rows: list[tuple] = []
     # Measure frfid as installed: pip byte-compiles a package when it installs it, but an editable install under
@@ -412,14 +569,8 @@ def main() -> None:
     compileall.compile_dir(str(ROOT / "frfid"), quiet=1)
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
-        bench_end_to_end(tmp, rows)
-        bench_engine(rows)
-        bench_bands(tmp, rows)
-        bench_joint(rows)
-        bench_vpt(rows)
-        bench_startup(rows)
-        bench_batch(tmp, rows)
-        bench_scale(tmp, rows)
+        for name in args.only or list(ROWS):
+            ROWS[name](tmp, rows)
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
           f"numpy {np.__version__}")
     print()
@@ -428,6 +579,8 @@ def main() -> None:
     for name, a, b, target in rows:
         ratio = a / b
         print(f"| {name} | {a:.3f} | {b:.3f} | {ratio:.2f} | {target} |")
+    if args.only:
+        return
     lines = [1000, 10000] if args.quick else [1000, 10000, 100000]
     dofs = [2, 6] if args.quick else [2, 6, 24]
     print()

@@ -28,8 +28,8 @@ FRF_MAGNITUDE_RANGE = (1e-30, 1e20)
 """Accepted non-zero |FRF| in SI units: some 15 orders of magnitude beyond any measured receptance, mobility or
 accelerance on each side, and narrow enough that inverting and squaring FRFs (the engine does both) cannot
 overflow."""
-CHECK_CHUNK = 1 << 20
-"""Complex values (16 MiB) :class:`FRFData` checks at a time (its checks' temporaries stay this small)."""
+CHECK_CHUNK = 1 << 18
+"""Complex values (4 MiB) :class:`FRFData` checks at a time (its checks' temporaries stay this small)."""
 COHERENCE_TOL = 1e-6
 """Coherence may exceed [0, 1] by this much (round-off in the file); it is then clipped."""
 

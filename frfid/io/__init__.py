@@ -24,9 +24,9 @@ import os
 from collections.abc import Sequence
 from pathlib import Path
 
+from frfid.dof import DOF
 from frfid.errors import InputError
 from frfid.filekind import HDF5_SIGNATURE
-from frfid.dof import DOF
 from frfid.frf import FRFData, FRFHeader
 from frfid.io.source import STREAM_HEAD, is_stream, read_bytes, sniff
 

@@ -108,8 +108,8 @@ Raw = bytes | mmap.mmap
 """A universal file's bytes as the UFF reader scans them: the bytes of a stream, or a read-only memory map of a
 regular file (:func:`map_bytes`)."""
 
-RELEASE_CHUNK = 1 << 26
-"""Bytes (64 MiB) a reader looks at before it hands the pages of a memory-mapped file back (:func:`release`)."""
+RELEASE_CHUNK = 1 << 24
+"""Bytes (16 MiB) a reader looks at before it hands the pages of a memory-mapped file back (:func:`release`)."""
 
 
 def map_bytes(path: str | os.PathLike[str]) -> Raw:

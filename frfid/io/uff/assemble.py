@@ -268,7 +268,8 @@ def read_scanned(scan: UFFScan, quantity: str | None = None, dofs: Sequence[DOF 
             _parse_into(scan, r, vnotes)
             _check_grid(r, grid, source)
         stack[run_of.get(i, 0), :, rows[r.response], cols[r.reference]] = r.values * (r.sign * factors[i])
-        r.values = np.empty(0)  # parsed into the stack: the record's copy goes
+        r.values = np.empty(0)  # parsed into the stack: the record's copies go (576 abscissae of 100,000
+        r.x = grid.x  # lines kept were 0.46 GB)
     for c in scan.cohs:
         if coherence is None or c not in cohs or c in orphans or c.response not in rows or c.reference not in cols:
             check_unread(scan, c, vnotes)  # not used (outside the DOFs, a later run's, or without its FRF)
@@ -276,7 +277,7 @@ def read_scanned(scan: UFFScan, quantity: str | None = None, dofs: Sequence[DOF 
         _parse_into(scan, c, vnotes)
         _check_grid(c, grid, source)
         coherence[:, rows[c.response], cols[c.reference]] = c.values
-        c.values = np.empty(0)
+        c.values, c.x = np.empty(0), grid.x
     if orphans:
         post.append(f"ignored {len(orphans)} coherence record(s) without a matching FRF (e.g. dataset "
                     f"{orphans[0].number}, {orphans[0].pair})")

@@ -103,20 +103,38 @@ def _check_grid(rec: _Record, first: _Record, path: str) -> None:
                          f"{first.number} ({_grid_text(x0)}); all records of a file must share one grid", path)
 
 
-def header_dict(raw: Raw, block: _Block, path: str) -> dict:
+def header_dict(raw: Raw, block: _Block, path: str, seen: dict | None = None) -> dict:
     """pyuff's header-only dict of a dataset 58; a header pyuff cannot parse is parsed whole (pyuff's own error,
-    as a one-pass read reports it)."""
+    as a one-pass read reports it).
+
+    ``seen`` caches the dicts by what frfid takes from them — the type line's dataset field, record 6's function
+    type and records 7-11 (header lines 9-13), which hold every field :func:`frfid.io.uff.records._record_head`
+    reads (DOFs and ID lines come from frfid's own parse of the header, :func:`frfid.io.uff.scan._header58`): the
+    datasets of one measurement share them, and pyuff's parse of each header was a third of a header scan.
+    """
+    key = (block.binary, block.func_type, tuple(block.header[8:13]))
+    if seen is not None and key in seen:
+        return dict(seen[key])
     try:
-        return _pyuff_parse(block, raw[block.start:block.data_start], header_only=True)
+        dset = _pyuff_parse(block, raw[block.start:block.data_start], header_only=True)
     except _PyuffFailure:
         return _read_58(raw, block, path, [])
+    if seen is not None:
+        seen[key] = dict(dset)
+    return dset
 
 
-def header_x(dset: dict, factor: float) -> np.ndarray | None:
+def header_x(dset: dict, factor: float, seen: dict | None = None) -> np.ndarray | None:
     """Frequency lines (Hz) of an evenly spaced dataset from its header (start + k x step, as pyuff and
-    :mod:`frfid.io.uff.values` compute them), None for uneven spacing."""
+    :mod:`frfid.io.uff.values` compute them), None for uneven spacing; ``seen`` caches them by (start, step,
+    points, unit factor), so that records on one grid share one array."""
     if dset.get("abscissa_spacing") != 1:
         return None
+    key = (dset.get("abscissa_min"), dset.get("abscissa_inc"), dset.get("num_pts"), factor)
+    if seen is not None:
+        if key not in seen:
+            seen[key] = header_x(dset, factor)
+        return seen[key]
     with _quiet():
         x = dset["abscissa_min"] + np.arange(int(dset["num_pts"])) * dset["abscissa_inc"]
     x = np.asarray(x, dtype=np.float64)
@@ -140,6 +158,8 @@ def scan_headers(raw: Raw, source: str) -> UFFScan:
     scan = UFFScan(source, raw, blocks, [], [], Counter(), [])
     scan.systems = _unit_systems(raw, blocks, scan.head)
     qualifiers: dict | None = None  # the dataset 1858 in force (it qualifies the 58s after it)
+    dicts: dict = {}
+    grids: dict = {}
     for b in blocks:
         if b.type == 1858:
             qualifiers = _qualifiers(raw, b, scan.notes.setdefault(b.number, []))
@@ -153,12 +173,12 @@ def scan_headers(raw: Raw, source: str) -> UFFScan:
         hdr = _header58(b, source)
         if b.binary:
             _check_binary_header(b, source)
-        dset = header_dict(raw, b, source)
+        dset = header_dict(raw, b, source, dicts)
         rec = _record_head(dset, b, hdr, source, _system_for(b, scan.systems), notes)
         rec.window, rec.window_tau = _window(hdr.id_lines, qualifiers, b.number, notes)
         if qualifiers is not None and int(qualifiers.get("measurement_run", 0) or 0) > 0:
             rec.run = int(qualifiers["measurement_run"])
-        rec.x = header_x(dset, rec.x_factor)  # type: ignore[assignment]
+        rec.x = header_x(dset, rec.x_factor, grids)  # type: ignore[assignment]
         (scan.frfs if b.func_type == FRF_TYPE else scan.cohs).append(rec)
     _check_header_grids(scan, source)
     scan.x = scan.frfs[0].x
@@ -171,7 +191,8 @@ def _check_header_grids(scan: UFFScan, source: str) -> None:
     first = scan.frfs[0]
     for r in sorted(scan.frfs[1:] + scan.cohs, key=lambda r: r.number):
         if r.x is not None and first.x is not None:
-            _check_grid(r, first, source)
+            if r.x is not first.x:  # the same header grid: one array
+                _check_grid(r, first, source)
         elif r.num_pts != first.num_pts:
             raise InputError(f"dataset {r.number} ({r.pair}): {r.num_pts} frequency lines, dataset {first.number} "
                              f"{first.num_pts}; all records of a file must share one grid", source)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any
@@ -238,6 +239,8 @@ def _check_values(dset: dict[str, Any], number: int, path: str) -> np.ndarray:
 
 def _averages(id_lines: list[str]) -> int | None:
     for line in id_lines:
+        if "av" not in line.lower():  # every pattern holds "av": most ID lines are passed over at once
+            continue
         for pattern in _AVERAGES:
             m = pattern.search(line)
             if m and int(m.group(1)) > 0:
@@ -255,7 +258,7 @@ def _window(id_lines: list[str], qualifiers: dict[str, Any] | None, number: int,
         if name is not None and name != "exponential":
             return name, None
     for line in id_lines:
-        m = _WINDOW.search(line)
+        m = _WINDOW.search(line) if "window" in line.lower() else None
         if m:
             try:
                 return parse_window(m.group(1))
@@ -312,24 +315,51 @@ def _record_units(rec: _Record, dset: dict[str, Any], hdr: _Header58, system: _U
     """Set the record's unit names and the quantity its data types / unit labels state.
 
     Unit labels come first (the spec gives them precedence); dataset 164 fills what they leave out.
+
+    Notes
+    -----
+    Worked out once per distinct (labels, data types, direction kinds, unit system) (:func:`_units_of`): a file
+    of 2,400 datasets has a handful of distinct ones, and parsing the unit labels of every dataset took a third of
+    its header scan.
     """
-    rec.resp_unit, rec.force_unit = _label_units(hdr)
-    sys_resp, sys_force = _system_units(dset, hdr, system)
-    if system is not None and rec.resp_unit and sys_resp:
-        label_length = _length_of(rec.resp_unit)
-        if label_length and label_length != system.length:
-            notices.append(f"dataset {rec.number}: unit label {rec.resp_unit!r} differs from the unit system of "
-                           f"dataset {system.number} ({sys_resp}); the label was used")
-    rec.resp_unit = rec.resp_unit or sys_resp
-    rec.force_unit = rec.force_unit or sys_force
     spec, den = int(dset.get("ordinate_spec_data_type", 0)), int(dset.get("orddenom_spec_data_type", 0))
-    force_known = rec.force_unit is not None and _excitation_factor(rec.force_unit) is not None
-    if spec in SPEC_QUANTITY and (den in FORCE_SPECS or (den == 0 and force_known)):
-        rec.spec_quantity = SPEC_QUANTITY[spec]
-    rec.label_quantity = _label_quantity(rec.resp_unit, rec.force_unit)
-    if rec.label_quantity is None and rec.resp_unit and rec.force_unit:  # an angle, or over a moment
-        fu = parse_frf_unit(rec.resp_unit, rec.force_unit)
-        rec.label_quantity = fu.quantity if fu is not None else None
+    found = _units_of(hdr.ordinate_units, hdr.denominator_units, spec, den, _dir_kind(hdr.rsp_dir),
+                      _dir_kind(hdr.ref_dir), system)
+    rec.resp_unit, rec.force_unit, rec.spec_quantity, rec.label_quantity, differs = found
+    if differs:
+        notices.append(f"dataset {rec.number}: {differs}")
+
+
+def _dir_kind(code: int) -> int:
+    """1 for a translational direction code, 4 for a rotational one, 0 otherwise (what the units depend on)."""
+    return 1 if 1 <= abs(code) <= 3 else 4 if 4 <= abs(code) <= 6 else 0
+
+
+@functools.lru_cache(maxsize=256)
+def _units_of(ordinate: str | None, denominator: str | None, spec: int, den: int, rsp_kind: int, ref_kind: int,
+              system: _UnitSystem | None) -> tuple[str | None, str | None, str | None, str | None, str | None]:
+    """(response unit, force unit, quantity from the data types, quantity from the labels, the label-differs
+    notice without its dataset number) of a record with these header fields."""
+    hdr = _Header58(0, rsp_kind, 0, ref_kind, None, ordinate, denominator, [])
+    resp, force = _label_units(hdr)
+    sys_resp, sys_force = _system_units({"ordinate_spec_data_type": spec, "orddenom_spec_data_type": den}, hdr,
+                                        system)
+    differs = None
+    if system is not None and resp and sys_resp:
+        label_length = _length_of(resp)
+        if label_length and label_length != system.length:
+            differs = (f"unit label {resp!r} differs from the unit system of dataset {system.number} ({sys_resp}); "
+                       "the label was used")
+    resp = resp or sys_resp
+    force = force or sys_force
+    force_known = force is not None and _excitation_factor(force) is not None
+    spec_quantity = SPEC_QUANTITY[spec] if spec in SPEC_QUANTITY and (den in FORCE_SPECS or (den == 0 and
+                                                                                                force_known)) else None
+    label_quantity = _label_quantity(resp, force)
+    if label_quantity is None and resp and force:  # an angle, or over a moment
+        fu = parse_frf_unit(resp, force)
+        label_quantity = fu.quantity if fu is not None else None
+    return resp, force, spec_quantity, label_quantity, differs
 
 
 def _excitation_factor(label: str) -> float | None:

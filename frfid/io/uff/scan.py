@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import bisect
+import re
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -10,6 +11,7 @@ import numpy as np
 from frfid.errors import InputError
 from frfid.io.source import RELEASE_CHUNK, Raw, release
 from frfid.io.uff.codes import _FIRST_LINE_DELIM, _LINE_DELIM, _NONE_LABELS, _PYUFF_DELIM, _RECORD6
+from frfid.io.uff.jump import jump_delimiters
 
 
 @dataclass
@@ -29,6 +31,9 @@ class _Block:
     func_type: int = -1
     data_start: int = -1
     """For dataset 58: byte offset of the line after the 13 header lines (the first data line)."""
+    checked_end: int = -1
+    """For an ASCII dataset 58 whose full data lines the scan checked (standard layout, every field a number in E
+    form: :mod:`frfid.io.uff.jump`): where they end; -1 when not checked."""
 
 
 @dataclass
@@ -56,12 +61,46 @@ def _line_number(raw: Raw, pos: int) -> int:
     return count
 
 
+def _region_search(raw: Raw, lo: int, hi: int) -> tuple[list[int], list[int]]:
+    """The general search of :func:`_delimiters` on ``raw[lo:hi]`` (no 58b payload inside): the pyuff-rule
+    delimiters and the non-standard ``-1`` lines, absolute offsets."""
+    if hi <= lo:
+        return [], []
+    end = min(hi + 1, len(raw))
+    piece = raw[lo:end]
+    if len(piece) < 1 << 16:  # a header: a regular expression costs less than numpy's set-up
+        cands = [m.start() + lo for m in _MINUS_ONE.finditer(piece) if m.start() + lo < hi]
+    else:
+        cands = [p + lo for p in _minus_ones(piece) if p + lo < hi]
+    if end < len(raw):  # _minus_ones took the piece's end for the file's: a '-1' there is followed by a byte
+        cands = [p for p in cands if p + 2 < end or raw[p + 2:p + 3] in (b" ", b"\t", b"\n", b"\r")]
+    pyuff_rule = [p for p in cands if p >= 4 and _PYUFF_DELIM.match(raw, p - 4)]
+    line_rule = []
+    for p in cands:
+        s = raw.rfind(b"\n", 0, p)
+        m = _LINE_DELIM.match(raw, s) if s >= 0 else None
+        if m and m.start(1) == p:
+            line_rule.append(p)
+    m0 = _FIRST_LINE_DELIM.match(raw) if lo == 0 else None
+    if m0:
+        line_rule.insert(0, m0.start(1))
+    return pyuff_rule, sorted(set(line_rule) - set(pyuff_rule))
+
+
 def _delimiters(raw: Raw, path: str) -> list[int]:
     """Byte offsets of the ``-1`` of every delimiter line (pyuff's rule), after checking no other form occurs.
 
     Inside a dataset 58b the payload may hold any bytes, ``    -1\n`` included: its end is taken from record 1's
     byte count (:func:`_binary_payloads`), and delimiter-like bytes inside it are not delimiters.
+
+    Found by jumping over the data blocks where every dataset allows it (:func:`frfid.io.uff.jump.jump_delimiters`:
+    the same delimiters, 6 times faster on a 200 MB file), else by the general search of the whole file.
     """
+    fast = jump_delimiters(raw, _region_search)
+    if fast is not None:
+        _CHECKED[id(raw)] = fast[1]
+        return fast[0]
+    _CHECKED.pop(id(raw), None)
     candidates = _minus_ones(raw)
     pyuff_rule, payloads = _binary_payloads(raw, [p for p in candidates if p >= 4 and _PYUFF_DELIM.match(raw, p - 4)])
     line_rule = []
@@ -80,6 +119,14 @@ def _delimiters(raw: Raw, path: str) -> list[int]:
         raise InputError(f"line {line}: a '-1' delimiter line not in the standard form (I6: four blanks, then "
                          "-1, then nothing or 74 blanks); pyuff would misread the file", path)
     return pyuff_rule
+
+
+_MINUS_ONE = re.compile(rb"-1(?=[ \t\r\n]|\Z)")
+"""What :func:`_minus_ones` finds, for short pieces."""
+
+_CHECKED: dict[int, dict[int, tuple[int, int]]] = {}
+"""Per file being scanned (``id`` of its bytes), the data blocks the jump checked (:func:`_delimiters` to
+:func:`_scan`)."""
 
 
 def _minus_ones(raw: Raw) -> list[int]:
@@ -215,6 +262,7 @@ def _scan(raw: Raw, path: str) -> list[_Block]:
         If there is no delimiter, an odd number of them (truncated), or text outside the datasets.
     """
     delims = _delimiters(raw, path)
+    checked = _CHECKED.pop(id(raw), {})
     if not delims:
         raise InputError("not a universal file: no '-1' delimiter line found", path)
     blocks: list[_Block] = []
@@ -235,6 +283,9 @@ def _scan(raw: Raw, path: str) -> list[_Block]:
                              "missing — the file is truncated", path)
         end = delims[k + 1]
         blocks.append(_make_block(raw, path, number, start, end, type_line, after))
+        span = checked.get(blocks[-1].data_start)
+        if span is not None and not blocks[-1].binary:
+            blocks[-1].checked_end = span[1]
         previous_end = raw.find(b"\n", end)
         previous_end = len(raw) if previous_end < 0 else previous_end + 1
     if raw[previous_end:].strip():

@@ -39,9 +39,20 @@ def looks_whole(scan: UFFScan, rec: _Record) -> bool:
     block = scan.blocks[rec.number - 1]
     raw = scan.raw
     closing = raw.rfind(b"\n", 0, block.end) + 1
-    data = raw[block.data_start:closing]
     want = _expected_lines((rec.ord_type, rec.spacing, rec.num_pts))
-    return want is not None and data.count(b"\n") == want and not data.translate(None, _NUMBER_BYTES)
+    if want is None:
+        return False
+    if block.checked_end >= 0:  # the scan checked the full lines (every field a number): the last line is left
+        data = raw[block.checked_end:closing]
+        full = (block.checked_end - block.data_start) // max(1, _line_length(raw, block.data_start))
+        return data.count(b"\n") == want - full and not data.translate(None, _NUMBER_BYTES)
+    data = raw[block.data_start:closing]
+    return data.count(b"\n") == want and not data.translate(None, _NUMBER_BYTES)
+
+
+def _line_length(raw: object, start: int) -> int:
+    """Bytes of the line starting at ``start``, its line end included."""
+    return raw.find(b"\n", start) + 1 - start  # type: ignore[attr-defined]
 
 
 def check_unread(scan: UFFScan, rec: _Record, vnotes: dict[int, list[str]]) -> None:
@@ -55,6 +66,7 @@ def check_unread(scan: UFFScan, rec: _Record, vnotes: dict[int, list[str]]) -> N
     block = scan.blocks[rec.number - 1]
     if block.binary or not looks_whole(scan, rec):
         dset = _read_58(scan.raw, block, scan.source, vnotes.setdefault(rec.number, []))
+        x = rec.x
         _record_values(rec, dset, scan.source)
-        rec.values = np.empty(0)
+        rec.values, rec.x = np.empty(0), x
     release(scan.raw, block.start, block.end)
