@@ -167,3 +167,22 @@ def test_info_reads_values_only_with_quality() -> None:
     assert {k: v for k, v in plain.items() if k != "quality"} == {k: v for k, v in full.items() if k != "quality"}
     text = CliRunner().invoke(main, ["info", path]).stdout
     assert "values not read (header scan); --quality reads them" in text
+
+
+def test_sharded_batch_outputs_merged_by_manifest_line_equal_one_run(tmp_path: Path, monkeypatch) -> None:
+    """The recipe of docs/performance.md: `--shard I/N` parts (a Slurm array, a CI matrix, GNU parallel) merged by
+    each report's `inputs.line` are the unsharded run, line for line."""
+    from frfid.cli import main
+
+    monkeypatch.chdir(ROOT)
+    manifest = tmp_path / "m.txt"
+    manifest.write_text("sample_data/paper_conn.uff sample_data/paper_free.uff --units file\n# a comment\n"
+                        "sample_data/paper_noisy_conn.uff sample_data/paper_noisy_free.uff\n"
+                        "sample_data/paper_conn.uff sample_data/paper_noisy_free.uff --band 20:900\n")
+    whole = CliRunner().invoke(main, ["batch", str(manifest)]).stdout.splitlines()
+    parts = [CliRunner().invoke(main, ["batch", str(manifest), "--shard", f"{i}/3"]).stdout.splitlines()
+             for i in (1, 2, 3)]
+    assert [len(p) for p in parts] == [1, 1, 1] and len(whole) == 3
+    merged = sorted((line for p in reversed(parts) for line in p), key=lambda t: json.loads(t)["inputs"]["line"])
+    assert merged == whole
+    assert [json.loads(t)["inputs"]["line"] for t in whole] == [1, 3, 4]

@@ -689,7 +689,7 @@ class NamedDatasetReader:
         self.freq_label = f" (in {self.label(freq_ds)})"
         raw = self.numbers(frf_ds)
         to_lines = self.frf_axes(raw.shape, f.size, frf_ds)
-        values = to_lines(self.finite_or_nan(raw, frf_ds).astype(np.complex128))
+        values = to_lines(self.finite_or_nan(raw, frf_ds).astype(np.complex128, copy=False))
         if not np.iscomplexobj(raw):
             self.notices.append(f"{self.path}: {self.label(frf_ds)} is real-valued: imaginary parts taken as 0")
         responses, references = self.match_dofs(dof_ds, values.shape[1], values.shape[2], frf_ds)
@@ -736,15 +736,21 @@ class NamedDatasetReader:
     def build(self, f: np.ndarray, file_values: np.ndarray, units: Units, responses: Sequence[DOF],
               references: Sequence[DOF], quantity: str, coherence: np.ndarray | None,
               averages: int | None, fmt: str | None = None) -> FRFData:
-        """FRFData in SI from file-unit values."""
+        """FRFData in SI from file-unit values (converted in place when ``file_values`` is a C-contiguous complex
+        array of the reader's own: the HDF5 read, not a copy of it, which took the FRF array twice over)."""
         factor, problems = si_factors(units, responses, references, quantity)
         if problems:
             raise InputError(f"the units of entries at rotational DOFs ({', '.join(problems)}) are not recognised: "
                              "give 'angle_unit' (e.g. rad, deg) and 'moment_unit' (e.g. N*m, lbf*in) attributes",
                              self.path)
-        values = np.empty(file_values.shape, dtype=np.complex128)
-        values.real = file_values.real * factor
-        values.imag = file_values.imag * factor
+        if file_values.dtype == np.complex128 and file_values.flags.c_contiguous and file_values.flags.writeable:
+            values = file_values
+            values.real *= factor  # the same products as into a new array, without one
+            values.imag *= factor
+        else:
+            values = np.empty(file_values.shape, dtype=np.complex128)
+            values.real = file_values.real * factor
+            values.imag = file_values.imag * factor
         return FRFData(f, values, tuple(responses), tuple(references), quantity, units, coherence, self.path,
                        fmt or self.format_name, self.notices, averages)
 
@@ -769,7 +775,7 @@ class NamedDatasetReader:
 
         freq_ds, frf_ds = required("frequency"), required("frf")
         f = self.frequency(freq_ds)
-        values = self.finite_or_nan(self.numbers(frf_ds), frf_ds).astype(np.complex128)
+        values = self.finite_or_nan(self.numbers(frf_ds), frf_ds).astype(np.complex128, copy=False)
         responses, references = self.dof_list(required("responses")), self.dof_list(required("references"))
         expected = (f.size, len(responses), len(references))
         if values.shape != expected:
