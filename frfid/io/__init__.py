@@ -55,26 +55,22 @@ def read(
         Names of the FRF, frequency and DOF datasets in HDF5 / MATLAB files (defaults try common names).
     dofs
         Read only the FRFs between these DOFs (default: all): equal to reading all and then
-        :meth:`FRFData.select_dofs`. A universal file's other datasets are not parsed (only checked); HDF5 and
-        MATLAB files are read whole and then selected (their readers slice nothing yet).
+        :meth:`FRFData.select_dofs`. A universal file's other datasets are not parsed (only checked); an
+        frfid-layout HDF5 file is read by hyperslabs (the selected rows); other HDF5 and MATLAB files are read whole
+        and then selected.
 
     Returns
     -------
     FRFData in SI units.
     """
     try:
-        if dofs is not None and sniff(path) == "uff":
-            from frfid.io.uff import read_uff
-
-            return read_uff(path, quantity=quantity, dofs=dofs)
-        data = _read(path, quantity, h5_frf, h5_freq, h5_dofs)
-        return data if dofs is None else data.select_dofs(dofs)
+        return _read(path, quantity, h5_frf, h5_freq, h5_dofs, dofs)
     except MemoryError:
         raise InputError("not enough memory to read the file", path) from None
 
 
 def _read(path: str | os.PathLike[str], quantity: str | None, h5_frf: str | None, h5_freq: str | None,
-          h5_dofs: str | None) -> FRFData:
+          h5_dofs: str | None, dofs: Sequence[DOF | str] | None = None) -> FRFData:
     kind = sniff(path)
     if kind != "uff" and is_stream(path):
         name = {"hdf5": "HDF5", "matlab": "MATLAB v7.3", "matlab5": "MATLAB v5"}[kind]
@@ -83,12 +79,13 @@ def _read(path: str | os.PathLike[str], quantity: str | None, h5_frf: str | None
     if kind == "uff":
         from frfid.io.uff import read_uff
 
-        return read_uff(path, quantity=quantity)
+        return read_uff(path, quantity=quantity, dofs=dofs)
     names = {"quantity": quantity, "frf": h5_frf, "freq": h5_freq, "dofs": h5_dofs}
     if kind == "matlab5":
         from frfid.io.matlab5 import read_matlab5
 
-        return read_matlab5(path, **names)
+        data = read_matlab5(path, **names)
+        return data if dofs is None else data.select_dofs(dofs)
     from frfid.io.h5common import H5_ERRORS, flavour, open_hdf5
 
     if kind == "hdf5":
@@ -100,10 +97,11 @@ def _read(path: str | os.PathLike[str], quantity: str | None, h5_frf: str | None
         if not matlab:
             from frfid.io.hdf5 import read_hdf5
 
-            return read_hdf5(path, **names)
+            return read_hdf5(path, **names, select=dofs)
     from frfid.io.matlab import read_matlab
 
     data = read_matlab(path, **names)
+    data = data if dofs is None else data.select_dofs(dofs)
     if kind == "hdf5":
         data.notices.insert(0, f"{os.fspath(path)}: variables carry MATLAB_class attributes: read as a MATLAB "
                                "v7.3 file (axes reversed)")

@@ -29,7 +29,7 @@ import numpy as np
 from frfid.dof import DOF, parse_dof
 from frfid.dofunits import has_rotations, moment_unit, si_factors
 from frfid.errors import InputError
-from frfid.frf import FRFData, normalize_quantity
+from frfid.frf import FRFData, no_dof_message, normalize_quantity
 from frfid.io.h5common import FORMAT, H5_ERRORS, damage_reported, flavour, open_hdf5
 from frfid.io.h5common import SKIP_GROUPS as _SKIP_GROUPS
 from frfid.io.h5common import as_text as _as_text
@@ -158,6 +158,7 @@ def read_hdf5(
     frf: str | None = None,
     freq: str | None = None,
     dofs: str | None = None,
+    select: Sequence[DOF | str] | None = None,
 ) -> FRFData:
     """Read FRFs from an HDF5 file: frfid's layout, or any file with named FRF / frequency / DOF datasets.
 
@@ -173,6 +174,10 @@ def read_hdf5(
         names one list used for responses and references, or two comma-separated datasets
         ``"responses,references"``. Ignored for frfid-layout files. Defaults: :data:`FRF_NAMES`,
         :data:`FREQ_NAMES`, :data:`DOF_NAMES` or a ``responses`` + ``references`` pair.
+    select
+        Read only the FRFs between these DOFs (:meth:`FRFData.select_dofs` of the whole read, bit for bit): a
+        file in frfid's layout is read by hyperslabs, one selected response row at a time; other files are read
+        whole and then selected.
 
     Returns
     -------
@@ -188,7 +193,7 @@ def read_hdf5(
     with open_hdf5(path) as f, damage_reported("HDF5", path):
         kind = flavour(f, path)
         if kind == "frfid":
-            data = NamedDatasetReader(f, path).read_layout()
+            data = NamedDatasetReader(f, path).read_layout(select)
             if any(o is not None for o in (frf, freq, dofs)):
                 data.notices.append(f"{path}: frfid HDF5 layout: the dataset name options were not needed "
                                     "and are ignored")
@@ -196,7 +201,8 @@ def read_hdf5(
         if kind == "matlab":
             raise InputError("variables carry MATLAB_class attributes: a MATLAB v7.3 file (axes reversed); read "
                              "it with frfid.io.read or frfid.io.matlab.read_matlab", path)
-        return NamedDatasetReader(f, path).read(quantity=quantity, frf=frf, freq=freq, dofs=dofs)
+        data = NamedDatasetReader(f, path).read(quantity=quantity, frf=frf, freq=freq, dofs=dofs)
+        return data if select is None else data.select_dofs(select)
 
 
 def _check_quantity(data: FRFData, quantity: str | None) -> FRFData:
@@ -424,6 +430,38 @@ class NamedDatasetReader:
                          f"'responses' + 'references' pair (name them with {opt}); {self.listing()}", self.path)
 
     # ------------------------------------------------------------------ decoding
+    def selection(self, select: Sequence[DOF | str] | None, responses: list[DOF], references: list[DOF],
+                  ds: h5py.Dataset, n: int) -> tuple[list[int] | None, list[int] | None]:
+        """Rows and columns of the FRFs between the DOFs of ``select`` (directions as positive), or (None, None):
+        read everything (no selection, or a dataset whose shape the DOFs do not fit: the whole read says so)."""
+        if select is None or tuple(ds.shape) != (n, len(responses), len(references)):
+            return None, None
+        keep = {parse_dof(d).positive() for d in select}
+        rows = [i for i, d in enumerate(responses) if d.positive() in keep]
+        cols = [j for j, d in enumerate(references) if d.positive() in keep]
+        if not rows or not cols:
+            raise InputError(no_dof_message(keep, list(dict.fromkeys(d.positive() for d in (*responses, *references)))),
+                             self.path)
+        return rows, cols
+
+    def numbers_at(self, ds: h5py.Dataset, rows: list[int] | None, cols: list[int] | None) -> np.ndarray:
+        """A ``[lines, rows, columns]`` dataset's numbers at some rows and columns (all: None), read one row's
+        hyperslab at a time into the result: memory for the selection, not the dataset."""
+        if rows is None or cols is None:
+            return self.numbers(ds)
+        out: np.ndarray | None = None
+        try:
+            check_dataset(ds, self.label(ds), self.path)
+            for k, i in enumerate(rows):
+                part = self.decode_numbers(ds[:, i, :], ds)[:, cols]
+                if out is None:
+                    out = np.empty((part.shape[0], len(rows), len(cols)), dtype=part.dtype)
+                out[:, k, :] = part
+        except H5_ERRORS as exc:
+            raise InputError(f"cannot read {self.label(ds)}: {_reason(exc)}", self.path) from None
+        assert out is not None
+        return out
+
     def decode_numbers(self, raw: Any, ds: h5py.Dataset) -> np.ndarray:
         """Numbers from a raw read: native complex, compound {real, imag} / {r, i} / {re, im}, or real."""
         arr = np.asarray(raw)
@@ -440,9 +478,9 @@ class NamedDatasetReader:
             raise InputError(f"{self.label(ds)} has a compound type with fields ({', '.join(dt.names)}): expected "
                              "complex numbers as {real, imag} or {r, i}", self.path)
         if dt.kind == "c":
-            return arr.astype(np.complex128)
+            return arr.astype(np.complex128, copy=False)  # h5py's fresh array: no second copy of it
         if dt.kind in "fiu":
-            return arr.astype(np.float64)
+            return arr.astype(np.float64, copy=False)
         what = {"O": "text or object references", "S": "text", "b": "booleans"}.get(dt.kind, f"type {dt}")
         raise InputError(f"{self.label(ds)} holds {what}, not numbers", self.path)
 
@@ -755,8 +793,9 @@ class NamedDatasetReader:
                        fmt or self.format_name, self.notices, averages)
 
     # ------------------------------------------------------------------ frfid's own layout
-    def read_layout(self) -> FRFData:
-        """Read a file in frfid's layout (strict: every dataset and attribute where the layout puts it)."""
+    def read_layout(self, select: Sequence[DOF | str] | None = None) -> FRFData:
+        """Read a file in frfid's layout (strict: every dataset and attribute where the layout puts it); only the
+        FRFs between the DOFs of ``select`` when given (:meth:`numbers_at`)."""
         version = self.attr(self.f, "format_version")
         try:
             v = int(np.asarray(version).reshape(-1)[0])
@@ -775,8 +814,11 @@ class NamedDatasetReader:
 
         freq_ds, frf_ds = required("frequency"), required("frf")
         f = self.frequency(freq_ds)
-        values = self.finite_or_nan(self.numbers(frf_ds), frf_ds).astype(np.complex128, copy=False)
         responses, references = self.dof_list(required("responses")), self.dof_list(required("references"))
+        rows, cols = self.selection(select, responses, references, frf_ds, f.size)
+        values = self.finite_or_nan(self.numbers_at(frf_ds, rows, cols), frf_ds).astype(np.complex128, copy=False)
+        if rows is not None:
+            responses, references = [responses[i] for i in rows], [references[j] for j in cols]
         expected = (f.size, len(responses), len(references))
         if values.shape != expected:
             raise InputError(f"{self.label(frf_ds)} has shape {_shape_text(values.shape)}; the frequency, responses "
@@ -794,12 +836,13 @@ class NamedDatasetReader:
         coh_obj = self.get("/coherence")
         coherence = None
         if isinstance(coh_obj, h5py.Dataset):
-            coherence = self.numbers(coh_obj)
+            coherence = self.numbers_at(coh_obj, rows, cols) if rows is not None and coh_obj.shape == \
+                tuple(frf_ds.shape) else self.numbers(coh_obj)
             if np.iscomplexobj(coherence) or coherence.shape != values.shape:
                 raise InputError(f"{self.label(coh_obj)} must be real with the shape of 'frf' "
                                  f"{_shape_text(values.shape)}; it is {coherence.dtype} "
                                  f"{_shape_text(coherence.shape)}", self.path)
-        variance = self.variance_layout(values.shape)
+        variance = self.variance_layout(values.shape, rows, cols, tuple(frf_ds.shape))
         averages = self.averages_attr()
         values, responses, references = self.fold_signs(values, responses, references)
         window = self.window(_attr_text(self.f, "window", self.path), "root attribute 'window'")
@@ -810,13 +853,14 @@ class NamedDatasetReader:
             data = replace(data, variance=variance * np.asarray(factor) ** 2, notices=list(data.notices))
         return data
 
-    def variance_layout(self, shape: tuple[int, ...]) -> np.ndarray | None:
+    def variance_layout(self, shape: tuple[int, ...], rows: list[int] | None = None, cols: list[int] | None = None,
+                        file_shape: tuple[int, ...] = ()) -> np.ndarray | None:
         """The optional ``/variance`` dataset: the entries' noise variances, real ≥ 0 (NaN: unknown), in the
-        file's units squared, shaped like ``frf``."""
+        file's units squared, shaped like ``frf`` (its selected rows and columns)."""
         obj = self.get("/variance")
         if not isinstance(obj, h5py.Dataset):
             return None
-        var = self.numbers(obj)
+        var = self.numbers_at(obj, rows, cols) if rows is not None and obj.shape == file_shape else self.numbers(obj)
         if np.iscomplexobj(var) or var.shape != shape:
             raise InputError(f"{self.label(obj)} must be real with the shape of 'frf' {_shape_text(shape)}; it is "
                              f"{var.dtype} {_shape_text(var.shape)}", self.path)
