@@ -28,6 +28,11 @@ from frfid.io.source import Raw, release
 from frfid.io.uff.codes import _PYUFF_DELIM
 from frfid.io.uff.values import _LAYOUTS, _e_form
 
+JUMP_MIN = 1 << 18
+"""Bytes (256 KiB) of an ASCII dataset below which it is not jumped over: the general search reads ~0.5 GB/s,
+and on small datasets the jump's per-dataset checks cost more (measured: 2,400 datasets of 33 kB, 80 MB, took
+0.9 s by jumping, 0.17 s by the general search)."""
+
 _VALUE_BYTES = {2: 4, 4: 8, 5: 4, 6: 8}
 """Record 7 ordinate data type → bytes per value (58b payloads)."""
 
@@ -152,6 +157,10 @@ def _dataset_end(raw: Raw, line_start: int, skipped: list[tuple[int, int]],
     if type_line[:6].strip() != b"58":
         return _next_delimiter_line(raw, pos)
     binary = type_line[6:7] in (b"b", b"B")
+    if not binary:
+        nxt = _next_delimiter_line(raw, pos)
+        if nxt is None or nxt - pos < JUMP_MIN:
+            return nxt  # a small dataset: the general search of the regions checks it whole
     n_lines = 11
     if binary:
         try:
