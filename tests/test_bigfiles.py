@@ -186,3 +186,69 @@ def test_sharded_batch_outputs_merged_by_manifest_line_equal_one_run(tmp_path: P
     merged = sorted((line for p in reversed(parts) for line in p), key=lambda t: json.loads(t)["inputs"]["line"])
     assert merged == whole
     assert [json.loads(t)["inputs"]["line"] for t in whole] == [1, 3, 4]
+
+
+@pytest.fixture(scope="module")
+def long_uff(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A 2 x 2 receptance file of 9,000 lines: datasets of ~365 kB, which the scan jumps over (jump.JUMP_MIN)."""
+    from frfid.frf import FRFData
+
+    f = np.linspace(1.0, 900.0, 9000)
+    rng = np.random.default_rng(7)
+    v = 1e-6 * (rng.standard_normal((9000, 2, 2)) + 1j * rng.standard_normal((9000, 2, 2)))
+    path = tmp_path_factory.mktemp("long") / "long.uff"
+    write(FRFData(f, v, ["1Z+", "2Z+"], ["1Z+", "2Z+"]), path)
+    return path
+
+
+def _general_search(monkeypatch: pytest.MonkeyPatch) -> None:
+    import frfid.io.uff.jump as jump
+
+    monkeypatch.setattr(jump, "JUMP_MIN", 1 << 62)  # no dataset jumped over: the whole-file search
+
+
+def test_the_jump_finds_what_the_general_search_finds(long_uff: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import mmap
+
+    from frfid.io.uff import jump, scan
+
+    with long_uff.open("rb") as fh:
+        raw = mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ)
+        found = jump.jump_delimiters(raw, scan._region_search)
+        assert found is not None and len(found[1]) == 4  # every dataset jumped over, its data checked
+        assert found[0] == [p for p in scan._minus_ones(raw) if raw[p - 4:p] == b"    "]
+    jumped = read(long_uff)
+    _general_search(monkeypatch)
+    _assert_same_data(jumped, read(long_uff))
+
+
+def _garble(path: Path, target: Path, how: str) -> None:
+    text = path.read_bytes()
+    second = text.index(b"    -1\n    58", text.index(b"    58") + 10)  # dataset 3 (after the 164 and one 58)
+    line = text.index(b"\n", text.index(b"\n", second) + 2000) + 1  # a data line well inside it
+    end = text.index(b"\n", line) + 1
+    if how == "nan":
+        new = text[:line] + b"                 NaN" + text[line + 20:]
+    elif how == "drop":
+        new = text[:line] + text[end:]
+    else:  # a non-standard '-1' line in the middle of the data
+        new = text[:line] + b"  -1\n" + text[line:]
+    target.write_bytes(new)
+
+
+@pytest.mark.parametrize("how", ["nan", "drop", "odd-delimiter"])
+def test_damage_inside_a_jumped_dataset_gives_the_general_searchs_error(long_uff: Path, tmp_path: Path,
+                                                                       monkeypatch: pytest.MonkeyPatch,
+                                                                       how: str) -> None:
+    bad = tmp_path / "bad.uff"
+    _garble(long_uff, bad, how)
+    messages = []
+    for reader in (lambda: read(bad), lambda: read_header(bad), lambda: read(bad, dofs=["2Z+"])):
+        with pytest.raises(InputError) as info:
+            reader()
+        messages.append(str(info.value))
+    _general_search(monkeypatch)
+    with pytest.raises(InputError) as general:
+        read(bad)
+    assert messages == [str(general.value)] * 3
+    assert "dataset" in messages[0] or "line" in messages[0]
