@@ -539,6 +539,57 @@ def bench_batch_many(tmp: Path, rows: list, n: int = 1000) -> None:
                  f"{1e3 * t2 / n:.0f} ms with two)", t1, t2, ">= 1.7"))
 
 
+def _cpu(fn, repeat: int = 5) -> float:
+    """Median CPU time of ``repeat`` calls, seconds (CPU, not wall: the stages of one run on a shared machine)."""
+    out = []
+    for _ in range(repeat):
+        t0 = time.process_time()
+        fn()
+        out.append(time.process_time() - t0)
+    return statistics.median(out)
+
+
+def bench_floor(tmp: Path, rows: list) -> None:
+    """The end-to-end row's gap to the floor, stage by stage (CPU time in this process): frfid's stages of
+    `identify` on the 6-DOF x 6,400-line ASCII pair against the baseline script's."""
+    import pyuff
+
+    from frfid.engine import identify
+    from frfid.io import read, write
+    from frfid.pipeline import identify_files
+    from frfid.quality import assess
+    from frfid.report import sha256
+
+    conn, free = beam_pair(6, 6400)
+    pc, pf = tmp / "floor_conn.uff", tmp / "floor_free.uff"
+    write(conn, pc)
+    write(free, pf)
+    c, f = read(pc), read(pf)
+    Hc, _ = c.matrix(c.dofs)
+    Hf, _ = f.matrix(f.dofs)
+    w = 2 * np.pi * c.frequency
+
+    def script_numpy() -> None:
+        Zc = np.linalg.inv(Hc) - np.linalg.inv(Hf)
+        np.median(Zc.real.diagonal(axis1=1, axis2=2), axis=0)
+        np.median(Zc.imag.diagonal(axis1=1, axis2=2) / w[:, None], axis=0)
+
+    t_read = _cpu(lambda: (read(pc), read(pf)))
+    t_pyuff = _cpu(lambda: (pyuff.UFF(str(pc)).read_sets(), pyuff.UFF(str(pf)).read_sets()), 3)
+    rows.append(("floor stage: reading both files, frfid.io.read / pyuff read_sets (CPU)", t_read, t_pyuff, "informs"))
+    t_engine = _cpu(lambda: identify(c, [f]), 3)
+    rows.append(("floor stage: engine, frfid.identify / the script's inverses + median (CPU)", t_engine,
+                 _cpu(script_numpy), "informs"))
+    t_rest = _cpu(lambda: (assess(c), assess(f), sha256(pc), sha256(pf)))
+    t_all = _cpu(lambda: identify_files(pc, [pf]), 3)
+    rows.append(("floor stage: quality summaries + input hashes / identify_files whole (CPU)", t_rest, t_all,
+                 "informs"))
+    t_cli = wall([*FRFID, "--version"], repeat=5)
+    t_imp = wall([PY, "-c", "import numpy, pyuff"], repeat=5)
+    rows.append(("floor stage: start-up, frfid --version / python -c 'import numpy, pyuff' (the script's)", t_cli,
+                 t_imp, "informs"))
+
+
 ROWS = {
     "end-to-end": lambda tmp, rows: bench_end_to_end(tmp, rows),
     "engine": lambda tmp, rows: bench_engine(rows),
@@ -552,6 +603,7 @@ ROWS = {
     "selective": lambda tmp, rows: bench_selective(tmp, rows),
     "memory-big": lambda tmp, rows: bench_memory_big(tmp, rows),
     "batch-many": lambda tmp, rows: bench_batch_many(tmp, rows),
+    "floor": lambda tmp, rows: bench_floor(tmp, rows),
 }
 """Every row group of the bench, by the name ``--only`` takes."""
 
