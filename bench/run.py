@@ -469,7 +469,9 @@ def bench_info_big(tmp: Path, rows: list, size_gb: float = 1.0) -> None:
     n_lines = int(size_gb * 1e9 / (576 * 40.5))  # 24 x 24 datasets, 40.5 bytes of text per complex value
     path = tmp / "big_info.uff"
     size = tiled_uff(path, 24, n_lines)
-    head, full = rss_run("header", path), rss_run("full", path)
+    heads = [rss_run("header", path) for _ in range(3)]  # a short run: the median of three, against bursts of load
+    head = sorted(heads, key=lambda r: r["time"])[1]
+    full = rss_run("full", path)
     rows.append((f"info from the headers / full parse + quality, 24 x 24 FRFs x {n_lines} lines ASCII UFF "
                  f"({size / 1e9:.2f} GB)", head["time"], full["time"], "<= 0.1"))
     rows.append((f"  peak memory above the interpreter: header scan {(head['peak'] - head['base']) / 1e6:.0f} MB / "

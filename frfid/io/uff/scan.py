@@ -76,7 +76,10 @@ def _region_search(raw: Raw, lo: int, hi: int) -> tuple[list[int], list[int]]:
         cands = [p for p in cands if p + 2 < end or raw[p + 2:p + 3] in (b" ", b"\t", b"\n", b"\r")]
     pyuff_rule = [p for p in cands if p >= 4 and _PYUFF_DELIM.match(raw, p - 4)]
     line_rule = []
+    standard = set(pyuff_rule)
     for p in cands:
+        if p in standard:  # only a line-rule match that is not a pyuff-rule one matters (the odd ones)
+            continue
         s = raw.rfind(b"\n", 0, p)
         m = _LINE_DELIM.match(raw, s) if s >= 0 else None
         if m and m.start(1) == p:
