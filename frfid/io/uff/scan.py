@@ -105,9 +105,13 @@ def _delimiters(raw: Raw, path: str) -> list[int]:
         return fast[0]
     _CHECKED.pop(id(raw), None)
     candidates = _minus_ones(raw)
-    pyuff_rule, payloads = _binary_payloads(raw, [p for p in candidates if p >= 4 and _PYUFF_DELIM.match(raw, p - 4)])
+    by_rule = [p for p in candidates if p >= 4 and _PYUFF_DELIM.match(raw, p - 4)]
+    pyuff_rule, payloads = _binary_payloads(raw, by_rule)
     line_rule = []
+    standard = set(by_rule)
     for p in candidates:
+        if p in standard:  # kept (not odd), or inside a 58b payload (not odd either): no line rule to test
+            continue
         s = raw.rfind(b"\n", 0, p)
         m = _LINE_DELIM.match(raw, s) if s >= 0 else None
         if m and m.start(1) == p:
