@@ -9,7 +9,8 @@ from dataclasses import replace
 
 import numpy as np
 
-from frfid.dof import DOF
+from frfid import resources
+from frfid.dof import DOF, parse_dof
 from frfid.dofunits import dof_kind
 from frfid.errors import InputError
 from frfid.frf import FRFData, FRFHeader, check_quantity, no_dof_message
@@ -19,6 +20,7 @@ from frfid.io.uff.codes import COHERENCE_TYPE, FRF_TYPE, function_type_name
 from frfid.io.uff.headers import UFFScan, _check_grid, scan_headers
 from frfid.io.uff.records import _Record, _record_values
 from frfid.io.uff.scan import _Block
+from frfid.io.uff.unread import check_unread
 from frfid.units import FRFUnit, Units, make_units, parse_frf_unit, parse_unit, response_unit
 
 
@@ -222,8 +224,6 @@ def _file_level(scan: UFFScan, quantity: str | None) -> tuple[str, Units, list[f
 def _layout(scan: UFFScan, first: list[_Record], dofs: Sequence[DOF | str] | None
             ) -> tuple[tuple[DOF, ...], tuple[DOF, ...]]:
     """Responses and references of the result: the file's (first appearance), restricted to ``dofs``."""
-    from frfid.dof import parse_dof
-
     responses = tuple(dict.fromkeys(r.response for r in first))
     references = tuple(dict.fromkeys(r.reference for r in first))
     held = tuple(dict.fromkeys((*responses, *references)))
@@ -239,8 +239,6 @@ def _layout(scan: UFFScan, first: list[_Record], dofs: Sequence[DOF | str] | Non
 
 def read_scanned(scan: UFFScan, quantity: str | None = None, dofs: Sequence[DOF | str] | None = None) -> FRFData:
     """The values of a scanned universal file (:func:`read_uff`'s second pass), only those between ``dofs``."""
-    from frfid.io.uff.unread import check_unread
-
     source, frfs = scan.source, scan.frfs
     q, units, factors, runs, post = _file_level(scan, quantity)
     first = [frfs[i] for i in runs[0]] if runs else frfs
@@ -321,8 +319,6 @@ def _mean_of_runs(stack: np.ndarray, runs: list[list[int]], frfs: list[_Record],
 def _refuse_oversized(scan: UFFScan, n: int, rows: int, cols: int, runs: int, coherence: bool) -> None:
     """Refuse, before parsing any value, FRF arrays that would not fit in the memory available
     (:data:`frfid.resources.READ_SHARE` of it; the file itself is never held whole)."""
-    from frfid import resources
-
     need = n * rows * cols * (16 * runs + (16 if runs > 1 else 0) + (8 if coherence else 0))
     limit = resources.read_limit()
     if limit is not None and need > limit:
@@ -406,8 +402,6 @@ def header_of(scan: UFFScan, quantity: str | None = None) -> FRFHeader:
     """What the headers of a scanned universal file say (``frfid info``'s default), every dataset checked
     (:func:`frfid.io.uff.unread.check_unread`) but no value parsed, beyond the first FRF's abscissa when it is
     unevenly spaced (the frequency lines are then data)."""
-    from frfid.io.uff.unread import check_unread
-
     source, frfs = scan.source, scan.frfs
     q, units, _, runs, post = _file_level(scan, quantity)
     first = [frfs[i] for i in runs[0]] if runs else frfs

@@ -136,11 +136,13 @@ def _binary_end(raw: Raw, type_line: bytes, pos: int, record7: bytes) -> int | N
     return None
 
 
-def _next_delimiter_line(raw: Raw, pos: int) -> int | None:
-    """Start of the first line at or after ``pos`` that is a delimiter by pyuff's rule (``    -1`` at its start)."""
+def _next_delimiter_line(raw: Raw, pos: int, end: int | None = None) -> int | None:
+    """Start of the first line at or after ``pos`` (and before ``end``) that is a delimiter by pyuff's rule
+    (``    -1`` at its start)."""
     at = pos
+    stop = len(raw) if end is None else min(end, len(raw))
     while True:
-        k = raw.find(b"    -1", at)
+        k = raw.find(b"    -1", at, stop)
         if k < 0:
             return None
         if (k == 0 or raw[k - 1:k] == b"\n") and _PYUFF_DELIM.match(raw, k):
@@ -157,10 +159,6 @@ def _dataset_end(raw: Raw, line_start: int, skipped: list[tuple[int, int]],
     if type_line[:6].strip() != b"58":
         return _next_delimiter_line(raw, pos)
     binary = type_line[6:7] in (b"b", b"B")
-    if not binary:
-        nxt = _next_delimiter_line(raw, pos)
-        if nxt is None or nxt - pos < JUMP_MIN:
-            return nxt  # a small dataset: the general search of the regions checks it whole
     n_lines = 11
     if binary:
         try:
@@ -182,11 +180,23 @@ def _dataset_end(raw: Raw, line_start: int, skipped: list[tuple[int, int]],
         return end
     rec7 = _record7(record7)
     eol = b"\r\n" if raw[pos - 2:pos] == b"\r\n" else b"\n"
-    data_end = _ascii_data_end(raw, pos, rec7, eol, valid) if rec7 is not None else None
-    if data_end is None:
-        return None
-    skipped.append((pos, data_end))
-    return _next_delimiter_line(raw, data_end)
+    if rec7 is not None and _full_lines_bytes(rec7, eol) >= JUMP_MIN:
+        data_end = _ascii_data_end(raw, pos, rec7, eol, valid)
+        if data_end is not None:
+            skipped.append((pos, data_end))
+            return _next_delimiter_line(raw, data_end)
+    # a small dataset, another layout or a block the jump's checks refuse: the general search checks it whole
+    return _next_delimiter_line(raw, pos)
+
+
+def _full_lines_bytes(rec7: tuple[int, int, int], eol: bytes) -> int:
+    """Bytes of the full data lines record 7 announces in the standard layout (0: no standard layout)."""
+    ord_type, n, spacing = rec7
+    layout = _LAYOUTS.get((ord_type, spacing))
+    if layout is None or n < 1:
+        return 0
+    per_point = (2 if ord_type in (5, 6) else 1) + (1 if spacing == 0 else 0)
+    return n * per_point // len(layout[0]) * (sum(layout[0]) + len(eol))
 
 
 def jump_delimiters(raw: Raw, search: object) -> tuple[list[int], dict[int, tuple[int, int]]] | None:
