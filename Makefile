@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: install demo test lint sample-data validate bench fuzz mutate clean
+.PHONY: install demo test lint docs sample-data validate bench fuzz mutate clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -13,6 +13,9 @@ $(STAMP): pyproject.toml
 	# pyFBS (MIT), a test oracle for the virtual-point transformation: without its dependencies, which pull in
 	# PyQt5, VTK, pyvista, ansys-dpf, cvxpy and numba (hundreds of MB); its VPT needs only numpy, scipy, pandas
 	$(BIN)/python -m pip install -q --no-deps 'pyfbs==1.0.7'
+	# pyNastran (BSD-3), the export tests' BDF reader: without its declared numpy<2 (it reads decks under numpy 2.x;
+	# pyproject.toml says why)
+	$(BIN)/python -m pip install -q --no-deps 'pyNastran==1.4.1'
 	touch $(STAMP)
 
 # Byte-compile frfid as pip does for a regular install (an editable install under PYTHONDONTWRITEBYTECODE=1
@@ -59,7 +62,12 @@ sample-data: install
 	$(BIN)/python scripts/make_vpt_sample.py sample_data
 
 clean:
-	rm -rf $(VENV) .pytest_cache .ruff_cache .hypothesis fuzz/findings mutants
+	rm -rf $(VENV) .pytest_cache .ruff_cache .hypothesis fuzz/findings mutants site
+
+# The documentation site (docs/ plus an API reference generated from the docstrings) in site/; mkdocs.yml sets
+# strict mode: a broken link, a missing anchor or a docstring mkdocstrings cannot read fails the build.
+docs: install
+	$(BIN)/mkdocs build --quiet
 
 bench: install
 	$(BIN)/python bench/run.py $(BENCH)

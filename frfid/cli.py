@@ -231,6 +231,10 @@ def identify_options(fn: Callable[..., Any]) -> Callable[..., Any]:
         click.option("--force", is_flag=True, help="Go on where frfid would refuse: identify states that look "
                                                    "swapped (exit 0), replace an existing target even if it does "
                                                    "not look like a previous frfid output."),
+        click.option("--meta", "meta", multiple=True, metavar="KEY=VALUE",
+                     help="Test metadata for every output (part, serial, rig, operator, preload, temperature…; "
+                          "e.g. --meta serial=SN-0042); repeatable. The files' own (UFF header, HDF5 "
+                          "attributes) is added."),
         click.option("--bands", metavar="third-octave|octave|EDGES",
                      help="Also estimate k, η, |k| and L_k per band: third-octave, octave, a comma list of band "
                           "edges in Hz, or a file of edges."),
@@ -245,6 +249,7 @@ def options_from(kw: dict[str, Any]) -> Any:
     :func:`identify_options`: each flag's value goes to the field of the same name (``--no-robust`` to
     ``robust``), parsed where the command line spells it as text (bands ``FMIN:FMAX``, node lists, checks)."""
     from frfid.checks import parse_expectation, parse_max_rel_ci
+    from frfid.meta import parse_meta
     from frfid.pipeline import IdentifyOptions
 
     convert: dict[str, Callable[[Any], Any]] = {
@@ -260,6 +265,7 @@ def options_from(kw: dict[str, Any]) -> Any:
         "dofs": lambda v: tuple(t.strip() for t in v.split(",") if t.strip()),
         "force_noise": lambda v: None if v is None else _force_noise(v),
         "window": lambda v: None if v is None else _window(v),
+        "meta": parse_meta,
     }
     values: dict[str, Any] = {}
     try:
@@ -449,7 +455,8 @@ def _check_outputs(targets: list[tuple[str, str | None, str]], inputs: tuple[str
 @click.option("--plot", "plot_path", metavar="PATH", help="Plot k(ω), d(ω), weights and estimates: PNG, SVG or PDF "
                                                           "from the extension (needs the 'plot' extra: "
                                                           "matplotlib).")
-@click.option("--plot-log", is_flag=True, help="Logarithmic frequency axis in the plot.")
+@click.option("--plot-log", is_flag=True, help="Logarithmic frequency axis in the plot (band results are drawn "
+                                                "on one by default).")
 @click.option("--html", "html_path", metavar="PATH", help="Write a self-contained HTML test report here (inputs "
                                                         "with sha256, settings, results, warnings, data quality, "
                                                         "the plot when matplotlib is installed; '-' for stdout).")
@@ -561,6 +568,81 @@ def _plot_format(path: str) -> str:
     return ext
 
 
+# ---------------------------------------------------------------------------------------------------- export
+EXPORT_EXTENSIONS = {".bdf": "nastran", ".dat": "nastran", ".nas": "nastran", ".blk": "nastran", ".csv": "csv",
+                     ".json": "json"}
+"""The extensions that tell ``export`` its target when --to is not given."""
+
+
+def _grid_map(items: tuple[str, ...]) -> dict[int, int]:
+    out: dict[int, int] = {}
+    for item in items:
+        node, sep, grid = item.partition("=")
+        if not sep or not node.strip().isdigit() or not grid.strip().isdigit():
+            raise click.BadParameter(f"{item!r} is not NODE=GRID (e.g. 21=1021)", param_hint="--grid")
+        out[int(node)] = int(grid)
+    return out
+
+
+@main.command("export")
+@click.argument("report", type=click.Path(dir_okay=False))
+@click.option("--to", "to", type=click.Choice(["nastran", "csv", "json"]),
+              help="nastran: bulk data (CBUSH/PBUSH, PBUSHT/TABLED1, DMIG); csv/json: the joint table. Default "
+                   "from the extension of -o (.bdf .dat .nas .blk, .csv, .json).")
+@click.option("-o", "--output", required=True, metavar="PATH", help="Write the export here ('-' for stdout).")
+@click.option("--units", type=click.Choice(["SI", "mm-t-s", "in-lbf-s"], case_sensitive=False), default="SI",
+              show_default=True, help="Units system: N/m, N/mm or lbf/in (N·m/rad, N·mm/rad, lbf·in/rad; …).")
+@click.option("--damping", type=click.Choice(["viscous", "structural"]),
+              help="Nastran damping: B (viscous) or GE (loss factor). Default the report model's own.")
+@click.option("--source", type=click.Choice(["auto", "constant", "bands", "fractional"]), default="auto",
+              show_default=True, help="Values: the fractional model, else the bands, else the whole-band estimate.")
+@click.option("--reference-frequency", type=click.FloatRange(min=0, min_open=True), metavar="HZ",
+              help="Where a constant damping is converted (viscous <-> GE) and fractional nominal values taken.")
+@click.option("--frequencies", metavar="FMIN:FMAX", help="Frequency range (Hz) of a model's grid (needed for a "
+                                                         "constant-model table).")
+@click.option("--points-per-octave", type=click.IntRange(1, 1000), default=12, show_default=True,
+              help="Density of a model's logarithmic frequency grid.")
+@click.option("--eid-start", type=click.IntRange(1, 99_999_999), help="First CBUSH element ID (default 10*node + "
+                                                                      "component).")
+@click.option("--pid-start", type=click.IntRange(1, 99_999_999), help="First PBUSH property ID (default = EID).")
+@click.option("--tid-start", type=click.IntRange(1, 99_999_999), help="First TABLED1 ID (default 10*PID + 1, 2, 3).")
+@click.option("--grid", "grids", multiple=True, metavar="NODE=GRID", help="FE grid ID of a test node (repeatable; "
+                                                                          "default the node number).")
+@click.option("--field", type=click.Choice(["auto", "small", "large"]), default="auto", show_default=True,
+              help="Nastran field width: auto = large (16) when small (8) would not keep the values to 1e-9.")
+@click.option("--force", is_flag=True, help=FORCE_HELP)
+def export(report: str, to: str | None, output: str, units: str, damping: str | None, source: str,
+           reference_frequency: float | None, frequencies: str | None, points_per_octave: int,
+           eid_start: int | None, pid_start: int | None, tid_start: int | None, grids: tuple[str, ...],
+           field: str, force: bool) -> None:
+    """Export a JSON REPORT of identify for FE and multibody models: a Nastran deck or a joint table.
+
+    \b
+    Examples:
+      frfid identify conn.uff free.uff --bands third-octave -o r.json
+      frfid export r.json --to nastran --units mm-t-s -o mounts.bdf
+      frfid export r.json --to csv -o mounts.csv
+      frfid export joint.json --to nastran --source constant -o joint.bdf   # a full joint: DMIG
+    """
+    from frfid import atomic
+    from frfid.export import export_text, load_report
+
+    units = {u.casefold(): u for u in ("SI", "mm-t-s", "in-lbf-s")}[units.casefold()]
+    if to is None:
+        to = EXPORT_EXTENSIONS.get(os.path.splitext(output)[1].lower())
+        if to is None:
+            raise InputError("cannot tell the export target from the extension: give --to nastran, csv or json",
+                             None if output == "-" else output)
+    _check_outputs([("-o", output, "bdf" if to == "nastran" else to)], (report,), force=force)
+    rep = load_report(report)
+    opts: dict[str, Any] = {"units": units, "source": source, "points_per_octave": points_per_octave,
+                            "frequencies": _band(frequencies, "--frequencies") if frequencies else None}
+    if to == "nastran":
+        opts.update(damping=damping, reference_frequency=reference_frequency, eid_start=eid_start,
+                    pid_start=pid_start, tid_start=tid_start, grid_map=_grid_map(grids), field=field)
+    atomic.write_all([(output, atomic.text_writer(export_text(rep, to, **opts)))])
+
+
 # ---------------------------------------------------------------------------------------------------- batch
 @main.command()
 @click.argument("manifest", type=click.Path(allow_dash=True, dir_okay=False))
@@ -624,7 +706,10 @@ def _line_parser(base: dict[str, Any]) -> Callable[[list[str]], tuple[list[str],
             files = list(ctx.params["files"])
             if not given:
                 return files, None
-            return files, options_from({**base, **{k: ctx.params[k] for k in given}})
+            line = {k: ctx.params[k] for k in given}
+            if "meta" in line:  # metadata adds to the command line's (a key on both: the line's value)
+                line["meta"] = (*base.get("meta", ()), *line["meta"])
+            return files, options_from({**base, **line})
         except click.UsageError as exc:
             raise ValueError(exc.format_message()) from None
 

@@ -87,6 +87,11 @@ class FRFData:
         Repeated measurements of the same pairs (repeated runs or impacts): every record's FRFs in SI units and the
         same quantity, ``(R, n_lines, n_resp, n_ref)``, NaN where ``values`` is; ``values`` holds their mean. None:
         one measurement.
+    metadata
+        What the file says about the test, as text (key → value): a UFF file's header (dataset 151: model,
+        description, program, dates) and the ID lines its FRF records share, an HDF5 file's root attributes
+        (:mod:`frfid.io.uff.meta`, :mod:`frfid.io.h5meta`). Reports carry it under ``inputs`` for
+        traceability; nothing is computed from it.
 
     Notes
     -----
@@ -112,6 +117,7 @@ class FRFData:
     window: str | None = None
     window_tau: float | None = None
     records: np.ndarray | None = None
+    metadata: dict[str, str] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         self.frequency = np.asarray(self.frequency, dtype=np.float64)
@@ -330,7 +336,7 @@ class FRFData:
         return FRFHeader(self.frequency, self.responses, self.references, self.measured, self.quantity, self.units,
                          self.coherence is not None and bool(np.isfinite(self.coherence).any()), self.source,
                          self.format, list(self.notices), self.averages, dict(self.function_types), self.window,
-                         self.window_tau, self.n_records)
+                         self.window_tau, self.n_records, metadata=dict(self.metadata))
 
     def select_band(self, fmin: float, fmax: float) -> FRFData:
         """A copy with the lines in ``[fmin, fmax]`` Hz."""
@@ -458,6 +464,8 @@ class FRFHeader:
     window_tau: float | None = None
     n_records: int = 1
     datasets: list[dict] = field(default_factory=list)
+    metadata: dict[str, str] = field(default_factory=dict)
+    """The file's test metadata, as :attr:`FRFData.metadata` (UFF: dataset 151, the ID lines the records share)."""
 
     @property
     def n_lines(self) -> int:

@@ -44,7 +44,9 @@ def test_header_only_description_equals_the_full_one(path: Path) -> None:
             read_header(path)
         assert str(info.value) == str(exc)  # the same one-line error: the damage is found without the values
         return
-    head = describe(read_header(path))
+    header = read_header(path)
+    assert header.metadata == read(path).metadata
+    head = describe(header)
     assert head.keys() == full.keys()
     for key in full:
         assert _same(head[key], full[key]), key
@@ -73,8 +75,8 @@ def _assert_same_data(a, b) -> None:
         assert b.coherence is None
     else:
         np.testing.assert_array_equal(a.coherence, b.coherence)
-    assert (a.quantity, a.units, a.notices, a.averages, a.function_types) == \
-        (b.quantity, b.units, b.notices, b.averages, b.function_types)
+    assert (a.quantity, a.units, a.notices, a.averages, a.function_types, a.metadata) == \
+        (b.quantity, b.units, b.notices, b.averages, b.function_types, b.metadata)
 
 
 @pytest.mark.parametrize("fmt", ["uff58", "uff58b", "hdf5"])

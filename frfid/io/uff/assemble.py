@@ -18,6 +18,7 @@ from frfid.io.source import RELEASE_CHUNK, Raw, map_bytes, release
 from frfid.io.uff.bridge import _read_58
 from frfid.io.uff.codes import COHERENCE_TYPE, FRF_TYPE, function_type_name
 from frfid.io.uff.headers import UFFScan, _check_grid, scan_headers
+from frfid.io.uff.meta import uff_metadata
 from frfid.io.uff.records import _Record, _record_values
 from frfid.io.uff.scan import _Block
 from frfid.io.uff.unread import check_unread
@@ -289,7 +290,8 @@ def read_scanned(scan: UFFScan, quantity: str | None = None, dofs: Sequence[DOF 
         notices.append("node 0 with direction 0 (scalar, unnamed point) in record 6: DOF named 0S")
     return FRFData(grid.x, values, responses, references, q, units, coherence, source,
                    "uff58b" if True in binary else "uff58", notices, _averages_of(frfs, notices),
-                   dict(scan.function_types), window=window, window_tau=tau, records=records)
+                   dict(scan.function_types), window=window, window_tau=tau, records=records,
+                   metadata=uff_metadata(scan.raw, scan.blocks, [list(r.id_lines) for r in frfs]))
 
 
 def _parse_into(scan: UFFScan, rec: _Record, vnotes: dict[int, list[str]]) -> _Record:
@@ -439,7 +441,8 @@ def header_of(scan: UFFScan, quantity: str | None = None) -> FRFHeader:
     return FRFHeader(np.asarray(x, dtype=np.float64), responses, references, measured, q, units,
                      len(cohs) > len(orphans), source, "uff58b" if True in binary else "uff58", notices,
                      _averages_of(frfs, notices), dict(scan.function_types), window, tau, max(1, len(runs)),
-                     sorted(datasets, key=lambda d: d["number"]))
+                     sorted(datasets, key=lambda d: d["number"]),
+                     uff_metadata(scan.raw, scan.blocks, [list(r.id_lines) for r in frfs]))
 
 
 def read_uff_header(path: str | os.PathLike[str], *, quantity: str | None = None) -> FRFHeader:
