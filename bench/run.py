@@ -500,8 +500,8 @@ def bench_memory_big(tmp: Path, rows: list, n_lines: int = 100_000) -> None:
 
 
 def bench_selective(tmp: Path, rows: list, n_lines: int = 800) -> None:
-    """identify on 12 of 200 response channels (12 references: the 12 DOFs measured both ways) with --dofs, against
-    the same run on files holding only those 12 channels."""
+    """identify on 12 of 200 response channels (12 references: the 12 DOFs measured both ways) with --only-dofs,
+    against the same run on files holding only those 12 channels."""
     from frfid.frf import FRFData
     from frfid.io import write
 
@@ -517,11 +517,11 @@ def bench_selective(tmp: Path, rows: list, n_lines: int = 800) -> None:
         write(wide, paths[state][0])
         write(data, paths[state][1])
     sel = ",".join(dofs)
-    t_wide, t_narrow = wall_pair([*FRFID, "identify", str(paths["conn"][0]), str(paths["free"][0]), "--dofs", sel,
+    t_wide, t_narrow = wall_pair([*FRFID, "identify", str(paths["conn"][0]), str(paths["free"][0]), "--only-dofs", sel,
                                   "-q"],
                                  [*FRFID, "identify", str(paths["conn"][1]), str(paths["free"][1]), "-q"], repeat=3)
     mb = paths["conn"][0].stat().st_size / 1e6
-    rows.append((f"identify --dofs (12 of 200 channels, {mb:.0f} MB a file) / identify on 12-channel files "
+    rows.append((f"identify --only-dofs (12 of 200 channels, {mb:.0f} MB a file) / identify on 12-channel files "
                  f"({n_lines} lines)", t_wide, t_narrow, "<= 1.3"))
 
 

@@ -171,9 +171,10 @@ def identify_options(fn: Callable[..., Any]) -> Callable[..., Any]:
         click.option("--repeat-free", multiple=True, metavar="FILE",
                      help="Another run of a free-state measurement (matched to the free file with its DOFs); "
                           "repeatable."),
-        click.option("--dofs", metavar="LIST", default="",
-                     help="Use only these DOFs of the files (comma list, e.g. 11Z+,21Z+): the run is the one on "
-                          "files holding only them; a universal file's other datasets are checked, not parsed."),
+        click.option("--only-dofs", multiple=True, metavar="LIST",
+                     help="Use only these DOFs of the files (comma list, e.g. 11Z+,21Z+; repeatable): the run is "
+                          "the one on files holding only them; a universal file's other datasets are checked, not "
+                          "parsed."),
         click.option("--covariance", type=click.Choice(["empirical", "model"]), default="empirical",
                      show_default=True, help="Intervals from the fit's own residuals (correlated neighbouring "
                                              "lines and per-connection noise taken as found), or from the noise "
@@ -262,7 +263,7 @@ def options_from(kw: dict[str, Any]) -> Any:
         "in_situ": bool,
         "ground": tuple, "pair": tuple, "joint": tuple, "geometry": tuple, "vp": tuple, "repeat": tuple,
         "repeat_free": tuple,
-        "dofs": lambda v: tuple(t.strip() for t in v.split(",") if t.strip()),
+        "only_dofs": lambda v: tuple(t.strip() for text in v for t in text.split(",") if t.strip()),
         "force_noise": lambda v: None if v is None else _force_noise(v),
         "window": lambda v: None if v is None else _window(v),
         "meta": parse_meta,

@@ -85,7 +85,7 @@ class IdentifyOptions(Options):
         Files of further runs of the connected state's measurement and of the free state's (each matched to the
         free file with its DOFs): the runs' mean is identified, their scatter is the noise
         (:func:`frfid.frf.with_repeats`).
-    dofs
+    only_dofs
         Use only these DOFs of every file (names, ``11Z+``): the run is the one on files holding only them, and a
         universal file's other datasets are not parsed, only checked (:func:`frfid.io.read`'s ``dofs``); empty:
         every DOF.
@@ -114,7 +114,7 @@ class IdentifyOptions(Options):
     repeat: tuple[str, ...] = ()
     repeat_free: tuple[str, ...] = ()
     meta: tuple[tuple[str, str], ...] = ()
-    dofs: tuple[str, ...] = ()
+    only_dofs: tuple[str, ...] = ()
 
     def read_files(self) -> tuple[str, ...]:
         """Every file these options make a run read besides its FRF files: a ``bands`` file of edges, geometry
@@ -131,7 +131,7 @@ class IdentifyOptions(Options):
             "connections_requested": [*self.ground, *self.pair] or ("default (grounded at every common DOF; with "
                                                                     "several free files, the connections found "
                                                                     "from the data)"),
-            **({"dofs": list(self.dofs)} if self.dofs else {}),
+            **({"only_dofs": list(self.only_dofs)} if self.only_dofs else {}),
             "band_hz": list(self.band) if self.band else None,
             "exclude_hz": [list(b) for b in self.exclude],
             "averages": self.averages,
@@ -200,7 +200,7 @@ def read_state(path: str | os.PathLike[str], options: IdentifyOptions) -> FRFDat
     from frfid.io import read
 
     return read(path, quantity=options.quantity, h5_frf=options.h5_frf, h5_freq=options.h5_freq,
-                h5_dofs=options.h5_dofs, dofs=options.dofs or None)
+                h5_dofs=options.h5_dofs, dofs=options.only_dofs or None)
 
 
 def _unit_text(data: FRFData) -> str:
@@ -416,13 +416,14 @@ def identify_files(connected: str | os.PathLike[str], free: Sequence[str | os.Pa
 
 
 def _check_selected(options: IdentifyOptions, states: Sequence[FRFData]) -> None:
-    """Every DOF of ``--dofs`` must be measured in some file (a misspelt one would silently select nothing)."""
+    """Every DOF of ``--only-dofs`` must be measured in some file (a misspelt one would silently select
+    nothing)."""
     from frfid.dof import parse_dof
 
     held = {d for s in states for d in s.dofs}
-    missing = [t for t in options.dofs if parse_dof(t) not in held]
+    missing = [t for t in options.only_dofs if parse_dof(t) not in held]
     if missing:
-        raise InputError(f"--dofs: {', '.join(missing)} not measured in any file of the run")
+        raise InputError(f"--only-dofs: {', '.join(missing)} not measured in any file of the run")
 
 
 def _check_sides(options: IdentifyOptions, assembled: FRFData, path: str | os.PathLike[str]) -> None:

@@ -138,7 +138,7 @@ def test_a_selection_the_file_does_not_hold_is_refused() -> None:
 
 
 def test_identify_on_selected_dofs_equals_identify_on_files_holding_only_them(tmp_path: Path) -> None:
-    """--dofs 3Z+,19Z+ on the 4-DOF mounts files = the run on files written with only those DOFs (truth: the
+    """--only-dofs 3Z+,19Z+ on the 4-DOF mounts files = the run on files written with only those DOFs (truth: the
     sample's k = 2e5 and 5e5 N/m within the run's own intervals, and bit-identical numbers both ways)."""
     from frfid.pipeline import IdentifyOptions, identify_files
 
@@ -149,14 +149,14 @@ def test_identify_on_selected_dofs_equals_identify_on_files_holding_only_them(tm
         target = tmp_path / p.name
         write(read(p).select_dofs(pick), target)
         small.append(target)
-    a = identify_files(conn, [free], IdentifyOptions(dofs=pick, ground=pick))
+    a = identify_files(conn, [free], IdentifyOptions(only_dofs=pick, ground=pick))
     b = identify_files(small[0], small[1:], IdentifyOptions(ground=pick))
     got = [[c[p]["value"], *c[p]["ci"]] for c in a.report["connections"] for p in ("stiffness", "damping")]
     want = [[c[p]["value"], *c[p]["ci"]] for c in b.report["connections"] for p in ("stiffness", "damping")]
     assert np.allclose(got, want, rtol=1e-8, atol=0)  # the small files hold the values to 12 digits
     for (k, lo, hi), truth in zip(got[::2], (2e5, 5e5), strict=True):
         assert lo < truth < hi or abs(k - truth) < 0.01 * truth
-    assert a.report["settings"]["dofs"] == list(pick)
+    assert a.report["settings"]["only_dofs"] == list(pick)
 
 
 def test_info_reads_values_only_with_quality() -> None:

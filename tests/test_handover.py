@@ -156,7 +156,7 @@ def test_band_plots_use_a_log_frequency_axis(mount_bands: frfid.pipeline.Run, mo
 def test_noise_floor_in_each_channels_units() -> None:
     """rotjoint_conn.uff is in in/lbf with rotations in rad and moments in lbf·in: each floor is in its entry's
     unit, and floor × the unit's SI factor is the SI floor."""
-    r = CliRunner().invoke(main, ["info", ROTJOINT[0], "--json"])
+    r = CliRunner().invoke(main, ["info", ROTJOINT[0], "--json", "--quality"])
     assert r.exit_code == 0, r.output
     floors = json.loads(r.stdout)["quality"]["noise_floor"]
     inch, lbf = 0.0254, 4.4482216152605

@@ -79,13 +79,13 @@ def test_info_prints_and_returns_the_quality_summary() -> None:
     from frfid.cli import main
 
     path = str(Path(__file__).resolve().parents[1] / "sample_data" / "mounts_conn.uff")
-    r = CliRunner().invoke(main, ["info", "--json", path])
+    r = CliRunner().invoke(main, ["info", "--json", "--quality", path])
     q = json.loads(r.stdout)["quality"]
     assert len(q["coherence"]) == 16 and len(q["reciprocity"]) == 6 and len(q["noise_floor"]) == 4
     assert q["matrix"]["complete"] and q["noise_floor_unit"] == "g/N"
     # sample_data/README.md: 1 % relative noise on every FRF; reciprocal pairs differ by about √2 × that
     assert all(0.005 < x["median"] < 0.03 for x in q["reciprocity"])
-    text = CliRunner().invoke(main, ["info", path]).stdout
+    text = CliRunner().invoke(main, ["info", "--quality", path]).stdout
     assert "reciprocity 3Z+/9Z+: |Hij − Hji|/|H| median" in text
     assert "matrix: complete: all 16 pairs measured" in text and "noise floor 19Z+:" in text
 
