@@ -120,6 +120,13 @@ def _band(text: str, what: str) -> tuple[float, float]:
     return lo, hi
 
 
+ONLY_DOFS = click.option("--only-dofs", multiple=True, metavar="LIST",
+                         help="Use only these DOFs of the files (comma list, e.g. 11Z+,21Z+; repeatable): the run "
+                              "is the one on files holding only them; a universal file's other datasets are "
+                              "checked, not parsed.")
+"""``--only-dofs`` (:attr:`frfid.pipeline.IdentifyOptions.only_dofs`), one of :func:`identify_options`."""
+
+
 def identify_options(fn: Callable[..., Any]) -> Callable[..., Any]:
     """The identify options, shared by ``identify`` and ``batch``."""
     opts = [
@@ -171,10 +178,6 @@ def identify_options(fn: Callable[..., Any]) -> Callable[..., Any]:
         click.option("--repeat-free", multiple=True, metavar="FILE",
                      help="Another run of a free-state measurement (matched to the free file with its DOFs); "
                           "repeatable."),
-        click.option("--only-dofs", multiple=True, metavar="LIST",
-                     help="Use only these DOFs of the files (comma list, e.g. 11Z+,21Z+; repeatable): the run is "
-                          "the one on files holding only them; a universal file's other datasets are checked, not "
-                          "parsed."),
         click.option("--covariance", type=click.Choice(["empirical", "model"]), default="empirical",
                      show_default=True, help="Intervals from the fit's own residuals (correlated neighbouring "
                                              "lines and per-connection noise taken as found), or from the noise "
@@ -240,7 +243,7 @@ def identify_options(fn: Callable[..., Any]) -> Callable[..., Any]:
                      help="Also estimate k, η, |k| and L_k per band: third-octave, octave, a comma list of band "
                           "edges in Hz, or a file of edges."),
     ]
-    for opt in reversed(opts):
+    for opt in reversed([*opts, ONLY_DOFS]):
         fn = opt(fn)
     return fn
 
