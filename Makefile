@@ -71,7 +71,7 @@ docs: install
 	$(BIN)/mkdocs build --quiet
 
 bench: install
-	$(BIN)/python bench/run.py
+	$(BIN)/python bench/run.py $(BENCH)
 
 FUZZ_SECONDS ?= 60
 # Fuzz the readers for FUZZ_SECONDS (half UFF in process, half HDF5/MATLAB byte flips in subprocesses), then
