@@ -119,24 +119,29 @@ def nastran_deck(report: dict[str, Any] | ReportInput, **options: Any) -> str:
     ----------
     report
         The JSON report (``Run.to_dict()``, a parsed ``-o`` file) or :func:`~frfid.export.load_report`'s result.
-    units
+    **options
+        The deck's options (the fields of this module's options dataclass), below.
+
+    Other Parameters
+    ----------------
+    units : str
         ``SI`` (N, m, s, rad), ``mm-t-s`` (N, mm, s) or ``in-lbf-s`` (lbf, in, s).
-    damping
+    damping : str | None
         ``viscous`` (B, N·s/m …) or ``structural`` (GE, loss factor); default the report model's own: viscous
         for kd and kdm (and their band values), structural for the hysteretic and fractional models.
-    source
+    source : str
         ``auto``, ``constant``, ``bands`` or ``fractional`` (:func:`frfid.export.curves.choose_source`).
-    eid_start, pid_start, tid_start
+    eid_start, pid_start, tid_start : int | None
         First element, property and table ID, numbered on; default derived from the node numbers:
         EID = PID = 10·node + component of the connection's first DOF, table IDs 10·PID + 1 (K), 2 (B), 3 (GE).
-    grid_map
+    grid_map : Mapping[int, int]
         Test node → FE grid ID (default: the node number itself).
-    reference_frequency
+    reference_frequency : float | None
         Hz: where a constant viscous damping becomes a loss factor (GE = 2πf·d/k) and back, and where a
         fractional model's nominal PBUSH values are taken (default the geometric mean of its frequency range).
-    frequencies, points_per_octave
+    frequencies, points_per_octave : tuple[float, float] | None, int
         The fractional model's grid (default its fit's range, 12 points per octave).
-    field
+    field : str
         ``auto``, ``small`` or ``large``.
 
     Raises
