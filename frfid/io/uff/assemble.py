@@ -282,12 +282,7 @@ def read_scanned(scan: UFFScan, quantity: str | None = None, dofs: Sequence[DOF 
                     f"{orphans[0].number}, {orphans[0].pair})")
     values, records = _mean_of_runs(stack, runs, frfs, source, post)
     notices = scan.notices(vnotes) + post
-    window, tau = _window_of(frfs, notices)
-    binary = {r.binary for r in frfs}
-    if len(binary) > 1:
-        notices.append("the file mixes ASCII 58 and binary 58b records")
-    if any(r.scalar_node0 for r in frfs):
-        notices.append("node 0 with direction 0 (scalar, unnamed point) in record 6: DOF named 0S")
+    window, tau, binary = _record_facts(frfs, notices)
     return FRFData(grid.x, values, responses, references, q, units, coherence, source,
                    "uff58b" if True in binary else "uff58", notices, _averages_of(frfs, notices),
                    dict(scan.function_types), window=window, window_tau=tau, records=records,
@@ -328,6 +323,18 @@ def _refuse_oversized(scan: UFFScan, n: int, rows: int, cols: int, runs: int, co
         raise InputError(f"the FRFs of this file ({n} lines x {rows} x {cols} pairs) need {need / 1e9:.1f} GB, "
                          f"more than the {avail / 1e9:.1f} GB of memory available; read fewer DOFs or split "
                          "the file", scan.source)
+
+
+def _record_facts(frfs: list[_Record], notices: list[str]) -> tuple[str | None, float | None, set[bool]]:
+    """The window the FRF records state, and whether they are binary (58b), ASCII or both; notices for a file
+    that mixes the two and for scalar (node 0) DOFs."""
+    window, tau = _window_of(frfs, notices)
+    binary = {r.binary for r in frfs}
+    if len(binary) > 1:
+        notices.append("the file mixes ASCII 58 and binary 58b records")
+    if any(r.scalar_node0 for r in frfs):
+        notices.append("node 0 with direction 0 (scalar, unnamed point) in record 6: DOF named 0S")
+    return window, tau, binary
 
 
 def _window_of(frfs: list[_Record], notices: list[str]) -> tuple[str | None, float | None]:
@@ -430,12 +437,7 @@ def header_of(scan: UFFScan, quantity: str | None = None) -> FRFHeader:
         post.append(f"{len(runs)} repeated runs of every response/reference pair: their mean is used, their "
                     "scatter gives the noise")
     notices = scan.notices(vnotes) + post
-    window, tau = _window_of(frfs, notices)
-    binary = {r.binary for r in frfs}
-    if len(binary) > 1:
-        notices.append("the file mixes ASCII 58 and binary 58b records")
-    if any(r.scalar_node0 for r in frfs):
-        notices.append("node 0 with direction 0 (scalar, unnamed point) in record 6: DOF named 0S")
+    window, tau, binary = _record_facts(frfs, notices)
     datasets = [{"number": r.number, "response": r.response.name, "reference": r.reference.name,
                  "function_type": r.func_type, "id_lines": list(r.id_lines)} for r in [*frfs, *scan.cohs]]
     return FRFHeader(np.asarray(x, dtype=np.float64), responses, references, measured, q, units,
