@@ -246,12 +246,7 @@ def read_scanned(scan: UFFScan, quantity: str | None = None, dofs: Sequence[DOF 
     responses, references = _layout(scan, first, dofs)
     rows = {d: i for i, d in enumerate(responses)}
     cols = {d: j for j, d in enumerate(references)}
-    _pair_numbers(first, source, "response/reference pair {pair} appears again (first in dataset {first}; "
-                                 "negative directions count as positive)")
-    cohs = _first_of_runs(scan.cohs)
-    _pair_numbers(cohs, source, "coherence for {pair} appears again (first in dataset {first})")
-    pairs = {(r.response, r.reference) for r in first}
-    orphans = [c for c in cohs if (c.response, c.reference) not in pairs]
+    cohs, orphans = _checked_pairs(first, scan.cohs, source)
     n = first[0].num_pts
     _refuse_oversized(scan, n, len(responses), len(references), max(1, len(runs)), len(cohs) > len(orphans))
     stack = np.full((max(1, len(runs)), n, len(responses), len(references)), np.nan, dtype=np.complex128)
@@ -323,6 +318,18 @@ def _refuse_oversized(scan: UFFScan, n: int, rows: int, cols: int, runs: int, co
         raise InputError(f"the FRFs of this file ({n} lines x {rows} x {cols} pairs) need {need / 1e9:.1f} GB, "
                          f"more than the {avail / 1e9:.1f} GB of memory available; read fewer DOFs or split "
                          "the file", scan.source)
+
+
+def _checked_pairs(first: list[_Record], all_cohs: list[_Record], source: str) -> tuple[list[_Record],
+                                                                                       list[_Record]]:
+    """The first run's coherence records and those without a matching FRF, after checking that no FRF or
+    coherence pair appears twice."""
+    _pair_numbers(first, source, "response/reference pair {pair} appears again (first in dataset {first}; "
+                                 "negative directions count as positive)")
+    cohs = _first_of_runs(all_cohs)
+    _pair_numbers(cohs, source, "coherence for {pair} appears again (first in dataset {first})")
+    pairs = {(r.response, r.reference) for r in first}
+    return cohs, [c for c in cohs if (c.response, c.reference) not in pairs]
 
 
 def _record_facts(frfs: list[_Record], notices: list[str]) -> tuple[str | None, float | None, set[bool]]:
@@ -415,12 +422,7 @@ def header_of(scan: UFFScan, quantity: str | None = None) -> FRFHeader:
     q, units, _, runs, post = _file_level(scan, quantity)
     first = [frfs[i] for i in runs[0]] if runs else frfs
     responses, references = _layout(scan, first, None)
-    _pair_numbers(first, source, "response/reference pair {pair} appears again (first in dataset {first}; "
-                                 "negative directions count as positive)")
-    cohs = _first_of_runs(scan.cohs)
-    _pair_numbers(cohs, source, "coherence for {pair} appears again (first in dataset {first})")
-    pairs = {(r.response, r.reference) for r in first}
-    orphans = [c for c in cohs if (c.response, c.reference) not in pairs]
+    cohs, orphans = _checked_pairs(first, scan.cohs, source)
     vnotes: dict[int, list[str]] = {}
     x = scan.x if scan.x is not None else _parse_into(scan, frfs[0], vnotes).x
     for r in [*frfs, *scan.cohs]:
