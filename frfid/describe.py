@@ -15,7 +15,8 @@ def describe(data: FRFData | FRFHeader, quality: bool = True) -> dict[str, Any]:
     -------
     dict with ``format``, ``source``, ``dofs`` (names), ``responses``, ``references``, ``quantity``, ``units``
     (the file's, with the SI factor), ``lines``, ``frequency_hz`` ([min, max]), ``frequency_step_hz``,
-    ``measured_pairs``, ``coherence``, ``averages``, ``function_types``, ``notices``, ``quality`` (the
+    ``measured_pairs``, ``coherence``, ``averages``, ``function_types``, ``metadata`` (what the file says about
+    the test: :attr:`frfid.frf.FRFData.metadata`), ``notices``, ``quality`` (the
     data-quality summary of :func:`frfid.quality.assess`); ``dof_units``: per DOF its kind (translation,
     rotation, scalar) and the units of its response and of the excitation there. ``quality`` is None for an
     :class:`FRFHeader` or with ``quality=False`` (the summary needs every value).
@@ -48,6 +49,7 @@ def describe(data: FRFData | FRFHeader, quality: bool = True) -> dict[str, Any]:
         "coherence": bool(data.coherence),
         "averages": data.averages,
         "function_types": dict(data.function_types),
+        "metadata": dict(data.metadata),
         "notices": list(data.notices),
         "quality": summary,
     }

@@ -36,6 +36,7 @@ def print_info(desc: dict[str, Any]) -> None:
     ]
     if desc["function_types"]:
         rows.append(("function types", ", ".join(f"{k}: {v}" for k, v in desc["function_types"].items())))
+    rows.extend((f"test {k}", v) for k, v in (desc.get("metadata") or {}).items())
     for n in desc["notices"]:
         rows.append(("notice", n))
     if desc.get("quality") is None:

@@ -195,3 +195,13 @@ def test_trace_items_order() -> None:
     assert trace_items(report) == [("meta.b", "2"), ("meta.a", "1"), ("frfid.version", "9"),
                                    ("input.connected.sha256", "c"), ("input.free1.sha256", "f"),
                                    ("file.connected.uff.id2", "x")]
+
+
+def test_info_shows_what_the_file_says(tmp_path: Path) -> None:
+    path = _with_header(SAMPLE / "paper_conn.uff", tmp_path / "conn.uff", id3="17-Oct-17 13:49:58")
+    r = CliRunner().invoke(main, ["info", str(path), "--json"])
+    assert r.exit_code == 0, r.output
+    meta = json.loads(r.stdout)["metadata"]
+    assert meta["uff.model"] == "Bracket_Rig2.mdl" and meta["uff.id3"] == "17-Oct-17 13:49:58"
+    r = CliRunner().invoke(main, ["info", str(path)])
+    assert "test uff.description: Engine mount bracket, serial SN-0042, preload 12 kN" in r.stdout
