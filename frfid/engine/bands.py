@@ -13,22 +13,6 @@ band's value is exactly the weighted least-squares value over its own lines.
 The *true band value* a band estimate targets is the same linear estimator applied to the exact ``c(ω)``:
 ``c_b = (Σ_n h_n F_n)⁻¹ Σ_n h_n F_n c(ω_n)`` over the band's used lines, with ``F_n = Bᵀ W_n B`` the line's
 information and ``h_n`` its robust factor (:meth:`BandSet.true_values`).
-
-**A band's interval** is the noise model's covariance of its value with the pooled noise scale and the pooled
-adjacent-line correlation's inflation, times the band's own noise level — its residual power about the quadratic
-over what the pooled scale predicts there (:meth:`_BandFit.misfit`) — when that level rests on at least
-:data:`OWN_VARIANCE_DOF` effective lines (Student's t on them); otherwise the pooled scale alone (the band is
-then ``weakly_determined``). The band's own level corrects the noise model where it is off by a factor in one
-part of the spectrum; the correlation is taken from all bands, because within one band it cannot be: a
-residual-based (HAC) sum over lags from a band's 20–80 residuals about its own quadratic is biased low by about
-``p (2L + 1) / n`` (``p`` coefficients, ``L`` lags, ``n`` lines — residuals of a fit that includes the band's
-constant sum to zero) and, where the errors' lag correlations are negative (a Hann window's smoothing undone),
-is a small difference of large numbers. Measured on the Zener mount through the shaker simulator (grounded, lab
-noise, coherence, Hann frames; 40 tests, seed 4; ``tests/systematic_cases.py band-status``): with each band's
-own HAC sum the ``ok`` bands covered 86 % (75 % at 125 Hz) with (error / se) spread up to 10.9 and errors of
-32 se, in runs whose band standard error had collapsed 10–40× below the lines' own; with this interval 98 %
-(95–100 % per band), spread 0.40–1.01, no error beyond 2.5 se — wide by up to 2× at 630–1000 Hz, where the
-pooled lag-1 inflation overstates the errors' correlation after the Hann smoothing is undone.
 """
 
 from __future__ import annotations
@@ -54,6 +38,7 @@ from frfid.engine.fit import (
     residual_chi2,
     residuals,
 )
+from frfid.engine.hac import empirical_covariance
 from frfid.engine.lines import Lines
 from frfid.engine.quantiles import chi2_isf, t_ppf
 from frfid.engine.result import Estimate, _num
@@ -263,8 +248,8 @@ def undetermined_reason(params: dict[str, Estimate]) -> str:
 # ---------------------------------------------------------------------------------------------------- the fit
 def fit_bands(lines: Lines, cand: np.ndarray, bands: list[Band], kind: str, names: Sequence[str],
               confidence: float, robust: bool, freq: np.ndarray,
-              thresholds: np.ndarray | None = None,
-              covariance: str = "empirical") -> tuple[BandSet, list[str]]:
+              thresholds: np.ndarray | None = None, covariance: str = "empirical",
+              min_lags: int = 0) -> tuple[BandSet, list[str]]:
     """Per-band estimates of every connection (see the module notes).
 
     Parameters
@@ -289,10 +274,14 @@ def fit_bands(lines: Lines, cand: np.ndarray, bands: list[Band], kind: str, name
         Per connection, the linearity thresholds the whole-band fit chose (applied with this fit's own noise
         scale); None: choose them here.
     covariance
-        ``"empirical"``: each band's variance is the noise model's, with the noise scale pooled over all bands,
-        the adjacent-line correlation's inflation, and the band's own noise level — its residual power about the
-        within-band polynomial over the pooled expectation (:meth:`_BandFit.misfit`) — when that rests on at
-        least :data:`OWN_VARIANCE_DOF` effective lines; ``"model"``: the pooled scale alone.
+        ``"empirical"``: each band's variance from the residuals about the within-band polynomials
+        (:mod:`frfid.engine.hac`); ``"model"``: the pooled noise scale and AR(1) inflation.
+    min_lags
+        The lags over which the analysis window correlates neighbouring lines (:func:`frfid.windows.
+        correlation_lags`): each band's residual-based variance sums at least these, of either sign. Chosen from
+        the residuals alone, a sum over one lag or none missed the negative second-lag correlation of Hann
+        frames (after the smoothing is undone) and a quadratic's fit: band values of Re k at 630–1000 Hz on a
+        shaker-tested mount got standard errors 1.5–2.3× their scatter, Im k at 315–500 Hz 0.7×.
 
     Returns
     -------
@@ -329,6 +318,9 @@ def fit_bands(lines: Lines, cand: np.ndarray, bands: list[Band], kind: str, name
     # the noise from residuals about a smooth curve within each band, not about the band's constant
     wb = within_band_noise(ls, lines.patterns.B, fit.h, idx, ok, edges_w)
     fit = _rescaled(fit, wb)
+    pooled = fit  # the pooled noise scale's covariance: for bands too short for their own
+    if covariance == "empirical" and wb.resid is not None:
+        fit = empirical_covariance(ls, lines.patterns.B, mdl, fit, ok, wb.resid, wb.basis, wb.ninv, min_lags)
     used_line = fit.h > 0
     has_info = ls.diag_F > 0  # (n, E)
     n_used = np.zeros((nb, E), dtype=int)
@@ -337,8 +329,8 @@ def fit_bands(lines: Lines, cand: np.ndarray, bands: list[Band], kind: str, name
         n_used[:, e] = np.bincount(idx[sel], minlength=nb)
     n_par = 2 * wb.n_par  # the noise scale's degrees of freedom: the polynomials' coefficients removed
     dof = max(fit.n_eff - n_par, 1.0)
-    bf = _BandFit(fit, wb, scr.undetermined, idx, used_line, np.sum(ls.w * ls.var, axis=1) / 2.0,
-                  float(t_ppf(0.5 + confidence / 2.0, dof)), confidence, E, covariance == "empirical")
+    bf = _BandFit(fit, pooled, wb, scr.undetermined, idx, used_line, np.sum(ls.w * ls.var, axis=1) / 2.0,
+                  float(t_ppf(0.5 + confidence / 2.0, dof)), confidence, E)
     cand_count = np.bincount(idx[in_band], minlength=nb)
     estimates = {name: [bf.row(b, band, e, int(n_used[b, e]), int(total[b]), partial[b], int(cand_count[b]))
                         for b, band in enumerate(bands)] for e, name in enumerate(names)}
@@ -352,7 +344,9 @@ class _BandFit:
     """The band fit's pieces one band's estimate is read from (:meth:`row`)."""
 
     fit: FitResult
-    """The band fit, its covariance the noise model's with the noise scale pooled over all bands."""
+    """With each band's own (residual-based) covariance where asked for."""
+    pooled: FitResult
+    """With the pooled noise scale's covariance (for bands too short for their own)."""
     wb: WithinBand
     undetermined: np.ndarray
     idx: np.ndarray
@@ -362,8 +356,6 @@ class _BandFit:
     tq: float
     confidence: float
     n_conn: int
-    own_level: bool = True
-    """Scale each band's covariance by its own noise level where that is determined (``covariance="empirical"``)."""
 
     def row(self, b: int, band: Band, e: int, nu_b: int, total: int, partial: bool,
             candidates: int | None = None) -> BandEstimate:
@@ -373,31 +365,33 @@ class _BandFit:
             return BandEstimate(band, total, nu_b, "too_few_lines",
                                 f"{nu_b} usable line(s), fewer than {MIN_BAND_LINES}: not estimated", partial=partial)
         fit, i = self.fit, b * self.n_conn + e
-        # the band's own noise level over the pooled one, and the effective lines it rests on
-        level, nu_own = self.misfit(b, e, nu_b)
-        own = self.own_level and nu_own >= OWN_VARIANCE_DOF
-        g = level if own else 1.0
+        # the band's own variance: its effective lines less the polynomial's coefficients
+        nu_own = (min(fit.dof_re[i], fit.dof_im[i]) - float(self.wb.n_coef[b, e])
+                  if fit.dof_re is not None and fit.dof_im is not None else 0.0)
+        own = nu_own >= OWN_VARIANCE_DOF
+        src = fit if own else self.pooled
         tq_b = float(t_ppf(0.5 + self.confidence / 2.0, nu_own)) if own else self.tq
-        params = band_parameters(float(fit.theta_re[b, e]), float(fit.theta_im[b, e]), float(fit.cov_re[i, i]) * g,
-                                 float(fit.cov_im[i, i]) * g, float(fit.cov_x[i, i]) * g, 2 * np.pi * band.centre,
-                                 tq_b)
+        params = band_parameters(float(fit.theta_re[b, e]), float(fit.theta_im[b, e]), float(src.cov_re[i, i]),
+                                 float(src.cov_im[i, i]), float(src.cov_x[i, i]), 2 * np.pi * band.centre, tq_b)
         status, reason = "ok", ""
         if self.undetermined[e] or not np.isfinite(params["stiffness"].std_error) \
                 or (params["stiffness"].std_error == 0 and fit.s_re > 0):
             status, reason = "not_determined", "the lines in this band do not determine the connection"
         elif why := undetermined_reason(params):
             status, reason = "not_determined", why
-        elif level > MISFIT_SCALE**2 and level > chi2_isf(MISFIT_PVALUE, nu_own) / nu_own:
-            status = "misfit"
-            reason = (f"residuals {math.sqrt(level):.3g}× the pooled noise: one constant does not describe "
-                      "this band (a resonance of the connection, or a sharp change with frequency); the "
-                      "interval may not be honest")
+        else:
+            ratio, nu = self.misfit(b, e, nu_b)
+            if ratio > MISFIT_SCALE**2 and ratio > chi2_isf(MISFIT_PVALUE, nu) / nu:
+                status = "misfit"
+                reason = (f"residuals {math.sqrt(ratio):.3g}× the pooled noise: one constant does not describe "
+                          "this band (a resonance of the connection, or a sharp change with frequency); the "
+                          "interval may not be honest")
         if status == "ok":
-            status, reason = self.thin(params, tq_b, own, nu_own if self.own_level else None, nu_b, candidates)
+            status, reason = self.thin(params, tq_b, own, nu_own, nu_b, candidates)
         return BandEstimate(band, total, nu_b, status, reason, params, partial)
 
     @staticmethod
-    def thin(params: dict[str, Estimate], tq: float, own: bool, nu_own: float | None, nu_b: int,
+    def thin(params: dict[str, Estimate], tq: float, own: bool, nu_own: float, nu_b: int,
              candidates: int | None) -> tuple[str, str]:
         """``("weakly_determined", why)`` when the band's evidence is thin — most of its lines left out as sensitive
         (resonances of the structure: the lines that remain need not represent it), its variance resting on the
@@ -407,11 +401,9 @@ class _BandFit:
         if candidates and nu_b < THIN_SHARE * candidates:
             why.append(f"{candidates - nu_b} of its {candidates} lines left out (sensitive, leakage, outliers): the "
                        "remaining lines may not represent the band")
-        if nu_own is None:
-            why.append("the model covariance: the interval rests on the noise scale pooled over all bands")
-        elif not own:
-            why.append(f"its own lines give its noise level only {max(nu_own, 0.0):.3g} effective degrees of "
-                       "freedom: the interval rests on the noise scale pooled over all bands")
+        if not own:
+            why.append(f"its own lines give its variance only {max(nu_own, 0.0):.3g} effective degrees of freedom: "
+                       "the interval rests on the noise scale pooled over all bands")
         if params["stiffness"].std_error * tq > 0.5 * abs(params["stiffness"].value):
             why.append("the stiffness interval is wider than ±50 % of the estimate")
         return ("weakly_determined", "weakly determined: " + "; ".join(why)) if why else ("ok", "")
@@ -432,8 +424,8 @@ class _BandFit:
 THIN_SHARE = 0.5
 """A band whose usable lines are fewer than this share of its candidate lines is weakly determined."""
 OWN_VARIANCE_DOF = 8.0
-"""A band whose own noise level rests on at least this many effective lines gets it (and Student's t on them);
-shorter bands keep the variance from the noise scale pooled over all bands."""
+"""A band whose own residual-based variance rests on at least this many effective lines gets it (and Student's
+t on them); shorter bands keep the variance from the noise scale pooled over all bands."""
 
 TREND_DEGREE = 2
 """Degree of the polynomial in log ω fitted within each band for the noise scale (fewer where a band has few
@@ -657,7 +649,8 @@ def trend_stage(f: Fitted, diag: dict) -> list[str]:
     return warnings
 
 
-def estimate_bands(f: Fitted, spec: tuple[str, Sequence[float]] | None) -> tuple[BandSet | None, list[str]]:
+def estimate_bands(f: Fitted, spec: tuple[str, Sequence[float]] | None,
+                   min_lags: int = 0) -> tuple[BandSet | None, list[str]]:
     """The per-band estimates ``spec`` asks for (None: none), with the whole-band fit's screening thresholds;
     their warnings prefixed ``bands:``.
 
@@ -675,7 +668,7 @@ def estimate_bands(f: Fitted, spec: tuple[str, Sequence[float]] | None) -> tuple
                          f"({freq[ok][cand].min():g}–{freq[ok][cand].max():g} Hz)", f.problem.source)
     band_set, warnings = fit_bands(f.lines, cand, band_list, spec[0], [c.name for c in f.problem.connections],
                                    f.options.confidence, f.options.robust, freq, f.screened.thresholds,
-                                   f.options.covariance)
+                                   f.options.covariance, min_lags)
     if spec[0] == "edges":  # bands the user named that hold no line: said, never dropped without a word
         kept = {(b.lo, b.hi) for b in band_list}
         empty = [f"{b.lo:g}–{b.hi:g} Hz" for b in edge_bands(spec[1]) if (b.lo, b.hi) not in kept]

@@ -144,7 +144,7 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
     diag["frf_check"] = frf.diagnostics()
     warnings += [*frf_warnings, *unknown_bias_warnings(h1, results, problem)]
     warnings += trend_stage(f, diag)
-    band_set, band_warnings = estimate_bands(f, run.band_spec())
+    band_set, band_warnings = estimate_bands(f, run.band_spec(), leak.correlation_lags)
     result = Result(connections=results, per_line=per_line(f),
                     lines={"total": f.reason.size, "used": f.n_used,
                            "excluded": {r: int((f.reason == r).sum()) for r in REASONS}},

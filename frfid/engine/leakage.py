@@ -42,7 +42,7 @@ import numpy as np
 
 from frfid.engine.options import Options, parse_window
 from frfid.engine.prepare import Problem
-from frfid.windows import COSINE_SUMS, second_moment
+from frfid.windows import COSINE_SUMS, correlation_lags, second_moment
 
 TAYLOR_LIMIT = 0.1
 """Lines whose smoothing correction exceeds this fraction of the FRF matrix (Frobenius norms, either state) are
@@ -82,6 +82,13 @@ class Leakage:
         unknown window, else 0)."""
         s = 0.5 * second_moment(UNKNOWN_AS)
         return [s if m == "unknown" else 0.0 for m in self.modes[key]]
+
+    @property
+    def correlation_lags(self) -> int:
+        """The longest correlation length over lines any dataset's window gives its errors (an unknown window
+        taken as Hann's; :func:`frfid.windows.correlation_lags`)."""
+        return max((correlation_lags(w) if w != "exponential" else 0 for v in self.windows.values() for w, _ in v),
+                   default=0)
 
     @property
     def exponential(self) -> float | None:
