@@ -215,21 +215,27 @@ def bench_startup(rows: list) -> None:
         rows.append((f"start-up: frfid {args[0]} / python -c 'import numpy'", t, t_np, "< 1"))
 
 
-def bench_batch(tmp: Path, rows: list, n: int = 200) -> None:
+def small_manifest(tmp: Path, name: str, n: int) -> Path:
+    """A batch manifest listing ``n`` times one small dataset (2 DOFs x 800 lines, HDF5) written under ``tmp``."""
     from frfid.io import write
 
     conn, free = beam_pair(2, 800)
-    pc, pf = tmp / "small_conn.h5", tmp / "small_free.h5"
+    pc, pf = tmp / f"{name}_conn.h5", tmp / f"{name}_free.h5"
     write(conn, pc)
     write(free, pf)
-    manifest = tmp / "manifest.txt"
+    manifest = tmp / f"{name}.txt"
     manifest.write_text("".join(f"{pc} {pf}\n" for _ in range(n)))
+    return manifest
+
+
+def bench_batch(tmp: Path, rows: list, n: int = 200) -> None:
+    manifest = small_manifest(tmp, "small", n)
     t1, t2 = wall_pair([*FRFID, "batch", str(manifest), "--jobs", "1"], [*FRFID, "batch", str(manifest), "--jobs", "2"],
                        repeat=3)
     rows.append((f"batch of {n} small datasets: --jobs 1 / --jobs 2 (speed-up)", t1, t2, ">= 1.7"))
     # The machine's own limit: two independent --jobs 1 runs of half the manifest each, side by side.
     half = tmp / "half.txt"
-    half.write_text("".join(f"{pc} {pf}\n" for _ in range(n // 2)))
+    half.write_text("".join(manifest.read_text().splitlines(keepends=True)[: n // 2]))
     best = float("inf")
     for _ in range(3):
         t = time.perf_counter()
@@ -527,14 +533,7 @@ def bench_selective(tmp: Path, rows: list, n_lines: int = 800) -> None:
 
 def bench_batch_many(tmp: Path, rows: list, n: int = 1000) -> None:
     """Per-dataset overhead of `frfid batch` over ``n`` small datasets (2 DOFs x 800 lines, HDF5)."""
-    from frfid.io import write
-
-    conn, free = beam_pair(2, 800)
-    pc, pf = tmp / "many_conn.h5", tmp / "many_free.h5"
-    write(conn, pc)
-    write(free, pf)
-    manifest = tmp / "many.txt"
-    manifest.write_text("".join(f"{pc} {pf}\n" for _ in range(n)))
+    manifest = small_manifest(tmp, "many", n)
     t1 = wall([*FRFID, "batch", str(manifest), "--jobs", "1"], repeat=1, stderr=subprocess.DEVNULL)
     t2 = wall([*FRFID, "batch", str(manifest), "--jobs", "2"], repeat=1, stderr=subprocess.DEVNULL)
     rows.append((f"batch of {n} small datasets: --jobs 1 / --jobs 2 ({1e3 * t1 / n:.0f} ms a dataset with one job, "

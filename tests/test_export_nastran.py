@@ -17,47 +17,21 @@ from typing import Any
 
 import numpy as np
 import pytest
-from click.testing import CliRunner
 
-from frfid.cli import main
+from tests.export_cases import LBF, LBF_IN, LBF_IN_MOMENT, MOUNT, SAMPLE, make_reports, run
 from tests.nastran_reader import dmig_matrix, read_bdf
 
-SAMPLE = Path(__file__).resolve().parent.parent / "sample_data"
-LBF_IN = 175.126835  # N/m per lbf/in (hand constant, 9 digits)
-LBF_IN_MOMENT = 0.112984829  # N·m per lbf·in
-LBF = 4.44822162  # N per lbf
 SYSTEMS = {"SI": {"k": 1.0, "kr": 1.0, "kc": 1.0}, "mm-t-s": {"k": 1e-3, "kr": 1e3, "kc": 1.0},
            "in-lbf-s": {"k": 1 / LBF_IN, "kr": 1 / LBF_IN_MOMENT, "kc": 1 / LBF}}
 """Target value per SI value: translational (N/m, N·s/m), rotational (N·m/rad), coupling (N/rad)."""
 HAND = 2e-8  # the hand constants' own rounding (9 significant digits)
-MOUNT = {"3Z+": (2.0e5, 8.0e5, 1.0e-3, 0.5), "19Z+": (1.0e5, 6.0e5, 3.0e-4, 0.35)}  # scripts/make_sample_data.py
-
-
-def run(*args: object) -> tuple[int, str, str]:
-    r = CliRunner().invoke(main, [str(a) for a in args], catch_exceptions=False, prog_name="frfid")
-    return r.exit_code, r.stdout, r.stderr
 
 
 @pytest.fixture(scope="module")
 def reports(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     """The sample data's reports: paper (in file units, lbf/in), joined bars, mounts with bands and with the
     fractional model, the joint with its full matrix."""
-    d = tmp_path_factory.mktemp("reports")
-    s = SAMPLE
-    jobs = {
-        "paper": [s / "paper_conn.uff", s / "paper_free.uff", "--units", "file"],
-        "joined": [s / "joined_conn.uff", s / "joined_free_a.uff", s / "joined_free_b.uff", "--pair", "11Z+:101Z+"],
-        "bands": [s / "mount_conn.uff", s / "mount_free.uff", "--bands", "third-octave"],
-        "fractional": [s / "mount_conn.uff", s / "mount_free.uff", "--model", "fractional"],
-        "joint": [s / "rotjoint_conn.uff", s / "rotjoint_free_a.uff", s / "rotjoint_free_b.uff", "--joint", "21:101",
-                  "--joint-matrix", "full"],
-    }
-    out = {}
-    for name, args in jobs.items():
-        out[name] = d / f"{name}.json"
-        code, _, err = run("identify", *args, "-o", out[name], "-q")
-        assert code == 0, err
-    return out
+    return make_reports(tmp_path_factory.mktemp("reports"), ["paper", "joined", "bands", "fractional", "joint"])
 
 
 def export(report: Path, out: Path, *args: object) -> str:

@@ -14,36 +14,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from click.testing import CliRunner
 
-from frfid.cli import main
-
-SAMPLE = Path(__file__).resolve().parent.parent / "sample_data"
-JOINT = [SAMPLE / "rotjoint_conn.uff", SAMPLE / "rotjoint_free_a.uff", SAMPLE / "rotjoint_free_b.uff", "--joint",
-         "21:101", "--joint-matrix", "full"]
-MOUNT = {"3Z+": (2.0e5, 8.0e5, 1.0e-3, 0.5), "19Z+": (1.0e5, 6.0e5, 3.0e-4, 0.35)}  # scripts/make_sample_data.py
-LBF_IN = 175.126835
-LBF_IN_MOMENT = 0.112984829
-LBF = 4.44822162
-
-
-def run(*args: object) -> tuple[int, str, str]:
-    r = CliRunner().invoke(main, [str(a) for a in args], catch_exceptions=False, prog_name="frfid")
-    return r.exit_code, r.stdout, r.stderr
+from tests.export_cases import JOINT, LBF, LBF_IN, LBF_IN_MOMENT, MOUNT, SAMPLE, make_reports, run
 
 
 @pytest.fixture(scope="module")
 def reports(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
-    d = tmp_path_factory.mktemp("tables")
-    jobs = {"bands": [SAMPLE / "mount_conn.uff", SAMPLE / "mount_free.uff", "--bands", "third-octave"],
-            "fractional": [SAMPLE / "mount_conn.uff", SAMPLE / "mount_free.uff", "--model", "fractional"],
-            "joint": JOINT}
-    out = {}
-    for name, args in jobs.items():
-        out[name] = d / f"{name}.json"
-        code, _, err = run("identify", *args, "-o", out[name], "-q")
-        assert code == 0, err
-    return out
+    return make_reports(tmp_path_factory.mktemp("tables"), ["bands", "fractional", "joint"])
 
 
 def read_csv(path: Path) -> tuple[list[str], list[dict[str, str]]]:
