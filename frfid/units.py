@@ -619,8 +619,11 @@ def parse_response_unit(unit: str, quantity: str) -> tuple[float, str | None] | 
     return m.si, m.symbol_of("length")
 
 
+@functools.lru_cache(maxsize=512)
 def make_units(response: str, force: str, quantity: str) -> Units:
     """Build :class:`Units` from response and force unit names; unknown names give ``known=False``.
+
+    Cached (the result is immutable): a reader asks once per record, thousands of times for the same names.
 
     Raises
     ------

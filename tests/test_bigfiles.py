@@ -203,10 +203,23 @@ def long_uff(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return path
 
 
+@pytest.fixture(scope="module")
+def small_uff(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A 3 x 3 receptance file of 300 lines: datasets of ~12 kB, which the scan checks many at a time."""
+    from frfid.frf import FRFData
+
+    f = np.linspace(1.0, 300.0, 300)
+    rng = np.random.default_rng(8)
+    v = 1e-6 * (rng.standard_normal((300, 3, 3)) + 1j * rng.standard_normal((300, 3, 3)))
+    path = tmp_path_factory.mktemp("small") / "small.uff"
+    write(FRFData(f, v, ["1Z+", "2Z+", "3Z+"], ["1Z+", "2Z+", "3Z+"]), path)
+    return path
+
+
 def _general_search(monkeypatch: pytest.MonkeyPatch) -> None:
     import frfid.io.uff.jump as jump
 
-    monkeypatch.setattr(jump, "JUMP_MIN", 1 << 62)  # no dataset jumped over: the whole-file search
+    monkeypatch.setattr(jump, "ENABLED", False)  # no dataset jumped over: the whole-file search
 
 
 def test_the_jump_finds_what_the_general_search_finds(long_uff: Path, monkeypatch: pytest.MonkeyPatch) -> None:
@@ -238,12 +251,91 @@ def _garble(path: Path, target: Path, how: str) -> None:
     target.write_bytes(new)
 
 
+def test_the_jump_checks_small_datasets_as_the_general_search_does(small_uff: Path,
+                                                                    monkeypatch: pytest.MonkeyPatch) -> None:
+    import mmap
+
+    from frfid.io.uff import jump, scan
+
+    with small_uff.open("rb") as fh:
+        raw = mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ)
+        found = jump.jump_delimiters(raw, scan._region_search)
+        assert found is not None and len(found[1]) == 9  # every dataset's data lines checked, many at a time
+        assert found[0] == [p for p in scan._minus_ones(raw) if raw[p - 4:p] == b"    "]
+        assert len(found[2]) == 9  # and its header lines split once
+    jumped = read(small_uff)
+    _general_search(monkeypatch)
+    _assert_same_data(jumped, read(small_uff))
+
+
+def _reformat(text: bytes, number: int, digits: int) -> bytes:
+    """Dataset ``number`` (1-based, in file order) with every E20.12 field written with ``digits`` fraction
+    digits instead, in the same 20 columns."""
+    parts = text.split(b"    -1\n")
+    lines = parts[2 * number - 1].split(b"\n")
+    for i in range(12, len(lines)):
+        fields = [lines[i][k:k + 20] for k in range(0, len(lines[i]), 20)]
+        lines[i] = b"".join(f"{float(x):20.{digits}e}".encode() for x in fields if x.strip())
+    parts[2 * number - 1] = b"\n".join(lines)
+    return b"    -1\n".join(parts)
+
+
+def test_datasets_that_pass_alone_but_not_side_by_side_are_checked_one_by_one(small_uff: Path, tmp_path: Path,
+                                                                               monkeypatch: pytest.MonkeyPatch
+                                                                               ) -> None:
+    """Two precisions in one file (a file merged from two writers): the decimal points of datasets 2 and 3 are
+    in different columns, so their columns' byte ranges taken together are in no E form; each alone is."""
+    import mmap
+
+    from frfid.io.uff import jump, scan
+
+    mixed = tmp_path / "mixed.uff"
+    mixed.write_bytes(_reformat(small_uff.read_bytes(), 3, 10))
+    with mixed.open("rb") as fh:
+        raw = mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ)
+        found = jump.jump_delimiters(raw, scan._region_search)
+        assert found is not None and len(found[1]) == 9
+    got = read(mixed)
+    assert not np.array_equal(got.values, read(small_uff).values)  # dataset 3 was rounded: the file differs
+    np.testing.assert_allclose(got.values, read(small_uff).values, rtol=1e-9)
+    _general_search(monkeypatch)
+    _assert_same_data(got, read(mixed))
+
+
+@pytest.mark.parametrize("line", [b"run 3, gain -1 dB", b"ends like a delimiter    -1"])
+def test_a_header_line_holding_minus_one_is_searched_as_before(small_uff: Path, tmp_path: Path,
+                                                               monkeypatch: pytest.MonkeyPatch,
+                                                               line: bytes) -> None:
+    """An ID line with a '-1' is not jumped over: the general search decides (a harmless one passes, one that
+    pyuff would take for a delimiter gives the general search's error)."""
+    text = small_uff.read_bytes()
+    at = text.index(b"\n", text.index(b"    58", text.index(b"    58") + 10)) + 1  # dataset 3's ID line 1
+    odd = tmp_path / "odd.uff"
+    odd.write_bytes(text[:at] + line.ljust(80) .rstrip() + text[text.index(b"\n", at):])
+    try:
+        expected: object = read(odd)
+    except InputError as exc:
+        expected = str(exc)
+    _general_search(monkeypatch)
+    try:
+        general: object = read(odd)
+    except InputError as exc:
+        general = str(exc)
+    if isinstance(expected, str):
+        assert expected == general and b"    -1" in line
+    else:
+        assert not isinstance(general, str) and b"    -1" not in line
+        _assert_same_data(expected, general)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("size", ["long", "small"])
 @pytest.mark.parametrize("how", ["nan", "drop", "odd-delimiter"])
-def test_damage_inside_a_jumped_dataset_gives_the_general_searchs_error(long_uff: Path, tmp_path: Path,
+def test_damage_inside_a_jumped_dataset_gives_the_general_searchs_error(long_uff: Path, small_uff: Path,
+                                                                       tmp_path: Path,
                                                                        monkeypatch: pytest.MonkeyPatch,
-                                                                       how: str) -> None:
+                                                                       how: str, size: str) -> None:
     bad = tmp_path / "bad.uff"
-    _garble(long_uff, bad, how)
+    _garble(long_uff if size == "long" else small_uff, bad, how)
     messages = []
     for reader in (lambda: read(bad), lambda: read_header(bad), lambda: read(bad, dofs=["2Z+"])):
         with pytest.raises(InputError) as info:

@@ -160,6 +160,8 @@ def scan_headers(raw: Raw, source: str) -> UFFScan:
     qualifiers: dict | None = None  # the dataset 1858 in force (it qualifies the 58s after it)
     dicts: dict = {}
     grids: dict = {}
+    heads: dict = {}
+    system = scan.systems[0] if scan.systems else None  # the one in force for every record when there is one
     for b in blocks:
         if b.type == 1858:
             qualifiers = _qualifiers(raw, b, scan.notes.setdefault(b.number, []))
@@ -174,7 +176,8 @@ def scan_headers(raw: Raw, source: str) -> UFFScan:
         if b.binary:
             _check_binary_header(b, source)
         dset = header_dict(raw, b, source, dicts)
-        rec = _record_head(dset, b, hdr, source, _system_for(b, scan.systems), notes)
+        rec = _record_head(dset, b, hdr, source, _system_for(b, scan.systems) if len(scan.systems) > 1 else
+                           system, notes, heads)
         rec.window, rec.window_tau = _window(hdr.id_lines, qualifiers, b.number, notes)
         if qualifiers is not None and int(qualifiers.get("measurement_run", 0) or 0) > 0:
             rec.run = int(qualifiers["measurement_run"])

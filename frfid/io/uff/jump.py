@@ -22,16 +22,20 @@ the general search on the whole file, which gives the very same delimiters and e
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from frfid.io.source import Raw, release
 from frfid.io.uff.codes import _PYUFF_DELIM
 from frfid.io.uff.values import _LAYOUTS, _e_form
 
+ENABLED = True
+"""False: never jump (the tests compare the jump with the general search)."""
+
 JUMP_MIN = 1 << 18
-"""Bytes (256 KiB) of an ASCII dataset below which it is not jumped over: the general search reads ~0.5 GB/s,
-and on small datasets the jump's per-dataset checks cost more (measured: 2,400 datasets of 33 kB, 80 MB, took
-0.9 s by jumping, 0.17 s by the general search)."""
+"""Bytes (256 KiB) of an ASCII dataset's full data lines from which they are checked on their own, their pages
+released after it; smaller blocks are checked many at a time (:func:`_check_pending`)."""
 
 _VALUE_BYTES = {2: 4, 4: 8, 5: 4, 6: 8}
 """Record 7 ordinate data type → bytes per value (58b payloads)."""
@@ -150,21 +154,154 @@ def _next_delimiter_line(raw: Raw, pos: int, end: int | None = None) -> int | No
         at = k + 1
 
 
+_HEADER_SPAN = 4096
+"""Bytes looked at for the 13 header lines of an ASCII dataset 58 in one piece (80-character lines take 1,053)."""
+
+
 def _dataset_end(raw: Raw, line_start: int, skipped: list[tuple[int, int]],
-                 valid: dict[int, tuple[int, int]]) -> int | None:
+                 valid: dict[int, tuple[int, int]], pending: list[tuple[int, int, int, tuple[int, ...], bytes]],
+                 headers: dict[int, tuple[list[bytes], int]]) -> int | None:
     """Start of the closing delimiter line of the dataset whose opening delimiter line starts at ``line_start``
-    (data blocks jumped over recorded in ``skipped``), or None when it cannot be found by jumping."""
+    (the spans jumped over recorded in ``skipped``, small data blocks left to check in ``pending``, the header
+    lines of an ASCII dataset 58 in ``headers``), or None when it cannot be found by jumping."""
     _, pos = _line(raw, line_start)
-    type_line, pos = _line(raw, pos)
+    type_line, after_type = _line(raw, pos)
     if type_line[:6].strip() != b"58":
-        return _next_delimiter_line(raw, pos)
-    binary = type_line[6:7] in (b"b", b"B")
-    n_lines = 11
-    if binary:
-        try:
-            n_lines = int(type_line[19:31])
-        except ValueError:
+        return _next_delimiter_line(raw, after_type)
+    if type_line[6:7] in (b"b", b"B"):
+        return _binary_dataset_end(raw, type_line, after_type, skipped)
+    piece = raw[line_start:line_start + _HEADER_SPAN]
+    lines = piece.split(b"\n", 13)
+    if len(lines) < 14:  # longer header lines than any writer's: read line by line
+        return _next_delimiter_line(raw, after_type)
+    data_start = line_start + len(piece) - len(lines[13])
+    headers[line_start] = lines[:13], data_start
+    rec7 = _record7(lines[8].rstrip(b"\r"))
+    eol = b"\r\n" if lines[12].endswith(b"\r") else b"\n"
+    end = _exact_end(raw, data_start, rec7, eol, valid, pending) if rec7 is not None else None
+    if end is None:
+        return _other_end(raw, data_start, rec7, eol, skipped, valid)
+    full_end, closing = end
+    # the header's lines are jumped over too when none holds a '-1' (no delimiter of either rule can be there)
+    first = line_start + len(lines[0]) + 1
+    if piece.find(b"-1", len(lines[0]), data_start - line_start) >= 0:
+        first = data_start
+    last_clean = b"-1" not in raw[full_end:closing]
+    skipped.append((first, closing if last_clean else full_end))
+    return closing
+
+
+def _exact_end(raw: Raw, start: int, rec7: tuple[int, int, int], eol: bytes, valid: dict[int, tuple[int, int]],
+               pending: list[tuple[int, int, int, tuple[int, ...], bytes]]) -> tuple[int, int] | None:
+    """(end of the full data lines, start of the closing delimiter line) of an ASCII dataset 58 in the standard
+    layout at ``start``, when a pyuff-rule delimiter line starts right after its last data line; None otherwise.
+
+    A block of :data:`JUMP_MIN` bytes or more is checked here (:func:`_ascii_data_end`); a smaller one is queued in
+    ``pending`` for :func:`_check_pending`, which checks them many at a time."""
+    sizes = _sizes(rec7, eol)
+    if sizes is None:
+        return None
+    widths, full, period, last = sizes
+    full_end = start + full * period
+    closing = full_end + last
+    if closing + 6 > len(raw) or raw[closing - 1:closing] != b"\n" or not _PYUFF_DELIM.match(raw, closing):
+        return None
+    if full * period >= JUMP_MIN:
+        if _ascii_data_end(raw, start, rec7, eol, valid) != full_end:
             return None
+    elif full:
+        pending.append((start, full, period, widths, eol))
+    else:
+        valid[start] = (start, start)
+    return full_end, closing
+
+
+@functools.lru_cache(maxsize=64)
+def _sizes(rec7: tuple[int, int, int], eol: bytes) -> tuple[tuple[int, ...], int, int, int] | None:
+    """(field widths, full data lines, bytes a full line, bytes of the last shorter line or 0) of an ASCII
+    dataset 58 in the standard layout, from record 7; None for no standard layout."""
+    ord_type, n, spacing = rec7
+    layout = _LAYOUTS.get((ord_type, spacing))
+    if layout is None or n < 1:
+        return None
+    widths = layout[0]
+    full, rem = divmod(n * ((2 if ord_type in (5, 6) else 1) + (1 if spacing == 0 else 0)), len(widths))
+    return widths, full, sum(widths) + len(eol), sum(widths[:rem]) + len(eol) if rem else 0
+
+
+_BATCH_BYTES = 1 << 24
+"""Bytes (16 MiB) of small data blocks copied side by side and checked at once (:func:`_check_pending`)."""
+
+
+def _check_pending(raw: Raw, pending: list[tuple[int, int, int, tuple[int, ...], bytes]],
+                   valid: dict[int, tuple[int, int]]) -> bool:
+    """Check the queued small data blocks as :func:`_ascii_data_end` checks one, many at a time: blocks of one
+    line layout are copied side by side (:data:`_BATCH_BYTES` at a time) and their columns' byte ranges taken
+    together. A batch that fails is checked block by block (two blocks may pass alone and not together: one
+    column's exponent signs all ``+`` in one, all ``-`` in the other); False when any block fails.
+
+    Notes
+    -----
+    On 2,400 datasets of 33 kB (80 MB) the check of each block on its own took 54 ms, numpy's set-up per call
+    most of it; side by side 23 ms.
+    """
+    data = np.frombuffer(raw, dtype=np.uint8)
+    groups: dict[tuple[int, tuple[int, ...], bytes], list[tuple[int, int]]] = {}
+    for start, full, period, widths, eol in pending:
+        groups.setdefault((period, widths, eol), []).append((start, full))
+    for (period, widths, eol), blocks in groups.items():
+        ending = np.frombuffer(eol, dtype=np.uint8)
+        width = sum(widths)
+        k = 0
+        while k < len(blocks):
+            size, j = 0, k
+            while j < len(blocks) and (j == k or size + blocks[j][1] * period <= _BATCH_BYTES):
+                size += blocks[j][1] * period
+                j += 1
+            batch = blocks[k:j]
+            rows = np.concatenate([data[s:s + f * period] for s, f in batch]).reshape(-1, period)
+            if not _lines_ok(rows, width, ending, widths):
+                for s, f in batch:
+                    if not _lines_ok(data[s:s + f * period].reshape(f, period), width, ending, widths):
+                        return False
+            del rows
+            for s, f in batch:
+                valid[s] = (s, s + f * period)
+            release(raw, batch[0][0], batch[-1][0] + batch[-1][1] * period)
+            k = j
+    return True
+
+
+def _lines_ok(rows: np.ndarray, width: int, ending: np.ndarray, widths: tuple[int, ...]) -> bool:
+    """Every row of a ``(lines, period)`` byte matrix ends in ``ending`` and holds fields in E form."""
+    lo, hi = _column_range(rows)
+    return bool((lo[width:] == ending).all() and (hi[width:] == ending).all() and _all_e_form(lo, hi, widths))
+
+
+def _other_end(raw: Raw, start: int, rec7: tuple[int, int, int] | None, eol: bytes,
+               skipped: list[tuple[int, int]], valid: dict[int, tuple[int, int]]) -> int | None:
+    """The closing delimiter line of an ASCII dataset 58 whose last data line is not where the standard layout
+    puts it (SDynPy's padded last line, another layout, damage): a large block's full lines are still checked and
+    jumped over when they are in the layout, the rest is left to the general search."""
+    if rec7 is not None:
+        ord_type, n, spacing = rec7
+        layout = _LAYOUTS.get((ord_type, spacing))
+        if layout is not None and n >= 1:
+            fields = n * ((2 if ord_type in (5, 6) else 1) + (1 if spacing == 0 else 0))
+            if fields // len(layout[0]) * (sum(layout[0]) + len(eol)) >= JUMP_MIN:
+                data_end = _ascii_data_end(raw, start, rec7, eol, valid)
+                if data_end is not None:
+                    skipped.append((start, data_end))
+                    return _next_delimiter_line(raw, data_end)
+    return _next_delimiter_line(raw, start)
+
+
+def _binary_dataset_end(raw: Raw, type_line: bytes, pos: int, skipped: list[tuple[int, int]]) -> int | None:
+    """Start of the closing delimiter line of a 58b whose type line ends at ``pos`` (its payload jumped over)."""
+    try:
+        n_lines = int(type_line[19:31])
+    except ValueError:
+        return None
     record7 = b""
     for i in range(n_lines):
         line, nxt = _line(raw, pos)
@@ -173,61 +310,76 @@ def _dataset_end(raw: Raw, line_start: int, skipped: list[tuple[int, int]],
         if i == 6:
             record7 = line
         pos = nxt
-    if binary:
-        end = _binary_end(raw, type_line, pos, record7)
-        if end is not None:
-            skipped.append((pos, end))
-        return end
-    rec7 = _record7(record7)
-    eol = b"\r\n" if raw[pos - 2:pos] == b"\r\n" else b"\n"
-    if rec7 is not None and _full_lines_bytes(rec7, eol) >= JUMP_MIN:
-        data_end = _ascii_data_end(raw, pos, rec7, eol, valid)
-        if data_end is not None:
-            skipped.append((pos, data_end))
-            return _next_delimiter_line(raw, data_end)
-    # a small dataset, another layout or a block the jump's checks refuse: the general search checks it whole
-    return _next_delimiter_line(raw, pos)
+    end = _binary_end(raw, type_line, pos, record7)
+    if end is not None:
+        skipped.append((pos, end))
+    return end
 
 
-def _full_lines_bytes(rec7: tuple[int, int, int], eol: bytes) -> int:
-    """Bytes of the full data lines record 7 announces in the standard layout (0: no standard layout)."""
-    ord_type, n, spacing = rec7
-    layout = _LAYOUTS.get((ord_type, spacing))
-    if layout is None or n < 1:
-        return 0
-    per_point = (2 if ord_type in (5, 6) else 1) + (1 if spacing == 0 else 0)
-    return n * per_point // len(layout[0]) * (sum(layout[0]) + len(eol))
+_PLAIN = (b"    -1", b"    -1\r", b"    -1" + b" " * 74, b"    -1" + b" " * 74 + b"\r")
+"""A delimiter line as written (I6, or I6 blank-filled to 80 characters), without its ``\n``."""
+_TWO = b"    -1\n    -1\n"
 
 
-def jump_delimiters(raw: Raw, search: object) -> tuple[list[int], dict[int, tuple[int, int]]] | None:
-    """The delimiters of :func:`frfid.io.uff.scan._delimiters` (offsets of their ``-1``), found by jumping, and
-    the data blocks checked on the way (data start → checked span); None when any check fails.
+def _plain_delimiters(raw: Raw, lo: int, hi: int) -> list[int] | None:
+    """The ``-1`` offsets of ``raw[lo:hi]`` when it is nothing but whole delimiter lines as written (what lies
+    between two datasets jumped over: one's closing line and the next one's opening line), else None (the
+    general search looks at it)."""
+    if hi - lo > 256 or hi <= lo:
+        return None
+    piece = raw[lo:hi]
+    if piece == _TWO:  # nearly every such piece: one dataset's closing line, the next one's opening line
+        return [lo + 4, lo + 11]
+    if piece[-1:] != b"\n":
+        return None
+    lines = piece[:-1].split(b"\n")
+    if not all(x in _PLAIN for x in lines):
+        return None
+    out, at = [], lo
+    for x in lines:
+        out.append(at + 4)
+        at += len(x) + 1
+    return out
+
+
+def jump_delimiters(raw: Raw, search: object
+                    ) -> tuple[list[int], dict[int, tuple[int, int]], dict[int, tuple[list[bytes], int]]] | None:
+    """The delimiters of :func:`frfid.io.uff.scan._delimiters` (offsets of their ``-1``), found by jumping, the
+    data blocks checked on the way (data start → checked span) and the header lines of the ASCII datasets 58
+    (opening delimiter line's offset → its 13 lines and the offset of the line after them); None when any check fails.
 
     ``search(raw, lo, hi)`` is the general search on ``raw[lo:hi]``: (pyuff-rule delimiters, non-standard ``-1``
     lines), absolute offsets.
     """
+    if not ENABLED:
+        return None
     n = len(raw)
     delims: list[int] = []
     skipped: list[tuple[int, int]] = []
     valid: dict[int, tuple[int, int]] = {}
+    pending: list[tuple[int, int, int, tuple[int, ...], bytes]] = []
+    headers: dict[int, tuple[list[bytes], int]] = {}
     pos = 0
     while True:
         start = _next_delimiter_line(raw, pos)
         if start is None:
             break
-        end = _dataset_end(raw, start, skipped, valid)
+        end = _dataset_end(raw, start, skipped, valid, pending, headers)
         if end is None:
             return None
         delims += [start + 4, end + 4]
         _, pos = _line(raw, end)
-    if not delims:
+    if not delims or not _check_pending(raw, pending, valid):
         return None
     found: list[int] = []
     lo = 0
     for a, b in [*skipped, (n, n)]:
-        pyuff_rule, odd = search(raw, lo, a)  # type: ignore[operator]
-        if odd:
-            return None
-        found += pyuff_rule
+        plain = _plain_delimiters(raw, lo, a)
+        if plain is None:
+            pyuff_rule, odd = search(raw, lo, a)  # type: ignore[operator]
+            if odd:
+                return None
+            plain = pyuff_rule
+        found += plain
         lo = b
-    return (delims, valid) if found == delims else None
+    return (delims, valid, headers) if found == delims else None

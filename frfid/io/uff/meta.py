@@ -67,11 +67,14 @@ def uff_metadata(raw: bytes, blocks: Sequence[_Block], id_lines: Sequence[Sequen
         out.update(header_151(raw, first_151))
     if id_lines:
         for k in range(5):
-            values = [_text(lines[k]) if k < len(lines) else "" for lines in id_lines]
-            if _empty(values[0]):
+            written = [lines[k] if k < len(lines) else "" for lines in id_lines]
+            first = _text(written[0])
+            if _empty(first):
                 continue
-            if all(v == values[0] for v in values):
-                out[f"uff.id{k + 1}"] = values[0]
+            # as written first: thousands of records of one test share their lines byte for byte
+            same = all(v == written[0] for v in written) or all(_text(v) == first for v in written)
+            if same:
+                out[f"uff.id{k + 1}"] = first
             elif k == 2:  # ID line 3 is the record's date and time: the first record's dates the test
-                out["uff.id3.first"] = values[0]
+                out["uff.id3.first"] = first
     return out

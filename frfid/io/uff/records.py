@@ -139,11 +139,11 @@ class _Record:
     num_pts: int = 0
     """Points record 7 announces (the frequency lines of the dataset)."""
     x_factor: float = 1.0
+    """Abscissa unit to Hz (record 8's label)."""
     ord_type: int = 0
     """Record 7's ordinate data type (2, 4 real; 5, 6 complex)."""
     spacing: int = 1
     """Record 7's abscissa spacing (1 even, 0 uneven)."""
-    """Abscissa unit to Hz (record 8's label)."""
     id_lines: tuple[str, ...] = ()
     """Records 1-5 (ID lines 1-4 and the date line, pyuff's ``id1``-``id5``), as written."""
 
@@ -273,9 +273,52 @@ def _window(id_lines: list[str], qualifiers: dict[str, Any] | None, number: int,
 
 
 def _record_head(dset: dict[str, Any], block: _Block, hdr: _Header58, path: str, system: _UnitSystem | None,
-                 notices: list[str]) -> _Record:
+                 notices: list[str], seen: dict | None = None) -> _Record:
     """A record from its header alone (``dset``: pyuff's header-only dict): DOFs, units, quantity, averages,
-    abscissa unit; ``x`` and ``values`` empty until :func:`_record_values` fills them."""
+    abscissa unit; ``x`` and ``values`` empty until :func:`_record_values` fills them.
+
+    ``seen`` caches, by records 7–11, the function type, the unit system and the kinds of the two directions
+    (translation, rotation), what a record takes from them alone
+    (data types, points, units, quantity) when their checks gave no notice: the datasets of one measurement share
+    them, and each record then costs only its DOFs and ID lines (on 2,400 datasets, 33 of 35 µs a record were
+    these checks, repeated).
+    """
+    key = (block.binary, block.func_type, tuple(block.header[8:13]), system, _dir_kind(hdr.rsp_dir),
+           _dir_kind(hdr.ref_dir))
+    template = seen.get(key) if seen is not None else None
+    if template is not None:
+        rec = object.__new__(_Record)  # a shallow copy (copy.copy took 10 µs a record)
+        rec.__dict__.update(template.__dict__)
+        rec.number = block.number
+        rec.response, rec.reference, rec.sign = _pair(hdr.rsp_node, hdr.rsp_dir, hdr.ref_node, hdr.ref_dir)
+        rec.averages, rec.id_lines = _averages(hdr.id_lines), tuple(hdr.id_lines)
+        rec.scalar_node0 = (hdr.rsp_node == 0 and hdr.rsp_dir == 0) or (hdr.ref_node == 0 and hdr.ref_dir == 0)
+        return rec
+    before = len(notices)
+    rec = _checked_head(dset, block, hdr, path, system, notices)
+    if seen is not None and len(notices) == before and len(seen) < 1024:
+        seen[key] = rec
+    return rec
+
+
+def _pair(rsp_node: int, rsp_dir: int, ref_node: int, ref_dir: int) -> tuple[DOF, DOF, int]:
+    """(response, reference, sign) of record 6's fields: the DOFs along their positive directions and the sign
+    their directions give the values."""
+    rsp, rsp_sign = _positive(rsp_node, rsp_dir)
+    ref, ref_sign = _positive(ref_node, ref_dir)
+    return rsp, ref, rsp_sign * ref_sign
+
+
+@functools.lru_cache(maxsize=8192)
+def _positive(node: int, code: int) -> tuple[DOF, int]:
+    """A UFF node and signed direction code as the DOF along the positive direction and the sign."""
+    dof = DOF.from_uff(node, code)
+    return dof.positive(), dof.sign
+
+
+def _checked_head(dset: dict[str, Any], block: _Block, hdr: _Header58, path: str, system: _UnitSystem | None,
+                  notices: list[str]) -> _Record:
+    """:func:`_record_head` of a record whose records 7–11 were not seen before: every check made."""
     number = block.number
     if int(dset.get("type", -1)) != 58 or int(dset.get("func_type", -1)) != block.func_type:
         raise InputError(f"dataset {number}: pyuff read type {dset.get('type')} / function type "

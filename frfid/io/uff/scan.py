@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import bisect
+import functools
 import re
 from dataclasses import dataclass, field
 
@@ -101,7 +102,7 @@ def _delimiters(raw: Raw, path: str) -> list[int]:
     """
     fast = jump_delimiters(raw, _region_search)
     if fast is not None:
-        _CHECKED[id(raw)] = fast[1]
+        _CHECKED[id(raw)] = fast[1], fast[2]
         return fast[0]
     _CHECKED.pop(id(raw), None)
     candidates = _minus_ones(raw)
@@ -131,9 +132,9 @@ def _delimiters(raw: Raw, path: str) -> list[int]:
 _MINUS_ONE = re.compile(rb"-1(?=[ \t\r\n]|\Z)")
 """What :func:`_minus_ones` finds, for short pieces."""
 
-_CHECKED: dict[int, dict[int, tuple[int, int]]] = {}
-"""Per file being scanned (``id`` of its bytes), the data blocks the jump checked (:func:`_delimiters` to
-:func:`_scan`)."""
+_CHECKED: dict[int, tuple[dict[int, tuple[int, int]], dict[int, tuple[list[bytes], int]]]] = {}
+"""Per file being scanned (``id`` of its bytes), the data blocks the jump checked and the header lines it split
+(:func:`_delimiters` to :func:`_scan`)."""
 
 
 def _minus_ones(raw: Raw) -> list[int]:
@@ -269,7 +270,7 @@ def _scan(raw: Raw, path: str) -> list[_Block]:
         If there is no delimiter, an odd number of them (truncated), or text outside the datasets.
     """
     delims = _delimiters(raw, path)
-    checked = _CHECKED.pop(id(raw), {})
+    checked, headers = _CHECKED.pop(id(raw), ({}, {}))
     if not delims:
         raise InputError("not a universal file: no '-1' delimiter line found", path)
     blocks: list[_Block] = []
@@ -289,7 +290,7 @@ def _scan(raw: Raw, path: str) -> list[_Block]:
             raise InputError(f"the file ends inside dataset {number} (type {kind}): its closing '-1' line is "
                              "missing — the file is truncated", path)
         end = delims[k + 1]
-        blocks.append(_make_block(raw, path, number, start, end, type_line, after))
+        blocks.append(_make_block(raw, path, number, start, end, type_line, after, headers.get(start)))
         span = checked.get(blocks[-1].data_start)
         if span is not None and not blocks[-1].binary:
             blocks[-1].checked_end = span[1]
@@ -302,7 +303,10 @@ def _scan(raw: Raw, path: str) -> list[_Block]:
     return blocks
 
 
-def _make_block(raw: Raw, path: str, number: int, start: int, end: int, type_line: bytes, after: int) -> _Block:
+def _make_block(raw: Raw, path: str, number: int, start: int, end: int, type_line: bytes, after: int,
+                lines: tuple[list[bytes], int] | None = None) -> _Block:
+    """One dataset found between the delimiters at ``start`` and ``end``; ``lines``: a dataset 58's 13 header
+    lines as the jump split them and the offset of its first data line (else read here)."""
     if after > end:
         raise InputError(f"dataset {number} is empty (no type line after its '-1')", path)
     try:
@@ -311,7 +315,11 @@ def _make_block(raw: Raw, path: str, number: int, start: int, end: int, type_lin
         raise InputError(f"dataset {number}: type line {type_line[:20].decode('latin-1')!r} does not start with a "
                          "dataset number (I6)", path) from None
     block = _Block(number, start, end, dtype, binary=type_line[6:7] in (b"b", b"B"))
-    if dtype == 58:
+    if dtype == 58 and lines is not None and not block.binary:
+        block.header = _decoded(lines[0])
+        block.data_start = lines[1]
+        block.func_type = _int_field(block, path, *_RECORD6[0])
+    elif dtype == 58:
         pos, closing_line = start, raw.rfind(b"\n", 0, end) + 1
         for _ in range(13):
             if pos >= closing_line:
@@ -324,9 +332,18 @@ def _make_block(raw: Raw, path: str, number: int, start: int, end: int, type_lin
     return block
 
 
+def _decoded(lines: list[bytes]) -> list[str]:
+    """Header lines decoded as :func:`_decode` decodes each (UTF-8 decodes line by line, so all at once when it
+    can)."""
+    try:
+        return [x.rstrip("\r") for x in b"\n".join(lines).decode("utf-8").split("\n")]
+    except UnicodeDecodeError:
+        return [_decode(x.rstrip(b"\r")) for x in lines]
+
+
 def _int_field(block: _Block, path: str, what: str, a: int, b: int) -> int:
     """An integer field of record 6 (header line 8), checked: pyuff turns non-numbers into 0."""
-    text = block.header[7].ljust(80)[a:b].strip()
+    text = block.header[7][a:b].strip()  # a short line's missing columns are blank
     try:
         return int(text)
     except ValueError:
@@ -359,13 +376,26 @@ def _label(text: str) -> str | None:
 
 def _header58(block: _Block, path: str) -> _Header58:
     """Record 6 node/direction fields and the axis unit labels of a dataset 58, checked."""
-    rsp_node, rsp_dir, ref_node, ref_dir = (_int_field(block, path, *f) for f in _RECORD6[1:])
+    line = block.header[7]
+    try:  # the fields of _RECORD6, read at once; any that is not an integer is named below
+        rsp_node, rsp_dir, ref_node, ref_dir = int(line[41:51]), int(line[51:55]), int(line[66:76]), int(line[76:80])
+    except ValueError:
+        rsp_node, rsp_dir, ref_node, ref_dir = (_int_field(block, path, *f) for f in _RECORD6[1:])
+    if -6 <= rsp_dir <= 6 and -6 <= ref_dir <= 6 and rsp_node >= 0 and ref_node >= 0:
+        return _Header58(rsp_node, rsp_dir, ref_node, ref_dir, *_axis_labels(*block.header[9:12]),
+                         id_lines=block.header[2:7])
     for what, code in (("response", rsp_dir), ("reference", ref_dir)):
         if not -6 <= code <= 6:
             raise InputError(f"dataset {block.number} (58), record 6: {what} direction {code} is not in -6..6", path)
     for what, node in (("response", rsp_node), ("reference", ref_node)):
         if node < 0:
             raise InputError(f"dataset {block.number} (58), record 6: {what} node {node} is negative", path)
-    # Records 8-11: Format(I10,3I5,2(1X,20A1)); pyuff splits them [10,5,5,5,21,21].
-    units = [_label(block.header[i].ljust(67)[46:67]) for i in (9, 10, 11)]
-    return _Header58(rsp_node, rsp_dir, ref_node, ref_dir, *units, id_lines=block.header[2:7])
+    return _Header58(rsp_node, rsp_dir, ref_node, ref_dir, *_axis_labels(*block.header[9:12]),
+                     id_lines=block.header[2:7])
+
+
+@functools.lru_cache(maxsize=256)
+def _axis_labels(*records: str) -> tuple[str | None, ...]:
+    """The unit labels of records 8, 9 and 10 (abscissa, ordinate, ordinate denominator); Format(I10,3I5,
+    2(1X,20A1)), which pyuff splits [10,5,5,5,21,21]. Cached: the records of one test share them."""
+    return tuple(_label(r[46:67]) for r in records)

@@ -69,4 +69,5 @@ def check_unread(scan: UFFScan, rec: _Record, vnotes: dict[int, list[str]]) -> N
         x = rec.x
         _record_values(rec, dset, scan.source)
         rec.values, rec.x = np.empty(0), x
-    release(scan.raw, block.start, block.end)
+    if block.checked_end < 0 or block.binary:  # a checked block's pages were released by the scan
+        release(scan.raw, block.start, block.end)
