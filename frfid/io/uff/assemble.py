@@ -17,7 +17,7 @@ from frfid.frf import FRFData, FRFHeader, check_quantity, no_dof_message
 from frfid.io.source import RELEASE_CHUNK, Raw, map_bytes, release
 from frfid.io.uff.bridge import _read_58
 from frfid.io.uff.codes import COHERENCE_TYPE, FRF_TYPE, function_type_name
-from frfid.io.uff.headers import UFFScan, _check_grid, scan_headers
+from frfid.io.uff.headers import UFFScan, _check_grid, header_dict, scan_headers
 from frfid.io.uff.meta import uff_metadata
 from frfid.io.uff.records import _Record, _record_values
 from frfid.io.uff.scan import _Block
@@ -287,7 +287,8 @@ def read_scanned(scan: UFFScan, quantity: str | None = None, dofs: Sequence[DOF 
 def _parse_into(scan: UFFScan, rec: _Record, vnotes: dict[int, list[str]]) -> _Record:
     """Parse one record's dataset (``rec.x``, ``rec.values``), then release its bytes."""
     block = scan.blocks[rec.number - 1]
-    dset = _read_58(scan.raw, block, scan.source, vnotes.setdefault(rec.number, []))
+    header = header_dict(scan.raw, block, scan.source, scan.dicts)  # the scan's (pyuff's parse of it: 0.3 ms)
+    dset = _read_58(scan.raw, block, scan.source, vnotes.setdefault(rec.number, []), header)
     _record_values(rec, dset, scan.source)
     release(scan.raw, block.start, block.end)
     return rec

@@ -134,24 +134,27 @@ def _bad_number(raw: bytes, block: _Block) -> str | None:
     return None
 
 
-def _read_fast(raw: bytes, block: _Block) -> dict[str, Any] | None:
-    """pyuff's header of an ASCII dataset 58 with the data lines parsed vectorised, or None (then pyuff parses it)."""
+def _read_fast(raw: bytes, block: _Block, header: dict[str, Any] | None = None) -> dict[str, Any] | None:
+    """pyuff's header of an ASCII dataset 58 (``header``, when the caller has it) with the data lines parsed
+    vectorised, or None (then pyuff parses it)."""
     if block.binary:
         return None
     pos = block.data_start
     try:
-        header = _pyuff_parse(block, raw[block.start:pos], header_only=True)
+        header = header or _pyuff_parse(block, raw[block.start:pos], header_only=True)
     except _PyuffFailure:  # parsed whole by pyuff next, which reports it
         return None
     with _quiet():  # a damaged header's nan/inf start or step, as in pyuff; checked by the caller
         return dataset_values(header, raw[pos:block.end - 4])
 
 
-def _read_58(raw: bytes, block: _Block, path: str, notices: list[str]) -> dict[str, Any]:
-    """The dict of one dataset 58 as pyuff gives it: its header from pyuff, standard-layout ASCII data lines
-    parsed vectorised (:mod:`frfid.io.uff.values`), everything else by pyuff, retried on a normalised copy for
-    Fortran D exponents / padded lines."""
-    fast = _read_fast(raw, block)
+def _read_58(raw: bytes, block: _Block, path: str, notices: list[str],
+             header: dict[str, Any] | None = None) -> dict[str, Any]:
+    """The dict of one dataset 58 as pyuff gives it: its header from pyuff (``header``: the caller's header-only
+    dict of it, for the fields of records 7–11), standard-layout ASCII data lines parsed vectorised
+    (:mod:`frfid.io.uff.values`), everything else by pyuff, retried on a normalised copy for Fortran D exponents
+    / padded lines."""
+    fast = _read_fast(raw, block, header)
     if fast is not None:
         return fast
     try:

@@ -57,6 +57,8 @@ class UFFScan:
     notes: dict[int, list[str]] = field(default_factory=dict)
     head: list[str] = field(default_factory=list)
     x: np.ndarray | None = None
+    dicts: dict = field(default_factory=dict)
+    """pyuff's header-only dicts by what frfid takes from them (:func:`header_dict`), for the values' pass."""
 
     def notices(self, values_notes: dict[int, list[str]] | None = None) -> list[str]:
         """The notices of the file in dataset order (each dataset's value notices first, as a one-pass read
@@ -97,6 +99,8 @@ def _grid_text(x: np.ndarray) -> str:
 
 def _check_grid(rec: _Record, first: _Record, path: str) -> None:
     x, x0 = rec.x, first.x
+    if x is x0 or (x.shape == x0.shape and np.array_equal(x, x0)):  # nearly always: the same lines, bit for bit
+        return
     step = float(np.median(np.diff(x0))) if x0.size > 1 else max(abs(float(x0[0])), 1.0)
     if x.size != x0.size or not np.allclose(x, x0, rtol=GRID_RTOL, atol=GRID_RTOL * step):
         raise InputError(f"dataset {rec.number} ({rec.pair}): frequency grid {_grid_text(x)} differs from dataset "
@@ -158,7 +162,7 @@ def scan_headers(raw: Raw, source: str) -> UFFScan:
     scan = UFFScan(source, raw, blocks, [], [], Counter(), [])
     scan.systems = _unit_systems(raw, blocks, scan.head)
     qualifiers: dict | None = None  # the dataset 1858 in force (it qualifies the 58s after it)
-    dicts: dict = {}
+    dicts = scan.dicts
     grids: dict = {}
     heads: dict = {}
     system = scan.systems[0] if scan.systems else None  # the one in force for every record when there is one
