@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from frfid.checks import Expectation, check_rule, evaluate
+from frfid.digests import Digests
 from frfid.engine.options import MODEL_NAMES, Options
 from frfid.errors import InputError
 from frfid.report import ReportUnits
@@ -309,11 +310,10 @@ def connections_from(options: IdentifyOptions) -> list[Any] | None:
     return out or None
 
 
-def _describe_input(path: str | os.PathLike[str], data: FRFData) -> dict[str, Any]:
+def _describe_input(path: str | os.PathLike[str], data: FRFData, digests: Digests) -> dict[str, Any]:
     from frfid.display import path_text
-    from frfid.report import sha256
 
-    return {"path": path_text(path), "sha256": sha256(path), "format": data.format, "quantity": data.quantity,
+    return {"path": path_text(path), "sha256": digests.get(path), "format": data.format, "quantity": data.quantity,
             "units": data.units.as_dict(), "lines": data.n_lines, "dofs": [d.name for d in data.dofs],
             "meta": dict(data.metadata)}
 
@@ -343,8 +343,6 @@ def identify_files(connected: str | os.PathLike[str], free: Sequence[str | os.Pa
     InputError
         Bad files, options or data.
     """
-    from frfid.report import build_report
-
     options = options or IdentifyOptions()
     if options.in_situ and free:
         raise InputError("--in-situ identifies joints from the assembled structure alone: give no free-state file")
@@ -353,6 +351,15 @@ def identify_files(connected: str | os.PathLike[str], free: Sequence[str | os.Pa
     if options.model not in MODELS:
         raise InputError(f"unknown model {options.model!r} (use {', '.join(MODELS)})")
     check_rule(options.decision_rule)
+    with Digests([connected, *free]) as digests:  # hashed while the files are read and the engine runs
+        return _identify_files(connected, free, options, progress, digests)
+
+
+def _identify_files(connected: str | os.PathLike[str], free: Sequence[str | os.PathLike[str]],
+                    options: IdentifyOptions, progress: Callable[[int, int], None] | None, digests: Digests) -> Run:
+    """:func:`identify_files` after its options' checks (the input digests being computed)."""
+    from frfid.report import build_report
+
     conn_data = read_state(connected, options)
     free_data = [read_state(p, options) for p in free]
     _check_selected(options, [conn_data, *free_data])
@@ -384,8 +391,8 @@ def identify_files(connected: str | os.PathLike[str], free: Sequence[str | os.Pa
     units, unit_notice = ReportUnits.choose(options.units, conn_data.units)
     if not conn_data.units.known:  # check_inputs made sure every file has the same unrecognised units
         units, unit_notice = UNRECOGNISED_UNITS, None
-    inputs = {"connected": _describe_input(connected, conn_data),
-              "free": [_describe_input(p, d) for p, d in zip(free, free_data, strict=True)]}
+    inputs = {"connected": _describe_input(connected, conn_data, digests),
+              "free": [_describe_input(p, d, digests) for p, d in zip(free, free_data, strict=True)]}
     notices = [*input_notices, *([unit_notice] if unit_notice else [])]
     report = build_report(result, inputs, options.settings(), units, notices, meta=dict(options.meta))
     from frfid.quality import assess

@@ -346,3 +346,19 @@ def test_damage_inside_a_jumped_dataset_gives_the_general_searchs_error(long_uff
         read(bad)
     assert messages == [str(general.value)] * 3
     assert "dataset" in messages[0] or "line" in messages[0]
+
+
+def test_input_digests_computed_in_the_background_are_the_files_sha256(tmp_path: Path) -> None:
+    import hashlib
+
+    from frfid.digests import Digests
+
+    a, b = tmp_path / "a.bin", tmp_path / "b.bin"
+    a.write_bytes(bytes(range(256)) * 9000)  # over two of the thread's blocks
+    b.write_bytes(b"free state")
+    with Digests([a, b, a]) as digests:
+        assert digests.get(b) == hashlib.sha256(b"free state").hexdigest()
+        assert digests.get(str(a)) == hashlib.sha256(a.read_bytes()).hexdigest()
+    missing = tmp_path / "gone.uff"
+    with Digests([missing]) as digests, pytest.raises(OSError):
+        digests.get(missing)  # asked again in the caller, which says what is wrong

@@ -23,8 +23,10 @@ the general search on the whole file, which gives the very same delimiters and e
 from __future__ import annotations
 
 import functools
+import itertools
 
 import numpy as np
+from numpy.lib.stride_tricks import as_strided
 
 from frfid.io.source import Raw, release
 from frfid.io.uff.codes import _PYUFF_DELIM
@@ -164,15 +166,18 @@ def _dataset_end(raw: Raw, line_start: int, skipped: list[tuple[int, int]],
     """Start of the closing delimiter line of the dataset whose opening delimiter line starts at ``line_start``
     (the spans jumped over recorded in ``skipped``, small data blocks left to check in ``pending``, the header
     lines of an ASCII dataset 58 in ``headers``), or None when it cannot be found by jumping."""
-    _, pos = _line(raw, line_start)
-    type_line, after_type = _line(raw, pos)
+    piece = raw[line_start:line_start + _HEADER_SPAN]
+    lines = piece.split(b"\n", 13)
+    if len(lines) < 3:  # lines longer than any writer's: one at a time
+        _, pos = _line(raw, line_start)
+        type_line, after_type = _line(raw, pos)
+    else:
+        type_line, after_type = lines[1].rstrip(b"\r"), line_start + len(lines[0]) + len(lines[1]) + 2
     if type_line[:6].strip() != b"58":
         return _next_delimiter_line(raw, after_type)
     if type_line[6:7] in (b"b", b"B"):
         return _binary_dataset_end(raw, type_line, after_type, skipped)
-    piece = raw[line_start:line_start + _HEADER_SPAN]
-    lines = piece.split(b"\n", 13)
-    if len(lines) < 14:  # longer header lines than any writer's: read line by line
+    if len(lines) < 14:
         return _next_delimiter_line(raw, after_type)
     data_start = line_start + len(piece) - len(lines[13])
     headers[line_start] = lines[:13], data_start
@@ -204,7 +209,9 @@ def _exact_end(raw: Raw, start: int, rec7: tuple[int, int, int], eol: bytes, val
     widths, full, period, last = sizes
     full_end = start + full * period
     closing = full_end + last
-    if closing + 6 > len(raw) or raw[closing - 1:closing] != b"\n" or not _PYUFF_DELIM.match(raw, closing):
+    if closing + 6 > len(raw) or raw[closing - 1:closing] != b"\n":
+        return None
+    if raw[closing:closing + 7] != b"    -1\n" and not _PYUFF_DELIM.match(raw, closing):
         return None
     if full * period >= JUMP_MIN:
         if _ascii_data_end(raw, start, rec7, eol, valid) != full_end:
@@ -236,45 +243,59 @@ _BATCH_BYTES = 1 << 24
 def _check_pending(raw: Raw, pending: list[tuple[int, int, int, tuple[int, ...], bytes]],
                    valid: dict[int, tuple[int, int]]) -> bool:
     """Check the queued small data blocks as :func:`_ascii_data_end` checks one, many at a time: blocks of one
-    line layout are copied side by side (:data:`_BATCH_BYTES` at a time) and their columns' byte ranges taken
+    line layout are taken side by side (:data:`_BATCH_BYTES` at a time) and their columns' byte ranges taken
     together. A batch that fails is checked block by block (two blocks may pass alone and not together: one
-    column's exponent signs all ``+`` in one, all ``-`` in the other); False when any block fails.
+    column's decimal point in another place); False when any block fails.
 
     Notes
     -----
     On 2,400 datasets of 33 kB (80 MB) the check of each block on its own took 54 ms, numpy's set-up per call
-    most of it; side by side 23 ms.
+    most of it; copied side by side 25 ms; as one strided view where the datasets are equally long (one writer's
+    file: the usual case), 11 ms.
     """
     data = np.frombuffer(raw, dtype=np.uint8)
-    groups: dict[tuple[int, tuple[int, ...], bytes], list[tuple[int, int]]] = {}
+    groups: dict[tuple[int, int, tuple[int, ...], bytes], list[int]] = {}
     for start, full, period, widths, eol in pending:
-        groups.setdefault((period, widths, eol), []).append((start, full))
-    for (period, widths, eol), blocks in groups.items():
+        groups.setdefault((full, period, widths, eol), []).append(start)
+    for (full, period, widths, eol), starts in groups.items():
         ending = np.frombuffer(eol, dtype=np.uint8)
-        width = sum(widths)
-        k = 0
-        while k < len(blocks):
-            size, j = 0, k
-            while j < len(blocks) and (j == k or size + blocks[j][1] * period <= _BATCH_BYTES):
-                size += blocks[j][1] * period
-                j += 1
-            batch = blocks[k:j]
-            rows = np.concatenate([data[s:s + f * period] for s, f in batch]).reshape(-1, period)
-            if not _lines_ok(rows, width, ending, widths):
-                for s, f in batch:
-                    if not _lines_ok(data[s:s + f * period].reshape(f, period), width, ending, widths):
+        size = full * period
+        step = max(1, _BATCH_BYTES // size)
+        for k in range(0, len(starts), step):
+            batch = starts[k:k + step]
+            if not _batch_ok(data, batch, full, period, widths, ending):
+                for s in batch:
+                    if not _lines_ok(data[s:s + size].reshape(full, period), ending, widths):
                         return False
-            del rows
-            for s, f in batch:
-                valid[s] = (s, s + f * period)
-            release(raw, batch[0][0], batch[-1][0] + batch[-1][1] * period)
-            k = j
+            for s in batch:
+                valid[s] = (s, s + size)
+            release(raw, batch[0], batch[-1] + size)
     return True
 
 
-def _lines_ok(rows: np.ndarray, width: int, ending: np.ndarray, widths: tuple[int, ...]) -> bool:
+def _batch_ok(data: np.ndarray, starts: list[int], full: int, period: int, widths: tuple[int, ...],
+              ending: np.ndarray) -> bool:
+    """:func:`_lines_ok` of equally laid-out data blocks at ``starts`` (each ``full`` lines) taken together."""
+    size = full * period
+    strides = {b - a for a, b in itertools.pairwise(starts)}
+    if len(strides) == 1 and (stride := strides.pop()) >= size:  # equally spaced: one view, no copy
+        view = as_strided(data[starts[0]:], shape=(len(starts), size), strides=(stride, 1), writeable=False)
+        lo, hi = view.min(axis=0).reshape(full, period), view.max(axis=0).reshape(full, period)
+        return _range_ok(lo.min(axis=0), hi.max(axis=0), ending, widths)
+    rows = np.concatenate([data[s:s + size] for s in starts]).reshape(-1, period)
+    return _lines_ok(rows, ending, widths)
+
+
+def _lines_ok(rows: np.ndarray, ending: np.ndarray, widths: tuple[int, ...]) -> bool:
     """Every row of a ``(lines, period)`` byte matrix ends in ``ending`` and holds fields in E form."""
     lo, hi = _column_range(rows)
+    return _range_ok(lo, hi, ending, widths)
+
+
+def _range_ok(lo: np.ndarray, hi: np.ndarray, ending: np.ndarray, widths: tuple[int, ...]) -> bool:
+    """Lines whose columns' smallest and largest bytes are ``lo`` and ``hi`` end in ``ending`` and hold fields in
+    E form."""
+    width = sum(widths)
     return bool((lo[width:] == ending).all() and (hi[width:] == ending).all() and _all_e_form(lo, hi, widths))
 
 

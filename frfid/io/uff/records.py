@@ -238,8 +238,10 @@ def _check_values(dset: dict[str, Any], number: int, path: str) -> np.ndarray:
 
 
 def _averages(id_lines: list[str]) -> int | None:
+    if "av" not in "\n".join(id_lines).lower():  # every pattern holds "av": most records are passed over at once
+        return None
     for line in id_lines:
-        if "av" not in line.lower():  # every pattern holds "av": most ID lines are passed over at once
+        if "av" not in line.lower():
             continue
         for pattern in _AVERAGES:
             m = pattern.search(line)

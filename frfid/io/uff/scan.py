@@ -284,13 +284,17 @@ def _scan(raw: Raw, path: str) -> list[_Block]:
             raise InputError(f"line {line}: text outside any dataset ({where}); a dataset lacks its opening or "
                              "closing '-1' line", path)
         number = len(blocks) + 1
-        type_line, after = _next_line(raw, _next_line(raw, start)[1])
+        split = headers.get(start)
+        if split is not None:  # the jump split its header lines
+            type_line, after = split[0][1].rstrip(b"\r"), start + len(split[0][0]) + len(split[0][1]) + 2
+        else:
+            type_line, after = _next_line(raw, _next_line(raw, start)[1])
         if k + 1 >= len(delims):
             kind = type_line[:7].decode("latin-1").strip() or "?"
             raise InputError(f"the file ends inside dataset {number} (type {kind}): its closing '-1' line is "
                              "missing — the file is truncated", path)
         end = delims[k + 1]
-        blocks.append(_make_block(raw, path, number, start, end, type_line, after, headers.get(start)))
+        blocks.append(_make_block(raw, path, number, start, end, type_line, after, split))
         span = checked.get(blocks[-1].data_start)
         if span is not None and not blocks[-1].binary:
             blocks[-1].checked_end = span[1]
