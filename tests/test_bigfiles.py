@@ -362,3 +362,67 @@ def test_input_digests_computed_in_the_background_are_the_files_sha256(tmp_path:
     missing = tmp_path / "gone.uff"
     with Digests([missing]) as digests, pytest.raises(OSError):
         digests.get(missing)  # asked again in the caller, which says what is wrong
+
+
+def _generic_h5(path: Path, H: np.ndarray, f: np.ndarray, names: list[str], lines_last: bool,
+                coherence: np.ndarray | None) -> Path:
+    import h5py
+
+    with h5py.File(path, "w") as fh:
+        ds = fh.create_dataset("frf", data=np.moveaxis(H, 0, 2) if lines_last else H)
+        ds.attrs["quantity"] = "receptance"
+        ds.attrs["units"] = "mm/N"
+        fh.create_dataset("freq", data=f)
+        fh.create_dataset("dofs", data=names, dtype=h5py.string_dtype())
+        if coherence is not None:
+            fh.create_dataset("coherence", data=np.moveaxis(coherence, 0, 2) if lines_last else coherence)
+    return path
+
+
+def _square(n_lines: int = 40, n: int = 7) -> tuple[np.ndarray, np.ndarray, list[str], np.ndarray]:
+    rng = np.random.default_rng(11)
+    H = rng.standard_normal((n_lines, n, n)) + 1j * rng.standard_normal((n_lines, n, n))
+    f = np.linspace(10.0, 400.0, n_lines)
+    names = [f"{10 + i}{'Z-' if i == 2 else 'Y+'}" for i in range(n)]
+    return H, f, names, rng.uniform(0.5, 1.0, H.shape)
+
+
+@pytest.mark.parametrize("lines_last", [False, True])
+@pytest.mark.parametrize("with_coherence", [False, True])
+def test_generic_hdf5_selected_by_hyperslab_equals_whole_read_then_select(tmp_path: Path, lines_last: bool,
+                                                                          with_coherence: bool) -> None:
+    import frfid.io.hdf5 as hdf5
+
+    H, f, names, coh = _square()
+    path = _generic_h5(tmp_path / "g.h5", H, f, names, lines_last, coh if with_coherence else None)
+    pick = ["16Y+", "12Z+", "10Y+", "99Z+"]  # 12Z- in the file: stored under 12Z+, sign flipped
+    full = read(path)
+    rows_read: list[int] = []
+    original = hdf5.NamedDatasetReader.logical_row
+
+    def spy(self, ds, axis, i):  # noqa: ANN001, ANN202
+        rows_read.append(i)
+        return original(self, ds, axis, i)
+
+    hdf5.NamedDatasetReader.logical_row = spy  # type: ignore[method-assign]
+    try:
+        part = read(path, dofs=pick)
+    finally:
+        hdf5.NamedDatasetReader.logical_row = original  # type: ignore[method-assign]
+    assert sorted(set(rows_read)) == [0, 2, 6]  # only the selected responses' hyperslabs
+    _assert_same_data(part, full.select_dofs(pick))
+    k = [d.name for d in part.responses].index("12Z+")
+    np.testing.assert_array_equal(part.values[:, k, k], H[:, 2, 2] * 1e-3)  # (-1)(-1) and mm/N to m/N
+
+
+def test_matlab_v73_selected_by_hyperslab_equals_whole_read_then_select(tmp_path: Path) -> None:
+    from tests.matfiles import write_mat73
+
+    H, f, names, coh = _square()
+    path = tmp_path / "test.mat"
+    write_mat73(path, {"H": H, "f": f, "dofs": names, "coherence": coh, "quantity": "receptance",
+                       "units": "m/N"})
+    pick = ["13Y+", "11Y+"]
+    full = read(path)
+    _assert_same_data(read(path, dofs=pick), full.select_dofs(pick))
+    np.testing.assert_array_equal(read(path, dofs=pick).values[:, 1, 0], H[:, 3, 1])

@@ -100,8 +100,7 @@ def _read(path: str | os.PathLike[str], quantity: str | None, h5_frf: str | None
             return read_hdf5(path, **names, select=dofs)
     from frfid.io.matlab import read_matlab
 
-    data = read_matlab(path, **names)
-    data = data if dofs is None else data.select_dofs(dofs)
+    data = read_matlab(path, **names, select=dofs)
     if kind == "hdf5":
         data.notices.insert(0, f"{os.fspath(path)}: variables carry MATLAB_class attributes: read as a MATLAB "
                                "v7.3 file (axes reversed)")

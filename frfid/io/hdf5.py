@@ -177,8 +177,9 @@ def read_hdf5(
         :data:`FREQ_NAMES`, :data:`DOF_NAMES` or a ``responses`` + ``references`` pair.
     select
         Read only the FRFs between these DOFs (:meth:`FRFData.select_dofs` of the whole read, bit for bit): a
-        file in frfid's layout is read by hyperslabs, one selected response row at a time; other files are read
-        whole and then selected.
+        3-D FRF dataset (frfid's layout, or another file's ``[lines, responses, references]`` or ``[responses,
+        references, lines]``) is read by hyperslabs, one selected response row at a time; values outside the
+        selection are not looked at. A 1-D or 2-D one is read whole and then selected.
 
     Returns
     -------
@@ -202,7 +203,7 @@ def read_hdf5(
         if kind == "matlab":
             raise InputError("variables carry MATLAB_class attributes: a MATLAB v7.3 file (axes reversed); read "
                              "it with frfid.io.read or frfid.io.matlab.read_matlab", path)
-        data = NamedDatasetReader(f, path).read(quantity=quantity, frf=frf, freq=freq, dofs=dofs)
+        data = NamedDatasetReader(f, path).read(quantity=quantity, frf=frf, freq=freq, dofs=dofs, select=select)
         return data if select is None else data.select_dofs(select)
 
 
@@ -431,12 +432,17 @@ class NamedDatasetReader:
                          f"'responses' + 'references' pair (name them with {opt}); {self.listing()}", self.path)
 
     # ------------------------------------------------------------------ decoding
-    def selection(self, select: Sequence[DOF | str] | None, responses: list[DOF], references: list[DOF],
-                  ds: h5py.Dataset, n: int) -> tuple[list[int] | None, list[int] | None]:
-        """Rows and columns of the FRFs between the DOFs of ``select`` (directions as positive), or (None, None):
-        read everything (no selection, or a dataset whose shape the DOFs do not fit: the whole read says so)."""
+    def layout_selection(self, select: Sequence[DOF | str] | None, responses: list[DOF], references: list[DOF],
+                         ds: h5py.Dataset, n: int) -> tuple[list[int] | None, list[int] | None]:
+        """:meth:`selection` in frfid's layout, or (None, None): read everything (no selection, or a dataset whose
+        shape the DOFs do not fit: the whole read says so)."""
         if select is None or tuple(ds.shape) != (n, len(responses), len(references)):
             return None, None
+        return self.selection(select, responses, references)
+
+    def selection(self, select: Sequence[DOF | str], responses: list[DOF],
+                  references: list[DOF]) -> tuple[list[int], list[int]]:
+        """Rows and columns of the FRFs between the DOFs of ``select`` (directions as positive)."""
         keep = {parse_dof(d).positive() for d in select}
         rows = [i for i, d in enumerate(responses) if d.positive() in keep]
         cols = [j for j, d in enumerate(references) if d.positive() in keep]
@@ -445,16 +451,32 @@ class NamedDatasetReader:
                              self.path)
         return rows, cols
 
-    def numbers_at(self, ds: h5py.Dataset, rows: list[int] | None, cols: list[int] | None) -> np.ndarray:
-        """A ``[lines, rows, columns]`` dataset's numbers at some rows and columns (all: None), read one row's
-        hyperslab at a time into the result: memory for the selection, not the dataset."""
+    def logical_shape(self, ds: h5py.Dataset) -> tuple[int, ...]:
+        """A dataset's shape in the axis order :meth:`numbers` gives it."""
+        return tuple(ds.shape)
+
+    def logical_row(self, ds: h5py.Dataset, axis: int, i: int) -> np.ndarray:
+        """The numbers at index ``i`` of axis ``axis`` of a 3-D dataset (in :meth:`numbers`' axis order): the
+        other two axes, in order."""
+        key: list[slice | int] = [slice(None)] * 3
+        key[axis] = i
+        return self.decode_numbers(ds[tuple(key)], ds)
+
+    def numbers_at(self, ds: h5py.Dataset, rows: list[int] | None, cols: list[int] | None,
+                   lines_first: bool = True) -> np.ndarray:
+        """A ``[lines, rows, columns]`` (or ``[rows, columns, lines]``) dataset's numbers at some rows and columns
+        (all: None) as ``[lines, rows, columns]``, read one row's hyperslab at a time into the result: memory for
+        the selection, not the dataset."""
         if rows is None or cols is None:
             return self.numbers(ds)
         out: np.ndarray | None = None
         try:
             check_dataset(ds, self.label(ds), self.path)
             for k, i in enumerate(rows):
-                part = self.decode_numbers(ds[:, i, :], ds)[:, cols]
+                if lines_first:
+                    part = self.logical_row(ds, 1, i)[:, cols]
+                else:
+                    part = self.logical_row(ds, 0, i)[cols, :].T
                 if out is None:
                     out = np.empty((part.shape[0], len(rows), len(cols)), dtype=part.dtype)
                 out[:, k, :] = part
@@ -600,17 +622,19 @@ class NamedDatasetReader:
         raise InputError(f"DOF count mismatch: {self.label(first)} has {len(a)} names, but {shape}{extra}",
                          self.path)
 
-    def fold_signs(self, values: np.ndarray, responses: list[DOF], references: list[DOF]) -> tuple[
-            np.ndarray, list[DOF], list[DOF]]:
-        """Store FRFs measured along a negative axis under the positive DOF (sign flipped)."""
-        neg = [d.name for d in (*responses, *references) if d.sign < 0]
-        if not neg:
+    def fold_signs(self, values: np.ndarray, responses: list[DOF], references: list[DOF],
+                   held: Sequence[DOF] | None = None) -> tuple[np.ndarray, list[DOF], list[DOF]]:
+        """Store FRFs measured along a negative axis under the positive DOF (sign flipped); the notice names
+        those of ``held`` (default: these DOFs; a selective read gives the file's, as the whole read says)."""
+        neg = [d.name for d in (held if held is not None else (*responses, *references)) if d.sign < 0]
+        if neg:
+            self.notices.append(f"{self.path}: negative direction(s) {', '.join(dict.fromkeys(neg))}: FRFs "
+                                "sign-flipped and stored under the positive direction")
+        if not any(d.sign < 0 for d in (*responses, *references)):
             return values, responses, references
         r_sign = np.array([d.sign for d in responses], dtype=float)
         c_sign = np.array([d.sign for d in references], dtype=float)
         values = values * (r_sign[None, :, None] * c_sign[None, None, :])
-        self.notices.append(f"{self.path}: negative direction(s) {', '.join(dict.fromkeys(neg))}: FRFs sign-flipped "
-                            "and stored under the positive direction")
         return values, [d.positive() for d in responses], [d.positive() for d in references]
 
     # ------------------------------------------------------------------ metadata
@@ -719,13 +743,17 @@ class NamedDatasetReader:
 
     # ------------------------------------------------------------------ the pipeline
     def read(self, *, quantity: str | None = None, frf: str | None = None, freq: str | None = None,
-             dofs: str | None = None) -> FRFData:
-        """Find, decode and check everything; return SI FRFs."""
+             dofs: str | None = None, select: Sequence[DOF | str] | None = None) -> FRFData:
+        """Find, decode and check everything; return SI FRFs (only those between the DOFs of ``select``, read by
+        hyperslabs, when given and the FRFs are a 3-D array: :meth:`read_selected`)."""
         frf_ds = self.find_frf(frf)
         freq_ds = self.find_freq(freq, frf_ds)
         dof_ds = self.find_dofs(dofs, frf_ds)
         f = self.frequency(freq_ds)
         self.freq_label = f" (in {self.label(freq_ds)})"
+        shape = self.logical_shape(frf_ds)
+        if select is not None and len(shape) == 3 and f.size in (shape[0], shape[2]):
+            return self.read_selected(f, frf_ds, dof_ds, select, quantity)
         raw = self.numbers(frf_ds)
         to_lines = self.frf_axes(raw.shape, f.size, frf_ds)
         values = to_lines(self.finite_or_nan(raw, frf_ds).astype(np.complex128, copy=False))
@@ -736,6 +764,38 @@ class NamedDatasetReader:
         units = self.units(frf_ds, q)
         coherence = self.coherence(frf_ds, raw.shape, to_lines)
         values, responses, references = self.fold_signs(values, responses, references)
+        window = self.window(self.meta_text("window", frf_ds), "'window' given with " + self.label(frf_ds))
+        return replace(self.build(f, values, units, responses, references, q, coherence, self.averages(frf_ds)),
+                       window=window[0], window_tau=window[1])
+
+    def read_selected(self, f: np.ndarray, frf_ds: h5py.Dataset, dof_ds: tuple[h5py.Dataset, h5py.Dataset | None],
+                      select: Sequence[DOF | str], quantity: str | None) -> FRFData:
+        """:meth:`read` of the FRFs between the DOFs of ``select`` from a 3-D FRF array, one selected response's
+        hyperslab at a time (memory for the selection, not the array): the same result as the whole read and
+        :meth:`FRFData.select_dofs`, except that values outside the selection are not looked at."""
+        shape = self.logical_shape(frf_ds)
+        self.frf_axes(shape, f.size, frf_ds)  # its notices, as the whole read gives them
+        lines_first = shape[0] == f.size
+        nr, nc = (shape[1], shape[2]) if lines_first else (shape[0], shape[1])
+        responses, references = self.match_dofs(dof_ds, nr, nc, frf_ds)
+        rows, cols = self.selection(select, responses, references)
+        held = [*responses, *references]
+        raw = self.numbers_at(frf_ds, rows, cols, lines_first)
+        values = self.finite_or_nan(raw, frf_ds).astype(np.complex128, copy=False)
+        if not np.iscomplexobj(raw):
+            self.notices.append(f"{self.path}: {self.label(frf_ds)} is real-valued: imaginary parts taken as 0")
+        responses, references = [responses[i] for i in rows], [references[j] for j in cols]
+        q = self.quantity(frf_ds, quantity)
+        units = self.units(frf_ds, q)
+        coherence = None
+        coh_ds = self.lookup(COHERENCE_NAMES, self.near(frf_ds))
+        if coh_ds is not None:
+            if self.logical_shape(coh_ds) != shape:
+                self.coherence(frf_ds, shape, lambda a: a)  # its error, as the whole read gives it
+            coherence = self.numbers_at(coh_ds, rows, cols, lines_first)
+            if np.iscomplexobj(coherence):
+                raise InputError(f"{self.label(coh_ds)} is complex; coherence must be real", self.path)
+        values, responses, references = self.fold_signs(values, responses, references, held)
         window = self.window(self.meta_text("window", frf_ds), "'window' given with " + self.label(frf_ds))
         return replace(self.build(f, values, units, responses, references, q, coherence, self.averages(frf_ds)),
                        window=window[0], window_tau=window[1])
@@ -817,7 +877,8 @@ class NamedDatasetReader:
         freq_ds, frf_ds = required("frequency"), required("frf")
         f = self.frequency(freq_ds)
         responses, references = self.dof_list(required("responses")), self.dof_list(required("references"))
-        rows, cols = self.selection(select, responses, references, frf_ds, f.size)
+        held = [*responses, *references]
+        rows, cols = self.layout_selection(select, responses, references, frf_ds, f.size)
         values = self.finite_or_nan(self.numbers_at(frf_ds, rows, cols), frf_ds).astype(np.complex128, copy=False)
         if rows is not None:
             responses, references = [responses[i] for i in rows], [references[j] for j in cols]
@@ -846,7 +907,7 @@ class NamedDatasetReader:
                                  f"{_shape_text(coherence.shape)}", self.path)
         variance = self.variance_layout(values.shape, rows, cols, tuple(frf_ds.shape))
         averages = self.averages_attr()
-        values, responses, references = self.fold_signs(values, responses, references)
+        values, responses, references = self.fold_signs(values, responses, references, held)
         window = self.window(_attr_text(self.f, "window", self.path), "root attribute 'window'")
         data = replace(self.build(f, values, units, responses, references, q, coherence, averages, "frfid-hdf5"),
                        window=window[0], window_tau=window[1])

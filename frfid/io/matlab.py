@@ -20,11 +20,13 @@ to the FRFs: ``quantity``, ``units`` (``"in/lbf"``) or ``response_unit`` + ``for
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 from typing import Any
 
 import h5py
 import numpy as np
 
+from frfid.dof import DOF
 from frfid.errors import InputError
 from frfid.frf import FRFData
 from frfid.io.h5common import H5_ERRORS, damage_reported, open_hdf5
@@ -44,6 +46,7 @@ def read_matlab(
     frf: str | None = None,
     freq: str | None = None,
     dofs: str | None = None,
+    select: Sequence[DOF | str] | None = None,
 ) -> FRFData:
     """Read FRFs from a MATLAB v7.3 .mat file.
 
@@ -59,6 +62,9 @@ def read_matlab(
         ``[n_resp, n_ref, n_lines]``, or a vector for one FRF), the frequency vector (Hz) and the DOF names
         (cell array of char, char matrix, or ``[m, 2]`` node / direction-code numbers). ``dofs`` may name two
         variables, ``"responses,references"``.
+    select
+        Read only the FRFs between these DOFs (:meth:`FRFData.select_dofs` of the whole read): a 3-D FRF variable
+        is read by hyperslabs, one selected response at a time; values outside the selection are not looked at.
 
     Returns
     -------
@@ -71,7 +77,8 @@ def read_matlab(
         For anything that makes the file unusable, naming the file and the variable.
     """
     with open_hdf5(path) as f, damage_reported("MATLAB v7.3", path):
-        return MatlabReader(f, path).read(quantity=quantity, frf=frf, freq=freq, dofs=dofs)
+        data = MatlabReader(f, path).read(quantity=quantity, frf=frf, freq=freq, dofs=dofs, select=select)
+        return data if select is None else data.select_dofs(select)
 
 
 def matlab_class(obj: h5py.HLObject) -> str | None:
@@ -148,6 +155,16 @@ class MatlabReader(MatlabNames, NamedDatasetReader):
         """Numbers in MATLAB's axis order (HDF5's reversed)."""
         self.check_class(ds, "numbers")
         return self.decode_numbers(self.raw(ds), ds).T
+
+    def logical_shape(self, ds: h5py.Dataset) -> tuple[int, ...]:
+        return tuple(ds.shape)[::-1]
+
+    def logical_row(self, ds: h5py.Dataset, axis: int, i: int) -> np.ndarray:
+        """The numbers at index ``i`` of MATLAB's axis ``axis`` of a 3-D variable (HDF5's axis ``2 - axis``)."""
+        self.check_class(ds, "numbers")
+        key: list[slice | int] = [slice(None)] * 3
+        key[2 - axis] = i
+        return self.decode_numbers(ds[tuple(key)], ds).T
 
     def strings(self, ds: h5py.Dataset) -> list[str]:
         """Text from a char row / matrix, a cell array of char, or ``[m, 2]`` numbers (node, direction code)."""
