@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import stat
 import threading
 from collections.abc import Sequence
 
@@ -17,11 +18,21 @@ BLOCK = 1 << 20
 """Bytes hashed at a time (1 MiB): between blocks the thread sees a cancelled run."""
 
 
+def _regular(path: str | os.PathLike[str]) -> bool:
+    """A regular file (not ``-``, a pipe, ``/dev/stdin`` or a device: those can be read only once)."""
+    if os.fspath(path) == "-":
+        return False
+    try:
+        return stat.S_ISREG(os.stat(path).st_mode)
+    except (OSError, ValueError):
+        return False
+
+
 class Digests:
     """SHA-256 hex digests of regular files, started at once in one background thread.
 
-    A stream (``-``, a pipe) is not hashed here: its bytes are read once, by the reader; ask
-    :func:`frfid.report.sha256` for it. Use as a context manager: leaving the block stops the thread (a run that
+    Only regular files are hashed here: a stream (``-``, ``/dev/stdin``, a pipe) is read once, by the reader,
+    and :meth:`get` hashes the bytes it read. Use as a context manager: leaving the block stops the thread (a run that
     fails does not wait for the digests of files it will not report).
 
     Examples
@@ -32,9 +43,7 @@ class Digests:
     """
 
     def __init__(self, paths: Sequence[str | os.PathLike[str]]) -> None:
-        from frfid.io import is_stream
-
-        self._paths = [os.fspath(p) for p in dict.fromkeys(paths) if not is_stream(p)]
+        self._paths = [os.fspath(p) for p in dict.fromkeys(paths) if _regular(p)]
         self._done: dict[str, str | None] = {}
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name="frfid-digests", daemon=True)

@@ -400,7 +400,7 @@ def test_generic_hdf5_selected_by_hyperslab_equals_whole_read_then_select(tmp_pa
     rows_read: list[int] = []
     original = hdf5.NamedDatasetReader.logical_row
 
-    def spy(self, ds, axis, i):  # noqa: ANN001, ANN202
+    def spy(self, ds, axis, i):
         rows_read.append(i)
         return original(self, ds, axis, i)
 

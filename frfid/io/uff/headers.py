@@ -114,17 +114,18 @@ def header_dict(raw: Raw, block: _Block, path: str, seen: dict | None = None) ->
     ``seen`` caches the dicts by what frfid takes from them — the type line's dataset field, record 6's function
     type and records 7-11 (header lines 9-13), which hold every field :func:`frfid.io.uff.records._record_head`
     reads (DOFs and ID lines come from frfid's own parse of the header, :func:`frfid.io.uff.scan._header58`): the
-    datasets of one measurement share them, and pyuff's parse of each header was a third of a header scan.
+    datasets of one measurement share them, and pyuff's parse of each header was a third of a header scan. A
+    cached dict is returned itself, not a copy: callers read it and never change it.
     """
     key = (block.binary, block.func_type, tuple(block.header[8:13]))
     if seen is not None and key in seen:
-        return dict(seen[key])
+        return seen[key]  # shared by the datasets of this key: read it, never change it
     try:
         dset = _pyuff_parse(block, raw[block.start:block.data_start], header_only=True)
     except _PyuffFailure:
         return _read_58(raw, block, path, [])
     if seen is not None:
-        seen[key] = dict(dset)
+        seen[key] = dset
     return dset
 
 

@@ -156,6 +156,8 @@ def _next_delimiter_line(raw: Raw, pos: int, end: int | None = None) -> int | No
         at = k + 1
 
 
+_HEADER_GUESS = 1200
+"""Bytes first looked at for the header: 13 lines of 80 characters and their line ends, and a little more."""
 _HEADER_SPAN = 4096
 """Bytes looked at for the 13 header lines of an ASCII dataset 58 in one piece (80-character lines take 1,053)."""
 
@@ -166,8 +168,11 @@ def _dataset_end(raw: Raw, line_start: int, skipped: list[tuple[int, int]],
     """Start of the closing delimiter line of the dataset whose opening delimiter line starts at ``line_start``
     (the spans jumped over recorded in ``skipped``, small data blocks left to check in ``pending``, the header
     lines of an ASCII dataset 58 in ``headers``), or None when it cannot be found by jumping."""
-    piece = raw[line_start:line_start + _HEADER_SPAN]
+    piece = raw[line_start:line_start + _HEADER_GUESS]
     lines = piece.split(b"\n", 13)
+    if len(lines) < 14:
+        piece = raw[line_start:line_start + _HEADER_SPAN]
+        lines = piece.split(b"\n", 13)
     if len(lines) < 3:  # lines longer than any writer's: one at a time
         _, pos = _line(raw, line_start)
         type_line, after_type = _line(raw, pos)

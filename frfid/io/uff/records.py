@@ -259,7 +259,7 @@ def _window(id_lines: list[str], qualifiers: dict[str, Any] | None, number: int,
         name = WINDOW_1858.get(code)
         if name is not None and name != "exponential":
             return name, None
-    for line in id_lines:
+    for line in id_lines if "window" in "\n".join(id_lines).lower() else ():
         m = _WINDOW.search(line) if "window" in line.lower() else None
         if m:
             try:

@@ -340,7 +340,8 @@ def _decoded(lines: list[bytes]) -> list[str]:
     """Header lines decoded as :func:`_decode` decodes each (UTF-8 decodes line by line, so all at once when it
     can)."""
     try:
-        return [x.rstrip("\r") for x in b"\n".join(lines).decode("utf-8").split("\n")]
+        text = b"\n".join(lines).decode("utf-8")
+        return [x.rstrip("\r") for x in text.split("\n")] if "\r" in text else text.split("\n")
     except UnicodeDecodeError:
         return [_decode(x.rstrip(b"\r")) for x in lines]
 
