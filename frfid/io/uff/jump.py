@@ -30,7 +30,7 @@ from numpy.lib.stride_tricks import as_strided
 
 from frfid.io.source import Raw, release
 from frfid.io.uff.codes import _PYUFF_DELIM
-from frfid.io.uff.values import _LAYOUTS, _e_form
+from frfid.io.uff.values import _LAYOUTS, _NUMBER_BYTES, _e_form
 
 ENABLED = True
 """False: never jump (the tests compare the jump with the general search)."""
@@ -163,7 +163,7 @@ _HEADER_SPAN = 4096
 
 
 def _dataset_end(raw: Raw, line_start: int, skipped: list[tuple[int, int]],
-                 valid: dict[int, tuple[int, int]], pending: list[tuple[int, int, int, tuple[int, ...], bytes]],
+                 valid: dict[int, tuple[int, int]], pending: list[tuple[int, int, int, tuple[int, ...], bytes, int]],
                  headers: dict[int, tuple[list[bytes], int]]) -> int | None:
     """Start of the closing delimiter line of the dataset whose opening delimiter line starts at ``line_start``
     (the spans jumped over recorded in ``skipped``, small data blocks left to check in ``pending``, the header
@@ -191,23 +191,25 @@ def _dataset_end(raw: Raw, line_start: int, skipped: list[tuple[int, int]],
     end = _exact_end(raw, data_start, rec7, eol, valid, pending) if rec7 is not None else None
     if end is None:
         return _other_end(raw, data_start, rec7, eol, skipped, valid)
-    full_end, closing = end
+    full_end, closing, last_clean = end
     # the header's lines are jumped over too when none holds a '-1' (no delimiter of either rule can be there)
     first = line_start + len(lines[0]) + 1
     if piece.find(b"-1", len(lines[0]), data_start - line_start) >= 0:
         first = data_start
-    last_clean = b"-1" not in raw[full_end:closing]
     skipped.append((first, closing if last_clean else full_end))
     return closing
 
 
 def _exact_end(raw: Raw, start: int, rec7: tuple[int, int, int], eol: bytes, valid: dict[int, tuple[int, int]],
-               pending: list[tuple[int, int, int, tuple[int, ...], bytes]]) -> tuple[int, int] | None:
-    """(end of the full data lines, start of the closing delimiter line) of an ASCII dataset 58 in the standard
-    layout at ``start``, when a pyuff-rule delimiter line starts right after its last data line; None otherwise.
+               pending: list[tuple[int, int, int, tuple[int, ...], bytes, int]]) -> tuple[int, int, bool] | None:
+    """(end of the full data lines, start of the closing delimiter line, whether the last line holds no ``-1``)
+    of an ASCII dataset 58 in the standard layout at ``start``, when a pyuff-rule delimiter line starts right after
+    its last data line; None otherwise.
 
     A block of :data:`JUMP_MIN` bytes or more is checked here (:func:`_ascii_data_end`); a smaller one is queued in
-    ``pending`` for :func:`_check_pending`, which checks them many at a time."""
+    ``pending`` for :func:`_check_pending`, which checks them many at a time. The checked span recorded in
+    ``valid`` runs to the closing line when the last, shorter line holds only a number's bytes (then every data
+    line is checked: :func:`frfid.io.uff.unread.looks_whole` has nothing left to look at)."""
     sizes = _sizes(rec7, eol)
     if sizes is None:
         return None
@@ -218,14 +220,17 @@ def _exact_end(raw: Raw, start: int, rec7: tuple[int, int, int], eol: bytes, val
         return None
     if raw[closing:closing + 7] != b"    -1\n" and not _PYUFF_DELIM.match(raw, closing):
         return None
+    last_line = raw[full_end:closing]
+    checked_to = full_end if last_line.translate(None, _NUMBER_BYTES) else closing
     if full * period >= JUMP_MIN:
         if _ascii_data_end(raw, start, rec7, eol, valid) != full_end:
             return None
+        valid[start] = (start, checked_to)
     elif full:
-        pending.append((start, full, period, widths, eol))
+        pending.append((start, full, period, widths, eol, checked_to))
     else:
-        valid[start] = (start, start)
-    return full_end, closing
+        valid[start] = (start, checked_to)
+    return full_end, closing, b"-1" not in last_line
 
 
 @functools.lru_cache(maxsize=64)
@@ -245,7 +250,7 @@ _BATCH_BYTES = 1 << 24
 """Bytes (16 MiB) of small data blocks copied side by side and checked at once (:func:`_check_pending`)."""
 
 
-def _check_pending(raw: Raw, pending: list[tuple[int, int, int, tuple[int, ...], bytes]],
+def _check_pending(raw: Raw, pending: list[tuple[int, int, int, tuple[int, ...], bytes, int]],
                    valid: dict[int, tuple[int, int]]) -> bool:
     """Check the queued small data blocks as :func:`_ascii_data_end` checks one, many at a time: blocks of one
     line layout are taken side by side (:data:`_BATCH_BYTES` at a time) and their columns' byte ranges taken
@@ -260,8 +265,10 @@ def _check_pending(raw: Raw, pending: list[tuple[int, int, int, tuple[int, ...],
     """
     data = np.frombuffer(raw, dtype=np.uint8)
     groups: dict[tuple[int, int, tuple[int, ...], bytes], list[int]] = {}
-    for start, full, period, widths, eol in pending:
+    checked_to: dict[int, int] = {}
+    for start, full, period, widths, eol, to in pending:
         groups.setdefault((full, period, widths, eol), []).append(start)
+        checked_to[start] = to
     for (full, period, widths, eol), starts in groups.items():
         ending = np.frombuffer(eol, dtype=np.uint8)
         size = full * period
@@ -273,7 +280,7 @@ def _check_pending(raw: Raw, pending: list[tuple[int, int, int, tuple[int, ...],
                     if not _lines_ok(data[s:s + size].reshape(full, period), ending, widths):
                         return False
             for s in batch:
-                valid[s] = (s, s + size)
+                valid[s] = (s, checked_to[s])
             release(raw, batch[0], batch[-1] + size)
     return True
 
@@ -383,7 +390,7 @@ def jump_delimiters(raw: Raw, search: object
     delims: list[int] = []
     skipped: list[tuple[int, int]] = []
     valid: dict[int, tuple[int, int]] = {}
-    pending: list[tuple[int, int, int, tuple[int, ...], bytes]] = []
+    pending: list[tuple[int, int, int, tuple[int, ...], bytes, int]] = []
     headers: dict[int, tuple[list[bytes], int]] = {}
     pos = 0
     while True:

@@ -42,6 +42,8 @@ def looks_whole(scan: UFFScan, rec: _Record) -> bool:
     want = _expected_lines((rec.ord_type, rec.spacing, rec.num_pts))
     if want is None:
         return False
+    if block.checked_end == closing:  # the scan checked every data line
+        return True
     if block.checked_end >= 0:  # the scan checked the full lines (every field a number): the last line is left
         data = raw[block.checked_end:closing]
         full = (block.checked_end - block.data_start) // max(1, _line_length(raw, block.data_start))
