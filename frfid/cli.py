@@ -19,7 +19,7 @@ from frfid.errors import InputError
 from frfid.trend.command import trend_command
 from frfid.vpt.command import vpt_command
 
-EXIT_OK, EXIT_CHECKS, EXIT_INPUT = 0, 1, 2
+EXIT_OK, EXIT_CHECKS, EXIT_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
 FRF_EXTENSIONS = (".uff", ".unv", ".h5", ".hdf5")
 """The extensions that tell ``convert`` its output format (frfid.io.write's)."""
 H5_DOFS_HELP = "DOF-name dataset(s) in HDF5/MATLAB files: one list, or RESP,REF."
@@ -43,7 +43,8 @@ def single_threaded_blas() -> None:
 
 
 class FrfidGroup(click.Group):
-    """Turns :class:`InputError` into ``error: FILE: message`` on stderr and exit code 2 (no traceback), and
+    """Turns :class:`InputError` into ``error: FILE: message`` on stderr and exit code 2 (no traceback), any
+    other exception (a fault in frfid) into one ``error: internal error: …`` line and exit code 3, and
     signals and a closed stdout into the Unix exit codes (130 Ctrl-C, 143 SIGTERM, 141 broken pipe; see
     :mod:`frfid.signals`). Text from files is escaped before it reaches the terminal."""
 
@@ -106,6 +107,15 @@ class FrfidGroup(click.Group):
         except signals.Terminated as exc:
             click.echo(f"error: interrupted ({exc})", err=True)
             ctx.exit(exc.exit_code)
+        except (click.exceptions.Exit, click.ClickException, click.Abort):
+            raise
+        except Exception as exc:  # a fault in frfid itself: not bad input, and never an expectation's verdict
+            if ctx.obj and ctx.obj.get("debug"):
+                raise
+            text = f"{type(exc).__name__}: {exc}".rstrip(": ")
+            click.echo(f"error: internal error: {printable(text)} — a fault in frfid, not in the input; please "
+                       "report it (frfid --debug … shows the traceback)", err=True)
+            ctx.exit(EXIT_INTERNAL)
 
 
 def _band(text: str, what: str) -> tuple[float, float]:

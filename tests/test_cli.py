@@ -401,3 +401,22 @@ def test_usage_errors_are_one_error_line(args: tuple[str, ...], message: str) ->
     """A bad invocation is bad input too: one `error:` line on stderr, exit 2, nothing on stdout."""
     code, out, err = run(*args)
     assert (code, out, err) == (2, "", message + "\n")
+
+
+def test_a_fault_in_frfid_is_one_line_and_exit_3_never_an_expectations_verdict(
+        mounts_files: dict[str, Path], tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A crash must not read as "expectation not met" (exit 1) in a CI job, nor as bad input (2)."""
+    import frfid.pipeline
+
+    def broken(*_args: object, **_kwargs: object) -> None:
+        raise ZeroDivisionError("float division by zero")
+
+    monkeypatch.setattr(frfid.pipeline, "_run_engine", broken)
+    out = tmp_path / "r.json"
+    args = ["identify", str(mounts_files["conn_h5"]), str(mounts_files["free_h5"]), "-o", str(out)]
+    r = CliRunner().invoke(main, args, prog_name="frfid")
+    assert r.exit_code == 3 and not out.exists()
+    assert r.stderr.count("\n") == 1 and "Traceback" not in r.stderr
+    assert r.stderr.startswith("error: internal error: ZeroDivisionError: float division by zero")
+    r = CliRunner().invoke(main, ["--debug", *args], prog_name="frfid")
+    assert isinstance(r.exception, ZeroDivisionError)  # --debug: the exception itself, for its traceback
