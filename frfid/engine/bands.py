@@ -274,14 +274,16 @@ def fit_bands(lines: Lines, cand: np.ndarray, bands: list[Band], kind: str, name
         Per connection, the linearity thresholds the whole-band fit chose (applied with this fit's own noise
         scale); None: choose them here.
     covariance
-        ``"empirical"``: each band's variance from the residuals about the within-band polynomials
-        (:mod:`frfid.engine.hac`); ``"model"``: the pooled noise scale and AR(1) inflation.
+        ``"empirical"``: each band's variance from its own residual level about the within-band polynomials
+        (the lag-0 sum of its scores, made unbiased under the noise model) times the inflation that the lag
+        correlations pooled over every band give the band's weights (:mod:`frfid.engine.hac`, its notes: a
+        band's own sum over lags collapsed on short bands); ``"model"``: the pooled noise scale and AR(1)
+        inflation.
     min_lags
         The lags over which the analysis window correlates neighbouring lines (:func:`frfid.windows.
-        correlation_lags`): each band's residual-based variance sums at least these, of either sign. Chosen from
-        the residuals alone, a sum over one lag or none missed the negative second-lag correlation of Hann
-        frames (after the smoothing is undone) and a quadratic's fit: band values of Re k at 630–1000 Hz on a
-        shaker-tested mount got standard errors 1.5–2.3× their scatter, Im k at 315–500 Hz 0.7×.
+        correlation_lags`): the pooled lag correlations are taken over at least these, of either sign. Chosen
+        from the residuals alone, one lag or none missed the negative second-lag correlation of Hann frames
+        (after the smoothing is undone).
 
     Returns
     -------
@@ -320,7 +322,8 @@ def fit_bands(lines: Lines, cand: np.ndarray, bands: list[Band], kind: str, name
     fit = _rescaled(fit, wb)
     pooled = fit  # the pooled noise scale's covariance: for bands too short for their own
     if covariance == "empirical" and wb.resid is not None:
-        fit = empirical_covariance(ls, lines.patterns.B, mdl, fit, ok, wb.resid, wb.basis, wb.ninv, min_lags)
+        fit = empirical_covariance(ls, lines.patterns.B, mdl, fit, ok, wb.resid, wb.basis, wb.ninv, min_lags,
+                                   idx)
     used_line = fit.h > 0
     has_info = ls.diag_F > 0  # (n, E)
     n_used = np.zeros((nb, E), dtype=int)
