@@ -662,7 +662,8 @@ def _bands() -> list:
     for case, label in cases:
         for level in (0.02, 0.05):
             for coh in (False, True):
-                r = bc.band_coverage(case, BAND_RUNS, level, coh)
+                r = bc.band_coverage(case, BAND_RUNS, level, coh,
+                                     force_noise=bc.model_force_noise(level) if coh else None)
                 out.append((label, f"{100 * level:g} %, {'coherence' if coh else 'relative'}", r))
     return out
 

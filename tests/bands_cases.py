@@ -32,6 +32,9 @@ KV = (3e5, 60.0)
 """A constant Kelvin–Voigt spring–damper, N/m and N s/m."""
 
 
+AVERAGES = 20
+"""Averages behind the simulated H1 estimates with coherence (:meth:`MountCase.draw`)."""
+
 @dataclass
 class MountCase:
     """Exact FRFs of a bar on one frequency-dependent connection, and the connection's law."""
@@ -51,8 +54,8 @@ class MountCase:
         def one(H: np.ndarray, dofs: list[str], src: str) -> FRFData:
             if coherence:
                 floor = 0.002 * float(np.median(np.abs(H)))
-                Hn, coh = noise_with_coherence(H, level, floor, 20, rng)
-                return to_frfdata(self.frequency, Hn, dofs, coherence=coh, averages=20, source=src)
+                Hn, coh = noise_with_coherence(H, level, floor, AVERAGES, rng)
+                return to_frfdata(self.frequency, Hn, dofs, coherence=coh, averages=AVERAGES, source=src)
             return to_frfdata(self.frequency, add_noise(H, level, rng), dofs, source=src)
 
         return (one(self.H_conn, self.dofs, "conn"),
@@ -131,10 +134,18 @@ def zener(**kw: float) -> Callable[[np.ndarray], np.ndarray]:
     return fractional_zener(p["k0"], p["k_inf"], p["tau"], p["alpha"])
 
 
+def model_force_noise(level: float) -> float:
+    """The force-noise ratio ``S_nn/S_FF`` behind :meth:`MountCase.draw`'s noise with coherence at ``level``: its
+    relative part is force-channel noise (:func:`frfid.simulate.noise_with_coherence`), ``AVERAGES × level²`` —
+    0.8 % at 2 %, 5 % at 5 %, which H1 carries as a bias of that size."""
+    return AVERAGES * level**2
+
+
 def band_coverage(case: MountCase, runs: int, level: float, coherence: bool, seed: int = 0,
-                  bands: str = "third-octave") -> dict[str, np.ndarray]:
+                  bands: str = "third-octave", force_noise: float | None = None) -> dict[str, np.ndarray]:
     """Per-band coverage of the true band values (Re k and Im k) over ``runs`` noisy datasets, and the share of
-    runs with a frequency-trend warning.
+    runs with a frequency-trend warning. ``force_noise``: declared to the engine (None: estimated from the
+    coherence where it can be).
 
     Returns
     -------
@@ -147,7 +158,7 @@ def band_coverage(case: MountCase, runs: int, level: float, coherence: bool, see
     centres = None
     for _ in range(runs):
         conn, free = case.draw(rng, level, coherence)
-        res = identify(conn, free, [case.connection], bands=(bands, ()))
+        res = identify(conn, free, [case.connection], bands=(bands, ()), force_noise=force_noise)
         trend += any("depends on frequency" in w for w in res.warnings)
         bs = res.bands
         truth = bs.true_values([case.law])[:, 0]

@@ -5,6 +5,7 @@ expectation that makes the lag-0 sum unbiased (:func:`frfid.engine.hac.projectio
 
 from __future__ import annotations
 
+import re
 from dataclasses import replace
 
 import numpy as np
@@ -12,7 +13,7 @@ import numpy as np
 from frfid.engine import identify
 from frfid.engine.fit import LineStats, fit_part
 from frfid.engine.hac import _leverage, _scores, lag_inflation, projection_bias
-from tests.bands_cases import shaker_mount, zener
+from tests.bands_cases import grounded_mount, model_force_noise, shaker_mount, zener
 from tests.coverage_checks import coverage_failures
 from tests.shaker_cases import LAB
 from tests.systematic_cases import REALISTIC
@@ -101,3 +102,22 @@ def test_ok_bands_cover_their_truth_through_the_shaker() -> None:
     assert not coverage_failures({"ok bands, Re k": (float(np.mean(hit)), len(hit))}), (np.mean(hit), len(hit))
     assert float(np.max(np.abs(z))) < 4.5, np.max(np.abs(z))
     assert float(np.std(z)) < 1.3, np.std(z)
+
+
+def test_an_h1_bias_nothing_resolves_is_flagged_on_band_values_with_the_bound_the_coherence_gives() -> None:
+    """Model-matched noise with coherence at 5 % (force-noise ratio 20 × 0.05² = 5 %): no line's coherence is high
+    enough to resolve the ratio, nothing is corrected, and the band values — tight where the whole-band ones are
+    not (a constant misfits the Zener mount) — are 5 % high. Each run must say so, with a bound within a factor
+    2 of the truth; declared, the warning goes."""
+    case = grounded_mount(zener(), "zener")
+    rng = np.random.default_rng(100)
+    for _ in range(3):
+        conn, free = case.draw(rng, 0.05, True)
+        res = identify(conn, free, [case.connection], bands=("third-octave", ()))
+        text = [w for w in res.warnings if "H1 estimator" in w]
+        assert len(text) == 1 and "zener" not in text[0] and "3Z+ in" in text[0]
+        bound = float(re.search(r"up to ([0-9.]+) %", text[0]).group(1)) / 100
+        assert model_force_noise(0.05) / 2 <= bound <= 2 * model_force_noise(0.05)
+        declared = identify(conn, free, [case.connection], bands=("third-octave", ()),
+                            force_noise=model_force_noise(0.05))
+        assert not any("H1 estimator" in w for w in declared.warnings)

@@ -142,9 +142,10 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
     apply_budget(f_out, results, diag, [*h1_terms(f, h1), *leakage_terms(f)])
     frf, frf_warnings = frf_check(f)
     diag["frf_check"] = frf.diagnostics()
-    warnings += [*frf_warnings, *unknown_bias_warnings(h1, results, problem)]
+    warnings += frf_warnings
     warnings += trend_stage(f, diag)
     band_set, band_warnings = estimate_bands(f, run.band_spec(), leak.correlation_lags)
+    warnings += unknown_bias_warnings(h1, results, problem, band_set)
     result = Result(connections=results, per_line=per_line(f),
                     lines={"total": f.reason.size, "used": f.n_used,
                            "excluded": {r: int((f.reason == r).sum()) for r in REASONS}},

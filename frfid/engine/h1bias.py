@@ -119,6 +119,10 @@ class ColumnBias:
         Covariance of ``(ε_ref, β)``.
     bands
         Each band's estimate: ``[(f_lo, f_hi, ε, se)]``.
+    bound
+        For ``"unresolved"``: the most ``ε`` the coherence (or the repeats) allows — the lower quartile of
+        ``1/γ² − 1`` over the column's lines, which is ``ε`` plus the responses' own noise (never below ``ε``
+        but for the estimate's scatter); 0 where nothing bounds it.
     """
 
     reference: str
@@ -129,6 +133,7 @@ class ColumnBias:
     u: float = 0.0
     cov: np.ndarray | None = None
     bands: list[tuple[float, float, float, float]] = field(default_factory=list)
+    bound: float = 0.0
 
     def at(self, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The correction ``ε(f)`` (never below 0) and its standard uncertainty at lines ``f`` (Hz)."""
@@ -197,9 +202,9 @@ class H1Bias:
         return out
 
 
-def unknown_bias_warnings(h1: H1Bias, results: list, problem: Problem) -> list[str]:
-    """A warning naming the parameters whose interval is narrower than a typical H1 bias, when nothing corrects
-    it (no coherence that resolves it, no repeated runs with their number of averages, nothing declared).
+def unknown_bias_warnings(h1: H1Bias, results: list, problem: Problem, bands: Any = None) -> list[str]:
+    """A warning naming the values whose interval is narrower than the H1 bias they may carry, when nothing
+    corrects it (no coherence that resolves it, no repeated runs with their number of averages, nothing declared).
 
     Parameters
     ----------
@@ -209,26 +214,55 @@ def unknown_bias_warnings(h1: H1Bias, results: list, problem: Problem) -> list[s
         The connections' results (:class:`frfid.engine.result.ConnectionResult`).
     problem
         The run's states (whether they hold repeated runs, and their averages).
+    bands
+        The per-band estimates (:class:`frfid.engine.bands.BandSet`), or None: their stiffness and damping are
+        looked at too (a band value can be tight where the whole-band one is not).
+
+    Notes
+    -----
+    The bias the warning holds against each standard error is :data:`TYPICAL_FORCE_NOISE`, or, where the
+    coherence could not resolve the ratio, the most it allows (:attr:`ColumnBias.bound`) when that is larger: on
+    model-matched data with 5 % noise on the force channel and 20 averages (ratio 0.05) no line was within
+    :data:`Q_MAX`, nothing was corrected, and per-band values 5 % high with intervals of ±1–2 % passed without a
+    word (coverage 0–0.9).
     """
-    methods = {c.method for v in h1.columns.values() for ds in v for c in ds}
+    columns = [c for v in h1.columns.values() for ds in v for c in ds]
+    methods = {c.method for c in columns}
     if not methods <= {"none", "unresolved"}:
         return []
+    bound = max([TYPICAL_FORCE_NOISE, *(c.bound for c in columns if c.method == "unresolved")])
     tight = [f"{cr.name} {p}" for cr in results for p, e in cr.parameters.items()
-             if p in ("stiffness", "damping") and math.isfinite(e.std_error) and e.value != 0
-             and e.std_error < TYPICAL_FORCE_NOISE * abs(e.value)]
+             if p in ("stiffness", "damping") and _tight(e, bound)]
+    if bands is not None:
+        for name, per_band in bands.estimates.items():
+            few = [f"{be.band.nominal:g} Hz" for be in per_band if be.status in ("ok", "weakly_determined")
+                   and any(_tight(be.parameters.get(p), bound) for p in ("stiffness", "imag"))]
+            if few:
+                tight.append(f"{name} in {len(few)} band{'s' if len(few) > 1 else ''} ({', '.join(few[:3])}"
+                             f"{', …' if len(few) > 3 else ''})")
     if not tight:
         return []
     datasets = [*problem.conn.datasets, *problem.fr.datasets]
     if "unresolved" in methods:
-        why = "the coherence cannot resolve the force noise in either state (the responses' own noise exceeds it)"
+        why = ("the coherence cannot resolve the force noise in either state (no line's coherence is high enough "
+               "to tell it from the responses' own noise)")
+        if bound > TYPICAL_FORCE_NOISE:
+            why += f"; it allows a force-noise ratio up to {100 * bound:.2g} %"
     elif any(ds.records is not None for ds in datasets):
         why = "repeated runs without the number of averages behind each (--averages N would let them estimate it)"
     else:
         why = "neither coherence, repeated runs nor a declared force-noise ratio"
+    size = "0.1 % at −30 dB" if bound <= TYPICAL_FORCE_NOISE else f"up to {100 * bound:.2g} % here"
     return [f"{why}: the H1 estimator's bias from noise on the force channel (every stiffness and damping high by "
-            f"that noise-to-signal ratio, 0.1 % at −30 dB) is not corrected and not in the intervals; it would exceed "
+            f"that noise-to-signal ratio, {size}) is not corrected and not in the intervals; it would exceed "
             f"the standard error of {', '.join(tight)}. Declare it (--force-noise RATIO; 0 when the FRFs are not H1 "
             "estimates)"]
+
+
+def _tight(e: Any, bound: float) -> bool:
+    """An estimate whose relative standard error is below ``bound``."""
+    return (e is not None and math.isfinite(e.std_error) and e.value != 0
+            and e.std_error < bound * abs(e.value))
 
 
 def h1_terms(f: Fitted, h1: H1Bias) -> list[Systematic]:
@@ -400,6 +434,7 @@ def _column(ds, idx: np.ndarray, j: int, q_all: np.ndarray, nu: float, keep_line
     fin = np.isfinite(v)
     v = v / np.median(v[fin]) if fin.any() else v
     use = keep_lines[:, None] & fin & np.isfinite(lam) & np.isfinite(q) & (q > 0) & (q < CANDIDATE_MAX)
+    bound = float(np.quantile(q[use], 0.25)) if use.any() else 0.0
     obs = []
     for s in _bands(f):
         cols = [i for i in range(q.shape[1]) if use[s, i].sum() >= MIN_LINES]
@@ -409,7 +444,7 @@ def _column(ds, idx: np.ndarray, j: int, q_all: np.ndarray, nu: float, keep_line
         if np.isfinite(se) and se > 0:
             obs.append((float(f[s][0]), float(f[s][-1]), e, se))
     if not obs:
-        return ColumnBias(name, "unresolved")
+        return ColumnBias(name, "unresolved", bound=bound)
     return replace(_power_law(name, obs), method=method)
 
 

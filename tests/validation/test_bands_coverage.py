@@ -7,6 +7,9 @@ inside its binomial range at a family-wise 0.2 % over the cell's band values, th
 95 % no more than binomial noise allows (χ² at 0.2 %; both in ``calibration_failures``) — and on average over the
 bands within 93–97 %; the fractional model's intervals must cover k0, k∞, τ and α by the same tests; the
 frequency-trend warning must fire on the Zener mount and stay quiet (≤ 5 %) on a constant Kelvin–Voigt spring.
+With coherence the simulated noise is force-channel noise, which H1 carries as a bias (5 % at 5 %): those cells
+declare its ratio (``force_noise``), as a user who knows the sensor would; undeclared, the runs are flagged
+(``tests/test_band_intervals.py``).
 """
 
 from __future__ import annotations
@@ -23,6 +26,7 @@ from tests.bands_cases import (
     band_coverage,
     fractional_coverage,
     grounded_mount,
+    model_force_noise,
     pair_mount,
     trend_rate,
     zener,
@@ -38,7 +42,8 @@ CONFIGS = [(0.02, False), (0.05, False), (0.02, True), (0.05, True)]
 @pytest.mark.parametrize("mount", ["grounded", "pair"])
 def test_band_coverage(level: float, coherence: bool, mount: str) -> None:
     case = grounded_mount(zener(), "zener") if mount == "grounded" else pair_mount(zener(), "zener pair")
-    r = band_coverage(case, RUNS, level, coherence, seed=100)
+    r = band_coverage(case, RUNS, level, coherence, seed=100,
+                      force_noise=model_force_noise(level) if coherence else None)
     live = r["count"] >= 0.9 * RUNS
     assert live.sum() >= 10
     assert r["trend"] == 1.0
@@ -75,7 +80,8 @@ def test_wide_band_coverage(level: float, coherence: bool, bands: str) -> None:
     err, se, hit = [], [], []
     for _ in range(RUNS):
         conn, free = case.draw(rng, level, coherence)
-        bs = identify(conn, free, [case.connection], bands=spec).bands
+        bs = identify(conn, free, [case.connection], bands=spec,
+                      force_noise=model_force_noise(level) if coherence else None).bands
         truth = bs.true_values([case.law])[:, 0]
         e, s, h = [], [], []
         for b, t in zip(bs.estimates[case.connection.name], truth, strict=True):
