@@ -86,7 +86,8 @@ def test_wide_band_coverage(level: float, coherence: bool, bands: str) -> None:
         e, s, h = [], [], []
         for b, t in zip(bs.estimates[case.connection.name], truth, strict=True):
             for key, value in (("stiffness", t.real), ("imag", t.imag)):
-                p = b.parameters.get(key) if b.status in ("ok", "misfit") else None
+                # a weakly determined band's interval must be honest too (most of 10–100 Hz is left out)
+                p = b.parameters.get(key) if b.status in ("ok", "misfit", "weakly_determined") else None
                 e.append(p.value - value if p else np.nan)
                 s.append(p.std_error if p else np.nan)
                 h.append(p.contains(value) if p else np.nan)
