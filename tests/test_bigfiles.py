@@ -190,30 +190,29 @@ def test_sharded_batch_outputs_merged_by_manifest_line_equal_one_run(tmp_path: P
     assert [json.loads(t)["inputs"]["line"] for t in whole] == [1, 3, 4]
 
 
+def _random_uff(path: Path, n_lines: int, f_max: float, n_dofs: int, seed: int) -> Path:
+    """A receptance file of random FRFs, ``n_dofs`` × ``n_dofs`` over ``n_lines`` lines from 1 Hz to ``f_max``."""
+    from frfid.frf import FRFData
+
+    f = np.linspace(1.0, f_max, n_lines)
+    rng = np.random.default_rng(seed)
+    shape = (n_lines, n_dofs, n_dofs)
+    v = 1e-6 * (rng.standard_normal(shape) + 1j * rng.standard_normal(shape))
+    dofs = [f"{i + 1}Z+" for i in range(n_dofs)]
+    write(FRFData(f, v, dofs, dofs), path)
+    return path
+
+
 @pytest.fixture(scope="module")
 def long_uff(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A 2 x 2 receptance file of 9,000 lines: datasets of ~365 kB, which the scan jumps over (jump.JUMP_MIN)."""
-    from frfid.frf import FRFData
-
-    f = np.linspace(1.0, 900.0, 9000)
-    rng = np.random.default_rng(7)
-    v = 1e-6 * (rng.standard_normal((9000, 2, 2)) + 1j * rng.standard_normal((9000, 2, 2)))
-    path = tmp_path_factory.mktemp("long") / "long.uff"
-    write(FRFData(f, v, ["1Z+", "2Z+"], ["1Z+", "2Z+"]), path)
-    return path
+    return _random_uff(tmp_path_factory.mktemp("long") / "long.uff", 9000, 900.0, 2, 7)
 
 
 @pytest.fixture(scope="module")
 def small_uff(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A 3 x 3 receptance file of 300 lines: datasets of ~12 kB, which the scan checks many at a time."""
-    from frfid.frf import FRFData
-
-    f = np.linspace(1.0, 300.0, 300)
-    rng = np.random.default_rng(8)
-    v = 1e-6 * (rng.standard_normal((300, 3, 3)) + 1j * rng.standard_normal((300, 3, 3)))
-    path = tmp_path_factory.mktemp("small") / "small.uff"
-    write(FRFData(f, v, ["1Z+", "2Z+", "3Z+"], ["1Z+", "2Z+", "3Z+"]), path)
-    return path
+    return _random_uff(tmp_path_factory.mktemp("small") / "small.uff", 300, 300.0, 3, 8)
 
 
 def _general_search(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -96,6 +96,17 @@ def _lag_pairs(idx: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
     return a, pos[a]
 
 
+def _lag_rho(u: np.ndarray, idx: np.ndarray, k: int) -> tuple[float, np.ndarray] | None:
+    """The correlation of normalised residuals ``u`` ``k`` grid lines apart (over the pairs both present) and the
+    first member of each pair; None for fewer than 3 pairs."""
+    a, b = _lag_pairs(idx, k)
+    if a.size < 3:
+        return None
+    x, y = u[a], u[b]
+    den = 0.5 * float(np.sum(x**2) + np.sum(y**2))
+    return (float(np.sum(x * y)) / den if den > 0 else 0.0), x
+
+
 def residual_lags(u: np.ndarray, idx: np.ndarray, max_lag: int = MAX_LAG) -> int:
     """Number of leading lags over which normalised residuals ``u`` (lines × components) are positively
     correlated beyond one standard error of a sample autocorrelation (Bartlett's, ``√((1 + 2 Σ_{j<k} ρ_j²)/N)``:
@@ -104,12 +115,10 @@ def residual_lags(u: np.ndarray, idx: np.ndarray, max_lag: int = MAX_LAG) -> int
     n_lags = 0
     acc = 1.0
     for k in range(1, max_lag + 1):
-        a, b = _lag_pairs(idx, k)
-        if a.size < 3:
+        lag = _lag_rho(u, idx, k)
+        if lag is None:
             break
-        x, y = u[a], u[b]
-        den = 0.5 * float(np.sum(x**2) + np.sum(y**2))
-        rho = float(np.sum(x * y)) / den if den > 0 else 0.0
+        rho, x = lag
         if rho <= np.sqrt(acc / x.size):
             break
         acc += 2.0 * rho**2
@@ -168,13 +177,10 @@ def lag_correlations(u: np.ndarray, idx: np.ndarray, lags: int, n_coef: int) -> 
     neighbouring lines)."""
     rho = np.zeros(lags)
     for k in range(1, lags + 1):
-        a, b = _lag_pairs(idx, k)
-        if a.size < 3:
+        lag = _lag_rho(u, idx, k)
+        if lag is None:
             break
-        x, y = u[a], u[b]
-        den = 0.5 * float(np.sum(x**2) + np.sum(y**2))
-        n_comp = int(np.count_nonzero(x))
-        rho[k - 1] = (float(np.sum(x * y)) / den if den > 0 else 0.0) + n_coef / max(n_comp - n_coef, 1)
+        rho[k - 1] = lag[0] + n_coef / max(int(np.count_nonzero(lag[1])) - n_coef, 1)
     return rho
 
 
