@@ -719,8 +719,9 @@ def _fractional() -> list:
                         (bc.pair_mount(bc.zener(), "zener pair"), "pair")):
         for level in (0.02, 0.05):
             for coh in (False, True):
-                out.append((label, level, coh, bc.fractional_coverage(case, bc.ZENER, BAND_RUNS, level, coh,
-                                                                      seed=200)))
+                out.append((label, level, coh, bc.fractional_coverage(
+                    case, bc.ZENER, BAND_RUNS, level, coh, seed=200,
+                    force_noise=bc.model_force_noise(level) if coh else None)))
     return out
 
 

@@ -232,15 +232,16 @@ def main(runs: int) -> None:
 
 
 def fractional_coverage(case: MountCase, truth: dict[str, float], runs: int, level: float, coherence: bool,
-                        seed: int = 0) -> dict[str, float]:
+                        seed: int = 0, force_noise: float | None = None) -> dict[str, float]:
     """Share of ``runs`` noisy datasets whose fractional-model interval holds each true parameter, the same for
     the intervals shrunk to half their width (keys ``"half:k0"``, …; honest: ≈ 67 %), and (key ``"misfit"``) the
-    share flagged as not described by the model."""
+    share flagged as not described by the model. ``force_noise``: declared to the engine (None: estimated from
+    the coherence where it can be)."""
     rng = np.random.default_rng(seed)
     hits = dict.fromkeys([*truth, *(f"half:{k}" for k in truth), "misfit"], 0)
     for _ in range(runs):
         conn, free = case.draw(rng, level, coherence)
-        res = identify(conn, free, [case.connection], model="fractional")
+        res = identify(conn, free, [case.connection], model="fractional", force_noise=force_noise)
         p = res.connections[0].parameters
         for key, value in truth.items():
             hits[key] += p[key].contains(value)

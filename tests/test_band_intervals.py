@@ -121,3 +121,6 @@ def test_an_h1_bias_nothing_resolves_is_flagged_on_band_values_with_the_bound_th
         declared = identify(conn, free, [case.connection], bands=("third-octave", ()),
                             force_noise=model_force_noise(0.05))
         assert not any("H1 estimator" in w for w in declared.warnings)
+    fractional = identify(conn, free, [case.connection], model="fractional")  # its k0 and k∞ are scaled too
+    text = [w for w in fractional.warnings if "H1 estimator" in w]
+    assert len(text) == 1 and re.search(r"3Z\+ k(0|_inf)", text[0])

@@ -145,7 +145,6 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
     warnings += frf_warnings
     warnings += trend_stage(f, diag)
     band_set, band_warnings = estimate_bands(f, run.band_spec(), leak.correlation_lags)
-    warnings += unknown_bias_warnings(h1, results, problem, band_set)
     result = Result(connections=results, per_line=per_line(f),
                     lines={"total": f.reason.size, "used": f.n_used,
                            "excluded": {r: int((f.reason == r).sum()) for r in REASONS}},
@@ -162,5 +161,6 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
                                   "reported beside it, and a stiffness table is made from them")
         elif opts.bands is None:
             result.bands = None
+    result.warnings += unknown_bias_warnings(h1, result.connections, problem, band_set)  # the model's own values
     result.fold()
     return result

@@ -232,7 +232,7 @@ def unknown_bias_warnings(h1: H1Bias, results: list, problem: Problem, bands: An
         return []
     bound = max([TYPICAL_FORCE_NOISE, *(c.bound for c in columns if c.method == "unresolved")])
     tight = [f"{cr.name} {p}" for cr in results for p, e in cr.parameters.items()
-             if p in ("stiffness", "damping") and _tight(e, bound)]
+             if p in SCALED and _tight(e, bound)]
     if bands is not None:
         for name, per_band in bands.estimates.items():
             few = [f"{be.band.nominal:g} Hz" for be in per_band if be.status in ("ok", "weakly_determined")
@@ -257,6 +257,11 @@ def unknown_bias_warnings(h1: H1Bias, results: list, problem: Problem, bands: An
             f"that noise-to-signal ratio, {size}) is not corrected and not in the intervals; it would exceed "
             f"the standard error of {', '.join(tight)}. Declare it (--force-noise RATIO; 0 when the FRFs are not H1 "
             "estimates)"]
+
+
+SCALED = ("stiffness", "damping", "mass", "k0", "k_inf")
+"""Parameters an H1 bias scales (a scale of the connection's dynamic stiffness; the fractional model's τ and α are
+not changed by it)."""
 
 
 def _tight(e: Any, bound: float) -> bool:

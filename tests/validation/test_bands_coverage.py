@@ -60,7 +60,8 @@ def test_band_coverage(level: float, coherence: bool, mount: str) -> None:
 @pytest.mark.parametrize("mount", ["grounded", "pair"])
 def test_fractional_coverage(level: float, coherence: bool, mount: str) -> None:
     case = grounded_mount(zener(), "zener") if mount == "grounded" else pair_mount(zener(), "zener pair")
-    cov = fractional_coverage(case, ZENER, RUNS, level, coherence, seed=200)
+    cov = fractional_coverage(case, ZENER, RUNS, level, coherence, seed=200,
+                              force_noise=model_force_noise(level) if coherence else None)
     failures = calibration_failures([cov[key] for key in ZENER], [RUNS] * len(ZENER),
                                     [f"{mount} {level} {coherence} {key}" for key in ZENER])
     assert not failures, "; ".join(failures)
