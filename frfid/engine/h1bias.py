@@ -121,8 +121,9 @@ class ColumnBias:
         Each band's estimate: ``[(f_lo, f_hi, ε, se)]``.
     bound
         For ``"unresolved"``: the most ``ε`` the coherence (or the repeats) allows — the lower quartile of
-        ``1/γ² − 1`` over the column's lines, which is ``ε`` plus the responses' own noise (never below ``ε``
-        but for the estimate's scatter); 0 where nothing bounds it.
+        ``1/γ² − 1`` over the column's lines (all of them: where the force noise is large no line is a candidate
+        for the fit), which is ``ε`` plus the responses' own noise and the leakage's loss (never below ``ε`` but
+        for the estimate's scatter); 0 where nothing bounds it.
     """
 
     reference: str
@@ -439,7 +440,8 @@ def _column(ds, idx: np.ndarray, j: int, q_all: np.ndarray, nu: float, keep_line
     fin = np.isfinite(v)
     v = v / np.median(v[fin]) if fin.any() else v
     use = keep_lines[:, None] & fin & np.isfinite(lam) & np.isfinite(q) & (q > 0) & (q < CANDIDATE_MAX)
-    bound = float(np.quantile(q[use], 0.25)) if use.any() else 0.0
+    every = keep_lines[:, None] & np.isfinite(q) & (q > 0)  # every line, the noisiest too: a bound, not a fit
+    bound = float(np.quantile(q[every], 0.25)) if every.any() else 0.0
     obs = []
     for s in _bands(f):
         cols = [i for i in range(q.shape[1]) if use[s, i].sum() >= MIN_LINES]
