@@ -16,8 +16,10 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 if not any(os.environ.get(v) for v in ("OPENBLAS_NUM_THREADS", "GOTO_NUM_THREADS", "OMP_NUM_THREADS",
                                        "MKL_NUM_THREADS")):
@@ -28,6 +30,9 @@ if not any(os.environ.get(v) for v in ("OPENBLAS_NUM_THREADS", "GOTO_NUM_THREADS
         os.environ[_var] = "1"
 
 import numpy as np  # after the thread count: OpenBLAS reads it when numpy loads
+
+if TYPE_CHECKING:
+    from frfid.frf import FRFData
 
 ROOT = Path(__file__).resolve().parents[1]
 PY = sys.executable
@@ -106,14 +111,9 @@ def bench_engine(rows: list) -> None:
     identify(conn, [free])
     t_engine = _best(lambda: identify(conn, [free]), 3)
     t_relative = _best(lambda: identify(conn, [free], noise="relative"), 3)
+    batched = numpy_floor(conn, free)  # what a user writes with numpy: one batched inverse per state, a median
     Hc, _ = conn.matrix(conn.dofs)
     Hf, _ = free.matrix(free.dofs)
-    w = 2 * np.pi * conn.frequency
-
-    def batched() -> None:  # what a user writes with numpy: one batched inverse per state, a median per DOF
-        Zc = np.linalg.inv(Hc) - np.linalg.inv(Hf)
-        np.median(Zc.real.diagonal(axis1=1, axis2=2), axis=0)
-        np.median(Zc.imag.diagonal(axis1=1, axis2=2) / w[:, None], axis=0)
 
     def loop() -> None:  # how notebook examples do it: a loop over lines with pinv
         ks = []
@@ -316,14 +316,7 @@ def engine_stages(repeat: int = 5) -> tuple[float, list[tuple[str, str, float]],
     finally:
         for m, fn_name, fn in originals:
             setattr(m, fn_name, fn)
-    Hc, _ = conn.matrix(conn.dofs)
-    Hf, _ = free.matrix(free.dofs)
-    w = 2 * np.pi * conn.frequency
-
-    def batched() -> None:
-        Zc = np.linalg.inv(Hc) - np.linalg.inv(Hf)
-        np.median(Zc.real.diagonal(axis1=1, axis2=2), axis=0)
-        np.median(Zc.imag.diagonal(axis1=1, axis2=2) / w[:, None], axis=0)
+    batched = numpy_floor(conn, free)
 
     stages = [(fn_name, what, statistics.median(r.get(fn_name, 0.0) for r in runs)) for _, fn_name, what in STAGES]
     return statistics.median(totals), stages, _best(batched)
@@ -540,6 +533,21 @@ def bench_batch_many(tmp: Path, rows: list, n: int = 1000) -> None:
                  f"{1e3 * t2 / n:.0f} ms with two)", t1, t2, ">= 1.7"))
 
 
+def numpy_floor(conn: FRFData, free: FRFData) -> Callable[[], None]:
+    """The baseline script's numerics on two states' FRFs, as a call: both inverses per line (batched), their
+    difference, the medians of its diagonal's stiffness and damping."""
+    Hc, _ = conn.matrix(conn.dofs)
+    Hf, _ = free.matrix(free.dofs)
+    w = 2 * np.pi * conn.frequency
+
+    def run() -> None:
+        Zc = np.linalg.inv(Hc) - np.linalg.inv(Hf)
+        np.median(Zc.real.diagonal(axis1=1, axis2=2), axis=0)
+        np.median(Zc.imag.diagonal(axis1=1, axis2=2) / w[:, None], axis=0)
+
+    return run
+
+
 def _cpu(fn, repeat: int = 5) -> float:
     """Median CPU time of ``repeat`` calls, seconds (CPU, not wall: the stages of one run on a shared machine)."""
     out = []
@@ -566,14 +574,7 @@ def bench_floor(tmp: Path, rows: list) -> None:
     write(conn, pc)
     write(free, pf)
     c, f = read(pc), read(pf)
-    Hc, _ = c.matrix(c.dofs)
-    Hf, _ = f.matrix(f.dofs)
-    w = 2 * np.pi * c.frequency
-
-    def script_numpy() -> None:
-        Zc = np.linalg.inv(Hc) - np.linalg.inv(Hf)
-        np.median(Zc.real.diagonal(axis1=1, axis2=2), axis=0)
-        np.median(Zc.imag.diagonal(axis1=1, axis2=2) / w[:, None], axis=0)
+    script_numpy = numpy_floor(c, f)
 
     t_read = _cpu(lambda: (read(pc), read(pf)))
     t_pyuff = _cpu(lambda: (pyuff.UFF(str(pc)).read_sets(), pyuff.UFF(str(pf)).read_sets()), 3)

@@ -84,9 +84,23 @@ def _ascii_data_end(raw: Raw, start: int, rec7: tuple[int, int, int], eol: bytes
     return start + full * period
 
 
-def _binary_end(raw: Raw, type_line: bytes, pos: int, record7: bytes) -> int | None:
-    """Where the closing delimiter line of a 58b whose payload starts at ``pos`` begins (the payload's length from
-    record 7, else record 1's byte count, confirmed by the delimiter right after it), else None."""
+def payload_start(raw: Raw, n_lines: int, pos: int) -> tuple[int, bytes] | None:
+    """(offset of the payload, record 7) of a 58b whose ``n_lines`` ASCII header lines (record 1's count) start at
+    ``pos``, right after its type line; None when the file ends first."""
+    record7 = b""
+    for i in range(n_lines):
+        line, nxt = _line(raw, pos)
+        if nxt >= len(raw):
+            return None
+        if i == 6:
+            record7 = line
+        pos = nxt
+    return pos, record7
+
+
+def payload_lengths(type_line: bytes, record7: bytes) -> list[int]:
+    """The lengths a 58b's payload may have, in the order to try them: from record 7's point count and data type
+    (pyuff writes record 1's byte count as 8 bytes a point even for complex data), then record 1's byte count."""
     lengths = []
     r7 = _record7(record7)
     if r7 is not None and r7[0] in _VALUE_BYTES and r7[1] > 0:
@@ -96,11 +110,22 @@ def _binary_end(raw: Raw, type_line: bytes, pos: int, record7: bytes) -> int | N
         lengths.append(int(type_line[31:43] or b"0"))
     except ValueError:
         pass
-    for length in lengths:
+    return lengths
+
+
+def after_payload(raw: Raw, end: int) -> int:
+    """Where the line after a payload ending at ``end`` starts (its line end, if any, passed over)."""
+    return end + (2 if raw[end:end + 2] == b"\r\n" else 1 if raw[end:end + 1] in (b"\n", b"\r") else 0)
+
+
+def _binary_end(raw: Raw, type_line: bytes, pos: int, record7: bytes) -> int | None:
+    """Where the closing delimiter line of a 58b whose payload starts at ``pos`` begins (the payload's length from
+    record 7, else record 1's byte count, confirmed by the delimiter right after it), else None."""
+    for length in payload_lengths(type_line, record7):
         end = pos + length
         if length <= 0 or end > len(raw):
             continue
-        after = end + (2 if raw[end:end + 2] == b"\r\n" else 1 if raw[end:end + 1] in (b"\n", b"\r") else 0)
+        after = after_payload(raw, end)
         if raw[after:after + 4] == b"    " and _PYUFF_DELIM.match(raw, after):
             return after
     return None
@@ -234,14 +259,10 @@ def _binary_dataset_end(raw: Raw, type_line: bytes, pos: int, skipped: list[tupl
         n_lines = int(type_line[19:31])
     except ValueError:
         return None
-    record7 = b""
-    for i in range(n_lines):
-        line, nxt = _line(raw, pos)
-        if nxt >= len(raw):
-            return None
-        if i == 6:
-            record7 = line
-        pos = nxt
+    head = payload_start(raw, n_lines, pos)
+    if head is None:
+        return None
+    pos, record7 = head
     end = _binary_end(raw, type_line, pos, record7)
     if end is not None:
         skipped.append((pos, end))

@@ -12,7 +12,7 @@ import numpy as np
 from frfid.errors import InputError
 from frfid.io.source import RELEASE_CHUNK, Raw, release
 from frfid.io.uff.codes import _FIRST_LINE_DELIM, _LINE_DELIM, _NONE_LABELS, _PYUFF_DELIM, _RECORD6
-from frfid.io.uff.jump import jump_delimiters
+from frfid.io.uff.jump import after_payload, jump_delimiters, payload_lengths, payload_start
 
 
 @dataclass
@@ -208,38 +208,21 @@ def _binary_payloads(raw: Raw, delims: list[int]) -> tuple[list[int], list[tuple
     return kept, payloads
 
 
-_VALUE_BYTES = {2: 4, 4: 8, 5: 4, 6: 8}
-"""Record 7 ordinate data type → bytes per value."""
-
-
 def _payload_span(raw: Raw, type_line: bytes, after_type_line: int, delims: set[int]) -> tuple[int, int] | None:
     """(first, end) byte offsets of a 58b payload whose length the header gives and a closing delimiter confirms."""
     try:
-        n_lines, n_bytes = int(type_line[19:31]), int(type_line[31:43] or b"0")
+        n_lines, _ = int(type_line[19:31]), int(type_line[31:43] or b"0")
     except ValueError:
         return None
-    pos, record7 = after_type_line, b""
-    for i in range(n_lines):
-        line, nxt = _next_line(raw, pos)
-        if nxt >= len(raw):
-            return None
-        if i == 6:
-            record7 = line
-        pos = nxt
-    lengths = []
-    try:
-        ord_type, num_pts, spacing = int(record7[0:10]), int(record7[10:20]), int(record7[20:30])
-        if ord_type in _VALUE_BYTES and num_pts > 0:
-            per_point = (2 if ord_type in (5, 6) else 1) + (1 if spacing == 0 else 0)
-            lengths.append(num_pts * per_point * _VALUE_BYTES[ord_type])
-    except ValueError:
-        pass
-    lengths.append(n_bytes)
-    for length in lengths:
+    head = payload_start(raw, n_lines, after_type_line)
+    if head is None:
+        return None
+    pos, record7 = head
+    for length in payload_lengths(type_line, record7):
         end = pos + length
         if length <= 0 or end > len(raw):
             continue
-        after = end + (2 if raw[end:end + 2] == b"\r\n" else 1 if raw[end:end + 1] in (b"\n", b"\r") else 0)
+        after = after_payload(raw, end)
         if after + 4 in delims and raw[after:after + 4] == b"    ":
             return pos, end
     return None
