@@ -84,9 +84,13 @@ def _ascii_data_end(raw: Raw, start: int, rec7: tuple[int, int, int], eol: bytes
     return start + full * period
 
 
-def payload_start(raw: Raw, n_lines: int, pos: int) -> tuple[int, bytes] | None:
-    """(offset of the payload, record 7) of a 58b whose ``n_lines`` ASCII header lines (record 1's count) start at
-    ``pos``, right after its type line; None when the file ends first."""
+def payload_start(raw: Raw, type_line: bytes, pos: int) -> tuple[int, bytes] | None:
+    """(offset of the payload, record 7) of a 58b whose ASCII header lines (as many as its type line says) start
+    at ``pos``, right after the type line; None when that count is not an integer or the file ends first."""
+    try:
+        n_lines = int(type_line[19:31])
+    except ValueError:
+        return None
     record7 = b""
     for i in range(n_lines):
         line, nxt = _line(raw, pos)
@@ -255,11 +259,7 @@ def _other_end(raw: Raw, start: int, rec7: tuple[int, int, int] | None, eol: byt
 
 def _binary_dataset_end(raw: Raw, type_line: bytes, pos: int, skipped: list[tuple[int, int]]) -> int | None:
     """Start of the closing delimiter line of a 58b whose type line ends at ``pos`` (its payload jumped over)."""
-    try:
-        n_lines = int(type_line[19:31])
-    except ValueError:
-        return None
-    head = payload_start(raw, n_lines, pos)
+    head = payload_start(raw, type_line, pos)
     if head is None:
         return None
     pos, record7 = head

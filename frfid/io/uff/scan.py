@@ -211,10 +211,10 @@ def _binary_payloads(raw: Raw, delims: list[int]) -> tuple[list[int], list[tuple
 def _payload_span(raw: Raw, type_line: bytes, after_type_line: int, delims: set[int]) -> tuple[int, int] | None:
     """(first, end) byte offsets of a 58b payload whose length the header gives and a closing delimiter confirms."""
     try:
-        n_lines, _ = int(type_line[19:31]), int(type_line[31:43] or b"0")
+        int(type_line[31:43] or b"0")  # a garbled byte count: no span (the dataset's own checks say what is wrong)
     except ValueError:
         return None
-    head = payload_start(raw, n_lines, after_type_line)
+    head = payload_start(raw, type_line, after_type_line)
     if head is None:
         return None
     pos, record7 = head
