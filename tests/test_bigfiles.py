@@ -301,6 +301,71 @@ def test_datasets_that_pass_alone_but_not_side_by_side_are_checked_one_by_one(sm
     _assert_same_data(got, read(mixed))
 
 
+def test_runs_of_equally_laid_out_datasets_are_taken_as_the_jump_takes_each(tmp_path: Path,
+                                                                           monkeypatch: pytest.MonkeyPatch) -> None:
+    """The datasets after a short one that repeat its layout are found with numpy (samelayout.follow_run): the
+    same delimiters, header lines and checked spans as one at a time, also where a run breaks and starts again
+    (an ID line with a '-1', one of another length) and where a last data line holds a '-1'."""
+    import mmap
+
+    from frfid.io.uff import jump, samelayout, scan
+
+    path = _random_uff(tmp_path / "many.uff", 301, 300.0, 4, 9)  # 16 datasets with a short last line
+    parts = path.read_bytes().split(b"    -1\n")
+    for number, edit in ((5, "minus-one id"), (9, "short id"), (12, "minus-one last")):
+        lines = parts[2 * number - 1].split(b"\n")
+        if edit == "minus-one id":
+            lines[2] = b"run 3, gain -1 dB".ljust(80)
+        elif edit == "short id":
+            lines[3] = b"NONE"
+        else:
+            lines[-2] = b"-1.00000000000e+00".rjust(20) + lines[-2][20:]
+        parts[2 * number - 1] = b"\n".join(lines)
+    path.write_bytes(b"    -1\n".join(parts))
+    odd = []  # inside a run, a line pyuff or the line rule takes for a delimiter: its last data line, an ID line
+    for number, at, line in ((14, -2, b"    -1"), (7, 2, b"ends like a delimiter".ljust(74) + b"    -1"),
+                             (12, -2, b"NaN".rjust(20)), (4, 3, b"NONE".ljust(40) + b"\n" + b" " * 39)):
+        lines = parts[2 * number - 1].split(b"\n")
+        edited = [*lines[:at], line.ljust(len(lines[at])), *lines[at + 1:]]
+        odd.append(tmp_path / f"odd{number}.uff")
+        odd[-1].write_bytes(b"    -1\n".join([*parts[:2 * number - 1], b"\n".join(edited), *parts[2 * number:]]))
+    taken = []
+    original = samelayout.follow_run
+    monkeypatch.setattr(jump, "follow_run", lambda *a: taken.append(len((r := original(*a))[0])) or r)
+    with path.open("rb") as fh:
+        raw = mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ)
+        found = jump.jump_delimiters(raw, scan._region_search)
+        assert found is not None and len(found[1]) == 16 and len(found[2]) == 16
+        assert found[0] == [p for p in scan._minus_ones(raw) if raw[p - 4:p] == b"    "]
+        monkeypatch.setattr(jump, "follow_run", lambda *a: (np.zeros(0, dtype=np.int64),) * 3)
+        one_by_one = jump.jump_delimiters(raw, scan._region_search)
+        assert one_by_one is not None and one_by_one[1] == found[1]
+        assert {k: v[1] for k, v in one_by_one[2].items()} == {k: v[1] for k, v in found[2].items()}
+        assert all(one_by_one[2][k][0] == found[2][k][0] for k in found[2])
+    assert taken == [6, 0, 7]  # the 58s after the units: 3-8 after 2; 9 (its ID line shorter) alone; 11-17 after 10
+    monkeypatch.setattr(jump, "follow_run", original)
+    jumped = read(path)
+    outcomes = [_outcome(bad, dofs) for bad in odd for dofs in (None, ["1Z+"])]  # whole; the edit left unread
+    assert all(isinstance(x, str) for x in outcomes[:6])
+    _general_search(monkeypatch)
+    _assert_same_data(jumped, read(path))
+    for got, expected in zip(outcomes, [_outcome(bad, dofs) for bad in odd for dofs in (None, ["1Z+"])],
+                             strict=True):
+        if isinstance(expected, str):
+            assert got == expected
+        else:
+            assert not isinstance(got, str)
+            _assert_same_data(got, expected)
+
+
+def _outcome(path: Path, dofs: list[str] | None) -> object:
+    """What reading ``path`` gives: the data, or the error's message."""
+    try:
+        return read(path, dofs=dofs)
+    except InputError as exc:
+        return str(exc)
+
+
 @pytest.mark.parametrize("line", [b"run 3, gain -1 dB", b"ends like a delimiter    -1"])
 def test_a_header_line_holding_minus_one_is_searched_as_before(small_uff: Path, tmp_path: Path,
                                                                monkeypatch: pytest.MonkeyPatch,

@@ -29,6 +29,7 @@ import numpy as np
 from frfid.io.source import Raw, release
 from frfid.io.uff.blockcheck import all_e_form, check_pending, column_range
 from frfid.io.uff.codes import _PYUFF_DELIM
+from frfid.io.uff.samelayout import follow_run
 from frfid.io.uff.values import _LAYOUTS, _NUMBER_BYTES
 
 ENABLED = True
@@ -269,6 +270,44 @@ def _binary_dataset_end(raw: Raw, type_line: bytes, pos: int, skipped: list[tupl
     return end
 
 
+def _take_run(raw: Raw, start: int, nxt: int, delims: list[int], skipped: list[tuple[int, int]],
+              inner: dict[int, list[int]], pending: list[tuple[int, int, int, tuple[int, ...], bytes, int]],
+              headers: dict[int, tuple[list[bytes], int]]) -> int:
+    """Record the datasets after the one at ``start`` that repeat its layout (:func:`frfid.io.uff.samelayout.
+    follow_run`) as :func:`_dataset_end` records each; the offset to go on from.
+
+    A dataset whose header holds no ``-1``, after one whose last line holds none, continues the span passed
+    over before it: the two delimiter lines between them (checked byte for byte by the run) are recorded in
+    ``inner`` under the span's start, not searched."""
+    data_start = headers[start][1]
+    template = pending[-1]
+    ats, clean_ids, clean_last = follow_run(raw, start, nxt, headers[start], template)
+    if not len(ats):
+        return nxt
+    head = data_start - start
+    d_start, full, period, widths, eol, checked_to = template
+    closing = checked_to - start
+    delims += np.column_stack([ats + 4, ats + closing + 4]).ravel().tolist()
+    firsts = np.where(clean_ids, ats + 7, ats + head).tolist()
+    ends = np.where(clean_last, ats + closing, d_start + full * period - start + ats).tolist()
+    joins = clean_ids & np.r_[skipped[-1][1] == start + closing, clean_last[:-1]]
+    if joins.all():  # the usual file: one span from the template's to the run's last closing line
+        skipped[-1] = skipped[-1][0], ends[-1]
+        inner.setdefault(skipped[-1][0], []).extend(np.column_stack([ats - 3, ats + 4]).ravel().tolist())
+    else:
+        between = np.column_stack([ats - 3, ats + 4]).tolist()  # a joined row's predecessor's closing, its opening
+        for i, join in enumerate(joins.tolist()):
+            if join:
+                skipped[-1] = skipped[-1][0], ends[i]
+                inner.setdefault(skipped[-1][0], []).extend(between[i])
+            else:
+                skipped.append((firsts[i], ends[i]))
+    at_list = ats.tolist()
+    pending += [(at + head, full, period, widths, eol, at + closing) for at in at_list]
+    headers.update({at: (raw[at:at + head].split(b"\n")[:13], at + head) for at in at_list})
+    return at_list[-1] + nxt - start
+
+
 _PLAIN = (b"    -1", b"    -1\r", b"    -1" + b" " * 74, b"    -1" + b" " * 74 + b"\r")
 """A delimiter line as written (I6, or I6 blank-filled to 80 characters), without its ``\n``."""
 _TWO = b"    -1\n    -1\n"
@@ -312,16 +351,20 @@ def jump_delimiters(raw: Raw, search: object
     valid: dict[int, tuple[int, int]] = {}
     pending: list[tuple[int, int, int, tuple[int, ...], bytes, int]] = []
     headers: dict[int, tuple[list[bytes], int]] = {}
+    inner: dict[int, list[int]] = {}
     pos = 0
     while True:
         start = _next_delimiter_line(raw, pos)
         if start is None:
             break
+        queued = len(pending)
         end = _dataset_end(raw, start, skipped, valid, pending, headers)
         if end is None:
             return None
         delims += [start + 4, end + 4]
         _, pos = _line(raw, end)
+        if len(pending) > queued:  # a short ASCII dataset 58: those after it may repeat its layout
+            pos = _take_run(raw, start, pos, delims, skipped, inner, pending, headers)
     if not delims or not check_pending(raw, pending, valid):
         return None
     found: list[int] = []
@@ -334,5 +377,6 @@ def jump_delimiters(raw: Raw, search: object
                 return None
             plain = pyuff_rule
         found += plain
+        found += inner.get(a, ())
         lo = b
     return (delims, valid, headers) if found == delims else None
