@@ -246,6 +246,38 @@ def test_frf_check_quiet_on_a_correct_set_up_loud_on_a_missing_connection() -> N
     assert exact.diagnostics["frf_check"]["worst"]["relative_error"] < 1e-8
 
 
+def _beam_on_springs(seed: int, n_springs: int = 12) -> tuple[list, list[str]]:
+    """A free-free bar on ``n_springs`` grounded spring–dampers (2, 4, 6 × 1e5 N/m, 40 N s/m), one at each of the
+    DOFs measured, 800 lines, 1 % noise: many connections, each determined to a few per cent."""
+    from frfid.simulate import add_noise
+
+    s = Structure([steel_bar(n_elements=2 * n_springs)])
+    dofs = [f"{n}Z+" for n in np.linspace(1, 2 * n_springs + 1, n_springs).round().astype(int)]
+    for i, d in enumerate(dofs):
+        s.ground(d, 2e5 * (1 + i % 3), 40.0)
+    f = np.linspace(5.0, 1000.0, 800)
+    rng = np.random.default_rng(seed)
+    return [to_frfdata(f, add_noise(st.receptance(f, dofs), 0.01, rng), dofs) for st in (s, s.without_connections())], \
+        dofs
+
+
+def test_frf_check_allows_for_the_parameters_own_scatter() -> None:
+    """Twelve springs, each known to 1–10 %: the prediction's difference from the measured FRFs between DOFs far
+    apart is the parameters' scatter, not noise. Left out of the expected power, all of 4 correct runs warned
+    (worst 4.3–10× the noise); with it (twice the parameters' standard uncertainty) none does, and one spring
+    left out is still far beyond it."""
+    from frfid.engine import Connection
+
+    for seed in range(3):
+        (conn, free), dofs = _beam_on_springs(seed)
+        good = identify(conn, free)
+        assert good.diagnostics["frf_check"]["passed"], good.diagnostics["frf_check"]["worst"]
+        assert max(e["noise_ratio"] for e in good.diagnostics["frf_check"]["entries"]) < 2.0
+    missing = identify(conn, free, [Connection.ground(d) for i, d in enumerate(dofs) if i != 5])
+    assert missing.diagnostics["frf_check"]["worst"]["noise_ratio"] > 50
+    assert any("do not reproduce the measured connected FRFs" in w for w in missing.warnings)
+
+
 def test_headline_interval_holds_the_estimated_terms() -> None:
     """The report's ci is the headline interval; statistical and the shares sit beside it."""
     from frfid.report import ReportUnits, build_report

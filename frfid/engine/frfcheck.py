@@ -14,9 +14,15 @@ identified ones shows there). Per entry of the upper triangle, over the lines th
   the difference is the measurements' noise (``|r|²/E|r|²`` of circular Gaussian noise is a unit exponential,
   median ``ln 2``). ``E|r|²`` is the noise model's (scaled by the fit's noise scale) of the measured connected
   entry plus that of the free state propagated through the coupling, ``δH_pred = T δH_free Tᵀ`` with
-  ``T = H_pred H_free⁻¹`` (first order; the fitted parameters' own scatter, over hundreds of lines, is left out).
-  The median keeps the few lines near resonances where a smooth error leaves the noise (a window's residual
-  smoothing) from deciding it.
+  ``T = H_pred H_free⁻¹``, plus the fitted parameters' own scatter propagated the same way,
+  ``δH_pred = −H_pred δZc H_pred`` with ``δZc`` from the fit's covariance (:func:`_parameter_power`). The median
+  keeps the few lines near resonances where a smooth error leaves the noise (a window's residual smoothing) from
+  deciding it.
+
+  The parameters' share matters where many connections are each determined to a few per cent: on twelve grounded
+  springs of a beam (1 % noise, the benchmark's pair) it is what separates the entries between DOFs far apart
+  from their noise — left out, a correct set-up was reported as not reproducing 38 of 78 entries (up to 5×
+  the noise).
 
 A warning says when an entry's difference exceeds what the noise explains (``noise_ratio`` above
 :data:`NOISE_RATIO`) *and* matters (``relative_error`` above :data:`RELATIVE_ERROR`): a connection missing or at
@@ -46,6 +52,8 @@ NOISE_RATIO = 4.0
 """An entry's median normalised difference power above this is beyond noise (its rms twice the noise)."""
 RELATIVE_ERROR = 0.01
 """… and its relative error above this matters (1 % of the entry's power)."""
+PARAMETER_FACTOR = 2.0
+"""Standard uncertainties of the fitted parameters allowed for in the expected difference power."""
 PLOT_ENTRIES = 4
 """Driving points kept for the overlay plot."""
 
@@ -97,7 +105,7 @@ def frf_check(f: Fitted) -> tuple[FRFCheck, list[str]]:
         blk = lines[start:start + CHUNK]
         Hc, Hp, Hf, r, var, good = _block(f, blk)
         hc, hp, rr, v = Hc[good][:, iu[0], iu[1]], Hp[good][:, iu[0], iu[1]], r[good][:, iu[0], iu[1]], \
-            var[good][:, iu[0], iu[1]]
+            var[good][:, iu[0], iu[1]] + _parameter_power(f, Hp[good], blk[good], iu)
         sums += [np.sum(np.abs(hc) ** 2, axis=0), np.sum(np.abs(hp) ** 2, axis=0), np.sum(np.abs(rr) ** 2, axis=0),
                  np.sum(hc.conj() * hp, axis=0)]
         ratios.append(np.abs(rr) ** 2 / np.maximum(v, (1e-9 * np.abs(hc)) ** 2))  # floor: round-off (exact data)
@@ -151,6 +159,33 @@ def _block(f: Fitted, lines: np.ndarray) -> tuple[np.ndarray, ...]:
     s2 = f.s_bar**2 if f.s_bar > 0 else 1.0
     var = s2 * (Uc + np.matmul(np.matmul(P, Uf), np.swapaxes(P, 1, 2)))
     return Hc, Hp, Hf, Hc - Hp, var, ~(bad_f | bad_p)
+
+
+def _parameter_power(f: Fitted, Hp: np.ndarray, lines: np.ndarray, iu: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+    """``E|δH_pred|²`` per line and upper-triangle entry from the fitted parameters' covariance, ``(n, U)``.
+
+    ``Zc = Σ_e c_e(ω) P_e`` (``P_e`` connection ``e``'s symmetric pattern over the check DOFs, ``c_e`` its
+    model's dynamic stiffness, linear in the parameters ``x = [θ_re, θ_im]``), so to first order
+    ``δH_pred = −Σ_k δx_k D_k`` with ``D_k = b_k(ω) H_pred P_e H_pred`` (``b_k`` the real basis function of a
+    real-part parameter, ``i`` times the imaginary one's), and ``E|δH|² = Dᵀ C conj(D)`` with ``C`` the fit's
+    covariance of ``x``. A parameter the lines cannot determine (no finite variance) adds nothing here: its
+    estimate is reported as undetermined anyway."""
+    p, mdl, fit = f.problem, f.model, f.fit
+    if Hp.shape[0] == 0:
+        return np.zeros((0, iu[0].size))
+    w = p.omega[lines]
+    tk, tl = p.check.touched[:, 0], p.check.touched[:, 1]
+    # H P_t H for each touched entry t (its pattern: 1 at (tk, tl) and (tl, tk)), upper triangle: (n, T', U)
+    A = Hp[:, iu[0]][:, :, tk] * Hp[:, tl][:, :, iu[1]].transpose(0, 2, 1)
+    off = tk != tl
+    A[:, :, off] += (Hp[:, iu[0]][:, :, tl[off]] * Hp[:, tk[off]][:, :, iu[1]].transpose(0, 2, 1))
+    G = np.einsum("nut,te->neu", A, p.check.B)  # (n, E, U): H P_e H
+    D = np.concatenate([mdl.re_basis(w)[:, :, None, None] * G[:, None],
+                        1j * mdl.im_basis(w)[:, :, None, None] * G[:, None]], axis=1)
+    D = D.reshape(D.shape[0], -1, D.shape[-1])  # (n, K, U), K in the covariance's order (part, basis, connection)
+    C = np.block([[fit.cov_re, fit.cov_x], [fit.cov_x.T, fit.cov_im]])
+    C = np.where(np.isfinite(C), C, 0.0)
+    return PARAMETER_FACTOR**2 * np.maximum(np.einsum("nku,kl,nlu->nu", D, C, D.conj()).real, 0.0)
 
 
 def _state(f: Fitted, state, lines: np.ndarray, key: str) -> tuple[np.ndarray, np.ndarray]:
