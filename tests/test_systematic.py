@@ -278,6 +278,26 @@ def test_frf_check_allows_for_the_parameters_own_scatter() -> None:
     assert any("do not reproduce the measured connected FRFs" in w for w in missing.warnings)
 
 
+def test_frf_check_loud_on_a_wrong_parameter_model() -> None:
+    """A constant spring–damper fitted to a Zener mount whose stiffness rises 2.4× over the band: the fit's
+    residual scale (8× the FRFs' noise) and its parameters' inflated covariance must not hide the misfit. The
+    fractional model's run couples its own law, which describes the mount, and is quiet."""
+    from tests.bands_cases import grounded_mount, zener
+
+    case = grounded_mount(zener(), "zener")
+    conn, free = case.draw(np.random.default_rng(3), 0.01, False)
+    res = identify(conn, free, [case.connection])
+    chk = res.diagnostics["frf_check"]
+    assert not chk["passed"] and chk["worst"]["noise_ratio"] > 8 and chk["worst"]["relative_error"] > 0.3
+    assert any("do not reproduce the measured connected FRFs" in w for w in res.warnings)
+    assert chk["model"] == "kd"  # the default: stiffness and viscous damping
+    fractional = identify(conn, free, [case.connection], model="fractional")  # the law that describes it
+    chk = fractional.diagnostics["frf_check"]
+    assert chk["model"] == "fractional" and chk["passed"] and chk["worst"]["noise_ratio"] < 2
+    assert chk["worst"]["relative_error"] < 0.05
+    assert not any("do not reproduce" in w for w in fractional.warnings)
+
+
 def test_headline_interval_holds_the_estimated_terms() -> None:
     """The report's ci is the headline interval; statistical and the shares sit beside it."""
     from frfid.report import ReportUnits, build_report

@@ -156,6 +156,9 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
                     ignored_dofs=dict(problem.ignored), diagnosis=diagnosis, frf_check=frf)
     if opts.model == FRACTIONAL:
         result = fit_fractional(result, run.confidence)
+        frf, law_warnings = frf_check(f, result.law)  # the law reported, not the constant fit it started from
+        result.warnings = [w for w in result.warnings if w not in frf_warnings] + law_warnings
+        result.diagnostics["frf_check"], result.frf_check = frf.diagnostics(), frf
         if result.diagnostics["fractional"]["misfit"]:  # the band values stand in for it (stiffness table)
             result.notices.append("the fractional model does not describe the data: the per-band values are "
                                   "reported beside it, and a stiffness table is made from them")

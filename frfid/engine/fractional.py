@@ -31,6 +31,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from frfid.engine.fit import LineStats, ar1_inflation, lag1, per_line_estimates, residual_chi2
+from frfid.engine.law import Law
 from frfid.engine.options import FRACTIONAL
 from frfid.engine.quantiles import t_ppf
 from frfid.engine.result import ConnectionResult, Estimate
@@ -175,8 +176,10 @@ def fit_fractional(result: Result, confidence: float) -> Result:
                            "covariance": {name: cov[4 * e:4 * e + 4, 4 * e:4 * e + 4].tolist()
                                           for e, name in enumerate(data.names)},
                            "correlation": _corr(cov).tolist()}}
+    law = Law("fractional", lambda w: _model(w, x, E), lambda w: _jacobian(w, x, E), cov,
+              math.sqrt(0.5 * (s2re + s2im)) if math.isfinite(s2re + s2im) else 0.0)
     return replace(result, connections=conns, model="fractional", warnings=warnings, diagnostics=diag,
-                   n_eff=float(n_eff))
+                   n_eff=float(n_eff), law=law)
 
 
 @dataclass

@@ -12,8 +12,9 @@ identified ones shows there). Per entry of the upper triangle, over the lines th
 - ``frac``: the frequency-response assurance criterion ``|Σ H_conn* H_pred|² / (Σ |H_conn|² Σ |H_pred|²)``;
 - ``noise_ratio``: the median over lines of ``|H_conn − H_pred|² / E|…|²`` divided by ``ln 2`` — about 1 when
   the difference is the measurements' noise (``|r|²/E|r|²`` of circular Gaussian noise is a unit exponential,
-  median ``ln 2``). ``E|r|²`` is the noise model's (scaled by the fit's noise scale) of the measured connected
-  entry plus that of the free state propagated through the coupling, ``δH_pred = T δH_free Tᵀ`` with
+  median ``ln 2``). ``E|r|²`` is the noise model's (scaled to the noise seen in the FRFs themselves,
+  ``s_frf``, else the fit's noise scale: the fit's own scale grows with a misfit and would hide it) of the
+  measured connected entry plus that of the free state propagated through the coupling, ``δH_pred = T δH_free Tᵀ`` with
   ``T = H_pred H_free⁻¹``, plus the fitted parameters' own scatter propagated the same way,
   ``δH_pred = −H_pred δZc H_pred`` with ``δZc`` from the fit's covariance (:func:`_parameter_power`). The median
   keeps the few lines near resonances where a smooth error leaves the noise (a window's residual smoothing) from
@@ -22,7 +23,9 @@ identified ones shows there). Per entry of the upper triangle, over the lines th
   The parameters' share matters where many connections are each determined to a few per cent: on twelve grounded
   springs of a beam (1 % noise, the benchmark's pair) it is what separates the entries between DOFs far apart
   from their noise — left out, a correct set-up was reported as not reproducing 38 of 78 entries (up to 5×
-  the noise).
+  the noise). The covariance is taken at the FRFs' own noise too (:func:`_noise_share`): a viscous model
+  fitted to a Zener mount (residuals 8× the noise) inflates its parameters' covariance ~100-fold, and allowed
+  for in full it hid the 50 % misfit (worst entry 1.5× the noise; 20× at the FRFs' noise).
 
 A warning says when an entry's difference exceeds what the noise explains (``noise_ratio`` above
 :data:`NOISE_RATIO`) *and* matters (``relative_error`` above :data:`RELATIVE_ERROR`): a connection missing or at
@@ -39,6 +42,7 @@ from typing import Any
 import numpy as np
 
 from frfid.engine.fit import model_c
+from frfid.engine.law import Law
 from frfid.engine.noise import carried_variances, entry_variances, repeat_variances, symmetrisation_factor
 from frfid.engine.noisefloor import entry_variances_floor, sensor_power
 from frfid.engine.stiffness import invert
@@ -54,6 +58,8 @@ RELATIVE_ERROR = 0.01
 """… and its relative error above this matters (1 % of the entry's power)."""
 PARAMETER_FACTOR = 2.0
 """Standard uncertainties of the fitted parameters allowed for in the expected difference power."""
+PARAMETER_CHUNK = 32
+"""Lines per block of the parameters' share (:func:`_parameter_power`)."""
 PLOT_ENTRIES = 4
 """Driving points kept for the overlay plot."""
 
@@ -68,6 +74,8 @@ class FRFCheck:
     measured: dict[str, np.ndarray] = field(default_factory=dict)
     predicted: dict[str, np.ndarray] = field(default_factory=dict)
     free: dict[str, np.ndarray] = field(default_factory=dict)
+    model: str = ""
+    """The parameter model whose connections were coupled."""
 
     @property
     def worst(self) -> dict[str, Any] | None:
@@ -80,13 +88,31 @@ class FRFCheck:
 
     def diagnostics(self) -> dict[str, Any]:
         """``diagnostics.frf_check``."""
-        return {"dofs": self.dofs, "lines": int(self.frequency.size), "passed": not self.failed,
+        return {"dofs": self.dofs, "model": self.model, "lines": int(self.frequency.size), "passed": not self.failed,
                 "limits": {"noise_ratio": NOISE_RATIO, "relative_error": RELATIVE_ERROR},
                 "worst": self.worst, "entries": self.entries}
 
 
-def frf_check(f: Fitted) -> tuple[FRFCheck, list[str]]:
-    """The check (see the module notes) and its warning, if any."""
+def whole_band_law(f: Fitted) -> Law:
+    """The whole-band fit's law, linear in its parameters ``[θ_re, θ_im]`` (their covariance's order: part,
+    basis function, connection)."""
+    mdl, fit = f.model, f.fit
+    E = fit.theta_re.shape[1]
+
+    def jacobian(w: np.ndarray) -> np.ndarray:
+        beta = np.concatenate([mdl.re_basis(w), 1j * mdl.im_basis(w)], axis=1)  # (n, A)
+        J = np.zeros((w.size, E, beta.shape[1], E), complex)
+        J[:, np.arange(E), :, np.arange(E)] = beta  # connection e's value depends on its own parameters only
+        return J.reshape(w.size, E, -1)
+
+    return Law(mdl.name, lambda w: model_c(mdl.re_basis(w), mdl.im_basis(w), fit.theta_re, fit.theta_im),
+               jacobian, np.block([[fit.cov_re, fit.cov_x], [fit.cov_x.T, fit.cov_im]]), f.s_bar)
+
+
+def frf_check(f: Fitted, law: Law | None = None) -> tuple[FRFCheck, list[str]]:
+    """The check (see the module notes) and its warning, if any; ``law``: the connections coupled (the
+    whole-band fit's when None)."""
+    law = law or whole_band_law(f)
     p = f.problem
     dofs = p.check_dofs
     rows = np.nonzero(f.used[f.ok])[0]
@@ -103,9 +129,9 @@ def frf_check(f: Fitted) -> tuple[FRFCheck, list[str]]:
     plot = {d.name: ([], [], []) for d in p.dofs[:PLOT_ENTRIES]}
     for start in range(0, lines.size, CHUNK):  # a few blocks of lines: the arrays stay small beside the states
         blk = lines[start:start + CHUNK]
-        Hc, Hp, Hf, r, var, good = _block(f, blk)
+        Hc, Hp, Hf, r, var, good = _block(f, blk, law)
         hc, hp, rr, v = Hc[good][:, iu[0], iu[1]], Hp[good][:, iu[0], iu[1]], r[good][:, iu[0], iu[1]], \
-            var[good][:, iu[0], iu[1]] + _parameter_power(f, Hp[good], blk[good], iu)
+            var[good][:, iu[0], iu[1]] + _parameter_power(f, law, Hp[good], blk[good], iu)
         sums += [np.sum(np.abs(hc) ** 2, axis=0), np.sum(np.abs(hp) ** 2, axis=0), np.sum(np.abs(rr) ** 2, axis=0),
                  np.sum(hc.conj() * hp, axis=0)]
         ratios.append(np.abs(rr) ** 2 / np.maximum(v, (1e-9 * np.abs(hc)) ** 2))  # floor: round-off (exact data)
@@ -114,7 +140,7 @@ def frf_check(f: Fitted) -> tuple[FRFCheck, list[str]]:
             a = names.index(d)
             meas.append(Hc[good, a, a]), pred.append(Hp[good, a, a]), free.append(Hf[good, a, a])
     ratio = np.concatenate(ratios)
-    out = FRFCheck(names, [], p.frequency[np.concatenate(kept)])
+    out = FRFCheck(names, [], p.frequency[np.concatenate(kept)], model=law.name)
     for e, (i, j) in enumerate(zip(*iu, strict=True)):
         pc, pp, r2, cross = float(sums[0, e].real), float(sums[1, e].real), float(sums[2, e].real), sums[3, e]
         if pc == 0 or pp == 0:  # an entry exactly 0 (between separately measured substructures)
@@ -138,15 +164,13 @@ def frf_check(f: Fitted) -> tuple[FRFCheck, list[str]]:
     return out, warnings
 
 
-def _block(f: Fitted, lines: np.ndarray) -> tuple[np.ndarray, ...]:
+def _block(f: Fitted, lines: np.ndarray, law: Law) -> tuple[np.ndarray, ...]:
     """On some aligned lines: the measured connected, predicted and free matrices over the check DOFs, the
     difference, its expected power under the noise model and the lines where both inverses exist."""
     p = f.problem
     Hc, Uc = _state(f, p.conn, lines, "connected")
     Hf, Uf = _state(f, p.fr, lines, "free")
-    w = p.omega[lines]
-    mdl, fit = f.model, f.fit
-    c = model_c(mdl.re_basis(w), mdl.im_basis(w), fit.theta_re, fit.theta_im)  # (n, E)
+    c = law.c(p.omega[lines])  # (n, E)
     m = Hc.shape[1]
     Zt = c.real @ p.check.B.T + 1j * (c.imag @ p.check.B.T)  # (n, T')
     Z = np.zeros((lines.size, m, m), complex)
@@ -156,36 +180,47 @@ def _block(f: Fitted, lines: np.ndarray) -> tuple[np.ndarray, ...]:
     Zf, bad_f, _ = invert(Hf)
     Hp, bad_p, _ = invert(Zf + Z)
     P = np.abs(np.matmul(Hp, Zf)) ** 2  # |T|², T = H_pred H_free⁻¹
-    s2 = f.s_bar**2 if f.s_bar > 0 else 1.0
+    s = f.s_frf if f.s_frf > 0 else f.s_bar
+    s2 = s**2 if s > 0 else 1.0
     var = s2 * (Uc + np.matmul(np.matmul(P, Uf), np.swapaxes(P, 1, 2)))
     return Hc, Hp, Hf, Hc - Hp, var, ~(bad_f | bad_p)
 
 
-def _parameter_power(f: Fitted, Hp: np.ndarray, lines: np.ndarray, iu: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
-    """``E|δH_pred|²`` per line and upper-triangle entry from the fitted parameters' covariance, ``(n, U)``.
+def _parameter_power(f: Fitted, law: Law, Hp: np.ndarray, lines: np.ndarray,
+                     iu: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+    """``E|δH_pred|²`` per line and upper-triangle entry from the law's parameter covariance, ``(n, U)``.
 
     ``Zc = Σ_e c_e(ω) P_e`` (``P_e`` connection ``e``'s symmetric pattern over the check DOFs, ``c_e`` its
-    model's dynamic stiffness, linear in the parameters ``x = [θ_re, θ_im]``), so to first order
-    ``δH_pred = −Σ_k δx_k D_k`` with ``D_k = b_k(ω) H_pred P_e H_pred`` (``b_k`` the real basis function of a
-    real-part parameter, ``i`` times the imaginary one's), and ``E|δH|² = Dᵀ C conj(D)`` with ``C`` the fit's
-    covariance of ``x``. A parameter the lines cannot determine (no finite variance) adds nothing here: its
-    estimate is reported as undetermined anyway."""
-    p, mdl, fit = f.problem, f.model, f.fit
+    dynamic stiffness), so to first order ``δH_pred = −Σ_e δc_e H_pred P_e H_pred`` with ``δc = J δx`` (the law's
+    Jacobian) and ``E|δH|² = Σ_ef G_e S_ef conj(G_f)``, ``G_e = H_pred P_e H_pred``, ``S = J C Jᴴ``. A parameter
+    the lines cannot determine (no finite variance) adds nothing here: its estimate is reported as undetermined
+    anyway."""
+    if Hp.shape[0] > PARAMETER_CHUNK:  # its (lines, connections, entries) arrays a few at a time
+        return np.concatenate([_parameter_power(f, law, Hp[k:k + PARAMETER_CHUNK], lines[k:k + PARAMETER_CHUNK],
+                                                iu) for k in range(0, Hp.shape[0], PARAMETER_CHUNK)])
+    p = f.problem
     if Hp.shape[0] == 0:
         return np.zeros((0, iu[0].size))
-    w = p.omega[lines]
     tk, tl = p.check.touched[:, 0], p.check.touched[:, 1]
-    # H P_t H for each touched entry t (its pattern: 1 at (tk, tl) and (tl, tk)), upper triangle: (n, T', U)
+    # H P_t H for each touched entry t (its pattern: 1 at (tk, tl) and (tl, tk)), upper triangle: (n, U, T')
     A = Hp[:, iu[0]][:, :, tk] * Hp[:, tl][:, :, iu[1]].transpose(0, 2, 1)
     off = tk != tl
     A[:, :, off] += (Hp[:, iu[0]][:, :, tl[off]] * Hp[:, tk[off]][:, :, iu[1]].transpose(0, 2, 1))
     G = np.einsum("nut,te->neu", A, p.check.B)  # (n, E, U): H P_e H
-    D = np.concatenate([mdl.re_basis(w)[:, :, None, None] * G[:, None],
-                        1j * mdl.im_basis(w)[:, :, None, None] * G[:, None]], axis=1)
-    D = D.reshape(D.shape[0], -1, D.shape[-1])  # (n, K, U), K in the covariance's order (part, basis, connection)
-    C = np.block([[fit.cov_re, fit.cov_x], [fit.cov_x.T, fit.cov_im]])
-    C = np.where(np.isfinite(C), C, 0.0)
-    return PARAMETER_FACTOR**2 * np.maximum(np.einsum("nku,kl,nlu->nu", D, C, D.conj()).real, 0.0)
+    del A
+    J = law.jacobian(p.omega[lines])  # (n, E, K)
+    C = np.where(np.isfinite(law.cov), law.cov, 0.0) * _noise_share(f, law)
+    S = np.matmul(np.matmul(J, C), np.swapaxes(J.conj(), 1, 2))  # (n, E, E): covariance of δc(ω), complex
+    return PARAMETER_FACTOR**2 * np.maximum(np.sum(G * np.matmul(S, G.conj()), axis=1).real, 0.0)
+
+
+def _noise_share(f: Fitted, law: Law) -> float:
+    """The share of the law's parameter covariance the FRFs' own noise explains: ``(s_frf / s)²`` when the fit's
+    residual scale ``s`` exceeds the noise seen in the FRFs (a misfit's share is what the check looks for:
+    allowed for, a wrong model would widen its own allowance), else 1."""
+    if f.s_frf > 0 and law.scale > f.s_frf:
+        return (f.s_frf / law.scale) ** 2
+    return 1.0
 
 
 def _state(f: Fitted, state, lines: np.ndarray, key: str) -> tuple[np.ndarray, np.ndarray]:

@@ -320,6 +320,9 @@ class Result:
     frf_check: Any = None
     """The FRF-level check (:class:`frfid.engine.frfcheck.FRFCheck`, with the driving points' FRFs for the overlay
     plot); its numbers are in ``diagnostics["frf_check"]``."""
+    law: Any = None
+    """The connections' law when it is not the whole-band fit's (:class:`frfid.engine.law.Law`: the fractional
+    model's), the one the FRF-level check couples."""
 
     def __getitem__(self, name: str) -> ConnectionResult:
         """The result of the connection named ``name`` (e.g. ``"11Z+"`` or ``"21Z+:101Z+"``)."""
