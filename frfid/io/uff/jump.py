@@ -272,7 +272,7 @@ def _binary_dataset_end(raw: Raw, type_line: bytes, pos: int, skipped: list[tupl
 
 def _take_run(raw: Raw, start: int, nxt: int, delims: list[int], skipped: list[tuple[int, int]],
               inner: dict[int, list[int]], pending: list[tuple[int, int, int, tuple[int, ...], bytes, int]],
-              headers: dict[int, tuple[list[bytes], int]]) -> int:
+              headers: dict[int, tuple[list[bytes], int]], after: dict[int, int]) -> int:
     """Record the datasets after the one at ``start`` that repeat its layout (:func:`frfid.io.uff.samelayout.
     follow_run`) as :func:`_dataset_end` records each; the offset to go on from.
 
@@ -305,6 +305,7 @@ def _take_run(raw: Raw, start: int, nxt: int, delims: list[int], skipped: list[t
     at_list = ats.tolist()
     pending += [(at + head, full, period, widths, eol, at + closing) for at in at_list]
     headers.update({at: (raw[at:at + head].split(b"\n")[:13], at + head) for at in at_list})
+    after.update({at + closing + 4: at + closing + 7 for at in at_list})
     return at_list[-1] + nxt - start
 
 
@@ -334,11 +335,13 @@ def _plain_delimiters(raw: Raw, lo: int, hi: int) -> list[int] | None:
     return out
 
 
-def jump_delimiters(raw: Raw, search: object
-                    ) -> tuple[list[int], dict[int, tuple[int, int]], dict[int, tuple[list[bytes], int]]] | None:
+def jump_delimiters(raw: Raw, search: object) -> tuple[list[int], dict[int, tuple[int, int]],
+                                                      dict[int, tuple[list[bytes], int]], dict[int, int]] | None:
     """The delimiters of :func:`frfid.io.uff.scan._delimiters` (offsets of their ``-1``), found by jumping, the
     data blocks checked on the way (data start → checked span) and the header lines of the ASCII datasets 58
-    (opening delimiter line's offset → its 13 lines and the offset of the line after them); None when any check fails.
+    (opening delimiter line's offset → its 13 lines and the offset of the line after them) and where the line after
+    each closing delimiter starts (its ``-1``'s offset → that line's; the scan need not look at those pages again);
+    None when any check fails.
 
     ``search(raw, lo, hi)`` is the general search on ``raw[lo:hi]``: (pyuff-rule delimiters, non-standard ``-1``
     lines), absolute offsets.
@@ -352,6 +355,7 @@ def jump_delimiters(raw: Raw, search: object
     pending: list[tuple[int, int, int, tuple[int, ...], bytes, int]] = []
     headers: dict[int, tuple[list[bytes], int]] = {}
     inner: dict[int, list[int]] = {}
+    after: dict[int, int] = {}
     pos = 0
     while True:
         start = _next_delimiter_line(raw, pos)
@@ -363,8 +367,9 @@ def jump_delimiters(raw: Raw, search: object
             return None
         delims += [start + 4, end + 4]
         _, pos = _line(raw, end)
+        after[end + 4] = pos
         if len(pending) > queued:  # a short ASCII dataset 58: those after it may repeat its layout
-            pos = _take_run(raw, start, pos, delims, skipped, inner, pending, headers)
+            pos = _take_run(raw, start, pos, delims, skipped, inner, pending, headers, after)
     if not delims or not check_pending(raw, pending, valid):
         return None
     found: list[int] = []
@@ -379,4 +384,4 @@ def jump_delimiters(raw: Raw, search: object
         found += plain
         found += inner.get(a, ())
         lo = b
-    return (delims, valid, headers) if found == delims else None
+    return (delims, valid, headers, after) if found == delims else None

@@ -102,7 +102,7 @@ def _delimiters(raw: Raw, path: str) -> list[int]:
     """
     fast = jump_delimiters(raw, _region_search)
     if fast is not None:
-        _CHECKED[id(raw)] = fast[1], fast[2]
+        _CHECKED[id(raw)] = fast[1], fast[2], fast[3]
         return fast[0]
     _CHECKED.pop(id(raw), None)
     candidates = _minus_ones(raw)
@@ -132,7 +132,7 @@ def _delimiters(raw: Raw, path: str) -> list[int]:
 _MINUS_ONE = re.compile(rb"-1(?=[ \t\r\n]|\Z)")
 """What :func:`_minus_ones` finds, for short pieces."""
 
-_CHECKED: dict[int, tuple[dict[int, tuple[int, int]], dict[int, tuple[list[bytes], int]]]] = {}
+_CHECKED: dict[int, tuple[dict[int, tuple[int, int]], dict[int, tuple[list[bytes], int]], dict[int, int]]] = {}
 """Per file being scanned (``id`` of its bytes), the data blocks the jump checked and the header lines it split
 (:func:`_delimiters` to :func:`_scan`)."""
 
@@ -253,13 +253,13 @@ def _scan(raw: Raw, path: str) -> list[_Block]:
         If there is no delimiter, an odd number of them (truncated), or text outside the datasets.
     """
     delims = _delimiters(raw, path)
-    checked, headers = _CHECKED.pop(id(raw), ({}, {}))
+    checked, headers, next_line = _CHECKED.pop(id(raw), ({}, {}, {}))
     if not delims:
         raise InputError("not a universal file: no '-1' delimiter line found", path)
     blocks: list[_Block] = []
     previous_end = 0
     for k in range(0, len(delims), 2):
-        start = raw.rfind(b"\n", 0, delims[k]) + 1
+        start = delims[k] - 4 if delims[k] - 4 in headers else raw.rfind(b"\n", 0, delims[k]) + 1
         gap = raw[previous_end:start]
         if gap.strip():
             line = _line_number(raw, previous_end + len(gap) - len(gap.lstrip()))
@@ -281,8 +281,10 @@ def _scan(raw: Raw, path: str) -> list[_Block]:
         span = checked.get(blocks[-1].data_start)
         if span is not None and not blocks[-1].binary:
             blocks[-1].checked_end = span[1]
-        previous_end = raw.find(b"\n", end)
-        previous_end = len(raw) if previous_end < 0 else previous_end + 1
+        previous_end = next_line.get(end, -1)  # the jump found it (a page this pass need not touch again)
+        if previous_end < 0:
+            previous_end = raw.find(b"\n", end)
+            previous_end = len(raw) if previous_end < 0 else previous_end + 1
     if raw[previous_end:].strip():
         line = _line_number(raw, previous_end)
         raise InputError(f"line {line}: text after the closing '-1' of the last dataset ({len(blocks)}); the file "
