@@ -38,6 +38,8 @@ def looks_whole(scan: UFFScan, rec: _Record) -> bool:
     """True when an unused ASCII dataset's data lines have the standard layout's count and only number bytes."""
     block = scan.blocks[rec.number - 1]
     raw = scan.raw
+    if block.checked_end == block.end - 4 >= 0:  # the scan checked every data line, up to the closing line's start
+        return True  # (the jump's datasets: a page this pass need not touch again)
     closing = raw.rfind(b"\n", 0, block.end) + 1
     want = _expected_lines((rec.ord_type, rec.spacing, rec.num_pts))
     if want is None:
