@@ -245,6 +245,8 @@ def systematic_lines(report: dict[str, Any]) -> list[str]:
 def frf_check_line(report: dict[str, Any]) -> str | None:
     """The FRF-level check in one line (:mod:`frfid.engine.frfcheck`), or None when it did not run."""
     check = (report.get("diagnostics") or {}).get("frf_check") or {}
+    if check.get("skipped"):
+        return f"FRF check: not run — {check['skipped']}"
     worst = check.get("worst")
     if not worst:
         return None

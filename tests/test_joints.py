@@ -291,6 +291,10 @@ def test_in_situ_exact(matrix: str) -> None:
     r = identify_in_situ(conn, JOINT.connections(("Z", "RY"), matrix), side_a=case.side_a, side_b=case.side_b)
     check_truth(r, case, 1e-6)
     assert r.diagnostics["in_situ"]["away_from_joint"]["rms_ratio"] < 1e-8
+    # no free state to couple: the FRF-level check says it did not run (it once coupled the assembled state
+    # with the joint and called an exact result 500× the noise)
+    assert r.diagnostics["frf_check"]["skipped"].startswith("in-situ")
+    assert not r.diagnostics["frf_check"]["entries"] and not any("do not reproduce" in w for w in r.warnings)
 
 
 def test_in_situ_cli_full(tmp_path: Path) -> None:

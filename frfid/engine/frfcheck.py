@@ -58,6 +58,9 @@ RELATIVE_ERROR = 0.01
 """… and its relative error above this matters (1 % of the entry's power)."""
 PARAMETER_FACTOR = 2.0
 """Standard uncertainties of the fitted parameters allowed for in the expected difference power."""
+IN_SITU = ("in-situ identification: no free state was measured, so there is none to couple the joints to; the "
+           "check of the in-situ condition (the A–B entries no joint reaches) stands for it")
+"""``diagnostics.frf_check.skipped`` of an in-situ run."""
 PARAMETER_CHUNK = 32
 """Lines per block of the parameters' share (:func:`_parameter_power`)."""
 PLOT_ENTRIES = 4
@@ -76,6 +79,8 @@ class FRFCheck:
     free: dict[str, np.ndarray] = field(default_factory=dict)
     model: str = ""
     """The parameter model whose connections were coupled."""
+    skipped: str = ""
+    """Why the check did not run (empty: it ran)."""
 
     @property
     def worst(self) -> dict[str, Any] | None:
@@ -90,7 +95,7 @@ class FRFCheck:
         """``diagnostics.frf_check``."""
         return {"dofs": self.dofs, "model": self.model, "lines": int(self.frequency.size), "passed": not self.failed,
                 "limits": {"noise_ratio": NOISE_RATIO, "relative_error": RELATIVE_ERROR},
-                "worst": self.worst, "entries": self.entries}
+                "worst": self.worst, "entries": self.entries, **({"skipped": self.skipped} if self.skipped else {})}
 
 
 def whole_band_law(f: Fitted) -> Law:
@@ -114,6 +119,8 @@ def frf_check(f: Fitted, law: Law | None = None) -> tuple[FRFCheck, list[str]]:
     whole-band fit's when None)."""
     law = law or whole_band_law(f)
     p = f.problem
+    if not p.identity.two_states:  # in situ: the "free" state is the assembled one; there is nothing to couple
+        return FRFCheck([d.name for d in p.check_dofs], [], model=law.name, skipped=IN_SITU), []
     dofs = p.check_dofs
     rows = np.nonzero(f.used[f.ok])[0]
     if rows.size > MAX_LINES:
