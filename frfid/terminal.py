@@ -288,9 +288,11 @@ def _print_vertical(report: dict[str, Any], title: str, names: list[str],
 
 
 BAND_ANSWERED = ("depends on frequency; see --bands", "the fit's residuals are", "adjacent lines' residuals are "
-                 "strongly correlated", "systematic misfit", "the model does not describe the data")
+                 "strongly correlated", "systematic misfit", "the model does not describe the data",
+                 "the identified connections do not reproduce the measured connected FRFs")
 """Markers of the constant model's trend and misfit messages that per-band estimates answer (folded into one line
-when the report has them)."""
+when the report has them). The FRF-level check couples the constant model too (the band values are not a law of
+frequency); a connection missing beside the others is still said by the untouched entries' check, never folded."""
 
 
 def messages(report: dict[str, Any]) -> list[tuple[str, str]]:

@@ -151,3 +151,20 @@ def test_batch_prints_each_distinct_warning_once(mounts_files: dict[str, Path], 
     assert err.count("warning: manifest line 1: DIAGNOSIS: the connected and free states look swapped") == 1
     assert "warning: manifest line 2" not in err  # the same warnings again: not repeated
     assert err.count("check failed: manifest line 2: ") == err.count("check failed: manifest line 1: ") == 1
+
+
+def test_band_runs_fold_the_constant_models_frf_check_with_its_other_misfit_messages() -> None:
+    """Third-octave bands on two mounts whose stiffness rises with frequency (the golden report of
+    ``sample_data/mount_*.uff --bands third-octave``): the FRF-level check couples the constant model, which
+    does not reproduce the FRFs; the bands answer that, so it is folded with the constant model's other misfit
+    messages on the terminal, and kept in the report."""
+    import json
+    from pathlib import Path
+
+    from frfid.terminal import messages
+
+    report = json.loads((Path(__file__).parent / "data" / "golden" / "mount_bands.json").read_text())
+    assert any("do not reproduce the measured connected FRFs" in w for w in report["warnings"])
+    shown = [text for _, text in messages(report)]
+    assert not any("do not reproduce" in t for t in shown)
+    assert any(t.startswith("the whole-band (constant) model does not describe every connection") for t in shown)
