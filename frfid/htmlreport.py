@@ -200,7 +200,8 @@ def _results(report: dict[str, Any]) -> str:
     out.append(f"<p>Lines used: {lines['used']} of {lines['total']}; excluded: {escape(excluded)}.</p>")
     from frfid.terminal import frf_check_line, systematic_lines
 
-    for text in [*systematic_lines(report), *filter(None, [frf_check_line(report)])]:
+    for text in [*systematic_lines(report),
+                 *filter(None, [frf_check_line(report), frf_check_line(report, "frf_check_bands")])]:
         out.append(f"<p>{escape(text)}</p>")
     own = {(c["name"], p): " | ".join(warnings_for(c, p)) for c in conns for p in c if isinstance(c[p], dict)}
     full = [[r[1], r[4], r[5], r[6], r[7], r[8], r[9], r[13], own.get((r[1], r[4]), "")]

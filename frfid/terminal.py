@@ -204,8 +204,7 @@ def _excluded_text(lines: dict[str, Any]) -> str:
 def _messages(report: dict[str, Any]) -> list[tuple[str, str]]:
     """Totals, bootstrap lines, warnings, notices and check verdicts as (text, rich style), in printed order."""
     out = [(t, "dim") for t in systematic_lines(report)]
-    check = frf_check_line(report)
-    if check:
+    for check in filter(None, (frf_check_line(report), frf_check_line(report, "frf_check_bands"))):
         out.append((check, "dim"))
     out += [(t, "dim") for t in total_lines(report)]
     out += [(t, "dim") for t in bootstrap_lines(report)]
@@ -242,16 +241,18 @@ def systematic_lines(report: dict[str, Any]) -> list[str]:
     return out
 
 
-def frf_check_line(report: dict[str, Any]) -> str | None:
-    """The FRF-level check in one line (:mod:`frfid.engine.frfcheck`), or None when it did not run."""
-    check = (report.get("diagnostics") or {}).get("frf_check") or {}
+def frf_check_line(report: dict[str, Any], key: str = "frf_check") -> str | None:
+    """The FRF-level check in one line (:mod:`frfid.engine.frfcheck`; ``key``: ``frf_check_bands`` for the
+    per-band values'), or None when it did not run."""
+    check = (report.get("diagnostics") or {}).get(key) or {}
     if check.get("skipped"):
         return f"FRF check: not run — {check['skipped']}"
     worst = check.get("worst")
     if not worst:
         return None
     verdict = "within the noise" if check.get("passed") else "NOT within the noise"
-    return (f"FRF check: free state + identified connections reproduce the measured connected FRFs {verdict} "
+    what = "the per-band values" if key == "frf_check_bands" else "identified connections"
+    return (f"FRF check: free state + {what} reproduce the measured connected FRFs {verdict} "
             f"(worst {worst['response']}/{worst['reference']}: {100 * worst['relative_error']:.2g} % error, "
             f"FRAC {worst['frac']:.4f}, {worst['noise_ratio']:.2g}× the noise)")
 

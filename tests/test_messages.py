@@ -168,3 +168,30 @@ def test_band_runs_fold_the_constant_models_frf_check_with_its_other_misfit_mess
     shown = [text for _, text in messages(report)]
     assert not any("do not reproduce" in t for t in shown)
     assert any(t.startswith("the whole-band (constant) model does not describe every connection") for t in shown)
+
+
+def test_band_runs_check_their_band_values_against_the_measured_frfs(tmp_path) -> None:
+    """The same band run couples its band values too (``diagnostics.frf_check_bands``, joined between band
+    centres): they reproduce the FRFs the constant model does not; with one of the two mounts left out the band
+    values cannot, and that warning is shown, not folded."""
+    import json
+    from pathlib import Path
+
+    from frfid.terminal import messages
+    from tests.test_cli import run
+
+    report = json.loads((Path(__file__).parent / "data" / "golden" / "mount_bands.json").read_text())
+    d = report["diagnostics"]
+    assert not d["frf_check"]["passed"] and d["frf_check"]["worst"]["relative_error"] > 0.2
+    assert d["frf_check_bands"]["passed"] and d["frf_check_bands"]["model"] == "bands"
+    assert d["frf_check_bands"]["worst"]["noise_ratio"] < 2 and d["frf_check_bands"]["worst"]["relative_error"] < 0.1
+    out = tmp_path / "r.json"
+    sample = Path(__file__).parents[1] / "sample_data"
+    code, _, err = run("identify", sample / "mount_conn.uff", sample / "mount_free.uff", "--bands", "third-octave",
+                       "--ground", "3Z+", "-o", out)
+    assert code == 0, err  # warnings, no failed expectation
+    missing = json.loads(out.read_text())
+    assert not missing["diagnostics"]["frf_check_bands"]["passed"]
+    assert missing["diagnostics"]["frf_check_bands"]["worst"]["noise_ratio"] > 8
+    shown = [text for _, text in messages(missing)]
+    assert any(t.startswith("bands: the per-band values (joined between band centres) do not reproduce") for t in shown)

@@ -56,6 +56,7 @@ from frfid.engine.frfcheck import frf_check
 from frfid.engine.h1bias import estimate_h1_bias, h1_terms, unknown_bias_warnings
 from frfid.engine.identity import STANDARD, Identity
 from frfid.engine.judge import judge
+from frfid.engine.law import band_law
 from frfid.engine.leakage import plan_leakage, screen_leakage
 from frfid.engine.leakfit import bias_dominated, exponential_map, leakage_terms
 from frfid.engine.lines import weigh
@@ -145,6 +146,11 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
     warnings += frf_warnings
     warnings += trend_stage(f, diag)
     band_set, band_warnings = estimate_bands(f, run.band_spec(), leak.correlation_lags)
+    band_frf = band_law(band_set, [c.name for c in problem.connections]) if band_set and opts.bands else None
+    if band_frf is not None:  # what the user reads of a frequency-dependent connection: its band values
+        frf_b, frf_b_warnings = frf_check(f, band_frf, "bands: the per-band values (joined between band centres)")
+        diag["frf_check_bands"] = frf_b.diagnostics()
+        band_warnings += frf_b_warnings
     result = Result(connections=results, per_line=per_line(f),
                     lines={"total": f.reason.size, "used": f.n_used,
                            "excluded": {r: int((f.reason == r).sum()) for r in REASONS}},

@@ -114,9 +114,10 @@ def whole_band_law(f: Fitted) -> Law:
                jacobian, np.block([[fit.cov_re, fit.cov_x], [fit.cov_x.T, fit.cov_im]]), f.s_bar)
 
 
-def frf_check(f: Fitted, law: Law | None = None) -> tuple[FRFCheck, list[str]]:
+def frf_check(f: Fitted, law: Law | None = None,
+              subject: str = "the identified connections") -> tuple[FRFCheck, list[str]]:
     """The check (see the module notes) and its warning, if any; ``law``: the connections coupled (the
-    whole-band fit's when None)."""
+    whole-band fit's when None), ``subject`` what the warning names."""
     law = law or whole_band_law(f)
     p = f.problem
     if not p.identity.two_states:  # in situ: the "free" state is the assembled one; there is nothing to couple
@@ -161,7 +162,7 @@ def frf_check(f: Fitted, law: Law | None = None) -> tuple[FRFCheck, list[str]]:
     bad = out.failed
     if bad:
         worst = max(bad, key=lambda e: e["relative_error"])
-        warnings.append(f"the identified connections do not reproduce the measured connected FRFs: "
+        warnings.append(f"{subject} do not reproduce the measured connected FRFs: "
                         f"{worst['response']}/{worst['reference']} differs from the coupled prediction by "
                         f"{100 * worst['relative_error']:.3g} % (FRAC {worst['frac']:.4f}), "
                         f"{worst['noise_ratio']:.3g}× the noise"
