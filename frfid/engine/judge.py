@@ -137,9 +137,8 @@ def scale_stage(f: Fitted) -> ScaleTest | None:
     screening's entry drops (a scale error makes the screening drop what it would explain)."""
     if f.scan.zc is None or not f.problem.identity.two_states:
         return None
-    ok = f.ok
-    ls = f.lines.stats(f.lines.w[ok])
-    return scale_factor(ls, f.scan.zc[ok], f.cand.astype(float), f.problem.patterns.B, f.model, f.s_frf)
+    ls = f.screened.stats_display  # the weights before the entry drops: ``lines.stats(lines.w[ok])``
+    return scale_factor(ls, f.lines.rows("zc"), f.cand.astype(float), f.problem.patterns.B, f.model, f.s_frf)
 
 
 def coupling_suspects(results: list[ConnectionResult], suspects: list[Suspect]) -> str | None:

@@ -3,7 +3,7 @@ the per-line quantities every fit starts from (:class:`Lines`)."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -37,11 +37,33 @@ class Lines:
     vs: np.ndarray
     """The smoothed variances, ``(n, T)``."""
     patterns: Patterns
+    _rows: dict[str, np.ndarray] = field(default_factory=dict, init=False, repr=False)
+
+    def rows(self, name: str) -> np.ndarray:
+        """The scan's per-line array ``name`` (``"z"``, ``"var"``, ``"cov"``, ``"zc"``, …) over :attr:`ok`, formed
+        once and shared by every fit (read-only).
+
+        Notes
+        -----
+        Every :class:`~frfid.engine.fit.LineStats` used to index the scan's arrays anew: at 24 DOFs the screening's
+        ladder holds three of them at once, each with its own copy of ``z``, ``var`` and ``cov`` over ``ok`` —
+        0.09× the input arrays of the 0.70× peak of ``tests/test_engine_perf.py``. With no singular line (the
+        usual case) :attr:`ok` is every line and these are the scan's own arrays, not copies.
+        """
+        if name not in self._rows:
+            a = getattr(self.scan, name)
+            ok = self.ok
+            full = ok.size == a.shape[0] and (ok.size == 0 or (ok[0] == 0 and ok[-1] == ok.size - 1))
+            view = a[:] if full else a[ok]
+            view.flags.writeable = False
+            self._rows[name] = view
+        return self._rows[name]
 
     def stats(self, w_ok: np.ndarray) -> LineStats:
         """Reduced per-line quantities over the non-singular lines with weights ``w_ok``."""
-        ok, sc, p = self.ok, self.scan, self.patterns
-        return LineStats.build(self.omega[ok], sc.z[ok], w_ok, sc.var[ok], sc.cov[ok], p.B, p.cov_pairs, p.groups)
+        ok, p = self.ok, self.patterns
+        return LineStats.build(self.omega[ok], self.rows("z"), w_ok, self.rows("var"), self.rows("cov"), p.B,
+                               p.cov_pairs, p.groups)
 
     @property
     def weighting(self) -> str:
