@@ -72,7 +72,7 @@ def apply_budget(f: Fitted, results: list[ConnectionResult], diag: dict,
     terms = f.options.uncertainty
     if not terms:
         return
-    sens = (state_sensitivities(f.stats, f.problem.patterns.B, f.model, f.fit, f.scan.zc[f.ok])
+    sens = (state_sensitivities(f.stats, f.problem.patterns.B, f.model, f.fit, f.lines.rows("zc"))
             if needs_states(terms) else None)
     combine(results, terms, f.dof_t, f.options.confidence, sens)
     diag["uncertainty_budget"] = dict(terms)

@@ -372,8 +372,16 @@ def residual_chi2(ls: LineStats, B: np.ndarray, c: np.ndarray) -> tuple[np.ndarr
 
 
 def residuals(ls: LineStats, B: np.ndarray, c: np.ndarray) -> np.ndarray:
-    """Residuals ``z_n − B c_n`` of the touched entries, N/m, complex ``(n, T)`` (``c`` complex ``(n, E)``)."""
-    return ls.z - (c.real @ B.T + 1j * (c.imag @ B.T))
+    """Residuals ``z_n − B c_n`` of the touched entries, N/m, complex ``(n, T)`` (``c`` complex ``(n, E)``).
+
+    Notes
+    -----
+    Formed part by part in place (one complex and one real ``(n, T)`` temporary, not a complex ``B c`` beside
+    its parts): the same numbers as ``z − (Re c Bᵀ + i Im c Bᵀ)``.
+    """
+    r = ls.z - c.real @ B.T
+    r.imag -= c.imag @ B.T
+    return r
 
 
 def normalised(r: np.ndarray, w: np.ndarray, s_re: float, s_im: float) -> np.ndarray:

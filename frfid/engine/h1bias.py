@@ -283,9 +283,9 @@ def h1_terms(f: Fitted, h1: H1Bias) -> list[Systematic]:
         return []
     ok, dofs = f.ok, f.problem.dofs
     tk, tl = f.problem.patterns.touched[:, 0], f.problem.patterns.touched[:, 1]
-    z_conn = f.scan.zc[ok]
+    z_conn = f.lines.rows("zc")
     out = []
-    for key, sign, Z in (("connected", -1.0, z_conn), ("free", 1.0, z_conn - f.scan.z[ok])):
+    for key, sign, Z in (("connected", -1.0, z_conn), ("free", 1.0, z_conn - f.lines.rows("z"))):
         for a, u in enumerate(h1.dof_profiles(key, dofs)):
             if u is None or not np.any(u[ok] > 0):
                 continue

@@ -40,8 +40,8 @@ class Lines:
     _rows: dict[str, np.ndarray] = field(default_factory=dict, init=False, repr=False)
 
     def rows(self, name: str) -> np.ndarray:
-        """The scan's per-line array ``name`` (``"z"``, ``"var"``, ``"cov"``, ``"zc"``, …) over :attr:`ok`, formed
-        once and shared by every fit (read-only).
+        """The per-line array ``name`` over :attr:`ok` — the weights ``"w"``, ``"vs"`` or one of the scan's (``"z"``,
+        ``"var"``, ``"cov"``, ``"zc"``, ``"entry_nl"``, …) — formed once and shared by every fit (read-only).
 
         Notes
         -----
@@ -51,7 +51,7 @@ class Lines:
         usual case) :attr:`ok` is every line and these are the scan's own arrays, not copies.
         """
         if name not in self._rows:
-            a = getattr(self.scan, name)
+            a = getattr(self, name) if name in ("w", "vs") else getattr(self.scan, name)
             ok = self.ok
             full = ok.size == a.shape[0] and (ok.size == 0 or (ok[0] == 0 and ok[-1] == ok.size - 1))
             view = a[:] if full else a[ok]

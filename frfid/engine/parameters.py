@@ -31,7 +31,7 @@ def estimate_parameters(f: Fitted) -> tuple[list[ConnectionResult], list[str]]:
     if undetermined.any():  # a value from all their entries on the lines used, marked as biased
         lines, ok = f.lines, f.ok
         ent = (np.abs(f.problem.patterns.B[:, undetermined]) > 0).any(axis=1)
-        st_u = lines.stats(np.where(ent, lines.w[ok], f.screened.w))
+        st_u = lines.stats(np.where(ent, lines.rows("w"), f.screened.w))
         raw = connection_results(conns, mdl, robust_fit(st_u, f.problem.patterns.B, mdl, fit.h > 0, ok,
                                                         robust=False), f.tq)
         for e in np.nonzero(undetermined)[0]:

@@ -40,7 +40,7 @@ def screened_fit(lines: Lines, mdl: Model, cand: np.ndarray, robust: bool, warni
     another fit of the same lines chose instead of choosing them again (:func:`screen.apply_thresholds`).
     """
     ok, sc, B = lines.ok, lines.scan, lines.patterns.B
-    stats_all = lines.stats(lines.w[ok])
+    stats_all = lines.stats(lines.rows("w"))
     fit0 = robust_fit(stats_all, B, mdl, cand, ok, robust=robust)
     # the noise yardstick for linearity: median-based, and never below what the FRFs themselves show (where
     # propagation fails wholesale, the residuals understate the noise)
@@ -53,13 +53,15 @@ def screened_fit(lines: Lines, mdl: Model, cand: np.ndarray, robust: bool, warni
         return robust_fit(lines.stats(w_), B, mdl, cand & (w_.sum(axis=1) > 0), ok, robust=robust)
 
     if thresholds is None:
-        w_ok, undetermined, thresholds = drop_nonlinear_entries(lines.w[ok], sc.entry_nl[ok], s2, cand,
+        w_ok, undetermined, thresholds = drop_nonlinear_entries(lines.rows("w"), lines.rows("entry_nl"), s2, cand,
                                                                 lines.patterns, fit_with)
     else:
-        w_ok, undetermined = apply_thresholds(lines.w[ok], sc.entry_nl[ok], s2, cand, lines.patterns, thresholds)
+        w_ok, undetermined = apply_thresholds(lines.rows("w"), lines.rows("entry_nl"), s2, cand, lines.patterns,
+                                              thresholds)
     stats_display = stats_all  # per-line estimates use every entry
     stats = lines.stats(w_ok)
-    sens = cand & sensitive_lines(stats, mdl, fit0, s2, sc.var[ok], lines.vs[ok], cand, warnings)
+    sens = cand & sensitive_lines(stats, mdl, fit0, s2, lines.rows("var"), lines.rows("vs"), cand,
+                                  warnings)
     active = cand & ~sens
     fit = robust_fit(stats, B, mdl, active, ok, robust=robust)
     return Screened(fit0, fit, stats, stats_display, w_ok, undetermined, thresholds, sens, active, s2_frf,

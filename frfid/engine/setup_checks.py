@@ -555,6 +555,7 @@ def scale_factor(ls: LineStats, z_conn: np.ndarray, h: np.ndarray, B: np.ndarray
     wa = ls.w * z_conn
     alt = LineStats(ls.omega, z_conn, ls.w, ls.var, ls.F, wa.real @ B + 1j * (wa.imag @ B), ls.Q, ls.pairs,
                     ls.groups)
+    del wa  # a complex (n, T) array: not held through the two fits
     rz, ra = resid(ls), resid(alt)
     wh = ls.w * h[:, None]
     s_zz = float(np.sum(wh * np.abs(rz) ** 2))
