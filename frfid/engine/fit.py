@@ -591,6 +591,7 @@ def robust_fit(ls: LineStats, B: np.ndarray, model: Model, active: np.ndarray, l
             h = h_new
             break
         h = h_new
+    del c_previous  # a complex (n, E) array: not held through the final fit
     fr, fi = fit_part(ls, h, phi, "re"), fit_part(ls, h, psi, "im")
     c = model_c(phi, psi, fr.theta, fi.theta)
     chi_re, chi_im, expected = residual_chi2(ls, B, c)

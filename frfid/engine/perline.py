@@ -21,9 +21,22 @@ def per_line(f: Fitted) -> PerLine:
     c, sd_re, sd_im = per_line_estimates(f.screened.stats_display, fit.s_re, fit.s_im)
     n, E = freq.size, len(f.problem.connections)
     w = 2.0 * np.pi * freq[ok][:, None]
-    k, d, ks, ds, wt = (np.zeros((n, E)) for _ in range(5))
-    k[ok], d[ok], ks[ok], ds[ok] = c.real, c.imag / w, sd_re, sd_im / w
+    # one result array at a time, each source freed once copied: fewer (n, E) arrays alive at once
+    k, d = _on_grid(c.real, ok, n), _on_grid(c.imag / w, ok, n)
+    del c
+    ks = _on_grid(sd_re, ok, n)
+    del sd_re
+    ds = _on_grid(sd_im / w, ok, n)
+    del sd_im
+    wt = np.zeros((n, E))
     info = fit.h[:, None] * f.stats.diag_F
     tot = info.sum(axis=0)
     wt[ok] = info / np.where(tot > 0, tot, 1.0)
     return PerLine(freq.copy(), k, d, ks, ds, wt, f.used, np.array([str(r) for r in f.reason]))
+
+
+def _on_grid(x: np.ndarray, ok: np.ndarray, n: int) -> np.ndarray:
+    """``x`` ``(len(ok), E)`` on the ``n`` aligned lines (0 on the others)."""
+    out = np.zeros((n, x.shape[1]))
+    out[ok] = x
+    return out

@@ -99,8 +99,7 @@ def drop_nonlinear_entries(w: np.ndarray, entry_nl: np.ndarray, s2: float, cand:
         return ((w_[cand] @ member) > 0).sum(axis=0)
 
     level = np.zeros(n_groups, dtype=np.intp)
-    w_cur = weights(level)
-    undetermined = lines_per_conn(w_cur) < MIN_LINES
+    undetermined = lines_per_conn(weights(level)) < MIN_LINES
     dead = (member[:, undetermined]).any(axis=1)
     final = np.array([bool(undetermined[list(c)].any()) for c in patterns.groups])
     fit_cur: FitResult | None = None
@@ -116,6 +115,7 @@ def drop_nonlinear_entries(w: np.ndarray, entry_nl: np.ndarray, s2: float, cand:
         w_try = np.where(dead, 0.0, weights(trial))
         w_now = np.where(dead, 0.0, weights(level))
         changed = (w_try != w_now).any(axis=0)  # (T,): entries the stricter threshold removes somewhere
+        del w_try  # (n, T) weights: not held through the fits below
         for g in range(n_groups):
             if not final[g] and not changed[group_of_entry == g].any():
                 final[g] = True  # nothing to drop further down: the estimate cannot move
@@ -123,6 +123,7 @@ def drop_nonlinear_entries(w: np.ndarray, entry_nl: np.ndarray, s2: float, cand:
             break
         if fit_cur is None:
             fit_cur = fit_with(w_now)
+        del w_now
         fit_try = fit_with(np.where(dead, 0.0, weights(np.where(final, level, trial))))
         zmax = _hausman(fit_cur, fit_try, E)
         for g, conns in enumerate(patterns.groups):
