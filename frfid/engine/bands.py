@@ -595,6 +595,7 @@ def trend_check(ls: LineStats, h: np.ndarray, model: Model, freq_ok: np.ndarray,
     u = normalised(residuals(ls, B, c)[live], ls.w[live] * hh[live, None], math.sqrt(scales[0]),
                    math.sqrt(scales[1]))
     _, inflation = ar1_inflation(lag1(u, line_index[live]) if u.shape[1] else 0.0)
+    del c, u  # (n, E) and (lines, 2T) arrays: not held through the systematic terms' fits
     diag: dict[str, Any] = {}
     warnings: list[str] = []
     labels = {"stiffness": "stiffness", "other": "loss stiffness (Im k)" if model.name == "hysteretic" else "damping"}
@@ -604,6 +605,7 @@ def trend_check(ls: LineStats, h: np.ndarray, model: Model, freq_ok: np.ndarray,
     for dz in systematic:  # each band value's change by the systematic term, squared
         wz = ls.w * dz
         alt = replace(ls, z=dz, y=wz.real @ B + 1j * (wz.imag @ B))
+        del wz
         var_all[id(fr)] = var_all[id(fr)] + fit_part(alt, hh, phi, "re", with_m=False).theta.reshape(-1) ** 2
         var_all[id(fi)] = var_all[id(fi)] + fit_part(alt, hh, psi, "im", with_m=False).theta.reshape(-1) ** 2
     for e, name in enumerate(names):
@@ -644,10 +646,9 @@ def trend_check(ls: LineStats, h: np.ndarray, model: Model, freq_ok: np.ndarray,
 def trend_stage(f: Fitted, diag: dict) -> list[str]:
     """Does one constant describe the data? The band values of the whole-band fit against its constant
     (:func:`trend_check`), into ``diag["frequency_trend"]``; its warnings."""
-    zb = f.scan.zbias
     trend, warnings = trend_check(f.stats, f.fit.h, f.model, f.problem.frequency[f.ok], f.problem.patterns.B,
                                   [c.name for c in f.problem.connections], f.ok,
-                                  () if zb is None else (zb[f.ok],))
+                                  () if f.scan.zbias is None else (f.lines.rows("zbias"),))
     diag["frequency_trend"] = trend
     return warnings
 

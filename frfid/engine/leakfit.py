@@ -15,20 +15,19 @@ from frfid.engine.wholeband import Fitted
 
 def leakage_terms(f: Fitted) -> list[Systematic]:
     """The carried smoothing as an estimated type-B term of the budget (none when nothing is carried)."""
-    zb = f.scan.zbias
-    if zb is None or not np.any(zb[f.ok]):
+    if f.scan.zbias is None:
         return []
-    return [Systematic("leakage", zb[f.ok])]
+    zb = f.lines.rows("zbias")
+    return [Systematic("leakage", zb)] if np.any(zb) else []
 
 
 def bias_dominated(f: Fitted) -> int:
     """Used lines on which the carried smoothing's change of ``Zc`` exceeds the line's noise (weighted over its
     entries, the noise at the fit's scale): flagged, like sensitive lines, in ``diagnostics.leakage``."""
-    zb = f.scan.zbias
-    if zb is None:
+    if f.scan.zbias is None:
         return 0
     st, used = f.stats, f.fit.h > 0
-    bias = np.sum(st.w * np.abs(zb[f.ok]) ** 2, axis=1)
+    bias = np.sum(st.w * np.abs(f.lines.rows("zbias")) ** 2, axis=1)
     noise = f.s_bar**2 * np.sum(st.w * st.var, axis=1)
     return int(np.sum(used & (bias > noise)))
 
