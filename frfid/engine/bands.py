@@ -599,21 +599,25 @@ def trend_check(ls: LineStats, h: np.ndarray, model: Model, freq_ok: np.ndarray,
     diag: dict[str, Any] = {}
     warnings: list[str] = []
     labels = {"stiffness": "stiffness", "other": "loss stiffness (Im k)" if model.name == "hysteretic" else "damping"}
-    # the band values' variances, once per part (only the diagonal is used)
-    var_all = {id(part): s2 * inflation * np.einsum("ij,jk,ik->i", part.Ninv, part.M, part.Ninv)
-               for part, s2 in ((fr, scales[0]), (fi, scales[1]))}
+    # the band values' variances, once per part (only the diagonal is used); then only the estimates are kept,
+    # not the parts' (nb E)² matrices (four of 8 MB at 24 DOFs: held through the systematic terms' fits, they
+    # were the peak of bench/run.py's scaling case)
+    var_all = [s2 * inflation * np.einsum("ij,jk,ik->i", part.Ninv, part.M, part.Ninv)
+               for part, s2 in ((fr, scales[0]), (fi, scales[1]))]
+    thetas = (fr.theta, fi.theta)
+    del fr, fi
     for dz in systematic:  # each band value's change by the systematic term, squared
         wz = ls.w * dz
         alt = replace(ls, z=dz, y=wz.real @ B + 1j * (wz.imag @ B))
         del wz
-        var_all[id(fr)] = var_all[id(fr)] + fit_part(alt, hh, phi, "re", with_m=False).theta.reshape(-1) ** 2
-        var_all[id(fi)] = var_all[id(fi)] + fit_part(alt, hh, psi, "im", with_m=False).theta.reshape(-1) ** 2
+        var_all[0] = var_all[0] + fit_part(alt, hh, phi, "re", with_m=False).theta.reshape(-1) ** 2
+        var_all[1] = var_all[1] + fit_part(alt, hh, psi, "im", with_m=False).theta.reshape(-1) ** 2
     for e, name in enumerate(names):
         row: dict[str, Any] = {}
-        for key, part in (("stiffness", fr), ("other", fi)):
+        for key, theta_p, var_p in (("stiffness", thetas[0], var_all[0]), ("other", thetas[1], var_all[1])):
             idx_e = np.arange(nb) * E + e
-            theta = part.theta[:nb, e]
-            var = var_all[id(part)][idx_e]
+            theta = theta_p[:nb, e]
+            var = var_p[idx_e]
             good = np.isfinite(var) & (var > 0)
             if good.sum() < 2:
                 continue

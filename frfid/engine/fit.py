@@ -389,10 +389,17 @@ def normalised(r: np.ndarray, w: np.ndarray, s_re: float, s_im: float) -> np.nda
     then imaginary parts side by side (lines × components); a part whose scale is 0 is left out.
 
     With the right weights and scales the components have unit variance: their lag-1 correlation over adjacent
-    lines (:func:`lag1`) measures how correlated neighbouring lines' errors are."""
+    lines (:func:`lag1`) measures how correlated neighbouring lines' errors are. Each part is formed in its place
+    in the output (no part arrays beside their concatenation)."""
     sw = np.sqrt(w)
-    parts = [x * sw / s for x, s in ((r.real, s_re), (r.imag, s_im)) if s > 0]
-    return np.concatenate(parts, axis=1) if parts else np.zeros((r.shape[0], 0))
+    parts = [(x, s) for x, s in ((r.real, s_re), (r.imag, s_im)) if s > 0]
+    T = r.shape[1]
+    out = np.empty((r.shape[0], T * len(parts)))
+    for i, (x, s) in enumerate(parts):
+        part = out[:, i * T:(i + 1) * T]
+        np.multiply(x, sw, out=part)
+        part /= s
+    return out
 
 
 RHO_MAX = 0.98
@@ -529,7 +536,8 @@ def lag1(u: np.ndarray, line_index: np.ndarray) -> float:
     if u.shape[0] < 3:
         return 0.0
     adjacent = np.diff(line_index) == 1
-    a, b = u[:-1][adjacent], u[1:][adjacent]
+    # views when every used line has its neighbour (the usual case): no copies of u beside its products
+    a, b = (u[:-1], u[1:]) if adjacent.all() else (u[:-1][adjacent], u[1:][adjacent])
     num = float(np.sum(a * b))
     den = 0.5 * float(np.sum(a**2) + np.sum(b**2))
     return num / den if den > 0 else 0.0
