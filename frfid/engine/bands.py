@@ -591,6 +591,12 @@ def trend_check(ls: LineStats, h: np.ndarray, model: Model, freq_ok: np.ndarray,
     chi_re, chi_im, expected = residual_chi2(ls, B, c)
     E = len(names)
     scales = [noise_scale2(chi_re, expected, hh, fr), noise_scale2(chi_im, expected, hh, fi)]
+    # the band values' unit-scale variances, once per part (only the diagonal is used); then only the estimates are
+    # kept, not the parts' (nb E)² matrices (four of 8 MB at 24 DOFs: held through the residuals and the
+    # systematic terms' fits, they were the peak of bench/run.py's scaling case)
+    var_unit = [np.einsum("ij,jk,ik->i", part.Ninv, part.M, part.Ninv) for part in (fr, fi)]
+    thetas = (fr.theta, fi.theta)
+    del fr, fi
     live = hh > 0
     u = normalised(residuals(ls, B, c)[live], ls.w[live] * hh[live, None], math.sqrt(scales[0]),
                    math.sqrt(scales[1]))
@@ -599,13 +605,7 @@ def trend_check(ls: LineStats, h: np.ndarray, model: Model, freq_ok: np.ndarray,
     diag: dict[str, Any] = {}
     warnings: list[str] = []
     labels = {"stiffness": "stiffness", "other": "loss stiffness (Im k)" if model.name == "hysteretic" else "damping"}
-    # the band values' variances, once per part (only the diagonal is used); then only the estimates are kept,
-    # not the parts' (nb E)² matrices (four of 8 MB at 24 DOFs: held through the systematic terms' fits, they
-    # were the peak of bench/run.py's scaling case)
-    var_all = [s2 * inflation * np.einsum("ij,jk,ik->i", part.Ninv, part.M, part.Ninv)
-               for part, s2 in ((fr, scales[0]), (fi, scales[1]))]
-    thetas = (fr.theta, fi.theta)
-    del fr, fi
+    var_all = [s2 * inflation * v for s2, v in zip(scales, var_unit, strict=True)]
     for dz in systematic:  # each band value's change by the systematic term, squared
         wz = ls.w * dz
         alt = replace(ls, z=dz, y=wz.real @ B + 1j * (wz.imag @ B))

@@ -311,17 +311,23 @@ def _solve_spd(N: np.ndarray) -> tuple[np.ndarray, bool, np.ndarray]:
     if sub.size == 0:
         return out, True, undetermined
     d = np.sqrt(np.diagonal(sub))
-    S = sub / np.outer(d, d)
-    S = 0.5 * (S + S.T)
+    dd = np.outer(d, d)
+    np.divide(sub, dd, out=sub)  # in place (a copy of N's live block): a band fit's N is (nb E)², 8 MB at 24 DOFs
+    S = sub + sub.T
+    del sub
+    S *= 0.5
     try:
         lam, V = np.linalg.eigh(S)
     except np.linalg.LinAlgError:
         undetermined[live] = True
         return out, False, undetermined
+    del S
     top = float(lam.max()) if lam.size else 0.0
     keep = lam > SCALED_RCOND * top if top > 0 else np.zeros(lam.shape, dtype=bool)
     Sinv = (V[:, keep] / lam[keep]) @ V[:, keep].T
-    out[np.ix_(live, live)] = Sinv / np.outer(d, d)
+    Sinv /= dd
+    out[np.ix_(live, live)] = Sinv
+    del Sinv, dd
     if keep.all():
         return out, True, undetermined
     share = np.sum(V[:, ~keep] ** 2, axis=1)
