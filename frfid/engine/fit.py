@@ -76,7 +76,8 @@ class LineStats:
         ``Bᵀ W z``, complex ``(n, E)``.
     Q
         ``Bᵀ W C W B`` at ``pairs``, with ``C`` the line's own propagated covariance (unit scale),
-        complex ``(n, G)``.
+        complex ``(n, G)``; real (its imaginary part 0, half the memory) when no two touched entries are
+        correlated (no ``cov_pairs``): read it through ``.real`` and ``.imag``.
     pairs
         ``(G, 2)`` connection index pairs.
     groups
@@ -104,11 +105,12 @@ class LineStats:
         if len(cov_pairs) * len(pairs) > DENSE_Q_WORK:
             Q = _q_dense(w, var, cov, B, cov_pairs, groups, pairs)
         else:
-            Q = ((w * w * var) @ (Be * Bf)).astype(np.complex128)
+            Q = (w * w * var) @ (Be * Bf)  # real without covariances between entries (its imaginary part 0)
             if len(cov_pairs):
                 t, u = cov_pairs[:, 0], cov_pairs[:, 1]
                 X = w[:, t] * w[:, u] * cov
                 K1, K2 = Be[t] * Bf[u], Be[u] * Bf[t]
+                Q = Q.astype(np.complex128)
                 Q += _cmatmul(X, K1) + _cmatmul(X.conj(), K2)
         return cls(omega, z, w, var, F, y, Q, pairs, groups)
 
