@@ -307,14 +307,15 @@ def _solve_spd(N: np.ndarray) -> tuple[np.ndarray, bool, np.ndarray]:
         parameters that are not.
     """
     live = np.diagonal(N) > 0
-    out = np.zeros_like(N)
     undetermined = ~live
     sub = N[np.ix_(live, live)]
     if sub.size == 0:
-        return out, True, undetermined
+        return np.zeros_like(N), True, undetermined
+    # in place where the numbers allow, each (P, P) intermediate freed once used: a band fit's N is (nb E)², 8 MB
+    # at 24 DOFs
     d = np.sqrt(np.diagonal(sub))
     dd = np.outer(d, d)
-    np.divide(sub, dd, out=sub)  # in place (a copy of N's live block): a band fit's N is (nb E)², 8 MB at 24 DOFs
+    np.divide(sub, dd, out=sub)  # sub is a copy of N's live block
     S = sub + sub.T
     del sub
     S *= 0.5
@@ -322,14 +323,19 @@ def _solve_spd(N: np.ndarray) -> tuple[np.ndarray, bool, np.ndarray]:
         lam, V = np.linalg.eigh(S)
     except np.linalg.LinAlgError:
         undetermined[live] = True
-        return out, False, undetermined
+        return np.zeros_like(N), False, undetermined
     del S
     top = float(lam.max()) if lam.size else 0.0
     keep = lam > SCALED_RCOND * top if top > 0 else np.zeros(lam.shape, dtype=bool)
-    Sinv = (V[:, keep] / lam[keep]) @ V[:, keep].T
+    Vk = V[:, keep]
+    Vk /= lam[keep]
+    Sinv = Vk @ V[:, keep].T
+    del Vk
     Sinv /= dd
+    del dd
+    out = np.zeros_like(N)
     out[np.ix_(live, live)] = Sinv
-    del Sinv, dd
+    del Sinv
     if keep.all():
         return out, True, undetermined
     share = np.sum(V[:, ~keep] ** 2, axis=1)
