@@ -31,6 +31,7 @@ from frfid.engine.fit import (
     Model,
     ar1_inflation,
     fit_part,
+    fitted_share,
     lag1,
     model_c,
     noise_scale2,
@@ -509,7 +510,7 @@ def within_band_noise(ls: LineStats, B: np.ndarray, h: np.ndarray, idx: np.ndarr
     fr, fi = fit_part(ls, h, basis, "re"), fit_part(ls, h, basis, "im")
     c = model_c(basis, basis, fr.theta, fi.theta)
     chi_re, chi_im, expected = residual_chi2(ls, B, c)
-    s2 = [noise_scale2(chi_re, expected, h, fr), noise_scale2(chi_im, expected, h, fi)]
+    s2 = [noise_scale2(chi_re, expected, h, fitted_share(fr)), noise_scale2(chi_im, expected, h, fitted_share(fi))]
     q = np.zeros_like(chi_re)
     for chi, v in zip((chi_re, chi_im), s2, strict=True):
         if v > 0:
@@ -587,16 +588,18 @@ def trend_check(ls: LineStats, h: np.ndarray, model: Model, freq_ok: np.ndarray,
     mdl = piecewise_model(bands_of, nb, im_power, global_re)
     phi, psi = mdl.re_basis(ls.omega), mdl.im_basis(ls.omega)
     fr, fi = fit_part(ls, hh, phi, "re"), fit_part(ls, hh, psi, "im")
-    c = model_c(phi, psi, fr.theta, fi.theta)
-    chi_re, chi_im, expected = residual_chi2(ls, B, c)
-    E = len(names)
-    scales = [noise_scale2(chi_re, expected, hh, fr), noise_scale2(chi_im, expected, hh, fi)]
-    # the band values' unit-scale variances, once per part (only the diagonal is used); then only the estimates are
-    # kept, not the parts' (nb E)² matrices (four of 8 MB at 24 DOFs: held through the residuals and the
-    # systematic terms' fits, they were the peak of bench/run.py's scaling case)
+    # the band values' unit-scale variances, once per part (only the diagonal is used), and the parameters' share
+    # of the residual power; then only the estimates are kept, not the parts' (nb E)² matrices (four of 8 MB at 24
+    # DOFs: held through the residuals and the systematic terms' fits, they were the peak of bench/run.py's
+    # scaling case)
     var_unit = [np.einsum("ij,jk,ik->i", part.Ninv, part.M, part.Ninv) for part in (fr, fi)]
+    shares = [fitted_share(part) for part in (fr, fi)]
     thetas = (fr.theta, fi.theta)
     del fr, fi
+    c = model_c(phi, psi, *thetas)
+    chi_re, chi_im, expected = residual_chi2(ls, B, c)
+    E = len(names)
+    scales = [noise_scale2(chi_re, expected, hh, shares[0]), noise_scale2(chi_im, expected, hh, shares[1])]
     live = hh > 0
     u = normalised(residuals(ls, B, c)[live], ls.w[live] * hh[live, None], math.sqrt(scales[0]),
                    math.sqrt(scales[1]))

@@ -200,10 +200,16 @@ def _kron_sum(h: np.ndarray, phi: np.ndarray, psi: np.ndarray, X: np.ndarray, pa
         if sa is not None and sb is not None:
             return _kron_sum_sparse(h, phi, psi, sa, sb, Xr, pairs, E)
     coef = (h[:, None, None] * phi[:, :, None] * psi[:, None, :]).reshape(n, na * nb)
-    S = coef.T @ Xr
-    out = np.zeros((na, nb, E, E), dtype=S.dtype)
-    out[:, :, pairs[:, 0], pairs[:, 1]] = S.reshape(na, nb, -1)
-    return out.transpose(0, 2, 1, 3).reshape(na * E, nb * E)
+    return _kron_place(coef.T @ Xr, na, nb, pairs, E)
+
+
+def _kron_place(S: np.ndarray, na: int, nb: int, pairs: np.ndarray, E: int) -> np.ndarray:
+    """The ``(na·E, nb·E)`` matrix with ``S[a·nb + b, g]`` at rows ``a·E + e``, columns ``b·E + f``, ``(e, f)`` the
+    ``g``-th of ``pairs``: scattered straight into that layout (no ``(na, nb, E, E)`` array beside its transpose;
+    a band fit's is (nb E)², 8 MB at 24 DOFs)."""
+    out = np.zeros((na, E, nb, E), dtype=S.dtype)
+    out[:, pairs[:, 0], :, pairs[:, 1]] = S.reshape(na, nb, -1).transpose(2, 0, 1)
+    return out.reshape(na * E, nb * E)
 
 
 _STRUCTURES: list[tuple[weakref.ref, tuple[np.ndarray, np.ndarray] | None]] = []
@@ -268,11 +274,10 @@ def _kron_sum_sparse(h: np.ndarray, phi: np.ndarray, psi: np.ndarray, sa: tuple[
     w = (h[:, None, None] * va[:, :, None] * vb[:, None, :]).ravel()
     coef = np.bincount(flat, weights=w, minlength=n * u.size).reshape(n, u.size)  # pads add 0
     S = coef.T @ X
+    del coef
     full = np.zeros((na * nb, X.shape[1]), dtype=S.dtype)
     full[u] = S
-    out = np.zeros((na, nb, E, E), dtype=S.dtype)
-    out[:, :, pairs[:, 0], pairs[:, 1]] = full.reshape(na, nb, -1)
-    return out.transpose(0, 2, 1, 3).reshape(na * E, nb * E)
+    return _kron_place(full, na, nb, pairs, E)
 
 
 SPARSE_PER_LINE = 4
@@ -314,8 +319,7 @@ def _solve_spd(N: np.ndarray) -> tuple[np.ndarray, bool, np.ndarray]:
     # in place where the numbers allow, each (P, P) intermediate freed once used: a band fit's N is (nb E)², 8 MB
     # at 24 DOFs
     d = np.sqrt(np.diagonal(sub))
-    dd = np.outer(d, d)
-    np.divide(sub, dd, out=sub)  # sub is a copy of N's live block
+    np.divide(sub, np.outer(d, d), out=sub)  # sub is a copy of N's live block
     S = sub + sub.T
     del sub
     S *= 0.5
@@ -331,8 +335,7 @@ def _solve_spd(N: np.ndarray) -> tuple[np.ndarray, bool, np.ndarray]:
     Vk /= lam[keep]
     Sinv = Vk @ V[:, keep].T
     del Vk
-    Sinv /= dd
-    del dd
+    Sinv /= np.outer(d, d)
     out = np.zeros_like(N)
     out[np.ix_(live, live)] = Sinv
     del Sinv
@@ -460,11 +463,18 @@ class FitResult:
     """Lags summed by the residual-based covariance (−1: the model-based covariance)."""
 
 
-def noise_scale2(chi2: np.ndarray, expected: np.ndarray, h: np.ndarray, part: PartFit) -> float:
+def fitted_share(part: PartFit) -> np.floating:
+    """The fitted parameters' share of one part's unit-scale residual power, ``tr(N⁻¹ M)``
+    (:func:`noise_scale2`)."""
+    return np.trace(part.Ninv @ part.M)
+
+
+def noise_scale2(chi2: np.ndarray, expected: np.ndarray, h: np.ndarray, share: np.floating | float) -> float:
     """Noise scale² of one part: weighted residual power ``Σ h χ²`` over its unit-scale expectation with the
-    fitted parameters' share removed, ``Σ h·expected − tr(N⁻¹ M)`` (when the parameters leave no residual
-    degrees of freedom, the expectation without that correction: a scale biased low rather than none)."""
-    denom = float(np.sum(h * expected) - np.trace(part.Ninv @ part.M))
+    fitted parameters' share removed, ``Σ h·expected − tr(N⁻¹ M)`` (``share``, :func:`fitted_share`; when the
+    parameters leave no residual degrees of freedom, the expectation without that correction: a scale biased low
+    rather than none)."""
+    denom = float(np.sum(h * expected) - share)
     num = float(np.sum(h * chi2))
     if denom <= 0.0:
         denom = float(np.sum(h * expected))
@@ -618,8 +628,8 @@ def robust_fit(ls: LineStats, B: np.ndarray, model: Model, active: np.ndarray, l
     c = model_c(phi, psi, fr.theta, fi.theta)
     chi_re, chi_im, expected = residual_chi2(ls, B, c)
     rs_re, rs_im = _robust_scales(chi_re, chi_im, expected, h > 0, T)
-    s2re = noise_scale2(chi_re, expected, h, fr)
-    s2im = noise_scale2(chi_im, expected, h, fi)
+    s2re = noise_scale2(chi_re, expected, h, fitted_share(fr))
+    s2im = noise_scale2(chi_im, expected, h, fitted_share(fi))
     used = h > 0
     # lag-1 autocorrelation of normalised residuals over adjacent used lines
     u = normalised(residuals(ls, B, c)[used], ls.w[used] * h[used, None], np.sqrt(max(s2re, 0.0)),
