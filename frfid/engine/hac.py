@@ -96,13 +96,21 @@ def _lag_pairs(idx: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
     return a, pos[a]
 
 
+def _take_rows(u: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """``u[rows]`` for sorted unique ``rows``: a view when they are a contiguous run (every used line has its
+    neighbours, the usual case), so that the lag sums hold no copies of ``u`` beside their products."""
+    if rows.size and rows[-1] - rows[0] + 1 == rows.size:
+        return u[rows[0]:rows[-1] + 1]
+    return u[rows]
+
+
 def _lag_rho(u: np.ndarray, idx: np.ndarray, k: int) -> tuple[float, np.ndarray] | None:
     """The correlation of normalised residuals ``u`` ``k`` grid lines apart (over the pairs both present) and the
     first member of each pair; None for fewer than 3 pairs."""
     a, b = _lag_pairs(idx, k)
     if a.size < 3:
         return None
-    x, y = u[a], u[b]
+    x, y = _take_rows(u, a), _take_rows(u, b)
     den = 0.5 * float(np.sum(x**2) + np.sum(y**2))
     return (float(np.sum(x * y)) / den if den > 0 else 0.0), x
 
@@ -349,6 +357,7 @@ def empirical_covariance(ls: LineStats, B: np.ndarray, model: Model, fit: FitRes
     if per_block:
         n_res = resid_basis.shape[1] * ls.n_conn * ((fit.s_re > 0) + (fit.s_im > 0))
         rho = lag_correlations(u, idx, lags, n_res)
+    del u  # (lines, 2T) normalised residuals: not held through the two parts' scores
     out: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = {}
     for k_part, (part, basis, res) in enumerate((("re", phi, r.real), ("im", psi, r.imag))):
         pf = fit_part(ls, h, basis, part)
