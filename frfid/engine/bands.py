@@ -601,10 +601,12 @@ def trend_check(ls: LineStats, h: np.ndarray, model: Model, freq_ok: np.ndarray,
     E = len(names)
     scales = [noise_scale2(chi_re, expected, hh, shares[0]), noise_scale2(chi_im, expected, hh, shares[1])]
     live = hh > 0
-    u = normalised(residuals(ls, B, c)[live], ls.w[live] * hh[live, None], math.sqrt(scales[0]),
-                   math.sqrt(scales[1]))
+    r = residuals(ls, B, c)[live]
+    del c  # (n, E) model values, then (lines, T) residuals and (lines, 2T) normalised ones: each freed once used
+    u = normalised(r, ls.w[live] * hh[live, None], math.sqrt(scales[0]), math.sqrt(scales[1]))
+    del r
     _, inflation = ar1_inflation(lag1(u, line_index[live]) if u.shape[1] else 0.0)
-    del c, u  # (n, E) and (lines, 2T) arrays: not held through the systematic terms' fits
+    del u
     diag: dict[str, Any] = {}
     warnings: list[str] = []
     labels = {"stiffness": "stiffness", "other": "loss stiffness (Im k)" if model.name == "hysteretic" else "damping"}

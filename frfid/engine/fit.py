@@ -331,10 +331,12 @@ def _solve_spd(N: np.ndarray) -> tuple[np.ndarray, bool, np.ndarray]:
     del S
     top = float(lam.max()) if lam.size else 0.0
     keep = lam > SCALED_RCOND * top if top > 0 else np.zeros(lam.shape, dtype=bool)
-    Vk = V[:, keep]
-    Vk /= lam[keep]
-    Sinv = Vk @ V[:, keep].T
-    del Vk
+    V0 = V[:, keep]
+    if keep.all():
+        del V  # only the kept directions are needed from here on
+    Vk = V0 / lam[keep]
+    Sinv = Vk @ V0.T
+    del Vk, V0
     Sinv /= np.outer(d, d)
     out = np.zeros_like(N)
     out[np.ix_(live, live)] = Sinv
@@ -365,6 +367,7 @@ def fit_part(ls: LineStats, h: np.ndarray, basis: np.ndarray, part: str, with_m:
     yp = ls.y.real if part == "re" else ls.y.imag
     rhs = ((h[:, None] * basis).T @ yp).reshape(-1)
     Ninv, ok, und = _solve_spd(N)
+    del N
     theta = (Ninv @ rhs).reshape(basis.shape[1], E)
     M = _kron_sum(h * h, basis, basis, ls.Q.real / 2.0, ls.pairs, E) if with_m else np.zeros((0, 0))
     return PartFit(theta, Ninv, M, ok, und.reshape(basis.shape[1], E))
