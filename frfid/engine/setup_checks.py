@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -548,15 +548,19 @@ def scale_factor(ls: LineStats, z_conn: np.ndarray, h: np.ndarray, B: np.ndarray
         return None
     phi, psi = mdl.re_basis(ls.omega), mdl.im_basis(ls.omega)
 
-    def resid(stats: LineStats) -> np.ndarray:
+    def fitted(stats: LineStats) -> np.ndarray:
         fr, fi = fit_part(stats, h, phi, "re", with_m=False), fit_part(stats, h, psi, "im", with_m=False)
-        return residuals(stats, B, model_c(phi, psi, fr.theta, fi.theta))
+        return model_c(phi, psi, fr.theta, fi.theta)
 
+    rz = residuals(ls, B, fitted(ls))
+    # the same fit to H_c⁻¹; each complex (n, T) intermediate freed once used (this stage was the engine's peak)
     wa = ls.w * z_conn
-    alt = LineStats(ls.omega, z_conn, ls.w, ls.var, ls.F, wa.real @ B + 1j * (wa.imag @ B), ls.Q, ls.pairs,
-                    ls.groups)
-    del wa  # a complex (n, T) array: not held through the two fits
-    rz, ra = resid(ls), resid(alt)
+    y_alt = wa.real @ B + 1j * (wa.imag @ B)
+    del wa
+    c_alt = fitted(replace(ls, z=z_conn, y=y_alt))
+    del y_alt
+    ra = residuals(replace(ls, z=z_conn), B, c_alt)
+    del c_alt
     wh = ls.w * h[:, None]
     s_zz = float(np.sum(wh * np.abs(rz) ** 2))
     s_aa = float(np.sum(wh * np.abs(ra) ** 2))
