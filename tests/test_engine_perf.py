@@ -45,9 +45,11 @@ def test_peak_memory_stays_near_the_input() -> None:
         _, peak = tracemalloc.get_traced_memory()
     finally:
         tracemalloc.stop()
-    # measured: 1.01 x (0.6 x before the scale-factor test and the leakage-bias arrays of issues 21-22): the
-    # per-line results held (0.64 x) plus the largest stage's temporaries (the scale-factor refit, 0.37 x); a
-    # stage holding a per-line matrix stack of the check DOFs adds 0.5 x or more
+    # measured: 0.76 x (1.01 x before the fits shared one copy of the scan's per-line arrays and freed their
+    # temporaries early; 0.6 x before the scale-factor test and the leakage-bias arrays of issues 21-22): the
+    # per-line arrays held (0.50 x after the fit, 0.60 x with the per-line results) plus the largest stage's
+    # temporaries (the FRF-level check's blocks, 0.26 x: a fixed size, 1024 lines in blocks of 128, large beside
+    # these small inputs); a stage holding a per-line matrix stack of the check DOFs adds 0.5 x or more
     assert peak < 1.2 * size
 
 
@@ -61,7 +63,11 @@ def test_65536_lines_24_dofs_two_states() -> None:
         _, peak = tracemalloc.get_traced_memory()
     finally:
         tracemalloc.stop()
-    assert peak < 0.6 * size  # measured: 0.3 x, i.e. peak ≈ 1.3 x the input arrays
+    # measured: 0.45 x (0.70 x before the fits shared one copy of the scan's per-line arrays and freed their
+    # temporaries early): 0.37 x held after the fit (0.18 x of it the untouched entries and their variances, kept
+    # in single precision for the topology check) plus the largest stage's temporaries (the screened fit and the
+    # scale-factor refit, 0.09 x each)
+    assert peak < 0.6 * size
     z = [(cr["stiffness"].value - k) / cr["stiffness"].std_error for cr, k in zip(res.connections, ks,
                                                                                     strict=True)]
     assert np.mean(np.abs(z) < 3) > 0.8
