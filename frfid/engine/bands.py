@@ -31,6 +31,7 @@ from frfid.engine.fit import (
     Model,
     ar1_inflation,
     fit_part,
+    fitted_share,
     lag1,
     model_c,
     noise_scale2,
@@ -509,7 +510,7 @@ def within_band_noise(ls: LineStats, B: np.ndarray, h: np.ndarray, idx: np.ndarr
     fr, fi = fit_part(ls, h, basis, "re"), fit_part(ls, h, basis, "im")
     c = model_c(basis, basis, fr.theta, fi.theta)
     chi_re, chi_im, expected = residual_chi2(ls, B, c)
-    s2 = [noise_scale2(chi_re, expected, h, fr), noise_scale2(chi_im, expected, h, fi)]
+    s2 = [noise_scale2(chi_re, expected, h, fitted_share(fr)), noise_scale2(chi_im, expected, h, fitted_share(fi))]
     q = np.zeros_like(chi_re)
     for chi, v in zip((chi_re, chi_im), s2, strict=True):
         if v > 0:
@@ -587,31 +588,41 @@ def trend_check(ls: LineStats, h: np.ndarray, model: Model, freq_ok: np.ndarray,
     mdl = piecewise_model(bands_of, nb, im_power, global_re)
     phi, psi = mdl.re_basis(ls.omega), mdl.im_basis(ls.omega)
     fr, fi = fit_part(ls, hh, phi, "re"), fit_part(ls, hh, psi, "im")
-    c = model_c(phi, psi, fr.theta, fi.theta)
+    # the band values' unit-scale variances, once per part (only the diagonal is used), and the parameters' share
+    # of the residual power; then only the estimates are kept, not the parts' (nb E)² matrices (four of 8 MB at 24
+    # DOFs: held through the residuals and the systematic terms' fits, they were the peak of bench/run.py's
+    # scaling case)
+    var_unit = [np.einsum("ij,jk,ik->i", part.Ninv, part.M, part.Ninv) for part in (fr, fi)]
+    shares = [fitted_share(part) for part in (fr, fi)]
+    thetas = (fr.theta, fi.theta)
+    del fr, fi
+    c = model_c(phi, psi, *thetas)
     chi_re, chi_im, expected = residual_chi2(ls, B, c)
     E = len(names)
-    scales = [noise_scale2(chi_re, expected, hh, fr), noise_scale2(chi_im, expected, hh, fi)]
+    scales = [noise_scale2(chi_re, expected, hh, shares[0]), noise_scale2(chi_im, expected, hh, shares[1])]
     live = hh > 0
-    u = normalised(residuals(ls, B, c)[live], ls.w[live] * hh[live, None], math.sqrt(scales[0]),
-                   math.sqrt(scales[1]))
+    r = residuals(ls, B, c)[live]
+    del c  # (n, E) model values, then (lines, T) residuals and (lines, 2T) normalised ones: each freed once used
+    u = normalised(r, ls.w[live] * hh[live, None], math.sqrt(scales[0]), math.sqrt(scales[1]))
+    del r
     _, inflation = ar1_inflation(lag1(u, line_index[live]) if u.shape[1] else 0.0)
+    del u
     diag: dict[str, Any] = {}
     warnings: list[str] = []
     labels = {"stiffness": "stiffness", "other": "loss stiffness (Im k)" if model.name == "hysteretic" else "damping"}
-    # the band values' variances, once per part (only the diagonal is used)
-    var_all = {id(part): s2 * inflation * np.einsum("ij,jk,ik->i", part.Ninv, part.M, part.Ninv)
-               for part, s2 in ((fr, scales[0]), (fi, scales[1]))}
+    var_all = [s2 * inflation * v for s2, v in zip(scales, var_unit, strict=True)]
     for dz in systematic:  # each band value's change by the systematic term, squared
         wz = ls.w * dz
         alt = replace(ls, z=dz, y=wz.real @ B + 1j * (wz.imag @ B))
-        var_all[id(fr)] = var_all[id(fr)] + fit_part(alt, hh, phi, "re", with_m=False).theta.reshape(-1) ** 2
-        var_all[id(fi)] = var_all[id(fi)] + fit_part(alt, hh, psi, "im", with_m=False).theta.reshape(-1) ** 2
+        del wz
+        var_all[0] = var_all[0] + fit_part(alt, hh, phi, "re", with_m=False).theta.reshape(-1) ** 2
+        var_all[1] = var_all[1] + fit_part(alt, hh, psi, "im", with_m=False).theta.reshape(-1) ** 2
     for e, name in enumerate(names):
         row: dict[str, Any] = {}
-        for key, part in (("stiffness", fr), ("other", fi)):
+        for key, theta_p, var_p in (("stiffness", thetas[0], var_all[0]), ("other", thetas[1], var_all[1])):
             idx_e = np.arange(nb) * E + e
-            theta = part.theta[:nb, e]
-            var = var_all[id(part)][idx_e]
+            theta = theta_p[:nb, e]
+            var = var_p[idx_e]
             good = np.isfinite(var) & (var > 0)
             if good.sum() < 2:
                 continue
@@ -644,10 +655,9 @@ def trend_check(ls: LineStats, h: np.ndarray, model: Model, freq_ok: np.ndarray,
 def trend_stage(f: Fitted, diag: dict) -> list[str]:
     """Does one constant describe the data? The band values of the whole-band fit against its constant
     (:func:`trend_check`), into ``diag["frequency_trend"]``; its warnings."""
-    zb = f.scan.zbias
     trend, warnings = trend_check(f.stats, f.fit.h, f.model, f.problem.frequency[f.ok], f.problem.patterns.B,
                                   [c.name for c in f.problem.connections], f.ok,
-                                  () if zb is None else (zb[f.ok],))
+                                  () if f.scan.zbias is None else (f.lines.rows("zbias"),))
     diag["frequency_trend"] = trend
     return warnings
 

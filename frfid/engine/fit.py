@@ -76,7 +76,8 @@ class LineStats:
         ``Bᵀ W z``, complex ``(n, E)``.
     Q
         ``Bᵀ W C W B`` at ``pairs``, with ``C`` the line's own propagated covariance (unit scale),
-        complex ``(n, G)``.
+        complex ``(n, G)``; real (its imaginary part 0, half the memory) when no two touched entries are
+        correlated (no ``cov_pairs``): read it through ``.real`` and ``.imag``.
     pairs
         ``(G, 2)`` connection index pairs.
     groups
@@ -104,11 +105,12 @@ class LineStats:
         if len(cov_pairs) * len(pairs) > DENSE_Q_WORK:
             Q = _q_dense(w, var, cov, B, cov_pairs, groups, pairs)
         else:
-            Q = ((w * w * var) @ (Be * Bf)).astype(np.complex128)
+            Q = (w * w * var) @ (Be * Bf)  # real without covariances between entries (its imaginary part 0)
             if len(cov_pairs):
                 t, u = cov_pairs[:, 0], cov_pairs[:, 1]
                 X = w[:, t] * w[:, u] * cov
                 K1, K2 = Be[t] * Bf[u], Be[u] * Bf[t]
+                Q = Q.astype(np.complex128)
                 Q += _cmatmul(X, K1) + _cmatmul(X.conj(), K2)
         return cls(omega, z, w, var, F, y, Q, pairs, groups)
 
@@ -198,10 +200,16 @@ def _kron_sum(h: np.ndarray, phi: np.ndarray, psi: np.ndarray, X: np.ndarray, pa
         if sa is not None and sb is not None:
             return _kron_sum_sparse(h, phi, psi, sa, sb, Xr, pairs, E)
     coef = (h[:, None, None] * phi[:, :, None] * psi[:, None, :]).reshape(n, na * nb)
-    S = coef.T @ Xr
-    out = np.zeros((na, nb, E, E), dtype=S.dtype)
-    out[:, :, pairs[:, 0], pairs[:, 1]] = S.reshape(na, nb, -1)
-    return out.transpose(0, 2, 1, 3).reshape(na * E, nb * E)
+    return _kron_place(coef.T @ Xr, na, nb, pairs, E)
+
+
+def _kron_place(S: np.ndarray, na: int, nb: int, pairs: np.ndarray, E: int) -> np.ndarray:
+    """The ``(na·E, nb·E)`` matrix with ``S[a·nb + b, g]`` at rows ``a·E + e``, columns ``b·E + f``, ``(e, f)`` the
+    ``g``-th of ``pairs``: scattered straight into that layout (no ``(na, nb, E, E)`` array beside its transpose;
+    a band fit's is (nb E)², 8 MB at 24 DOFs)."""
+    out = np.zeros((na, E, nb, E), dtype=S.dtype)
+    out[:, pairs[:, 0], :, pairs[:, 1]] = S.reshape(na, nb, -1).transpose(2, 0, 1)
+    return out.reshape(na * E, nb * E)
 
 
 _STRUCTURES: list[tuple[weakref.ref, tuple[np.ndarray, np.ndarray] | None]] = []
@@ -266,11 +274,10 @@ def _kron_sum_sparse(h: np.ndarray, phi: np.ndarray, psi: np.ndarray, sa: tuple[
     w = (h[:, None, None] * va[:, :, None] * vb[:, None, :]).ravel()
     coef = np.bincount(flat, weights=w, minlength=n * u.size).reshape(n, u.size)  # pads add 0
     S = coef.T @ X
+    del coef
     full = np.zeros((na * nb, X.shape[1]), dtype=S.dtype)
     full[u] = S
-    out = np.zeros((na, nb, E, E), dtype=S.dtype)
-    out[:, :, pairs[:, 0], pairs[:, 1]] = full.reshape(na, nb, -1)
-    return out.transpose(0, 2, 1, 3).reshape(na * E, nb * E)
+    return _kron_place(full, na, nb, pairs, E)
 
 
 SPARSE_PER_LINE = 4
@@ -305,23 +312,35 @@ def _solve_spd(N: np.ndarray) -> tuple[np.ndarray, bool, np.ndarray]:
         parameters that are not.
     """
     live = np.diagonal(N) > 0
-    out = np.zeros_like(N)
     undetermined = ~live
     sub = N[np.ix_(live, live)]
     if sub.size == 0:
-        return out, True, undetermined
+        return np.zeros_like(N), True, undetermined
+    # in place where the numbers allow, each (P, P) intermediate freed once used: a band fit's N is (nb E)², 8 MB
+    # at 24 DOFs
     d = np.sqrt(np.diagonal(sub))
-    S = sub / np.outer(d, d)
-    S = 0.5 * (S + S.T)
+    np.divide(sub, np.outer(d, d), out=sub)  # sub is a copy of N's live block
+    S = sub + sub.T
+    del sub
+    S *= 0.5
     try:
         lam, V = np.linalg.eigh(S)
     except np.linalg.LinAlgError:
         undetermined[live] = True
-        return out, False, undetermined
+        return np.zeros_like(N), False, undetermined
+    del S
     top = float(lam.max()) if lam.size else 0.0
     keep = lam > SCALED_RCOND * top if top > 0 else np.zeros(lam.shape, dtype=bool)
-    Sinv = (V[:, keep] / lam[keep]) @ V[:, keep].T
-    out[np.ix_(live, live)] = Sinv / np.outer(d, d)
+    V0 = V[:, keep]
+    if keep.all():
+        del V  # only the kept directions are needed from here on
+    Vk = V0 / lam[keep]
+    Sinv = Vk @ V0.T
+    del Vk, V0
+    Sinv /= np.outer(d, d)
+    out = np.zeros_like(N)
+    out[np.ix_(live, live)] = Sinv
+    del Sinv
     if keep.all():
         return out, True, undetermined
     share = np.sum(V[:, ~keep] ** 2, axis=1)
@@ -348,6 +367,7 @@ def fit_part(ls: LineStats, h: np.ndarray, basis: np.ndarray, part: str, with_m:
     yp = ls.y.real if part == "re" else ls.y.imag
     rhs = ((h[:, None] * basis).T @ yp).reshape(-1)
     Ninv, ok, und = _solve_spd(N)
+    del N
     theta = (Ninv @ rhs).reshape(basis.shape[1], E)
     M = _kron_sum(h * h, basis, basis, ls.Q.real / 2.0, ls.pairs, E) if with_m else np.zeros((0, 0))
     return PartFit(theta, Ninv, M, ok, und.reshape(basis.shape[1], E))
@@ -372,8 +392,16 @@ def residual_chi2(ls: LineStats, B: np.ndarray, c: np.ndarray) -> tuple[np.ndarr
 
 
 def residuals(ls: LineStats, B: np.ndarray, c: np.ndarray) -> np.ndarray:
-    """Residuals ``z_n − B c_n`` of the touched entries, N/m, complex ``(n, T)`` (``c`` complex ``(n, E)``)."""
-    return ls.z - (c.real @ B.T + 1j * (c.imag @ B.T))
+    """Residuals ``z_n − B c_n`` of the touched entries, N/m, complex ``(n, T)`` (``c`` complex ``(n, E)``).
+
+    Notes
+    -----
+    Formed part by part in place (one complex and one real ``(n, T)`` temporary, not a complex ``B c`` beside
+    its parts): the same numbers as ``z − (Re c Bᵀ + i Im c Bᵀ)``.
+    """
+    r = ls.z - c.real @ B.T
+    r.imag -= c.imag @ B.T
+    return r
 
 
 def normalised(r: np.ndarray, w: np.ndarray, s_re: float, s_im: float) -> np.ndarray:
@@ -381,10 +409,17 @@ def normalised(r: np.ndarray, w: np.ndarray, s_re: float, s_im: float) -> np.nda
     then imaginary parts side by side (lines × components); a part whose scale is 0 is left out.
 
     With the right weights and scales the components have unit variance: their lag-1 correlation over adjacent
-    lines (:func:`lag1`) measures how correlated neighbouring lines' errors are."""
+    lines (:func:`lag1`) measures how correlated neighbouring lines' errors are. Each part is formed in its place
+    in the output (no part arrays beside their concatenation)."""
     sw = np.sqrt(w)
-    parts = [x * sw / s for x, s in ((r.real, s_re), (r.imag, s_im)) if s > 0]
-    return np.concatenate(parts, axis=1) if parts else np.zeros((r.shape[0], 0))
+    parts = [(x, s) for x, s in ((r.real, s_re), (r.imag, s_im)) if s > 0]
+    T = r.shape[1]
+    out = np.empty((r.shape[0], T * len(parts)))
+    for i, (x, s) in enumerate(parts):
+        part = out[:, i * T:(i + 1) * T]
+        np.multiply(x, sw, out=part)
+        part /= s
+    return out
 
 
 RHO_MAX = 0.98
@@ -431,11 +466,18 @@ class FitResult:
     """Lags summed by the residual-based covariance (−1: the model-based covariance)."""
 
 
-def noise_scale2(chi2: np.ndarray, expected: np.ndarray, h: np.ndarray, part: PartFit) -> float:
+def fitted_share(part: PartFit) -> np.floating:
+    """The fitted parameters' share of one part's unit-scale residual power, ``tr(N⁻¹ M)``
+    (:func:`noise_scale2`)."""
+    return np.trace(part.Ninv @ part.M)
+
+
+def noise_scale2(chi2: np.ndarray, expected: np.ndarray, h: np.ndarray, share: np.floating | float) -> float:
     """Noise scale² of one part: weighted residual power ``Σ h χ²`` over its unit-scale expectation with the
-    fitted parameters' share removed, ``Σ h·expected − tr(N⁻¹ M)`` (when the parameters leave no residual
-    degrees of freedom, the expectation without that correction: a scale biased low rather than none)."""
-    denom = float(np.sum(h * expected) - np.trace(part.Ninv @ part.M))
+    fitted parameters' share removed, ``Σ h·expected − tr(N⁻¹ M)`` (``share``, :func:`fitted_share`; when the
+    parameters leave no residual degrees of freedom, the expectation without that correction: a scale biased low
+    rather than none)."""
+    denom = float(np.sum(h * expected) - share)
     num = float(np.sum(h * chi2))
     if denom <= 0.0:
         denom = float(np.sum(h * expected))
@@ -521,7 +563,8 @@ def lag1(u: np.ndarray, line_index: np.ndarray) -> float:
     if u.shape[0] < 3:
         return 0.0
     adjacent = np.diff(line_index) == 1
-    a, b = u[:-1][adjacent], u[1:][adjacent]
+    # views when every used line has its neighbour (the usual case): no copies of u beside its products
+    a, b = (u[:-1], u[1:]) if adjacent.all() else (u[:-1][adjacent], u[1:][adjacent])
     num = float(np.sum(a * b))
     den = 0.5 * float(np.sum(a**2) + np.sum(b**2))
     return num / den if den > 0 else 0.0
@@ -583,12 +626,13 @@ def robust_fit(ls: LineStats, B: np.ndarray, model: Model, active: np.ndarray, l
             h = h_new
             break
         h = h_new
+    del c_previous  # a complex (n, E) array: not held through the final fit
     fr, fi = fit_part(ls, h, phi, "re"), fit_part(ls, h, psi, "im")
     c = model_c(phi, psi, fr.theta, fi.theta)
     chi_re, chi_im, expected = residual_chi2(ls, B, c)
     rs_re, rs_im = _robust_scales(chi_re, chi_im, expected, h > 0, T)
-    s2re = noise_scale2(chi_re, expected, h, fr)
-    s2im = noise_scale2(chi_im, expected, h, fi)
+    s2re = noise_scale2(chi_re, expected, h, fitted_share(fr))
+    s2im = noise_scale2(chi_im, expected, h, fitted_share(fi))
     used = h > 0
     # lag-1 autocorrelation of normalised residuals over adjacent used lines
     u = normalised(residuals(ls, B, c)[used], ls.w[used] * h[used, None], np.sqrt(max(s2re, 0.0)),
