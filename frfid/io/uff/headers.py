@@ -167,16 +167,17 @@ def scan_headers(raw: Raw, source: str) -> UFFScan:
     grids: dict = {}
     heads: dict = {}
     system = scan.systems[0] if scan.systems else None  # the one in force for every record when there is one
+    counts: dict[int, int] = {}  # function type → datasets (named once each, after the loop)
     for b in blocks:
         if b.type == 1858:
             qualifiers = _qualifiers(raw, b, scan.notes.setdefault(b.number, []))
             continue
         if b.type != 58:
             continue
-        scan.function_types[function_type_name(b.func_type)] += 1
+        counts[b.func_type] = counts.get(b.func_type, 0) + 1
         if b.func_type not in (FRF_TYPE, COHERENCE_TYPE):
             continue
-        notes = scan.notes.setdefault(b.number, [])
+        notes: list[str] = []  # kept only when a check said something (most datasets: nothing)
         hdr = _header58(b, source)
         if b.binary:
             _check_binary_header(b, source)
@@ -188,6 +189,10 @@ def scan_headers(raw: Raw, source: str) -> UFFScan:
             rec.run = int(qualifiers["measurement_run"])
         rec.x = header_x(dset, rec.x_factor, grids)  # type: ignore[assignment]
         (scan.frfs if b.func_type == FRF_TYPE else scan.cohs).append(rec)
+        if notes:
+            scan.notes[b.number] = notes
+    for code, n in counts.items():
+        scan.function_types[function_type_name(code)] += n
     _check_header_grids(scan, source)
     scan.x = scan.frfs[0].x
     return scan
