@@ -342,7 +342,9 @@ def test_runs_of_equally_laid_out_datasets_are_taken_as_the_jump_takes_each(tmp_
         assert one_by_one is not None and one_by_one[1] == found[1]
         assert {k: v[1] for k, v in one_by_one[2].items()} == {k: v[1] for k, v in found[2].items()}
         assert all(one_by_one[2][k][0] == found[2][k][0] for k in found[2])
-    assert taken == [6, 0, 7]  # the 58s after the units: 3-8 after 2; 9 (its ID line shorter) alone; 11-17 after 10
+    # the 58s after the units: 3-8 after 2; 9 (its ID line shorter) alone, then one dataset without a look
+    # (jump.RUN_BACKOFF); 12-17 after 11
+    assert taken == [6, 0, 6]
     monkeypatch.setattr(jump, "follow_run", original)
     jumped = read(path)
     outcomes = [_outcome(bad, dofs) for bad in odd for dofs in (None, ["1Z+"])]  # whole; the edit left unread
@@ -356,6 +358,33 @@ def test_runs_of_equally_laid_out_datasets_are_taken_as_the_jump_takes_each(tmp_
         else:
             assert not isinstance(got, str)
             _assert_same_data(got, expected)
+
+
+def test_alternating_layouts_look_for_runs_only_now_and_then(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """FRF and coherence datasets in turn (frfid's own writer): no dataset repeats the layout of the one before,
+    so every look for a run finds none. The looks back off (1, 2, 4, … up to jump.RUN_BACKOFF datasets between
+    them) instead of one a dataset — one look a dataset, each comparing thousands of rows, made such a file 36
+    times slower to scan — and the delimiters are the general search's."""
+    import mmap
+
+    from frfid.frf import FRFData
+    from frfid.io.uff import jump, samelayout, scan
+
+    n, f = 12, np.linspace(1.0, 300.0, 301)
+    rng = np.random.default_rng(3)
+    H = 1e-6 * (rng.standard_normal((301, n, n)) + 1j * rng.standard_normal((301, n, n)))
+    path = tmp_path / "alternating.uff"
+    names = [f"{i + 1}Z+" for i in range(n)]
+    write(FRFData(f, H, names, names, coherence=rng.uniform(0.5, 1.0, H.shape)), path)
+    looks = []
+    original = samelayout.follow_run
+    monkeypatch.setattr(jump, "follow_run", lambda *a: looks.append(len((r := original(*a))[0])) or r)
+    with path.open("rb") as fh:
+        raw = mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ)
+        found = jump.jump_delimiters(raw, scan._region_search)
+        assert found is not None and len(found[2]) == 2 * n * n
+        assert found[0] == [p for p in scan._minus_ones(raw) if raw[p - 4:p] == b"    "]
+    assert not any(looks) and len(looks) <= 8 + 2 * n * n // jump.RUN_BACKOFF  # 288 datasets: 8 looks, not 288
 
 
 def _outcome(path: Path, dofs: list[str] | None) -> object:

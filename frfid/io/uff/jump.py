@@ -39,6 +39,10 @@ JUMP_MIN = 1 << 18
 """Bytes (256 KiB) of an ASCII dataset's full data lines from which they are checked on their own, their pages
 released after it; smaller blocks are checked many at a time (:func:`frfid.io.uff.blockcheck.check_pending`)."""
 
+RUN_BACKOFF = 64
+"""Most datasets passed one by one before a run of equally laid-out ones is looked for again, after looks that
+found none (:func:`_take_run`): a file whose layouts alternate costs a look every so often, not one a dataset."""
+
 _VALUE_BYTES = {2: 4, 4: 8, 5: 4, 6: 8}
 """Record 7 ordinate data type → bytes per value (58b payloads)."""
 
@@ -356,7 +360,7 @@ def jump_delimiters(raw: Raw, search: object) -> tuple[list[int], dict[int, tupl
     headers: dict[int, tuple[list[bytes], int]] = {}
     inner: dict[int, list[int]] = {}
     after: dict[int, int] = {}
-    pos = 0
+    pos = wait = backoff = 0
     while True:
         start = _next_delimiter_line(raw, pos)
         if start is None:
@@ -368,8 +372,13 @@ def jump_delimiters(raw: Raw, search: object) -> tuple[list[int], dict[int, tupl
         delims += [start + 4, end + 4]
         _, pos = _line(raw, end)
         after[end + 4] = pos
-        if len(pending) > queued:  # a short ASCII dataset 58: those after it may repeat its layout
-            pos = _take_run(raw, start, pos, delims, skipped, inner, pending, headers, after)
+        if len(pending) > queued and wait:
+            wait -= 1
+        elif len(pending) > queued:  # a short ASCII dataset 58: those after it may repeat its layout
+            nxt = _take_run(raw, start, pos, delims, skipped, inner, pending, headers, after)
+            # none did: look again only after a while, longer each time (alternating layouts: FRF, coherence)
+            backoff = 0 if nxt != pos else min(2 * backoff or 1, RUN_BACKOFF)
+            wait, pos = backoff, nxt
     if not delims or not check_pending(raw, pending, valid):
         return None
     found: list[int] = []

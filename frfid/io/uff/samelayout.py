@@ -13,6 +13,8 @@ from there one dataset at a time, so a row this check does not take is never los
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 from numpy.lib.stride_tricks import as_strided
 
@@ -23,7 +25,11 @@ _CLOSE_OPEN = b"    -1\n"
 """A delimiter line as pyuff writes it: the run's datasets are joined by two (closing, opening)."""
 
 _ROWS = 4096
-"""Datasets compared at a time (a few MB of byte columns)."""
+"""Most datasets compared at a time (a few MB of byte columns)."""
+_FIRST_ROWS = 8
+"""Datasets compared first; each further block is 8 times larger, up to :data:`_ROWS`: a run that ends soon (a
+file whose layouts alternate, FRF and coherence) costs little, and one that does not is soon compared in large
+blocks. (Comparing 4,096 rows whatever came first made a file of 1,800 alternating datasets 36 times slower.)"""
 
 _NUMBERS = np.zeros(256, dtype=bool)
 _NUMBERS[list(_NUMBER_BYTES)] = True
@@ -63,17 +69,21 @@ def follow_run(raw: Raw, start: int, nxt: int, header: tuple[list[bytes], int],
     if (raw[start:start + 7] != _CLOSE_OPEN or raw[closing:nxt] != _CLOSE_OPEN or checked_to != closing
             or n_rows < 1):
         return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=bool), np.zeros(0, dtype=bool)
-    template = np.frombuffer(raw, dtype=np.uint8, count=stride, offset=start)
-    ends = np.cumsum([len(x) + 1 for x in lines])  # offsets (from start) just after each header line's '\n'
-    a, b = int(ends[1]), int(ends[7])  # records 1–6 (ID lines, DOFs): the bytes that may differ
+    ends = list(itertools.accumulate(len(x) + 1 for x in lines))  # from start: just after each header line
+    a, b = ends[1], ends[7]  # records 1–6 (ID lines, DOFs): the bytes that may differ
     fixed = [slice(0, a), slice(b, data_start - start), slice(closing - start - 1, stride)]
+    if any(raw[nxt + f.start:nxt + f.stop] != raw[start + f.start:start + f.stop] for f in fixed):
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=bool), np.zeros(0, dtype=bool)  # the next differs
+    template = np.frombuffer(raw, dtype=np.uint8, count=stride, offset=start)
     last = slice(full_end - start, closing - start)
     fixed_clean = b"-1" not in raw[start + 6:start + a] + b"\n" + raw[start + b:data_start]
     data = np.frombuffer(raw, dtype=np.uint8)
     found: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
-    for k in range(0, n_rows, _ROWS):
-        rows = min(_ROWS, n_rows - k)
+    k, size = 0, _FIRST_ROWS
+    while k < n_rows:
+        rows = min(size, n_rows - k)
         at = nxt + k * stride
+        k, size = k + rows, min(size * 8, _ROWS)
         view = as_strided(data[at:], shape=(rows, stride), strides=(stride, 1), writeable=False)
         ids = view[:, a:b]
         ok = np.logical_and.reduce([(view[:, f] == template[f]).all(axis=1) for f in fixed])
