@@ -342,9 +342,9 @@ def test_runs_of_equally_laid_out_datasets_are_taken_as_the_jump_takes_each(tmp_
         assert one_by_one is not None and one_by_one[1] == found[1]
         assert {k: v[1] for k, v in one_by_one[2].items()} == {k: v[1] for k, v in found[2].items()}
         assert all(one_by_one[2][k][0] == found[2][k][0] for k in found[2])
-    # the 58s after the units: 3-8 after 2; 9 (its ID line shorter) alone, then one dataset without a look
-    # (jump.RUN_BACKOFF); 12-17 after 11
-    assert taken == [6, 0, 6]
+    # the 58s after the units: 3-8 after 2; 9 (its ID line shorter) one by one, without a look (six taken, fewer
+    # than jump.RUN_WORTH: the next look waits a dataset); 11-17 after 10
+    assert taken == [6, 7]
     monkeypatch.setattr(jump, "follow_run", original)
     jumped = read(path)
     outcomes = [_outcome(bad, dofs) for bad in odd for dofs in (None, ["1Z+"])]  # whole; the edit left unread

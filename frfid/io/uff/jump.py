@@ -43,6 +43,9 @@ RUN_BACKOFF = 64
 """Most datasets passed one by one before a run of equally laid-out ones is looked for again, after looks that
 found none (:func:`_take_run`): a file whose layouts alternate costs a look every so often, not one a dataset."""
 
+RUN_WORTH = 8
+"""Datasets a look must take for the next dataset to look again at once."""
+
 _VALUE_BYTES = {2: 4, 4: 8, 5: 4, 6: 8}
 """Record 7 ordinate data type → bytes per value (58b payloads)."""
 
@@ -375,10 +378,12 @@ def jump_delimiters(raw: Raw, search: object) -> tuple[list[int], dict[int, tupl
         if len(pending) > queued and wait:
             wait -= 1
         elif len(pending) > queued:  # a short ASCII dataset 58: those after it may repeat its layout
-            nxt = _take_run(raw, start, pos, delims, skipped, inner, pending, headers, after)
-            # none did: look again only after a while, longer each time (alternating layouts: FRF, coherence)
-            backoff = 0 if nxt != pos else min(2 * backoff or 1, RUN_BACKOFF)
-            wait, pos = backoff, nxt
+            before = len(delims)
+            pos = _take_run(raw, start, pos, delims, skipped, inner, pending, headers, after)
+            # none or a few did: look again only after a while, longer each time (alternating layouts: FRF,
+            # coherence), so that a look's numpy set-up is paid for by the datasets it takes
+            backoff = 0 if len(delims) - before >= 2 * RUN_WORTH else min(2 * backoff or 1, RUN_BACKOFF)
+            wait = backoff
     if not delims or not check_pending(raw, pending, valid):
         return None
     found: list[int] = []
