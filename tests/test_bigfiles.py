@@ -331,13 +331,13 @@ def test_runs_of_equally_laid_out_datasets_are_taken_as_the_jump_takes_each(tmp_
         odd[-1].write_bytes(b"    -1\n".join([*parts[:2 * number - 1], b"\n".join(edited), *parts[2 * number:]]))
     taken = []
     original = samelayout.follow_run
-    monkeypatch.setattr(jump, "follow_run", lambda *a: taken.append(len((r := original(*a))[0])) or r)
+    monkeypatch.setattr(jump, "follow_run", lambda raw, t: taken.append(len((r := original(raw, t))[0])) or r)
     with path.open("rb") as fh:
         raw = mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ)
         found = jump.jump_delimiters(raw, scan._region_search)
         assert found is not None and len(found[1]) == 16 and len(found[2]) == 16
         assert found[0] == [p for p in scan._minus_ones(raw) if raw[p - 4:p] == b"    "]
-        monkeypatch.setattr(jump, "follow_run", lambda *a: (np.zeros(0, dtype=np.int64),) * 3)
+        monkeypatch.setattr(jump, "follow_run", lambda raw, t: (np.zeros(0, dtype=np.int64),) * 3)
         one_by_one = jump.jump_delimiters(raw, scan._region_search)
         assert one_by_one is not None and one_by_one[1] == found[1]
         assert {k: v[1] for k, v in one_by_one[2].items()} == {k: v[1] for k, v in found[2].items()}
@@ -360,31 +360,61 @@ def test_runs_of_equally_laid_out_datasets_are_taken_as_the_jump_takes_each(tmp_
             _assert_same_data(got, expected)
 
 
-def test_alternating_layouts_look_for_runs_only_now_and_then(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_alternating_layouts_are_taken_as_rows_of_two(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """FRF and coherence datasets in turn (frfid's own writer): no dataset repeats the layout of the one before,
-    so every look for a run finds none. The looks back off (1, 2, 4, … up to jump.RUN_BACKOFF datasets between
-    them) instead of one a dataset — one look a dataset, each comparing thousands of rows, made such a file 36
-    times slower to scan — and the delimiters are the general search's."""
+    but each pair repeats the pair before it. The runs are taken as rows of two datasets, with the delimiters,
+    headers and checked spans of one at a time, also where a run breaks (a coherence dataset's shorter ID line)
+    and where an ID line holds a '-1'; damage inside a run (a NaN, a pyuff delimiter in an ID line) gives the
+    general search's outcome, whole and selective."""
     import mmap
 
     from frfid.frf import FRFData
     from frfid.io.uff import jump, samelayout, scan
 
-    n, f = 12, np.linspace(1.0, 300.0, 301)
+    n, f = 6, np.linspace(1.0, 300.0, 301)
     rng = np.random.default_rng(3)
     H = 1e-6 * (rng.standard_normal((301, n, n)) + 1j * rng.standard_normal((301, n, n)))
     path = tmp_path / "alternating.uff"
     names = [f"{i + 1}Z+" for i in range(n)]
     write(FRFData(f, H, names, names, coherence=rng.uniform(0.5, 1.0, H.shape)), path)
+    parts = path.read_bytes().split(b"    -1\n")  # dataset number d (file order, the units first) is part 2d - 1
+
+    def edited(edits: list[tuple[int, int, bytes, bool]]) -> bytes:
+        out = list(parts)
+        for number, at, line, pad in edits:
+            lines = out[2 * number - 1].split(b"\n")
+            lines[at] = line.ljust(len(lines[at])) if pad else line
+            out[2 * number - 1] = b"\n".join(lines)
+        return b"    -1\n".join(out)
+
+    # an FRF's ID line with a '-1'; a coherence dataset's ID line shorter (the run breaks there)
+    path.write_bytes(edited([(9, 2, b"run 3, gain -1 dB", True), (31, 3, b"NONE", False)]))
     looks = []
     original = samelayout.follow_run
-    monkeypatch.setattr(jump, "follow_run", lambda *a: looks.append(len((r := original(*a))[0])) or r)
+    monkeypatch.setattr(jump, "follow_run", lambda raw, t: looks.append((len(t), len((r := original(raw, t))[0]))) or r)
     with path.open("rb") as fh:
         raw = mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ)
         found = jump.jump_delimiters(raw, scan._region_search)
-        assert found is not None and len(found[2]) == 2 * n * n
+        assert found is not None and len(found[1]) == 2 * n * n and len(found[2]) == 2 * n * n
         assert found[0] == [p for p in scan._minus_ones(raw) if raw[p - 4:p] == b"    "]
-    assert not any(looks) and len(looks) <= 8 + 2 * n * n // jump.RUN_BACKOFF  # 288 datasets: 8 looks, not 288
+        monkeypatch.setattr(jump, "follow_run", lambda raw, t: (np.zeros(0, dtype=np.int64),) * 3)
+        one_by_one = jump.jump_delimiters(raw, scan._region_search)
+        assert one_by_one is not None and one_by_one[1] == found[1] and one_by_one[3] == found[3]
+        assert {k: v for k, v in one_by_one[2].items()} == found[2]
+    # (templates, rows): the first FRF and the pair (coherence 1, FRF 2) find nothing one by one; the pair takes
+    # datasets 5-30 as 13 rows of two; 31 (shorter ID line) breaks it; from 33 on, 20 rows again
+    assert looks == [(1, 0), (1, 0), (2, 13), (1, 0), (1, 0), (2, 20)]
+    monkeypatch.setattr(jump, "follow_run", original)
+    jumped = read(path)
+    bad = []
+    for number, at, line in ((21, -2, b"NaN".rjust(20)), (14, 2, b"ends like a delimiter".ljust(74) + b"    -1")):
+        bad.append(tmp_path / f"bad{number}.uff")
+        bad[-1].write_bytes(edited([(number, at, line, True)]))
+    outcomes = [_outcome(b, dofs) for b in bad for dofs in (None, ["1Z+"])]
+    assert all(isinstance(x, str) for x in outcomes)
+    _general_search(monkeypatch)
+    _assert_same_data(jumped, read(path))
+    assert outcomes == [_outcome(b, dofs) for b in bad for dofs in (None, ["1Z+"])]
 
 
 def _outcome(path: Path, dofs: list[str] | None) -> object:

@@ -277,27 +277,35 @@ def _binary_dataset_end(raw: Raw, type_line: bytes, pos: int, skipped: list[tupl
     return end
 
 
-def _take_run(raw: Raw, start: int, nxt: int, delims: list[int], skipped: list[tuple[int, int]],
+def _take_run(raw: Raw, templates: list[tuple[int, int]], delims: list[int], skipped: list[tuple[int, int]],
               inner: dict[int, list[int]], pending: list[tuple[int, int, int, tuple[int, ...], bytes, int]],
               headers: dict[int, tuple[list[bytes], int]], after: dict[int, int]) -> int:
-    """Record the datasets after the one at ``start`` that repeat its layout (:func:`frfid.io.uff.samelayout.
-    follow_run`) as :func:`_dataset_end` records each; the offset to go on from.
+    """Record the datasets after ``templates`` (``(start, nxt)`` of the last one or two datasets passed over, the
+    last queued in ``pending``) that repeat their layout (:func:`frfid.io.uff.samelayout.follow_run`) as
+    :func:`_dataset_end` records each; the offset to go on from.
 
     A dataset whose header holds no ``-1``, after one whose last line holds none, continues the span passed
     over before it: the two delimiter lines between them (checked byte for byte by the run) are recorded in
     ``inner`` under the span's start, not searched."""
-    data_start = headers[start][1]
-    template = pending[-1]
-    ats, clean_ids, clean_last = follow_run(raw, start, nxt, headers[start], template)
-    if not len(ats):
+    entries = pending[-len(templates):]
+    rows, clean_ids, clean_last = follow_run(raw, [(s, n, headers[s], e) for (s, n), e in
+                                                   zip(templates, entries, strict=True)])
+    nxt = templates[-1][1]
+    if not len(rows):
         return nxt
-    head = data_start - start
-    d_start, full, period, widths, eol, checked_to = template
-    closing = checked_to - start
+    first = templates[0][0]
+    offset = np.array([s - first for s, _ in templates])
+    head = np.array([headers[s][1] - s for s, _ in templates])
+    closing = np.array([e[5] - s for (s, _), e in zip(templates, entries, strict=True)])
+    full_end = np.array([e[0] + e[1] * e[2] - s for (s, _), e in zip(templates, entries, strict=True)])
+    ats = (rows[:, None] + offset[None, :]).ravel()  # every dataset of the run, in file order
+    k = len(templates)
+    head, closing, full_end = np.tile(head, rows.size), np.tile(closing, rows.size), np.tile(full_end, rows.size)
+    clean_ids, clean_last = clean_ids.ravel(), clean_last.ravel()
     delims += np.column_stack([ats + 4, ats + closing + 4]).ravel().tolist()
     firsts = np.where(clean_ids, ats + 7, ats + head).tolist()
-    ends = np.where(clean_last, ats + closing, d_start + full * period - start + ats).tolist()
-    joins = clean_ids & np.r_[skipped[-1][1] == start + closing, clean_last[:-1]]
+    ends = np.where(clean_last, ats + closing, ats + full_end).tolist()
+    joins = clean_ids & np.r_[skipped[-1][1] == templates[-1][1] - 7, clean_last[:-1]]
     if joins.all():  # the usual file: one span from the template's to the run's last closing line
         skipped[-1] = skipped[-1][0], ends[-1]
         inner.setdefault(skipped[-1][0], []).extend(np.column_stack([ats - 3, ats + 4]).ravel().tolist())
@@ -309,11 +317,13 @@ def _take_run(raw: Raw, start: int, nxt: int, delims: list[int], skipped: list[t
                 inner.setdefault(skipped[-1][0], []).extend(between[i])
             else:
                 skipped.append((firsts[i], ends[i]))
-    at_list = ats.tolist()
-    pending += [(at + head, full, period, widths, eol, at + closing) for at in at_list]
-    headers.update({at: (raw[at:at + head].split(b"\n")[:13], at + head) for at in at_list})
-    after.update({at + closing + 4: at + closing + 7 for at in at_list})
-    return at_list[-1] + nxt - start
+    at_list, heads, closings = ats.tolist(), head.tolist(), closing.tolist()
+    for i, at in enumerate(at_list):
+        e = entries[i % k]
+        pending.append((at + heads[i], e[1], e[2], e[3], e[4], at + closings[i]))
+        headers[at] = raw[at:at + heads[i]].split(b"\n")[:13], at + heads[i]
+        after[at + closings[i] + 4] = at + closings[i] + 7
+    return int(rows[-1]) + nxt - first
 
 
 _PLAIN = (b"    -1", b"    -1\r", b"    -1" + b" " * 74, b"    -1" + b" " * 74 + b"\r")
@@ -364,6 +374,7 @@ def jump_delimiters(raw: Raw, search: object) -> tuple[list[int], dict[int, tupl
     inner: dict[int, list[int]] = {}
     after: dict[int, int] = {}
     pos = wait = backoff = 0
+    previous: tuple[int, int] | None = None  # (start, next line) of the dataset before, when short ASCII 58
     while True:
         start = _next_delimiter_line(raw, pos)
         if start is None:
@@ -375,15 +386,22 @@ def jump_delimiters(raw: Raw, search: object) -> tuple[list[int], dict[int, tupl
         delims += [start + 4, end + 4]
         _, pos = _line(raw, end)
         after[end + 4] = pos
-        if len(pending) > queued and wait:
+        small = len(pending) > queued  # a short ASCII dataset 58: those after it may repeat its layout
+        pair = [previous, (start, pos)] if small and previous is not None and previous[1] == start else None
+        previous = (start, pos) if small else None
+        if small and wait:
             wait -= 1
-        elif len(pending) > queued:  # a short ASCII dataset 58: those after it may repeat its layout
+        elif small:
             before = len(delims)
-            pos = _take_run(raw, start, pos, delims, skipped, inner, pending, headers, after)
-            # none or a few did: look again only after a while, longer each time (alternating layouts: FRF,
-            # coherence), so that a look's numpy set-up is paid for by the datasets it takes
+            pos = _take_run(raw, [(start, pos)], delims, skipped, inner, pending, headers, after)
+            if len(delims) == before and pair is not None:  # two layouts in turn (FRF, coherence): rows of two
+                pos = _take_run(raw, pair, delims, skipped, inner, pending, headers, after)
+            # none or a few did: look again only after a while, longer each time, so that a look's numpy set-up
+            # is paid for by the datasets it takes
             backoff = 0 if len(delims) - before >= 2 * RUN_WORTH else min(2 * backoff or 1, RUN_BACKOFF)
             wait = backoff
+            if len(delims) > before:
+                previous = None
     if not delims or not check_pending(raw, pending, valid):
         return None
     found: list[int] = []

@@ -35,48 +35,53 @@ _NUMBERS = np.zeros(256, dtype=bool)
 _NUMBERS[list(_NUMBER_BYTES)] = True
 
 
-def follow_run(raw: Raw, start: int, nxt: int, header: tuple[list[bytes], int],
-               entry: tuple[int, int, int, tuple[int, ...], bytes, int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The opening delimiter lines' offsets of the datasets after the one at ``start`` that have its layout.
+def follow_run(raw: Raw, templates: list[tuple[int, int, tuple[list[bytes], int],
+                                              tuple[int, int, int, tuple[int, ...], bytes, int]]]
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The rows after ``templates`` that repeat their layout: each row as many datasets as the templates (one;
+    two for files that alternate two layouts, FRF and coherence), each like its template.
 
     Parameters
     ----------
     raw : bytes or mmap
         The file.
-    start, nxt : int
-        Offsets of the template dataset's opening delimiter line and of the line after its closing one.
-    header : (list of bytes, int)
-        Its 13 header lines as the jump split them and the offset of its first data line.
-    entry : tuple
-        Its data block as the jump queued it for checking (data start, full lines, bytes a line, field widths,
-        line end, checked span's end).
+    templates : list of (start, nxt, header, entry)
+        Consecutive datasets the jump has just passed over: the offsets of a dataset's opening delimiter line and
+        of the line after its closing one, its 13 header lines as the jump split them with the offset of its first
+        data line, and its data block as the jump queued it for checking (data start, full lines, bytes a line,
+        field widths, line end, checked span's end).
 
     Returns
     -------
-    starts, clean_ids, clean_last : ndarray
-        For each following dataset, in order: the offset of its opening delimiter line, whether its header holds
-        no ``-1`` and whether its last line holds none (what the jump passes over, as for the template: its ID
-        lines and its last line are searched when they hold one). Empty when the template is not one a run can
-        follow (a last line not all number bytes, a delimiter line not as pyuff writes it) or the next dataset
-        differs.
+    starts : ndarray
+        The offset of each following row's first opening delimiter line, in order.
+    clean_ids, clean_last : ndarray
+        ``(rows, len(templates))``: whether each dataset's header, and its last line, hold no ``-1`` (what the jump
+        passes over, as for its template: its ID lines and its last line are searched when they hold one). Empty
+        when a template is not one a run can follow (a last line not all number bytes, a delimiter line not as
+        pyuff writes it) or the next row differs.
     """
-    lines, data_start = header
-    stride = nxt - start
-    d_start, full, period, _, _, checked_to = entry
-    full_end = d_start + full * period
-    closing = nxt - len(_CLOSE_OPEN)
+    none = np.zeros(0, dtype=np.int64), np.zeros((0, len(templates)), dtype=bool), np.zeros((0, len(templates)),
+                                                                                             dtype=bool)
+    first, nxt = templates[0][0], templates[-1][1]
+    stride = nxt - first
     n_rows = (len(raw) - nxt) // stride
-    if (raw[start:start + 7] != _CLOSE_OPEN or raw[closing:nxt] != _CLOSE_OPEN or checked_to != closing
-            or n_rows < 1):
-        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=bool), np.zeros(0, dtype=bool)
-    ends = list(itertools.accumulate(len(x) + 1 for x in lines))  # from start: just after each header line
-    a, b = ends[1], ends[7]  # records 1–6 (ID lines, DOFs): the bytes that may differ
-    fixed = [slice(0, a), slice(b, data_start - start), slice(closing - start - 1, stride)]
-    if any(raw[nxt + f.start:nxt + f.stop] != raw[start + f.start:start + f.stop] for f in fixed):
-        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=bool), np.zeros(0, dtype=bool)  # the next differs
-    template = np.frombuffer(raw, dtype=np.uint8, count=stride, offset=start)
-    last = slice(full_end - start, closing - start)
-    fixed_clean = b"-1" not in raw[start + 6:start + a] + b"\n" + raw[start + b:data_start]
+    if n_rows < 1:
+        return none
+    parts = []  # per template: (fixed slices, ID-line slice, last-line slice), from the row's start
+    for start, end, (lines, data_start), (d_start, full, period, _, _, checked_to) in templates:
+        closing = end - len(_CLOSE_OPEN)
+        if raw[start:start + 7] != _CLOSE_OPEN or raw[closing:end] != _CLOSE_OPEN or checked_to != closing:
+            return none
+        o = start - first
+        ends = list(itertools.accumulate(len(x) + 1 for x in lines))  # from start: just after each header line
+        a, b = o + ends[1], o + ends[7]  # records 1–6 (ID lines, DOFs): the bytes that may differ
+        fixed = [slice(o, a), slice(b, data_start - first), slice(closing - first - 1, end - first)]
+        if any(raw[nxt + f.start:nxt + f.stop] != raw[first + f.start:first + f.stop] for f in fixed):
+            return none  # the next row differs: a byte check, before any array is set up
+        clean = b"-1" not in raw[start + 6:first + a] + b"\n" + raw[first + b:data_start]
+        parts.append((fixed, slice(a, b), slice(d_start + full * period - first, closing - first), clean))
+    template = np.frombuffer(raw, dtype=np.uint8, count=stride, offset=first)
     data = np.frombuffer(raw, dtype=np.uint8)
     found: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
     k, size = 0, _FIRST_ROWS
@@ -85,14 +90,15 @@ def follow_run(raw: Raw, start: int, nxt: int, header: tuple[list[bytes], int],
         at = nxt + k * stride
         k, size = k + rows, min(size * 8, _ROWS)
         view = as_strided(data[at:], shape=(rows, stride), strides=(stride, 1), writeable=False)
-        ids = view[:, a:b]
-        ok = np.logical_and.reduce([(view[:, f] == template[f]).all(axis=1) for f in fixed])
-        ok &= (ids == 10).sum(axis=1) == 6  # records 1-6 on six lines (each row's header is split on its own)
-        tail = view[:, last]
-        ok &= _NUMBERS[tail].all(axis=1)
+        ok = np.ones(rows, dtype=bool)
+        for fixed, ids, last, _ in parts:
+            ok &= np.logical_and.reduce([(view[:, f] == template[f]).all(axis=1) for f in fixed])
+            ok &= (view[:, ids] == 10).sum(axis=1) == 6  # records 1-6 on six lines (each header split on its own)
+            ok &= _NUMBERS[view[:, last]].all(axis=1)
         good = rows if ok.all() else int(np.argmin(ok))
-        clean_ids = ~_minus_one(ids[:good]) & fixed_clean
-        found.append((at + stride * np.arange(good, dtype=np.int64), clean_ids, ~_minus_one(tail[:good])))
+        clean_ids = np.column_stack([~_minus_one(view[:good, ids]) & clean for _, ids, _, clean in parts])
+        clean_last = np.column_stack([~_minus_one(view[:good, last]) for _, _, last, _ in parts])
+        found.append((at + stride * np.arange(good, dtype=np.int64), clean_ids, clean_last))
         if good < rows:
             break
     starts, clean_ids, clean_last = zip(*found, strict=True)
