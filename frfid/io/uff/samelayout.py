@@ -9,6 +9,11 @@ bytes where they must be the same, its line ends where the template has them, no
 number's bytes in its last, shorter line is a dataset the jump would have found, with the same delimiters, the
 same header lines and the same data span to check. The run ends at the first row that differs; the jump goes on
 from there one dataset at a time, so a row this check does not take is never lost, only looked at as before.
+
+A file that alternates two layouts (each FRF followed by its coherence) repeats no dataset's layout in the next
+one but repeats each pair: its rows are two datasets long, each compared with its own template. The jump looks
+for rows of one, then of two (:func:`frfid.io.uff.jump.jump_delimiters`), and after looks that take few
+datasets waits longer before the next.
 """
 
 from __future__ import annotations
