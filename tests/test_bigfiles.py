@@ -331,13 +331,13 @@ def test_runs_of_equally_laid_out_datasets_are_taken_as_the_jump_takes_each(tmp_
         odd[-1].write_bytes(b"    -1\n".join([*parts[:2 * number - 1], b"\n".join(edited), *parts[2 * number:]]))
     taken = []
     original = samelayout.follow_run
-    monkeypatch.setattr(jump, "follow_run", lambda raw, t: taken.append(len((r := original(raw, t))[0])) or r)
+    monkeypatch.setattr(samelayout, "follow_run", lambda raw, t: taken.append(len((r := original(raw, t))[0])) or r)
     with path.open("rb") as fh:
         raw = mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ)
         found = jump.jump_delimiters(raw, scan._region_search)
         assert found is not None and len(found[1]) == 16 and len(found[2]) == 16
         assert found[0] == [p for p in scan._minus_ones(raw) if raw[p - 4:p] == b"    "]
-        monkeypatch.setattr(jump, "follow_run", lambda raw, t: (np.zeros(0, dtype=np.int64),) * 3)
+        monkeypatch.setattr(samelayout, "follow_run", lambda raw, t: (np.zeros(0, dtype=np.int64),) * 3)
         one_by_one = jump.jump_delimiters(raw, scan._region_search)
         assert one_by_one is not None and one_by_one[1] == found[1]
         assert {k: v[1] for k, v in one_by_one[2].items()} == {k: v[1] for k, v in found[2].items()}
@@ -345,7 +345,7 @@ def test_runs_of_equally_laid_out_datasets_are_taken_as_the_jump_takes_each(tmp_
     # the 58s after the units: 3-8 after 2; 9 (its ID line shorter) one by one, without a look (six taken, fewer
     # than jump.RUN_WORTH: the next look waits a dataset); 11-17 after 10
     assert taken == [6, 7]
-    monkeypatch.setattr(jump, "follow_run", original)
+    monkeypatch.setattr(samelayout, "follow_run", original)
     jumped = read(path)
     outcomes = [_outcome(bad, dofs) for bad in odd for dofs in (None, ["1Z+"])]  # whole; the edit left unread
     assert all(isinstance(x, str) for x in outcomes[:6])
@@ -391,20 +391,21 @@ def test_alternating_layouts_are_taken_as_rows_of_two(tmp_path: Path, monkeypatc
     path.write_bytes(edited([(9, 2, b"run 3, gain -1 dB", True), (31, 3, b"NONE", False)]))
     looks = []
     original = samelayout.follow_run
-    monkeypatch.setattr(jump, "follow_run", lambda raw, t: looks.append((len(t), len((r := original(raw, t))[0]))) or r)
+    monkeypatch.setattr(samelayout, "follow_run",
+                        lambda raw, t: looks.append((len(t), len((r := original(raw, t))[0]))) or r)
     with path.open("rb") as fh:
         raw = mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ)
         found = jump.jump_delimiters(raw, scan._region_search)
         assert found is not None and len(found[1]) == 2 * n * n and len(found[2]) == 2 * n * n
         assert found[0] == [p for p in scan._minus_ones(raw) if raw[p - 4:p] == b"    "]
-        monkeypatch.setattr(jump, "follow_run", lambda raw, t: (np.zeros(0, dtype=np.int64),) * 3)
+        monkeypatch.setattr(samelayout, "follow_run", lambda raw, t: (np.zeros(0, dtype=np.int64),) * 3)
         one_by_one = jump.jump_delimiters(raw, scan._region_search)
         assert one_by_one is not None and one_by_one[1] == found[1] and one_by_one[3] == found[3]
         assert {k: v for k, v in one_by_one[2].items()} == found[2]
     # (templates, rows): the first FRF and the pair (coherence 1, FRF 2) find nothing one by one; the pair takes
     # datasets 5-30 as 13 rows of two; 31 (shorter ID line) breaks it; from 33 on, 20 rows again
     assert looks == [(1, 0), (1, 0), (2, 13), (1, 0), (1, 0), (2, 20)]
-    monkeypatch.setattr(jump, "follow_run", original)
+    monkeypatch.setattr(samelayout, "follow_run", original)
     jumped = read(path)
     bad = []
     for number, at, line in ((21, -2, b"NaN".rjust(20)), (14, 2, b"ends like a delimiter".ljust(74) + b"    -1")):

@@ -29,7 +29,7 @@ import numpy as np
 from frfid.io.source import Raw, release
 from frfid.io.uff.blockcheck import all_e_form, check_pending, column_range
 from frfid.io.uff.codes import _PYUFF_DELIM
-from frfid.io.uff.samelayout import follow_run
+from frfid.io.uff.samelayout import take_run
 from frfid.io.uff.values import _LAYOUTS, _NUMBER_BYTES
 
 ENABLED = True
@@ -41,7 +41,8 @@ released after it; smaller blocks are checked many at a time (:func:`frfid.io.uf
 
 RUN_BACKOFF = 64
 """Most datasets passed one by one before a run of equally laid-out ones is looked for again, after looks that
-found none (:func:`_take_run`): a file whose layouts alternate costs a look every so often, not one a dataset."""
+found none or few (:func:`frfid.io.uff.samelayout.take_run`): a file whose layouts do not repeat costs a look
+every so often, not one a dataset."""
 
 RUN_WORTH = 8
 """Datasets a look must take for the next dataset to look again at once."""
@@ -277,55 +278,6 @@ def _binary_dataset_end(raw: Raw, type_line: bytes, pos: int, skipped: list[tupl
     return end
 
 
-def _take_run(raw: Raw, templates: list[tuple[int, int]], delims: list[int], skipped: list[tuple[int, int]],
-              inner: dict[int, list[int]], pending: list[tuple[int, int, int, tuple[int, ...], bytes, int]],
-              headers: dict[int, tuple[list[bytes], int]], after: dict[int, int]) -> int:
-    """Record the datasets after ``templates`` (``(start, nxt)`` of the last one or two datasets passed over, the
-    last queued in ``pending``) that repeat their layout (:func:`frfid.io.uff.samelayout.follow_run`) as
-    :func:`_dataset_end` records each; the offset to go on from.
-
-    A dataset whose header holds no ``-1``, after one whose last line holds none, continues the span passed
-    over before it: the two delimiter lines between them (checked byte for byte by the run) are recorded in
-    ``inner`` under the span's start, not searched."""
-    entries = pending[-len(templates):]
-    rows, clean_ids, clean_last = follow_run(raw, [(s, n, headers[s], e) for (s, n), e in
-                                                   zip(templates, entries, strict=True)])
-    nxt = templates[-1][1]
-    if not len(rows):
-        return nxt
-    first = templates[0][0]
-    offset = np.array([s - first for s, _ in templates])
-    head = np.array([headers[s][1] - s for s, _ in templates])
-    closing = np.array([e[5] - s for (s, _), e in zip(templates, entries, strict=True)])
-    full_end = np.array([e[0] + e[1] * e[2] - s for (s, _), e in zip(templates, entries, strict=True)])
-    ats = (rows[:, None] + offset[None, :]).ravel()  # every dataset of the run, in file order
-    k = len(templates)
-    head, closing, full_end = np.tile(head, rows.size), np.tile(closing, rows.size), np.tile(full_end, rows.size)
-    clean_ids, clean_last = clean_ids.ravel(), clean_last.ravel()
-    delims += np.column_stack([ats + 4, ats + closing + 4]).ravel().tolist()
-    firsts = np.where(clean_ids, ats + 7, ats + head).tolist()
-    ends = np.where(clean_last, ats + closing, ats + full_end).tolist()
-    joins = clean_ids & np.r_[skipped[-1][1] == templates[-1][1] - 7, clean_last[:-1]]
-    if joins.all():  # the usual file: one span from the template's to the run's last closing line
-        skipped[-1] = skipped[-1][0], ends[-1]
-        inner.setdefault(skipped[-1][0], []).extend(np.column_stack([ats - 3, ats + 4]).ravel().tolist())
-    else:
-        between = np.column_stack([ats - 3, ats + 4]).tolist()  # a joined row's predecessor's closing, its opening
-        for i, join in enumerate(joins.tolist()):
-            if join:
-                skipped[-1] = skipped[-1][0], ends[i]
-                inner.setdefault(skipped[-1][0], []).extend(between[i])
-            else:
-                skipped.append((firsts[i], ends[i]))
-    at_list, heads, closings = ats.tolist(), head.tolist(), closing.tolist()
-    for i, at in enumerate(at_list):
-        e = entries[i % k]
-        pending.append((at + heads[i], e[1], e[2], e[3], e[4], at + closings[i]))
-        headers[at] = raw[at:at + heads[i]].split(b"\n")[:13], at + heads[i]
-        after[at + closings[i] + 4] = at + closings[i] + 7
-    return int(rows[-1]) + nxt - first
-
-
 _PLAIN = (b"    -1", b"    -1\r", b"    -1" + b" " * 74, b"    -1" + b" " * 74 + b"\r")
 """A delimiter line as written (I6, or I6 blank-filled to 80 characters), without its ``\n``."""
 _TWO = b"    -1\n    -1\n"
@@ -393,9 +345,9 @@ def jump_delimiters(raw: Raw, search: object) -> tuple[list[int], dict[int, tupl
             wait -= 1
         elif small:
             before = len(delims)
-            pos = _take_run(raw, [(start, pos)], delims, skipped, inner, pending, headers, after)
+            pos = take_run(raw, [(start, pos)], delims, skipped, inner, pending, headers, after)
             if len(delims) == before and pair is not None:  # two layouts in turn (FRF, coherence): rows of two
-                pos = _take_run(raw, pair, delims, skipped, inner, pending, headers, after)
+                pos = take_run(raw, pair, delims, skipped, inner, pending, headers, after)
             # none or a few did: look again only after a while, longer each time, so that a look's numpy set-up
             # is paid for by the datasets it takes
             backoff = 0 if len(delims) - before >= 2 * RUN_WORTH else min(2 * backoff or 1, RUN_BACKOFF)

@@ -113,3 +113,52 @@ def follow_run(raw: Raw, templates: list[tuple[int, int, tuple[list[bytes], int]
 def _minus_one(rows: np.ndarray) -> np.ndarray:
     """Rows of a byte matrix holding ``-1`` somewhere."""
     return ((rows[:, :-1] == ord("-")) & (rows[:, 1:] == ord("1"))).any(axis=1)
+
+
+def take_run(raw: Raw, templates: list[tuple[int, int]], delims: list[int], skipped: list[tuple[int, int]],
+              inner: dict[int, list[int]], pending: list[tuple[int, int, int, tuple[int, ...], bytes, int]],
+              headers: dict[int, tuple[list[bytes], int]], after: dict[int, int]) -> int:
+    """Record the datasets after ``templates`` (``(start, nxt)`` of the last one or two datasets passed over, the
+    last queued in ``pending``) that repeat their layout (:func:`follow_run`) as the jump
+    (:func:`frfid.io.uff.jump._dataset_end`) records each; the offset to go on from.
+
+    A dataset whose header holds no ``-1``, after one whose last line holds none, continues the span passed
+    over before it: the two delimiter lines between them (checked byte for byte by the run) are recorded in
+    ``inner`` under the span's start, not searched."""
+    entries = pending[-len(templates):]
+    rows, clean_ids, clean_last = follow_run(raw, [(s, n, headers[s], e) for (s, n), e in
+                                                   zip(templates, entries, strict=True)])
+    nxt = templates[-1][1]
+    if not len(rows):
+        return nxt
+    first = templates[0][0]
+    offset = np.array([s - first for s, _ in templates])
+    head = np.array([headers[s][1] - s for s, _ in templates])
+    closing = np.array([e[5] - s for (s, _), e in zip(templates, entries, strict=True)])
+    full_end = np.array([e[0] + e[1] * e[2] - s for (s, _), e in zip(templates, entries, strict=True)])
+    ats = (rows[:, None] + offset[None, :]).ravel()  # every dataset of the run, in file order
+    k = len(templates)
+    head, closing, full_end = np.tile(head, rows.size), np.tile(closing, rows.size), np.tile(full_end, rows.size)
+    clean_ids, clean_last = clean_ids.ravel(), clean_last.ravel()
+    delims += np.column_stack([ats + 4, ats + closing + 4]).ravel().tolist()
+    firsts = np.where(clean_ids, ats + 7, ats + head).tolist()
+    ends = np.where(clean_last, ats + closing, ats + full_end).tolist()
+    joins = clean_ids & np.r_[skipped[-1][1] == templates[-1][1] - 7, clean_last[:-1]]
+    if joins.all():  # the usual file: one span from the template's to the run's last closing line
+        skipped[-1] = skipped[-1][0], ends[-1]
+        inner.setdefault(skipped[-1][0], []).extend(np.column_stack([ats - 3, ats + 4]).ravel().tolist())
+    else:
+        between = np.column_stack([ats - 3, ats + 4]).tolist()  # a joined row's predecessor's closing, its opening
+        for i, join in enumerate(joins.tolist()):
+            if join:
+                skipped[-1] = skipped[-1][0], ends[i]
+                inner.setdefault(skipped[-1][0], []).extend(between[i])
+            else:
+                skipped.append((firsts[i], ends[i]))
+    at_list, heads, closings = ats.tolist(), head.tolist(), closing.tolist()
+    for i, at in enumerate(at_list):
+        e = entries[i % k]
+        pending.append((at + heads[i], e[1], e[2], e[3], e[4], at + closings[i]))
+        headers[at] = raw[at:at + heads[i]].split(b"\n")[:13], at + heads[i]
+        after[at + closings[i] + 4] = at + closings[i] + 7
+    return int(rows[-1]) + nxt - first
