@@ -50,6 +50,13 @@ from frfid.engine.wholeband import Fitted
 
 MAX_LINES = 1024
 """Most lines the check reads (evenly spread over the used ones)."""
+MIN_LINES = 128
+"""… and the fewest it reads where :data:`PARAMETER_WORK` would allow fewer."""
+PARAMETER_WORK = 200_000_000
+"""Connections × entries × touched entries, summed over the lines read, that the parameters' share may cost: with
+many connections and check DOFs the check reads fewer lines, evenly spread. 24 grounded DOFs (1.7·10⁵ a line):
+1,024 lines, the share 0.18 s of a 1.4 s run at 4,096 lines; a full joint matrix over 24 DOFs (~2·10⁶ a line):
+:data:`MIN_LINES`."""
 CHUNK = 128
 """Lines per block of the check's arrays (a dozen ``(CHUNK, m, m)`` complex arrays at a time)."""
 NOISE_RATIO = 4.0
@@ -124,8 +131,11 @@ def frf_check(f: Fitted, law: Law | None = None,
         return FRFCheck([d.name for d in p.check_dofs], [], model=law.name, skipped=IN_SITU), []
     dofs = p.check_dofs
     rows = np.nonzero(f.used[f.ok])[0]
-    if rows.size > MAX_LINES:
-        rows = rows[np.unique(np.linspace(0, rows.size - 1, MAX_LINES).round().astype(np.intp))]
+    # the parameters' share costs (connections × entries × touched entries) a line: many connections, fewer lines
+    work = max(1, p.check.B.shape[1] * (len(p.check_dofs) * (len(p.check_dofs) + 1) // 2) * len(p.check.touched))
+    most = int(min(MAX_LINES, max(MIN_LINES, PARAMETER_WORK // work)))
+    if rows.size > most:
+        rows = rows[np.unique(np.linspace(0, rows.size - 1, most).round().astype(np.intp))]
     lines = f.ok[rows]  # aligned line positions
     names = [d.name for d in dofs]
     if lines.size == 0:
@@ -211,10 +221,11 @@ def _parameter_power(f: Fitted, law: Law, Hp: np.ndarray, lines: np.ndarray,
         return np.zeros((0, iu[0].size))
     tk, tl = p.check.touched[:, 0], p.check.touched[:, 1]
     # H P_t H for each touched entry t (its pattern: 1 at (tk, tl) and (tl, tk)), upper triangle: (n, U, T')
-    A = Hp[:, iu[0]][:, :, tk] * Hp[:, tl][:, :, iu[1]].transpose(0, 2, 1)
+    A = Hp[:, :, tk][:, iu[0], :] * np.swapaxes(Hp[:, tl, :][:, :, iu[1]], 1, 2)
     off = tk != tl
-    A[:, :, off] += (Hp[:, iu[0]][:, :, tl[off]] * Hp[:, tk[off]][:, :, iu[1]].transpose(0, 2, 1))
-    G = np.einsum("nut,te->neu", A, p.check.B)  # (n, E, U): H P_e H
+    if off.any():
+        A[:, :, off] += Hp[:, :, tl[off]][:, iu[0], :] * np.swapaxes(Hp[:, tk[off], :][:, :, iu[1]], 1, 2)
+    G = np.swapaxes(np.matmul(A, p.check.B.astype(complex)), 1, 2)  # (n, E, U): H P_e H
     del A
     J = law.jacobian(p.omega[lines])  # (n, E, K)
     C = np.where(np.isfinite(law.cov), law.cov, 0.0) * _noise_share(f, law)
