@@ -292,8 +292,8 @@ BAND_ANSWERED = ("depends on frequency; see --bands", "the fit's residuals are",
                  "strongly correlated", "systematic misfit", "the model does not describe the data",
                  "the identified connections do not reproduce the measured connected FRFs")
 """Markers of the constant model's trend and misfit messages that per-band estimates answer (folded into one line
-when the report has them). The FRF-level check couples the constant model too (the band values are not a law of
-frequency); a connection missing beside the others is still said by the untouched entries' check, never folded."""
+when the report has them). The FRF-level check of the constant model is one of them; the band values' own check
+(``bands: the per-band values … do not reproduce …``) is not, and says a connection missing beside the others."""
 
 
 def messages(report: dict[str, Any]) -> list[tuple[str, str]]:

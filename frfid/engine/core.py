@@ -141,8 +141,8 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
     if leak.carry:
         diag["leakage"]["lines_bias_above_noise"] = bias_dominated(f)
     apply_budget(f_out, results, diag, [*h1_terms(f, h1), *leakage_terms(f)])
-    frf, frf_warnings = frf_check(f)
-    diag["frf_check"] = frf.diagnostics()
+    frf, frf_warnings = frf_check(f) if opts.model != FRACTIONAL else (None, [])  # fractional: its own law, below
+    diag["frf_check"] = frf.diagnostics() if frf is not None else None
     warnings += frf_warnings
     warnings += trend_stage(f, diag)
     band_set, band_warnings = estimate_bands(f, run.band_spec(), leak.correlation_lags)
@@ -163,7 +163,7 @@ def identify(connected: FRFData, free: FRFData | Sequence[FRFData], connections:
     if opts.model == FRACTIONAL:
         result = fit_fractional(result, run.confidence)
         frf, law_warnings = frf_check(f, result.law)  # the law reported, not the constant fit it started from
-        result.warnings = [w for w in result.warnings if w not in frf_warnings] + law_warnings
+        result.warnings += law_warnings
         result.diagnostics["frf_check"], result.frf_check = frf.diagnostics(), frf
         if result.diagnostics["fractional"]["misfit"]:  # the band values stand in for it (stiffness table)
             result.notices.append("the fractional model does not describe the data: the per-band values are "

@@ -133,8 +133,8 @@ _MINUS_ONE = re.compile(rb"-1(?=[ \t\r\n]|\Z)")
 """What :func:`_minus_ones` finds, for short pieces."""
 
 _CHECKED: dict[int, tuple[dict[int, tuple[int, int]], dict[int, tuple[list[bytes], int]], dict[int, int]]] = {}
-"""Per file being scanned (``id`` of its bytes), the data blocks the jump checked and the header lines it split
-(:func:`_delimiters` to :func:`_scan`)."""
+"""Per file being scanned (``id`` of its bytes), the data blocks the jump checked, the header lines it split and
+where the line after each closing delimiter starts (:func:`_delimiters` to :func:`_scan`)."""
 
 
 def _minus_ones(raw: Raw) -> list[int]:
